@@ -1,0 +1,31 @@
+"""brachiation: plan and track energy-optimal swings of underactuated brachiation robots.
+
+The pipeline reads model → plan → control → simulate → experiments → plots → cli. The
+dynamics, simulation, collision queries and the MPC run in the compiled Rust core
+(``brachiation._core``); the collocation planner (CasADi + IPOPT), the experiments and the
+plots live here. SI units everywhere (m, kg, s, rad, N·m, J).
+"""
+
+from brachiation._core import Robot, simulate
+from brachiation.errors import (
+    BrachiationError,
+    NonFiniteError,
+    ParameterError,
+    PlanningError,
+    ShapeError,
+    SolverError,
+    UnreachableTargetError,
+)
+
+__all__ = [
+    "BrachiationError",
+    "NonFiniteError",
+    "ParameterError",
+    "PlanningError",
+    "Robot",
+    "ShapeError",
+    "SolverError",
+    "UnreachableTargetError",
+    "simulate",
+]
+__version__ = "0.1.0"

@@ -1,0 +1,481 @@
+//! Kinematics and rigid-body dynamics of the planar chain, closed form in O(n²).
+//!
+//! The generalised coordinates are the paper's: `q1` absolute, `q2…qn` relative. Internally
+//! everything is computed in absolute link angles `θ = S q` (`S` lower-triangular ones), where the
+//! mass matrix has the compact form `M_θ[i][j] = h_ij cos(θ_i − θ_j)` and the velocity product
+//! terms are `Σ_j h_ij sin(θ_i − θ_j) θ̇_j²`; the results are mapped back with `M = Sᵀ M_θ S`,
+//! `b = Sᵀ b_θ`. Solving in θ avoids forming `Sᵀ M_θ S` on the hot path.
+
+use nalgebra::{Cholesky, DMatrix, DVector, Dyn};
+
+use crate::error::{check_len, Error, Result};
+use crate::model::{Robot, GRAVITY};
+
+/// Scratch space for one robot (Pinocchio's "data"): reuse it and the hot paths never allocate.
+#[derive(Debug, Clone)]
+pub struct Workspace {
+    n: usize,
+    cos: Vec<f64>,
+    sin: Vec<f64>,
+    thetad: Vec<f64>,
+    /// Absolute-angle mass matrix, overwritten by each evaluation.
+    m: DMatrix<f64>,
+    rhs: DVector<f64>,
+    d_theta: DMatrix<f64>,
+    d_thetad: DMatrix<f64>,
+    bmat: DMatrix<f64>,
+}
+
+impl Workspace {
+    /// Scratch space sized for `robot`.
+    pub fn new(robot: &Robot) -> Self {
+        let n = robot.n();
+        Workspace {
+            n,
+            cos: vec![0.0; n],
+            sin: vec![0.0; n],
+            thetad: vec![0.0; n],
+            m: DMatrix::zeros(n, n),
+            rhs: DVector::zeros(n),
+            d_theta: DMatrix::zeros(n, n),
+            d_thetad: DMatrix::zeros(n, n),
+            bmat: DMatrix::zeros(n, n - 1),
+        }
+    }
+}
+
+impl Robot {
+    fn check_ws(&self, ws: &Workspace) {
+        debug_assert_eq!(ws.n, self.n(), "workspace built for another robot");
+    }
+
+    /// Absolute angles' sines/cosines and absolute rates into the workspace.
+    #[inline]
+    fn angles(&self, q: &[f64], qd: Option<&[f64]>, ws: &mut Workspace) {
+        let mut th = 0.0;
+        let mut thd = 0.0;
+        for i in 0..self.n() {
+            th += q[i];
+            let (s, c) = th.sin_cos();
+            ws.sin[i] = s;
+            ws.cos[i] = c;
+            if let Some(qd) = qd {
+                thd += qd[i];
+                ws.thetad[i] = thd;
+            }
+        }
+    }
+
+    /// Fills `ws.m` with `M_θ` (needs `angles` first).
+    #[inline]
+    fn fill_mass_theta(&self, ws: &mut Workspace) {
+        let n = self.n();
+        for i in 0..n {
+            ws.m[(i, i)] = self.h[i * n + i];
+            for j in i + 1..n {
+                let v = self.h[i * n + j] * (ws.cos[i] * ws.cos[j] + ws.sin[i] * ws.sin[j]);
+                ws.m[(i, j)] = v;
+                ws.m[(j, i)] = v;
+            }
+        }
+    }
+
+    /// `b_θ` (velocity products plus gravity) into `ws.rhs` (needs `angles` with rates).
+    #[inline]
+    fn bias_theta(&self, ws: &mut Workspace, with_velocity: bool) {
+        let n = self.n();
+        for i in 0..n {
+            let mut b = GRAVITY * self.gc[i] * ws.cos[i];
+            if with_velocity {
+                for j in 0..n {
+                    if j != i {
+                        let s_ij = ws.sin[i] * ws.cos[j] - ws.cos[i] * ws.sin[j];
+                        b += self.h[i * n + j] * s_ij * ws.thetad[j] * ws.thetad[j];
+                    }
+                }
+            }
+            ws.rhs[i] = b;
+        }
+    }
+
+    fn check_q(&self, q: &[f64]) -> Result<()> {
+        check_len("q", q, self.n())
+    }
+    fn check_qd(&self, qd: &[f64]) -> Result<()> {
+        check_len("qd", qd, self.n())
+    }
+    fn check_tau(&self, tau: &[f64]) -> Result<()> {
+        check_len("tau", tau, self.nu())
+    }
+
+    /// Mass matrix `M(q)` in the paper's coordinates (n×n, symmetric positive definite), kg·m².
+    pub fn mass_matrix(&self, q: &[f64]) -> Result<DMatrix<f64>> {
+        self.check_q(q)?;
+        let mut ws = Workspace::new(self);
+        self.angles(q, None, &mut ws);
+        self.fill_mass_theta(&mut ws);
+        // M = Sᵀ M_θ S: suffix sums over rows and columns.
+        let n = self.n();
+        let mut m = ws.m.clone();
+        for j in 0..n {
+            for i in (0..n - 1).rev() {
+                m[(i, j)] += m[(i + 1, j)];
+            }
+        }
+        for i in 0..n {
+            for j in (0..n - 1).rev() {
+                m[(i, j)] += m[(i, j + 1)];
+            }
+        }
+        Ok(m)
+    }
+
+    /// `C(q, qd)·qd + G(q)` (n), N·m.
+    pub fn bias(&self, q: &[f64], qd: &[f64]) -> Result<DVector<f64>> {
+        self.check_q(q)?;
+        self.check_qd(qd)?;
+        let mut ws = Workspace::new(self);
+        self.angles(q, Some(qd), &mut ws);
+        self.bias_theta(&mut ws, true);
+        Ok(suffix_sum(&ws.rhs))
+    }
+
+    /// Gravity generalised force `G(q) = ∂V/∂q` (n), N·m.
+    pub fn gravity(&self, q: &[f64]) -> Result<DVector<f64>> {
+        self.check_q(q)?;
+        let mut ws = Workspace::new(self);
+        self.angles(q, None, &mut ws);
+        self.bias_theta(&mut ws, false);
+        Ok(suffix_sum(&ws.rhs))
+    }
+
+    /// Forward dynamics `q̈ = M⁻¹(Bτ + f_ext − C q̇ − G)` written into `qdd`, allocation-free.
+    ///
+    /// `tau` holds the `n − 1` actuated torques (N·m); `f_ext`, if given, is an extra generalised
+    /// force on all `n` coordinates (from pushes and contacts).
+    pub fn forward_dynamics_into(
+        &self,
+        q: &[f64],
+        qd: &[f64],
+        tau: &[f64],
+        f_ext: Option<&[f64]>,
+        ws: &mut Workspace,
+        qdd: &mut [f64],
+    ) -> Result<()> {
+        self.check_q(q)?;
+        self.check_qd(qd)?;
+        self.check_tau(tau)?;
+        check_len("qdd", qdd, self.n())?;
+        if let Some(f) = f_ext {
+            check_len("f_ext", f, self.n())?;
+        }
+        self.check_ws(ws);
+        let n = self.n();
+        self.angles(q, Some(qd), ws);
+        self.fill_mass_theta(ws);
+        self.bias_theta(ws, true);
+        // rhs_θ = S⁻ᵀ (B τ + f_ext) − b_θ, with (S⁻ᵀ u)_i = u_i − u_{i+1}.
+        for i in 0..n {
+            let u_i = if i == 0 { 0.0 } else { tau[i - 1] } + f_ext.map_or(0.0, |f| f[i]);
+            let u_next = if i + 1 < n {
+                tau[i] + f_ext.map_or(0.0, |f| f[i + 1])
+            } else {
+                0.0
+            };
+            ws.rhs[i] = u_i - u_next - ws.rhs[i];
+        }
+        self.solve_theta(ws)?;
+        // q̈ = S⁻¹ θ̈: first differences.
+        qdd[0] = ws.rhs[0];
+        for i in 1..n {
+            qdd[i] = ws.rhs[i] - ws.rhs[i - 1];
+        }
+        Ok(())
+    }
+
+    /// Solves `M_θ x = ws.rhs` in place, reusing the matrix storage (no allocation).
+    fn solve_theta(&self, ws: &mut Workspace) -> Result<()> {
+        let m = std::mem::replace(&mut ws.m, DMatrix::zeros(0, 0));
+        match Cholesky::<f64, Dyn>::new(m) {
+            Some(chol) => {
+                chol.solve_mut(&mut ws.rhs);
+                ws.m = chol.unpack_dirty();
+                Ok(())
+            }
+            None => {
+                ws.m = DMatrix::zeros(self.n(), self.n());
+                Err(Error::SingularMassMatrix)
+            }
+        }
+    }
+
+    /// Allocating convenience form of [`Robot::forward_dynamics_into`], rad/s².
+    pub fn forward_dynamics(&self, q: &[f64], qd: &[f64], tau: &[f64]) -> Result<DVector<f64>> {
+        let mut ws = Workspace::new(self);
+        let mut qdd = vec![0.0; self.n()];
+        self.forward_dynamics_into(q, qd, tau, None, &mut ws, &mut qdd)?;
+        Ok(DVector::from_vec(qdd))
+    }
+
+    /// Inverse dynamics `M q̈ + C q̇ + G` (n), N·m. Entry 0 is the force the passive joint would
+    /// need: it is zero exactly when `qdd` is reachable with the actuators alone.
+    pub fn inverse_dynamics(&self, q: &[f64], qd: &[f64], qdd: &[f64]) -> Result<DVector<f64>> {
+        self.check_q(q)?;
+        self.check_qd(qd)?;
+        check_len("qdd", qdd, self.n())?;
+        let n = self.n();
+        let mut ws = Workspace::new(self);
+        self.angles(q, Some(qd), &mut ws);
+        self.fill_mass_theta(&mut ws);
+        self.bias_theta(&mut ws, true);
+        let mut thdd = DVector::zeros(n);
+        let mut acc = 0.0;
+        for i in 0..n {
+            acc += qdd[i];
+            thdd[i] = acc;
+        }
+        let f_theta = &ws.m * thdd + &ws.rhs;
+        Ok(suffix_sum(&f_theta))
+    }
+
+    /// Kinetic and potential energy (J); potential is zero at the grip height.
+    pub fn energy(&self, q: &[f64], qd: &[f64]) -> Result<(f64, f64)> {
+        self.check_q(q)?;
+        self.check_qd(qd)?;
+        let mut ws = Workspace::new(self);
+        Ok(self.energy_ws(q, qd, &mut ws))
+    }
+
+    /// Allocation-free energy for loops.
+    pub fn energy_ws(&self, q: &[f64], qd: &[f64], ws: &mut Workspace) -> (f64, f64) {
+        let n = self.n();
+        self.angles(q, Some(qd), ws);
+        self.fill_mass_theta(ws);
+        let mut kin = 0.0;
+        let mut pot = 0.0;
+        for i in 0..n {
+            for j in 0..n {
+                kin += 0.5 * ws.thetad[i] * ws.m[(i, j)] * ws.thetad[j];
+            }
+            pot += GRAVITY * self.gc[i] * ws.sin[i];
+        }
+        (kin, pot)
+    }
+
+    /// Joint positions `[grip, joint 2, …, tip]` (n+1 points), m.
+    pub fn joint_positions(&self, q: &[f64]) -> Result<Vec<[f64; 2]>> {
+        self.check_q(q)?;
+        let mut pts = Vec::with_capacity(self.n() + 1);
+        let (mut x, mut y, mut th) = (0.0, 0.0, 0.0);
+        pts.push([0.0, 0.0]);
+        for (qi, l) in q.iter().zip(self.lengths()) {
+            th += qi;
+            x += l * th.cos();
+            y += l * th.sin();
+            pts.push([x, y]);
+        }
+        Ok(pts)
+    }
+
+    /// Tip (swinging gripper) position, m.
+    pub fn tip(&self, q: &[f64]) -> Result<[f64; 2]> {
+        Ok(*self.joint_positions(q)?.last().expect("n ≥ 2"))
+    }
+
+    /// Jacobian (2×n) of a point on link `link` (0-based) at distance `s` from its proximal joint.
+    pub fn point_jacobian(&self, q: &[f64], link: usize, s: f64) -> Result<DMatrix<f64>> {
+        self.check_q(q)?;
+        if link >= self.n() {
+            return Err(Error::param("link", format!("{link} ≥ n = {}", self.n())));
+        }
+        let n = self.n();
+        let mut jt = DMatrix::zeros(2, n); // w.r.t. θ
+        let mut th = 0.0;
+        for j in 0..=link {
+            th += q[j];
+            let a = if j == link { s } else { self.lengths()[j] };
+            jt[(0, j)] = -a * th.sin();
+            jt[(1, j)] = a * th.cos();
+        }
+        // J_q = J_θ S: suffix sums along columns.
+        for j in (0..n - 1).rev() {
+            for r in 0..2 {
+                jt[(r, j)] += jt[(r, j + 1)];
+            }
+        }
+        Ok(jt)
+    }
+
+    /// Tip Jacobian `∂tip/∂q` (2×n), m/rad.
+    pub fn tip_jacobian(&self, q: &[f64]) -> Result<DMatrix<f64>> {
+        self.point_jacobian(q, self.n() - 1, self.lengths()[self.n() - 1])
+    }
+
+    /// Tip velocity `J(q)·qd`, m/s.
+    pub fn tip_velocity(&self, q: &[f64], qd: &[f64]) -> Result<[f64; 2]> {
+        self.check_qd(qd)?;
+        let j = self.tip_jacobian(q)?;
+        let v = j * DVector::from_column_slice(qd);
+        Ok([v[0], v[1]])
+    }
+
+    /// Exact continuous-time Jacobians of `ẋ = f(x, u)`: `A = ∂f/∂x` (2n×2n), `B = ∂f/∂u`
+    /// (2n×(n−1)), analytic (differentiating the closed form), written into `a` and `b`.
+    pub fn linearize_into(
+        &self,
+        q: &[f64],
+        qd: &[f64],
+        tau: &[f64],
+        ws: &mut Workspace,
+        a: &mut DMatrix<f64>,
+        b: &mut DMatrix<f64>,
+    ) -> Result<()> {
+        let n = self.n();
+        if a.shape() != (2 * n, 2 * n) {
+            return Err(Error::shape("A", format!("({0}, {0})", 2 * n), format!("{:?}", a.shape())));
+        }
+        if b.shape() != (2 * n, n - 1) {
+            return Err(Error::shape("B", format!("({}, {})", 2 * n, n - 1), format!("{:?}", b.shape())));
+        }
+        let mut qdd = [0.0; 16];
+        let qdd = if n <= 16 { &mut qdd[..n] } else { return self.linearize_alloc(q, qd, tau, ws, a, b) };
+        self.linearize_with(q, qd, tau, ws, a, b, qdd)
+    }
+
+    fn linearize_alloc(
+        &self,
+        q: &[f64],
+        qd: &[f64],
+        tau: &[f64],
+        ws: &mut Workspace,
+        a: &mut DMatrix<f64>,
+        b: &mut DMatrix<f64>,
+    ) -> Result<()> {
+        let mut qdd = vec![0.0; self.n()];
+        self.linearize_with(q, qd, tau, ws, a, b, &mut qdd)
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn linearize_with(
+        &self,
+        q: &[f64],
+        qd: &[f64],
+        tau: &[f64],
+        ws: &mut Workspace,
+        a: &mut DMatrix<f64>,
+        b: &mut DMatrix<f64>,
+        qdd: &mut [f64],
+    ) -> Result<()> {
+        let n = self.n();
+        // Also leaves M_θ (as its Cholesky factor's storage, dirty) and angles in ws; recompute
+        // M_θ below since the factor overwrote it.
+        self.forward_dynamics_into(q, qd, tau, None, ws, qdd)?;
+        // θ̈ from q̈.
+        let mut thdd = [0.0; 16];
+        let mut acc = 0.0;
+        let mut thdd_v = Vec::new();
+        let thdd: &mut [f64] = if n <= 16 {
+            &mut thdd[..n]
+        } else {
+            thdd_v.resize(n, 0.0);
+            &mut thdd_v
+        };
+        for i in 0..n {
+            acc += qdd[i];
+            thdd[i] = acc;
+        }
+        // D_θ = ∂(M_θ θ̈ + b_θ)/∂θ with θ̈ held, D_θ̇ = ∂b_θ/∂θ̇.
+        for i in 0..n {
+            let mut diag = -GRAVITY * self.gc[i] * ws.sin[i];
+            for k in 0..n {
+                if k == i {
+                    ws.d_thetad[(i, k)] = 0.0;
+                    continue;
+                }
+                let hik = self.h[i * n + k];
+                let s_ik = ws.sin[i] * ws.cos[k] - ws.cos[i] * ws.sin[k];
+                let c_ik = ws.cos[i] * ws.cos[k] + ws.sin[i] * ws.sin[k];
+                let w2 = ws.thetad[k] * ws.thetad[k];
+                ws.d_theta[(i, k)] = hik * (s_ik * thdd[k] - c_ik * w2);
+                diag += hik * (-s_ik * thdd[k] + c_ik * w2);
+                ws.d_thetad[(i, k)] = 2.0 * hik * s_ik * ws.thetad[k];
+            }
+            ws.d_theta[(i, i)] = diag;
+        }
+        // Right-multiply by S (suffix sums over columns) so derivatives are w.r.t. q, q̇.
+        for d in [&mut ws.d_theta, &mut ws.d_thetad] {
+            for i in 0..n {
+                for k in (0..n - 1).rev() {
+                    d[(i, k)] += d[(i, k + 1)];
+                }
+            }
+        }
+        // B columns before factorising: S⁻ᵀ e_{j} = e_j − e_{j−1}.
+        ws.bmat.fill(0.0);
+        for m in 0..n - 1 {
+            ws.bmat[(m + 1, m)] = 1.0;
+            ws.bmat[(m, m)] = -1.0;
+        }
+        self.fill_mass_theta(ws);
+        let m = std::mem::replace(&mut ws.m, DMatrix::zeros(0, 0));
+        let chol = match Cholesky::<f64, Dyn>::new(m) {
+            Some(c) => c,
+            None => {
+                ws.m = DMatrix::zeros(n, n);
+                return Err(Error::SingularMassMatrix);
+            }
+        };
+        chol.solve_mut(&mut ws.d_theta);
+        chol.solve_mut(&mut ws.d_thetad);
+        chol.solve_mut(&mut ws.bmat);
+        ws.m = chol.unpack_dirty();
+        a.fill(0.0);
+        b.fill(0.0);
+        for i in 0..n {
+            a[(i, n + i)] = 1.0;
+        }
+        // Left-multiply by S⁻¹ (first differences of rows), with the minus sign for A.
+        for i in 0..n {
+            for k in 0..n {
+                let prev = |d: &DMatrix<f64>| if i == 0 { 0.0 } else { d[(i - 1, k)] };
+                a[(n + i, k)] = -(ws.d_theta[(i, k)] - prev(&ws.d_theta));
+                a[(n + i, n + k)] = -(ws.d_thetad[(i, k)] - prev(&ws.d_thetad));
+            }
+            for m in 0..n - 1 {
+                let prev = if i == 0 { 0.0 } else { ws.bmat[(i - 1, m)] };
+                b[(n + i, m)] = ws.bmat[(i, m)] - prev;
+            }
+        }
+        Ok(())
+    }
+
+    /// Allocating convenience form of [`Robot::linearize_into`].
+    pub fn linearize(
+        &self,
+        q: &[f64],
+        qd: &[f64],
+        tau: &[f64],
+    ) -> Result<(DMatrix<f64>, DMatrix<f64>)> {
+        let n = self.n();
+        let mut ws = Workspace::new(self);
+        let mut a = DMatrix::zeros(2 * n, 2 * n);
+        let mut b = DMatrix::zeros(2 * n, n - 1);
+        self.linearize_into(q, qd, tau, &mut ws, &mut a, &mut b)?;
+        Ok((a, b))
+    }
+
+    /// Generalised force (n) of a planar force `f` (N) applied at distance `s` (m) along `link`.
+    pub fn generalized_force(&self, q: &[f64], link: usize, s: f64, f: [f64; 2]) -> Result<DVector<f64>> {
+        let j = self.point_jacobian(q, link, s)?;
+        Ok(j.transpose() * DVector::from_column_slice(&f))
+    }
+}
+
+/// `Sᵀ v`: suffix sums (maps θ-space forces to the paper's coordinates).
+fn suffix_sum(v: &DVector<f64>) -> DVector<f64> {
+    let mut out = v.clone();
+    for i in (0..v.len() - 1).rev() {
+        out[i] += out[i + 1];
+    }
+    out
+}

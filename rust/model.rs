@@ -1,0 +1,279 @@
+//! Robot parameters: a planar serial chain of `n ≥ 2` rigid links hanging from a grip point.
+//!
+//! Conventions (see `shared/CONVENTIONS.md`): link `i` runs from joint `i` to joint `i+1`, its centre
+//! of mass lies on that segment at `coms[i]` from joint `i`, and `inertias[i]` is the planar
+//! moment of inertia about that centre of mass.
+
+use crate::error::{Error, Result};
+
+/// Standard gravity, m/s², acting along −y.
+pub const GRAVITY: f64 = 9.81;
+
+/// Immutable model of a planar brachiation robot (the "model" of Pinocchio's model/data split;
+/// scratch space lives in [`crate::dynamics::Workspace`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Robot {
+    lengths: Vec<f64>,
+    masses: Vec<f64>,
+    coms: Vec<f64>,
+    inertias: Vec<f64>,
+    link_radius: f64,
+    torque_limit: f64,
+    /// Constant coupling coefficients of the absolute-angle mass matrix:
+    /// `M_θ[i][j] = h[i][j]·cos(θ_i − θ_j)`, row-major `n×n`.
+    pub(crate) h: Vec<f64>,
+    /// First moments `m_i·c_i + L_i·Σ_{k>i} m_k` (kg·m): gravity torque on θ_i is `g·gc_i·cos θ_i`.
+    pub(crate) gc: Vec<f64>,
+}
+
+fn check_positive(field: &str, v: &[f64]) -> Result<()> {
+    for (i, x) in v.iter().enumerate() {
+        if !x.is_finite() {
+            return Err(Error::param(field, format!("entry {i} is not finite ({x})")));
+        }
+        if *x <= 0.0 {
+            return Err(Error::param(field, format!("entry {i} must be positive, got {x}")));
+        }
+    }
+    Ok(())
+}
+
+impl Robot {
+    /// Validating constructor. All values in SI units (m, kg, kg·m²).
+    ///
+    /// Errors name the field: non-positive or non-finite entries, a COM outside its link,
+    /// fewer than two links, or arrays of different lengths.
+    pub fn new(
+        lengths: Vec<f64>,
+        masses: Vec<f64>,
+        coms: Vec<f64>,
+        inertias: Vec<f64>,
+        link_radius: f64,
+    ) -> Result<Self> {
+        Self::with_torque_limit(lengths, masses, coms, inertias, link_radius, 5.0)
+    }
+
+    /// As [`Robot::new`], with the symmetric actuator limit `|τ_i| ≤ torque_limit` (N·m).
+    pub fn with_torque_limit(
+        lengths: Vec<f64>,
+        masses: Vec<f64>,
+        coms: Vec<f64>,
+        inertias: Vec<f64>,
+        link_radius: f64,
+        torque_limit: f64,
+    ) -> Result<Self> {
+        let n = lengths.len();
+        if n < 2 {
+            return Err(Error::param(
+                "lengths",
+                format!("a brachiation robot needs at least 2 links, got {n}"),
+            ));
+        }
+        for (name, v) in [("masses", &masses), ("coms", &coms), ("inertias", &inertias)] {
+            if v.len() != n {
+                return Err(Error::param(
+                    name,
+                    format!("has {} entries but lengths has {n}", v.len()),
+                ));
+            }
+        }
+        check_positive("lengths", &lengths)?;
+        check_positive("masses", &masses)?;
+        check_positive("inertias", &inertias)?;
+        for (i, (&c, &l)) in coms.iter().zip(&lengths).enumerate() {
+            if !c.is_finite() || !(0.0..=l).contains(&c) {
+                return Err(Error::param(
+                    "coms",
+                    format!("entry {i} = {c} lies outside its link [0, {l}]"),
+                ));
+            }
+        }
+        if !link_radius.is_finite() || link_radius < 0.0 {
+            return Err(Error::param(
+                "link_radius",
+                format!("must be finite and non-negative, got {link_radius}"),
+            ));
+        }
+        if !torque_limit.is_finite() || torque_limit <= 0.0 {
+            return Err(Error::param(
+                "torque_limit",
+                format!("must be finite and positive, got {torque_limit}"),
+            ));
+        }
+        let mut gc = vec![0.0; n];
+        for i in 0..n {
+            let distal: f64 = masses[i + 1..].iter().sum();
+            gc[i] = masses[i] * coms[i] + lengths[i] * distal;
+        }
+        let mut h = vec![0.0; n * n];
+        for i in 0..n {
+            let distal: f64 = masses[i + 1..].iter().sum();
+            h[i * n + i] = masses[i] * coms[i] * coms[i] + lengths[i] * lengths[i] * distal + inertias[i];
+            for j in i + 1..n {
+                h[i * n + j] = lengths[i] * gc[j];
+                h[j * n + i] = h[i * n + j];
+            }
+        }
+        Ok(Robot {
+            lengths,
+            masses,
+            coms,
+            inertias,
+            link_radius,
+            torque_limit,
+            h,
+            gc,
+        })
+    }
+
+    /// The paper's robot (Table I, inertia `I_yy` about the COM; CONVENTIONS.md), link radius 2 cm.
+    pub fn paper() -> Self {
+        Self::new(
+            vec![0.355; 4],
+            vec![0.35, 0.56, 0.56, 0.35],
+            vec![0.2059, 0.1832, 0.1718, 0.1491],
+            vec![0.015, 0.024, 0.024, 0.015],
+            0.02,
+        )
+        .expect("Table I parameters are valid")
+    }
+
+    /// The paper's arm-length study: each arm keeps 0.71 m, `r2 = L1/(L1+L2)`, `L4 = L1`,
+    /// `L3 = L2`; mass ∝ length, COM fraction constant, inertia ∝ m·L². `r2 = 0.5` is Table I.
+    pub fn paper_with_ratio(r2: f64) -> Result<Self> {
+        if !r2.is_finite() || r2 <= 0.0 || r2 >= 1.0 {
+            return Err(Error::param("r2", format!("must lie in (0, 1), got {r2}")));
+        }
+        let base = Self::paper();
+        let arm = 0.71;
+        let new_l = [r2 * arm, (1.0 - r2) * arm, (1.0 - r2) * arm, r2 * arm];
+        let mut lengths = Vec::with_capacity(4);
+        let mut masses = Vec::with_capacity(4);
+        let mut coms = Vec::with_capacity(4);
+        let mut inertias = Vec::with_capacity(4);
+        for i in 0..4 {
+            let s = new_l[i] / base.lengths[i];
+            lengths.push(new_l[i]);
+            masses.push(base.masses[i] * s);
+            coms.push(base.coms[i] * s);
+            inertias.push(base.inertias[i] * s * s * s);
+        }
+        Self::with_torque_limit(
+            lengths,
+            masses,
+            coms,
+            inertias,
+            base.link_radius,
+            base.torque_limit,
+        )
+    }
+
+    /// The same physical chain re-rooted at its other end (for re-grasping): link order reversed,
+    /// each COM measured from the other end of its link.
+    pub fn reversed(&self) -> Self {
+        let lengths: Vec<f64> = self.lengths.iter().rev().copied().collect();
+        let coms: Vec<f64> = self
+            .coms
+            .iter()
+            .zip(&self.lengths)
+            .rev()
+            .map(|(c, l)| l - c)
+            .collect();
+        Self::with_torque_limit(
+            lengths,
+            self.masses.iter().rev().copied().collect(),
+            coms,
+            self.inertias.iter().rev().copied().collect(),
+            self.link_radius,
+            self.torque_limit,
+        )
+        .expect("reversing a valid robot gives a valid robot")
+    }
+
+    /// Number of links (= joints); the state has `2n` entries, the input `n − 1`.
+    pub fn n(&self) -> usize {
+        self.lengths.len()
+    }
+    /// Number of actuated joints, `n − 1`.
+    pub fn nu(&self) -> usize {
+        self.lengths.len() - 1
+    }
+    /// Link lengths, m.
+    pub fn lengths(&self) -> &[f64] {
+        &self.lengths
+    }
+    /// Link masses, kg.
+    pub fn masses(&self) -> &[f64] {
+        &self.masses
+    }
+    /// COM distances from the proximal joint, m.
+    pub fn coms(&self) -> &[f64] {
+        &self.coms
+    }
+    /// Planar inertias about the COM, kg·m².
+    pub fn inertias(&self) -> &[f64] {
+        &self.inertias
+    }
+    /// Capsule radius of every link, m.
+    pub fn link_radius(&self) -> f64 {
+        self.link_radius
+    }
+    /// Symmetric actuator limit, N·m.
+    pub fn torque_limit(&self) -> f64 {
+        self.torque_limit
+    }
+    /// Length of the stretched chain, m: no target farther than this from the grip is reachable.
+    pub fn reach(&self) -> f64 {
+        self.lengths.iter().sum()
+    }
+    /// Total mass, kg.
+    pub fn total_mass(&self) -> f64 {
+        self.masses.iter().sum()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn bad_parameters_name_the_field() {
+        let ok = || (vec![0.3; 3], vec![0.5; 3], vec![0.1; 3], vec![0.01; 3]);
+        let (l, m, c, i) = ok();
+        let e = Robot::new(l, vec![0.5, -1.0, 0.5], c, i, 0.02).unwrap_err();
+        assert!(e.to_string().contains("masses"), "{e}");
+        let (l, m2, _, i) = ok();
+        let e = Robot::new(l, m2, vec![0.1, 0.4, 0.1], i, 0.02).unwrap_err();
+        assert!(e.to_string().contains("coms"), "{e}");
+        let (l, _, c, i) = ok();
+        let e = Robot::new(l, m.clone(), c, vec![0.01, f64::NAN, 0.01], 0.02).unwrap_err();
+        assert!(e.to_string().contains("inertias"), "{e}");
+        let e = Robot::new(vec![0.3; 3], vec![0.5; 2], vec![0.1; 3], vec![0.01; 3], 0.02)
+            .unwrap_err();
+        assert!(e.to_string().contains("masses"), "{e}");
+        let e = Robot::new(vec![0.3], vec![0.5], vec![0.1], vec![0.01], 0.02).unwrap_err();
+        assert!(e.to_string().contains("lengths"), "{e}");
+        let (l, m, c, i) = ok();
+        let e = Robot::new(l, m, c, i, -0.1).unwrap_err();
+        assert!(e.to_string().contains("link_radius"), "{e}");
+    }
+
+    #[test]
+    fn ratio_half_is_table_one() {
+        let r = Robot::paper_with_ratio(0.5).unwrap();
+        let p = Robot::paper();
+        for (a, b) in r.h.iter().zip(&p.h) {
+            assert!((a - b).abs() < 1e-14);
+        }
+    }
+
+    #[test]
+    fn reversed_twice_is_identity() {
+        let p = Robot::paper();
+        let rr = p.reversed().reversed();
+        for (a, b) in rr.coms().iter().zip(p.coms()) {
+            assert!((a - b).abs() < 1e-15);
+        }
+        assert_eq!(rr.lengths(), p.lengths());
+    }
+}

@@ -1,0 +1,178 @@
+//! Array conversion and the error boundary (one `From<Error> for PyErr`, as polars does).
+
+use numpy::ndarray::{Array1, Array2};
+use numpy::{IntoPyArray, PyArray1, PyArray2, PyArrayDyn, PyArrayMethods, PyUntypedArrayMethods};
+use pyo3::create_exception;
+use pyo3::exceptions::{PyException, PyRuntimeError, PyValueError};
+use pyo3::prelude::*;
+
+use crate::error::Error;
+
+create_exception!(
+    _core,
+    BrachiationError,
+    PyException,
+    "Base class of every error raised by brachiation."
+);
+create_exception!(
+    _core,
+    ShapeError,
+    PyValueError,
+    "An array argument has the wrong shape or length."
+);
+create_exception!(
+    _core,
+    NonFiniteError,
+    PyValueError,
+    "An array argument contains NaN or inf."
+);
+create_exception!(
+    _core,
+    ParameterError,
+    PyValueError,
+    "A model or controller parameter is non-physical."
+);
+create_exception!(
+    _core,
+    SolverError,
+    PyRuntimeError,
+    "A numerical solver failed; the message carries its status."
+);
+
+/// Wrapper so that `?` converts core errors at the boundary.
+pub struct PyCoreError(pub Error);
+
+impl From<Error> for PyCoreError {
+    fn from(e: Error) -> Self {
+        PyCoreError(e)
+    }
+}
+
+impl From<PyCoreError> for PyErr {
+    fn from(e: PyCoreError) -> PyErr {
+        let msg = e.0.to_string();
+        match e.0 {
+            Error::Shape { .. } => ShapeError::new_err(msg),
+            Error::NonFinite { .. } => NonFiniteError::new_err(msg),
+            Error::InvalidParameter { .. } => ParameterError::new_err(msg),
+            Error::SingularMassMatrix => NonFiniteError::new_err(msg),
+            Error::Solver { .. } => SolverError::new_err(msg),
+        }
+    }
+}
+
+/// Result type of binding functions that call the core.
+pub type CoreResult<T> = Result<T, PyCoreError>;
+
+/// Any array-like → float64 ndarray, or a `ShapeError` naming `arg`.
+fn as_f64_array<'py>(obj: &Bound<'py, PyAny>, arg: &str) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+    let py = obj.py();
+    let np = py.import("numpy")?;
+    let arr = np
+        .call_method1("asarray", (obj, "float64"))
+        .map_err(|e| ShapeError::new_err(format!("`{arg}` is not a numeric array: {e}")))?;
+    arr.cast_into::<PyArrayDyn<f64>>()
+        .map_err(|_| ShapeError::new_err(format!("`{arg}` is not a numeric array")))
+}
+
+fn shape_str(shape: &[usize]) -> String {
+    match shape {
+        [a] => format!("({a},)"),
+        _ => format!(
+            "({})",
+            shape.iter().map(|s| s.to_string()).collect::<Vec<_>>().join(", ")
+        ),
+    }
+}
+
+fn check_finite(arg: &str, v: &[f64]) -> PyResult<()> {
+    if v.iter().all(|x| x.is_finite()) {
+        Ok(())
+    } else {
+        Err(NonFiniteError::new_err(format!(
+            "`{arg}` contains a non-finite value (NaN or inf)"
+        )))
+    }
+}
+
+/// A finite 1-D vector of exactly `n` entries (`n = None`: any length).
+pub fn vec1(obj: &Bound<'_, PyAny>, arg: &str, n: Option<usize>) -> PyResult<Vec<f64>> {
+    let arr = as_f64_array(obj, arg)?;
+    let shape = arr.shape().to_vec();
+    let ok = shape.len() == 1 && n.is_none_or(|n| shape[0] == n);
+    if !ok {
+        let want = n.map_or("(k,)".to_string(), |n| format!("({n},)"));
+        return Err(ShapeError::new_err(format!(
+            "`{arg}` has the wrong shape: expected {want}, got {}",
+            shape_str(&shape)
+        )));
+    }
+    let v: Vec<f64> = arr.readonly().as_array().iter().copied().collect();
+    check_finite(arg, &v)?;
+    Ok(v)
+}
+
+/// A finite 2-D array with `cols` columns (and `rows` rows if given), row-major.
+pub fn mat2(
+    obj: &Bound<'_, PyAny>,
+    arg: &str,
+    rows: Option<usize>,
+    cols: usize,
+) -> PyResult<(usize, Vec<f64>)> {
+    let arr = as_f64_array(obj, arg)?;
+    let shape = arr.shape().to_vec();
+    let ok = shape.len() == 2 && shape[1] == cols && rows.is_none_or(|r| shape[0] == r);
+    if !ok {
+        let want = match rows {
+            Some(r) => format!("({r}, {cols})"),
+            None => format!("(K, {cols})"),
+        };
+        return Err(ShapeError::new_err(format!(
+            "`{arg}` has the wrong shape: expected {want}, got {}",
+            shape_str(&shape)
+        )));
+    }
+    let v: Vec<f64> = arr.readonly().as_array().iter().copied().collect();
+    check_finite(arg, &v)?;
+    Ok((shape[0], v))
+}
+
+/// A finite positive scalar, or a `ParameterError` naming it.
+pub fn positive(arg: &str, x: f64) -> PyResult<f64> {
+    if x.is_finite() && x > 0.0 {
+        Ok(x)
+    } else {
+        Err(ParameterError::new_err(format!(
+            "`{arg}` must be finite and positive, got {x}"
+        )))
+    }
+}
+
+/// Fresh C-order 1-D array.
+pub fn to_py1<'py>(py: Python<'py>, v: Vec<f64>) -> Bound<'py, PyArray1<f64>> {
+    Array1::from_vec(v).into_pyarray(py)
+}
+
+/// Fresh C-order 2-D array from row-major data.
+pub fn to_py2<'py>(
+    py: Python<'py>,
+    rows: usize,
+    cols: usize,
+    v: Vec<f64>,
+) -> Bound<'py, PyArray2<f64>> {
+    Array2::from_shape_vec((rows, cols), v)
+        .expect("row-major buffer of rows×cols")
+        .into_pyarray(py)
+}
+
+/// Fresh C-order 2-D array from a (column-major) nalgebra matrix.
+pub fn mat_to_py<'py>(py: Python<'py>, m: &nalgebra::DMatrix<f64>) -> Bound<'py, PyArray2<f64>> {
+    let (r, c) = m.shape();
+    let mut v = Vec::with_capacity(r * c);
+    for i in 0..r {
+        for j in 0..c {
+            v.push(m[(i, j)]);
+        }
+    }
+    to_py2(py, r, c, v)
+}
