@@ -332,13 +332,25 @@ impl Robot {
     ) -> Result<()> {
         let n = self.n();
         if a.shape() != (2 * n, 2 * n) {
-            return Err(Error::shape("A", format!("({0}, {0})", 2 * n), format!("{:?}", a.shape())));
+            return Err(Error::shape(
+                "A",
+                format!("({0}, {0})", 2 * n),
+                format!("{:?}", a.shape()),
+            ));
         }
         if b.shape() != (2 * n, n - 1) {
-            return Err(Error::shape("B", format!("({}, {})", 2 * n, n - 1), format!("{:?}", b.shape())));
+            return Err(Error::shape(
+                "B",
+                format!("({}, {})", 2 * n, n - 1),
+                format!("{:?}", b.shape()),
+            ));
         }
         let mut qdd = [0.0; 16];
-        let qdd = if n <= 16 { &mut qdd[..n] } else { return self.linearize_alloc(q, qd, tau, ws, a, b) };
+        let qdd = if n <= 16 {
+            &mut qdd[..n]
+        } else {
+            return self.linearize_alloc(q, qd, tau, ws, a, b);
+        };
         self.linearize_with(q, qd, tau, ws, a, b, qdd)
     }
 
@@ -465,7 +477,13 @@ impl Robot {
     }
 
     /// Generalised force (n) of a planar force `f` (N) applied at distance `s` (m) along `link`.
-    pub fn generalized_force(&self, q: &[f64], link: usize, s: f64, f: [f64; 2]) -> Result<DVector<f64>> {
+    pub fn generalized_force(
+        &self,
+        q: &[f64],
+        link: usize,
+        s: f64,
+        f: [f64; 2],
+    ) -> Result<DVector<f64>> {
         let j = self.point_jacobian(q, link, s)?;
         Ok(j.transpose() * DVector::from_column_slice(&f))
     }

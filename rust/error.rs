@@ -65,7 +65,11 @@ pub(crate) fn check_len(arg: &str, v: &[f64], n: usize) -> Result<()> {
     if v.len() == n {
         Ok(())
     } else {
-        Err(Error::shape(arg, format!("({n},)"), format!("({},)", v.len())))
+        Err(Error::shape(
+            arg,
+            format!("({n},)"),
+            format!("({},)", v.len()),
+        ))
     }
 }
 

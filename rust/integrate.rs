@@ -90,7 +90,10 @@ pub fn rollout(robot: &Robot, x0: &[f64], tau: &[f64], dt: f64) -> Result<Vec<f6
         ));
     }
     if !(dt.is_finite() && dt > 0.0) {
-        return Err(crate::Error::param("dt", format!("must be finite and positive, got {dt}")));
+        return Err(crate::Error::param(
+            "dt",
+            format!("must be finite and positive, got {dt}"),
+        ));
     }
     let k = tau.len() / nu;
     let mut out = Vec::with_capacity((k + 1) * 2 * n);

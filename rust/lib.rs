@@ -21,6 +21,7 @@ pub mod dynamics;
 pub mod error;
 pub mod integrate;
 pub mod model;
+pub mod scene;
 
 #[cfg(feature = "python")]
 pub mod python;
@@ -29,3 +30,4 @@ pub use dynamics::Workspace;
 pub use error::{Error, Result};
 pub use integrate::{rollout, Rk4};
 pub use model::{Robot, GRAVITY};
+pub use scene::{FreeBody, Obstacle};

@@ -29,10 +29,16 @@ pub struct Robot {
 fn check_positive(field: &str, v: &[f64]) -> Result<()> {
     for (i, x) in v.iter().enumerate() {
         if !x.is_finite() {
-            return Err(Error::param(field, format!("entry {i} is not finite ({x})")));
+            return Err(Error::param(
+                field,
+                format!("entry {i} is not finite ({x})"),
+            ));
         }
         if *x <= 0.0 {
-            return Err(Error::param(field, format!("entry {i} must be positive, got {x}")));
+            return Err(Error::param(
+                field,
+                format!("entry {i} must be positive, got {x}"),
+            ));
         }
     }
     Ok(())
@@ -69,7 +75,11 @@ impl Robot {
                 format!("a brachiation robot needs at least 2 links, got {n}"),
             ));
         }
-        for (name, v) in [("masses", &masses), ("coms", &coms), ("inertias", &inertias)] {
+        for (name, v) in [
+            ("masses", &masses),
+            ("coms", &coms),
+            ("inertias", &inertias),
+        ] {
             if v.len() != n {
                 return Err(Error::param(
                     name,
@@ -108,7 +118,8 @@ impl Robot {
         let mut h = vec![0.0; n * n];
         for i in 0..n {
             let distal: f64 = masses[i + 1..].iter().sum();
-            h[i * n + i] = masses[i] * coms[i] * coms[i] + lengths[i] * lengths[i] * distal + inertias[i];
+            h[i * n + i] =
+                masses[i] * coms[i] * coms[i] + lengths[i] * lengths[i] * distal + inertias[i];
             for j in i + 1..n {
                 h[i * n + j] = lengths[i] * gc[j];
                 h[j * n + i] = h[i * n + j];
@@ -248,8 +259,14 @@ mod tests {
         let (l, _, c, i) = ok();
         let e = Robot::new(l, m.clone(), c, vec![0.01, f64::NAN, 0.01], 0.02).unwrap_err();
         assert!(e.to_string().contains("inertias"), "{e}");
-        let e = Robot::new(vec![0.3; 3], vec![0.5; 2], vec![0.1; 3], vec![0.01; 3], 0.02)
-            .unwrap_err();
+        let e = Robot::new(
+            vec![0.3; 3],
+            vec![0.5; 2],
+            vec![0.1; 3],
+            vec![0.01; 3],
+            0.02,
+        )
+        .unwrap_err();
         assert!(e.to_string().contains("masses"), "{e}");
         let e = Robot::new(vec![0.3], vec![0.5], vec![0.1], vec![0.01], 0.02).unwrap_err();
         assert!(e.to_string().contains("lengths"), "{e}");

@@ -6,7 +6,7 @@ dynamics, simulation, collision queries and the MPC run in the compiled Rust cor
 plots live here. SI units everywhere (m, kg, s, rad, N·m, J).
 """
 
-from brachiation._core import Robot, simulate
+from brachiation._core import FreeBody, Obstacle, Robot, simulate
 from brachiation.errors import (
     BrachiationError,
     NonFiniteError,
@@ -19,7 +19,9 @@ from brachiation.errors import (
 
 __all__ = [
     "BrachiationError",
+    "FreeBody",
     "NonFiniteError",
+    "Obstacle",
     "ParameterError",
     "PlanningError",
     "Robot",

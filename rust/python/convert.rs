@@ -80,7 +80,11 @@ fn shape_str(shape: &[usize]) -> String {
         [a] => format!("({a},)"),
         _ => format!(
             "({})",
-            shape.iter().map(|s| s.to_string()).collect::<Vec<_>>().join(", ")
+            shape
+                .iter()
+                .map(|s| s.to_string())
+                .collect::<Vec<_>>()
+                .join(", ")
         ),
     }
 }

@@ -4,12 +4,11 @@
 
 mod convert;
 mod robot;
+mod scene;
 
 use pyo3::prelude::*;
 
-pub use convert::{
-    BrachiationError, NonFiniteError, ParameterError, ShapeError, SolverError,
-};
+pub use convert::{BrachiationError, NonFiniteError, ParameterError, ShapeError, SolverError};
 
 /// The compiled core of `brachiation` (dynamics, simulation, collision, MPC).
 #[pymodule]
@@ -22,5 +21,6 @@ fn core_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("ParameterError", py.get_type::<ParameterError>())?;
     m.add("SolverError", py.get_type::<SolverError>())?;
     robot::register(m)?;
+    scene::register(m)?;
     Ok(())
 }

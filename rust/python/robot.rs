@@ -122,7 +122,10 @@ impl PyRobot {
         py: Python<'py>,
         q: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        let m = self.inner.mass_matrix(&self.q(q)?).map_err(super::convert::PyCoreError)?;
+        let m = self
+            .inner
+            .mass_matrix(&self.q(q)?)
+            .map_err(super::convert::PyCoreError)?;
         Ok(mat_to_py(py, &m))
     }
 
@@ -144,7 +147,10 @@ impl PyRobot {
         py: Python<'py>,
         q: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        let g = self.inner.gravity(&self.q(q)?).map_err(super::convert::PyCoreError)?;
+        let g = self
+            .inner
+            .gravity(&self.q(q)?)
+            .map_err(super::convert::PyCoreError)?;
         Ok(to_py1(py, g.as_slice().to_vec()))
     }
 
@@ -190,8 +196,15 @@ impl PyRobot {
         Ok(to_py2(py, rows, 2, pts.into_iter().flatten().collect()))
     }
 
-    fn tip<'py>(&self, py: Python<'py>, q: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        let t = self.inner.tip(&self.q(q)?).map_err(super::convert::PyCoreError)?;
+    fn tip<'py>(
+        &self,
+        py: Python<'py>,
+        q: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let t = self
+            .inner
+            .tip(&self.q(q)?)
+            .map_err(super::convert::PyCoreError)?;
         Ok(to_py1(py, t.to_vec()))
     }
 
@@ -200,7 +213,10 @@ impl PyRobot {
         py: Python<'py>,
         q: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        let j = self.inner.tip_jacobian(&self.q(q)?).map_err(super::convert::PyCoreError)?;
+        let j = self
+            .inner
+            .tip_jacobian(&self.q(q)?)
+            .map_err(super::convert::PyCoreError)?;
         Ok(mat_to_py(py, &j))
     }
 
