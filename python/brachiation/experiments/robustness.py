@@ -1,0 +1,120 @@
+"""The paper's robustness experiment (Section V-D): a free 0.4 kg disc stands on the nominal path,
+the robot hits it mid-swing and knocks it away; the MPC and the baselines must still reach the bar.
+"""
+
+from __future__ import annotations
+
+import csv
+from pathlib import Path
+
+import numpy as np
+
+from brachiation import plots
+from brachiation._core import FreeBody, Obstacle
+from brachiation.config import Scenario
+from brachiation.experiments.common import out_dir, run_metrics, write_json
+from brachiation.experiments.tracking import make_mpc, make_plan
+from brachiation.io import save_run
+
+
+def place_body(robot, fine_plan, t_hit: float, radius: float) -> tuple[float, float]:
+    """A disc centre on the planned tip path whose first contact with the nominal swing is at
+    ``t_hit`` (s): bisection over the point of the tip path used as the centre."""
+    t, q, tip = fine_plan.t, fine_plan.q, fine_plan.tip
+
+    def first_contact(k: int) -> float:
+        c = robot.clearance(q, [Obstacle(center=tuple(tip[k]), radius=radius)])
+        hit = np.flatnonzero(np.asarray(c) <= 0.0)
+        return t[hit[0]] if hit.size else np.inf
+
+    lo, hi = int(np.searchsorted(t, t_hit)), len(t) - 1
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        if first_contact(mid) <= t_hit:
+            lo = mid
+        else:
+            hi = mid
+    return float(tip[lo, 0]), float(tip[lo, 1])
+
+
+def robustness(
+    sc: Scenario,
+    out: str | Path,
+    *,
+    t_hit: float = 0.62,
+    mass: float = 0.4,
+    radius: float = 0.05,
+    quiet: bool = False,
+) -> dict:
+    from brachiation.control import TVLQR, OpenLoop, PDFeedforward
+    from brachiation.simulate import track
+
+    out = out_dir(out)
+    say = (lambda *a: None) if quiet else print
+    p = make_plan(sc)
+    fine = p.resample(0.001)
+    if not 0.0 < t_hit < p.T:
+        raise ValueError(f"t_hit = {t_hit} s must lie inside the swing (0, {p.T:.3f}) s")
+    center = place_body(sc.robot, fine, t_hit, radius)
+    say(f"free disc ({mass} kg, r = {radius} m) placed at ({center[0]:.3f}, {center[1]:.3f}) m")
+    controllers = {
+        "MPC": make_mpc(sc),
+        "TVLQR": TVLQR(sc.robot, p),
+        "PD + feedforward": PDFeedforward(sc.robot),
+        "open loop": OpenLoop(),
+    }
+    runs, rows = {}, []
+    for name, ctrl in controllers.items():
+        body = FreeBody(center=center, radius=radius, mass=mass)
+        run = track(sc.robot, p, controller=ctrl, dt=0.001, bodies=[body])
+        runs[name] = run
+        m = run_metrics(run)
+        hits = [c.t for c in run.contacts]
+        err = float(np.linalg.norm(run.tip_error[-1]))
+        rows.append(
+            {
+                "controller": name,
+                "first_contact_s": min(hits) if hits else float("nan"),
+                "contacts": len(hits),
+                "final_tip_error_mm": 1e3 * err,
+                "max_tip_error_mm": 1e3 * m["max_tip_error_m"],
+                "success": err < 0.02,
+                "energy_J": m["energy_J"],
+                "energy_abs_J": m["energy_abs_J"],
+                "body_speed_after_m_s": float(np.linalg.norm(run.bodies[0].velocity[-1])),
+            }
+        )
+        tag = name.split()[0].lower()
+        save_run(run, out / f"run_{tag}.npz", robot=sc.robot, target=sc.target)
+        r = rows[-1]
+        say(
+            f"{name:>16}: first contact {r['first_contact_s']:.3f} s, final tip error "
+            f"{r['final_tip_error_mm']:.1f} mm, max {r['max_tip_error_mm']:.1f} mm, "
+            f"disc leaves at {r['body_speed_after_m_s']:.2f} m/s"
+        )
+    with (out / "robustness.csv").open("w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=list(rows[0]))
+        w.writeheader()
+        w.writerows(rows)
+    fig = plots.tip_error_comparison(runs, t_hit=t_hit, title="Hit by a free 0.4 kg disc")
+    plots.save(fig, out / "tip_error.png")
+    mpc_run = runs["MPC"]
+    fig = plots.stick_diagram(
+        sc.robot,
+        mpc_run.q,
+        target=sc.target,
+        ref_tip_path=fine.tip,
+        tip_path=mpc_run.tip,
+        title="MPC swing through the free disc (start and end of the disc drawn)",
+    )
+    ax = fig.axes[0]
+    b = mpc_run.bodies[0]
+    ax.plot(b.position[:, 0], b.position[:, 1], color="C4", lw=1, ls=":", label="disc path")
+    for k in (0, -1):
+        ax.add_patch(
+            plots.Circle(tuple(b.position[k]), radius, color="C4", alpha=0.3 if k == 0 else 0.15)
+        )
+    plots.save(fig, out / "stick_mpc.png")
+    result = {"body_center": center, "t_hit_s": t_hit, "controllers": rows}
+    write_json(out / "metrics.json", result)
+    return result

@@ -1,0 +1,84 @@
+"""The paper's tracking experiment (Section V-B) and the main job of ``brachiation demo``."""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+from brachiation import plots
+from brachiation.config import Scenario
+from brachiation.experiments.common import out_dir, plan_metrics, run_metrics, write_json
+from brachiation.io import save_run
+
+
+def make_plan(sc: Scenario, *, obstacles=None):
+    """Plans the scenario's swing (``obstacles=None``: the scenario's own)."""
+    from brachiation.plan import plan
+
+    obstacles = sc.obstacles if obstacles is None else obstacles
+    return plan(
+        sc.robot,
+        list(sc.q0),
+        list(sc.target),
+        T=sc.T,
+        qd0=None if sc.qd0 is None else list(sc.qd0),
+        obstacles=tuple(obstacles),
+        dt=sc.dt,
+        method=sc.method,
+    )
+
+
+def make_mpc(sc: Scenario):
+    from brachiation.control import MPC
+
+    return MPC(sc.robot, horizon=sc.mpc_horizon, dt=sc.mpc_dt)
+
+
+def demo(sc: Scenario, out: str | Path, *, quiet: bool = False) -> dict:
+    """Plan, track with the MPC at 1 kHz, print and write metrics, arrays and figures."""
+    from brachiation.simulate import track
+
+    out = out_dir(out)
+    say = (lambda *a: None) if quiet else print
+    t0 = time.perf_counter()
+    p = make_plan(sc)
+    say(
+        f"plan: T = {p.T:.3f} s, {len(p.t)} knots, cost {p.cost:.1f}, E = {p.energy:.3f} J, "
+        f"E_abs = {p.energy_abs:.3f} J, tau in [{p.tau.min():.2f}, {p.tau.max():.2f}] N·m, "
+        f"solved in {1e3 * p.solve_time:.0f} ms ({p.status})"
+    )
+    run = track(sc.robot, p, controller=make_mpc(sc), dt=0.001)
+    m = run_metrics(run)
+    ex, ey = m["final_tip_error_m"]
+    say(
+        f"track (MPC, 1 kHz): final tip error ({1e3 * ex:+.2f}, {1e3 * ey:+.2f}) mm, "
+        f"E = {run.energy:.3f} J, E_abs = {run.energy_abs:.3f} J, "
+        f"tau in [{m['tau_min_Nm']:.2f}, {m['tau_max_Nm']:.2f}] N·m, "
+        f"MPC step median {m['solve_time_median_us']:.0f} µs, p99 {m['solve_time_p99_us']:.0f} µs, "
+        f"QP failures {m['qp_failures']}, status {run.status}"
+    )
+    metrics = {
+        "scenario": {"q0": sc.q0, "target": sc.target, "dt": sc.dt, "method": sc.method},
+        "plan": plan_metrics(p),
+        "run": m,
+        "wall_time_s": time.perf_counter() - t0,
+    }
+    write_json(out / "metrics.json", metrics)
+    p.save(out / "plan.npz")
+    save_run(run, out / "run.npz", robot=sc.robot, target=sc.target, meta={"controller": "MPC"})
+    ref = p.resample(0.001)
+    plots.save(
+        plots.stick_diagram(
+            sc.robot,
+            run.q,
+            target=sc.target,
+            ref_tip_path=ref.tip,
+            tip_path=run.tip,
+            title="Tracking swing (MPC at 1 kHz)",
+        ),
+        out / "stick.png",
+    )
+    plots.save(plots.tip_tracking(run, p, title="Tip tracking"), out / "tip_tracking.png")
+    plots.save(plots.joints(p, run, title="Joint space: plan vs run"), out / "joints.png")
+    say(f"wrote {out}/metrics.json, plan.npz, run.npz, stick.png, tip_tracking.png, joints.png")
+    return metrics
