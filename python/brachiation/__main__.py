@@ -1,0 +1,3 @@
+from brachiation.cli import main
+
+main()

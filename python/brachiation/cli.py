@@ -1,0 +1,307 @@
+"""The ``brachiation`` command line: every experiment of the paper, and more.
+
+Bad input ends with a one-line ``brachiation: error: …`` on stderr and exit status 2; a solver
+failure with exit status 3 and the solver's status named. Never a traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from brachiation.config import ConfigError, Scenario, load, robot_from_table
+
+EXIT_BAD_INPUT = 2
+EXIT_SOLVER = 3
+
+
+def _scenario_args(p: argparse.ArgumentParser, *, target_default: str = "(0.8, 0)") -> None:
+    g = p.add_argument_group("robot and scenario (flags override --config)")
+    g.add_argument("--config", metavar="FILE", help="TOML file with [robot], [scenario], [mpc]")
+    g.add_argument(
+        "--r2",
+        type=float,
+        metavar="R",
+        help="use the paper's arm-length family with r2 = L1/(L1+L2) (Table I is 0.5)",
+    )
+    g.add_argument("--lengths", type=float, nargs="+", metavar="M", help="link lengths [m]")
+    g.add_argument("--masses", type=float, nargs="+", metavar="KG", help="link masses [kg]")
+    g.add_argument(
+        "--coms", type=float, nargs="+", metavar="M", help="COM distance from joint i [m]"
+    )
+    g.add_argument(
+        "--inertias", type=float, nargs="+", metavar="KGM2", help="planar inertia about COM [kg·m²]"
+    )
+    g.add_argument("--link-radius", type=float, metavar="M", help="capsule radius [m] (0.02)")
+    g.add_argument("--torque-limit", type=float, metavar="NM", help="actuator limit [N·m] (5)")
+    g.add_argument(
+        "--q0", type=float, nargs="+", metavar="RAD", help="start pose [rad] (-2.35 0 -1.55 0)"
+    )
+    g.add_argument(
+        "--target", type=float, nargs=2, metavar=("X", "Y"), help=f"target bar [m] {target_default}"
+    )
+    g.add_argument("--T", type=float, metavar="S", help="swing time [s] (default 2·T_freefall)")
+    g.add_argument("--dt", type=float, metavar="S", help="planner knot spacing [s] (0.01)")
+    g.add_argument(
+        "--method",
+        choices=["paper", "trapezoidal", "hermite-simpson"],
+        help="transcription (paper)",
+    )
+    g.add_argument(
+        "--obstacle",
+        type=float,
+        nargs=3,
+        action="append",
+        metavar=("X", "Y", "R"),
+        help="fixed disc obstacle [m] (repeatable)",
+    )
+    g.add_argument("--horizon", type=int, metavar="N", help="MPC prediction steps")
+    g.add_argument("--mpc-dt", type=float, metavar="S", help="MPC prediction step [s]")
+
+
+def scenario_from_args(a: argparse.Namespace) -> Scenario:
+    """The scenario of ``--config`` (or the paper's), overridden by explicit flags."""
+    from brachiation._core import Obstacle
+
+    sc = load(getattr(a, "config", None))
+    table = {}
+    if a.r2 is not None:
+        table["r2"] = a.r2
+    for k in ("lengths", "masses", "coms", "inertias", "link_radius", "torque_limit"):
+        v = getattr(a, k, None)
+        if v is not None:
+            table[k] = v
+    if table:
+        if "r2" not in table:
+            base = sc.robot
+            for k in ("lengths", "masses", "coms", "inertias"):
+                table.setdefault(k, getattr(base, k).tolist())
+            table.setdefault("link_radius", base.link_radius)
+            table.setdefault("torque_limit", base.torque_limit)
+        sc = sc.with_(robot=robot_from_table(table))
+    if a.q0 is not None and len(a.q0) != sc.robot.n:
+        raise ConfigError(f"--q0 needs {sc.robot.n} angles for a {sc.robot.n}-link robot")
+    obstacles = None
+    if a.obstacle:
+        obstacles = tuple(Obstacle(center=(x, y), radius=r) for x, y, r in a.obstacle)
+    return sc.with_(
+        q0=tuple(a.q0) if a.q0 is not None else None,
+        target=tuple(a.target) if a.target is not None else None,
+        T=a.T,
+        dt=a.dt,
+        method=a.method,
+        obstacles=obstacles,
+        mpc_horizon=a.horizon,
+        mpc_dt=a.mpc_dt,
+    )
+
+
+def _out(p: argparse.ArgumentParser, default: str) -> None:
+    p.add_argument("--out", default=default, metavar="DIR", help=f"output folder ({default})")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(
+        prog="brachiation",
+        description="Plan and track energy-optimal swings of underactuated brachiation robots. "
+        "SI units: m, kg, s, rad, N·m, J.",
+    )
+    sub = ap.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    p = sub.add_parser("demo", help="plan the paper's swing, track it with MPC, write all figures")
+    _scenario_args(p)
+    _out(p, "out/demo")
+
+    p = sub.add_parser("plan", help="plan one swing (collocation) and write plan.npz + figure")
+    _scenario_args(p)
+    _out(p, "out/plan")
+
+    p = sub.add_parser("track", help="plan (or load) a swing and track it in closed loop")
+    _scenario_args(p)
+    p.add_argument("--plan", metavar="FILE", help="plan.npz to track instead of planning")
+    p.add_argument(
+        "--controller",
+        choices=["mpc", "tvlqr", "pd", "open-loop"],
+        default="mpc",
+        help="feedback controller (mpc)",
+    )
+    p.add_argument("--noise", type=float, default=0.0, metavar="RAD", help="sensor noise std")
+    p.add_argument("--delay", type=int, default=0, metavar="STEPS", help="measurement delay")
+    p.add_argument("--seed", type=int, default=0, help="noise seed")
+    _out(p, "out/track")
+
+    p = sub.add_parser("avoid", help="obstacle experiment: plans without/with avoidance, tracked")
+    _scenario_args(p, target_default="(0.5, 0)")
+    _out(p, "out/avoid")
+
+    p = sub.add_parser("robustness", help="hit a free disc mid-swing: MPC against the baselines")
+    _scenario_args(p)
+    p.add_argument("--t-hit", type=float, default=0.62, metavar="S", help="contact time [s]")
+    p.add_argument("--body-mass", type=float, default=0.4, metavar="KG", help="disc mass [kg]")
+    p.add_argument("--body-radius", type=float, default=0.05, metavar="M", help="disc radius [m]")
+    _out(p, "out/robustness")
+
+    p = sub.add_parser("sweep", help="arm-length ratio × swing time energy study (parallel)")
+    p.add_argument(
+        "--r2", type=float, nargs="+", default=[0.2, 0.35, 0.5, 0.65, 0.8], help="ratios r2"
+    )
+    p.add_argument(
+        "--dT",
+        type=float,
+        nargs="+",
+        default=[-0.5, -0.25, 0.0, 0.25, 0.5],
+        metavar="S",
+        help="swing-time offsets from T* [s]",
+    )
+    p.add_argument("--workers", type=int, default=2, help="local worker processes (2)")
+    p.add_argument("--scheduler", metavar="ADDRESS", help="dask scheduler (tcp://host:port)")
+    p.add_argument("--method", choices=["paper", "trapezoidal", "hermite-simpson"], default="paper")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    _out(p, "out/sweep")
+
+    p = sub.add_parser("animate", help="GIF (and MP4 where ffmpeg exists) of a saved run.npz")
+    p.add_argument("run", metavar="RUN.npz")
+    p.add_argument("--out", metavar="FILE", help="output file (.gif or .mp4; default next to run)")
+    p.add_argument("--fps", type=int, default=30)
+
+    p = sub.add_parser("export", help="write the robot as URDF or MJCF")
+    _scenario_args(p)
+    p.add_argument("--format", choices=["urdf", "mjcf"], required=True)
+    p.add_argument("--out", required=True, metavar="FILE")
+    return ap
+
+
+def _cmd_plan(a, sc):
+    from brachiation import plots
+    from brachiation.experiments.common import out_dir, plan_metrics, write_json
+    from brachiation.experiments.tracking import make_plan
+
+    out = out_dir(a.out)
+    p = make_plan(sc)
+    m = plan_metrics(p)
+    print(
+        f"plan: T = {p.T:.3f} s, cost {p.cost:.1f}, E = {p.energy:.3f} J, "
+        f"E_abs = {p.energy_abs:.3f} J, tau in [{m['tau_min_Nm']:.2f}, {m['tau_max_Nm']:.2f}] N·m, "
+        f"{1e3 * p.solve_time:.0f} ms, {p.status}"
+    )
+    p.save(out / "plan.npz")
+    write_json(out / "metrics.json", m)
+    fig = plots.stick_diagram(
+        sc.robot, p.resample(0.001).q, target=sc.target, obstacles=sc.obstacles, title="Plan"
+    )
+    plots.save(fig, out / "stick.png")
+    plots.save(plots.joints(p, None, title="Planned joint trajectories"), out / "joints.png")
+    print(f"wrote {out}/plan.npz, metrics.json, stick.png, joints.png")
+
+
+def _cmd_track(a, sc):
+    from brachiation import plots
+    from brachiation.control import TVLQR, OpenLoop, PDFeedforward
+    from brachiation.experiments.common import out_dir, run_metrics, write_json
+    from brachiation.experiments.tracking import make_mpc, make_plan
+    from brachiation.io import save_run
+    from brachiation.plan import Plan
+    from brachiation.simulate import track
+
+    out = out_dir(a.out)
+    p = Plan.load(a.plan) if a.plan else make_plan(sc)
+    robot = p.robot if a.plan else sc.robot
+    ctrl = {
+        "mpc": lambda: make_mpc(sc.with_(robot=robot)),
+        "tvlqr": lambda: TVLQR(robot, p),
+        "pd": lambda: PDFeedforward(robot),
+        "open-loop": OpenLoop,
+    }[a.controller]()
+    run = track(robot, p, controller=ctrl, noise=a.noise, delay=a.delay, seed=a.seed)
+    m = run_metrics(run)
+    ex, ey = m["final_tip_error_m"]
+    print(
+        f"track ({a.controller}): final tip error ({1e3 * ex:+.2f}, {1e3 * ey:+.2f}) mm, "
+        f"E = {run.energy:.3f} J, status {run.status}"
+    )
+    write_json(out / "metrics.json", m)
+    save_run(run, out / "run.npz", robot=robot, target=p.target, meta={"controller": a.controller})
+    plots.save(plots.tip_tracking(run, p), out / "tip_tracking.png")
+    plots.save(plots.joints(p, run), out / "joints.png")
+    print(f"wrote {out}/run.npz, metrics.json, tip_tracking.png, joints.png")
+
+
+def _cmd_animate(a):
+    from brachiation.animate import animate
+
+    path = animate(a.run, a.out, fps=a.fps)
+    print(f"wrote {path}")
+
+
+def _cmd_export(a, sc):
+    from brachiation.export import export
+
+    export(sc.robot, a.format, a.out)
+    print(f"wrote {a.out}")
+
+
+def run(argv: list[str] | None = None) -> int:
+    ap = build_parser()
+    a = ap.parse_args(argv)
+    from brachiation.errors import BrachiationError, PlanningError, SolverError
+
+    try:
+        if a.command == "sweep":
+            from brachiation.experiments.sweep import run_sweep
+
+            run_sweep(
+                a.r2,
+                a.dT,
+                a.out,
+                workers=a.workers,
+                scheduler=a.scheduler,
+                method=a.method,
+                progress=not a.no_progress,
+            )
+            return 0
+        if a.command == "animate":
+            _cmd_animate(a)
+            return 0
+        if a.command == "avoid":
+            from brachiation.experiments.avoidance import avoid, default_scenario
+
+            avoid(default_scenario(scenario_from_args(a)), a.out)
+            return 0
+        sc = scenario_from_args(a)
+        if a.command == "demo":
+            from brachiation.experiments.tracking import demo
+
+            demo(sc, a.out)
+        elif a.command == "plan":
+            _cmd_plan(a, sc)
+        elif a.command == "track":
+            _cmd_track(a, sc)
+        elif a.command == "robustness":
+            from brachiation.experiments.robustness import robustness
+
+            robustness(sc, a.out, t_hit=a.t_hit, mass=a.body_mass, radius=a.body_radius)
+        elif a.command == "export":
+            _cmd_export(a, sc)
+    except (PlanningError, SolverError) as e:
+        status = getattr(e, "status", "")
+        msg = str(e).splitlines()[0] if str(e) else type(e).__name__
+        if status and status not in msg:
+            msg = f"{msg} (solver status: {status})"
+        print(f"brachiation: error: {msg}", file=sys.stderr)
+        return EXIT_SOLVER
+    except (ValueError, BrachiationError, FileNotFoundError, OSError) as e:
+        msg = str(e).splitlines()[0] if str(e) else type(e).__name__
+        print(f"brachiation: error: {msg}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except KeyboardInterrupt:
+        print("brachiation: interrupted (finished sweep cells are kept)", file=sys.stderr)
+        return 130
+    return 0
+
+
+def main() -> None:
+    sys.exit(run())
+
+
+if __name__ == "__main__":
+    main()
