@@ -19,6 +19,7 @@
 
 pub mod dynamics;
 pub mod error;
+pub mod export;
 pub mod integrate;
 pub mod model;
 pub mod scene;
@@ -28,6 +29,7 @@ pub mod python;
 
 pub use dynamics::Workspace;
 pub use error::{Error, Result};
+pub use export::{MjIntegrator, MjcfOptions};
 pub use integrate::{rollout, Rk4};
 pub use model::{Robot, GRAVITY};
 pub use scene::{FreeBody, Obstacle};

@@ -3,6 +3,7 @@
 //! surface as `PanicException`, but the core returns `Err` for every bad input so none occur.
 
 mod convert;
+mod export;
 mod robot;
 mod scene;
 

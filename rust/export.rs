@@ -1,0 +1,533 @@
+//! Model files of the robot for other simulators: URDF (Pinocchio, Drake, ROS) and MJCF (MuJoCo).
+//!
+//! Both describe exactly the chain of [`Robot`] (see `shared/CONVENTIONS.md`): the grip is the
+//! world origin, every joint is a revolute joint about `z`, joint 1's frame is the world frame
+//! (so `q1` is absolute from `+x`), link `i`'s frame sits at joint `i` with the link along its
+//! local `+x`, and its COM at `(com_i, 0, 0)`. Joint 1 is passive; joints `2…n` carry motors
+//! limited to `±torque_limit`. No damping, friction or armature, so a simulator loading these
+//! files integrates the same equations of motion as [`crate::dynamics`].
+//!
+//! Out-of-plane inertia: the table gives only the planar moment (about `z`). The two other
+//! diagonal entries never enter the dynamics of a chain whose joints all turn about `z`; they are
+//! set equal to the planar one, which is a valid rigid body for every robot (simulators reject
+//! zero entries and entries that break the triangle inequality, which a slender-rod value such as
+//! `½·m·r²` about the link axis would do for `link_radius = 0` or very light, wide links).
+//!
+//! Numbers are written with Rust's shortest round-trip formatting, so a parser reads back the
+//! very `f64` values of the model.
+
+use std::fmt::Write;
+
+use crate::error::{Error, Result};
+use crate::model::{Robot, GRAVITY};
+
+/// Lower bound of `q1`, rad (CONVENTIONS.md: `q1 ∈ [−3π/2, π/2]`).
+pub const Q1_LOWER: f64 = -1.5 * std::f64::consts::PI;
+/// Upper bound of `q1`, rad.
+pub const Q1_UPPER: f64 = std::f64::consts::FRAC_PI_2;
+/// Bound on the relative angles, `|q2…qn| ≤ 2.8` rad (CONVENTIONS.md).
+pub const Q_REL_LIMIT: f64 = 2.8;
+/// Joint speed bound, `|qd| ≤ 15` rad/s (CONVENTIONS.md); URDF requires one per joint.
+pub const QD_LIMIT: f64 = 15.0;
+
+/// MuJoCo's integrators, spelled as `<option integrator=…>` expects.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum MjIntegrator {
+    /// Semi-implicit Euler.
+    Euler,
+    /// Classical fourth-order Runge–Kutta (the project's own integrator).
+    #[default]
+    Rk4,
+    /// Implicit in velocity.
+    Implicit,
+    /// Implicit in velocity, without Coriolis derivatives.
+    ImplicitFast,
+}
+
+impl MjIntegrator {
+    /// Parses MuJoCo's names (`"Euler"`, `"RK4"`, `"implicit"`, `"implicitfast"`), ignoring case.
+    pub fn parse(s: &str) -> Result<Self> {
+        match s.to_ascii_lowercase().as_str() {
+            "euler" => Ok(Self::Euler),
+            "rk4" => Ok(Self::Rk4),
+            "implicit" => Ok(Self::Implicit),
+            "implicitfast" => Ok(Self::ImplicitFast),
+            _ => Err(Error::param(
+                "integrator",
+                format!(
+                    "unknown MuJoCo integrator {s:?}; use Euler, RK4, implicit or implicitfast"
+                ),
+            )),
+        }
+    }
+
+    /// The attribute value MuJoCo reads.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Self::Euler => "Euler",
+            Self::Rk4 => "RK4",
+            Self::Implicit => "implicit",
+            Self::ImplicitFast => "implicitfast",
+        }
+    }
+}
+
+/// Options of [`Robot::to_mjcf`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct MjcfOptions {
+    /// Model name; `None` gives `brachiation_<n>link`. Letters, digits, `_`, `-`, `.` only.
+    pub name: Option<String>,
+    /// Integration step, s (default 1 ms, the project's plant rate).
+    pub timestep: f64,
+    /// Integrator (default RK4, as the project's plant).
+    pub integrator: MjIntegrator,
+    /// Write the joint ranges of CONVENTIONS.md as MuJoCo limits. A MuJoCo limit only acts once
+    /// the joint leaves its range (zero margin), so inside the range the dynamics are unchanged;
+    /// `false` leaves every joint unlimited.
+    pub joint_limits: bool,
+}
+
+impl Default for MjcfOptions {
+    fn default() -> Self {
+        MjcfOptions {
+            name: None,
+            timestep: 1e-3,
+            integrator: MjIntegrator::Rk4,
+            joint_limits: true,
+        }
+    }
+}
+
+/// Shortest decimal that parses back to the same `f64`.
+fn num(x: f64) -> String {
+    // `{}` never uses exponents; `{:?}` does for very large/small values and is still exact.
+    if x == 0.0 {
+        "0".to_string()
+    } else {
+        format!("{x:?}")
+    }
+}
+
+fn model_name(robot: &Robot, name: Option<&str>) -> Result<String> {
+    let Some(name) = name else {
+        return Ok(format!("brachiation_{}link", robot.n()));
+    };
+    let valid = !name.is_empty()
+        && name
+            .chars()
+            .all(|c| c.is_ascii_alphanumeric() || matches!(c, '_' | '-' | '.'));
+    if valid {
+        Ok(name.to_string())
+    } else {
+        Err(Error::param(
+            "name",
+            format!("{name:?} must be non-empty and use only letters, digits, '_', '-' and '.'"),
+        ))
+    }
+}
+
+/// Range of joint `i` (0-based), rad.
+fn joint_range(i: usize) -> (f64, f64) {
+    if i == 0 {
+        (Q1_LOWER, Q1_UPPER)
+    } else {
+        (-Q_REL_LIMIT, Q_REL_LIMIT)
+    }
+}
+
+fn header_comment(robot: &Robot) -> String {
+    format!(
+        "Generated by brachiation {} from a {}-link robot. Planar chain in the x-y plane \
+         (x toward the target bar, y up), every joint revolute about z, gravity (0, -{}, 0) m/s^2. \
+         joint1 at the grip (world origin) is passive; joint2..joint{} are actuated, \
+         |tau| <= {} N m. Inertias are about each link's COM; the planar moment is izz, and \
+         ixx = iyy = izz are placeholders that do not enter planar dynamics.",
+        env!("CARGO_PKG_VERSION"),
+        robot.n(),
+        num(GRAVITY),
+        robot.n(),
+        num(robot.torque_limit()),
+    )
+}
+
+impl Robot {
+    /// URDF of this robot (Pinocchio `buildModelFromXML`, Drake, ROS).
+    ///
+    /// Root link `world` (the grip), links `link1…linkN`, revolute joints `joint1…jointN` about
+    /// `z`, and a massless `tip` link on a fixed joint at the end of link n. Joint 1 has
+    /// `effort="0"` and no transmission (passive); joints `2…n` have `effort = torque_limit` and a
+    /// `SimpleTransmission` (Drake builds its actuators from these). URDF carries no gravity:
+    /// set `(0, −9.81, 0)` in the simulator. Capsules are written as a cylinder plus two spheres
+    /// (URDF has no capsule primitive), omitted when `link_radius` is 0.
+    pub fn to_urdf(&self, name: Option<&str>) -> Result<String> {
+        let name = model_name(self, name)?;
+        let n = self.n();
+        let r = self.link_radius();
+        let mut s = String::new();
+        // `write!` into a String cannot fail.
+        let _ = writeln!(s, "<?xml version=\"1.0\"?>");
+        let _ = writeln!(s, "<!-- {} -->", header_comment(self));
+        let _ = writeln!(s, "<robot name=\"{name}\">");
+        let _ = writeln!(s, "  <link name=\"world\"/>");
+        for i in 0..n {
+            let (parent, offset) = if i == 0 {
+                ("world".to_string(), 0.0)
+            } else {
+                (format!("link{i}"), self.lengths()[i - 1])
+            };
+            let (lo, hi) = joint_range(i);
+            let effort = if i == 0 { 0.0 } else { self.torque_limit() };
+            let j = i + 1;
+            let _ = writeln!(s, "  <joint name=\"joint{j}\" type=\"revolute\">");
+            let _ = writeln!(s, "    <parent link=\"{parent}\"/>");
+            let _ = writeln!(s, "    <child link=\"link{j}\"/>");
+            let _ = writeln!(s, "    <origin xyz=\"{} 0 0\" rpy=\"0 0 0\"/>", num(offset));
+            let _ = writeln!(s, "    <axis xyz=\"0 0 1\"/>");
+            let _ = writeln!(
+                s,
+                "    <limit lower=\"{}\" upper=\"{}\" effort=\"{}\" velocity=\"{}\"/>",
+                num(lo),
+                num(hi),
+                num(effort),
+                num(QD_LIMIT)
+            );
+            let _ = writeln!(s, "    <dynamics damping=\"0\" friction=\"0\"/>");
+            let _ = writeln!(s, "  </joint>");
+
+            let (l, m, c, iz) = (
+                self.lengths()[i],
+                self.masses()[i],
+                self.coms()[i],
+                self.inertias()[i],
+            );
+            let _ = writeln!(s, "  <link name=\"link{j}\">");
+            let _ = writeln!(s, "    <inertial>");
+            let _ = writeln!(s, "      <origin xyz=\"{} 0 0\" rpy=\"0 0 0\"/>", num(c));
+            let _ = writeln!(s, "      <mass value=\"{}\"/>", num(m));
+            let _ = writeln!(
+                s,
+                "      <inertia ixx=\"{0}\" ixy=\"0\" ixz=\"0\" iyy=\"{0}\" iyz=\"0\" izz=\"{0}\"/>",
+                num(iz)
+            );
+            let _ = writeln!(s, "    </inertial>");
+            if r > 0.0 {
+                for tag in ["visual", "collision"] {
+                    // Cylinder axis is local z: pitch by π/2 lays it along the link's +x.
+                    let _ = writeln!(s, "    <{tag}>");
+                    let _ = writeln!(
+                        s,
+                        "      <origin xyz=\"{} 0 0\" rpy=\"0 {} 0\"/>",
+                        num(0.5 * l),
+                        num(std::f64::consts::FRAC_PI_2)
+                    );
+                    let _ = writeln!(
+                        s,
+                        "      <geometry><cylinder radius=\"{}\" length=\"{}\"/></geometry>",
+                        num(r),
+                        num(l)
+                    );
+                    let _ = writeln!(s, "    </{tag}>");
+                    for x in [0.0, l] {
+                        let _ = writeln!(s, "    <{tag}>");
+                        let _ = writeln!(s, "      <origin xyz=\"{} 0 0\" rpy=\"0 0 0\"/>", num(x));
+                        let _ = writeln!(
+                            s,
+                            "      <geometry><sphere radius=\"{}\"/></geometry>",
+                            num(r)
+                        );
+                        let _ = writeln!(s, "    </{tag}>");
+                    }
+                }
+            }
+            let _ = writeln!(s, "  </link>");
+        }
+        let _ = writeln!(s, "  <joint name=\"tip_joint\" type=\"fixed\">");
+        let _ = writeln!(s, "    <parent link=\"link{n}\"/>");
+        let _ = writeln!(s, "    <child link=\"tip\"/>");
+        let _ = writeln!(
+            s,
+            "    <origin xyz=\"{} 0 0\" rpy=\"0 0 0\"/>",
+            num(self.lengths()[n - 1])
+        );
+        let _ = writeln!(s, "  </joint>");
+        let _ = writeln!(s, "  <link name=\"tip\"/>");
+        for j in 2..=n {
+            let _ = writeln!(s, "  <transmission name=\"transmission{j}\">");
+            let _ = writeln!(
+                s,
+                "    <type>transmission_interface/SimpleTransmission</type>"
+            );
+            let _ = writeln!(s, "    <joint name=\"joint{j}\">");
+            let _ = writeln!(
+                s,
+                "      <hardwareInterface>hardware_interface/EffortJointInterface</hardwareInterface>"
+            );
+            let _ = writeln!(s, "    </joint>");
+            let _ = writeln!(s, "    <actuator name=\"motor{j}\">");
+            let _ = writeln!(s, "      <mechanicalReduction>1</mechanicalReduction>");
+            let _ = writeln!(s, "    </actuator>");
+            let _ = writeln!(s, "  </transmission>");
+        }
+        let _ = writeln!(s, "</robot>");
+        Ok(s)
+    }
+
+    /// MJCF of this robot (MuJoCo `MjModel.from_xml_string`).
+    ///
+    /// Nested bodies `link1…linkN` with hinge joints `joint1…jointN` about `z`, explicit
+    /// `<inertial>` (geoms carry no mass: `inertiafromgeom="false"`), sites `grip` and `tip`,
+    /// `<motor gear="1" ctrlrange="±torque_limit">` on joints `2…n` only (so `data.ctrl` has
+    /// `n − 1` entries, in joint order), gravity `(0, −9.81, 0)`, contacts disabled (the capsule
+    /// geoms, `link_radius`, are visual and for distance queries), and a camera `side` looking
+    /// at the x–y plane.
+    pub fn to_mjcf(&self, opts: &MjcfOptions) -> Result<String> {
+        let name = model_name(self, opts.name.as_deref())?;
+        if !(opts.timestep.is_finite() && opts.timestep > 0.0) {
+            return Err(Error::param(
+                "timestep",
+                format!("must be finite and positive, got {}", opts.timestep),
+            ));
+        }
+        let n = self.n();
+        let r = self.link_radius();
+        let reach = self.reach();
+        let mut s = String::new();
+        let _ = writeln!(s, "<!-- {} -->", header_comment(self));
+        let _ = writeln!(s, "<mujoco model=\"{name}\">");
+        let _ = writeln!(
+            s,
+            "  <compiler angle=\"radian\" inertiafromgeom=\"false\" autolimits=\"false\"/>"
+        );
+        let _ = writeln!(
+            s,
+            "  <option timestep=\"{}\" integrator=\"{}\" gravity=\"0 {} 0\">",
+            num(opts.timestep),
+            opts.integrator.as_str(),
+            num(-GRAVITY)
+        );
+        let _ = writeln!(s, "    <flag contact=\"disable\"/>");
+        let _ = writeln!(s, "  </option>");
+        let _ = writeln!(s, "  <default>");
+        let _ = writeln!(
+            s,
+            "    <joint type=\"hinge\" axis=\"0 0 1\" damping=\"0\" stiffness=\"0\" \
+             armature=\"0\" frictionloss=\"0\"/>"
+        );
+        let _ = writeln!(
+            s,
+            "    <geom type=\"capsule\" contype=\"0\" conaffinity=\"0\" rgba=\"0.3 0.5 0.8 1\"/>"
+        );
+        let _ = writeln!(s, "  </default>");
+        let _ = writeln!(s, "  <worldbody>");
+        let _ = writeln!(
+            s,
+            "    <camera name=\"side\" pos=\"0 {} {}\" xyaxes=\"1 0 0 0 1 0\"/>",
+            num(-0.5 * reach),
+            num(3.0 * reach)
+        );
+        let site = num(if r > 0.0 { 1.5 * r } else { 0.01 });
+        let _ = writeln!(s, "    <site name=\"grip\" pos=\"0 0 0\" size=\"{site}\"/>");
+        for i in 0..n {
+            let j = i + 1;
+            let indent = "  ".repeat(i + 2);
+            let offset = if i == 0 { 0.0 } else { self.lengths()[i - 1] };
+            let (l, m, c, iz) = (
+                self.lengths()[i],
+                self.masses()[i],
+                self.coms()[i],
+                self.inertias()[i],
+            );
+            let _ = writeln!(
+                s,
+                "{indent}<body name=\"link{j}\" pos=\"{} 0 0\">",
+                num(offset)
+            );
+            let limits = if opts.joint_limits {
+                let (lo, hi) = joint_range(i);
+                format!("limited=\"true\" range=\"{} {}\"", num(lo), num(hi))
+            } else {
+                "limited=\"false\"".to_string()
+            };
+            let _ = writeln!(s, "{indent}  <joint name=\"joint{j}\" {limits}/>");
+            let _ = writeln!(
+                s,
+                "{indent}  <inertial pos=\"{} 0 0\" mass=\"{}\" diaginertia=\"{2} {2} {2}\"/>",
+                num(c),
+                num(m),
+                num(iz)
+            );
+            if r > 0.0 {
+                let _ = writeln!(
+                    s,
+                    "{indent}  <geom name=\"link{j}\" fromto=\"0 0 0 {} 0 0\" size=\"{}\"/>",
+                    num(l),
+                    num(r)
+                );
+            }
+            if i == n - 1 {
+                let _ = writeln!(
+                    s,
+                    "{indent}  <site name=\"tip\" pos=\"{} 0 0\" size=\"{site}\"/>",
+                    num(l)
+                );
+            }
+        }
+        for i in (0..n).rev() {
+            let _ = writeln!(s, "{}</body>", "  ".repeat(i + 2));
+        }
+        let _ = writeln!(s, "  </worldbody>");
+        let _ = writeln!(s, "  <actuator>");
+        let lim = num(self.torque_limit());
+        for j in 2..=n {
+            let _ = writeln!(
+                s,
+                "    <motor name=\"motor{j}\" joint=\"joint{j}\" gear=\"1\" \
+                 ctrllimited=\"true\" ctrlrange=\"-{lim} {lim}\"/>"
+            );
+        }
+        let _ = writeln!(s, "  </actuator>");
+        let _ = writeln!(s, "</mujoco>");
+        Ok(s)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Minimal well-formedness check of the generated subset of XML: tags balance and nest.
+    fn balanced(xml: &str) -> std::result::Result<(), String> {
+        let mut stack: Vec<String> = Vec::new();
+        let mut rest = xml;
+        while let Some(start) = rest.find('<') {
+            let end = rest[start..].find('>').ok_or("unterminated tag")? + start;
+            let tag = &rest[start + 1..end];
+            rest = &rest[end + 1..];
+            if tag.starts_with('?') || tag.starts_with("!--") {
+                continue;
+            }
+            if let Some(close) = tag.strip_prefix('/') {
+                match stack.pop() {
+                    Some(open) if open == close => {}
+                    other => return Err(format!("</{close}> closes {other:?}")),
+                }
+            } else if !tag.ends_with('/') {
+                let name = tag.split_whitespace().next().ok_or("empty tag")?;
+                stack.push(name.to_string());
+            }
+        }
+        if stack.is_empty() {
+            Ok(())
+        } else {
+            Err(format!("unclosed {stack:?}"))
+        }
+    }
+
+    /// All values of `attr="…"` in document order.
+    fn attrs<'a>(xml: &'a str, attr: &str) -> Vec<&'a str> {
+        let key = format!(" {attr}=\"");
+        xml.match_indices(&key)
+            .map(|(i, _)| {
+                let v = &xml[i + key.len()..];
+                &v[..v.find('"').unwrap()]
+            })
+            .collect()
+    }
+
+    #[test]
+    fn urdf_is_balanced_and_round_trips_parameters() {
+        let r = Robot::paper();
+        let u = r.to_urdf(None).unwrap();
+        balanced(&u).unwrap();
+        assert!(u.contains("<robot name=\"brachiation_4link\">"));
+        let masses: Vec<f64> = attrs(&u, "value")
+            .iter()
+            .map(|v| v.parse().unwrap())
+            .collect();
+        assert_eq!(masses, r.masses());
+        let izz: Vec<f64> = attrs(&u, "izz")
+            .iter()
+            .map(|v| v.parse().unwrap())
+            .collect();
+        assert_eq!(izz, r.inertias());
+        let efforts: Vec<f64> = attrs(&u, "effort")
+            .iter()
+            .map(|v| v.parse().unwrap())
+            .collect();
+        assert_eq!(efforts, vec![0.0, 5.0, 5.0, 5.0]);
+        let lower: Vec<f64> = attrs(&u, "lower")
+            .iter()
+            .map(|v| v.parse().unwrap())
+            .collect();
+        assert_eq!(lower[0], Q1_LOWER);
+        assert_eq!(u.matches("<transmission ").count(), 3);
+        // The transmission's `<joint name=…>` has no `type`: joint 1 must have none.
+        assert!(!u.contains("<joint name=\"joint1\">"));
+        assert!(u.contains("<joint name=\"joint2\">"));
+    }
+
+    #[test]
+    fn mjcf_is_balanced_with_motors_on_actuated_joints_only() {
+        let r = Robot::paper();
+        let x = r.to_mjcf(&MjcfOptions::default()).unwrap();
+        balanced(&x).unwrap();
+        let joints = attrs(&x, "joint");
+        assert_eq!(joints, vec!["joint2", "joint3", "joint4"]);
+        let masses: Vec<f64> = attrs(&x, "mass")
+            .iter()
+            .map(|v| v.parse().unwrap())
+            .collect();
+        assert_eq!(masses, r.masses());
+        assert!(x.contains("integrator=\"RK4\""));
+        assert!(x.contains("gravity=\"0 -9.81 0\""));
+        let free = r
+            .to_mjcf(&MjcfOptions {
+                joint_limits: false,
+                integrator: MjIntegrator::parse("implicitFast").unwrap(),
+                ..Default::default()
+            })
+            .unwrap();
+        assert!(!free.contains(" range="));
+        assert!(x.contains(" range=\"-2.8 2.8\""));
+        assert!(free.contains("integrator=\"implicitfast\""));
+    }
+
+    #[test]
+    fn numbers_round_trip_exactly() {
+        for x in [0.1 + 0.2, 1e-300, 1e300, -2.5, Q1_LOWER, 0.0] {
+            assert_eq!(num(x).parse::<f64>().unwrap(), x);
+        }
+    }
+
+    #[test]
+    fn zero_radius_omits_geometry() {
+        let r = Robot::new(vec![0.3; 2], vec![0.5; 2], vec![0.1; 2], vec![0.01; 2], 0.0).unwrap();
+        let u = r.to_urdf(None).unwrap();
+        balanced(&u).unwrap();
+        assert!(!u.contains("<geometry>"));
+        let x = r.to_mjcf(&MjcfOptions::default()).unwrap();
+        balanced(&x).unwrap();
+        assert!(!x.contains("<geom name="));
+    }
+
+    #[test]
+    fn bad_options_name_the_field() {
+        let r = Robot::paper();
+        let e = r.to_urdf(Some("a\"b")).unwrap_err();
+        assert!(e.to_string().contains("`name`"), "{e}");
+        let e = r.to_urdf(Some("")).unwrap_err();
+        assert!(e.to_string().contains("`name`"), "{e}");
+        let e = MjIntegrator::parse("rk45").unwrap_err();
+        assert!(e.to_string().contains("`integrator`"), "{e}");
+        for dt in [0.0, -1e-3, f64::NAN] {
+            let e = r
+                .to_mjcf(&MjcfOptions {
+                    timestep: dt,
+                    ..Default::default()
+                })
+                .unwrap_err();
+            assert!(e.to_string().contains("`timestep`"), "{e}");
+        }
+        assert!(r.to_urdf(Some("my_robot-1.0")).is_ok());
+    }
+}
