@@ -16,6 +16,7 @@ from brachiation.errors import (
     SolverError,
     UnreachableTargetError,
 )
+from brachiation.export import replay_in_mujoco
 
 __all__ = [
     "BrachiationError",
@@ -28,6 +29,7 @@ __all__ = [
     "ShapeError",
     "SolverError",
     "UnreachableTargetError",
+    "replay_in_mujoco",
     "simulate",
 ]
 __version__ = "0.1.0"
