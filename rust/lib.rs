@@ -17,6 +17,7 @@
 //! Cholesky). Pure Rust: the Python bindings live in [`python`] behind the `python` feature.
 #![warn(missing_docs)]
 
+pub mod collision;
 pub mod dynamics;
 pub mod error;
 pub mod export;

@@ -2,6 +2,7 @@
 //! `PyX` exported as `X`. Every entry point returns `PyResult`; panics are caught by PyO3 and
 //! surface as `PanicException`, but the core returns `Err` for every bad input so none occur.
 
+mod collision;
 mod convert;
 mod export;
 mod robot;
@@ -23,5 +24,6 @@ fn core_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("SolverError", py.get_type::<SolverError>())?;
     robot::register(m)?;
     scene::register(m)?;
+    collision::register(m)?;
     Ok(())
 }

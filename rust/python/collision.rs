@@ -1,0 +1,159 @@
+//! Collision queries on `Robot` (`clearance`, `distances`, `self_clearance`).
+//!
+//! Each accepts one configuration `q: (n,)` or a time-major trajectory `q: (K, n)`; the batched
+//! form runs in one call with the GIL released, so validating a 1 ms resampled plan costs one
+//! Python call.
+
+use numpy::ndarray::Array3;
+use numpy::{IntoPyArray, PyArray1, PyArray2, PyArray3};
+use pyo3::prelude::*;
+use pyo3::IntoPyObjectExt;
+
+use super::convert::{mat2, to_py1, to_py2, vec1, PyCoreError, ShapeError};
+use super::robot::PyRobot;
+use super::scene::PyObstacle;
+use super::ParameterError;
+use crate::scene::Obstacle;
+
+/// One configuration or a batch of `K` of them (row-major `K × n`).
+pub(crate) enum Configs {
+    One(Vec<f64>),
+    Many(usize, Vec<f64>),
+}
+
+/// `q: (n,)` or `(K, n)`, finite, else a `ShapeError`/`NonFiniteError` naming `arg`.
+pub(crate) fn configs(obj: &Bound<'_, PyAny>, arg: &str, n: usize) -> PyResult<Configs> {
+    let np = obj.py().import("numpy")?;
+    let ndim: usize = np
+        .call_method1("ndim", (obj,))
+        .and_then(|d| d.extract())
+        .map_err(|e| ShapeError::new_err(format!("`{arg}` is not a numeric array: {e}")))?;
+    match ndim {
+        1 => Ok(Configs::One(vec1(obj, arg, Some(n))?)),
+        2 => {
+            let (k, v) = mat2(obj, arg, None, n)?;
+            Ok(Configs::Many(k, v))
+        }
+        d => Err(ShapeError::new_err(format!(
+            "`{arg}` has the wrong shape: expected ({n},) or (K, {n}), got an array with {d} dimensions"
+        ))),
+    }
+}
+
+/// A sequence of `Obstacle`, else a `ParameterError` naming the bad entry.
+pub(crate) fn obstacle_list(obj: &Bound<'_, PyAny>, arg: &str) -> PyResult<Vec<Obstacle>> {
+    if obj.cast::<PyObstacle>().is_ok() {
+        return Err(ParameterError::new_err(format!(
+            "`{arg}` must be a sequence of Obstacle, got a single Obstacle (wrap it in a list)"
+        )));
+    }
+    let iter = obj.try_iter().map_err(|_| {
+        ParameterError::new_err(format!(
+            "`{arg}` must be a sequence of Obstacle, got {}",
+            type_name(obj)
+        ))
+    })?;
+    let mut out = Vec::new();
+    for (k, item) in iter.enumerate() {
+        let item = item?;
+        let o = item.cast::<PyObstacle>().map_err(|_| {
+            ParameterError::new_err(format!(
+                "`{arg}[{k}]` must be an Obstacle, got {}",
+                type_name(&item)
+            ))
+        })?;
+        out.push(o.get().inner);
+    }
+    Ok(out)
+}
+
+fn type_name(obj: &Bound<'_, PyAny>) -> String {
+    obj.get_type()
+        .name()
+        .map(|s| s.to_string())
+        .unwrap_or_else(|_| "an unknown type".to_string())
+}
+
+#[pymethods]
+impl PyRobot {
+    /// Smallest signed distance (m) between any link capsule and any obstacle disc.
+    ///
+    /// `q: (n,)` → float; `q: (K, n)` → `(K,)`. Negative when a link overlaps a disc;
+    /// `+inf` for an empty `obstacles`.
+    fn clearance<'py>(
+        &self,
+        py: Python<'py>,
+        q: &Bound<'py, PyAny>,
+        obstacles: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        let obs = obstacle_list(obstacles, "obstacles")?;
+        let r = &self.inner;
+        match configs(q, "q", r.n())? {
+            Configs::One(q) => r
+                .clearance(&q, &obs)
+                .map_err(PyCoreError)?
+                .into_bound_py_any(py),
+            Configs::Many(_, qs) => {
+                let c = py
+                    .detach(|| r.clearance_batch(&qs, &obs))
+                    .map_err(PyCoreError)?;
+                Ok(to_py1(py, c).into_any())
+            }
+        }
+    }
+
+    /// Signed link–obstacle distances (m): `q: (n,)` → `(n, m)`; `q: (K, n)` → `(K, n, m)`.
+    fn distances<'py>(
+        &self,
+        py: Python<'py>,
+        q: &Bound<'py, PyAny>,
+        obstacles: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        let obs = obstacle_list(obstacles, "obstacles")?;
+        let r = &self.inner;
+        let (n, m) = (r.n(), obs.len());
+        match configs(q, "q", n)? {
+            Configs::One(q) => {
+                let d = r.distances(&q, &obs).map_err(PyCoreError)?;
+                let a: Bound<'py, PyArray2<f64>> = to_py2(py, n, m, d);
+                Ok(a.into_any())
+            }
+            Configs::Many(k, qs) => {
+                let d = py
+                    .detach(|| r.distances_batch(&qs, &obs))
+                    .map_err(PyCoreError)?;
+                let a: Bound<'py, PyArray3<f64>> = Array3::from_shape_vec((k, n, m), d)
+                    .expect("K·n·m distances")
+                    .into_pyarray(py);
+                Ok(a.into_any())
+            }
+        }
+    }
+
+    /// Smallest signed distance (m) between non-adjacent link capsules (axes' distance minus
+    /// `2·link_radius`). `q: (n,)` → float; `(K, n)` → `(K,)`. `+inf` for n = 2 (no such pair).
+    fn self_clearance<'py>(
+        &self,
+        py: Python<'py>,
+        q: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        let r = &self.inner;
+        match configs(q, "q", r.n())? {
+            Configs::One(q) => r
+                .self_clearance(&q)
+                .map_err(PyCoreError)?
+                .into_bound_py_any(py),
+            Configs::Many(_, qs) => {
+                let c = py
+                    .detach(|| r.self_clearance_batch(&qs))
+                    .map_err(PyCoreError)?;
+                let a: Bound<'py, PyArray1<f64>> = to_py1(py, c);
+                Ok(a.into_any())
+            }
+        }
+    }
+}
+
+pub fn register(_m: &Bound<'_, PyModule>) -> PyResult<()> {
+    Ok(())
+}
