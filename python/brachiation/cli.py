@@ -164,6 +164,19 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", metavar="FILE", help="output file (.gif or .mp4; default next to run)")
     p.add_argument("--fps", type=int, default=30)
 
+    p = sub.add_parser("player", help="self-contained HTML page replaying saved runs")
+    p.add_argument("runs", nargs="+", metavar="RUN.npz")
+    p.add_argument("--out", metavar="FILE", help="output .html (default: first run's name)")
+    p.add_argument("--labels", nargs="+", metavar="NAME", help="one name per run")
+    p.add_argument(
+        "--mode",
+        choices=["overlay", "chain"],
+        default="overlay",
+        help="overlay on one clock, or chain one after another (ladder swings)",
+    )
+    p.add_argument("--max-frames", type=int, default=2000, metavar="N", help="frames inlined")
+    p.add_argument("--title", help="page title")
+
     p = sub.add_parser("export", help="write the robot as URDF or MJCF")
     _scenario_args(p)
     p.add_argument("--format", choices=["urdf", "mjcf"], required=True)
@@ -261,6 +274,11 @@ def run(argv: list[str] | None = None) -> int:
             return 0
         if a.command == "animate":
             _cmd_animate(a)
+            return 0
+        if a.command == "player":
+            from brachiation.player import cli as player_cli
+
+            player_cli(a)
             return 0
         if a.command == "avoid":
             from brachiation.experiments.avoidance import avoid, default_scenario

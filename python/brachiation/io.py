@@ -84,6 +84,12 @@ class SavedRun:
     def ref_tip(self) -> np.ndarray:
         return self.tip - self.tip_error
 
+    def to_html(self, path: str | Path, **kw) -> Path:
+        """Writes a self-contained replay page (see :func:`brachiation.player.write_html`)."""
+        from brachiation.player import write_html
+
+        return write_html(self, path, **kw)
+
 
 def save_run(run, path: str | Path, *, robot: Robot, target=None, obstacles=(), meta=None) -> Path:
     """Writes ``run`` (a :class:`brachiation.Run` or :class:`SavedRun`) to ``path`` (.npz)."""
@@ -134,7 +140,7 @@ def load_run(path: str | Path) -> SavedRun:
     if not path.is_file():
         raise RunFileError(f"run file not found: {path}")
     try:
-        with np.load(path, allow_pickle=False) as z:
+        with path.open("rb") as fh, np.load(fh, allow_pickle=False) as z:  # numpy leaks fh
             data = {k: z[k] for k in z.files}
     except (zipfile.BadZipFile, OSError, ValueError, EOFError) as e:
         raise RunFileError(f"{path} is not a readable .npz run file ({e})") from None

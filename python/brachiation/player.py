@@ -1,0 +1,397 @@
+"""A replayable animation page: one self-contained HTML file for one run or several.
+
+The page needs no network at view time: the data (decimated, rounded) and a plain-JavaScript
+``<canvas>`` player are inlined. It draws the robot as capsules of its link radius, the grip and
+target bars, obstacles and free bodies to scale, the planned tip path against the tracked one,
+with a time slider, play/pause, speed 0.1×–2× and live readouts of t, joint angles, torques and
+tip error. Several runs are either *overlaid* on one clock (e.g. MPC against the baselines) or
+*chained* one after another (the swings of a ladder traversal, each drawn in its own grip frame
+shifted by its world ``origin``).
+
+Drawing is a pure function of the slider position, so tests can compare pixels; the page
+exposes ``window.brachiationPlayer`` (``setTick``, ``state()``, ``toPixel``) for that.
+"""
+
+from __future__ import annotations
+
+import html
+import json
+import os
+import re
+import tempfile
+import zlib
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+
+from brachiation.io import RunFileError, load_run
+
+MODES = ("overlay", "chain")
+DEFAULT_MAX_FRAMES = 2000
+# Colour-blind-safe-ish run colours; green, orange and purple are kept for the target bar,
+# obstacles and free bodies.
+COLORS = ("#1f77b4", "#d62728", "#17becf", "#8c564b", "#e377c2", "#7f7f7f", "#bcbd22")
+BAR_RADIUS = 0.0125  # drawn bar cross-section [m]; only for the picture
+# Rounding of the inlined data: 1 µs, 10 µrad, 0.1 mN·m, 10 µm.
+_DP_T, _DP_Q, _DP_TAU, _DP_XY = 6, 5, 4, 5
+
+
+@dataclass
+class _Entry:
+    """One run, checked and in the player's terms (local grip frame, SI units)."""
+
+    label: str
+    robot: object
+    t: np.ndarray
+    q: np.ndarray
+    tau: np.ndarray
+    tip: np.ndarray
+    ref: np.ndarray
+    origin: np.ndarray
+    target: np.ndarray | None
+    obstacles: list = field(default_factory=list)
+    bodies: list = field(default_factory=list)
+    summary: str = ""
+
+
+def _read(path) -> object:
+    """``load_run`` with every way a damaged file can fail mapped to :class:`RunFileError`."""
+    try:
+        return load_run(path)
+    except RunFileError:
+        raise
+    except (KeyError, TypeError, IndexError, zlib.error, UnicodeError) as e:
+        raise RunFileError(f"{path}: malformed run file ({type(e).__name__}: {e})") from None
+
+
+def _array(run, name: str, i: int, shape: tuple) -> np.ndarray:
+    v = getattr(run, name, None)
+    if v is None:
+        raise ValueError(f"runs[{i}] has no `{name}`")
+    a = np.asarray(v, dtype=float)
+    if a.shape != shape:
+        raise ValueError(f"runs[{i}].{name} has shape {a.shape}, expected {shape}")
+    if not np.all(np.isfinite(a)):
+        raise ValueError(f"runs[{i}].{name} contains NaN or inf")
+    return a
+
+
+def _point(v, what: str) -> np.ndarray:
+    a = np.asarray(v, dtype=float)
+    if a.shape != (2,) or not np.all(np.isfinite(a)):
+        raise ValueError(f"{what} must be a finite (x, y) point in m, got {v!r}")
+    return a
+
+
+def _entry(run, i: int, label, robot, origin, target, chain: bool) -> _Entry:
+    stem = None
+    if isinstance(run, str | os.PathLike):
+        stem = Path(run).stem
+        run = _read(run)
+    robot = robot if robot is not None else getattr(run, "robot", None)
+    if robot is None:
+        raise ValueError(f"runs[{i}] carries no robot; pass robots=[...]")
+    n = int(robot.n)
+    t = getattr(run, "t", None)
+    if t is None:
+        raise ValueError(f"runs[{i}] has no `t`")
+    t = np.asarray(t, dtype=float)
+    if t.ndim != 1 or t.size < 1:
+        raise ValueError(f"runs[{i}].t must be a non-empty 1-D array of times in s")
+    k1 = t.size
+    t = _array(run, "t", i, (k1,))
+    if np.any(np.diff(t) <= 0):
+        raise ValueError(f"runs[{i}].t must be strictly increasing")
+    q = _array(run, "q", i, (k1, n))
+    tau = _array(run, "tau", i, (k1 - 1, n - 1))
+    tip = _array(run, "tip", i, (k1, 2))
+    err = _array(run, "tip_error", i, (k1, 2))
+    meta = dict(getattr(run, "meta", None) or {})
+    if origin is None:
+        origin = meta.get("origin", (0.0, 0.0))
+    origin = _point(origin, f"origin of runs[{i}]")
+    if target is None:
+        target = getattr(run, "target", None)
+    target = None if target is None else _point(target, f"target of runs[{i}]")
+    obstacles = []
+    for o in getattr(run, "obstacles", None) or []:
+        c = _point(o.center, f"obstacle centre of runs[{i}]")
+        if not (np.isfinite(o.radius) and o.radius > 0):
+            raise ValueError(f"obstacle radius of runs[{i}] must be positive, got {o.radius}")
+        obstacles.append((c, float(o.radius)))
+    bodies = []
+    for j, b in enumerate(getattr(run, "bodies", None) or []):
+        pos = np.asarray(b.position, dtype=float)
+        if pos.shape != (k1, 2) or not np.all(np.isfinite(pos)):
+            raise ValueError(
+                f"runs[{i}].bodies[{j}].position must be finite with shape ({k1}, 2), "
+                f"got {pos.shape}"
+            )
+        bodies.append((pos, float(b.radius)))
+    if label is None:
+        label = meta.get("label") or meta.get("controller")
+        label = label or (f"swing {i + 1}" if chain else stem or f"run {i + 1}")
+    parts = [f"{t[-1] - t[0]:.3f} s"]
+    for key, unit, name in (("energy", "J", "E"), ("energy_abs", "J", "E_abs")):
+        v = getattr(run, key, None)
+        if v is not None and np.isfinite(v):
+            parts.append(f"{name} = {float(v):.3f} {unit}")
+    e_end = 1e3 * float(np.linalg.norm(err[-1]))
+    parts.append(f"final tip error {e_end:.1f} mm")
+    status = getattr(run, "status", None)
+    if status:
+        parts.append(str(status))
+    return _Entry(
+        label=str(label),
+        robot=robot,
+        t=t,
+        q=q,
+        tau=tau,
+        tip=tip,
+        ref=tip - err,
+        origin=origin,
+        target=target,
+        obstacles=obstacles,
+        bodies=bodies,
+        summary=f"{label}: " + ", ".join(parts),
+    )
+
+
+def decimate(t: np.ndarray, max_frames: int) -> np.ndarray:
+    """Indices of at most ``max_frames`` frames spread evenly in time; the first and the last
+    frame are always kept (a swing must end where it ended, not one frame early)."""
+    k1 = len(t)
+    if k1 <= max_frames:
+        return np.arange(k1)
+    idx = np.searchsorted(t, np.linspace(t[0], t[-1], max_frames))
+    idx = np.unique(np.clip(idx, 0, k1 - 1))
+    idx[0], idx[-1] = 0, k1 - 1
+    return idx
+
+
+def _flat(a: np.ndarray, dp: int) -> list:
+    return np.round(np.asarray(a, dtype=float), dp).ravel().tolist()
+
+
+def _frame_budgets(entries: list[_Entry], mode: str, max_frames: int) -> list[int]:
+    if mode == "overlay":
+        return [max_frames] * len(entries)
+    # chain: one timeline, shared in proportion to duration
+    durs = np.array([max(e.t[-1] - e.t[0], 0.0) for e in entries])
+    total = float(durs.sum())
+    if total <= 0:
+        return [max(2, max_frames // len(entries))] * len(entries)
+    return [max(2, int(max_frames * d / total)) for d in durs]
+
+
+def _view(entries: list[_Entry], frames: list[np.ndarray]) -> list[float]:
+    """World box [x0, x1, y0, y1] (m) holding robot, paths, bars and obstacles; free bodies
+    only while they stay near it (a floating disc knocked away must not shrink the robot)."""
+    pts = []
+    pad = 0.05
+    for e, idx in zip(entries, frames, strict=True):
+        jp = np.array([e.robot.joint_positions(q) for q in e.q[idx]]).reshape(-1, 2)
+        pts += [jp + e.origin, e.tip[idx] + e.origin, e.ref[idx] + e.origin, e.origin[None]]
+        if e.target is not None:
+            pts.append((e.target + e.origin)[None])
+        for c, r in e.obstacles:
+            pts.append(c + e.origin + np.array([[-r, -r], [r, r]]))
+        pad = max(pad, 2 * float(e.robot.link_radius))
+    allp = np.vstack(pts)
+    lo, hi = allp.min(axis=0), allp.max(axis=0)
+    near_lo, near_hi = lo - 0.5, hi + 0.5
+    for e, idx in zip(entries, frames, strict=True):
+        for pos, r in e.bodies:
+            p = pos[idx] + e.origin
+            keep = np.all((p >= near_lo) & (p <= near_hi), axis=1)
+            if np.any(keep):
+                lo = np.minimum(lo, p[keep].min(axis=0) - r)
+                hi = np.maximum(hi, p[keep].max(axis=0) + r)
+    lo = lo - pad - BAR_RADIUS
+    hi = hi + pad + BAR_RADIUS
+    hi[1] = max(hi[1], lo[1] + 0.2)
+    return [round(float(v), 4) for v in (lo[0], hi[0], lo[1], hi[1] + 0.04)]
+
+
+def page_data(
+    runs,
+    labels: Sequence[str] | None = None,
+    mode: str = "overlay",
+    *,
+    robots: Sequence | None = None,
+    origins: Sequence | None = None,
+    targets: Sequence | None = None,
+    max_frames: int = DEFAULT_MAX_FRAMES,
+    title: str | None = None,
+) -> dict:
+    """The JSON document the page replays (see :func:`write_html` for the arguments)."""
+    if mode not in MODES:
+        raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
+    if isinstance(max_frames, bool) or not isinstance(max_frames, int | np.integer):
+        raise ValueError(f"max_frames must be an integer, got {max_frames!r}")
+    if max_frames < 2:
+        raise ValueError(f"max_frames must be at least 2, got {max_frames}")
+    if isinstance(runs, str | os.PathLike) or hasattr(runs, "q"):
+        runs = [runs]
+    else:
+        # a ladder Traversal carries its robots, grip origins and bars
+        if robots is None and hasattr(runs, "robots"):
+            robots = runs.robots
+        if origins is None and hasattr(runs, "origins"):
+            origins = runs.origins
+        if targets is None and hasattr(runs, "bars") and hasattr(runs, "origins"):
+            pairs = zip(runs.bars[: len(runs.origins)], runs.origins, strict=True)
+            targets = [np.asarray(b) - np.asarray(o) for b, o in pairs]
+        runs = list(runs)
+    if not runs:
+        raise ValueError("runs is empty: nothing to replay")
+    for name, seq in (("labels", labels), ("robots", robots), ("origins", origins)):
+        if seq is not None and len(seq) != len(runs):
+            raise ValueError(f"{name} has {len(seq)} entries for {len(runs)} runs")
+    if targets is not None and len(targets) != len(runs):
+        raise ValueError(f"targets has {len(targets)} entries for {len(runs)} runs")
+    chain = mode == "chain"
+    entries = [
+        _entry(
+            r,
+            i,
+            None if labels is None else labels[i],
+            None if robots is None else robots[i],
+            None if origins is None else origins[i],
+            None if targets is None else targets[i],
+            chain,
+        )
+        for i, r in enumerate(runs)
+    ]
+    budgets = _frame_budgets(entries, mode, max_frames)
+    frames = [decimate(e.t, b) for e, b in zip(entries, budgets, strict=True)]
+    out_runs, rel = [], []
+    for k, (e, idx) in enumerate(zip(entries, frames, strict=True)):
+        trel = np.round(e.t[idx] - e.t[0], _DP_T)
+        rel.append(trel)
+        n = e.q.shape[1]
+        if len(e.tau):
+            tau = e.tau[np.minimum(idx, len(e.tau) - 1)]  # held over [t_k, t_k+1)
+        else:
+            tau = np.zeros((len(idx), n - 1))
+        out_runs.append(
+            {
+                "label": e.label,
+                "color": COLORS[k % len(COLORS)],
+                "n": n,
+                "lengths": [float(v) for v in e.robot.lengths],
+                "link_radius": float(e.robot.link_radius),
+                "torque_limit": float(e.robot.torque_limit),
+                "origin": [float(v) for v in e.origin],
+                "target": None if e.target is None else [float(v) for v in e.target],
+                "obstacles": [[*map(float, c), r] for c, r in e.obstacles],
+                "bodies": [{"radius": r, "xy": _flat(p[idx], _DP_XY)} for p, r in e.bodies],
+                "t0": float(e.t[0]),
+                "t": trel.tolist(),
+                "q": _flat(e.q[idx], _DP_Q),
+                "tau": _flat(tau, _DP_TAU),
+                "tip": _flat(e.tip[idx], _DP_XY),
+                "ref": _flat(e.ref[idx], _DP_XY),
+                "frames_total": len(e.t),
+            }
+        )
+    if chain:
+        offsets = np.concatenate([[0.0], np.cumsum([r[-1] for r in rel])[:-1]])
+        ticks = np.concatenate([np.round(o + r, _DP_T) for o, r in zip(offsets, rel, strict=True)])
+    else:
+        ticks = np.unique(np.concatenate(rel))
+    if title is None:
+        title = "brachiation run" if len(entries) == 1 else f"brachiation: {len(entries)} runs"
+        title += " (chained)" if chain and len(entries) > 1 else ""
+    return {
+        "format": "brachiation.player/1",
+        "title": str(title),
+        "summary": " · ".join(e.summary for e in entries),
+        "mode": mode,
+        "bar_radius": BAR_RADIUS,
+        "view": _view(entries, frames),
+        "ticks": ticks.tolist(),
+        "runs": out_runs,
+    }
+
+
+def _template() -> str:
+    return resources.files("brachiation").joinpath("player_template.html").read_text("utf-8")
+
+
+def render_html(runs, labels=None, mode: str = "overlay", **kw) -> str:
+    """The page as a string (see :func:`write_html`)."""
+    data = page_data(runs, labels, mode, **kw)
+    # `</` must not appear inside the <script> element; `<\/` is the same JSON string.
+    blob = json.dumps(data, separators=(",", ":"), allow_nan=False).replace("</", "<\\/")
+    subs = {"__TITLE__": html.escape(data["title"]), "__DATA__": blob}
+    return re.sub("__TITLE__|__DATA__", lambda m: subs[m.group(0)], _template())
+
+
+def write_html(
+    runs,
+    path: str | Path,
+    labels: Sequence[str] | None = None,
+    mode: str = "overlay",
+    *,
+    robots: Sequence | None = None,
+    origins: Sequence | None = None,
+    targets: Sequence | None = None,
+    max_frames: int = DEFAULT_MAX_FRAMES,
+    title: str | None = None,
+) -> Path:
+    """Writes a self-contained HTML page replaying ``runs`` to ``path`` and returns the path.
+
+    ``runs``: one run or a sequence of them; each a :class:`~brachiation.io.SavedRun`, a
+    ``brachiation.Run``, or the path of a saved ``.npz`` (a ladder traversal may be passed as
+    is: its robots, grip origins and bars are used). Each run needs ``t`` (K+1,) s, ``q``
+    (K+1, n) rad, ``tau`` (K, n−1) N·m, ``tip`` and ``tip_error`` (K+1, 2) m, and a robot
+    (``run.robot`` or ``robots[i]``). ``mode``: ``"overlay"`` puts the runs on one clock,
+    ``"chain"`` plays them one after another, each in its grip frame shifted by its world
+    origin (``origins[i]``, else ``run.meta["origin"]``, else (0, 0)) in m. At most
+    ``max_frames`` frames per run are inlined (overlay) or in total (chain), evenly spread in
+    time, the last frame always kept. The file appears only once complete: a bad run raises
+    (``RunFileError`` for a damaged file, ``ValueError`` naming the argument otherwise) and
+    leaves ``path`` untouched.
+    """
+    path = Path(path)
+    if path.suffix.lower() not in (".html", ".htm"):
+        raise ValueError(f"player output must end in .html, got {path.name}")
+    text = render_html(
+        runs,
+        labels,
+        mode,
+        robots=robots,
+        origins=origins,
+        targets=targets,
+        max_frames=max_frames,
+        title=title,
+    )
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as f:
+            f.write(text)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return path
+
+
+def cli(args) -> Path:
+    """``brachiation player RUN.npz [RUN2.npz …] --out page.html``."""
+    out = Path(args.out) if args.out else Path(args.runs[0]).with_suffix(".html")
+    path = write_html(
+        list(args.runs),
+        out,
+        labels=args.labels,
+        mode=args.mode,
+        max_frames=args.max_frames,
+        title=args.title,
+    )
+    print(f"wrote {path} ({path.stat().st_size / 1024:.0f} kB)")
+    return path
