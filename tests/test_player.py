@@ -298,6 +298,18 @@ def test_play_pause_and_speed(browser, runs, tmp_path):
     assert "Play" in button.text
 
 
+def test_link_opens_a_given_moment(browser, runs, tmp_path):
+    page = player.write_html([runs["a"]], tmp_path / "a.html")
+    browser.get(page.resolve().as_uri() + "#t=1.5")
+    s = state(browser)
+    assert s["t"] == pytest.approx(1.5, abs=2e-3) and s["t"] <= 1.5
+    browser.get(page.resolve().as_uri() + "#end")
+    browser.refresh()  # a new fragment alone does not reload the page
+    assert state(browser)["tick"] == browser.execute_script(
+        "return window.brachiationPlayer.nTicks - 1"
+    )
+
+
 def test_labels_cannot_break_the_page(browser, runs, tmp_path):
     label = "</script><script>window.pwned=1</script> & <b>"
     open_page(browser, player.write_html([runs["a"]], tmp_path / "x.html", labels=[label]))
@@ -348,6 +360,27 @@ def test_to_html_and_bad_arguments(runs, tmp_path):
     with pytest.raises(ValueError, match=r"runs\[0\]\.tau contains NaN"):
         player.write_html(bad, tmp_path / "x.html")
     assert not (tmp_path / "x.html").exists()
+
+
+def test_a_ladder_traversal_is_chained_with_its_origins():
+    class Traversal(list):  # the shape of brachiation.ladder.Traversal
+        pass
+
+    a, b = make_run(duration=0.5), make_run(duration=0.5, amp=-0.4)
+    trav = Traversal([a, b])
+    trav.robots = [a.robot, a.robot.reversed()]
+    trav.origins = [np.zeros(2), np.array([0.8, 0.0])]
+    trav.bars = [[0.8, 0.0], [1.6, 0.1]]
+    for r in trav:
+        del r.robot  # a live Run need not carry its robot
+    data = player.page_data(trav, mode="chain", max_frames=600)
+    assert [r["origin"] for r in data["runs"]] == [[0.0, 0.0], [0.8, 0.0]]
+    np.testing.assert_allclose(data["runs"][1]["target"], [0.8, 0.1])
+    assert data["runs"][1]["lengths"] == list(trav.robots[1].lengths)
+    assert len(data["ticks"]) <= 600 and data["ticks"][-1] == pytest.approx(1.0)
+    assert np.all(np.diff(data["ticks"]) >= 0)
+    with pytest.raises(ValueError, match="no robot"):
+        player.page_data(list(trav))
 
 
 def _damaged(d: Path, good: Path) -> dict[str, Path]:
