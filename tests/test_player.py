@@ -343,6 +343,9 @@ def test_to_html_and_bad_arguments(runs, tmp_path):
     out = runs["run_a"].to_html(tmp_path / "via_method.html", max_frames=300)
     data = json.loads(re.search(r'id="player-data">(.*?)</script>', out.read_text(), re.S).group(1))
     assert len(data["ticks"]) <= 300
+    plain = tmp_path / "plain.txt"
+    plain.write_text("")
+    assert out.stat().st_mode & 0o777 == plain.stat().st_mode & 0o777  # not mkstemp's 0600
     with pytest.raises(ValueError, match="mode"):
         player.write_html([runs["a"]], tmp_path / "x.html", mode="side-by-side")
     with pytest.raises(ValueError, match="labels"):
