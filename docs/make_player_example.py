@@ -12,6 +12,7 @@ import subprocess
 from pathlib import Path
 
 import numpy as np
+from brachiation._core import simulate
 
 import brachiation as br
 from brachiation.io import SavedRun
@@ -34,7 +35,7 @@ def closed_loop(p, fine, pd: bool) -> SavedRun:
         if pd:
             u += KP * (fine.q[i, 1:] - x[i, 1:n]) + KD * (fine.qd[i, 1:] - x[i, n + 1 :])
         tau[i] = np.clip(u, -robot.torque_limit, robot.torque_limit)
-        x[i + 1] = br.simulate(robot, x[i], tau[i][None], dt)[-1]
+        x[i + 1] = simulate(robot, x[i], tau[i][None], dt)[-1]
     q, qd = x[:, :n], x[:, n:]
     tip = np.array([robot.tip(qi) for qi in q])
     ref = np.array([robot.tip(qi) for qi in fine.q])

@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from brachiation._core import simulate
 
 import brachiation as br
 from brachiation import player
@@ -42,7 +43,7 @@ def make_run(duration: float = 3.0, amp: float = 0.3, target_at_end: bool = True
     tau = np.zeros((k, 3))
     tau[:, 0] = amp * np.sin(3.0 * t[:-1])
     tau[:, 2] = -0.5 * amp * np.cos(2.0 * t[:-1])
-    x = br.simulate(robot, np.r_[Q0, np.zeros(4)], tau, DT)
+    x = simulate(robot, np.r_[Q0, np.zeros(4)], tau, DT)
     q, qd = x[:, :4], x[:, 4:]
     tip = np.array([robot.tip(qi) for qi in q])
     err = 0.01 * np.c_[np.sin(3 * t), np.cos(2 * t)] * (1 - t / t[-1])[:, None]
@@ -292,10 +293,17 @@ def test_play_pause_and_speed(browser, runs, tmp_path):
     assert browser.execute_script("return window.brachiationPlayer.isPlaying()")
     button.click()
     t = state(browser)["t"]
-    assert 0.2 < t < 3.0  # about 1 s of simulated time after 0.5 s at 2×
+    assert 0.9 < t <= 3.0  # at least 1 s of simulated time after 0.5 s of wall time at 2×
     time.sleep(0.2)
     assert state(browser)["t"] == t  # paused
     assert "Play" in button.text
+    # playing into the end stops on the final frame
+    n = browser.execute_script("return window.brachiationPlayer.nTicks")
+    set_tick(browser, n - 10)
+    button.click()
+    time.sleep(0.5)
+    assert not browser.execute_script("return window.brachiationPlayer.isPlaying()")
+    assert state(browser)["tick"] == n - 1
 
 
 def test_link_opens_a_given_moment(browser, runs, tmp_path):
@@ -376,7 +384,11 @@ def test_a_ladder_traversal_is_chained_with_its_origins():
     trav.bars = [[0.8, 0.0], [1.6, 0.1]]
     for r in trav:
         del r.robot  # a live Run need not carry its robot
-    data = player.page_data(trav, mode="chain", max_frames=600)
+        r.controller = "MPC"
+    obstacle = br.Obstacle(center=(0.5, -0.2), radius=0.1)
+    data = player.page_data(trav, mode="chain", max_frames=600, obstacles=[[obstacle], []])
+    assert [r["label"] for r in data["runs"]] == ["MPC", "MPC"]
+    assert data["runs"][0]["obstacles"] == [[0.5, -0.2, 0.1]] and data["runs"][1]["obstacles"] == []
     assert [r["origin"] for r in data["runs"]] == [[0.0, 0.0], [0.8, 0.0]]
     np.testing.assert_allclose(data["runs"][1]["target"], [0.8, 0.1])
     assert data["runs"][1]["lengths"] == list(trav.robots[1].lengths)

@@ -86,7 +86,7 @@ def _point(v, what: str) -> np.ndarray:
     return a
 
 
-def _entry(run, i: int, label, robot, origin, target, chain: bool) -> _Entry:
+def _entry(run, i: int, label, robot, origin, target, obstacles, chain: bool) -> _Entry:
     stem = None
     if isinstance(run, str | os.PathLike):
         stem = Path(run).stem
@@ -116,12 +116,14 @@ def _entry(run, i: int, label, robot, origin, target, chain: bool) -> _Entry:
     if target is None:
         target = getattr(run, "target", None)
     target = None if target is None else _point(target, f"target of runs[{i}]")
-    obstacles = []
-    for o in getattr(run, "obstacles", None) or []:
+    if obstacles is None:
+        obstacles = getattr(run, "obstacles", None) or []
+    discs = []
+    for o in obstacles:
         c = _point(o.center, f"obstacle centre of runs[{i}]")
         if not (np.isfinite(o.radius) and o.radius > 0):
             raise ValueError(f"obstacle radius of runs[{i}] must be positive, got {o.radius}")
-        obstacles.append((c, float(o.radius)))
+        discs.append((c, float(o.radius)))
     bodies = []
     for j, b in enumerate(getattr(run, "bodies", None) or []):
         pos = np.asarray(b.position, dtype=float)
@@ -132,7 +134,7 @@ def _entry(run, i: int, label, robot, origin, target, chain: bool) -> _Entry:
             )
         bodies.append((pos, float(b.radius)))
     if label is None:
-        label = meta.get("label") or meta.get("controller")
+        label = meta.get("label") or meta.get("controller") or getattr(run, "controller", None)
         label = label or (f"swing {i + 1}" if chain else stem or f"run {i + 1}")
     parts = [f"{t[-1] - t[0]:.3f} s"]
     for key, unit, name in (("energy", "J", "E"), ("energy_abs", "J", "E_abs")):
@@ -154,7 +156,7 @@ def _entry(run, i: int, label, robot, origin, target, chain: bool) -> _Entry:
         ref=tip - err,
         origin=origin,
         target=target,
-        obstacles=obstacles,
+        obstacles=discs,
         bodies=bodies,
         summary=f"{label}: " + ", ".join(parts),
     )
@@ -224,6 +226,7 @@ def page_data(
     robots: Sequence | None = None,
     origins: Sequence | None = None,
     targets: Sequence | None = None,
+    obstacles: Sequence | None = None,
     max_frames: int = DEFAULT_MAX_FRAMES,
     title: str | None = None,
 ) -> dict:
@@ -248,11 +251,16 @@ def page_data(
         runs = list(runs)
     if not runs:
         raise ValueError("runs is empty: nothing to replay")
-    for name, seq in (("labels", labels), ("robots", robots), ("origins", origins)):
+    per_run = {
+        "labels": labels,
+        "robots": robots,
+        "origins": origins,
+        "targets": targets,
+        "obstacles": obstacles,
+    }
+    for name, seq in per_run.items():
         if seq is not None and len(seq) != len(runs):
             raise ValueError(f"{name} has {len(seq)} entries for {len(runs)} runs")
-    if targets is not None and len(targets) != len(runs):
-        raise ValueError(f"targets has {len(targets)} entries for {len(runs)} runs")
     chain = mode == "chain"
     entries = [
         _entry(
@@ -262,6 +270,7 @@ def page_data(
             None if robots is None else robots[i],
             None if origins is None else origins[i],
             None if targets is None else targets[i],
+            None if obstacles is None else obstacles[i],
             chain,
         )
         for i, r in enumerate(runs)
@@ -340,6 +349,7 @@ def write_html(
     robots: Sequence | None = None,
     origins: Sequence | None = None,
     targets: Sequence | None = None,
+    obstacles: Sequence | None = None,
     max_frames: int = DEFAULT_MAX_FRAMES,
     title: str | None = None,
 ) -> Path:
@@ -349,13 +359,14 @@ def write_html(
     ``brachiation.Run``, or the path of a saved ``.npz`` (a ladder traversal may be passed as
     is: its robots, grip origins and bars are used). Each run needs ``t`` (K+1,) s, ``q``
     (K+1, n) rad, ``tau`` (K, n−1) N·m, ``tip`` and ``tip_error`` (K+1, 2) m, and a robot
-    (``run.robot`` or ``robots[i]``). ``mode``: ``"overlay"`` puts the runs on one clock,
-    ``"chain"`` plays them one after another, each in its grip frame shifted by its world
-    origin (``origins[i]``, else ``run.meta["origin"]``, else (0, 0)) in m. At most
-    ``max_frames`` frames per run are inlined (overlay) or in total (chain), evenly spread in
-    time, the last frame always kept. The file appears only once complete: a bad run raises
-    (``RunFileError`` for a damaged file, ``ValueError`` naming the argument otherwise) and
-    leaves ``path`` untouched.
+    (``run.robot`` or ``robots[i]``); ``targets[i]`` (x, y) m and ``obstacles[i]`` (a list of
+    :class:`~brachiation.Obstacle`) override the run's own. ``mode``: ``"overlay"`` puts the
+    runs on one clock, ``"chain"`` plays them one after another, each in its grip frame
+    shifted by its world origin (``origins[i]``, else ``run.meta["origin"]``, else (0, 0)) in
+    m. At most ``max_frames`` frames per run are inlined (overlay) or in total (chain), evenly
+    spread in time, the last frame always kept. The file appears only once complete: a bad
+    run raises (``RunFileError`` for a damaged file, ``ValueError`` naming the argument
+    otherwise) and leaves ``path`` untouched.
     """
     path = Path(path)
     if path.suffix.lower() not in (".html", ".htm"):
@@ -367,6 +378,7 @@ def write_html(
         robots=robots,
         origins=origins,
         targets=targets,
+        obstacles=obstacles,
         max_frames=max_frames,
         title=title,
     )
