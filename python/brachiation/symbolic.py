@@ -1,0 +1,293 @@
+"""Symbolic (CasADi) dynamics and kinematics of the planar n-link brachiation robot.
+
+The second implementation of the one dynamics specification (the first is the Rust core,
+``rust/dynamics.rs``); ``tests/test_symbolic.py`` asserts that both agree to 1e-10 at random
+states, so the planner can never optimise a model other than the one the simulator runs.
+
+Coordinates as in CONVENTIONS.md: ``q1`` absolute from +x, ``q2…qn`` relative, counter-clockwise
+positive. Internally the absolute link angles ``θ = S q`` (``S`` lower-triangular ones) are used,
+in which the Lagrangian of a planar chain is compact:
+
+    M_θ[i][j] = h_ij cos(θ_i − θ_j),
+    h_ii = m_i c_i² + I_i + L_i² Σ_{k>i} m_k,      h_ij = L_i (m_j c_j + L_j Σ_{k>j} m_k)  (i < j),
+    b_θ,i = Σ_{j≠i} h_ij sin(θ_i − θ_j) θ̇_j² + g (m_i c_i + L_i Σ_{k>i} m_k) cos θ_i,
+
+and the paper's quantities follow from ``M = Sᵀ M_θ S``, ``C q̇ + G = Sᵀ b_θ``, ``Bτ`` mapped by
+``S⁻ᵀ``. Every function accepts CasADi ``SX``/``MX``/``DM`` or plain numbers; vectors are
+column vectors of length n (``q``, ``qd``, ``qdd``) or n−1 (``tau``); points are 2-vectors (m).
+"""
+
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+
+GRAVITY = 9.81
+"""Standard gravity along −y, m/s² (the same constant as the Rust core)."""
+
+
+def _col(x, length: int, name: str):
+    """A CasADi column of `length` entries from a symbol, DM, list or ndarray."""
+    if isinstance(x, (ca.SX, ca.MX, ca.DM)):
+        if x.numel() != length:
+            raise ValueError(f"`{name}` must have {length} entries, got {x.numel()}")
+        return ca.reshape(x, length, 1)
+    arr = np.asarray(x, dtype=float).reshape(-1)
+    if arr.size != length:
+        raise ValueError(f"`{name}` must have {length} entries, got {arr.size}")
+    return ca.DM(arr)
+
+
+class SymbolicRobot:
+    """CasADi mirror of a :class:`brachiation.Robot` (same parameters, same equations).
+
+    Built from the robot's public parameters only (lengths, masses, COMs, planar inertias about
+    the COM), so it shares no code with the Rust core.
+    """
+
+    def __init__(self, robot):
+        self.robot = robot
+        self.n = int(robot.n)
+        self.lengths = np.asarray(robot.lengths, dtype=float)
+        self.masses = np.asarray(robot.masses, dtype=float)
+        self.coms = np.asarray(robot.coms, dtype=float)
+        self.inertias = np.asarray(robot.inertias, dtype=float)
+        n, L, m, c, inertia = self.n, self.lengths, self.masses, self.coms, self.inertias
+        distal = np.array([m[i + 1 :].sum() for i in range(n)])
+        # First moment about joint i of link i and everything hanging beyond it, kg·m.
+        self.first_moments = m * c + L * distal
+        h = np.empty((n, n))
+        for i in range(n):
+            h[i, i] = m[i] * c[i] ** 2 + inertia[i] + L[i] ** 2 * distal[i]
+            for j in range(i + 1, n):
+                h[i, j] = h[j, i] = L[i] * self.first_moments[j]
+        self.coupling = h
+
+    # ----------------------------------------------------------------------------- kinematics
+    def absolute_angles(self, q):
+        """θ = S q (n,): absolute angle of every link from +x, rad."""
+        q = _col(q, self.n, "q")
+        return ca.cumsum(q)
+
+    def joint_positions(self, q):
+        """Points ``[grip, joint 2, …, tip]`` as a 2×(n+1) matrix, m."""
+        th = self.absolute_angles(q)
+        pts = [ca.DM.zeros(2, 1)]
+        x = y = 0
+        for i in range(self.n):
+            x = x + self.lengths[i] * ca.cos(th[i])
+            y = y + self.lengths[i] * ca.sin(th[i])
+            pts.append(ca.vertcat(x, y))
+        return ca.horzcat(*pts)
+
+    def tip(self, q):
+        """Tip (swinging gripper) position (2,), m."""
+        return self.joint_positions(q)[:, self.n]
+
+    def tip_jacobian(self, q):
+        """∂tip/∂q (2×n), m/rad, closed form: column j sums the links j…n."""
+        th = self.absolute_angles(q)
+        jx = [-self.lengths[i] * ca.sin(th[i]) for i in range(self.n)]
+        jy = [self.lengths[i] * ca.cos(th[i]) for i in range(self.n)]
+        cols = []
+        for j in range(self.n):
+            cols.append(ca.vertcat(sum(jx[j:]), sum(jy[j:])))
+        return ca.horzcat(*cols)
+
+    def tip_velocity(self, q, qd):
+        """Tip velocity J(q)·q̇ (2,), m/s."""
+        return ca.mtimes(self.tip_jacobian(q), _col(qd, self.n, "qd"))
+
+    # ------------------------------------------------------------------------------- dynamics
+    def _mass_theta(self, th):
+        n, h = self.n, self.coupling
+        rows = []
+        for i in range(n):
+            rows.append(
+                ca.horzcat(
+                    *[h[i, i] if i == j else h[i, j] * ca.cos(th[i] - th[j]) for j in range(n)]
+                )
+            )
+        return ca.vertcat(*rows)
+
+    def _bias_theta(self, th, thd):
+        n, h = self.n, self.coupling
+        out = []
+        for i in range(n):
+            b = GRAVITY * self.first_moments[i] * ca.cos(th[i])
+            for j in range(n):
+                if j != i:
+                    b = b + h[i, j] * ca.sin(th[i] - th[j]) * thd[j] ** 2
+            out.append(b)
+        return ca.vertcat(*out)
+
+    @staticmethod
+    def _suffix_sum(v):
+        """Sᵀ v (maps θ-space forces to the paper's coordinates)."""
+        n = v.shape[0]
+        return ca.vertcat(*[sum(v[k] for k in range(i, n)) for i in range(n)])
+
+    def mass_matrix(self, q):
+        """M(q) (n×n) in the paper's coordinates, kg·m²."""
+        th = self.absolute_angles(q)
+        s = np.tril(np.ones((self.n, self.n)))
+        return ca.mtimes(ca.mtimes(s.T, self._mass_theta(th)), s)
+
+    def bias(self, q, qd):
+        """C(q, q̇) q̇ + G(q) (n,), N·m."""
+        th = self.absolute_angles(q)
+        thd = ca.cumsum(_col(qd, self.n, "qd"))
+        return self._suffix_sum(self._bias_theta(th, thd))
+
+    def gravity(self, q):
+        """G(q) = ∂V/∂q (n,), N·m."""
+        th = self.absolute_angles(q)
+        return self._suffix_sum(self._bias_theta(th, ca.DM.zeros(self.n, 1)))
+
+    def _actuation_theta(self, tau):
+        """S⁻ᵀ B τ: the actuated torques as θ-space forces, (S⁻ᵀu)_i = u_i − u_{i+1}."""
+        n = self.n
+        u = ca.vertcat(0, _col(tau, n - 1, "tau"))
+        return ca.vertcat(*[u[i] - (u[i + 1] if i + 1 < n else 0) for i in range(n)])
+
+    def forward_dynamics(self, q, qd, tau):
+        """q̈ = M⁻¹(Bτ − C q̇ − G) (n,), rad/s², by a symbolic LDLᵀ solve in θ-space.
+
+        ``M_θ`` is symmetric positive definite for positive inertias, so the unpivoted LDLᵀ
+        factorisation is exact and keeps the expression graph small (O(n³) nodes).
+        """
+        n = self.n
+        th = self.absolute_angles(q)
+        thd = ca.cumsum(_col(qd, n, "qd"))
+        a = self._mass_theta(th)
+        rhs = self._actuation_theta(tau) - self._bias_theta(th, thd)
+        thdd = ldl_solve(a, rhs)
+        return ca.vertcat(thdd[0], *[thdd[i] - thdd[i - 1] for i in range(1, n)])
+
+    def dynamics_residual(self, q, qd, qdd, tau):
+        """``M_θ θ̈ + b_θ − S⁻ᵀBτ`` (n,), N·m: zero iff ``qdd`` is the forward dynamics.
+
+        Equals ``S⁻ᵀ (M q̈ + C q̇ + G − Bτ)`` with ``S⁻ᵀ`` invertible, so it is an implicit form of
+        the equations of motion that avoids the symbolic solve (a far smaller expression).
+        """
+        n = self.n
+        th = self.absolute_angles(q)
+        thd = ca.cumsum(_col(qd, n, "qd"))
+        thdd = ca.cumsum(_col(qdd, n, "qdd"))
+        return (
+            ca.mtimes(self._mass_theta(th), thdd)
+            + self._bias_theta(th, thd)
+            - self._actuation_theta(tau)
+        )
+
+    def inverse_dynamics(self, q, qd, qdd):
+        """M q̈ + C q̇ + G (n,), N·m; entry 0 is zero iff ``qdd`` needs no torque at the grip."""
+        return ca.mtimes(self.mass_matrix(q), _col(qdd, self.n, "qdd")) + self.bias(q, qd)
+
+    def energy(self, q, qd):
+        """(kinetic, potential) energy, J; potential zero at the grip height."""
+        th = self.absolute_angles(q)
+        thd = ca.cumsum(_col(qd, self.n, "qd"))
+        kin = 0.5 * ca.mtimes(ca.mtimes(thd.T, self._mass_theta(th)), thd)
+        pot = sum(GRAVITY * self.first_moments[i] * ca.sin(th[i]) for i in range(self.n))
+        return kin, pot
+
+    # ------------------------------------------------------------------------------ functions
+    def functions(self) -> dict[str, ca.Function]:
+        """Numeric ``casadi.Function`` objects (SX) of the quantities above, for tests and tools."""
+        n = self.n
+        q = ca.SX.sym("q", n)
+        qd = ca.SX.sym("qd", n)
+        qdd = ca.SX.sym("qdd", n)
+        tau = ca.SX.sym("tau", n - 1)
+        kin, pot = self.energy(q, qd)
+        return {
+            "mass_matrix": ca.Function("mass_matrix", [q], [self.mass_matrix(q)]),
+            "bias": ca.Function("bias", [q, qd], [self.bias(q, qd)]),
+            "gravity": ca.Function("gravity", [q], [self.gravity(q)]),
+            "forward_dynamics": ca.Function(
+                "forward_dynamics", [q, qd, tau], [self.forward_dynamics(q, qd, tau)]
+            ),
+            "inverse_dynamics": ca.Function(
+                "inverse_dynamics", [q, qd, qdd], [self.inverse_dynamics(q, qd, qdd)]
+            ),
+            "joint_positions": ca.Function("joint_positions", [q], [self.joint_positions(q)]),
+            "tip": ca.Function("tip", [q], [self.tip(q)]),
+            "tip_jacobian": ca.Function("tip_jacobian", [q], [self.tip_jacobian(q)]),
+            "tip_velocity": ca.Function("tip_velocity", [q, qd], [self.tip_velocity(q, qd)]),
+            "energy": ca.Function("energy", [q, qd], [kin, pot]),
+        }
+
+
+def ldl_solve(a, b):
+    """Solve ``a x = b`` for a symmetric positive definite ``a`` (k×k) by unpivoted LDLᵀ."""
+    k = a.shape[0]
+    lo = [[None] * k for _ in range(k)]
+    d = [None] * k
+    for j in range(k):
+        dj = a[j, j] - sum(lo[j][p] ** 2 * d[p] for p in range(j))
+        d[j] = dj
+        for i in range(j + 1, k):
+            lo[i][j] = (a[i, j] - sum(lo[i][p] * lo[j][p] * d[p] for p in range(j))) / dj
+    y = [None] * k
+    for i in range(k):
+        y[i] = b[i] - sum(lo[i][p] * y[p] for p in range(i))
+    x = [None] * k
+    for i in reversed(range(k)):
+        x[i] = y[i] / d[i] - sum(lo[p][i] * x[p] for p in range(i + 1, k))
+    return ca.vertcat(*x)
+
+
+# ------------------------------------------------------------------------------- distances
+def segment_point_distance_sq(a, b, p, length_sq=None):
+    """Exact squared distance (m²) from point ``p`` to the segment ``a→b`` (2-vectors).
+
+    ``d² = |p − a − t* (b − a)|²`` with ``t* = clamp(((p − a)·(b − a)) / |b − a|², 0, 1)``. The
+    squared distance to a convex set is continuously differentiable with a Lipschitz gradient
+    (the clamp's kinks cancel: at ``t* ∈ {0, 1}`` the perpendicular and the endpoint branches
+    have equal value and gradient), so Newton-type solvers handle it as a smooth constraint;
+    no sphere sampling is involved. ``length_sq`` may pass a known ``|b − a|²`` (a link's
+    constant ``L²``), which removes the division from the expression.
+    """
+    v = b - a
+    w = p - a
+    den = ca.dot(v, v) if length_sq is None else length_sq
+    t = ca.fmin(ca.fmax(ca.dot(w, v) / den, 0), 1)
+    r = w - t * v
+    return ca.dot(r, r)
+
+
+def segment_point_distance(a, b, p, length_sq=None):
+    """Exact distance (m) from ``p`` to the segment ``a→b`` (see ``segment_point_distance_sq``)."""
+    return ca.sqrt(segment_point_distance_sq(a, b, p, length_sq))
+
+
+def segment_segment_distance_sq_terms(a, b, c, d, len_ab_sq=None, len_cd_sq=None):
+    """The four endpoint-to-segment squared distances (m²) of segments ``a→b`` and ``c→d``.
+
+    For two planar segments that do not cross, their distance is the least of these four
+    (the closest pair always involves an endpoint), so requiring each term ≥ d_min² is an exact
+    and C¹ formulation of ``distance ≥ d_min`` away from crossings; a crossing needs an
+    endpoint to pass through the other segment first, which the same constraints forbid.
+    """
+    return [
+        segment_point_distance_sq(c, d, a, len_cd_sq),
+        segment_point_distance_sq(c, d, b, len_cd_sq),
+        segment_point_distance_sq(a, b, c, len_ab_sq),
+        segment_point_distance_sq(a, b, d, len_ab_sq),
+    ]
+
+
+def segment_segment_distance(a, b, c, d):
+    """Exact distance (m) between two planar segments, zero if they cross (not smooth there)."""
+
+    def cross(u, v):
+        return u[0] * v[1] - u[1] * v[0]
+
+    terms = segment_segment_distance_sq_terms(a, b, c, d)
+    dmin = ca.sqrt(ca.fmin(ca.fmin(terms[0], terms[1]), ca.fmin(terms[2], terms[3])))
+    # Proper crossing: c and d on opposite sides of a→b and a, b on opposite sides of c→d.
+    s1 = cross(b - a, c - a) * cross(b - a, d - a)
+    s2 = cross(d - c, a - c) * cross(d - c, b - c)
+    crossing = ca.logic_and(s1 < 0, s2 < 0)
+    return ca.if_else(crossing, 0, dmin)
