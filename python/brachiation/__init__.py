@@ -17,6 +17,7 @@ from brachiation.errors import (
     UnreachableTargetError,
 )
 from brachiation.export import replay_in_mujoco
+from brachiation.plan import Plan, Planner, freefall_time, plan
 
 __all__ = [
     "BrachiationError",
@@ -24,11 +25,15 @@ __all__ = [
     "NonFiniteError",
     "Obstacle",
     "ParameterError",
+    "Plan",
+    "Planner",
     "PlanningError",
     "Robot",
     "ShapeError",
     "SolverError",
     "UnreachableTargetError",
+    "freefall_time",
+    "plan",
     "replay_in_mujoco",
     "simulate",
 ]
