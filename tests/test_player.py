@@ -247,9 +247,9 @@ def test_overlay_of_two_runs(browser, runs, tmp_path):
     set_tick(browser, int(np.searchsorted(ticks, b.t[k] - 1e-9)))
     s = state(browser)["runs"]
     assert [r["frame"] for r in s] == [k, k]  # decimation keeps both grids in step
-    # the later run is drawn on top, so check it first, then the earlier where not covered
-    assert pixel(browser, *s[1]["tip"]) == _hex(player.COLORS[1])
+    # the first run is drawn on top; the other shows where it is not covered
     assert pixel(browser, *s[0]["tip"]) == _hex(player.COLORS[0])
+    assert pixel(browser, *s[1]["tip"]) == _hex(player.COLORS[1])
     # past the end of the shorter run it holds its final frame
     set_tick(browser, len(ticks) - 1)
     s = state(browser)["runs"]
