@@ -136,16 +136,20 @@ def joints(plan=None, run=None, *, title: str | None = None):
             axes[0].plot(run.t, np.degrees(run.q[:, i]), color=c, label=f"q{i + 1}")
             axes[1].plot(run.t, run.qd[:, i], color=c, label=f"q̇{i + 1}")
         if plan is not None:
-            lab = None if run is not None else f"q{i + 1}"
-            axes[0].plot(plan.t, np.degrees(plan.q[:, i]), color=c, ls="--", lw=1.1, label=lab)
-            axes[1].plot(plan.t, plan.qd[:, i], color=c, ls="--", lw=1.1)
+            only = run is None
+            kw = {"color": c, "ls": "-" if only else "--", "lw": 1.6 if only else 1.1}
+            axes[0].plot(
+                plan.t, np.degrees(plan.q[:, i]), label=f"q{i + 1}" if only else None, **kw
+            )
+            axes[1].plot(plan.t, plan.qd[:, i], label=f"q̇{i + 1}" if only else None, **kw)
     for i in range(n - 1):
         c = f"C{i + 1}"
         if run is not None:
             axes[2].step(run.t[:-1], run.tau[:, i], where="post", color=c, label=f"τ{i + 2}")
         if plan is not None:
-            lab = None if run is not None else f"τ{i + 2}"
-            axes[2].plot(plan.t, plan.tau[:, i], color=c, ls="--", lw=1.1, label=lab)
+            only = run is None
+            kw = {"color": c, "ls": "-" if only else "--", "lw": 1.6 if only else 1.1}
+            axes[2].plot(plan.t, plan.tau[:, i], label=f"τ{i + 2}" if only else None, **kw)
     lim = getattr(getattr(src, "robot", None), "torque_limit", None)
     if lim:
         for s in (-1, 1):
@@ -155,7 +159,7 @@ def joints(plan=None, run=None, *, title: str | None = None):
     axes[2].set_ylabel("torque [N·m]")
     for ax in axes:
         ax.set_xlabel("t [s]")
-        ax.legend(fontsize=7, ncol=2)
+        ax.legend(fontsize=7, ncol=2, loc="best")
     if plan is not None and run is not None:
         axes[0].set_title("solid: run, dashed: plan", fontsize=8)
     if title:
