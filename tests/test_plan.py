@@ -1,6 +1,7 @@
 """The collocation planner: verified plans of the paper's scenarios, checked with the Rust core."""
 
 import math
+import pickle
 
 import numpy as np
 import pytest
@@ -79,6 +80,7 @@ def test_tracking_plan_is_verified(robot, tracking):
     assert p.cost < 2500
     assert p.cost == pytest.approx(p.objective(), rel=1e-9)
     assert p.solve_time > 0 and p.iterations > 0
+    assert p._solver_state["backend"] == "fatrop"  # the default fast path converged
 
 
 def test_tracking_plan_obeys_the_rust_dynamics(robot, tracking):
@@ -174,6 +176,21 @@ def test_warm_started_replan(robot, planner, tracking):
     # A different T maps the warm start onto new knots by normalised time.
     p2 = planner.solve(Q0, TARGET, T=tracking.T + 0.05, warm_start=tracking)
     assert p2.success and p2.N == round((tracking.T + 0.05) / 0.01)
+
+
+def test_formulations_and_solvers_agree(robot, tracking):
+    """Explicit forward dynamics and IPOPT reach the same optimum as implicit + fatrop."""
+    for kwargs in ({"dynamics": "explicit", "solver": "ipopt"}, {"solver": "ipopt"}):
+        p = Planner(robot, guesses=("passive",), **kwargs).solve(Q0, TARGET)
+        assert p.success and p._solver_state["backend"] == "ipopt"
+        assert p.cost == pytest.approx(tracking.cost, rel=1e-7)
+        np.testing.assert_allclose(p.q, tracking.q, atol=1e-5)
+
+
+def test_plans_pickle(tracking):
+    back = pickle.loads(pickle.dumps(tracking))
+    np.testing.assert_array_equal(back.q, tracking.q)
+    assert back.robot == tracking.robot and back.cost == tracking.cost
 
 
 def test_trapezoidal_replays_closer(robot, tracking):

@@ -111,6 +111,9 @@ WARM_START_IPOPT = {
     "warm_start_mult_bound_push": 1e-7,
 }
 """IPOPT options of the warm-start solver (primal-dual start close to the solution)."""
+EXPLORE_ITERATIONS = 150
+"""IPOPT iteration budget of the guesses tried after a first verified plan (they can only
+improve on it; in the obstacle scenario the worse optima take 90–500 iterations)."""
 MAX_TIGHTENING = 6  # rounds of obstacle-row tightening against inter-knot dips
 FREEFALL_T_MAX = 10.0  # longest passive swing searched for the x_mid crossing, s
 FREEFALL_DT = 1e-3  # RK4 step of that search, s
@@ -616,6 +619,37 @@ def _status(backend: str, stats: dict) -> str:
     return f"fatrop: {unified} (flag {stats.get('return_status')})"
 
 
+class _IterationLimit(ca.Callback):
+    """IPOPT iteration callback that stops the solve after ``limit`` iterations (``None``: no
+    limit). Unlike ``max_iter`` the limit can change between solves of one built solver."""
+
+    def __init__(self, nx: int, ng: int, np_: int):
+        ca.Callback.__init__(self)
+        self.sizes = {"x": nx, "f": 1, "g": ng, "lam_x": nx, "lam_g": ng, "lam_p": np_}
+        self.limit: int | None = None
+        self.count = 0
+        self.construct("brachiation_iteration_limit", {})
+
+    def get_n_in(self):
+        return ca.nlpsol_n_out()
+
+    def get_n_out(self):
+        return 1
+
+    def get_name_in(self, i):
+        return ca.nlpsol_out(i)
+
+    def get_name_out(self, i):
+        return "ret"
+
+    def get_sparsity_in(self, i):
+        return ca.Sparsity.dense(self.sizes[ca.nlpsol_out(i)], 1)
+
+    def eval(self, arg):
+        self.count += 1
+        return [1 if self.limit is not None and self.count > self.limit else 0]
+
+
 class _Transcription:
     """One NLP for a fixed knot count N (parameters: q0, qd0, target, T)."""
 
@@ -710,6 +744,7 @@ class _Transcription:
             self.lbx[N * self.nw + 2 * n :] = 0.0
             self.ubx[N * self.nw + 2 * n :] = 0.0
         self._nlp = {"x": w, "p": p, "f": f, "g": ca.vertcat(*g)}
+        self.iteration_limit = _IterationLimit(w.numel(), len(lbg), p.numel())
         self._equality = eq
         self._solvers: dict[tuple[str, bool], ca.Function] = {}
         self.solver(planner._backends()[0], warm=False)
@@ -722,6 +757,8 @@ class _Transcription:
         warm = warm and backend == "ipopt"
         if (backend, warm) not in self._solvers:
             opts = self.planner._solver_options(backend, self._equality, warm)
+            if backend == "ipopt":
+                opts["iteration_callback"] = self.iteration_limit
             self._solvers[backend, warm] = ca.nlpsol("brachiation_plan", backend, self._nlp, opts)
         return self._solvers[backend, warm]
 
@@ -1046,8 +1083,9 @@ class Planner:
         return q, qd, np.zeros((N + 1, n - 1))
 
     # ------------------------------------------------------------------------------ solving
-    def _solve_once(self, nlp: _Transcription, params, x0, lam=None, lbg=None):
-        """Solves with the first backend that converges; returns (solution, stats, backend)."""
+    def _solve_once(self, nlp: _Transcription, params, x0, lam=None, lbg=None, limit=None):
+        """Solves with the first backend that converges; returns (solution, stats, backend).
+        ``limit`` caps IPOPT's iterations (see ``EXPLORE_ITERATIONS``)."""
         args = {
             "x0": x0,
             "p": params,
@@ -1060,6 +1098,7 @@ class Planner:
             args["lam_x0"], args["lam_g0"] = lam
         for backend in self._backends():
             solver = nlp.solver(backend, warm=lam is not None)
+            nlp.iteration_limit.limit, nlp.iteration_limit.count = limit, 0
             sol = solver(**args)
             stats = solver.stats()
             if stats.get("success"):
@@ -1105,9 +1144,13 @@ class Planner:
                 guess = self._warm_guess(warm_start, N, T)
             else:
                 guess = (*self._guess(name, q0, qd0, target, T, N), None)
-            plan = self._attempt(name, guess, params, N, T, q0, qd0, target)
+            # Once a verified plan exists, further guesses only explore for a better optimum:
+            # a guess that needs more than EXPLORE_ITERATIONS IPOPT iterations is dropped.
+            limit = None if best is None else EXPLORE_ITERATIONS
+            plan = self._attempt(name, guess, params, N, T, q0, qd0, target, limit)
             if plan.success:
-                if best is None or plan.cost < best.cost:
+                # Ties (the same optimum from two guesses) keep the earlier guess.
+                if best is None or plan.cost < best.cost - 1e-9 * abs(best.cost):
                     best = plan
                 if name == "warm start":
                     break
@@ -1130,7 +1173,7 @@ class Planner:
         r = self.robot
         return self.self_collision and r.n >= 3 and r.link_radius > 0
 
-    def _attempt(self, name, guess, params, N, T, q0, qd0, target) -> Plan:
+    def _attempt(self, name, guess, params, N, T, q0, qd0, target, limit=None) -> Plan:
         """One solve from ``guess = (q, qd, tau, lam)``, then the independent check.
 
         Self-collision rows are added lazily: the NLP without them is solved first; if its
@@ -1155,7 +1198,7 @@ class Planner:
             key = (N, with_sc)
             lam_ok = lam is not None and lam[0] == key and lam[2].size == nlp.lbg.size
             sol, stats, backend = self._solve_once(
-                nlp, params, nlp.pack(q, qd, tau), (lam[1], lam[2]) if lam_ok else None, lbg
+                nlp, params, nlp.pack(q, qd, tau), (lam[1], lam[2]) if lam_ok else None, lbg, limit
             )
             iterations += int(stats.get("iter_count", 0))
             qs, qds, taus = nlp.unpack(sol["x"])
