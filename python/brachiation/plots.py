@@ -221,7 +221,9 @@ def clearance(t: np.ndarray, series: dict, *, margin: float | None = None, title
     return fig
 
 
-def energy_heatmap(r2: np.ndarray, dT: np.ndarray, energy: np.ndarray, *, title=None):
+def energy_heatmap(
+    r2: np.ndarray, dT: np.ndarray, energy: np.ndarray, *, title=None, label="energy E [J]"
+):
     """Energy [J] over arm-length ratio r2 (rows) and swing-time offset dT [s] (columns)."""
     fig, ax = _fig(None, figsize=(6.0, 4.2))
     e = np.ma.masked_invalid(np.asarray(energy, dtype=float))
@@ -235,7 +237,7 @@ def energy_heatmap(r2: np.ndarray, dT: np.ndarray, energy: np.ndarray, *, title=
     ax.grid(False)
     ax.set_xlabel("swing time offset T − T* [s]")
     ax.set_ylabel("r2 = L1 / (L1 + L2)")
-    fig.colorbar(im, ax=ax, label="energy E [J]")
+    fig.colorbar(im, ax=ax, label=label)
     if title:
         ax.set_title(title)
     return fig

@@ -143,14 +143,32 @@ def run_sweep(
         w.writeheader()
         w.writerows(rows)
     energy = np.array([[_cell(rows, r, d)["energy_J"] for d in dTs] for r in r2s], dtype=float)
+    energy_abs = np.array(
+        [[_cell(rows, r, d)["energy_abs_J"] for d in dTs] for r in r2s], dtype=float
+    )
     plots.save(
-        plots.energy_heatmap(np.array(r2s), np.array(dTs), energy, title="Energy of the swing"),
+        plots.energy_heatmap(
+            np.array(r2s), np.array(dTs), energy, title="Net actuator work E (paper's measure)"
+        ),
         out / "heatmap.png",
+    )
+    plots.save(
+        plots.energy_heatmap(
+            np.array(r2s),
+            np.array(dTs),
+            energy_abs,
+            title="Absolute actuator work E_abs",
+            label="E_abs [J]",
+        ),
+        out / "heatmap_abs.png",
     )
     ts = np.array([_cell(rows, r, dTs[0])["T_star_s"] for r in r2s])
     plots.save(plots.freefall_vs_ratio(np.array(r2s), ts), out / "t_star.png")
     _stick_examples(rows, r2s, dTs, out)
-    summary = conclusions(r2s, dTs, energy)
+    summary = {"E": conclusions(r2s, dTs, energy), "E_abs": conclusions(r2s, dTs, energy_abs)}
+    summary["findings"] = [f"E: {f}" for f in summary["E"]["findings"]] + [
+        f"E_abs: {f}" for f in summary["E_abs"]["findings"]
+    ]
     summary |= {"wall_time_s": wall, "cells_computed": n_cells, "workers": workers}
     write_json(out / "metrics.json", summary)
     say(f"sweep done in {wall:.1f} s; " + "; ".join(summary["findings"]))
@@ -180,7 +198,7 @@ def conclusions(r2s, dTs, energy: np.ndarray) -> dict:
             continue
         j = int(np.nanargmin(row))
         best_dT.append(dTs[j])
-        findings.append(f"r2={r:.2f}: minimum E={row[j]:.3f} J at dT={dTs[j]:+.2f} s")
+        findings.append(f"r2={r:.2f}: minimum {row[j]:.3f} J at dT={dTs[j]:+.2f} s")
     col0 = int(np.argmin(np.abs(np.array(dTs))))
     e_star = energy[:, col0]
     monotone = bool(np.all(np.diff(e_star[~np.isnan(e_star)]) > 0))
@@ -189,6 +207,9 @@ def conclusions(r2s, dTs, energy: np.ndarray) -> dict:
         "dT_s": list(dTs),
         "energy_J": energy,
         "best_dT_per_r2_s": best_dT,
+        "best_energy_per_r2_J": [
+            float(np.nanmin(r)) if np.any(~np.isnan(r)) else None for r in energy
+        ],
         "min_inside_window": bool(
             all(not math.isnan(b) and min(dTs) < b < max(dTs) for b in best_dT)
         ),
