@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import platform
 import statistics
 import time
@@ -26,9 +27,9 @@ from pathlib import Path
 
 import casadi as ca
 import numpy as np
-from brachiation._core import simulate
 
 import brachiation as br
+from brachiation._core import simulate
 from brachiation.plan import Planner, freefall_time
 from brachiation.symbolic import SymbolicRobot
 
@@ -141,11 +142,12 @@ def main(argv=None) -> dict:
         single = Planner(robot, solver=solver, guesses=("passive",))
         single.solve(Q0, TARGET, T)
         single_med, _, _ = timed(lambda pl=single: pl.solve(Q0, TARGET, T), rep_cold)
-        warm_times, warm_iters = [], []
+        warm_times, warm_cpu, warm_iters = [], [], []
         for dq in perturbations:
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             pw = planner.solve(Q0 + dq, TARGET, T, warm_start=base)
             warm_times.append(time.perf_counter() - t0)
+            warm_cpu.append(time.process_time() - c0)  # less sensitive to other load
             warm_iters.append(pw.iterations)
             assert pw.success
         rows[solver] = {
@@ -156,6 +158,7 @@ def main(argv=None) -> dict:
             "replan_cold_one_guess_s": single_med,
             "replan_warm_s": statistics.median(warm_times),
             "replan_warm_all_s": warm_times,
+            "replan_warm_cpu_s": statistics.median(warm_cpu),
             "replan_warm_iterations_median": statistics.median(warm_iters),
             "cost": base.cost,
         }
@@ -200,6 +203,7 @@ def main(argv=None) -> dict:
         ("replan_cold_all_guesses_s", "re-plan, cold, all guesses"),
         ("replan_cold_one_guess_s", "re-plan, cold, one guess"),
         ("replan_warm_s", "re-plan, warm start"),
+        ("replan_warm_cpu_s", "  (its CPU time)"),
     ):
         print(f"{label:34s}{a[key] * 1e3:12.1f} ms{rows['ipopt'][key] * 1e3:9.1f} ms")
     opti_s = o["solve_incl_build_s"]
@@ -225,7 +229,8 @@ def main(argv=None) -> dict:
         "machine": {
             "python": platform.python_version(),
             "casadi": ca.__version__,
-            "cpus": __import__("os").cpu_count(),
+            "cpus": os.cpu_count(),
+            "load_average_1min_at_end": os.getloadavg()[0],
         },
         "T_freefall_s": t_ff,
         "T_s": T,

@@ -30,6 +30,11 @@ Transcriptions (``method``):
   price of an implicit transcription (IPOPT only). Prefer it when the plan is executed open
   loop or tracked with small feedback.
 
+Obstacle rows act at the knots; where the 1 ms interpolant dips below the margin between two
+knots (≈ 0.1 mm in the paper's scenario), the rows at those knots are tightened by the dip and
+the NLP re-solved warm, so the plan keeps the margin on the 1 ms trajectory the check (and the
+MPC) uses. Self-collision rows are added only when a solution without them violates them.
+
 The accelerations ``q̈_k`` are decision variables tied to the torques by the inverse-dynamics
 residual (``dynamics="implicit"``, default) — the same feasible set as substituting the forward
 dynamics (``dynamics="explicit"``), with far smaller derivative expressions.
@@ -809,7 +814,8 @@ class _Transcription:
         for k, qk in enumerate(Q):
             rk = []
             if k >= 1:
-                rk += self._obstacle_rows(qk, k)
+                if self.planner.obstacles:
+                    rk += self._obstacle_rows(qk, k)
                 if self.self_collision:
                     rk += [(e, lo, None) for e, lo in self._self_rows(qk)]
             rows.append(rk)
@@ -1115,14 +1121,18 @@ class Planner:
         guesses follow. Without it every guess in ``self.guesses`` is solved and the verified
         plan of least cost is kept.
 
-        Success means IPOPT converged *and* an independent check holds: transcription
-        residuals recomputed with the Rust forward dynamics, initial state, final tip error and
-        tip speed (Rust kinematics), bounds at the knots, obstacle clearance ≥ margin at the
-        knots and ≥ 0 on the ``resample(0.001)`` trajectory (Rust collision queries), and
-        self-clearance likewise. Otherwise raises :class:`~brachiation.errors.PlanningError`
-        with the solver status and the best last iterate as ``plan`` (``success=False``).
+        Success means the solver converged *and* an independent check holds (:meth:`check`):
+        transcription residuals recomputed with the Rust forward dynamics, initial state, final
+        tip error and tip speed (Rust kinematics), bounds at the knots, obstacle clearance
+        ≥ margin at the knots *and* on the ``resample(0.001)`` trajectory (Rust capsule
+        queries), self-clearance ≥ 0 likewise. Otherwise raises
+        :class:`~brachiation.errors.PlanningError` with the solver status and the best last
+        iterate as ``plan`` (``success=False``, ``failures`` listing the failed checks).
         Raises :class:`~brachiation.errors.UnreachableTargetError` (a ``ValueError``) before
-        solving when the target is out of reach or inside an obstacle.
+        solving when the target is farther than ``robot.reach``, inside the chain's inner
+        unreachable disc, or inside an obstacle inflated by link radius and margin; other bad
+        arguments raise ``ValueError`` subclasses naming them. ``T=None`` uses
+        ``2·freefall_time(robot, q0, target)`` (released from rest, whatever ``qd0``).
         """
         t_start = time.perf_counter()
         q0, qd0, target, T = self._validate_swing(q0, target, T, qd0)
