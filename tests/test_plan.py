@@ -5,9 +5,9 @@ import pickle
 
 import numpy as np
 import pytest
-from brachiation._core import simulate
 
 import brachiation as br
+from brachiation._core import simulate
 from brachiation.plan import Plan, Planner, freefall_time
 
 Q0 = np.array([-2.35, 0.0, -1.55, 0.0])

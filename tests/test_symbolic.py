@@ -3,9 +3,9 @@
 import casadi as ca
 import numpy as np
 import pytest
-from brachiation._core import simulate
 
 import brachiation as br
+from brachiation._core import simulate
 from brachiation.symbolic import (
     SymbolicRobot,
     ldl_solve,
