@@ -44,7 +44,7 @@ def _scenario_args(p: argparse.ArgumentParser, *, target_default: str = "(0.8, 0
     g.add_argument("--dt", type=float, metavar="S", help="planner knot spacing [s] (0.01)")
     g.add_argument(
         "--method",
-        choices=["paper", "trapezoidal", "hermite-simpson"],
+        choices=["paper", "trapezoidal"],
         help="transcription (paper)",
     )
     g.add_argument(
@@ -155,7 +155,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--workers", type=int, default=2, help="local worker processes (2)")
     p.add_argument("--scheduler", metavar="ADDRESS", help="dask scheduler (tcp://host:port)")
-    p.add_argument("--method", choices=["paper", "trapezoidal", "hermite-simpson"], default="paper")
+    p.add_argument("--method", choices=["paper", "trapezoidal"], default="paper")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     _out(p, "out/sweep")
 

@@ -16,7 +16,7 @@ A config file has up to three tables (every key optional)::
     target = [0.8, 0.0]             # m, tip target (the next bar)
     T = 0                           # s; 0 or absent: T = 2·T_freefall
     dt = 0.01                       # s, planner knot spacing
-    method = "paper"                # "paper" | "trapezoidal" | "hermite-simpson"
+    method = "paper"                # "paper" | "trapezoidal"
     margin = 0.01                   # m, obstacle clearance margin
     obstacles = [[0.55, -0.2, 0.1]] # [x, y, radius] in m
 
