@@ -18,19 +18,23 @@
 #![warn(missing_docs)]
 
 pub mod collision;
+pub mod control;
 pub mod dynamics;
 pub mod error;
 pub mod export;
 pub mod integrate;
 pub mod model;
+pub mod mpc;
 pub mod scene;
 
 #[cfg(feature = "python")]
 pub mod python;
 
+pub use control::{Controller, Reference};
 pub use dynamics::Workspace;
 pub use error::{Error, Result};
 pub use export::{MjIntegrator, MjcfOptions};
 pub use integrate::{rollout, Rk4};
 pub use model::{Robot, GRAVITY};
+pub use mpc::{Mpc, MpcConfig};
 pub use scene::{FreeBody, Obstacle};

@@ -6,7 +6,9 @@ dynamics, simulation, collision queries and the MPC run in the compiled Rust cor
 plots live here. SI units everywhere (m, kg, s, rad, N·m, J).
 """
 
-from brachiation._core import FreeBody, Obstacle, Robot, simulate
+from brachiation._core import FreeBody, Obstacle, Robot
+from brachiation._core import simulate as _core_simulate
+from brachiation.control import MPC, TVLQR, OpenLoop, PDFeedforward
 from brachiation.errors import (
     BrachiationError,
     NonFiniteError,
@@ -18,17 +20,28 @@ from brachiation.errors import (
 )
 from brachiation.export import replay_in_mujoco
 from brachiation.plan import Plan, Planner, freefall_time, plan
+from brachiation.simulate import Push, Run, track
+
+# Importing the module `brachiation.simulate` (home of `track`) binds the package attribute
+# `simulate` to that module; the public name is the RK4 rollout function.
+simulate = _core_simulate
 
 __all__ = [
     "BrachiationError",
+    "MPC",
+    "TVLQR",
     "FreeBody",
     "NonFiniteError",
     "Obstacle",
+    "OpenLoop",
+    "PDFeedforward",
     "ParameterError",
     "Plan",
     "Planner",
     "PlanningError",
+    "Push",
     "Robot",
+    "Run",
     "ShapeError",
     "SolverError",
     "UnreachableTargetError",
@@ -36,5 +49,6 @@ __all__ = [
     "plan",
     "replay_in_mujoco",
     "simulate",
+    "track",
 ]
 __version__ = "0.1.0"

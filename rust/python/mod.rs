@@ -3,6 +3,7 @@
 //! surface as `PanicException`, but the core returns `Err` for every bad input so none occur.
 
 mod collision;
+mod control;
 mod convert;
 mod export;
 mod robot;
@@ -25,5 +26,6 @@ fn core_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
     robot::register(m)?;
     scene::register(m)?;
     collision::register(m)?;
+    control::register(m)?;
     Ok(())
 }

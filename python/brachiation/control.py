@@ -1,0 +1,375 @@
+"""Tracking controllers: the paper's linear MPC and three baselines, one interface.
+
+Every controller tracks a plan (anything with ``t (N+1,)``, ``q``, ``qd (N+1, n)`` and
+``tau (N+1, n−1)``; a :class:`~brachiation.plan.Plan` or a duck-typed object) and is driven
+either by :func:`brachiation.track` (the closed loop in Rust, no Python per step) or by hand,
+for hardware or another simulator::
+
+    ctrl.reset(plan)                  # once per swing
+    tau = ctrl.step(t, q, qd)         # every control period: (n−1,) N·m
+
+The law itself runs in the Rust core; this module validates arguments, documents the defaults
+and turns a plan into the reference the core tracks (:func:`reference_samples`).
+"""
+
+from __future__ import annotations
+
+import numbers
+
+import numpy as np
+from scipy.interpolate import CubicHermiteSpline, CubicSpline
+
+from brachiation import _core
+from brachiation._core import Robot
+from brachiation.errors import ParameterError, ShapeError
+
+__all__ = [
+    "MPC",
+    "TVLQR",
+    "Controller",
+    "OpenLoop",
+    "PDFeedforward",
+    "reference_samples",
+]
+
+#: Grid of the reference built by ``reset(plan)`` when no control period is given, s.
+DEFAULT_REFERENCE_DT = 0.001
+
+
+# ------------------------------------------------------------------------------ plans
+def _robot(robot, name: str = "robot") -> Robot:
+    if not isinstance(robot, Robot):
+        raise ParameterError(f"`{name}` must be a brachiation.Robot, got {type(robot).__name__}")
+    return robot
+
+
+def _positive(x, name: str) -> float:
+    try:
+        v = float(x)
+    except (TypeError, ValueError):
+        raise ParameterError(f"`{name}` must be a positive number, got {x!r}") from None
+    if not (np.isfinite(v) and v > 0):
+        raise ParameterError(f"`{name}` must be finite and positive, got {x!r}")
+    return v
+
+
+def _count(x, name: str, minimum: int) -> int:
+    if isinstance(x, bool) or not isinstance(x, numbers.Integral):
+        raise ParameterError(f"`{name}` must be an integer, got {x!r}")
+    if int(x) < minimum:
+        raise ParameterError(f"`{name}` must be ≥ {minimum}, got {x}")
+    return int(x)
+
+
+def _plan_arrays(plan, robot: Robot):
+    """The plan's ``t, q, qd, tau`` as float arrays, checked against ``robot``."""
+    other = getattr(plan, "robot", None)
+    if other is not None and other != robot:
+        raise ParameterError(
+            "the plan was made for another robot (plan.robot differs from robot); plan for "
+            "this robot, or pass the plan's robot and use `plant=` for model mismatch"
+        )
+    n = robot.n
+    try:
+        t = np.asarray(plan.t, dtype=float)
+        q = np.asarray(plan.q, dtype=float)
+        qd = np.asarray(plan.qd, dtype=float)
+        tau = np.asarray(plan.tau, dtype=float)
+    except AttributeError as e:
+        raise ParameterError(
+            f"`plan` needs arrays t, q, qd and tau (a brachiation.Plan or alike): {e}"
+        ) from None
+    if t.ndim != 1 or t.size < 2:
+        raise ShapeError(f"`plan.t` must have shape (N+1,) with N ≥ 1, got {t.shape}")
+    k = t.size
+    for name, a, cols in (("plan.q", q, n), ("plan.qd", qd, n), ("plan.tau", tau, n - 1)):
+        if a.shape != (k, cols):
+            raise ShapeError(
+                f"`{name}` has the wrong shape: expected ({k}, {cols}) for a {n}-link robot, "
+                f"got {a.shape}"
+            )
+    for name, a in (("plan.t", t), ("plan.q", q), ("plan.qd", qd), ("plan.tau", tau)):
+        if not np.all(np.isfinite(a)):
+            raise ParameterError(f"`{name}` contains NaN or inf")
+    if np.any(np.diff(t) <= 0):
+        raise ParameterError("`plan.t` must be strictly increasing")
+    return t, q, qd, tau
+
+
+def reference_samples(robot: Robot, plan, dt: float = DEFAULT_REFERENCE_DT):
+    """The plan evaluated at the control times ``t_k = k·dt`` (``t`` shifted to start at 0),
+    plus the swing end ``T`` if it is not on the grid: ``(t, q, qd, tau)``.
+
+    The values come from the plan's own interpolant when it has one (``plan.at``: the
+    planner's cubic Hermite spline through ``(q_k, q̇_k)``, torques as transcribed); for other
+    plan-like objects ``q`` is the cubic Hermite spline through ``(q_k, q̇_k)``, ``qd`` its
+    derivative and ``tau`` a cubic spline (the paper's "10 ms → 1 ms by cubic spline"). A plan
+    already on the grid is used as it is. The last torque sample is set to the one before it
+    (see :func:`_last_torque`).
+    """
+    robot = _robot(robot)
+    dt = _positive(dt, "dt")
+    t, q, qd, tau = _plan_arrays(plan, robot)
+    t0 = t[0]
+    tt = t - t0
+    big_t = tt[-1]
+    steps = np.diff(tt)
+    if np.all(np.abs(steps - dt) <= 1e-9 * dt):
+        return tt.copy(), q.copy(), qd.copy(), _last_torque(tau.copy())
+    k = int(np.floor(big_t / dt + 1e-9))
+    times = np.arange(k + 1) * dt
+    if big_t - times[-1] > 1e-9 * dt:
+        times = np.append(times, big_t)
+    else:
+        times[-1] = big_t
+    if callable(getattr(plan, "at", None)):
+        rq, rqd, rtau = plan.at(times + t0)
+    else:
+        spline = CubicHermiteSpline(tt, q, qd, axis=0)
+        rq, rqd = spline(times), spline.derivative()(times)
+        rtau = CubicSpline(tt, tau, axis=0)(times)
+    return times, np.asarray(rq, float), np.asarray(rqd, float), _last_torque(np.asarray(rtau, float))
+
+
+def _last_torque(tau: np.ndarray) -> np.ndarray:
+    """The plan's final torque is a transcription convention (``tau[N] = 0``: nothing acts
+    after ``T``); the reference holds the last acting torque up to ``T`` instead, so that
+    interpolation and the MPC's preview do not see an artificial drop to zero."""
+    tau[-1] = tau[-2]
+    return tau
+
+
+def _weight(w, name: str, size: int):
+    """``None`` (default), a scalar (``w·I``), a vector (diagonal) or a ``(size, size)`` matrix.
+
+    Definiteness is checked by the core (which names the weight in its error)."""
+    if w is None:
+        return None
+    a = np.asarray(w, dtype=float)
+    if a.ndim == 0:
+        a = float(a) * np.eye(size)
+    elif a.ndim == 1:
+        if a.shape != (size,):
+            raise ShapeError(f"`{name}` as a diagonal must have shape ({size},), got {a.shape}")
+        a = np.diag(a)
+    elif a.shape != (size, size):
+        raise ShapeError(f"`{name}` must have shape ({size}, {size}), got {a.shape}")
+    if not np.all(np.isfinite(a)):
+        raise ParameterError(f"`{name}` contains NaN or inf")
+    return a
+
+
+# ------------------------------------------------------------------------ controllers
+class Controller:
+    """Base of the tracking controllers: ``reset(plan)`` then ``step(t, q, qd)``."""
+
+    name = "controller"
+    _core: object
+    robot: Robot | None = None
+
+    def reset(self, plan, dt: float = DEFAULT_REFERENCE_DT) -> None:
+        """Tracks ``plan`` from now on; its reference is sampled every ``dt`` seconds
+        (:func:`reference_samples`) and interpolated linearly in between."""
+        if self.robot is None:
+            robot = _robot(getattr(plan, "robot", None), "plan.robot")
+        else:
+            robot = self.robot
+        self._reset_arrays(robot, *reference_samples(robot, plan, dt))
+
+    def _reset_arrays(self, robot, t, q, qd, tau) -> None:
+        self._core.reset(t, q, qd, tau)
+
+    def step(self, t: float, q, qd) -> np.ndarray:
+        """Torque ``(n−1,)`` N·m to hold from time ``t`` (s, from the start of the plan) given
+        the measured ``q``, ``qd`` ``(n,)``. A non-finite measurement or a failed QP never
+        raises: the controller returns the planned torque, saturated."""
+        return self._core.step(float(t), q, qd)
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}()"
+
+
+class MPC(Controller):
+    """The paper's linear MPC (Section IV), solved by Clarabel at every step.
+
+    At every step the dynamics are linearised about the measured state and the last applied
+    torque (exact analytic Jacobians), discretised over the prediction step ``dt``, the tip
+    output linearised, and the condensed QP
+
+    ``min ‖X − X_d‖²_Q + ‖Y − Y_d‖²_W + ‖U − U_d‖²_R  s.t. |u| ≤ robot.torque_limit``
+
+    solved over ``horizon`` prediction steps, the inputs held constant over ``blocks``.
+
+    Defaults (README, "MPC defaults", measured on the tracking scenario):
+
+    - ``horizon = 20`` prediction steps of ``dt = 0.001`` s (20 ms look-ahead);
+    - ``blocks = (2, 6, 12)``: 3 input blocks, ``3·(n−1)`` QP variables (9 for four links)
+      — the size that keeps Clarabel well inside the 1 ms period;
+    - ``Q = diag(10·I_n, 1·I_n)`` on ``[q − q_d, q̇ − q̇_d]`` (rad, rad/s),
+      ``W = 1e6·I₂`` on the tip (m), ``R = 1e-2·I`` on ``τ − τ_plan`` (N·m);
+    - ``discretization = "exact"`` (zero-order hold of the linear model; ``"euler"`` is the
+      paper's forward Euler).
+
+    Weights may be a scalar (times identity), a vector (diagonal) or a full matrix; they must
+    be symmetric positive semidefinite.
+    """
+
+    name = "mpc"
+
+    def __init__(
+        self,
+        robot: Robot,
+        horizon: int | None = None,
+        dt: float | None = None,
+        Q=None,
+        W=None,
+        R=None,
+        *,
+        blocks=None,
+        discretization: str = "exact",
+        linearize_about: str = "applied",
+        tol: float | None = None,
+        max_iter: int | None = None,
+    ):
+        self.robot = _robot(robot)
+        n = robot.n
+        if horizon is not None:
+            horizon = _count(horizon, "horizon", 1)
+        if dt is not None:
+            dt = _positive(dt, "dt")
+        if blocks is not None:
+            try:
+                blocks = [_count(b, "blocks", 1) for b in blocks]
+            except TypeError:
+                raise ParameterError(f"`blocks` must be a sequence of integers, got {blocks!r}")
+            h = 20 if horizon is None else horizon
+            if sum(blocks) != h:
+                raise ParameterError(
+                    f"`blocks` must sum to the horizon ({h} steps), got {blocks} = {sum(blocks)}"
+                )
+        if tol is not None:
+            tol = _positive(tol, "tol")
+        if max_iter is not None:
+            max_iter = _count(max_iter, "max_iter", 1)
+        self._core = _core.MpcCore(
+            robot,
+            horizon=horizon,
+            dt=dt,
+            blocks=blocks,
+            Q=_weight(Q, "Q", 2 * n),
+            W=_weight(W, "W", 2),
+            R=_weight(R, "R", n - 1),
+            discretization=str(discretization),
+            linearize_about=str(linearize_about),
+            tol=tol,
+            max_iter=max_iter,
+        )
+
+    horizon = property(lambda self: self._core.horizon, doc="Prediction steps N.")
+    dt = property(lambda self: self._core.dt, doc="Prediction step, s.")
+    blocks = property(lambda self: tuple(self._core.blocks), doc="Input block lengths (steps).")
+    Q = property(lambda self: self._core.Q, doc="State weight (2n, 2n).")
+    W = property(lambda self: self._core.W, doc="Tip weight (2, 2), 1/m².")
+    R = property(lambda self: self._core.R, doc="Input weight (n−1, n−1) on τ − τ_plan.")
+    discretization = property(lambda self: self._core.discretization)
+    n_variables = property(lambda self: self._core.n_variables, doc="QP variables.")
+    last_status = property(
+        lambda self: self._core.last_status, doc="Clarabel's status of the last step."
+    )
+    last_times = property(
+        lambda self: self._core.last_times,
+        doc="Wall times (s) of the last step: (linearise + discretise + condense, QP solve).",
+    )
+
+    def qp(self, t: float, q, qd) -> dict:
+        """The condensed QP of a step at ``(t, q, qd)`` without applying it:
+        ``min ½ vᵀ P v + qᵀ v`` s.t. ``lb ≤ v ≤ ub``, as a dict with ``P, q, lb, ub`` and
+        Clarabel's ``x``, duals ``z_upper``, ``z_lower``, ``status`` and ``iterations``.
+        ``v`` stacks the input blocks, ``(n−1)`` torques each."""
+        return self._core.qp(float(t), q, qd)
+
+    def __repr__(self) -> str:
+        return (
+            f"MPC(horizon={self.horizon}, dt={self.dt}, blocks={self.blocks}, "
+            f"discretization={self.discretization!r})"
+        )
+
+
+class OpenLoop(Controller):
+    """Replays the planned torques whatever the state (the no-feedback baseline)."""
+
+    name = "open_loop"
+
+    def __init__(self):
+        self._core = _core.OpenLoopCore()
+
+    def _reset_arrays(self, robot, t, q, qd, tau) -> None:
+        self._core.reset(robot, t, q, qd, tau)
+
+
+class PDFeedforward(Controller):
+    """PD on the actuated joints plus the planned torque:
+    ``τ = τ_plan + kp·(q_plan − q)[1:] + kd·(q̇_plan − q̇)[1:]``, saturated.
+
+    ``kp`` (N·m/rad) and ``kd`` (N·m·s/rad): a scalar or one per actuated joint ``(n−1,)``.
+    Defaults ``kp = 30``, ``kd = 3`` (stiff enough to follow the plan's joint angles, still
+    well damped for the arm's ~0.1 kg·m² link inertias). The passive joint gets no feedback.
+    """
+
+    name = "pd_feedforward"
+
+    def __init__(self, robot: Robot, kp=30.0, kd=3.0):
+        self.robot = _robot(robot)
+        self._core = _core.PdCore(robot, np.atleast_1d(kp), np.atleast_1d(kd))
+
+    kp = property(lambda self: self._core.kp)
+    kd = property(lambda self: self._core.kd)
+
+    def __repr__(self) -> str:
+        return f"PDFeedforward(kp={self.kp.tolist()}, kd={self.kd.tolist()})"
+
+
+class TVLQR(Controller):
+    """Time-varying LQR along the plan (the AcroMonk / Drake baseline): a discrete Riccati
+    backward pass on the exact linearisation along the plan sampled every ``dt`` seconds.
+
+    Stage cost ``x̃ᵀ(Q + CᵀWC)x̃ + ũᵀRũ``, by default ``Q =
+    diag(10·I, I)``, ``W = 1e5·I₂`` on the tip through ``C = [J_tip, 0]`` (a tenth of the
+    MPC's: larger Riccati gains amplify sensor noise), ``R = 1e-2·I``,
+    terminal weight ``Qf`` (default ``terminal_scale = 100`` stage weights at the end).
+    ``reset(plan)`` recomputes the gains for a new plan.
+    """
+
+    name = "tvlqr"
+
+    def __init__(
+        self,
+        robot: Robot,
+        plan,
+        Q=None,
+        R=None,
+        W=None,
+        Qf=None,
+        *,
+        terminal_scale: float | None = None,
+        discretization: str = "exact",
+        dt: float = DEFAULT_REFERENCE_DT,
+    ):
+        self.robot = _robot(robot)
+        n = robot.n
+        if terminal_scale is not None:
+            terminal_scale = float(terminal_scale)
+        self._core = _core.TvlqrCore(
+            robot,
+            Q=_weight(Q, "Q", 2 * n),
+            R=_weight(R, "R", n - 1),
+            W=_weight(W, "W", 2),
+            Qf=_weight(Qf, "Qf", 2 * n),
+            terminal_scale=terminal_scale,
+            discretization=str(discretization),
+        )
+        self.reset(plan, dt)
+
+    def gain(self, k: int):
+        """Gain ``K_k`` ``(n−1, 2n)`` of reference interval ``k``."""
+        return self._core.gain(_count(k, "k", 0))

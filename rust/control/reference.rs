@@ -1,0 +1,378 @@
+//! The trajectory a controller tracks: the plan resampled to a uniform grid, plus what it
+//! holds after the swing.
+
+use crate::control::tip_and_jacobian;
+use crate::error::{check_finite, Error, Result};
+use crate::model::Robot;
+use nalgebra::{DMatrix, DVector};
+
+/// A reference trajectory on the time grid `0 = t_0 < t_1 < … < t_M` (time-major, row-major
+/// buffers: `q`, `qd` are `(M+1)×n`, `tau` is `(M+1)×(n−1)`), with the tip `(M+1)×2`.
+///
+/// Between grid points the reference is interpolated linearly (the grid is the plan already
+/// evaluated by its cubic interpolant at the control times, so this only matters off-grid).
+/// Before `t = 0` it is the first sample. After the swing (`t > t_M`) it holds the final pose
+/// at rest: `q = q_M`, `q̇ = 0`, tip `tip(q_M)`, and the torque [`Reference::hold_torque`] —
+/// the least-norm actuator torque that, together with a grasp force at the tip, holds the pose
+/// still under gravity (the plan ends with the tip on the bar at zero tip velocity, so the
+/// physical continuation is a grasp, not the plan's conventional final torque of zero).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Reference {
+    n: usize,
+    t: Vec<f64>,
+    mean_dt: f64,
+    q: Vec<f64>,
+    qd: Vec<f64>,
+    tau: Vec<f64>,
+    tip: Vec<f64>,
+    hold_tau: Vec<f64>,
+    hold_tip: [f64; 2],
+}
+
+/// Position of `t` on the grid: the lower index and the interpolation weight of the upper
+/// one, or past the end.
+#[derive(Debug, Clone, Copy)]
+enum Where {
+    At(usize, f64),
+    Hold,
+}
+
+impl Reference {
+    /// Builds the reference for `robot` from samples at the times `t` (s, starting at 0,
+    /// strictly increasing). Rejects wrong shapes, non-finite values and fewer than two
+    /// samples.
+    pub fn new(
+        robot: &Robot,
+        t: Vec<f64>,
+        q: Vec<f64>,
+        qd: Vec<f64>,
+        tau: Vec<f64>,
+    ) -> Result<Self> {
+        let n = robot.n();
+        let nu = robot.nu();
+        let rows = t.len();
+        if rows < 2 {
+            return Err(Error::shape(
+                "plan.t",
+                "(M+1,) with M ≥ 1",
+                format!("({rows},)"),
+            ));
+        }
+        check_finite("plan.t", &t)?;
+        if t[0] != 0.0 {
+            return Err(Error::param(
+                "plan.t",
+                format!("must start at 0 s, got {}", t[0]),
+            ));
+        }
+        if t.windows(2).any(|w| w[1] <= w[0]) {
+            return Err(Error::param("plan.t", "must be strictly increasing"));
+        }
+        for (name, v, w) in [
+            ("plan.q", &q, n),
+            ("plan.qd", &qd, n),
+            ("plan.tau", &tau, nu),
+        ] {
+            if v.len() != rows * w {
+                return Err(Error::shape(
+                    name,
+                    format!("({rows}, {w})"),
+                    format!("{} values", v.len()),
+                ));
+            }
+            check_finite(name, v)?;
+        }
+        let mut tip = vec![0.0; rows * 2];
+        let mut jac = vec![0.0; 2 * n];
+        let mut p = [0.0; 2];
+        for i in 0..rows {
+            tip_and_jacobian(robot, &q[i * n..(i + 1) * n], &mut p, &mut jac);
+            tip[2 * i] = p[0];
+            tip[2 * i + 1] = p[1];
+        }
+        let q_end = &q[(rows - 1) * n..];
+        let hold_tau = grasp_hold_torque(robot, q_end)?;
+        let hold_tip = [tip[2 * (rows - 1)], tip[2 * (rows - 1) + 1]];
+        let mean_dt = t[rows - 1] / (rows - 1) as f64;
+        Ok(Reference {
+            n,
+            t,
+            mean_dt,
+            q,
+            qd,
+            tau,
+            tip,
+            hold_tau,
+            hold_tip,
+        })
+    }
+
+    /// As [`Reference::new`] on the uniform grid `t_i = i·dt`.
+    pub fn uniform(
+        robot: &Robot,
+        dt: f64,
+        q: Vec<f64>,
+        qd: Vec<f64>,
+        tau: Vec<f64>,
+    ) -> Result<Self> {
+        if !(dt.is_finite() && dt > 0.0) {
+            return Err(Error::param(
+                "dt",
+                format!("must be finite and positive, got {dt}"),
+            ));
+        }
+        let rows = q.len() / robot.n().max(1);
+        let t = (0..rows).map(|i| i as f64 * dt).collect();
+        Self::new(robot, t, q, qd, tau)
+    }
+
+    /// Number of links of the robot it was built for.
+    pub fn n(&self) -> usize {
+        self.n
+    }
+    /// Sample times `(M+1)`, s.
+    pub fn times(&self) -> &[f64] {
+        &self.t
+    }
+    /// Number of grid points, `M + 1`.
+    pub fn len(&self) -> usize {
+        self.t.len()
+    }
+    /// Always false (a reference has at least two samples); for clippy's `len` convention.
+    pub fn is_empty(&self) -> bool {
+        false
+    }
+    /// End of the swing, `t_M`, s.
+    pub fn duration(&self) -> f64 {
+        self.t[self.t.len() - 1]
+    }
+    /// Torque held after the swing (n − 1), N·m: see the type's documentation.
+    pub fn hold_torque(&self) -> &[f64] {
+        &self.hold_tau
+    }
+    /// Samples `q` `(M+1)×n`, row-major.
+    pub fn q(&self) -> &[f64] {
+        &self.q
+    }
+    /// Samples `q̇` `(M+1)×n`, row-major.
+    pub fn qd(&self) -> &[f64] {
+        &self.qd
+    }
+    /// Samples `τ` `(M+1)×(n−1)`, row-major.
+    pub fn tau(&self) -> &[f64] {
+        &self.tau
+    }
+
+    /// Index `i` of the grid interval `[t_i, t_{i+1})` holding `t`, clamped to `0…M−1`.
+    pub fn interval(&self, t: f64) -> usize {
+        let m = self.t.len() - 1;
+        match self.locate(t) {
+            Where::At(i, _) => i.min(m - 1),
+            Where::Hold => m - 1,
+        }
+    }
+
+    fn locate(&self, t: f64) -> Where {
+        let m = self.t.len() - 1;
+        // `!(t > 0)` also catches NaN.
+        if !(t > 0.0) {
+            return Where::At(0, 0.0);
+        }
+        let end = self.t[m];
+        let snap = 1e-9 * self.mean_dt;
+        if t > end + snap {
+            return Where::Hold;
+        }
+        if t >= end - snap {
+            return Where::At(m, 0.0);
+        }
+        let mut i = ((t / self.mean_dt) as usize).min(m - 1);
+        while i > 0 && self.t[i] > t {
+            i -= 1;
+        }
+        while i + 1 < m && self.t[i + 1] <= t {
+            i += 1;
+        }
+        // Snap to the grid so that grid times (accumulated in floating point) hit samples.
+        let (a, b) = (self.t[i], self.t[i + 1]);
+        if t - a <= snap {
+            Where::At(i, 0.0)
+        } else if b - t <= snap {
+            Where::At(i + 1, 0.0)
+        } else {
+            Where::At(i, (t - a) / (b - a))
+        }
+    }
+
+    fn lerp(buf: &[f64], width: usize, i: usize, w: f64, out: &mut [f64]) {
+        let a = &buf[i * width..(i + 1) * width];
+        if w == 0.0 {
+            out.copy_from_slice(a);
+        } else {
+            let b = &buf[(i + 1) * width..(i + 2) * width];
+            for k in 0..width {
+                out[k] = a[k] + w * (b[k] - a[k]);
+            }
+        }
+    }
+
+    /// Reference state at time `t` into `q`, `qd` (n each).
+    pub fn state_at(&self, t: f64, q: &mut [f64], qd: &mut [f64]) {
+        match self.locate(t) {
+            Where::At(i, w) => {
+                Self::lerp(&self.q, self.n, i, w, q);
+                Self::lerp(&self.qd, self.n, i, w, qd);
+            }
+            Where::Hold => {
+                q.copy_from_slice(&self.q[(self.t.len() - 1) * self.n..]);
+                qd.fill(0.0);
+            }
+        }
+    }
+
+    /// Reference torque at time `t` into `tau` (n − 1).
+    pub fn tau_at(&self, t: f64, tau: &mut [f64]) {
+        match self.locate(t) {
+            Where::At(i, w) => Self::lerp(&self.tau, self.n - 1, i, w, tau),
+            Where::Hold => tau.copy_from_slice(&self.hold_tau),
+        }
+    }
+
+    /// Reference tip position at time `t`, m.
+    pub fn tip_at(&self, t: f64) -> [f64; 2] {
+        match self.locate(t) {
+            Where::At(i, w) => {
+                let mut out = [0.0; 2];
+                Self::lerp(&self.tip, 2, i, w, &mut out);
+                out
+            }
+            Where::Hold => self.hold_tip,
+        }
+    }
+}
+
+/// Least-norm torque holding `q` at rest with the tip grasping a bar: the static balance
+/// `G(q) = B τ + Jᵀ λ` (λ the grasp force, N) has a one-parameter family of solutions for
+/// n = 4; the one with the smallest ‖τ‖ solves the KKT system
+/// `[[B Bᵀ, Jᵀ], [J, 0]] [μ; λ] = [G; 0]`, `τ = Bᵀ μ` (least squares if degenerate).
+fn grasp_hold_torque(robot: &Robot, q: &[f64]) -> Result<Vec<f64>> {
+    let n = robot.n();
+    let g = robot.gravity(q)?;
+    let j = robot.tip_jacobian(q)?;
+    let mut k = DMatrix::zeros(n + 2, n + 2);
+    for i in 1..n {
+        k[(i, i)] = 1.0;
+    }
+    for r in 0..2 {
+        for c in 0..n {
+            k[(c, n + r)] = j[(r, c)];
+            k[(n + r, c)] = j[(r, c)];
+        }
+    }
+    let mut rhs = DVector::zeros(n + 2);
+    rhs.rows_mut(0, n).copy_from(&g);
+    let sol = k
+        .svd(true, true)
+        .solve(&rhs, 1e-12)
+        .map_err(|e| Error::Solver {
+            status: format!("hold torque: {e}"),
+        })?;
+    Ok((1..n).map(|i| sol[i]).collect())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn two_sample_ref() -> (Robot, Reference) {
+        let r = Robot::paper();
+        let q = vec![-2.35, 0.0, -1.55, 0.0, -2.3, 0.1, -1.5, 0.0];
+        let qd = vec![0.0, 0.0, 0.0, 0.0, 1.0, 2.0, 3.0, 4.0];
+        let tau = vec![1.0, 2.0, 3.0, 0.0, 0.0, 0.0];
+        let rf = Reference::uniform(&r, 0.01, q, qd, tau).unwrap();
+        (r, rf)
+    }
+
+    #[test]
+    fn interpolates_and_holds() {
+        let (_r, rf) = two_sample_ref();
+        let (mut q, mut qd, mut tau) = ([0.0; 4], [0.0; 4], [0.0; 3]);
+        rf.state_at(0.005, &mut q, &mut qd);
+        assert!((q[0] + 2.325).abs() < 1e-12 && (qd[3] - 2.0).abs() < 1e-12);
+        rf.state_at(0.01, &mut q, &mut qd);
+        assert_eq!(qd, [1.0, 2.0, 3.0, 4.0]);
+        rf.state_at(0.02, &mut q, &mut qd);
+        assert_eq!(qd, [0.0; 4]);
+        assert_eq!(q, [-2.3, 0.1, -1.5, 0.0]);
+        rf.tau_at(0.02, &mut tau);
+        assert_eq!(&tau[..], rf.hold_torque());
+        rf.tau_at(-1.0, &mut tau);
+        assert_eq!(tau, [1.0, 2.0, 3.0]);
+    }
+
+    #[test]
+    fn hold_torque_balances_gravity_with_a_grasp_force() {
+        let (r, rf) = two_sample_ref();
+        let q = [-2.3, 0.1, -1.5, 0.0];
+        let g = r.gravity(&q).unwrap();
+        let j = r.tip_jacobian(&q).unwrap();
+        let tau = rf.hold_torque();
+        // The residual G − Bτ must lie in the range of Jᵀ: solve for λ by least squares.
+        let mut resid = g.clone();
+        for i in 1..4 {
+            resid[i] -= tau[i - 1];
+        }
+        let jt = j.transpose();
+        let lam = jt.clone().svd(true, true).solve(&resid, 1e-14).unwrap();
+        let err = (&jt * lam - resid).amax();
+        assert!(err < 1e-10, "gravity not balanced: {err}");
+        // Least norm: τ is orthogonal to the torque part of the balance's null direction
+        // (the kernel of [B, Jᵀ], one-dimensional for n = 4).
+        let mut bal = DMatrix::zeros(4, 5);
+        for i in 1..4 {
+            bal[(i, i - 1)] = 1.0;
+        }
+        for r in 0..2 {
+            for c in 0..4 {
+                bal[(c, 3 + r)] = j[(r, c)];
+            }
+        }
+        let svd = (bal.transpose() * &bal).symmetric_eigen();
+        let k = svd.eigenvalues.imin();
+        let null = svd.eigenvectors.column(k);
+        assert!(svd.eigenvalues[k].abs() < 1e-12);
+        let dot: f64 = (0..3).map(|i| tau[i] * null[i]).sum();
+        assert!(dot.abs() < 1e-10, "not least-norm: τ·δτ = {dot}");
+    }
+
+    #[test]
+    fn rejects_bad_shapes() {
+        let r = Robot::paper();
+        let e = Reference::uniform(&r, 0.01, vec![0.0; 8], vec![0.0; 8], vec![0.0; 5]).unwrap_err();
+        assert!(e.to_string().contains("plan.tau"), "{e}");
+        let e = Reference::uniform(&r, 0.01, vec![0.0; 4], vec![0.0; 4], vec![0.0; 3]).unwrap_err();
+        assert!(e.to_string().contains("plan.t"), "{e}");
+        let e = Reference::new(
+            &r,
+            vec![0.0, 0.01],
+            vec![0.0; 7],
+            vec![0.0; 8],
+            vec![0.0; 6],
+        )
+        .unwrap_err();
+        assert!(e.to_string().contains("plan.q"), "{e}");
+        let e = Reference::new(&r, vec![0.0, 0.0], vec![0.0; 8], vec![0.0; 8], vec![0.0; 6])
+            .unwrap_err();
+        assert!(e.to_string().contains("increasing"), "{e}");
+        let e = Reference::new(&r, vec![0.1, 0.2], vec![0.0; 8], vec![0.0; 8], vec![0.0; 6])
+            .unwrap_err();
+        assert!(e.to_string().contains("start at 0"), "{e}");
+        let e =
+            Reference::uniform(&r, -0.01, vec![0.0; 8], vec![0.0; 8], vec![0.0; 6]).unwrap_err();
+        assert!(e.to_string().contains("dt"), "{e}");
+        let mut q = vec![0.0; 8];
+        q[3] = f64::NAN;
+        let e = Reference::uniform(&r, 0.01, q, vec![0.0; 8], vec![0.0; 6]).unwrap_err();
+        assert!(matches!(e, Error::NonFinite { .. }), "{e}");
+    }
+}

@@ -1,0 +1,426 @@
+//! The paper's linear MPC (Section IV), solved by Clarabel at every control step.
+//!
+//! At time `t`, with the measured state `x* = [q*, q̇*]` and the last applied torque `u*`:
+//!
+//! 1. linearise `ẋ = f(x, u)` exactly (analytic [`Robot::linearize_into`]):
+//!    `δẋ = A δx + B δu + f(x*, u*)`;
+//! 2. discretise over the prediction step `h` ([`Discretization`]: the paper's forward Euler,
+//!    or the exact zero-order hold, the default);
+//! 3. linearise the tip output `y = fk(q) ≈ tip(q*) + J(q*) δq` (the paper's `C`, `f`);
+//! 4. condense over `N` prediction steps with the inputs blocked into a few piecewise-constant
+//!    blocks, and minimise
+//!    `‖X − X_d‖²_Q + ‖Y − Y_d‖²_W + ‖U − U_d‖²_R` subject to `|u| ≤ torque_limit`;
+//! 5. apply the first input (receding horizon).
+//!
+//! Two departures from the paper's text, both measured (README): the input cost penalises the
+//! deviation from the planned torque `U − U_d` rather than `U` itself (with `‖U‖` the tip ends
+//! 0.5 m from the bar), and the input is blocked so that the QP stays small enough for an
+//! interior-point solve well inside the 1 ms control period.
+
+mod discretize;
+mod qp;
+mod small;
+
+pub use discretize::{Discretization, Discretizer};
+pub use qp::{QpInfo, QpSettings};
+
+use std::sync::Arc;
+use std::time::Instant;
+
+use clarabel::solver::SolverStatus;
+use nalgebra::{DMatrix, DVector};
+
+use crate::control::{
+    check_reference, check_step_args, check_weight, no_reference, saturate, tip_and_jacobian,
+    Controller, Reference, StepInfo,
+};
+use crate::dynamics::Workspace;
+use crate::error::{Error, Result};
+use crate::model::Robot;
+use qp::{ClarabelQp, Condenser, StepData};
+
+/// About which torque the dynamics are linearised (the state is always the measured one).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum LinearizeAbout {
+    /// The torque applied at the previous step (the paper's `u*`, the default).
+    LastApplied,
+    /// The reference torque at the current time.
+    Reference,
+}
+
+/// MPC parameters. [`MpcConfig::paper_defaults`] gives the documented defaults.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MpcConfig {
+    /// Prediction steps `N` (≥ 1).
+    pub horizon: usize,
+    /// Prediction step `h`, s.
+    pub dt: f64,
+    /// Input blocks: lengths in prediction steps, summing to `horizon`; the QP has
+    /// `blocks.len()·(n−1)` variables.
+    pub blocks: Vec<usize>,
+    /// State weight `Q` (2n×2n, PSD) on `x − x_d`.
+    pub q: DMatrix<f64>,
+    /// Tip weight `W` (2×2, PSD) on `y − y_d`, 1/m².
+    pub w: DMatrix<f64>,
+    /// Input weight `R` ((n−1)×(n−1), PSD) on `u − u_d`, 1/(N·m)².
+    pub r: DMatrix<f64>,
+    /// Discretisation of the prediction model.
+    pub discretization: Discretization,
+    /// Linearisation torque.
+    pub linearize_about: LinearizeAbout,
+    /// Clarabel options.
+    pub qp: QpSettings,
+}
+
+impl MpcConfig {
+    /// Default prediction steps.
+    pub const HORIZON: usize = 20;
+    /// Default prediction step, s.
+    pub const DT: f64 = 0.001;
+
+    /// Defaults for `robot` (README, "MPC defaults"): `N = 20` steps of `h = 1 ms` (a 20 ms
+    /// look-ahead), inputs in blocks of 2 + 6 + 12 steps (9 QP variables for 4 links),
+    /// `Q = diag(10·I_n, 1·I_n)`, `W = 1e6·I₂`, `R = 1e-2·I`, exact discretisation.
+    pub fn paper_defaults(robot: &Robot) -> Self {
+        let n = robot.n();
+        let mut qd = vec![10.0; n];
+        qd.extend(std::iter::repeat_n(1.0, n));
+        MpcConfig {
+            horizon: Self::HORIZON,
+            dt: Self::DT,
+            blocks: default_blocks(Self::HORIZON),
+            q: DMatrix::from_diagonal(&DVector::from_vec(qd)),
+            w: DMatrix::from_diagonal_element(2, 2, 1e6),
+            r: DMatrix::from_diagonal_element(n - 1, n - 1, 1e-2),
+            discretization: Discretization::Exact,
+            linearize_about: LinearizeAbout::LastApplied,
+            qp: QpSettings::default(),
+        }
+    }
+
+    /// Checks every field against `robot`, naming the offending one.
+    pub fn validate(&self, robot: &Robot) -> Result<()> {
+        let n = robot.n();
+        if self.horizon == 0 {
+            return Err(Error::param("horizon", "must be at least 1 step"));
+        }
+        if !(self.dt.is_finite() && self.dt > 0.0) {
+            return Err(Error::param(
+                "dt",
+                format!("must be finite and positive, got {}", self.dt),
+            ));
+        }
+        if self.blocks.is_empty() || self.blocks.contains(&0) {
+            return Err(Error::param(
+                "blocks",
+                "needs at least one block, each at least 1 step long",
+            ));
+        }
+        let total: usize = self.blocks.iter().sum();
+        if total != self.horizon {
+            return Err(Error::param(
+                "blocks",
+                format!(
+                    "block lengths sum to {total} steps but the horizon is {} steps",
+                    self.horizon
+                ),
+            ));
+        }
+        check_weight("Q", &self.q, 2 * n, false)?;
+        check_weight("W", &self.w, 2, false)?;
+        check_weight("R", &self.r, n - 1, false)?;
+        if !(self.qp.tol.is_finite() && self.qp.tol > 0.0 && self.qp.tol < 1.0) {
+            return Err(Error::param(
+                "tol",
+                format!("must lie in (0, 1), got {}", self.qp.tol),
+            ));
+        }
+        if self.qp.max_iter == 0 {
+            return Err(Error::param("max_iter", "must be at least 1"));
+        }
+        Ok(())
+    }
+}
+
+/// Default input blocking for a horizon of `n` steps: roughly 10 %, 30 % and 60 % of the
+/// horizon (2 + 6 + 12 for 20 steps), the first block short so that the applied input reacts
+/// quickly, the later ones long so that the QP stays small.
+pub fn default_blocks(n: usize) -> Vec<usize> {
+    match n {
+        0 => vec![],
+        1 => vec![1],
+        2 => vec![1, 1],
+        _ => {
+            let b0 = (n / 10).max(1);
+            let b1 = ((3 * n) / 10).max(1);
+            vec![b0, b1, n - b0 - b1]
+        }
+    }
+}
+
+/// Diagnostics of the last MPC step.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MpcStats {
+    /// Clarabel's status (`None` if the step fell back before solving).
+    pub status: Option<SolverStatus>,
+    /// Interior-point iterations.
+    pub iterations: u32,
+    /// Wall time of linearise + discretise + condense, s.
+    pub build_time: f64,
+    /// Wall time of the Clarabel update and solve, s.
+    pub qp_time: f64,
+}
+
+impl MpcStats {
+    const EMPTY: MpcStats = MpcStats {
+        status: None,
+        iterations: 0,
+        build_time: 0.0,
+        qp_time: 0.0,
+    };
+}
+
+/// The condensed QP of one step, for inspection and for cross-checking with other solvers:
+/// `min ½ vᵀ P v + pᵀ v` s.t. `lb ≤ v ≤ ub`, with Clarabel's solution and duals.
+#[derive(Debug, Clone, PartialEq)]
+pub struct QpSnapshot {
+    /// Hessian (nv×nv, symmetric).
+    pub p: DMatrix<f64>,
+    /// Linear term (nv).
+    pub q: Vec<f64>,
+    /// Lower bounds (nv).
+    pub lb: Vec<f64>,
+    /// Upper bounds (nv).
+    pub ub: Vec<f64>,
+    /// Clarabel's primal solution (nv).
+    pub x: Vec<f64>,
+    /// Duals of `v ≤ ub` (nv, ≥ 0).
+    pub z_upper: Vec<f64>,
+    /// Duals of `v ≥ lb` (nv, ≥ 0).
+    pub z_lower: Vec<f64>,
+    /// Solver diagnostics.
+    pub info: QpInfo,
+}
+
+/// The linear MPC controller (see the module documentation).
+#[derive(Debug)]
+pub struct Mpc {
+    robot: Robot,
+    cfg: MpcConfig,
+    reference: Option<Arc<Reference>>,
+    ws: Workspace,
+    a: DMatrix<f64>,
+    b: DMatrix<f64>,
+    bd: DMatrix<f64>,
+    cd: DVector<f64>,
+    f0: DVector<f64>,
+    x_star: Vec<f64>,
+    qdd: Vec<f64>,
+    jac: Vec<f64>,
+    xd: Vec<f64>,
+    yd: Vec<f64>,
+    ud: Vec<f64>,
+    u_star: Vec<f64>,
+    u_prev: Vec<f64>,
+    disc: Discretizer,
+    cond: Condenser,
+    qp: ClarabelQp,
+    stats: MpcStats,
+}
+
+impl Mpc {
+    /// Validates `cfg` and allocates every buffer and the Clarabel solver once.
+    pub fn new(robot: &Robot, cfg: MpcConfig) -> Result<Self> {
+        cfg.validate(robot)?;
+        let (n, nu) = (robot.n(), robot.nu());
+        let nx = 2 * n;
+        let nsteps = cfg.horizon;
+        let nv = cfg.blocks.len() * nu;
+        let qp = ClarabelQp::new(nv, robot.torque_limit(), &cfg.qp)?;
+        Ok(Mpc {
+            robot: robot.clone(),
+            ws: Workspace::new(robot),
+            a: DMatrix::zeros(nx, nx),
+            b: DMatrix::zeros(nx, nu),
+            bd: DMatrix::zeros(nx, nu),
+            cd: DVector::zeros(nx),
+            f0: DVector::zeros(nx),
+            x_star: vec![0.0; nx],
+            qdd: vec![0.0; n],
+            jac: vec![0.0; 2 * n],
+            xd: vec![0.0; nsteps * nx],
+            yd: vec![0.0; nsteps * 2],
+            ud: vec![0.0; nsteps * nu],
+            u_star: vec![0.0; nu],
+            u_prev: vec![0.0; nu],
+            disc: Discretizer::new(nx),
+            cond: Condenser::new(nx, nu, &cfg.blocks),
+            qp,
+            reference: None,
+            stats: MpcStats::EMPTY,
+            cfg,
+        })
+    }
+
+    /// The configuration in use.
+    pub fn config(&self) -> &MpcConfig {
+        &self.cfg
+    }
+    /// The model robot.
+    pub fn robot(&self) -> &Robot {
+        &self.robot
+    }
+    /// Diagnostics of the last step.
+    pub fn stats(&self) -> MpcStats {
+        self.stats
+    }
+    /// Number of QP variables, `blocks·(n−1)`.
+    pub fn n_variables(&self) -> usize {
+        self.cfg.blocks.len() * self.robot.nu()
+    }
+
+    /// Linearises, discretises and condenses at `(t, q, qd)`; `false` if the model cannot be
+    /// evaluated there (non-finite state).
+    fn build(&mut self, t: f64, q: &[f64], qd: &[f64]) -> Result<bool> {
+        let r = self.reference.clone().ok_or_else(no_reference)?;
+        let (n, nu) = (self.robot.n(), self.robot.nu());
+        let nx = 2 * n;
+        if !(q.iter().chain(qd).all(|x| x.is_finite())) {
+            return Ok(false);
+        }
+        match self.cfg.linearize_about {
+            LinearizeAbout::LastApplied => self.u_star.copy_from_slice(&self.u_prev),
+            LinearizeAbout::Reference => r.tau_at(t, &mut self.u_star),
+        }
+        let lin =
+            self.robot
+                .linearize_into(q, qd, &self.u_star, &mut self.ws, &mut self.a, &mut self.b);
+        let fd = self.robot.forward_dynamics_into(
+            q,
+            qd,
+            &self.u_star,
+            None,
+            &mut self.ws,
+            &mut self.qdd,
+        );
+        if lin.is_err() || fd.is_err() {
+            return Ok(false);
+        }
+        for i in 0..n {
+            self.x_star[i] = q[i];
+            self.x_star[n + i] = qd[i];
+            self.f0[i] = qd[i];
+            self.f0[n + i] = self.qdd[i];
+        }
+        let h = self.cfg.dt;
+        self.disc.run(&self.a, h, self.cfg.discretization);
+        self.bd.gemm(1.0, &self.disc.gamma, &self.b, 0.0);
+        self.cd.gemv(1.0, &self.disc.gamma, &self.f0, 0.0);
+        let mut tip = [0.0; 2];
+        tip_and_jacobian(&self.robot, q, &mut tip, &mut self.jac);
+        // While the swing is on, the preview does not look past its end: beyond T the plan says
+        // nothing (the grasp takes over), so the prediction keeps the plan's final sample rather
+        // than braking towards the rest pose the reference holds after T.
+        let t_end = r.duration();
+        let preview = |tj: f64| if t <= t_end { tj.min(t_end) } else { tj };
+        for j in 0..self.cfg.horizon {
+            let tj = preview(t + (j + 1) as f64 * h);
+            let (xq, xv) = self.xd[j * nx..(j + 1) * nx].split_at_mut(n);
+            r.state_at(tj, xq, xv);
+            let y = r.tip_at(tj);
+            self.yd[2 * j] = y[0];
+            self.yd[2 * j + 1] = y[1];
+            r.tau_at(
+                preview(t + j as f64 * h),
+                &mut self.ud[j * nu..(j + 1) * nu],
+            );
+        }
+        self.cond.build(&StepData {
+            phi: &self.disc.phi,
+            bd: &self.bd,
+            cd: &self.cd,
+            x_star: &self.x_star,
+            u_star: &self.u_star,
+            jac: &self.jac,
+            tip_star: tip,
+            xd: &self.xd,
+            yd: &self.yd,
+            ud: &self.ud,
+            q: &self.cfg.q,
+            w: &self.cfg.w,
+            r: &self.cfg.r,
+        });
+        Ok(true)
+    }
+
+    /// The condensed QP at `(t, q, qd)` and Clarabel's solution of it, without applying it
+    /// (the controller's state is unchanged).
+    pub fn qp_snapshot(&mut self, t: f64, q: &[f64], qd: &[f64]) -> Result<QpSnapshot> {
+        let r = self.reference.clone().ok_or_else(no_reference)?;
+        check_step_args(r.n(), q, qd, &self.u_prev.clone())?;
+        if !self.build(t, q, qd)? {
+            return Err(Error::NonFinite {
+                arg: "q, qd".to_string(),
+            });
+        }
+        let info = self.qp.solve(&self.cond.h, &self.cond.g);
+        let nv = self.n_variables();
+        let lim = self.robot.torque_limit();
+        let z = self.qp.z();
+        Ok(QpSnapshot {
+            p: &self.cond.h * 2.0,
+            q: self.cond.g.iter().map(|x| 2.0 * x).collect(),
+            lb: vec![-lim; nv],
+            ub: vec![lim; nv],
+            x: self.qp.x().to_vec(),
+            z_upper: z[..nv].to_vec(),
+            z_lower: z[nv..].to_vec(),
+            info,
+        })
+    }
+}
+
+impl Controller for Mpc {
+    fn name(&self) -> &'static str {
+        "mpc"
+    }
+
+    fn reset(&mut self, reference: &Arc<Reference>) -> Result<()> {
+        check_reference(&self.robot, reference)?;
+        reference.tau_at(0.0, &mut self.u_prev);
+        saturate(&mut self.u_prev, self.robot.torque_limit());
+        self.reference = Some(reference.clone());
+        self.stats = MpcStats::EMPTY;
+        Ok(())
+    }
+
+    fn step(&mut self, t: f64, q: &[f64], qd: &[f64], tau: &mut [f64]) -> Result<StepInfo> {
+        let r = self.reference.clone().ok_or_else(no_reference)?;
+        check_step_args(self.robot.n(), q, qd, tau)?;
+        let nu = self.robot.nu();
+        let limit = self.robot.torque_limit();
+        let start = Instant::now();
+        let mut ok = self.build(t, q, qd)?;
+        self.stats = MpcStats {
+            build_time: start.elapsed().as_secs_f64(),
+            ..MpcStats::EMPTY
+        };
+        if ok {
+            let start = Instant::now();
+            let info = self.qp.solve(&self.cond.h, &self.cond.g);
+            self.stats.qp_time = start.elapsed().as_secs_f64();
+            self.stats.status = Some(info.status);
+            self.stats.iterations = info.iterations;
+            ok = info.ok();
+            if ok {
+                tau.copy_from_slice(&self.qp.x()[..nu]);
+            }
+        }
+        if !ok {
+            r.tau_at(t, tau);
+        }
+        saturate(tau, limit);
+        self.u_prev.copy_from_slice(tau);
+        Ok(StepInfo { fallback: !ok })
+    }
+}

@@ -1,0 +1,338 @@
+//! Condensing the MPC over the horizon, and the Clarabel workspace that solves it.
+//!
+//! Prediction, in deviations from the linearisation point `(x*, u*)` with `δx₀ = 0`:
+//! `δx_{j+1} = Φ δx_j + B_d u_j + c'`, `c' = Γ f₀ − B_d u*`, inputs blocked
+//! `u_j = v_{b(j)}`. Then `δx_j = G_j v + e_j` with the recursions
+//! `G_{j+1} = Φ G_j + B_d E_{b(j)}`, `e_{j+1} = Φ e_j + c'`, and the cost
+//!
+//! ```text
+//! Σ_j ‖x* + δx_j − x_d,j‖²_Q + ‖tip* + C δx_j − y_d,j‖²_W + Σ_j ‖u_j − u_d,j‖²_R
+//!   = vᵀ H v + 2 gᵀ v + const,   H = Σ G_jᵀ (Q + CᵀWC) G_j + Σ E_{b(j)}ᵀ R E_{b(j)},
+//! ```
+//!
+//! `C = [J_tip(q*), 0]`. Clarabel minimises `½ vᵀ P v + pᵀ v` with `P = 2H`, `p = 2g`, subject to
+//! `[I; −I] v + s = [u_max; −u_min]`, `s ≥ 0`. The sparsity pattern (dense upper triangle of `P`,
+//! the two identities) never changes, so the solver is built once and only `P` and `p` are
+//! overwritten each step: no re-allocation, and the symbolic factorisation of the KKT matrix is
+//! reused.
+
+use clarabel::algebra::CscMatrix;
+use clarabel::solver::{
+    DefaultSettings, DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
+};
+use nalgebra::{DMatrix, DVector};
+
+use super::small::{gemm_nn, gemm_tn_upper_acc, gemv_n, gemv_t_acc};
+use crate::error::{Error, Result};
+
+/// Builds `H` and `g` of the condensed QP; buffers sized once.
+#[derive(Debug, Clone)]
+pub(crate) struct Condenser {
+    nx: usize,
+    nu: usize,
+    block_of: Vec<usize>,
+    g_cur: DMatrix<f64>,
+    g_next: DMatrix<f64>,
+    t: DMatrix<f64>,
+    e: DVector<f64>,
+    e_next: DVector<f64>,
+    c_prime: DVector<f64>,
+    qc: DMatrix<f64>,
+    cw: DMatrix<f64>,
+    cmat: DMatrix<f64>,
+    lin: DVector<f64>,
+    r0: DVector<f64>,
+    /// Half the Hessian (`P = 2H`), full symmetric.
+    pub h: DMatrix<f64>,
+    /// Half the linear term.
+    pub g: DVector<f64>,
+}
+
+/// Everything the condenser needs at one control step (borrowed, row-major buffers).
+pub(crate) struct StepData<'a> {
+    pub phi: &'a DMatrix<f64>,
+    pub bd: &'a DMatrix<f64>,
+    pub cd: &'a DVector<f64>,
+    pub x_star: &'a [f64],
+    pub u_star: &'a [f64],
+    /// Tip Jacobian at `q*`, 2×n row-major.
+    pub jac: &'a [f64],
+    pub tip_star: [f64; 2],
+    /// Reference states at prediction steps 1…N, `N×nx`.
+    pub xd: &'a [f64],
+    /// Reference tips at steps 1…N, `N×2`.
+    pub yd: &'a [f64],
+    /// Reference torques at steps 0…N−1, `N×nu`.
+    pub ud: &'a [f64],
+    pub q: &'a DMatrix<f64>,
+    pub w: &'a DMatrix<f64>,
+    pub r: &'a DMatrix<f64>,
+}
+
+impl Condenser {
+    pub fn new(nx: usize, nu: usize, blocks: &[usize]) -> Self {
+        let mut block_of = Vec::new();
+        for (b, &len) in blocks.iter().enumerate() {
+            block_of.extend(std::iter::repeat_n(b, len));
+        }
+        let nv = blocks.len() * nu;
+        Condenser {
+            nx,
+            nu,
+            block_of,
+            g_cur: DMatrix::zeros(nx, nv),
+            g_next: DMatrix::zeros(nx, nv),
+            t: DMatrix::zeros(nx, nv),
+            e: DVector::zeros(nx),
+            e_next: DVector::zeros(nx),
+            c_prime: DVector::zeros(nx),
+            qc: DMatrix::zeros(nx, nx),
+            cw: DMatrix::zeros(nx, 2),
+            cmat: DMatrix::zeros(2, nx),
+            lin: DVector::zeros(nx),
+            r0: DVector::zeros(nx),
+            h: DMatrix::zeros(nv, nv),
+            g: DVector::zeros(nv),
+        }
+    }
+
+    /// Fills `h` and `g` for one step.
+    pub fn build(&mut self, d: &StepData<'_>) {
+        let (nx, nu) = (self.nx, self.nu);
+        let n = nx / 2;
+        let nv = self.h.nrows();
+        self.cmat.fill(0.0);
+        for c in 0..n {
+            self.cmat[(0, c)] = d.jac[c];
+            self.cmat[(1, c)] = d.jac[n + c];
+        }
+        // Qc = Q + Cᵀ W C, and CᵀW for the linear term.
+        self.cw.gemm_tr(1.0, &self.cmat, d.w, 0.0);
+        self.qc.copy_from(d.q);
+        self.qc.gemm(1.0, &self.cw, &self.cmat, 1.0);
+        // c' = Γ f₀ − B_d u*.
+        self.c_prime.copy_from(d.cd);
+        for k in 0..nu {
+            self.c_prime.axpy(-d.u_star[k], &d.bd.column(k), 1.0);
+        }
+        self.h.fill(0.0);
+        self.g.fill(0.0);
+        // Both buffers: columns of blocks not started yet must read as zero after any swap.
+        self.g_cur.fill(0.0);
+        self.g_next.fill(0.0);
+        self.e.fill(0.0);
+        let phi = d.phi.as_slice();
+        let bd = d.bd.as_slice();
+        let q = d.q.as_slice();
+        for (j, &b) in self.block_of.iter().enumerate() {
+            let w = (b + 1) * nu;
+            // G_{j+1} = Φ G_j + B_d E_b on the columns of blocks started so far (the first w
+            // columns of a column-major nx×nv buffer are contiguous).
+            {
+                let gc = &self.g_cur.as_slice()[..nx * w];
+                let gn = &mut self.g_next.as_mut_slice()[..nx * w];
+                gemm_nn(nx, nx, w, phi, gc, 0.0, gn, nx);
+                for (x, y) in gn[b * nu * nx..(b + 1) * nu * nx].iter_mut().zip(bd) {
+                    *x += y;
+                }
+            }
+            gemv_n(nx, nx, phi, self.e.as_slice(), self.e_next.as_mut_slice());
+            self.e_next += &self.c_prime;
+            // Residual offsets r0 = x* + e − x_d and s0 = tip* + C e − y_d.
+            let xd = &d.xd[j * nx..(j + 1) * nx];
+            for i in 0..nx {
+                self.r0[i] = d.x_star[i] + self.e_next[i] - xd[i];
+            }
+            let mut s0 = [0.0; 2];
+            for (r, s) in s0.iter_mut().enumerate() {
+                let mut acc = d.tip_star[r] - d.yd[2 * j + r];
+                for c in 0..n {
+                    acc += self.cmat[(r, c)] * self.e_next[c];
+                }
+                *s = acc;
+            }
+            // lin = Q r0 + Cᵀ W s0.
+            gemv_n(nx, nx, q, self.r0.as_slice(), self.lin.as_mut_slice());
+            for i in 0..nx {
+                self.lin[i] += self.cw[(i, 0)] * s0[0] + self.cw[(i, 1)] * s0[1];
+            }
+            {
+                let gn = &self.g_next.as_slice()[..nx * w];
+                let t = &mut self.t.as_mut_slice()[..nx * w];
+                gemm_nn(nx, nx, w, self.qc.as_slice(), gn, 0.0, t, nx);
+                gemm_tn_upper_acc(nx, w, gn, t, self.h.as_mut_slice(), nv);
+                gemv_t_acc(nx, w, gn, self.lin.as_slice(), self.g.as_mut_slice());
+            }
+            // Input cost on block b.
+            let ud = &d.ud[j * nu..(j + 1) * nu];
+            for r in 0..nu {
+                for c in 0..nu {
+                    self.h[(b * nu + r, b * nu + c)] += d.r[(r, c)];
+                    self.g[b * nu + r] -= d.r[(r, c)] * ud[c];
+                }
+            }
+            std::mem::swap(&mut self.g_cur, &mut self.g_next);
+            std::mem::swap(&mut self.e, &mut self.e_next);
+        }
+        for j in 0..nv {
+            for i in 0..j {
+                self.h[(j, i)] = self.h[(i, j)];
+            }
+        }
+    }
+}
+
+/// Solver options exposed to users.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct QpSettings {
+    /// Clarabel's gap and feasibility tolerances (absolute and relative).
+    pub tol: f64,
+    /// Interior-point iteration cap; beyond it the step falls back.
+    pub max_iter: u32,
+}
+
+impl Default for QpSettings {
+    fn default() -> Self {
+        QpSettings {
+            tol: 1e-7,
+            max_iter: 50,
+        }
+    }
+}
+
+fn clarabel_settings(s: &QpSettings) -> Result<DefaultSettings<f64>> {
+    DefaultSettingsBuilder::default()
+        .verbose(false)
+        // Data updates require presolve off; equilibration computed once on placeholder data
+        // would be meaningless, and the condensed problem is well scaled without it.
+        .presolve_enable(false)
+        .equilibrate_enable(false)
+        .direct_solve_method("qdldl".to_string())
+        .tol_gap_abs(s.tol)
+        .tol_gap_rel(s.tol)
+        .tol_feas(s.tol)
+        .tol_ktratio(s.tol.sqrt().min(1e-4))
+        .max_iter(s.max_iter)
+        // Termination is decided on the true residuals anyway; refinement of each KKT solve
+        // cost a third of the QP time here without changing iteration counts.
+        .iterative_refinement_enable(false)
+        .build()
+        .map_err(|e| Error::param("solver settings", e.to_string()))
+}
+
+/// Outcome of one QP solve.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct QpInfo {
+    /// Clarabel's status.
+    pub status: SolverStatus,
+    /// Interior-point iterations.
+    pub iterations: u32,
+}
+
+impl QpInfo {
+    /// `Solved` or `AlmostSolved` with a finite solution.
+    pub fn ok(&self) -> bool {
+        matches!(
+            self.status,
+            SolverStatus::Solved | SolverStatus::AlmostSolved
+        )
+    }
+}
+
+/// The box-constrained QP `min ½vᵀPv + pᵀv, |v| ≤ limit` in a persistent Clarabel solver.
+pub(crate) struct ClarabelQp {
+    nv: usize,
+    solver: DefaultSolver<f64>,
+    p_nz: Vec<f64>,
+    p_lin: Vec<f64>,
+}
+
+impl std::fmt::Debug for ClarabelQp {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("ClarabelQp").field("nv", &self.nv).finish()
+    }
+}
+
+impl ClarabelQp {
+    pub fn new(nv: usize, limit: f64, settings: &QpSettings) -> Result<Self> {
+        // Dense upper triangle, column by column.
+        let mut colptr = Vec::with_capacity(nv + 1);
+        let mut rowval = Vec::with_capacity(nv * (nv + 1) / 2);
+        colptr.push(0);
+        for j in 0..nv {
+            rowval.extend(0..=j);
+            colptr.push(rowval.len());
+        }
+        let nz: Vec<f64> = (0..nv)
+            .flat_map(|j| (0..=j).map(move |i| if i == j { 1.0 } else { 0.0 }))
+            .collect();
+        let p = CscMatrix::new(nv, nv, colptr, rowval, nz.clone());
+        let mut acol = Vec::with_capacity(nv + 1);
+        let mut arow = Vec::with_capacity(2 * nv);
+        let mut aval = Vec::with_capacity(2 * nv);
+        acol.push(0);
+        for j in 0..nv {
+            arow.push(j);
+            aval.push(1.0);
+            arow.push(nv + j);
+            aval.push(-1.0);
+            acol.push(arow.len());
+        }
+        let a = CscMatrix::new(2 * nv, nv, acol, arow, aval);
+        let b = vec![limit; 2 * nv];
+        let cones = [SupportedConeT::NonnegativeConeT(2 * nv)];
+        let q = vec![0.0; nv];
+        let solver = DefaultSolver::new(&p, &q, &a, &b, &cones, clarabel_settings(settings)?)
+            .map_err(|e| Error::Solver {
+                status: format!("Clarabel setup: {e}"),
+            })?;
+        Ok(ClarabelQp {
+            nv,
+            solver,
+            p_nz: nz,
+            p_lin: q,
+        })
+    }
+
+    /// Solves with `P = 2h`, `p = 2g` (upper triangle of `h` used). The solution is in
+    /// [`ClarabelQp::x`], the duals of `[I; −I] v ≤ [limit; limit]` in [`ClarabelQp::z`].
+    pub fn solve(&mut self, h: &DMatrix<f64>, g: &DVector<f64>) -> QpInfo {
+        let mut k = 0;
+        for j in 0..self.nv {
+            for i in 0..=j {
+                self.p_nz[k] = 2.0 * h[(i, j)];
+                k += 1;
+            }
+            self.p_lin[j] = 2.0 * g[j];
+        }
+        let fail = |s| QpInfo {
+            status: s,
+            iterations: 0,
+        };
+        if !self.p_nz.iter().chain(&self.p_lin).all(|x| x.is_finite()) {
+            return fail(SolverStatus::NumericalError);
+        }
+        if self.solver.update_P(&self.p_nz).is_err() || self.solver.update_q(&self.p_lin).is_err() {
+            return fail(SolverStatus::NumericalError);
+        }
+        self.solver.solve();
+        let sol = &self.solver.solution;
+        let mut status = sol.status;
+        if !sol.x.iter().all(|x| x.is_finite()) {
+            status = SolverStatus::NumericalError;
+        }
+        QpInfo {
+            status,
+            iterations: sol.iterations,
+        }
+    }
+
+    /// Primal solution of the last solve.
+    pub fn x(&self) -> &[f64] {
+        &self.solver.solution.x
+    }
+    /// Dual solution (one per row of `[I; −I]`, ≥ 0) of the last solve.
+    pub fn z(&self) -> &[f64] {
+        &self.solver.solution.z
+    }
+}
