@@ -39,6 +39,18 @@ pub(crate) fn capsule_disc(capsule: &Capsule, center: [f64; 2], radius: f64) -> 
     }
 }
 
+/// Signed contact between two discs (world frame); `normal1` points from disc 1 toward disc 2.
+pub(crate) fn disc_disc(c1: [f64; 2], r1: f64, c2: [f64; 2], r2: f64) -> Result<Contact> {
+    let p1 = Pose::translation(c1[0], c1[1]);
+    let p2 = Pose::translation(c2[0], c2[1]);
+    match query::contact(&p1, &Ball::new(r1), &p2, &Ball::new(r2), f64::INFINITY) {
+        Ok(Some(c)) if c.dist.is_finite() => Ok(c),
+        _ => Err(Error::NonFinite {
+            arg: "geometry (disc–disc query)".to_string(),
+        }),
+    }
+}
+
 /// Rejects obstacles built by hand with a non-finite centre or a non-positive radius.
 pub(crate) fn check_obstacles(obstacles: &[Obstacle]) -> Result<()> {
     for (k, o) in obstacles.iter().enumerate() {

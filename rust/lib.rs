@@ -18,6 +18,7 @@
 #![warn(missing_docs)]
 
 pub mod collision;
+pub mod contact;
 pub mod control;
 pub mod dynamics;
 pub mod error;
@@ -30,6 +31,7 @@ pub mod scene;
 #[cfg(feature = "python")]
 pub mod python;
 
+pub use contact::{ContactEvent, ContactModel, ContactParams, Participant};
 pub use control::{Controller, Reference};
 pub use dynamics::Workspace;
 pub use error::{Error, Result};
