@@ -6,10 +6,13 @@
 //! terms are `Σ_j h_ij sin(θ_i − θ_j) θ̇_j²`; the results are mapped back with `M = Sᵀ M_θ S`,
 //! `b = Sᵀ b_θ`. Solving in θ avoids forming `Sᵀ M_θ S` on the hot path.
 
-use nalgebra::{Cholesky, DMatrix, DVector, Dyn};
+use nalgebra::{Cholesky, DMatrix, DVector, Dyn, SMatrix, SVector};
 
 use crate::error::{check_len, Error, Result};
 use crate::model::{Robot, GRAVITY};
+
+/// Longest chain with the fixed-size (stack-allocated, unrolled) forward-dynamics path.
+pub(crate) const MAX_FIXED: usize = 8;
 
 /// Scratch space for one robot (Pinocchio's "data"): reuse it and the hot paths never allocate.
 #[derive(Debug, Clone)]
@@ -45,8 +48,16 @@ impl Workspace {
 }
 
 impl Robot {
-    fn check_ws(&self, ws: &Workspace) {
-        debug_assert_eq!(ws.n, self.n(), "workspace built for another robot");
+    fn check_ws(&self, ws: &Workspace) -> Result<()> {
+        if ws.n == self.n() {
+            Ok(())
+        } else {
+            Err(Error::shape(
+                "ws",
+                format!("a Workspace for n = {}", self.n()),
+                format!("one for n = {}", ws.n),
+            ))
+        }
     }
 
     /// Absolute angles' sines/cosines and absolute rates into the workspace.
@@ -169,12 +180,25 @@ impl Robot {
         if let Some(f) = f_ext {
             check_len("f_ext", f, self.n())?;
         }
-        self.check_ws(ws);
+        self.check_ws(ws)?;
         let n = self.n();
+        // Generalised input u = Bτ + f_ext mapped to θ-space: (S⁻ᵀ u)_i = u_i − u_{i+1}.
+        macro_rules! fixed {
+            ($($k:literal)*) => {
+                match n {
+                    $($k => {
+                        let d = theta_input::<$k>(tau, f_ext);
+                        return self.fd_fixed::<$k>(arr(q)?, arr(qd)?, &d, arr_mut(qdd)?);
+                    })*
+                    _ => {}
+                }
+            };
+        }
+        fixed!(2 3 4 5 6 7 8);
+        debug_assert!(n > MAX_FIXED);
         self.angles(q, Some(qd), ws);
         self.fill_mass_theta(ws);
         self.bias_theta(ws, true);
-        // rhs_θ = S⁻ᵀ (B τ + f_ext) − b_θ, with (S⁻ᵀ u)_i = u_i − u_{i+1}.
         for i in 0..n {
             let u_i = if i == 0 { 0.0 } else { tau[i - 1] } + f_ext.map_or(0.0, |f| f[i]);
             let u_next = if i + 1 < n {
@@ -187,8 +211,54 @@ impl Robot {
         self.solve_theta(ws)?;
         // q̈ = S⁻¹ θ̈: first differences.
         qdd[0] = ws.rhs[0];
-        for i in 1..n {
-            qdd[i] = ws.rhs[i] - ws.rhs[i - 1];
+        for (i, out) in qdd.iter_mut().enumerate().skip(1) {
+            *out = ws.rhs[i] - ws.rhs[i - 1];
+        }
+        Ok(())
+    }
+
+    /// The hot path for chains of `N ≤ MAX_FIXED` links: everything on the stack in fixed-size nalgebra
+    /// types, so the loops unroll, bounds checks vanish and the Cholesky factor is static.
+    /// `d = S⁻ᵀ(Bτ + f_ext)` is the input in θ-space (constant over an RK4 step).
+    #[inline]
+    pub(crate) fn fd_fixed<const N: usize>(
+        &self,
+        q: &[f64; N],
+        qd: &[f64; N],
+        d: &[f64; N],
+        qdd: &mut [f64; N],
+    ) -> Result<()> {
+        let h = &self.h[..N * N];
+        let gc = &self.gc[..N];
+        let (mut s, mut c, mut w2) = ([0.0; N], [0.0; N], [0.0; N]);
+        let (mut th, mut thd) = (0.0, 0.0);
+        for i in 0..N {
+            th += q[i];
+            thd += qd[i];
+            (s[i], c[i]) = th.sin_cos();
+            w2[i] = thd * thd;
+        }
+        // Only the lower triangle: that is all the factorisation reads.
+        let mut m = SMatrix::<f64, N, N>::zeros();
+        let mut rhs = SVector::<f64, N>::zeros();
+        for i in 0..N {
+            m[(i, i)] = h[i * N + i];
+            rhs[i] = d[i] - GRAVITY * gc[i] * c[i];
+        }
+        // Each pair once: sin(θ_j − θ_i) = −sin(θ_i − θ_j).
+        for i in 0..N {
+            for j in i + 1..N {
+                let hij = h[i * N + j];
+                m[(j, i)] = hij * (c[i] * c[j] + s[i] * s[j]);
+                let hs = hij * (s[i] * c[j] - c[i] * s[j]);
+                rhs[i] -= hs * w2[j];
+                rhs[j] += hs * w2[i];
+            }
+        }
+        ldlt_solve(&mut m, &mut rhs).ok_or(Error::SingularMassMatrix)?;
+        qdd[0] = rhs[0];
+        for i in 1..N {
+            qdd[i] = rhs[i] - rhs[i - 1];
         }
         Ok(())
     }
@@ -246,9 +316,14 @@ impl Robot {
         Ok(self.energy_ws(q, qd, &mut ws))
     }
 
-    /// Allocation-free energy for loops.
+    /// Allocation-free energy for loops, J. It cannot report errors: inputs of the wrong length
+    /// or a workspace of another robot give `(NaN, NaN)` instead of a panic (use
+    /// [`Robot::energy`] for a checked result).
     pub fn energy_ws(&self, q: &[f64], qd: &[f64], ws: &mut Workspace) -> (f64, f64) {
         let n = self.n();
+        if q.len() != n || qd.len() != n || ws.n != n {
+            return (f64::NAN, f64::NAN);
+        }
         self.angles(q, Some(qd), ws);
         self.fill_mass_theta(ws);
         let mut kin = 0.0;
@@ -331,6 +406,7 @@ impl Robot {
         b: &mut DMatrix<f64>,
     ) -> Result<()> {
         let n = self.n();
+        self.check_ws(ws)?;
         if a.shape() != (2 * n, 2 * n) {
             return Err(Error::shape(
                 "A",
@@ -379,9 +455,9 @@ impl Robot {
         qdd: &mut [f64],
     ) -> Result<()> {
         let n = self.n();
-        // Also leaves M_θ (as its Cholesky factor's storage, dirty) and angles in ws; recompute
-        // M_θ below since the factor overwrote it.
         self.forward_dynamics_into(q, qd, tau, None, ws, qdd)?;
+        // The fixed-size forward dynamics leaves the workspace untouched: fill the angles here.
+        self.angles(q, Some(qd), ws);
         // θ̈ from q̈.
         let mut thdd = [0.0; 16];
         let mut acc = 0.0;
@@ -392,14 +468,14 @@ impl Robot {
             thdd_v.resize(n, 0.0);
             &mut thdd_v
         };
-        for i in 0..n {
-            acc += qdd[i];
-            thdd[i] = acc;
+        for (t, a) in thdd.iter_mut().zip(qdd.iter()) {
+            acc += a;
+            *t = acc;
         }
         // D_θ = ∂(M_θ θ̈ + b_θ)/∂θ with θ̈ held, D_θ̇ = ∂b_θ/∂θ̇.
         for i in 0..n {
             let mut diag = -GRAVITY * self.gc[i] * ws.sin[i];
-            for k in 0..n {
+            for (k, &thdd_k) in thdd.iter().enumerate() {
                 if k == i {
                     ws.d_thetad[(i, k)] = 0.0;
                     continue;
@@ -408,8 +484,8 @@ impl Robot {
                 let s_ik = ws.sin[i] * ws.cos[k] - ws.cos[i] * ws.sin[k];
                 let c_ik = ws.cos[i] * ws.cos[k] + ws.sin[i] * ws.sin[k];
                 let w2 = ws.thetad[k] * ws.thetad[k];
-                ws.d_theta[(i, k)] = hik * (s_ik * thdd[k] - c_ik * w2);
-                diag += hik * (-s_ik * thdd[k] + c_ik * w2);
+                ws.d_theta[(i, k)] = hik * (s_ik * thdd_k - c_ik * w2);
+                diag += hik * (-s_ik * thdd_k + c_ik * w2);
                 ws.d_thetad[(i, k)] = 2.0 * hik * s_ik * ws.thetad[k];
             }
             ws.d_theta[(i, i)] = diag;
@@ -496,4 +572,87 @@ fn suffix_sum(v: &DVector<f64>) -> DVector<f64> {
         out[i] += out[i + 1];
     }
     out
+}
+
+/// Solves `M x = b` in place (`b ← x`) for a symmetric positive definite `M` of fixed size by an
+/// LDLᵀ factorisation written into `M`'s strictly lower triangle (only the lower triangle is
+/// read). `None` if a pivot is not positive (only with a non-finite state).
+///
+/// Why not nalgebra's `Cholesky`: for these tiny matrices its generic, view-based loops and the
+/// per-row divisions of its triangular solves dominate the whole forward dynamics (4×4 factor +
+/// solve: ≈ 73 ns vs ≈ 16 ns here, one division per pivot, no square roots). Chains with more
+/// than [`MAX_FIXED`] links and the linearisation keep nalgebra's `Cholesky`.
+#[inline]
+pub(crate) fn ldlt_solve<const N: usize>(
+    m: &mut SMatrix<f64, N, N>,
+    b: &mut SVector<f64, N>,
+) -> Option<()> {
+    let mut dg = [0.0; N];
+    let mut inv_d = [0.0; N];
+    for j in 0..N {
+        // v_k = L_jk d_k, then d_j = M_jj − Σ_k L_jk v_k and L_ij = (M_ij − Σ_k L_ik v_k) / d_j.
+        let mut v = [0.0; N];
+        let mut dj = m[(j, j)];
+        for k in 0..j {
+            v[k] = m[(j, k)] * dg[k];
+            dj -= m[(j, k)] * v[k];
+        }
+        if !dj.is_finite() || dj <= 0.0 {
+            return None;
+        }
+        dg[j] = dj;
+        inv_d[j] = 1.0 / dj;
+        for i in j + 1..N {
+            let mut x = m[(i, j)];
+            for k in 0..j {
+                x -= m[(i, k)] * v[k];
+            }
+            m[(i, j)] = x * inv_d[j];
+        }
+    }
+    for i in 0..N {
+        for k in 0..i {
+            b[i] -= m[(i, k)] * b[k];
+        }
+    }
+    for i in 0..N {
+        b[i] *= inv_d[i];
+    }
+    for i in (0..N).rev() {
+        for k in i + 1..N {
+            b[i] -= m[(k, i)] * b[k];
+        }
+    }
+    Some(())
+}
+
+/// `S⁻ᵀ(Bτ + f_ext)` for the fixed-size path; lengths were checked by the caller.
+#[inline]
+pub(crate) fn theta_input<const N: usize>(tau: &[f64], f_ext: Option<&[f64]>) -> [f64; N] {
+    let mut u = [0.0; N];
+    u[1..].copy_from_slice(&tau[..N - 1]);
+    if let Some(f) = f_ext {
+        for (ui, fi) in u.iter_mut().zip(f) {
+            *ui += fi;
+        }
+    }
+    let mut d = [0.0; N];
+    for i in 0..N {
+        d[i] = u[i] - if i + 1 < N { u[i + 1] } else { 0.0 };
+    }
+    d
+}
+
+/// A checked slice → array view (the callers have validated the length already).
+#[inline]
+pub(crate) fn arr<const N: usize>(v: &[f64]) -> Result<&[f64; N]> {
+    v.try_into()
+        .map_err(|_| Error::shape("array", format!("({N},)"), format!("({},)", v.len())))
+}
+
+#[inline]
+fn arr_mut<const N: usize>(v: &mut [f64]) -> Result<&mut [f64; N]> {
+    let len = v.len();
+    v.try_into()
+        .map_err(|_| Error::shape("array", format!("({N},)"), format!("({len},)")))
 }

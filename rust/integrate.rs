@@ -1,7 +1,7 @@
 //! Classical RK4 with zero-order-hold torques: one step, and whole rollouts in one call.
 
-use crate::dynamics::Workspace;
-use crate::error::{check_len, Result};
+use crate::dynamics::{arr, theta_input, Workspace};
+use crate::error::{check_len, Error, Result};
 use crate::model::Robot;
 
 /// Reusable RK4 stepper: owns its stage buffers and the dynamics workspace, so stepping never
@@ -51,7 +51,27 @@ impl Rk4 {
         f_ext: Option<&[f64]>,
         dt: f64,
     ) -> Result<()> {
+        if robot.n() != self.n {
+            return Err(Error::shape(
+                "robot",
+                format!("the n = {} robot this Rk4 was built for", self.n),
+                format!("a robot with n = {}", robot.n()),
+            ));
+        }
         check_len("x", x, 2 * self.n)?;
+        check_len("tau", tau, robot.nu())?;
+        if let Some(f) = f_ext {
+            check_len("f_ext", f, robot.n())?;
+        }
+        macro_rules! fixed {
+            ($($k:literal)*) => {
+                match self.n {
+                    $($k => return step_fixed::<$k>(robot, x, tau, f_ext, dt),)*
+                    _ => {}
+                }
+            };
+        }
+        fixed!(2 3 4 5 6 7 8);
         let m = 2 * self.n;
         let [k1, k2, k3, k4] = &mut self.k;
         Self::deriv(robot, x, tau, f_ext, &mut self.ws, k1)?;
@@ -72,6 +92,42 @@ impl Rk4 {
         }
         Ok(())
     }
+}
+
+/// One RK4 step on stack arrays for `N ≤ 8` links; the same arithmetic, in the same order, as
+/// the workspace path (`k` stages of `[q̇, q̈]`). The input is constant over the step, so it is
+/// mapped to θ-space once, not at every stage.
+#[inline]
+fn step_fixed<const N: usize>(
+    robot: &Robot,
+    x: &mut [f64],
+    tau: &[f64],
+    f_ext: Option<&[f64]>,
+    dt: f64,
+) -> Result<()> {
+    let d = theta_input::<N>(tau, f_ext);
+    let (xq, xv) = x.split_at_mut(N);
+    let (q, v): (&[f64; N], &[f64; N]) = (arr(xq)?, arr(xv)?);
+    let (q, v) = (*q, *v);
+    let mut a = [[0.0; N]; 4];
+    let mut vs = [[0.0; N]; 4];
+    let (mut qt, mut vt) = (q, v);
+    vs[0] = v;
+    robot.fd_fixed::<N>(&q, &v, &d, &mut a[0])?;
+    for stage in 1..4 {
+        let f = if stage == 3 { dt } else { 0.5 * dt };
+        for i in 0..N {
+            qt[i] = q[i] + f * vs[stage - 1][i];
+            vt[i] = v[i] + f * a[stage - 1][i];
+        }
+        vs[stage] = vt;
+        robot.fd_fixed::<N>(&qt, &vt, &d, &mut a[stage])?;
+    }
+    for i in 0..N {
+        xq[i] += dt / 6.0 * (vs[0][i] + 2.0 * vs[1][i] + 2.0 * vs[2][i] + vs[3][i]);
+        xv[i] += dt / 6.0 * (a[0][i] + 2.0 * a[1][i] + 2.0 * a[2][i] + a[3][i]);
+    }
+    Ok(())
 }
 
 /// Rolls out `K = tau.len() / (n−1)` RK4 steps of `dt` from `x0` (2n) with torques `tau`

@@ -13,27 +13,28 @@ const Q0: [f64; 4] = [-2.35, 0.0, -1.55, 0.0];
 /// A random physical chain with `n` links (lengths 0.1–0.6 m, masses 0.1–1.5 kg, COM anywhere on
 /// the link, inertias 1e-4–0.05 kg·m²).
 fn robot_n(n: usize) -> impl Strategy<Value = Robot> {
-    proptest::collection::vec(
-        (0.1..0.6f64, 0.1..1.5f64, 0.0..=1.0f64, 1e-4..0.05f64),
-        n,
+    proptest::collection::vec((0.1..0.6f64, 0.1..1.5f64, 0.0..=1.0f64, 1e-4..0.05f64), n).prop_map(
+        |links| {
+            let lengths: Vec<f64> = links.iter().map(|l| l.0).collect();
+            let masses = links.iter().map(|l| l.1).collect();
+            let coms = links.iter().map(|l| l.2 * l.0).collect();
+            let inertias = links.iter().map(|l| l.3).collect();
+            Robot::new(lengths, masses, coms, inertias, 0.02).expect("valid by construction")
+        },
     )
-    .prop_map(|links| {
-        let lengths: Vec<f64> = links.iter().map(|l| l.0).collect();
-        let masses = links.iter().map(|l| l.1).collect();
-        let coms = links.iter().map(|l| l.2 * l.0).collect();
-        let inertias = links.iter().map(|l| l.3).collect();
-        Robot::new(lengths, masses, coms, inertias, 0.02).expect("valid by construction")
-    })
 }
 
-/// A random robot with 2, 3, 4, 5 or 7 links.
+/// A random robot with 2, 3, 4, 5 or 7 links, or 9 or 12 (past the fixed-size fast path, so
+/// the workspace path is checked by the same identities).
 fn any_robot() -> impl Strategy<Value = Robot> {
     prop_oneof![
         robot_n(2),
         robot_n(3),
         robot_n(4),
         robot_n(5),
-        robot_n(7)
+        robot_n(7),
+        robot_n(9),
+        robot_n(12)
     ]
 }
 
@@ -422,19 +423,18 @@ proptest! {
         amp in proptest::collection::vec(0.2..1.0f64, 6),
         w in proptest::collection::vec(1.0..6.0f64, 6),
     ) {
-        // Torques on the scale of the lightest link's weight torque.
-        let scale = r
-            .masses()
-            .iter()
-            .zip(r.lengths())
-            .map(|(m, l)| m * GRAVITY * l)
-            .fold(f64::INFINITY, f64::min);
+        // Torques that accelerate the smallest link inertia (about its joint) by ≤ 20 rad/s², so
+        // the motion stays a swing that 1 ms steps resolve.
+        let scale = 20.0
+            * (0..r.n())
+                .map(|i| r.inertias()[i] + r.masses()[i] * r.coms()[i].powi(2))
+                .fold(f64::INFINITY, f64::min);
         let amp: Vec<f64> = amp.iter().map(|a| a * scale).collect();
         let tau = sine_torques(r.nu(), 500, 1e-3, &amp, &w);
         let (de1, w1, work_abs) = work_and_energy_change(&r, &tau, 1, 1e-3);
         let (de2, w2, _) = work_and_energy_change(&r, &tau, 2, 0.5e-3);
         let (e1, e2) = ((de1 - w1).abs(), (de2 - w2).abs());
-        prop_assert!(work_abs > 1e-4, "the torques must do work ({work_abs} J)");
+        prop_assert!(work_abs > 1e-6, "the torques must do work ({work_abs} J)");
         prop_assert!(e1 <= 1e-3 * (1.0 + work_abs), "ΔE {de1} vs work {w1}");
         // Halving the step must cut the gap ~16× (fourth order), unless it is at round-off.
         prop_assert!(e2 <= 1e-10 * (1.0 + work_abs) || e2 <= e1 / 10.0, "gap {e1} → {e2}");
@@ -470,14 +470,16 @@ fn step_by_step_equals_rollout_and_f_ext_is_used() {
     let xs = rollout(&r, &x, &tau, 1e-3).unwrap();
     let mut rk = Rk4::new(&r);
     for k in 0..100 {
-        rk.step(&r, &mut x, &tau[3 * k..3 * k + 3], None, 1e-3).unwrap();
+        rk.step(&r, &mut x, &tau[3 * k..3 * k + 3], None, 1e-3)
+            .unwrap();
     }
     assert_eq!(&x[..], &xs[100 * 8..101 * 8]);
     // A constant external force changes the motion, as its generalised force predicts.
     let mut y = x;
     let f = r.generalized_force(&x[..4], 3, 0.355, [0.0, 5.0]).unwrap();
     rk.step(&r, &mut x, &[0.0; 3], None, 1e-3).unwrap();
-    rk.step(&r, &mut y, &[0.0; 3], Some(f.as_slice()), 1e-3).unwrap();
+    rk.step(&r, &mut y, &[0.0; 3], Some(f.as_slice()), 1e-3)
+        .unwrap();
     assert!(x.iter().zip(&y).any(|(a, b)| (a - b).abs() > 1e-9));
 }
 
@@ -556,7 +558,10 @@ fn bad_parameters_are_errors_naming_the_field() {
     }
     // Mismatched lengths name the array that disagrees with `lengths`; one link is too few.
     let (l, _, c, i) = base();
-    assert_names(Robot::new(l, vec![0.5; 4], c, i, 0.02).unwrap_err(), "masses");
+    assert_names(
+        Robot::new(l, vec![0.5; 4], c, i, 0.02).unwrap_err(),
+        "masses",
+    );
     let (l, m, _, i) = base();
     assert_names(Robot::new(l, m, vec![0.1; 2], i, 0.02).unwrap_err(), "coms");
     let (l, m, c, _) = base();
@@ -576,4 +581,3 @@ fn bad_parameters_are_errors_naming_the_field() {
     let (l, m, _, i) = base();
     assert!(Robot::new(l, m, vec![0.0, 0.3, 0.15], i, 0.0).is_ok());
 }
-
