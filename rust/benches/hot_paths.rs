@@ -65,7 +65,8 @@ fn hot_paths(c: &mut Criterion) {
         b.iter(|| {
             // Restart from the same state so every iteration does the same work.
             x.copy_from_slice(&x0);
-            rk.step(&robot, &mut x, black_box(&TAU), None, 1e-3).unwrap();
+            rk.step(&robot, &mut x, black_box(&TAU), None, 1e-3)
+                .unwrap();
             black_box(x[0])
         })
     });
