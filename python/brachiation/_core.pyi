@@ -1,0 +1,245 @@
+"""Type stubs of the compiled core ``brachiation._core`` (Rust, PyO3).
+
+Conventions (``shared/CONVENTIONS.md``): a planar chain of ``n ≥ 2`` links hanging from a passive
+grip joint at the origin; ``q[0]`` is the absolute angle of link 1 from +x, ``q[1:]`` are relative
+joint angles, counter-clockwise positive (rad); gravity is (0, −9.81) m/s²; ``tau`` holds the
+``n − 1`` actuated joint torques (N·m) of joints 2…n. State ``x = [q, qd]`` has ``2n`` entries.
+
+Every array argument accepts any array-like convertible to float64 and is checked at the boundary:
+a wrong shape raises :class:`ShapeError`, NaN/inf raises :class:`NonFiniteError`, a non-physical
+parameter raises :class:`ParameterError` (all ``ValueError``); each message names the argument.
+Arrays returned are fresh C-order float64 arrays.
+
+Stub sections follow the binding files in ``rust/python/``; a binding file that adds methods to
+``Robot`` (``#[pymethods] impl PyRobot``) adds them inside the class under a comment naming it.
+"""
+
+from typing import Any, final
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+_F = NDArray[np.float64]
+
+# --- errors (rust/python/convert.rs) -----------------------------------------------------------
+
+class BrachiationError(Exception):
+    """Base class of the library's own errors that are neither bad input nor solver failures."""
+
+class ShapeError(ValueError):
+    """An array argument has the wrong shape or length (or is not numeric)."""
+
+class NonFiniteError(ValueError):
+    """An array argument contains NaN or inf (or the state made the mass matrix singular)."""
+
+class ParameterError(ValueError):
+    """A model or controller parameter is non-physical (non-positive, non-finite, out of range)."""
+
+class SolverError(RuntimeError):
+    """A numerical solver failed; the message carries its status."""
+
+# --- robot and simulation (rust/python/robot.rs) -----------------------------------------------
+
+@final
+class Robot:
+    """A planar chain of n ≥ 2 rigid links hanging from a passive grip joint (SI units).
+
+    Link ``i`` runs from joint ``i`` to joint ``i+1``; its centre of mass lies on that segment at
+    ``coms[i]`` (m) from joint ``i``; ``inertias[i]`` is the planar moment of inertia about that
+    centre of mass (kg·m²). Immutable, hashable by identity only, picklable.
+    """
+
+    def __new__(
+        cls,
+        lengths: ArrayLike,
+        masses: ArrayLike,
+        coms: ArrayLike,
+        inertias: ArrayLike,
+        link_radius: float = 0.02,
+        torque_limit: float = 5.0,
+    ) -> Robot:
+        """Validating constructor.
+
+        Args:
+            lengths: (n,) link lengths, m, > 0.
+            masses: (n,) link masses, kg, > 0.
+            coms: (n,) COM distances from the proximal joint, m, within ``[0, lengths[i]]``.
+            inertias: (n,) planar inertias about the COM, kg·m², > 0.
+            link_radius: capsule radius of every link, m, ≥ 0.
+            torque_limit: symmetric actuator limit ``|tau_i| ≤ torque_limit``, N·m, > 0.
+
+        Raises:
+            ParameterError: a non-positive or non-finite entry, a COM outside its link, fewer
+                than two links, or arrays of different lengths (the message names the field).
+            ShapeError: an argument that is not a 1-D numeric array.
+        """
+
+    @staticmethod
+    def paper() -> Robot:
+        """The paper's four-link robot (Table I; inertia I_yy about the COM), link radius 2 cm."""
+
+    @staticmethod
+    def paper_with_ratio(r2: float) -> Robot:
+        """The arm-length study robot for ``r2 = L1/(L1+L2)`` in (0, 1), each arm 0.71 m.
+
+        Mass ∝ length, COM fraction constant, inertia ∝ m·L²; ``r2 = 0.5`` is Table I.
+        Raises ``ParameterError`` naming ``r2`` outside (0, 1).
+        """
+
+    def reversed(self) -> Robot:
+        """The same chain re-rooted at its other end (link order reversed, COMs re-measured)."""
+
+    @property
+    def n(self) -> int:
+        """Number of links (= joints); the state has 2n entries, ``tau`` n − 1."""
+
+    @property
+    def lengths(self) -> _F:
+        """(n,) link lengths, m."""
+
+    @property
+    def masses(self) -> _F:
+        """(n,) link masses, kg."""
+
+    @property
+    def coms(self) -> _F:
+        """(n,) COM distances from the proximal joint, m."""
+
+    @property
+    def inertias(self) -> _F:
+        """(n,) planar inertias about the COM, kg·m²."""
+
+    @property
+    def link_radius(self) -> float:
+        """Capsule radius of every link, m."""
+
+    @property
+    def torque_limit(self) -> float:
+        """Symmetric actuator limit, N·m."""
+
+    @property
+    def reach(self) -> float:
+        """Length of the stretched chain Σ lengths, m."""
+
+    def mass_matrix(self, q: ArrayLike) -> _F:
+        """Mass matrix M(q), (n, n), kg·m², symmetric positive definite. ``q``: (n,) rad."""
+
+    def bias(self, q: ArrayLike, qd: ArrayLike) -> _F:
+        """C(q, qd)·qd + G(q), (n,), N·m. ``q``: (n,) rad, ``qd``: (n,) rad/s."""
+
+    def gravity(self, q: ArrayLike) -> _F:
+        """Gravity generalised force G(q) = ∂V/∂q, (n,), N·m. ``q``: (n,) rad."""
+
+    def forward_dynamics(self, q: ArrayLike, qd: ArrayLike, tau: ArrayLike) -> _F:
+        """Joint accelerations qdd = M⁻¹([0, tau] − C·qd − G), (n,), rad/s².
+
+        ``q``: (n,) rad, ``qd``: (n,) rad/s, ``tau``: (n − 1,) N·m on joints 2…n.
+        """
+
+    def inverse_dynamics(self, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike) -> _F:
+        """Generalised forces M·qdd + C·qd + G, (n,), N·m.
+
+        Entry 0 is the torque the passive grip joint would need: zero exactly when ``qdd``
+        (n,) rad/s² is reachable with the actuators alone; entries 1… are the joint torques.
+        """
+
+    def joint_positions(self, q: ArrayLike) -> _F:
+        """Positions of grip, joints 2…n and tip, (n + 1, 2), m. ``q``: (n,) rad."""
+
+    def tip(self, q: ArrayLike) -> _F:
+        """Tip (swinging gripper) position (x, y), (2,), m. ``q``: (n,) rad."""
+
+    def tip_jacobian(self, q: ArrayLike) -> _F:
+        """Tip Jacobian ∂tip/∂q, (2, n), m/rad. ``q``: (n,) rad."""
+
+    def tip_velocity(self, q: ArrayLike, qd: ArrayLike) -> _F:
+        """Tip velocity J(q)·qd, (2,), m/s. ``q``: (n,) rad, ``qd``: (n,) rad/s."""
+
+    def energy(self, q: ArrayLike, qd: ArrayLike) -> tuple[float, float]:
+        """(kinetic, potential) energy, J; the potential is zero at the grip height."""
+
+    def linearize(self, q: ArrayLike, qd: ArrayLike, tau: ArrayLike) -> tuple[_F, _F]:
+        """Exact continuous-time Jacobians of xdot = f(x, u) at (q, qd, tau).
+
+        Returns ``(A, B)``: ``A = ∂f/∂x`` (2n, 2n) and ``B = ∂f/∂u`` (2n, n − 1), with
+        ``x = [q, qd]`` and ``u = tau``; analytic, not finite differences.
+        """
+
+    def generalized_force(self, q: ArrayLike, link: int, s: float, force: ArrayLike) -> _F:
+        """Generalised force (n,), N·m, of a planar force ``force`` (2,) N applied at ``s`` m
+        along link ``link`` (0-based) from its proximal joint: ``J_pointᵀ·force``.
+
+        Raises ``ParameterError`` naming ``link`` if ``link ≥ n``.
+        """
+
+    def __eq__(self, other: object, /) -> bool: ...
+    def __reduce__(self) -> tuple[Any, ...]: ...
+
+def simulate(robot: Robot, x0: ArrayLike, tau: ArrayLike, dt: float) -> _F:
+    """RK4 rollout with zero-order-hold torques (the GIL is released while it runs).
+
+    Args:
+        robot: the model.
+        x0: (2n,) initial state [q, qd], rad and rad/s.
+        tau: (K, n − 1) torques, N·m; row k is held constant over step k.
+        dt: step, s, > 0.
+
+    Returns:
+        (K + 1, 2n) states, row 0 is ``x0``.
+    """
+
+# --- scene (rust/python/scene.rs) --------------------------------------------------------------
+
+@final
+class Obstacle:
+    """A fixed disc in the swing plane: ``center`` (x, y) m in the grip frame, ``radius`` m > 0."""
+
+    def __new__(cls, center: ArrayLike, radius: float) -> Obstacle: ...
+    @property
+    def center(self) -> tuple[float, float]:
+        """Centre (x, y), m."""
+
+    @property
+    def radius(self) -> float:
+        """Radius, m."""
+
+    def __eq__(self, other: object, /) -> bool: ...
+    def __reduce__(self) -> tuple[Any, ...]: ...
+
+@final
+class FreeBody:
+    """A free rigid disc the robot can knock away (the paper's robustness experiment).
+
+    ``center`` (x, y) m, ``radius`` m > 0, ``mass`` kg > 0, ``velocity`` (vx, vy) m/s;
+    ``gravity=False`` keeps it floating.
+    """
+
+    def __new__(
+        cls,
+        center: ArrayLike,
+        radius: float = 0.05,
+        mass: float = 0.4,
+        velocity: tuple[float, float] = ...,  # (0.0, 0.0)
+        gravity: bool = False,
+    ) -> FreeBody: ...
+    @property
+    def center(self) -> tuple[float, float]:
+        """Centre (x, y), m."""
+
+    @property
+    def velocity(self) -> tuple[float, float]:
+        """Linear velocity (vx, vy), m/s."""
+
+    @property
+    def radius(self) -> float:
+        """Radius, m."""
+
+    @property
+    def mass(self) -> float:
+        """Mass, kg."""
+
+    @property
+    def gravity(self) -> bool:
+        """Whether gravity acts on it."""
+
+    def __reduce__(self) -> tuple[Any, ...]: ...
