@@ -159,6 +159,18 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     _out(p, "out/sweep")
 
+    p = sub.add_parser("ladder", help="travel along several bars: plan, track, re-grasp, repeat")
+    _scenario_args(p)
+    p.add_argument(
+        "--bars",
+        type=float,
+        nargs="+",
+        default=[0.8, 0.0, 1.55, 0.05, 2.3, -0.05],
+        metavar="XY",
+        help="bar positions x1 y1 x2 y2 ... [m], world frame with the first grip at the origin",
+    )
+    _out(p, "out/ladder")
+
     p = sub.add_parser("animate", help="GIF (and MP4 where ffmpeg exists) of a saved run.npz")
     p.add_argument("run", metavar="RUN.npz")
     p.add_argument("--out", metavar="FILE", help="output file (.gif or .mp4; default next to run)")
@@ -298,6 +310,13 @@ def run(argv: list[str] | None = None) -> int:
             from brachiation.experiments.robustness import robustness
 
             robustness(sc, a.out, t_hit=a.t_hit, mass=a.body_mass, radius=a.body_radius)
+        elif a.command == "ladder":
+            from brachiation.experiments.traversal import ladder_experiment
+
+            if len(a.bars) % 2:
+                raise ConfigError("--bars needs pairs of numbers: x1 y1 x2 y2 ...")
+            bars = [tuple(a.bars[i : i + 2]) for i in range(0, len(a.bars), 2)]
+            ladder_experiment(sc.robot, bars, list(sc.q0), a.out)
         elif a.command == "export":
             _cmd_export(a, sc)
     except (PlanningError, SolverError) as e:

@@ -1,0 +1,76 @@
+"""Beyond the paper: travelling along a ladder of uneven bars (``brachiation ladder``)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from brachiation import plots
+from brachiation.experiments.common import out_dir, run_metrics, write_json
+from brachiation.io import save_run
+
+
+def world_stick(traversal, *, title="Ladder traversal"):
+    """All swings of a traversal in the world frame (m), each in its own colour family."""
+    fig, ax = plots.plt.subplots(figsize=(8.0, 3.8), layout="constrained")
+    cmaps = ["Blues", "Reds", "Greens", "Purples", "Oranges"]
+    for i, (run, robot, origin) in enumerate(
+        zip(traversal, traversal.robots, traversal.origins, strict=True)
+    ):
+        cmap = plots.plt.get_cmap(cmaps[i % len(cmaps)])
+        idx = np.unique(np.linspace(0, len(run.q) - 1, 8).round().astype(int))
+        for j, k in enumerate(idx):
+            p = robot.joint_positions(run.q[k]) + origin
+            ax.plot(p[:, 0], p[:, 1], "-", color=cmap(0.35 + 0.6 * j / (len(idx) - 1)), lw=1.8)
+        tip = run.tip + origin
+        ax.plot(tip[:, 0], tip[:, 1], color="0.3", lw=0.8)
+    plots.draw_bar(ax, (0.0, 0.0), "bar 0")
+    for i, b in enumerate(traversal.bars):
+        plots.draw_bar(ax, b, f"bar {i + 1}", color="C2")
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.set_title(title)
+    return fig
+
+
+def ladder_experiment(robot, bars, q0, out: str | Path, *, quiet: bool = False) -> dict:
+    """Plans and tracks every swing, writes per-swing runs (with their world origin), metrics,
+    a world-frame stick figure and a chained replay page."""
+    from brachiation.ladder import traverse
+    from brachiation.player import write_html
+
+    out = out_dir(out)
+    say = (lambda *a: None) if quiet else print
+    tr = traverse(robot, bars, q0)
+    swings = []
+    paths = []
+    for i, (run, rb, origin, p) in enumerate(zip(tr, tr.robots, tr.origins, tr.plans, strict=True)):
+        m = run_metrics(run)
+        m |= {"origin_m": origin, "target_m": p.target, "T_s": p.T, "plan_energy_J": p.energy}
+        swings.append(m)
+        ex, ey = m["final_tip_error_m"]
+        say(
+            f"swing {i + 1}: bar {i} → {i + 1}, T = {p.T:.3f} s, final tip error "
+            f"({1e3 * ex:+.2f}, {1e3 * ey:+.2f}) mm, E = {run.energy:.3f} J"
+        )
+        paths.append(
+            save_run(
+                run,
+                out / f"swing{i + 1}.npz",
+                robot=rb,
+                target=p.target,
+                meta={"origin": list(map(float, origin)), "swing": i + 1},
+            )
+        )
+    totals = {"energy_J": tr.energy, "energy_abs_J": tr.energy_abs, "time_s": tr.time}
+    say(
+        f"ladder: {len(tr)} swings in {tr.time:.3f} s, E = {tr.energy:.3f} J, "
+        f"E_abs = {tr.energy_abs:.3f} J"
+    )
+    write_json(out / "metrics.json", {"bars": tr.bars, "swings": swings, "total": totals})
+    plots.save(world_stick(tr), out / "ladder.png")
+    write_html(tr, out / "ladder.html", mode="chain")
+    say(f"wrote {out}/metrics.json, swing*.npz, ladder.png, ladder.html")
+    return {"swings": swings, "total": totals}
