@@ -6,7 +6,7 @@ dynamics, simulation, collision queries and the MPC run in the compiled Rust cor
 plots live here. SI units everywhere (m, kg, s, rad, N·m, J).
 """
 
-from brachiation._core import FreeBody, Obstacle, Robot
+from brachiation._core import BodyTrajectory, ContactEvent, ContactModel, FreeBody, Obstacle, Robot
 from brachiation._core import simulate as _core_simulate
 from brachiation.control import MPC, TVLQR, OpenLoop, PDFeedforward
 from brachiation.errors import (
@@ -19,6 +19,7 @@ from brachiation.errors import (
     UnreachableTargetError,
 )
 from brachiation.export import replay_in_mujoco
+from brachiation.ladder import Traversal, ladder
 from brachiation.plan import Plan, Planner, freefall_time, plan
 from brachiation.simulate import Push, Run, track
 
@@ -27,7 +28,10 @@ from brachiation.simulate import Push, Run, track
 simulate = _core_simulate
 
 __all__ = [
+    "BodyTrajectory",
     "BrachiationError",
+    "ContactEvent",
+    "ContactModel",
     "MPC",
     "TVLQR",
     "FreeBody",
@@ -44,8 +48,10 @@ __all__ = [
     "Run",
     "ShapeError",
     "SolverError",
+    "Traversal",
     "UnreachableTargetError",
     "freefall_time",
+    "ladder",
     "plan",
     "replay_in_mujoco",
     "simulate",
