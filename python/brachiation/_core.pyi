@@ -172,6 +172,47 @@ class Robot:
         Raises ``ParameterError`` naming ``link`` if ``link ≥ n``.
         """
 
+    # --- model files (rust/python/export.rs) ---
+
+    def to_urdf(self, *, name: str | None = None) -> str:
+        """URDF of this robot (Pinocchio ``buildModelFromXML``, Drake, ROS).
+
+        Root link ``world`` (the grip), links ``link1…linkN``, revolute joints ``joint1…jointN``
+        about z, a massless ``tip`` link; inertias about each COM (planar moment on ``izz``,
+        ``ixx = iyy = izz``); joint 1 ``effort="0"`` (passive), joints 2…n ``effort =
+        torque_limit`` with a ``SimpleTransmission``; limits q1 ∈ [−3π/2, π/2], |q2…| ≤ 2.8 rad,
+        |qd| ≤ 15 rad/s. URDF has no gravity: set (0, −9.81, 0) m/s² in the simulator.
+        ``name``: model name (default ``brachiation_<n>link``; letters, digits, ``_-.``).
+
+        Raises:
+            ParameterError: an invalid ``name``.
+        """
+
+    def to_mjcf(
+        self,
+        *,
+        timestep: float = 0.001,
+        integrator: str = "RK4",
+        joint_limits: bool = True,
+        name: str | None = None,
+    ) -> str:
+        """MJCF of this robot (MuJoCo ``MjModel.from_xml_string``).
+
+        Hinge joints ``joint1…jointN`` about z, gravity (0, −9.81, 0) m/s², motors
+        ``motor2…motorN`` (gear 1, ctrlrange ±torque_limit) on joints 2…n only, so ``data.ctrl``
+        is ``tau`` (n − 1,); no damping, armature or friction; contacts disabled; sites ``grip``
+        and ``tip``; camera ``side``.
+
+        Args:
+            timestep: integration step, s, > 0.
+            integrator: ``"Euler"``, ``"RK4"``, ``"implicit"`` or ``"implicitfast"``.
+            joint_limits: write the joint ranges (MuJoCo limits act only outside them).
+            name: model name (default ``brachiation_<n>link``).
+
+        Raises:
+            ParameterError: naming ``timestep``, ``integrator`` or ``name``.
+        """
+
     def __eq__(self, other: object, /) -> bool: ...
     def __reduce__(self) -> tuple[Any, ...]: ...
 
