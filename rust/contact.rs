@@ -40,7 +40,7 @@
 //!
 //! # Time stepping and tunnelling
 //!
-//! [`ContactModel::after_step`] runs once per plant step, after the robot's RK4 step to `t`:
+//! [`ContactModel::step`] runs once per plant step, after the robot's RK4 step to `t`:
 //! it advances the free bodies over the same interval (ballistic, exact), then detects every
 //! pair with parry's signed `contact` query and resolves *speculatively*: a pair is treated as
 //! an impact if it touches already, or if it is approaching fast enough to close its gap `d`
@@ -60,6 +60,7 @@ use nalgebra::{Cholesky, DMatrix, DVector, Dyn};
 use parry2d_f64::query::Contact;
 
 use crate::collision::{capsule_disc, check_obstacles, disc_disc};
+use crate::control::PlantHook;
 use crate::error::{check_finite, check_len, Error, Result};
 use crate::integrate::Rk4;
 use crate::model::{Robot, GRAVITY};
@@ -381,6 +382,10 @@ impl ContactModel {
         }
     }
 
+    /// The robot the model was built for.
+    pub fn robot(&self) -> &Robot {
+        &self.robot
+    }
     /// Current time of the bodies, s.
     pub fn time(&self) -> f64 {
         self.t
@@ -440,7 +445,7 @@ impl ContactModel {
     /// One plant step: the robot has just been integrated to time `t` (state `x = [q, q̇]`,
     /// modified in place by impacts); the bodies follow over the same interval, then contacts
     /// are detected and resolved. Returns the number of impacts resolved.
-    pub fn after_step(&mut self, robot: &Robot, t: f64, x: &mut [f64]) -> Result<usize> {
+    pub fn step(&mut self, robot: &Robot, t: f64, x: &mut [f64]) -> Result<usize> {
         let n = self.robot.n();
         if robot.n() != n {
             return Err(Error::param(
@@ -848,9 +853,16 @@ impl ContactModel {
     }
 }
 
+/// The closed-loop runner's hook: one [`ContactModel::step`] after every plant step.
+impl PlantHook for ContactModel {
+    fn after_step(&mut self, plant: &Robot, t: f64, x: &mut [f64]) -> Result<()> {
+        self.step(plant, t, x).map(|_| ())
+    }
+}
+
 /// Open-loop RK4 rollout with contacts: `K = tau.len() / (n−1)` steps of `dt` from `x0` (2n)
 /// with the torques `tau` (`K×(n−1)`, row-major, each held over its step), calling
-/// [`ContactModel::after_step`] after every step. Returns the states `(K+1)×2n`, row-major; the
+/// [`ContactModel::step`] after every step. Returns the states `(K+1)×2n`, row-major; the
 /// bodies' histories and the impacts are in `model`.
 pub fn rollout_with_contacts(
     robot: &Robot,
@@ -886,7 +898,7 @@ pub fn rollout_with_contacts(
     let mut rk = Rk4::new(robot);
     for s in 0..k {
         rk.step(robot, &mut x, &tau[s * nu..(s + 1) * nu], None, dt)?;
-        model.after_step(robot, t0 + (s + 1) as f64 * dt, &mut x)?;
+        model.step(robot, t0 + (s + 1) as f64 * dt, &mut x)?;
         out.extend_from_slice(&x);
     }
     Ok(out)

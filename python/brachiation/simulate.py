@@ -143,6 +143,10 @@ def track(
     delay: int = 0,
     pushes=(),
     seed: int = 0,
+    bodies=(),
+    obstacles=(),
+    restitution: float = 0.5,
+    friction: float = 0.3,
 ) -> Run:
     """Tracks ``plan`` with ``controller`` in closed loop and returns the :class:`Run`.
 
@@ -160,6 +164,11 @@ def track(
       from a PCG stream seeded by ``seed``.
     - ``delay``: the controller sees the measurement from ``delay`` steps earlier.
     - ``pushes``: :class:`Push` forces on the links.
+    - ``bodies``: :class:`~brachiation.FreeBody` discs the robot can hit and knock away;
+      ``obstacles``: :class:`~brachiation.Obstacle` walls it can touch (fixed, infinite mass).
+      Impacts are impulses with Newton ``restitution`` e ∈ [0, 1] and Coulomb ``friction``
+      μ ≥ 0 (:class:`~brachiation.ContactModel`); ``Run.contacts`` lists them and
+      ``Run.bodies`` holds each body's ``position``/``velocity`` ``(K+1, 2)``.
 
     The robot starts at the plan's initial state. Errors: bad arguments raise ``ValueError``
     subclasses naming the argument (a plan for another robot included); the run itself never
@@ -198,6 +207,12 @@ def track(
         if not isinstance(p, Push):
             raise ParameterError(f"`pushes` must hold brachiation.Push objects, got {p!r}")
     raw = [(p.t, p.link, p.force[0], p.force[1], p.duration, p.s) for p in push_list]
+    # Validates bodies, obstacles, restitution and friction; used only if there is something.
+    contact = _core.ContactModel(
+        plant, bodies, obstacles, restitution=restitution, friction=friction
+    )
+    if not (contact.body_states() or contact.obstacles):
+        contact = None
     r = _core.run_closed_loop(
         plant,
         controller._core,
@@ -212,6 +227,7 @@ def track(
         delay=delay,
         pushes=raw,
         seed=int(seed),
+        contact=contact,
     )
     return Run(
         t=r["t"],
@@ -232,4 +248,6 @@ def track(
         dt=dt,
         T=big_t,
         completed=r["failure"] is None,
+        contacts=[] if contact is None else contact.contacts,
+        bodies=[] if contact is None else contact.trajectories(len(r["t"])),
     )

@@ -1,4 +1,5 @@
-//! Collision queries on `Robot` (`clearance`, `distances`, `self_clearance`).
+//! Collision queries on `Robot` (`clearance`, `distances`, `self_clearance`), and the contact
+//! model (`ContactModel`, `ContactEvent`, `BodyTrajectory`).
 //!
 //! Each accepts one configuration `q: (n,)` or a time-major trajectory `q: (K, n)`; the batched
 //! form runs in one call with the GIL released, so validating a 1 ms resampled plan costs one
@@ -9,11 +10,14 @@ use numpy::{IntoPyArray, PyArray1, PyArray2, PyArray3};
 use pyo3::prelude::*;
 use pyo3::IntoPyObjectExt;
 
-use super::convert::{mat2, to_py1, to_py2, vec1, PyCoreError, ShapeError};
+use super::convert::{mat2, positive, to_py1, to_py2, vec1, PyCoreError, ShapeError};
 use super::robot::PyRobot;
-use super::scene::PyObstacle;
+use super::scene::{PyFreeBody, PyObstacle};
 use super::ParameterError;
-use crate::scene::Obstacle;
+use crate::contact::{
+    rollout_with_contacts, ContactEvent, ContactModel, ContactParams, Participant,
+};
+use crate::scene::{FreeBody, Obstacle};
 
 /// One configuration or a batch of `K` of them (row-major `K × n`).
 pub(crate) enum Configs {
@@ -154,6 +158,354 @@ impl PyRobot {
     }
 }
 
-pub fn register(_m: &Bound<'_, PyModule>) -> PyResult<()> {
+// --- contact ---------------------------------------------------------------------------------
+
+/// A sequence of `FreeBody`, else a `ParameterError` naming the bad entry.
+pub(crate) fn body_list(obj: &Bound<'_, PyAny>, arg: &str) -> PyResult<Vec<FreeBody>> {
+    if obj.cast::<PyFreeBody>().is_ok() {
+        return Err(ParameterError::new_err(format!(
+            "`{arg}` must be a sequence of FreeBody, got a single FreeBody (wrap it in a list)"
+        )));
+    }
+    let iter = obj.try_iter().map_err(|_| {
+        ParameterError::new_err(format!(
+            "`{arg}` must be a sequence of FreeBody, got {}",
+            type_name(obj)
+        ))
+    })?;
+    let mut out = Vec::new();
+    for (k, item) in iter.enumerate() {
+        let item = item?;
+        let b = item.cast::<PyFreeBody>().map_err(|_| {
+            ParameterError::new_err(format!(
+                "`{arg}[{k}]` must be a FreeBody, got {}",
+                type_name(&item)
+            ))
+        })?;
+        out.push(b.get().inner);
+    }
+    Ok(out)
+}
+
+/// One impact: time `t` (s); the robot `link` (0-based) or `None`; the free `body` or `None`;
+/// the wall `obstacle` or `None`; `other_body` for body–body contacts. `impulse` (2,) N·s is
+/// what the first participant (the link if any, else `body`) exerts on the second (`body` when
+/// the robot hit a body, else `obstacle` / `other_body`); the first receives its negative, at
+/// `point` (2,) m. `normal` (2,) points from the first to the second; `gap` (m) is the signed
+/// distance when the impact was resolved (at most one step's travel).
+#[pyclass(name = "ContactEvent", module = "brachiation._core", frozen)]
+#[derive(Clone)]
+pub struct PyContactEvent {
+    pub inner: ContactEvent,
+}
+
+#[pymethods]
+impl PyContactEvent {
+    #[getter]
+    fn t(&self) -> f64 {
+        self.inner.t
+    }
+    #[getter]
+    fn link(&self) -> Option<usize> {
+        self.inner.link()
+    }
+    #[getter]
+    fn body(&self) -> Option<usize> {
+        self.inner.body()
+    }
+    #[getter]
+    fn obstacle(&self) -> Option<usize> {
+        self.inner.obstacle()
+    }
+    #[getter]
+    fn other_body(&self) -> Option<usize> {
+        self.inner.other_body()
+    }
+    #[getter]
+    fn impulse<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        to_py1(py, self.inner.impulse.to_vec())
+    }
+    #[getter]
+    fn point<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        to_py1(py, self.inner.point.to_vec())
+    }
+    #[getter]
+    fn normal<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        to_py1(py, self.inner.normal.to_vec())
+    }
+    #[getter]
+    fn gap(&self) -> f64 {
+        self.inner.gap
+    }
+    fn __repr__(&self) -> String {
+        let e = &self.inner;
+        let side = |p: Participant| match p {
+            Participant::Link(l) => format!("link {l}"),
+            Participant::Body(b) => format!("body {b}"),
+            Participant::Obstacle(k) => format!("obstacle {k}"),
+        };
+        format!(
+            "ContactEvent(t={:.4}, {} → {}, impulse=({:.5}, {:.5}) N·s)",
+            e.t,
+            side(e.first),
+            side(e.second),
+            e.impulse[0],
+            e.impulse[1]
+        )
+    }
+}
+
+/// History of one free disc: `position`, `velocity` (S, 2) in m and m/s, `spin` (S,) rad/s,
+/// one row per recorded instant (the initial state, then one per step); `radius` m, `mass` kg.
+#[pyclass(name = "BodyTrajectory", module = "brachiation._core", frozen)]
+pub struct PyBodyTrajectory {
+    position: Py<PyArray2<f64>>,
+    velocity: Py<PyArray2<f64>>,
+    spin: Py<PyArray1<f64>>,
+    samples: usize,
+    radius: f64,
+    mass: f64,
+}
+
+#[pymethods]
+impl PyBodyTrajectory {
+    #[getter]
+    fn position(&self, py: Python<'_>) -> Py<PyArray2<f64>> {
+        self.position.clone_ref(py)
+    }
+    #[getter]
+    fn velocity(&self, py: Python<'_>) -> Py<PyArray2<f64>> {
+        self.velocity.clone_ref(py)
+    }
+    #[getter]
+    fn spin(&self, py: Python<'_>) -> Py<PyArray1<f64>> {
+        self.spin.clone_ref(py)
+    }
+    #[getter]
+    fn radius(&self) -> f64 {
+        self.radius
+    }
+    #[getter]
+    fn mass(&self) -> f64 {
+        self.mass
+    }
+    fn __len__(&self) -> usize {
+        self.samples
+    }
+    fn __repr__(&self) -> String {
+        format!(
+            "BodyTrajectory({} samples, radius={}, mass={})",
+            self.samples, self.radius, self.mass
+        )
+    }
+}
+
+/// Free discs and fixed walls around a robot, with impact resolution (see the Rust docs of
+/// `brachiation::contact`: speculative impulses, Newton restitution, Coulomb friction).
+///
+/// `bodies`: sequence of `FreeBody`; `obstacles`: sequence of `Obstacle` (walls, infinite
+/// mass); `restitution` e ∈ [0, 1]; `friction` μ ≥ 0; `restitution_threshold` m/s (slower
+/// impacts are plastic); `slop` m (tolerated overlap); `recovery` ∈ [0, 1] (fraction of a
+/// deeper overlap removed per step); `t0` s, the time of the initial state.
+#[pyclass(name = "ContactModel", module = "brachiation._core")]
+pub struct PyContactModel {
+    pub inner: ContactModel,
+}
+
+impl PyContactModel {
+    fn state(&self, obj: &Bound<'_, PyAny>, arg: &str) -> PyResult<Vec<f64>> {
+        vec1(obj, arg, Some(2 * self.inner.robot().n()))
+    }
+}
+
+#[pymethods]
+impl PyContactModel {
+    #[new]
+    #[pyo3(signature = (robot, bodies=None, obstacles=None, restitution=0.5, friction=0.3,
+                        restitution_threshold=0.01, slop=1e-4, recovery=0.2, t0=0.0))]
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        robot: &PyRobot,
+        bodies: Option<&Bound<'_, PyAny>>,
+        obstacles: Option<&Bound<'_, PyAny>>,
+        restitution: f64,
+        friction: f64,
+        restitution_threshold: f64,
+        slop: f64,
+        recovery: f64,
+        t0: f64,
+    ) -> PyResult<Self> {
+        let bodies = match bodies {
+            Some(b) => body_list(b, "bodies")?,
+            None => Vec::new(),
+        };
+        let obstacles = match obstacles {
+            Some(o) => obstacle_list(o, "obstacles")?,
+            None => Vec::new(),
+        };
+        let params = ContactParams {
+            restitution,
+            friction,
+            restitution_threshold,
+            slop,
+            recovery,
+        };
+        let inner = ContactModel::new(&robot.inner, &bodies, &obstacles, params, t0)
+            .map_err(PyCoreError)?;
+        Ok(PyContactModel { inner })
+    }
+
+    /// One plant step: the robot is at `x = [q, qd]` (2n,) at time `t` (s, later than the last
+    /// step); the bodies follow to `t`, impacts are resolved. Returns the new state (2n,).
+    fn step<'py>(
+        &mut self,
+        py: Python<'py>,
+        t: f64,
+        x: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let mut x = self.state(x, "x")?;
+        let robot = self.inner.robot().clone();
+        self.inner.step(&robot, t, &mut x).map_err(PyCoreError)?;
+        Ok(to_py1(py, x))
+    }
+
+    /// Resolves the impacts at the current time without moving the bodies, looking `h` s ahead
+    /// (the step length). Returns the new state (2n,).
+    fn resolve<'py>(
+        &mut self,
+        py: Python<'py>,
+        x: &Bound<'py, PyAny>,
+        h: f64,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let mut x = self.state(x, "x")?;
+        let h = positive("h", h)?;
+        self.inner.resolve(&mut x, h).map_err(PyCoreError)?;
+        Ok(to_py1(py, x))
+    }
+
+    /// Open-loop RK4 rollout with contacts from `x0` (2n,) under torques `tau` (K, n−1) held
+    /// over steps of `dt` s: states (K+1, 2n). GIL released.
+    fn rollout<'py>(
+        &mut self,
+        py: Python<'py>,
+        x0: &Bound<'py, PyAny>,
+        tau: &Bound<'py, PyAny>,
+        dt: f64,
+    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let n = self.inner.robot().n();
+        let x0 = self.state(x0, "x0")?;
+        let (_k, tau) = mat2(tau, "tau", None, n - 1)?;
+        let dt = positive("dt", dt)?;
+        let robot = self.inner.robot().clone();
+        let model = &mut self.inner;
+        let states = py
+            .detach(|| rollout_with_contacts(&robot, &x0, &tau, dt, model))
+            .map_err(PyCoreError)?;
+        let rows = states.len() / (2 * n);
+        Ok(to_py2(py, rows, 2 * n, states))
+    }
+
+    /// Kinetic energy (J) of the robot at `x` (2n,) plus the free bodies now.
+    fn kinetic_energy(&self, x: &Bound<'_, PyAny>) -> PyResult<f64> {
+        let x = self.state(x, "x")?;
+        Ok(self.inner.kinetic_energy(&x).map_err(PyCoreError)?)
+    }
+
+    /// Time of the bodies' current state, s.
+    #[getter]
+    fn time(&self) -> f64 {
+        self.inner.time()
+    }
+
+    /// Every impact so far, in time order: list of `ContactEvent`.
+    #[getter]
+    fn contacts(&self) -> Vec<PyContactEvent> {
+        self.inner
+            .events()
+            .iter()
+            .map(|e| PyContactEvent { inner: *e })
+            .collect()
+    }
+
+    /// Histories of the free bodies: list of `BodyTrajectory`, one per body.
+    #[getter]
+    fn bodies(&self, py: Python<'_>) -> PyResult<Vec<PyBodyTrajectory>> {
+        self.trajectories(py, None)
+    }
+
+    /// The histories truncated to their first `length` samples (`None`: all).
+    #[pyo3(signature = (length=None))]
+    fn trajectories(
+        &self,
+        py: Python<'_>,
+        length: Option<usize>,
+    ) -> PyResult<Vec<PyBodyTrajectory>> {
+        let s = self.inner.history_len();
+        let s = length.map_or(s, |l| l.min(s));
+        let mut out = Vec::new();
+        for (i, b) in self.inner.bodies().iter().enumerate() {
+            let (mut p, mut v, mut w) = self.inner.history(i).expect("body index in range");
+            p.truncate(2 * s);
+            v.truncate(2 * s);
+            w.truncate(s);
+            out.push(PyBodyTrajectory {
+                position: to_py2(py, s, 2, p).unbind(),
+                velocity: to_py2(py, s, 2, v).unbind(),
+                spin: to_py1(py, w).unbind(),
+                samples: s,
+                radius: b.radius,
+                mass: b.mass,
+            });
+        }
+        Ok(out)
+    }
+
+    /// Current spin of each free body, rad/s (counter-clockwise; changed only by friction).
+    #[getter]
+    fn spins(&self) -> Vec<f64> {
+        self.inner.bodies().iter().map(|b| b.omega).collect()
+    }
+
+    /// The walls: list of `Obstacle`.
+    #[getter]
+    fn obstacles(&self) -> Vec<PyObstacle> {
+        self.inner
+            .obstacles()
+            .iter()
+            .map(|o| PyObstacle { inner: *o })
+            .collect()
+    }
+
+    /// Current state of each free body as a `FreeBody` (spin not included).
+    fn body_states(&self) -> PyResult<Vec<PyFreeBody>> {
+        self.inner
+            .bodies()
+            .iter()
+            .map(|b| {
+                FreeBody::new(b.center, b.radius, b.mass, b.velocity, b.gravity)
+                    .map(|inner| PyFreeBody { inner })
+                    .map_err(|e| PyCoreError(e).into())
+            })
+            .collect()
+    }
+
+    fn __repr__(&self) -> String {
+        let p = self.inner.params();
+        format!(
+            "ContactModel({} bodies, {} obstacles, restitution={}, friction={}, t={}, {} contacts)",
+            self.inner.bodies().len(),
+            self.inner.obstacles().len(),
+            p.restitution,
+            p.friction,
+            self.inner.time(),
+            self.inner.events().len()
+        )
+    }
+}
+
+pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<PyContactEvent>()?;
+    m.add_class::<PyBodyTrajectory>()?;
+    m.add_class::<PyContactModel>()?;
     Ok(())
 }

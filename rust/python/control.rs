@@ -480,7 +480,7 @@ type CoreResultRun = crate::error::Result<RunResult>;
 /// The closed loop (see `rust/control/runner.rs`): returns a dict of histories.
 #[pyfunction]
 #[pyo3(signature = (plant, controller, t, q, qd, tau, dt, steps, noise_q=0.0, noise_qd=0.0,
-                    delay=0, pushes=Vec::new(), seed=0))]
+                    delay=0, pushes=Vec::new(), seed=0, contact=None))]
 #[allow(clippy::too_many_arguments)]
 fn run_closed_loop_py<'py>(
     py: Python<'py>,
@@ -497,6 +497,7 @@ fn run_closed_loop_py<'py>(
     delay: usize,
     pushes: Vec<(f64, usize, f64, f64, f64, Option<f64>)>,
     seed: u64,
+    contact: Option<&Bound<'py, super::collision::PyContactModel>>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let robot = plant.inner.clone();
     let reference = reference(&robot, t, q, qd, tau)?;
@@ -514,8 +515,12 @@ fn run_closed_loop_py<'py>(
         pushes,
         seed,
     };
+    // Free bodies and walls: the contact model is the runner's plant hook.
+    let mut contact = contact.map(|c| c.try_borrow_mut()).transpose()?;
+    let hook = contact.as_deref_mut().map(|m| &mut m.inner);
     let res = with_controller(py, controller, |c| {
-        run_closed_loop(&robot, &reference, c, &opts, None)
+        let hook = hook.map(|m| m as &mut dyn crate::control::PlantHook);
+        run_closed_loop(&robot, &reference, c, &opts, hook)
     })?
     .map_err(PyCoreError)?;
     run_to_dict(py, res)

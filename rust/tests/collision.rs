@@ -594,10 +594,10 @@ mod contact {
         assert!(e.to_string().contains("restitution"), "{e}");
         let mut m = ContactModel::new(&robot, &[ok], &[], ContactParams::default(), 0.0).unwrap();
         let mut x = vec![0.0; 8];
-        assert!(m.after_step(&robot, 0.0, &mut x).is_err()); // time must advance
+        assert!(m.step(&robot, 0.0, &mut x).is_err()); // time must advance
         let mut short = vec![0.0; 7];
-        assert!(m.after_step(&robot, 0.001, &mut short).is_err());
+        assert!(m.step(&robot, 0.001, &mut short).is_err());
         x[2] = f64::NAN;
-        assert!(m.after_step(&robot, 0.001, &mut x).is_err());
+        assert!(m.step(&robot, 0.001, &mut x).is_err());
     }
 }
