@@ -14,6 +14,7 @@ Stub sections follow the binding files in ``rust/python/``; a binding file that 
 ``Robot`` (``#[pymethods] impl PyRobot``) adds them inside the class under a comment naming it.
 """
 
+from collections.abc import Sequence
 from typing import Any, final
 
 import numpy as np
@@ -213,6 +214,31 @@ class Robot:
             ParameterError: naming ``timestep``, ``integrator`` or ``name``.
         """
 
+    # --- collision queries (rust/python/collision.rs) ---
+    # Link i is the capsule around joint i → joint i+1 with radius ``link_radius``; obstacles
+    # are discs. Distances are signed surface-to-surface (m): negative when shapes overlap.
+    # ``q`` may be one configuration (n,) or a time-major trajectory (K, n) (one call, GIL
+    # released). ``obstacles`` is a sequence of :class:`Obstacle` (anything else raises
+    # ``ParameterError`` naming the entry).
+
+    def clearance(self, q: ArrayLike, obstacles: Sequence[Obstacle]) -> Any:
+        """Smallest signed distance between any link capsule and any obstacle disc, m.
+
+        ``q`` (n,) → float; ``q`` (K, n) → (K,) array. ``+inf`` for no obstacles. Computed with
+        parry's signed capsule–ball contact query.
+        """
+
+    def distances(self, q: ArrayLike, obstacles: Sequence[Obstacle]) -> _F:
+        """Signed link–obstacle distances, m: ``q`` (n,) → (n, m); ``q`` (K, n) → (K, n, m)."""
+
+    def self_clearance(self, q: ArrayLike) -> Any:
+        """Smallest signed distance between non-adjacent link capsules, m.
+
+        The axes' segment–segment distance minus ``2·link_radius`` (CONVENTIONS.md): the capsules'
+        surface distance when apart, ``−2·link_radius`` when the axes cross. ``q`` (n,) → float;
+        (K, n) → (K,). A two-link robot has no non-adjacent pair: ``+inf``.
+        """
+
     def __eq__(self, other: object, /) -> bool: ...
     def __reduce__(self) -> tuple[Any, ...]: ...
 
@@ -284,3 +310,155 @@ class FreeBody:
         """Whether gravity acts on it."""
 
     def __reduce__(self) -> tuple[Any, ...]: ...
+
+# --- contact (rust/python/collision.rs) --------------------------------------------------------
+
+@final
+class ContactEvent:
+    """One resolved impact (impulse model: Newton restitution, Coulomb friction).
+
+    The first participant is the robot ``link`` if the robot is involved, else ``body``; the
+    second is ``body`` (hit by the robot), ``other_body`` or ``obstacle``. ``impulse`` is what
+    the first exerts on the second; the first receives its negative.
+    """
+
+    @property
+    def t(self) -> float:
+        """Time of the impact, s (a plant-step boundary, at most one step before touching)."""
+
+    @property
+    def link(self) -> int | None:
+        """Robot link (0-based: 0 hangs from the grip), or None for body–wall/body–body."""
+
+    @property
+    def body(self) -> int | None:
+        """Free body index (the first one for body–body contacts), or None for robot–wall."""
+
+    @property
+    def obstacle(self) -> int | None:
+        """Wall index, or None."""
+
+    @property
+    def other_body(self) -> int | None:
+        """Second free body of a body–body contact, or None."""
+
+    @property
+    def impulse(self) -> _F:
+        """(2,) impulse on the second participant, world frame, N·s."""
+
+    @property
+    def point(self) -> _F:
+        """(2,) point of application, m."""
+
+    @property
+    def normal(self) -> _F:
+        """(2,) unit normal from the first participant toward the second."""
+
+    @property
+    def gap(self) -> float:
+        """Signed surface distance when resolved, m (≤ one step's travel; < 0 if overlapping)."""
+
+@final
+class BodyTrajectory:
+    """History of one free disc, one row per recorded instant (initial state, then each step)."""
+
+    @property
+    def position(self) -> _F:
+        """(S, 2) centre, m."""
+
+    @property
+    def velocity(self) -> _F:
+        """(S, 2) velocity of the centre, m/s."""
+
+    @property
+    def spin(self) -> _F:
+        """(S,) angular velocity, rad/s (counter-clockwise; only friction changes it)."""
+
+    @property
+    def radius(self) -> float:
+        """Radius, m."""
+
+    @property
+    def mass(self) -> float:
+        """Mass, kg."""
+
+    def __len__(self) -> int: ...
+
+@final
+class ContactModel:
+    """Free discs and fixed walls around a robot, advanced and resolved once per plant step.
+
+    Impacts are velocity-level impulses (not a spring–damper): Newton restitution ``e`` on the
+    normal velocity, Coulomb friction ``μ`` bounding the tangential impulse, effective mass from
+    the contact Jacobian and the mass matrix (``1/(nᵀJM⁻¹Jᵀn + 1/m)`` for a frictionless hit);
+    equal and opposite impulses, so momentum is exchanged exactly; friction is reduced on an
+    impact where it would create energy. Detection (parry) is speculative: a pair closing its
+    gap within the next step is resolved now, so nothing tunnels at 1 kHz. Walls have infinite
+    mass; free discs are uniform (inertia m r²/2) and collide with the robot, walls and each
+    other; the chain's self-contact is not modelled.
+    """
+
+    def __new__(
+        cls,
+        robot: Robot,
+        bodies: Sequence[FreeBody] | None = None,
+        obstacles: Sequence[Obstacle] | None = None,
+        restitution: float = 0.5,
+        friction: float = 0.3,
+        restitution_threshold: float = 0.01,
+        slop: float = 1e-4,
+        recovery: float = 0.2,
+        t0: float = 0.0,
+    ) -> ContactModel:
+        """Args:
+            robot: the (plant) robot.
+            bodies: free discs; obstacles: fixed walls.
+            restitution: e ∈ [0, 1]; friction: μ ≥ 0.
+            restitution_threshold: approach speed, m/s, below which impacts are plastic.
+            slop: tolerated overlap, m; recovery: fraction ∈ [0, 1] of a deeper overlap removed
+                per step (by moving positions, never velocities).
+            t0: time of the initial state, s.
+
+        Raises:
+            ParameterError: a bad entry of ``bodies``/``obstacles`` or parameter, named.
+        """
+
+    def step(self, t: float, x: ArrayLike) -> _F:
+        """The robot was integrated to ``t`` (s) with state ``x`` (2n,); the bodies follow to
+        ``t``, impacts are resolved. Returns the new state (2n,)."""
+
+    def resolve(self, x: ArrayLike, h: float) -> _F:
+        """Resolves the impacts now (bodies not moved), looking ``h`` s ahead; new state (2n,)."""
+
+    def rollout(self, x0: ArrayLike, tau: ArrayLike, dt: float) -> _F:
+        """Open-loop RK4 with contacts: ``x0`` (2n,), ``tau`` (K, n − 1) N·m held per step of
+        ``dt`` s → states (K + 1, 2n). GIL released."""
+
+    def kinetic_energy(self, x: ArrayLike) -> float:
+        """Kinetic energy of the robot at ``x`` (2n,) plus the free bodies (spin included), J."""
+
+    @property
+    def time(self) -> float:
+        """Time of the bodies' current state, s."""
+
+    @property
+    def contacts(self) -> list[ContactEvent]:
+        """Every impact so far, in time order."""
+
+    @property
+    def bodies(self) -> list[BodyTrajectory]:
+        """Histories of the free bodies."""
+
+    def trajectories(self, length: int | None = None) -> list[BodyTrajectory]:
+        """Histories truncated to their first ``length`` samples."""
+
+    @property
+    def spins(self) -> list[float]:
+        """Current angular velocity of each free body, rad/s."""
+
+    @property
+    def obstacles(self) -> list[Obstacle]:
+        """The walls."""
+
+    def body_states(self) -> list[FreeBody]:
+        """Current state of each free body (spin not included)."""
