@@ -138,6 +138,13 @@ impl Robot {
                 m[(i, j)] += m[(i, j + 1)];
             }
         }
+        // The two passes round differently above and below the diagonal: mirror the lower
+        // triangle so that M is exactly symmetric.
+        for j in 0..n {
+            for i in j + 1..n {
+                m[(j, i)] = m[(i, j)];
+            }
+        }
         Ok(m)
     }
 

@@ -1,0 +1,35 @@
+"""Shared fixtures: the paper's robot, a seeded generator, and random physical chains."""
+
+from collections.abc import Callable
+
+import numpy as np
+import pytest
+
+import brachiation as br
+
+
+@pytest.fixture
+def paper() -> br.Robot:
+    """The paper's four-link robot (Table I)."""
+    return br.Robot.paper()
+
+
+@pytest.fixture
+def rng() -> np.random.Generator:
+    """A generator with a fixed seed, fresh for every test."""
+    return np.random.default_rng(20240611)
+
+
+@pytest.fixture
+def make_robot(rng: np.random.Generator) -> Callable[[int], br.Robot]:
+    """Factory of random n-link chains: lengths 0.1–0.6 m, masses 0.1–1.5 kg, COM anywhere in
+    the middle 80 % of the link, inertia f·m·L² about the COM with f ∈ [0.02, 0.2]."""
+
+    def make(n: int) -> br.Robot:
+        lengths = rng.uniform(0.1, 0.6, n)
+        masses = rng.uniform(0.1, 1.5, n)
+        coms = rng.uniform(0.1, 0.9, n) * lengths
+        inertias = rng.uniform(0.02, 0.2, n) * masses * lengths**2
+        return br.Robot(lengths, masses, coms, inertias, link_radius=0.02)
+
+    return make
