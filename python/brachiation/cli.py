@@ -139,6 +139,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--t-hit", type=float, default=0.62, metavar="S", help="contact time [s]")
     p.add_argument("--body-mass", type=float, default=0.4, metavar="KG", help="disc mass [kg]")
     p.add_argument("--body-radius", type=float, default=0.05, metavar="M", help="disc radius [m]")
+    p.add_argument(
+        "--hit-point",
+        type=int,
+        default=3,
+        metavar="J",
+        help="place the disc on the path of joint J (1..n; n = the tip) (3: swinging elbow)",
+    )
     _out(p, "out/robustness")
 
     p = sub.add_parser("sweep", help="arm-length ratio × swing time energy study (parallel)")

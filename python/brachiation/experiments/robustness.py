@@ -17,13 +17,19 @@ from brachiation.experiments.tracking import make_mpc, make_plan
 from brachiation.io import save_run
 
 
-def place_body(robot, fine_plan, t_hit: float, radius: float) -> tuple[float, float]:
-    """A disc centre on the planned tip path whose first contact with the nominal swing is at
-    ``t_hit`` (s): bisection over the point of the tip path used as the centre."""
-    t, q, tip = fine_plan.t, fine_plan.q, fine_plan.tip
+def place_body(
+    robot, fine_plan, t_hit: float, radius: float, point: int = 3
+) -> tuple[float, float]:
+    """A disc centre on the planned path of joint ``point`` (index into ``joint_positions``:
+    0 is the grip, n the tip) whose first contact with the nominal swing is at ``t_hit`` (s),
+    found by bisection over the points of that path."""
+    if not 1 <= point <= robot.n:
+        raise ValueError(f"point must be a joint index in [1, {robot.n}], got {point}")
+    t, q = fine_plan.t, fine_plan.q
+    path = np.array([robot.joint_positions(qk)[point] for qk in q])
 
     def first_contact(k: int) -> float:
-        c = robot.clearance(q, [Obstacle(center=tuple(tip[k]), radius=radius)])
+        c = robot.clearance(q, [Obstacle(center=tuple(path[k]), radius=radius)])
         hit = np.flatnonzero(np.asarray(c) <= 0.0)
         return t[hit[0]] if hit.size else np.inf
 
@@ -34,7 +40,7 @@ def place_body(robot, fine_plan, t_hit: float, radius: float) -> tuple[float, fl
             lo = mid
         else:
             hi = mid
-    return float(tip[lo, 0]), float(tip[lo, 1])
+    return float(path[lo, 0]), float(path[lo, 1])
 
 
 def robustness(
@@ -44,8 +50,12 @@ def robustness(
     t_hit: float = 0.62,
     mass: float = 0.4,
     radius: float = 0.05,
+    point: int = 3,
     quiet: bool = False,
 ) -> dict:
+    """Places a free disc on the nominal path of joint ``point`` (default 3: the elbow of the
+    swinging arm) so that the swing hits it at ``t_hit``, then tracks with every controller.
+    ``point = n`` puts it on the tip path (the hardest hit: the tip moves fastest)."""
     from brachiation.control import TVLQR, OpenLoop, PDFeedforward
     from brachiation.simulate import track
 
@@ -55,7 +65,7 @@ def robustness(
     fine = p.resample(0.001)
     if not 0.0 < t_hit < p.T:
         raise ValueError(f"t_hit = {t_hit} s must lie inside the swing (0, {p.T:.3f}) s")
-    center = place_body(sc.robot, fine, t_hit, radius)
+    center = place_body(sc.robot, fine, t_hit, radius, point)
     say(f"free disc ({mass} kg, r = {radius} m) placed at ({center[0]:.3f}, {center[1]:.3f}) m")
     controllers = {
         "MPC": make_mpc(sc),
@@ -105,16 +115,16 @@ def robustness(
         target=sc.target,
         ref_tip_path=fine.tip,
         tip_path=mpc_run.tip,
-        title="MPC swing through the free disc (start and end of the disc drawn)",
+        title="MPC through the hit (disc: start, path, end)",
     )
     ax = fig.axes[0]
     b = mpc_run.bodies[0]
     ax.plot(b.position[:, 0], b.position[:, 1], color="C4", lw=1, ls=":", label="disc path")
     for k in (0, -1):
         ax.add_patch(
-            plots.Circle(tuple(b.position[k]), radius, color="C4", alpha=0.3 if k == 0 else 0.15)
+            plots.Circle(tuple(b.position[k]), radius, color="C4", alpha=0.55 if k == 0 else 0.3)
         )
     plots.save(fig, out / "stick_mpc.png")
-    result = {"body_center": center, "t_hit_s": t_hit, "controllers": rows}
+    result = {"body_center": center, "t_hit_s": t_hit, "point": point, "controllers": rows}
     write_json(out / "metrics.json", result)
     return result
