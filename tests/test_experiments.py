@@ -51,3 +51,17 @@ def test_track_command_writes_run(tmp_path, capsys):
     assert cli.run(["track", "--controller", "tvlqr", "--out", str(tmp_path)]) == 0
     assert "final tip error" in capsys.readouterr().out
     assert load_run(tmp_path / "run.npz").tau.shape[1] == 3
+
+
+def test_animate_saved_run(tmp_path, capsys):
+    from brachiation.experiments.tracking import demo as run_demo
+
+    run_demo(Scenario(), tmp_path, quiet=True)
+    gif = tmp_path / "swing.gif"
+    assert cli.run(["animate", str(tmp_path / "run.npz"), "--out", str(gif), "--fps", "10"]) == 0
+    from PIL import Image
+
+    with Image.open(gif) as im:
+        assert im.n_frames >= 10
+    assert cli.run(["animate", str(tmp_path / "missing.npz")]) == cli.EXIT_BAD_INPUT
+    assert "not found" in capsys.readouterr().err
