@@ -18,6 +18,7 @@
 #![warn(missing_docs)]
 
 pub mod collision;
+pub mod control;
 pub mod contact;
 pub mod control;
 pub mod dynamics;
@@ -26,6 +27,7 @@ pub mod export;
 pub mod integrate;
 pub mod model;
 pub mod mpc;
+pub mod mpc;
 pub mod scene;
 
 #[cfg(feature = "python")]
@@ -33,10 +35,12 @@ pub mod python;
 
 pub use contact::{ContactEvent, ContactModel, ContactParams, Participant};
 pub use control::{Controller, Reference};
+pub use control::{Controller, Reference};
 pub use dynamics::Workspace;
 pub use error::{Error, Result};
 pub use export::{MjIntegrator, MjcfOptions};
 pub use integrate::{rollout, Rk4};
 pub use model::{Robot, GRAVITY};
+pub use mpc::{Mpc, MpcConfig};
 pub use mpc::{Mpc, MpcConfig};
 pub use scene::{FreeBody, Obstacle};

@@ -227,6 +227,7 @@ class MPC(Controller):
         *,
         blocks=None,
         discretization: str = "exact",
+        prediction: str = "nonlinear",
         linearize_about: str = "applied",
         tol: float | None = None,
         max_iter: int | None = None,
@@ -260,6 +261,7 @@ class MPC(Controller):
             W=_weight(W, "W", 2),
             R=_weight(R, "R", n - 1),
             discretization=str(discretization),
+            prediction=str(prediction),
             linearize_about=str(linearize_about),
             tol=tol,
             max_iter=max_iter,
@@ -272,6 +274,7 @@ class MPC(Controller):
     W = property(lambda self: self._core.W, doc="Tip weight (2, 2), 1/m².")
     R = property(lambda self: self._core.R, doc="Input weight (n−1, n−1) on τ − τ_plan.")
     discretization = property(lambda self: self._core.discretization)
+    prediction = property(lambda self: self._core.prediction)
     n_variables = property(lambda self: self._core.n_variables, doc="QP variables.")
     last_status = property(
         lambda self: self._core.last_status, doc="Clarabel's status of the last step."

@@ -174,8 +174,7 @@ impl Reference {
 
     fn locate(&self, t: f64) -> Where {
         let m = self.t.len() - 1;
-        // `!(t > 0)` also catches NaN.
-        if !(t > 0.0) {
+        if t.is_nan() || t <= 0.0 {
             return Where::At(0, 0.0);
         }
         let end = self.t[m];

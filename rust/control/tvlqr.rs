@@ -51,7 +51,7 @@ impl TvlqrConfig {
     pub fn defaults(robot: &Robot) -> Self {
         let n = robot.n();
         let mut qd = vec![10.0; n];
-        qd.extend(std::iter::repeat_n(1.0, n));
+        qd.extend(std::iter::repeat(1.0).take(n));
         TvlqrConfig {
             q: DMatrix::from_diagonal(&DVector::from_vec(qd)),
             r: DMatrix::from_diagonal_element(n - 1, n - 1, 1e-2),

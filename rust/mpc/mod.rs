@@ -35,9 +35,41 @@ use crate::control::{
     Controller, Reference, StepInfo,
 };
 use crate::dynamics::Workspace;
-use crate::error::{Error, Result};
+use crate::error::{check_len, Error, Result};
+use crate::integrate::Rk4;
 use crate::model::Robot;
 use qp::{ClarabelQp, Condenser, StepData};
+
+/// How the horizon's nominal (zero-deviation) trajectory is predicted.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Prediction {
+    /// The paper's: the affine model `x_{j+1} = Φ x_j + B_d u_j + F̄` about the measured state
+    /// all along the horizon, tip `tip(q*) + J(q*) δq`. First-order accurate in the distance
+    /// travelled over the horizon, so it drifts even on a physically exact reference.
+    Linear,
+    /// The same Jacobians (measured state, last torque) for the deviations, around the model's
+    /// own RK4 prediction under the reference torques (and its exact tips). On an exact
+    /// reference from an exact state the QP's optimum is the reference torque itself.
+    Nonlinear,
+}
+
+impl Prediction {
+    /// Parses `"linear"` or `"nonlinear"`.
+    pub fn parse(s: &str) -> Option<Self> {
+        match s.to_ascii_lowercase().as_str() {
+            "linear" => Some(Prediction::Linear),
+            "nonlinear" => Some(Prediction::Nonlinear),
+            _ => None,
+        }
+    }
+    /// Name as parsed by [`Prediction::parse`].
+    pub fn as_str(&self) -> &'static str {
+        match self {
+            Prediction::Linear => "linear",
+            Prediction::Nonlinear => "nonlinear",
+        }
+    }
+}
 
 /// About which torque the dynamics are linearised (the state is always the measured one).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -66,6 +98,8 @@ pub struct MpcConfig {
     pub r: DMatrix<f64>,
     /// Discretisation of the prediction model.
     pub discretization: Discretization,
+    /// Nominal trajectory of the prediction.
+    pub prediction: Prediction,
     /// Linearisation torque.
     pub linearize_about: LinearizeAbout,
     /// Clarabel options.
@@ -84,7 +118,7 @@ impl MpcConfig {
     pub fn paper_defaults(robot: &Robot) -> Self {
         let n = robot.n();
         let mut qd = vec![10.0; n];
-        qd.extend(std::iter::repeat_n(1.0, n));
+        qd.extend(std::iter::repeat(1.0).take(n));
         MpcConfig {
             horizon: Self::HORIZON,
             dt: Self::DT,
@@ -93,6 +127,7 @@ impl MpcConfig {
             w: DMatrix::from_diagonal_element(2, 2, 1e6),
             r: DMatrix::from_diagonal_element(n - 1, n - 1, 1e-2),
             discretization: Discretization::Exact,
+            prediction: Prediction::Nonlinear,
             linearize_about: LinearizeAbout::LastApplied,
             qp: QpSettings::default(),
         }
@@ -181,7 +216,8 @@ impl MpcStats {
 }
 
 /// The condensed QP of one step, for inspection and for cross-checking with other solvers:
-/// `min ½ vᵀ P v + pᵀ v` s.t. `lb ≤ v ≤ ub`, with Clarabel's solution and duals.
+/// `min ½ vᵀ P v + pᵀ v` s.t. `lb ≤ v ≤ ub`, with Clarabel's solution and duals. `v` stacks,
+/// block by block, the torque deviation from the plan (`τ_j = τ_plan,j + v_{b(j)}`).
 #[derive(Debug, Clone, PartialEq)]
 pub struct QpSnapshot {
     /// Hessian (nv×nv, symmetric).
@@ -215,6 +251,12 @@ pub struct Mpc {
     cd: DVector<f64>,
     f0: DVector<f64>,
     x_star: Vec<f64>,
+    x_bar: Vec<f64>,
+    tip_bar: Vec<f64>,
+    c_prime: Vec<f64>,
+    x_nom: Vec<f64>,
+    jac_nom: Vec<f64>,
+    rk4: Rk4,
     qdd: Vec<f64>,
     jac: Vec<f64>,
     xd: Vec<f64>,
@@ -222,6 +264,9 @@ pub struct Mpc {
     ud: Vec<f64>,
     u_star: Vec<f64>,
     u_prev: Vec<f64>,
+    block_of: Vec<usize>,
+    lb: Vec<f64>,
+    ub: Vec<f64>,
     disc: Discretizer,
     cond: Condenser,
     qp: ClarabelQp,
@@ -246,6 +291,12 @@ impl Mpc {
             cd: DVector::zeros(nx),
             f0: DVector::zeros(nx),
             x_star: vec![0.0; nx],
+            x_bar: vec![0.0; nsteps * nx],
+            tip_bar: vec![0.0; nsteps * 2],
+            c_prime: vec![0.0; nsteps * nx],
+            x_nom: vec![0.0; nx],
+            jac_nom: vec![0.0; 2 * n],
+            rk4: Rk4::new(robot),
             qdd: vec![0.0; n],
             jac: vec![0.0; 2 * n],
             xd: vec![0.0; nsteps * nx],
@@ -253,6 +304,14 @@ impl Mpc {
             ud: vec![0.0; nsteps * nu],
             u_star: vec![0.0; nu],
             u_prev: vec![0.0; nu],
+            block_of: cfg
+                .blocks
+                .iter()
+                .enumerate()
+                .flat_map(|(b, &len)| std::iter::repeat(b).take(len))
+                .collect(),
+            lb: vec![0.0; nv],
+            ub: vec![0.0; nv],
             disc: Discretizer::new(nx),
             cond: Condenser::new(nx, nu, &cfg.blocks),
             qp,
@@ -280,11 +339,12 @@ impl Mpc {
     }
 
     /// Linearises, discretises and condenses at `(t, q, qd)`; `false` if the model cannot be
-    /// evaluated there (non-finite state).
+    /// evaluated there (non-finite state, or a nominal prediction that blows up).
     fn build(&mut self, t: f64, q: &[f64], qd: &[f64]) -> Result<bool> {
         let r = self.reference.clone().ok_or_else(no_reference)?;
         let (n, nu) = (self.robot.n(), self.robot.nu());
         let nx = 2 * n;
+        let steps = self.cfg.horizon;
         if !(q.iter().chain(qd).all(|x| x.is_finite())) {
             return Ok(false);
         }
@@ -292,86 +352,147 @@ impl Mpc {
             LinearizeAbout::LastApplied => self.u_star.copy_from_slice(&self.u_prev),
             LinearizeAbout::Reference => r.tau_at(t, &mut self.u_star),
         }
-        let lin =
-            self.robot
-                .linearize_into(q, qd, &self.u_star, &mut self.ws, &mut self.a, &mut self.b);
-        let fd = self.robot.forward_dynamics_into(
-            q,
-            qd,
-            &self.u_star,
-            None,
-            &mut self.ws,
-            &mut self.qdd,
-        );
-        if lin.is_err() || fd.is_err() {
+        if self
+            .robot
+            .linearize_into(q, qd, &self.u_star, &mut self.ws, &mut self.a, &mut self.b)
+            .is_err()
+        {
             return Ok(false);
         }
-        for i in 0..n {
-            self.x_star[i] = q[i];
-            self.x_star[n + i] = qd[i];
-            self.f0[i] = qd[i];
-            self.f0[n + i] = self.qdd[i];
-        }
+        self.x_star[..n].copy_from_slice(q);
+        self.x_star[n..].copy_from_slice(qd);
         let h = self.cfg.dt;
         self.disc.run(&self.a, h, self.cfg.discretization);
         self.bd.gemm(1.0, &self.disc.gamma, &self.b, 0.0);
-        self.cd.gemv(1.0, &self.disc.gamma, &self.f0, 0.0);
         let mut tip = [0.0; 2];
         tip_and_jacobian(&self.robot, q, &mut tip, &mut self.jac);
-        // While the swing is on, the preview does not look past its end: beyond T the plan says
-        // nothing (the grasp takes over), so the prediction keeps the plan's final sample rather
-        // than braking towards the rest pose the reference holds after T.
+        // Shrinking horizon at the end of the swing: while it is on, prediction steps past T get
+        // no state or tip cost (the plan says nothing there: the grasp takes over), and their
+        // reference torque is the last planned one. After T the full horizon tracks the hold.
         let t_end = r.duration();
-        let preview = |tj: f64| if t <= t_end { tj.min(t_end) } else { tj };
-        for j in 0..self.cfg.horizon {
-            let tj = preview(t + (j + 1) as f64 * h);
+        let swinging = t <= t_end + 1e-9 * h;
+        let mut active = steps;
+        for j in 0..steps {
+            let tj = t + (j + 1) as f64 * h;
+            if swinging && tj > t_end + 1e-9 * h && active == steps {
+                active = j;
+            }
             let (xq, xv) = self.xd[j * nx..(j + 1) * nx].split_at_mut(n);
             r.state_at(tj, xq, xv);
             let y = r.tip_at(tj);
             self.yd[2 * j] = y[0];
             self.yd[2 * j + 1] = y[1];
-            r.tau_at(
-                preview(t + j as f64 * h),
-                &mut self.ud[j * nu..(j + 1) * nu],
-            );
+            let tu = t + j as f64 * h;
+            let tu = if swinging { tu.min(t_end) } else { tu };
+            r.tau_at(tu, &mut self.ud[j * nu..(j + 1) * nu]);
+        }
+        match self.cfg.prediction {
+            Prediction::Linear => {
+                // f₀ = f(x*, u*); x̄ = x*, ȳ = tip(q*).
+                if self
+                    .robot
+                    .forward_dynamics_into(q, qd, &self.u_star, None, &mut self.ws, &mut self.qdd)
+                    .is_err()
+                {
+                    return Ok(false);
+                }
+                self.f0.rows_mut(0, n).copy_from_slice(qd);
+                self.f0.rows_mut(n, n).copy_from_slice(&self.qdd);
+                self.cd.gemv(1.0, &self.disc.gamma, &self.f0, 0.0);
+                for k in 0..nu {
+                    self.cd.axpy(-self.u_star[k], &self.bd.column(k), 1.0);
+                }
+                // c'_j = Γ f₀ + B_d (u_d,j − u*).
+                for j in 0..steps {
+                    let c = &mut self.c_prime[j * nx..(j + 1) * nx];
+                    c.copy_from_slice(self.cd.as_slice());
+                    let u = &self.ud[j * nu..(j + 1) * nu];
+                    for (i, ci) in c.iter_mut().enumerate() {
+                        for (k, uk) in u.iter().enumerate() {
+                            *ci += self.bd[(i, k)] * uk;
+                        }
+                    }
+                    self.x_bar[j * nx..(j + 1) * nx].copy_from_slice(&self.x_star);
+                    self.tip_bar[2 * j..2 * j + 2].copy_from_slice(&tip);
+                }
+            }
+            Prediction::Nonlinear => {
+                // x̄ by the model's RK4 under the reference torques; c'_j = 0.
+                self.c_prime.fill(0.0);
+                self.x_nom.copy_from_slice(&self.x_star);
+                for j in 0..steps {
+                    let u = &self.ud[j * nu..(j + 1) * nu];
+                    let xs = &mut self.x_nom;
+                    if self.rk4.step(&self.robot, xs, u, None, h).is_err()
+                        || !xs.iter().all(|v| v.is_finite())
+                    {
+                        return Ok(false);
+                    }
+                    self.x_bar[j * nx..(j + 1) * nx].copy_from_slice(xs);
+                    let mut yb = [0.0; 2];
+                    tip_and_jacobian(&self.robot, &xs[..n], &mut yb, &mut self.jac_nom);
+                    self.tip_bar[2 * j..2 * j + 2].copy_from_slice(&yb);
+                }
+            }
         }
         self.cond.build(&StepData {
             phi: &self.disc.phi,
             bd: &self.bd,
-            cd: &self.cd,
-            x_star: &self.x_star,
-            u_star: &self.u_star,
+            c_prime: &self.c_prime,
+            x_bar: &self.x_bar,
+            tip_bar: &self.tip_bar,
             jac: &self.jac,
-            tip_star: tip,
             xd: &self.xd,
             yd: &self.yd,
-            ud: &self.ud,
+            active,
             q: &self.cfg.q,
             w: &self.cfg.w,
             r: &self.cfg.r,
         });
+        // Per-block bounds on v so that |u_d,j + v_b| ≤ τ_max at every step of the block (if the
+        // plan itself exceeds the limit within a block, the closest feasible point).
+        let lim = self.robot.torque_limit();
+        self.lb.fill(f64::NEG_INFINITY);
+        self.ub.fill(f64::INFINITY);
+        for (j, &b) in self.block_of.iter().enumerate() {
+            for k in 0..nu {
+                let u = self.ud[j * nu + k];
+                let i = b * nu + k;
+                self.lb[i] = self.lb[i].max(-lim - u);
+                self.ub[i] = self.ub[i].min(lim - u);
+            }
+        }
+        for (l, u) in self.lb.iter_mut().zip(self.ub.iter_mut()) {
+            if *l > *u {
+                let mid = 0.5 * (*l + *u);
+                *l = mid;
+                *u = mid;
+            }
+        }
         Ok(true)
     }
 
     /// The condensed QP at `(t, q, qd)` and Clarabel's solution of it, without applying it
     /// (the controller's state is unchanged).
     pub fn qp_snapshot(&mut self, t: f64, q: &[f64], qd: &[f64]) -> Result<QpSnapshot> {
-        let r = self.reference.clone().ok_or_else(no_reference)?;
-        check_step_args(r.n(), q, qd, &self.u_prev.clone())?;
+        let n = self.robot.n();
+        check_len("q", q, n)?;
+        check_len("qd", qd, n)?;
         if !self.build(t, q, qd)? {
             return Err(Error::NonFinite {
                 arg: "q, qd".to_string(),
             });
         }
-        let info = self.qp.solve(&self.cond.h, &self.cond.g);
+        let info = self
+            .qp
+            .solve(&self.cond.h, &self.cond.g, &self.lb, &self.ub);
         let nv = self.n_variables();
-        let lim = self.robot.torque_limit();
         let z = self.qp.z();
         Ok(QpSnapshot {
             p: &self.cond.h * 2.0,
             q: self.cond.g.iter().map(|x| 2.0 * x).collect(),
-            lb: vec![-lim; nv],
-            ub: vec![lim; nv],
+            lb: self.lb.clone(),
+            ub: self.ub.clone(),
             x: self.qp.x().to_vec(),
             z_upper: z[..nv].to_vec(),
             z_lower: z[nv..].to_vec(),
@@ -397,7 +518,6 @@ impl Controller for Mpc {
     fn step(&mut self, t: f64, q: &[f64], qd: &[f64], tau: &mut [f64]) -> Result<StepInfo> {
         let r = self.reference.clone().ok_or_else(no_reference)?;
         check_step_args(self.robot.n(), q, qd, tau)?;
-        let nu = self.robot.nu();
         let limit = self.robot.torque_limit();
         let start = Instant::now();
         let mut ok = self.build(t, q, qd)?;
@@ -407,13 +527,18 @@ impl Controller for Mpc {
         };
         if ok {
             let start = Instant::now();
-            let info = self.qp.solve(&self.cond.h, &self.cond.g);
+            let info = self
+                .qp
+                .solve(&self.cond.h, &self.cond.g, &self.lb, &self.ub);
             self.stats.qp_time = start.elapsed().as_secs_f64();
             self.stats.status = Some(info.status);
             self.stats.iterations = info.iterations;
             ok = info.ok();
             if ok {
-                tau.copy_from_slice(&self.qp.x()[..nu]);
+                // τ = u_d,0 + v_0 (ud[0] is the reference torque now).
+                for ((u, ud), v) in tau.iter_mut().zip(&self.ud).zip(self.qp.x()) {
+                    *u = ud + v;
+                }
             }
         }
         if !ok {

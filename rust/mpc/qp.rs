@@ -1,20 +1,28 @@
 //! Condensing the MPC over the horizon, and the Clarabel workspace that solves it.
 //!
-//! Prediction, in deviations from the linearisation point `(x*, u*)` with `δx₀ = 0`:
-//! `δx_{j+1} = Φ δx_j + B_d u_j + c'`, `c' = Γ f₀ − B_d u*`, inputs blocked
-//! `u_j = v_{b(j)}`. Then `δx_j = G_j v + e_j` with the recursions
-//! `G_{j+1} = Φ G_j + B_d E_{b(j)}`, `e_{j+1} = Φ e_j + c'`, and the cost
+//! The decision variables are the torque deviations from the plan, blocked:
+//! `u_j = u_d,j + v_{b(j)}` (blocking the deviation, not the torque itself, so that `v = 0`
+//! reproduces the plan's varying torque exactly). Prediction `x_j = x̄_j + δx_j` around a
+//! nominal `x̄_j` with `δx₀ = 0` and `δx_{j+1} = Φ δx_j + B_d v_{b(j)} + c'_j`:
+//!
+//! - linear (the paper): `x̄_j = x*`, `c'_j = Γ f₀ + B_d (u_d,j − u*)`, tip `ȳ_j = tip(q*)`;
+//! - nonlinear nominal: `x̄_j` the model's own RK4 prediction under the reference torques
+//!   `u_d,j`, `c'_j = 0`, `ȳ_j = tip(q̄_j)`.
+//!
+//! Then `δx_j = G_j v + e_j` with the recursions `G_{j+1} = Φ G_j + B_d E_{b(j)}`,
+//! `e_{j+1} = Φ e_j + c'_j`, and the cost
 //!
 //! ```text
-//! Σ_j ‖x* + δx_j − x_d,j‖²_Q + ‖tip* + C δx_j − y_d,j‖²_W + Σ_j ‖u_j − u_d,j‖²_R
+//! Σ_j ‖x̄_j + δx_j − x_d,j‖²_Q + ‖ȳ_j + C δx_j − y_d,j‖²_W + Σ_j ‖u_j − u_d,j‖²_R
 //!   = vᵀ H v + 2 gᵀ v + const,   H = Σ G_jᵀ (Q + CᵀWC) G_j + Σ E_{b(j)}ᵀ R E_{b(j)},
 //! ```
 //!
-//! `C = [J_tip(q*), 0]`. Clarabel minimises `½ vᵀ P v + pᵀ v` with `P = 2H`, `p = 2g`, subject to
-//! `[I; −I] v + s = [u_max; −u_min]`, `s ≥ 0`. The sparsity pattern (dense upper triangle of `P`,
-//! the two identities) never changes, so the solver is built once and only `P` and `p` are
-//! overwritten each step: no re-allocation, and the symbolic factorisation of the KKT matrix is
-//! reused.
+//! `C = [J_tip(q*), 0]`. The torque limits hold at every step of a block:
+//! `max_j(−τ_max − u_d,j) ≤ v_b ≤ min_j(τ_max − u_d,j)`. Clarabel minimises `½ vᵀ P v + pᵀ v`
+//! with `P = 2H`, `p = 2g`, subject to `[I; −I] v + s = [ub; −lb]`, `s ≥ 0`. The sparsity pattern
+//! (dense upper triangle of `P`, the two identities) never changes, so the solver is built once
+//! and only `P`, `p` and `b` are overwritten each step: no re-allocation, and the symbolic
+//! factorisation of the KKT matrix is reused.
 
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{
@@ -36,7 +44,6 @@ pub(crate) struct Condenser {
     t: DMatrix<f64>,
     e: DVector<f64>,
     e_next: DVector<f64>,
-    c_prime: DVector<f64>,
     qc: DMatrix<f64>,
     cw: DMatrix<f64>,
     cmat: DMatrix<f64>,
@@ -52,18 +59,20 @@ pub(crate) struct Condenser {
 pub(crate) struct StepData<'a> {
     pub phi: &'a DMatrix<f64>,
     pub bd: &'a DMatrix<f64>,
-    pub cd: &'a DVector<f64>,
-    pub x_star: &'a [f64],
-    pub u_star: &'a [f64],
+    /// Affine terms `c'_j` of the deviation recursion, `N×nx`.
+    pub c_prime: &'a [f64],
+    /// Nominal states `x̄_j` at steps 1…N, `N×nx`.
+    pub x_bar: &'a [f64],
+    /// Nominal tips `ȳ_j` at steps 1…N, `N×2`.
+    pub tip_bar: &'a [f64],
     /// Tip Jacobian at `q*`, 2×n row-major.
     pub jac: &'a [f64],
-    pub tip_star: [f64; 2],
     /// Reference states at prediction steps 1…N, `N×nx`.
     pub xd: &'a [f64],
     /// Reference tips at steps 1…N, `N×2`.
     pub yd: &'a [f64],
-    /// Reference torques at steps 0…N−1, `N×nu`.
-    pub ud: &'a [f64],
+    /// Prediction steps (from the first) that carry state and tip costs.
+    pub active: usize,
     pub q: &'a DMatrix<f64>,
     pub w: &'a DMatrix<f64>,
     pub r: &'a DMatrix<f64>,
@@ -73,7 +82,7 @@ impl Condenser {
     pub fn new(nx: usize, nu: usize, blocks: &[usize]) -> Self {
         let mut block_of = Vec::new();
         for (b, &len) in blocks.iter().enumerate() {
-            block_of.extend(std::iter::repeat_n(b, len));
+            block_of.extend(std::iter::repeat(b).take(len));
         }
         let nv = blocks.len() * nu;
         Condenser {
@@ -85,7 +94,6 @@ impl Condenser {
             t: DMatrix::zeros(nx, nv),
             e: DVector::zeros(nx),
             e_next: DVector::zeros(nx),
-            c_prime: DVector::zeros(nx),
             qc: DMatrix::zeros(nx, nx),
             cw: DMatrix::zeros(nx, 2),
             cmat: DMatrix::zeros(2, nx),
@@ -110,11 +118,6 @@ impl Condenser {
         self.cw.gemm_tr(1.0, &self.cmat, d.w, 0.0);
         self.qc.copy_from(d.q);
         self.qc.gemm(1.0, &self.cw, &self.cmat, 1.0);
-        // c' = Γ f₀ − B_d u*.
-        self.c_prime.copy_from(d.cd);
-        for k in 0..nu {
-            self.c_prime.axpy(-d.u_star[k], &d.bd.column(k), 1.0);
-        }
         self.h.fill(0.0);
         self.g.fill(0.0);
         // Both buffers: columns of blocks not started yet must read as zero after any swap.
@@ -123,8 +126,8 @@ impl Condenser {
         self.e.fill(0.0);
         let phi = d.phi.as_slice();
         let bd = d.bd.as_slice();
-        let q = d.q.as_slice();
-        for (j, &b) in self.block_of.iter().enumerate() {
+        for j in 0..self.block_of.len() {
+            let b = self.block_of[j];
             let w = (b + 1) * nu;
             // G_{j+1} = Φ G_j + B_d E_b on the columns of blocks started so far (the first w
             // columns of a column-major nx×nv buffer are contiguous).
@@ -137,38 +140,16 @@ impl Condenser {
                 }
             }
             gemv_n(nx, nx, phi, self.e.as_slice(), self.e_next.as_mut_slice());
-            self.e_next += &self.c_prime;
-            // Residual offsets r0 = x* + e − x_d and s0 = tip* + C e − y_d.
-            let xd = &d.xd[j * nx..(j + 1) * nx];
-            for i in 0..nx {
-                self.r0[i] = d.x_star[i] + self.e_next[i] - xd[i];
+            for (e, c) in self.e_next.iter_mut().zip(&d.c_prime[j * nx..(j + 1) * nx]) {
+                *e += c;
             }
-            let mut s0 = [0.0; 2];
-            for (r, s) in s0.iter_mut().enumerate() {
-                let mut acc = d.tip_star[r] - d.yd[2 * j + r];
-                for c in 0..n {
-                    acc += self.cmat[(r, c)] * self.e_next[c];
-                }
-                *s = acc;
+            if j < d.active {
+                self.add_state_cost(j, w, d);
             }
-            // lin = Q r0 + Cᵀ W s0.
-            gemv_n(nx, nx, q, self.r0.as_slice(), self.lin.as_mut_slice());
-            for i in 0..nx {
-                self.lin[i] += self.cw[(i, 0)] * s0[0] + self.cw[(i, 1)] * s0[1];
-            }
-            {
-                let gn = &self.g_next.as_slice()[..nx * w];
-                let t = &mut self.t.as_mut_slice()[..nx * w];
-                gemm_nn(nx, nx, w, self.qc.as_slice(), gn, 0.0, t, nx);
-                gemm_tn_upper_acc(nx, w, gn, t, self.h.as_mut_slice(), nv);
-                gemv_t_acc(nx, w, gn, self.lin.as_slice(), self.g.as_mut_slice());
-            }
-            // Input cost on block b.
-            let ud = &d.ud[j * nu..(j + 1) * nu];
+            // Input cost ‖u_j − u_d,j‖²_R = ‖v_b‖²_R.
             for r in 0..nu {
                 for c in 0..nu {
                     self.h[(b * nu + r, b * nu + c)] += d.r[(r, c)];
-                    self.g[b * nu + r] -= d.r[(r, c)] * ud[c];
                 }
             }
             std::mem::swap(&mut self.g_cur, &mut self.g_next);
@@ -178,6 +159,41 @@ impl Condenser {
             for i in 0..j {
                 self.h[(j, i)] = self.h[(i, j)];
             }
+        }
+    }
+
+    /// Adds `‖x_j − x_d,j‖²_Q + ‖y_j − y_d,j‖²_W` of prediction step `j` (0-based, the state
+    /// after `j + 1` steps, in `g_next`, `e_next`) on the first `w` columns.
+    fn add_state_cost(&mut self, j: usize, w: usize, d: &StepData<'_>) {
+        let nx = self.nx;
+        let n = nx / 2;
+        let nv = self.h.nrows();
+        let q = d.q.as_slice();
+        // Residual offsets r0 = x̄ + e − x_d and s0 = ȳ + C e − y_d.
+        let xd = &d.xd[j * nx..(j + 1) * nx];
+        let xb = &d.x_bar[j * nx..(j + 1) * nx];
+        for i in 0..nx {
+            self.r0[i] = xb[i] + self.e_next[i] - xd[i];
+        }
+        let mut s0 = [0.0; 2];
+        for (r, s) in s0.iter_mut().enumerate() {
+            let mut acc = d.tip_bar[2 * j + r] - d.yd[2 * j + r];
+            for c in 0..n {
+                acc += self.cmat[(r, c)] * self.e_next[c];
+            }
+            *s = acc;
+        }
+        // lin = Q r0 + Cᵀ W s0.
+        gemv_n(nx, nx, q, self.r0.as_slice(), self.lin.as_mut_slice());
+        for i in 0..nx {
+            self.lin[i] += self.cw[(i, 0)] * s0[0] + self.cw[(i, 1)] * s0[1];
+        }
+        {
+            let gn = &self.g_next.as_slice()[..nx * w];
+            let t = &mut self.t.as_mut_slice()[..nx * w];
+            gemm_nn(nx, nx, w, self.qc.as_slice(), gn, 0.0, t, nx);
+            gemm_tn_upper_acc(nx, w, gn, t, self.h.as_mut_slice(), nv);
+            gemv_t_acc(nx, w, gn, self.lin.as_slice(), self.g.as_mut_slice());
         }
     }
 }
@@ -239,12 +255,13 @@ impl QpInfo {
     }
 }
 
-/// The box-constrained QP `min ½vᵀPv + pᵀv, |v| ≤ limit` in a persistent Clarabel solver.
+/// The box-constrained QP `min ½vᵀPv + pᵀv, lb ≤ v ≤ ub` in a persistent Clarabel solver.
 pub(crate) struct ClarabelQp {
     nv: usize,
     solver: DefaultSolver<f64>,
     p_nz: Vec<f64>,
     p_lin: Vec<f64>,
+    b: Vec<f64>,
 }
 
 impl std::fmt::Debug for ClarabelQp {
@@ -291,12 +308,18 @@ impl ClarabelQp {
             solver,
             p_nz: nz,
             p_lin: q,
+            b,
         })
     }
 
-    /// Solves with `P = 2h`, `p = 2g` (upper triangle of `h` used). The solution is in
-    /// [`ClarabelQp::x`], the duals of `[I; −I] v ≤ [limit; limit]` in [`ClarabelQp::z`].
-    pub fn solve(&mut self, h: &DMatrix<f64>, g: &DVector<f64>) -> QpInfo {
+    /// Solves with `P = 2h`, `p = 2g` (upper triangle of `h` used) and `lb ≤ v ≤ ub`. The
+    /// solution is in [`ClarabelQp::x`], the duals of `[I; −I] v ≤ [ub; −lb]` in
+    /// [`ClarabelQp::z`].
+    pub fn solve(&mut self, h: &DMatrix<f64>, g: &DVector<f64>, lb: &[f64], ub: &[f64]) -> QpInfo {
+        for j in 0..self.nv {
+            self.b[j] = ub[j];
+            self.b[self.nv + j] = -lb[j];
+        }
         let mut k = 0;
         for j in 0..self.nv {
             for i in 0..=j {
@@ -309,10 +332,19 @@ impl ClarabelQp {
             status: s,
             iterations: 0,
         };
-        if !self.p_nz.iter().chain(&self.p_lin).all(|x| x.is_finite()) {
+        if !self
+            .p_nz
+            .iter()
+            .chain(&self.p_lin)
+            .chain(&self.b)
+            .all(|x| x.is_finite())
+        {
             return fail(SolverStatus::NumericalError);
         }
-        if self.solver.update_P(&self.p_nz).is_err() || self.solver.update_q(&self.p_lin).is_err() {
+        if self.solver.update_P(&self.p_nz).is_err()
+            || self.solver.update_q(&self.p_lin).is_err()
+            || self.solver.update_b(&self.b).is_err()
+        {
             return fail(SolverStatus::NumericalError);
         }
         self.solver.solve();

@@ -17,7 +17,7 @@ use crate::control::{
     Tvlqr, TvlqrConfig,
 };
 use crate::model::Robot;
-use crate::mpc::{Discretization, LinearizeAbout, Mpc, MpcConfig, QpSettings};
+use crate::mpc::{Discretization, LinearizeAbout, Mpc, MpcConfig, Prediction, QpSettings};
 
 /// A square weight from a 2-D array (`None`: keep the default).
 fn weight(obj: Option<&Bound<'_, PyAny>>, name: &str, k: usize) -> PyResult<Option<DMatrix<f64>>> {
@@ -97,7 +97,8 @@ pub struct PyMpc {
 impl PyMpc {
     #[new]
     #[pyo3(signature = (robot, horizon=None, dt=None, blocks=None, Q=None, W=None, R=None,
-                        discretization="exact", linearize_about="applied", tol=None, max_iter=None))]
+                        discretization="exact", prediction="nonlinear", linearize_about="applied",
+                        tol=None, max_iter=None))]
     #[allow(non_snake_case, clippy::too_many_arguments)]
     fn new(
         robot: &PyRobot,
@@ -108,6 +109,7 @@ impl PyMpc {
         W: Option<&Bound<'_, PyAny>>,
         R: Option<&Bound<'_, PyAny>>,
         discretization: &str,
+        prediction: &str,
         linearize_about: &str,
         tol: Option<f64>,
         max_iter: Option<u32>,
@@ -135,6 +137,11 @@ impl PyMpc {
             cfg.r = m;
         }
         cfg.discretization = self::discretization(discretization)?;
+        cfg.prediction = Prediction::parse(prediction).ok_or_else(|| {
+            ParameterError::new_err(format!(
+                "`prediction` must be \"nonlinear\" or \"linear\", got {prediction:?}"
+            ))
+        })?;
         cfg.linearize_about = match linearize_about {
             "applied" => LinearizeAbout::LastApplied,
             "reference" => LinearizeAbout::Reference,
@@ -236,6 +243,10 @@ impl PyMpc {
     #[getter]
     fn discretization(&self) -> &'static str {
         self.inner.config().discretization.as_str()
+    }
+    #[getter]
+    fn prediction(&self) -> &'static str {
+        self.inner.config().prediction.as_str()
     }
     #[getter]
     fn tol(&self) -> f64 {

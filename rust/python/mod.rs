@@ -4,6 +4,7 @@
 
 mod collision;
 mod control;
+mod control;
 mod convert;
 mod export;
 mod robot;
@@ -26,6 +27,7 @@ fn core_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
     robot::register(m)?;
     scene::register(m)?;
     collision::register(m)?;
+    control::register(m)?;
     control::register(m)?;
     Ok(())
 }
