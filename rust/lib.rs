@@ -18,7 +18,6 @@
 #![warn(missing_docs)]
 
 pub mod collision;
-pub mod control;
 pub mod contact;
 pub mod control;
 pub mod dynamics;
@@ -27,7 +26,6 @@ pub mod export;
 pub mod integrate;
 pub mod model;
 pub mod mpc;
-pub mod mpc;
 pub mod scene;
 
 #[cfg(feature = "python")]
@@ -35,12 +33,10 @@ pub mod python;
 
 pub use contact::{ContactEvent, ContactModel, ContactParams, Participant};
 pub use control::{Controller, Reference};
-pub use control::{Controller, Reference};
 pub use dynamics::Workspace;
 pub use error::{Error, Result};
 pub use export::{MjIntegrator, MjcfOptions};
 pub use integrate::{rollout, Rk4};
 pub use model::{Robot, GRAVITY};
-pub use mpc::{Mpc, MpcConfig};
 pub use mpc::{Mpc, MpcConfig};
 pub use scene::{FreeBody, Obstacle};

@@ -4,7 +4,6 @@
 
 mod collision;
 mod control;
-mod control;
 mod convert;
 mod export;
 mod robot;
@@ -27,7 +26,6 @@ fn core_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
     robot::register(m)?;
     scene::register(m)?;
     collision::register(m)?;
-    control::register(m)?;
     control::register(m)?;
     Ok(())
 }
