@@ -554,6 +554,58 @@ mod contact {
         assert!((first.impulse[1] + 0.4 * 1.5 * v_in).abs() < 0.4 * 1.5 * 0.02 * v_in + 0.01);
     }
 
+    /// The contact model as the closed-loop runner's plant hook: open-loop replay of a passive
+    /// swing with a disc on the tip's path.
+    #[test]
+    fn closed_loop_runner_with_a_disc() {
+        use brachiation::control::{run_closed_loop, OpenLoop, RunOptions};
+        use brachiation::Reference;
+        use std::sync::Arc;
+
+        let robot = Robot::paper();
+        let steps = 500;
+        let x0 = vec![-2.35, 0.0, -1.55, 0.0, 0.0, 0.0, 0.0, 0.0];
+        let free = brachiation::rollout(&robot, &x0, &vec![0.0; 3 * steps], DT).unwrap();
+        let (mut q, mut qd) = (Vec::new(), Vec::new());
+        for k in 0..=steps {
+            q.extend_from_slice(&free[k * 8..k * 8 + 4]);
+            qd.extend_from_slice(&free[k * 8 + 4..k * 8 + 8]);
+        }
+        let t: Vec<f64> = (0..=steps).map(|k| k as f64 * DT).collect();
+        let reference =
+            Arc::new(Reference::new(&robot, t, q, qd, vec![0.0; 3 * (steps + 1)]).unwrap());
+        let tip = robot.tip(&free[300 * 8..300 * 8 + 4]).unwrap();
+        let body = FreeBody::new(tip, 0.05, 0.4, [0.0, 0.0], false).unwrap();
+        let opts = RunOptions::new(DT, steps);
+        let plain = run_closed_loop(&robot, &reference, &mut OpenLoop::new(), &opts, None).unwrap();
+        let mut m = ContactModel::new(&robot, &[body], &[], params(0.5, 0.3), 0.0).unwrap();
+        let hit = run_closed_loop(
+            &robot,
+            &reference,
+            &mut OpenLoop::new(),
+            &opts,
+            Some(&mut m),
+        )
+        .unwrap();
+        assert_eq!(hit.failure, None);
+        assert_eq!(m.history_len(), hit.t.len());
+        let first = m.events()[0];
+        assert_eq!(first.link(), Some(3));
+        let k = (first.t / DT).round() as usize;
+        assert!(k < 300 && k > 200, "{}", first.t);
+        // Identical until the hit, different after.
+        assert_eq!(&hit.q[..(k + 1) * 4 - 4], &plain.q[..(k + 1) * 4 - 4]);
+        assert!((hit.q[steps * 4] - plain.q[steps * 4]).abs() > 1e-3);
+        // The disc's momentum is the sum of the impulses it received.
+        let (_, vel, _) = m.history(0).unwrap();
+        let total = m.events().iter().fold([0.0, 0.0], |a, e| {
+            [a[0] + e.impulse[0], a[1] + e.impulse[1]]
+        });
+        let v_end = [vel[2 * steps], vel[2 * steps + 1]];
+        assert!((0.4 * v_end[0] - total[0]).abs() < 1e-12);
+        assert!((0.4 * v_end[1] - total[1]).abs() < 1e-12);
+    }
+
     #[test]
     fn bad_bodies_and_parameters_are_errors() {
         let robot = Robot::paper();
