@@ -296,3 +296,20 @@ def test_replay_matches_simulate_closed_loop():
     # A wrong model would be caught: a 1 % heavier link 2 drifts visibly.
     heavier = br.Robot(robot.lengths, robot.masses * [1, 1.01, 1, 1], robot.coms, robot.inertias)
     assert np.abs(replay_in_mujoco(heavier, states[0], tau, 1e-3)[:, :4] - ref[:, :4]).max() > 1e-4
+
+
+def test_replay_matches_tracked_run():
+    """The paper's tracking swing (plan, then MPC at 1 kHz on the RK4 plant): MuJoCo replaying
+    ``run.tau`` from ``run.q[0], run.qd[0]`` retraces ``run.q``."""
+    from brachiation.plan import plan
+
+    robot = br.Robot.paper()
+    run = br.track(robot, plan(robot, Q0, [0.8, 0.0]), dt=1e-3)
+    assert run.status == "ok"
+    assert np.abs(run.final_tip_error).max() < 0.02
+    assert np.all(np.abs(run.q[:, 1:]) < Q_REL)
+    got = replay_in_mujoco(robot, np.r_[run.q[0], run.qd[0]], run.tau, 1e-3)
+    assert got.shape == (len(run.t), 8)
+    gap = np.abs(got[:, :4] - run.q).max()
+    assert gap < 1e-9, gap
+    np.testing.assert_allclose(got[:, 4:], run.qd, rtol=0, atol=1e-8)
