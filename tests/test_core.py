@@ -9,7 +9,8 @@ import pytest
 
 import brachiation as br
 
-CHAINS = ["paper", 2, 3, 5, 7]
+# 9 links: past the fixed-size fast path (n ≤ 8), through the workspace path.
+CHAINS = ["paper", 2, 3, 5, 7, 9]
 # The paper's start pose (CONVENTIONS.md, "Scenarios").
 Q0 = np.array([-2.35, 0.0, -1.55, 0.0])
 
