@@ -28,12 +28,12 @@ from brachiation.simulate import Push, Run, track
 simulate = _core_simulate
 
 __all__ = [
+    "MPC",
+    "TVLQR",
     "BodyTrajectory",
     "BrachiationError",
     "ContactEvent",
     "ContactModel",
-    "MPC",
-    "TVLQR",
     "FreeBody",
     "NonFiniteError",
     "Obstacle",

@@ -462,3 +462,167 @@ class ContactModel:
 
     def body_states(self) -> list[FreeBody]:
         """Current state of each free body (spin not included)."""
+
+# --- control (rust/python/control.rs) -----------------------------------------------------------
+# The Rust cores of the controllers and the closed loop. The public faces are
+# ``brachiation.MPC``/``TVLQR``/``PDFeedforward``/``OpenLoop`` (control.py) and
+# ``brachiation.track`` (simulate.py), which document the defaults and resample the plan; the plan
+# arrays here are the reference already at the control times: ``t (M+1,)`` s starting at 0 and
+# strictly increasing, ``q``, ``qd (M+1, n)``, ``tau (M+1, n−1)``.
+
+@final
+class MpcCore:
+    """The linear MPC (rust/mpc): linearise at the measured state, discretise, condense over the
+    horizon with blocked torque deviations from the plan, solve the box-constrained QP with
+    Clarabel, apply the first input."""
+
+    def __new__(
+        cls,
+        robot: Robot,
+        horizon: int | None = None,
+        dt: float | None = None,
+        blocks: Sequence[int] | None = None,
+        Q: ArrayLike | None = None,
+        W: ArrayLike | None = None,
+        R: ArrayLike | None = None,
+        discretization: str = "exact",
+        prediction: str = "nonlinear",
+        linearize_about: str = "applied",
+        tol: float | None = None,
+        max_iter: int | None = None,
+    ) -> MpcCore:
+        """``None`` keeps the default (``horizon=20`` steps of ``dt=0.001`` s, blocks
+        ``(2, 6, 12)``, ``Q=diag(10·I, I)`` (2n, 2n), ``W=1e6·I`` (2, 2), ``R=1e-2·I``
+        (n−1, n−1), ``tol=1e-7``, ``max_iter=50``). A new ``horizon`` without ``blocks`` gets
+        blocks of ~10/30/60 % of it. ``discretization``: ``"exact"`` | ``"euler"``;
+        ``prediction``: ``"nonlinear"`` | ``"linear"``; ``linearize_about``: ``"applied"`` |
+        ``"reference"``.
+
+        Raises:
+            ParameterError: zero horizon, blocks not summing to it, weights not symmetric PSD,
+                bad strings; ShapeError: weights of the wrong shape.
+        """
+
+    def reset(self, t: ArrayLike, q: ArrayLike, qd: ArrayLike, tau: ArrayLike) -> None:
+        """Sets the reference (see the section comment); raises ParameterError for a plan of
+        another number of links."""
+
+    def step(self, t: float, q: ArrayLike, qd: ArrayLike) -> _F:
+        """Torque (n−1,) N·m from time ``t`` s for the measured ``q``, ``qd`` (n,). NaN in the
+        measurement falls back to the saturated reference torque (no error)."""
+
+    def qp(self, t: float, q: ArrayLike, qd: ArrayLike) -> dict[str, Any]:
+        """The condensed QP at (t, q, qd), not applied: ``P`` (nv, nv), ``q``, ``lb``, ``ub``
+        (nv,) of ``min ½vᵀPv + qᵀv, lb ≤ v ≤ ub`` (v: per block, the torque deviation from the
+        plan), Clarabel's ``x``, ``z_upper``, ``z_lower`` (duals ≥ 0 of the two bounds),
+        ``status`` (str), ``iterations``."""
+
+    @property
+    def horizon(self) -> int: ...
+    @property
+    def dt(self) -> float: ...
+    @property
+    def blocks(self) -> list[int]: ...
+    @property
+    def Q(self) -> _F: ...
+    @property
+    def W(self) -> _F: ...
+    @property
+    def R(self) -> _F: ...
+    @property
+    def discretization(self) -> str: ...
+    @property
+    def prediction(self) -> str: ...
+    @property
+    def tol(self) -> float: ...
+    @property
+    def max_iter(self) -> int: ...
+    @property
+    def n_variables(self) -> int:
+        """QP variables, ``len(blocks)·(n−1)``."""
+    @property
+    def robot(self) -> Robot: ...
+    @property
+    def last_status(self) -> str | None:
+        """Clarabel's status of the last step (``None``: it fell back before solving)."""
+    @property
+    def last_iterations(self) -> int: ...
+    @property
+    def last_times(self) -> tuple[float, float]:
+        """Wall times of the last step, s: (linearise + discretise + condense, QP)."""
+
+@final
+class OpenLoopCore:
+    """Replays the reference torques."""
+
+    def __new__(cls) -> OpenLoopCore: ...
+    def reset(
+        self, robot: Robot, t: ArrayLike, q: ArrayLike, qd: ArrayLike, tau: ArrayLike
+    ) -> None:
+        """``robot`` gives the number of links of the arrays."""
+    def step(self, t: float, q: ArrayLike, qd: ArrayLike) -> _F: ...
+
+@final
+class PdCore:
+    """PD on the actuated joints plus the reference torque, saturated."""
+
+    def __new__(cls, robot: Robot, kp: ArrayLike, kd: ArrayLike) -> PdCore:
+        """``kp`` N·m/rad, ``kd`` N·m·s/rad: (1,) or (n−1,), finite and ≥ 0."""
+    def reset(self, t: ArrayLike, q: ArrayLike, qd: ArrayLike, tau: ArrayLike) -> None: ...
+    def step(self, t: float, q: ArrayLike, qd: ArrayLike) -> _F: ...
+    @property
+    def kp(self) -> _F: ...
+    @property
+    def kd(self) -> _F: ...
+    @property
+    def robot(self) -> Robot: ...
+
+@final
+class TvlqrCore:
+    """Time-varying LQR along the reference (discrete Riccati pass at ``reset``)."""
+
+    def __new__(
+        cls,
+        robot: Robot,
+        Q: ArrayLike | None = None,
+        R: ArrayLike | None = None,
+        W: ArrayLike | None = None,
+        Qf: ArrayLike | None = None,
+        terminal_scale: float | None = None,
+        discretization: str = "exact",
+    ) -> TvlqrCore:
+        """Defaults ``Q=diag(10·I, I)``, ``R=1e-2·I`` (positive definite), ``W=1e5·I`` on the
+        tip, ``Qf=None`` → ``terminal_scale·(Q + CᵀWC)`` at the end, ``terminal_scale=100``."""
+    def reset(self, t: ArrayLike, q: ArrayLike, qd: ArrayLike, tau: ArrayLike) -> None:
+        """Sets the reference and computes the gains (GIL released)."""
+    def step(self, t: float, q: ArrayLike, qd: ArrayLike) -> _F: ...
+    def gain(self, k: int) -> _F:
+        """Gain ``K_k`` (n−1, 2n) of reference interval ``k``."""
+    @property
+    def robot(self) -> Robot: ...
+
+def run_closed_loop(
+    plant: Robot,
+    controller: MpcCore | TvlqrCore | PdCore | OpenLoopCore,
+    t: ArrayLike,
+    q: ArrayLike,
+    qd: ArrayLike,
+    tau: ArrayLike,
+    dt: float,
+    steps: int,
+    noise_q: float = 0.0,
+    noise_qd: float = 0.0,
+    delay: int = 0,
+    pushes: Sequence[tuple[float, int, float, float, float, float | None]] = (),
+    seed: int = 0,
+) -> dict[str, Any]:
+    """The closed loop in Rust (GIL released): ``steps`` control periods of ``dt`` s on the RK4
+    ``plant`` from the reference's initial state; the controller is reset on the reference
+    first. ``noise_q`` rad / ``noise_qd`` rad/s: Gaussian sensor noise (seeded PCG);
+    ``delay``: measurement delay in steps; ``pushes``: ``(t, link, fx, fy, duration, s)``
+    (link 0-based, s m from its proximal joint or None for the COM).
+
+    Returns a dict: ``t`` (K+1,), ``q``, ``qd``, ``q_ref``, ``qd_ref`` (K+1, n), ``tau``,
+    ``tau_ref`` (K, n−1), ``tip``, ``tip_ref`` (K+1, 2), ``solve_times`` (K,) s, ``energy``,
+    ``energy_abs`` J, ``fallbacks`` int, ``status`` str, ``failure`` str | None.
+    """

@@ -128,7 +128,12 @@ def reference_samples(robot: Robot, plan, dt: float = DEFAULT_REFERENCE_DT):
         spline = CubicHermiteSpline(tt, q, qd, axis=0)
         rq, rqd = spline(times), spline.derivative()(times)
         rtau = CubicSpline(tt, tau, axis=0)(times)
-    return times, np.asarray(rq, float), np.asarray(rqd, float), _last_torque(np.asarray(rtau, float))
+    return (
+        times,
+        np.asarray(rq, float),
+        np.asarray(rqd, float),
+        _last_torque(np.asarray(rtau, float)),
+    )
 
 
 def _last_torque(tau: np.ndarray) -> np.ndarray:
@@ -242,7 +247,9 @@ class MPC(Controller):
             try:
                 blocks = [_count(b, "blocks", 1) for b in blocks]
             except TypeError:
-                raise ParameterError(f"`blocks` must be a sequence of integers, got {blocks!r}")
+                raise ParameterError(
+                    f"`blocks` must be a sequence of integers, got {blocks!r}"
+                ) from None
             h = 20 if horizon is None else horizon
             if sum(blocks) != h:
                 raise ParameterError(

@@ -44,7 +44,9 @@ class Push:
         link = _count(self.link, "Push.link", 0)
         f = np.asarray(self.force, dtype=float)
         if f.shape != (2,) or not np.all(np.isfinite(f)):
-            raise ParameterError(f"`Push.force` must be two finite numbers (fx, fy), got {self.force!r}")
+            raise ParameterError(
+                f"`Push.force` must be two finite numbers (fx, fy), got {self.force!r}"
+            )
         d = _positive(self.duration, "Push.duration")
         s = None if self.s is None else float(self.s)
         object.__setattr__(self, "t", t)
