@@ -143,7 +143,7 @@ pub enum Participant {
 
 /// One resolved impact. The impulse acts from `first` on `second`; `first` receives its negative.
 /// `first` is the robot link when the robot is involved, else a free body; `second` is a free
-/// body or a wall.
+/// body or a wall. A sustained contact (pushing against a wall) gives one event per step.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ContactEvent {
     /// Time, s.
@@ -298,8 +298,7 @@ struct Row {
     wt: Vec<f64>,
     /// `K` in the contact frame: `[nn, nt, tt]`.
     k: [f64; 3],
-    /// Normal velocity before the impact, and the one the impact must reach at least.
-    u_n0: f64,
+    /// Normal velocity the impact must reach at least.
     target: f64,
     /// Accumulated impulse `(P_n, P_t)` on `second`.
     imp: [f64; 2],
@@ -483,6 +482,13 @@ impl ContactModel {
     pub fn resolve(&mut self, x: &mut [f64], h: f64) -> Result<usize> {
         let n = self.robot.n();
         check_len("x", x, 2 * n)?;
+        check_finite("x", x)?;
+        if !(h.is_finite() && h > 0.0) {
+            return Err(Error::param(
+                "h",
+                format!("must be finite and positive, got {h}"),
+            ));
+        }
         self.detect(x, h)?;
         if self.rows.is_empty() {
             return Ok(0);
@@ -522,7 +528,6 @@ impl ContactModel {
             let u = self.rel_velocity(&self.rows[i], &qd0);
             let r = &mut self.rows[i];
             r.k = k;
-            r.u_n0 = u[0];
             let e = if u[0] < -p.restitution_threshold {
                 p.restitution
             } else {
@@ -544,9 +549,8 @@ impl ContactModel {
         let e_before = kin(self, &qd0);
         let mut qd = qd0.clone();
         self.solve(&mut qd, p.friction);
-        let mut e_after = kin(self, &qd);
         let tol = 1e-12 * e_before.max(1e-12);
-        if p.friction > 0.0 && e_after > e_before + tol {
+        if p.friction > 0.0 && kin(self, &qd) > e_before + tol {
             // Newton restitution with friction would create energy: largest μ' < μ that does not.
             let (mut lo, mut hi) = (0.0, p.friction);
             for _ in 0..40 {
@@ -563,9 +567,7 @@ impl ContactModel {
             self.bodies.copy_from_slice(&bodies0);
             qd.copy_from_slice(&qd0);
             self.solve(&mut qd, lo);
-            e_after = kin(self, &qd);
         }
-        debug_assert!(e_after.is_finite());
         x[n..].copy_from_slice(&qd);
         self.push_apart(x);
         let mut count = 0;
@@ -724,7 +726,6 @@ impl ContactModel {
                 wn: Vec::new(),
                 wt: Vec::new(),
                 k: [0.0; 3],
-                u_n0: 0.0,
                 target: 0.0,
                 imp: [0.0; 2],
             };
