@@ -22,6 +22,8 @@ from brachiation.config import SWEEP_Q0, SWEEP_TARGET
 from brachiation.experiments.common import out_dir, write_json
 
 DEFAULT_R2 = (0.2, 0.35, 0.5, 0.65, 0.8)
+MAX_ITER = 400
+SOLVERS = ("ipopt", "fatrop")
 DEFAULT_DT = (-0.5, -0.25, 0.0, 0.25, 0.5)
 COLUMNS = [
     "r2",
@@ -58,7 +60,11 @@ def solve_row(r2: float, dTs: tuple[float, ...], method: str = "paper", dt: floa
 
     robot = Robot.paper_with_ratio(r2)
     ts = t_star(r2)
-    planner = Planner(robot, method=method, dt=dt)
+    # Every T has its own knot count (its own NLP), so a planner per cell costs nothing extra;
+    # the iteration cap bounds the time spent on guesses that wander at the window's edges.
+    planner = Planner(
+        robot, method=method, dt=dt, solver_options={k: {"max_iter": MAX_ITER} for k in SOLVERS}
+    )
     rows, warm = [], None
     for dT in dTs:
         T = ts + dT
@@ -120,11 +126,12 @@ def run_sweep(
             )
             client = Client(cluster)
         try:
-            # One task per (r2, dT) chunk so that both workers stay busy and a planner is reused.
-            tasks = []
-            for r, ds in todo.items():
-                for chunk in _chunks(ds, max(1, math.ceil(len(ds) / 2))):
-                    tasks.append(client.submit(solve_row, r, chunk, method, pure=False))
+            # One task per cell, the edges of the time window (the slowest) first, so that the
+            # workers stay busy to the end.
+            cells_todo = sorted(
+                ((r, d) for r, ds in todo.items() for d in ds), key=lambda c: -abs(c[1])
+            )
+            tasks = [client.submit(solve_row, r, (d,), method, pure=False) for r, d in cells_todo]
             bar = tqdm(total=n_cells, disable=not progress, desc="cells", unit="cell")
             for fut in as_completed(tasks):
                 for row in fut.result():
@@ -173,11 +180,6 @@ def run_sweep(
     write_json(out / "metrics.json", summary)
     say(f"sweep done in {wall:.1f} s; " + "; ".join(summary["findings"]))
     return rows
-
-
-def _chunks(seq, size):
-    for i in range(0, len(seq), size):
-        yield seq[i : i + size]
 
 
 def _cell(rows, r, d):
