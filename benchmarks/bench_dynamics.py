@@ -226,56 +226,84 @@ def main() -> None:
 
     crit = criterion_estimates(run=not args.no_criterion)
 
-    # Forward dynamics per call (µs).
-    fd = {
-        "brachiation (Python binding)": per_call(
-            lambda: robot.forward_dynamics(Q0, QD, TAU), 2000, rep
+    # (table, method, fn, calls per block, units per call): µs per unit. The methods are timed in
+    # interleaved rounds, so that load from other processes hits all of them alike.
+    one = TAU[None]
+    jobs = [
+        (
+            "fd",
+            "brachiation (Python binding)",
+            lambda: robot.forward_dynamics(Q0, QD, TAU),
+            2000,
+            1,
         ),
-        "MuJoCo mj_forward (Python)": per_call(
-            lambda: mujoco.mj_forward(mj_model, mj_data), 2000, rep
+        ("fd", "MuJoCo mj_forward (Python)", lambda: mujoco.mj_forward(mj_model, mj_data), 2000, 1),
+        (
+            "fd",
+            "Pinocchio aba (Python)",
+            lambda: pin.aba(pin_model, pin_data, Q0, QD, np.r_[0.0, TAU]),
+            2000,
+            1,
         ),
-        "Pinocchio aba (Python)": per_call(
-            lambda: pin.aba(pin_model, pin_data, Q0, QD, np.r_[0.0, TAU]), 2000, rep
+        (
+            "step",
+            "brachiation simulate, 1 step (Python binding)",
+            lambda: br.simulate(robot, x0, one, DT),
+            2000,
+            1,
         ),
-    }
+        ("step", "MuJoCo mj_step RK4 (Python)", lambda: mujoco.mj_step(mj_model, mj_data), 2000, 1),
+        (
+            "step",
+            "Pinocchio 4×aba + RK4 (Python)",
+            lambda: pinocchio_rk4(pin_model, pin_data, x0, TAU, DT, 1),
+            500,
+            1,
+        ),
+        (
+            "roll",
+            "brachiation simulate (Python binding)",
+            lambda: br.simulate(robot, x0, tau_zero, DT),
+            20,
+            STEPS,
+        ),
+        (
+            "roll",
+            "MuJoCo mj_step loop (Python)",
+            lambda: mujoco_step_loop(mj_model, mj_data, Q0, STEPS),
+            2,
+            STEPS,
+        ),
+        (
+            "roll",
+            "Pinocchio aba + RK4 loop (Python)",
+            lambda: pinocchio_rk4(pin_model, pin_data, x0, np.zeros(3), DT, STEPS),
+            1,
+            STEPS,
+        ),
+    ]
+    if mj_roll is not None:
+        jobs.append(
+            (
+                "roll",
+                "MuJoCo rollout (C loop)",
+                lambda: mujoco_rollout_end(mj_model, mj_data, state0, STEPS),
+                5,
+                STEPS,
+            )
+        )
+    samples: dict[tuple[str, str], list[float]] = {(t, m): [] for t, m, *_ in jobs}
+    for _ in range(rep):
+        for table, method, fn, calls, units in jobs:
+            samples[(table, method)].append(per_call(fn, calls, 1) / units)
+    med = {key: statistics.median(v) for key, v in samples.items()}
+    fd = {m: v for (t, m), v in med.items() if t == "fd"}
+    step = {m: v for (t, m), v in med.items() if t == "step"}
+    roll = {m: v for (t, m), v in med.items() if t == "roll"}
     if "forward_dynamics_into" in crit:
         fd["brachiation Rust (criterion)"] = crit["forward_dynamics_into"] / 1e3
-
-    # One RK4 step (µs).
-    one = TAU[None]
-    step = {
-        "brachiation simulate, 1 step (Python binding)": per_call(
-            lambda: br.simulate(robot, x0, one, DT), 2000, rep
-        ),
-        "MuJoCo mj_step RK4 (Python)": per_call(
-            lambda: mujoco.mj_step(mj_model, mj_data), 2000, rep
-        ),
-        "Pinocchio 4×aba + RK4 (Python)": per_call(
-            lambda: pinocchio_rk4(pin_model, pin_data, x0, TAU, DT, 1), 500, rep
-        ),
-    }
     if "rk4_step" in crit:
         step["brachiation Rk4::step (criterion)"] = crit["rk4_step"] / 1e3
-
-    # 2000-step rollout, µs per step.
-    roll = {
-        "brachiation simulate (Python binding)": per_call(
-            lambda: br.simulate(robot, x0, tau_zero, DT), 20, rep
-        )
-        / STEPS,
-        "MuJoCo mj_step loop (Python)": per_call(
-            lambda: mujoco_step_loop(mj_model, mj_data, Q0, STEPS), 2, rep
-        )
-        / STEPS,
-        "Pinocchio aba + RK4 loop (Python)": per_call(
-            lambda: pinocchio_rk4(pin_model, pin_data, x0, np.zeros(3), DT, STEPS), 1, rep
-        )
-        / STEPS,
-    }
-    if mj_roll is not None:
-        roll["MuJoCo rollout (C loop)"] = (
-            per_call(lambda: mujoco_rollout_end(mj_model, mj_data, state0, STEPS), 5, rep) / STEPS
-        )
     if "rollout_2000" in crit:
         roll["brachiation Rust rollout (criterion)"] = crit["rollout_2000"] / 1e3 / STEPS
 
@@ -285,7 +313,7 @@ def main() -> None:
         "rollout_us_per_step": "brachiation simulate (Python binding)",
     }
     tables = {"forward_dynamics_us": fd, "rk4_step_us": step, "rollout_us_per_step": roll}
-    print(f"\nPaper robot, RK4 at {DT * 1e3:g} ms, medians of {rep} blocks")
+    print(f"\nPaper robot, RK4 at {DT * 1e3:g} ms, medians of {rep} interleaved rounds")
     for title, table in tables.items():
         base = table[ours_key[title]]
         print(f"\n{title}")
