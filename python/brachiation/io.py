@@ -50,11 +50,13 @@ class BodyHistory:
 
 @dataclass
 class Contact:
-    """One contact event: time [s], link index (0-based), body index, impulse on the body [N·s]."""
+    """One contact event: time [s], link index (0-based; None for a disc–wall or disc–disc
+    contact), body index (None for a link–wall contact), impulse of the first participant on
+    the second [N·s]."""
 
     t: float
-    link: int
-    body: int
+    link: int | None
+    body: int | None
     impulse: tuple[float, float]
 
 
@@ -106,8 +108,8 @@ def save_run(run, path: str | Path, *, robot: Robot, target=None, obstacles=(), 
     contacts = [
         {
             "t": float(c.t),
-            "link": int(c.link),
-            "body": int(c.body),
+            "link": None if c.link is None else int(c.link),
+            "body": None if c.body is None else int(c.body),
             "impulse": list(map(float, c.impulse)),
         }
         for c in (getattr(run, "contacts", []) or [])
