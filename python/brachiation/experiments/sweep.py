@@ -22,8 +22,8 @@ from brachiation.config import SWEEP_Q0, SWEEP_TARGET
 from brachiation.experiments.common import out_dir, write_json
 
 DEFAULT_R2 = (0.2, 0.35, 0.5, 0.65, 0.8)
-MAX_ITER = 400
-SOLVERS = ("ipopt", "fatrop")
+MAX_ITER = 250  # per initial guess and solver
+MAX_WALL_TIME = 8.0  # s, per IPOPT attempt
 DEFAULT_DT = (-0.5, -0.25, 0.0, 0.25, 0.5)
 COLUMNS = [
     "r2",
@@ -63,7 +63,13 @@ def solve_row(r2: float, dTs: tuple[float, ...], method: str = "paper", dt: floa
     # Every T has its own knot count (its own NLP), so a planner per cell costs nothing extra;
     # the iteration cap bounds the time spent on guesses that wander at the window's edges.
     planner = Planner(
-        robot, method=method, dt=dt, solver_options={k: {"max_iter": MAX_ITER} for k in SOLVERS}
+        robot,
+        method=method,
+        dt=dt,
+        solver_options={
+            "fatrop": {"max_iter": MAX_ITER},
+            "ipopt": {"max_iter": MAX_ITER, "max_wall_time": MAX_WALL_TIME},
+        },
     )
     rows, warm = [], None
     for dT in dTs:
