@@ -230,10 +230,13 @@ def energy_heatmap(
     im = ax.imshow(e, origin="lower", aspect="auto", cmap="magma_r")
     ax.set_xticks(range(len(dT)), [f"{d:+.2f}" for d in dT])
     ax.set_yticks(range(len(r2)), [f"{r:.2f}" for r in r2])
+    norm = im.norm
     for i in range(e.shape[0]):
         for j in range(e.shape[1]):
-            txt = "fail" if np.ma.is_masked(e[i, j]) else f"{e[i, j]:.2f}"
-            ax.text(j, i, txt, ha="center", va="center", fontsize=7.5, color="0.1")
+            masked = np.ma.is_masked(e[i, j])
+            txt = "fail" if masked else f"{e[i, j]:.2f}"
+            dark = not masked and norm(e[i, j]) > 0.6  # white text on the dark end of magma_r
+            ax.text(j, i, txt, ha="center", va="center", fontsize=7.5, color="w" if dark else "0.1")
     ax.grid(False)
     ax.set_xlabel("swing time offset T − T* [s]")
     ax.set_ylabel("r2 = L1 / (L1 + L2)")
