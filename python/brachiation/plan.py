@@ -997,21 +997,21 @@ class Planner:
         reach = float(robot.reach)
         if dist > reach:
             raise UnreachableTargetError(
-                f"`target` {tuple(target)} is {dist:.4f} m from the grip, beyond the robot's "
-                f"reach {reach:.4f} m"
+                f"`target` ({target[0]:g}, {target[1]:g}) is {dist:.4f} m from the grip, "
+                f"beyond the robot's reach {reach:.4f} m"
             )
         inner = max(0.0, 2.0 * float(np.max(self._lengths)) - reach)
         if dist < inner:
             raise UnreachableTargetError(
-                f"`target` {tuple(target)} is {dist:.4f} m from the grip, inside the unreachable "
-                f"disc of radius {inner:.4f} m"
+                f"`target` ({target[0]:g}, {target[1]:g}) is {dist:.4f} m from the grip, "
+                f"inside the unreachable disc of radius {inner:.4f} m"
             )
         for i, o in enumerate(self.obstacles):
             r_min = o.radius + robot.link_radius + self.margin
             if np.linalg.norm(target - np.asarray(o.center)) < r_min:
                 raise UnreachableTargetError(
-                    f"`target` {tuple(target)} lies inside obstacle {i} inflated by the link "
-                    f"radius and margin ({r_min:.4f} m around {o.center})"
+                    f"`target` ({target[0]:g}, {target[1]:g}) lies inside obstacle {i} inflated "
+                    f"by the link radius and margin ({r_min:.4f} m around {o.center})"
                 )
         c0 = float(_obstacle_clearance(robot, q0[None], self.obstacles)[0])
         if c0 < self.margin:
