@@ -203,18 +203,26 @@ class MPC(Controller):
 
     ``min ‖X − X_d‖²_Q + ‖Y − Y_d‖²_W + ‖U − U_d‖²_R  s.t. |u| ≤ robot.torque_limit``
 
-    solved over ``horizon`` prediction steps, the inputs held constant over ``blocks``.
+    solved over ``horizon`` prediction steps, the torque deviations ``U − U_d`` held constant
+    over ``blocks``; the first torque is applied (receding horizon).
 
-    Defaults (README, "MPC defaults", measured on the tracking scenario):
+    Defaults, measured on the tracking scenario (``benchmarks/bench_mpc.py``):
 
-    - ``horizon = 20`` prediction steps of ``dt = 0.001`` s (20 ms look-ahead);
-    - ``blocks = (2, 6, 12)``: 3 input blocks, ``3·(n−1)`` QP variables (9 for four links)
-      — the size that keeps Clarabel well inside the 1 ms period;
+    - ``horizon = 20`` prediction steps of ``dt = 0.001`` s (20 ms look-ahead): longer
+      look-aheads (40 ms) track as well nominally but lost a trial in the Monte-Carlo;
+    - ``blocks = (2, 6, 12)``: 3 input blocks, ``3·(n−1)`` QP variables (9 for four links),
+      ~20 µs per Clarabel solve against ~0.5 ms unblocked (60 variables), tracking unchanged;
     - ``Q = diag(10·I_n, 1·I_n)`` on ``[q − q_d, q̇ − q̇_d]`` (rad, rad/s),
-      ``W = 1e6·I₂`` on the tip (m), ``R = 1e-2·I`` on ``τ − τ_plan`` (N·m);
+      ``W = 1e6·I₂`` on the tip (m), ``R = 1e-2·I`` on ``τ − τ_plan`` (N·m): ``W = 1e5``
+      left twice the mid-swing tip error, ``1e7`` saturated the torque and doubled ``E_abs``;
     - ``discretization = "exact"`` (zero-order hold of the linear model; ``"euler"`` is the
-      paper's forward Euler).
+      paper's forward Euler — equivalent at 1 ms, twice the final error at 8–10 ms steps);
+    - ``prediction = "nonlinear"``: deviations around the model's own RK4 prediction under the
+      plan torques (``"linear"``: the paper's affine model all along the horizon, which drifts
+      on an exactly feasible plan); see ``rust/mpc/mod.rs``.
 
+    Prediction steps past the end of the plan carry no state cost while the swing is on (a
+    shrinking horizon); after it the reference holds the final pose (``brachiation.Run``).
     Weights may be a scalar (times identity), a vector (diagonal) or a full matrix; they must
     be symmetric positive semidefinite.
     """

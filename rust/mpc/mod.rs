@@ -7,15 +7,25 @@
 //! 2. discretise over the prediction step `h` ([`Discretization`]: the paper's forward Euler,
 //!    or the exact zero-order hold, the default);
 //! 3. linearise the tip output `y = fk(q) ≈ tip(q*) + J(q*) δq` (the paper's `C`, `f`);
-//! 4. condense over `N` prediction steps with the inputs blocked into a few piecewise-constant
-//!    blocks, and minimise
+//! 4. condense over `N` prediction steps, the torque deviations from the plan blocked into a few
+//!    piecewise-constant blocks, and minimise
 //!    `‖X − X_d‖²_Q + ‖Y − Y_d‖²_W + ‖U − U_d‖²_R` subject to `|u| ≤ torque_limit`;
 //! 5. apply the first input (receding horizon).
 //!
-//! Two departures from the paper's text, both measured (README): the input cost penalises the
-//! deviation from the planned torque `U − U_d` rather than `U` itself (with `‖U‖` the tip ends
-//! 0.5 m from the bar), and the input is blocked so that the QP stays small enough for an
-//! interior-point solve well inside the 1 ms control period.
+//! Departures from the paper's text, each measured on the tracking swing (see
+//! `benchmarks/bench_mpc.py` and the report in the README):
+//!
+//! - the input cost penalises `U − U_d`, not `U` (with `‖U‖` the tip ends 0.5 m off);
+//! - the deviations `U − U_d` are blocked (3 blocks: 9 variables instead of 60), so that an
+//!   interior-point solve fits well inside the 1 ms period; blocking `U` itself instead would
+//!   make the plan's own varying torque unrepresentable;
+//! - [`Prediction::Nonlinear`] (default): the deviations use the Jacobians of step 1, but around
+//!   the model's own RK4 prediction under `U_d` rather than around the affine model all along
+//!   the horizon ([`Prediction::Linear`], the paper's). The affine model is first-order accurate
+//!   in the distance travelled over the horizon and made the MPC drift by 0.35 rad on an exactly
+//!   feasible reference; with the nonlinear nominal it reproduces such a reference to rounding;
+//! - a shrinking horizon at the end of the swing: prediction steps past the plan's end carry no
+//!   state cost (the plan says nothing there; freezing the final sample made the MPC brake).
 
 mod discretize;
 mod qp;

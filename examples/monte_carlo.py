@@ -1,0 +1,204 @@
+"""Robustness of the trackers in numbers: a seeded Monte-Carlo on the paper's tracking swing.
+
+The plan is the tracking scenario (CONVENTIONS.md: q0 = [-2.35, 0, -1.55, 0] → tip (0.8, 0),
+T = 2·T_freefall, 10 ms knots); every controller tracks it at 1 kHz on an RK4 plant under
+
+- ``mismatch``: plant masses and COM distances each off by a uniform factor in [0.9, 1.1] per link
+  (inertias scale with the mass: same shape, different density);
+- ``noise``: Gaussian sensor noise, σ = 2e-3 rad on q and 2e-2 rad/s on q̇, every step;
+- ``delay``: the controller sees the measurement one step (1 ms) late;
+- ``push``: at mid-swing, a 10 ms force of random direction and magnitude up to 50 N (an impulse
+  up to 0.5 N·s) on a random link, at its centre of mass;
+- ``all``: all four at once (the issue's robustness case);
+- ``all ×3``: a stress level past it: ±30 % mismatch, 3× the noise, a 3-step delay, pushes up to
+  150 N — where the controllers start to separate.
+
+A trial succeeds when the final tip error is below 2 cm in both x and y (the paper's measure).
+Each trial draws from its own generator ``default_rng([seed, trial])`` (plant, push) and uses the
+trial index as the sensor-noise seed, so every number here is reproducible. The same draws are
+used for every controller.
+
+Writes ``monte_carlo.json`` and ``monte_carlo.csv`` to ``--out`` (default ``out/monte_carlo``) and
+prints the table. Run: ``python examples/monte_carlo.py [--trials 50] [--seed 0]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+
+import brachiation as br
+
+Q0 = np.array([-2.35, 0.0, -1.55, 0.0])
+TARGET = (0.8, 0.0)
+SUCCESS = 0.02  # m, per axis
+NOISE = (2e-3, 2e-2)  # rad, rad/s
+MISMATCH = 0.10
+PUSH_FORCE = 50.0  # N, maximum
+PUSH_DURATION = 0.01  # s
+SCENARIOS = ("nominal", "mismatch", "noise", "delay", "push", "all", "all ×3")
+STRESS = 3.0
+
+
+def controllers(robot: br.Robot, plan) -> dict:
+    """Fresh controllers (each run resets them anyway)."""
+    return {
+        "MPC": lambda: br.MPC(robot),
+        "TVLQR": lambda: br.TVLQR(robot, plan),
+        "PD + feedforward": lambda: br.PDFeedforward(robot),
+        "open loop": lambda: br.OpenLoop(),
+    }
+
+
+def perturbed_plant(robot: br.Robot, rng: np.random.Generator, scale: float = 1.0) -> br.Robot:
+    m = scale * MISMATCH
+    fm = 1.0 + rng.uniform(-m, m, robot.n)
+    fc = 1.0 + rng.uniform(-m, m, robot.n)
+    coms = np.minimum(robot.coms * fc, robot.lengths)
+    return br.Robot(
+        robot.lengths,
+        robot.masses * fm,
+        coms,
+        robot.inertias * fm,
+        link_radius=robot.link_radius,
+        torque_limit=robot.torque_limit,
+    )
+
+
+def random_push(robot: br.Robot, t: float, rng: np.random.Generator, scale=1.0) -> br.Push:
+    angle = rng.uniform(0.0, 2.0 * np.pi)
+    magnitude = rng.uniform(0.0, scale * PUSH_FORCE)
+    return br.Push(
+        t=t,
+        link=int(rng.integers(0, robot.n)),
+        force=(magnitude * np.cos(angle), magnitude * np.sin(angle)),
+        duration=PUSH_DURATION,
+    )
+
+
+def track_kwargs(scenario: str, robot: br.Robot, plan, seed: int, trial: int) -> dict:
+    """The disturbances of one trial (identical for every controller)."""
+    scale = STRESS if scenario == "all ×3" else 1.0
+    rng = np.random.default_rng([seed, trial])
+    plant = perturbed_plant(robot, rng, scale)
+    push = random_push(robot, 0.5 * plan.T, rng, scale)
+    every = scenario.startswith("all")
+    kw: dict = {"seed": trial}
+    if scenario == "mismatch" or every:
+        kw["plant"] = plant
+    if scenario == "noise" or every:
+        kw["noise"] = (scale * NOISE[0], scale * NOISE[1])
+    if scenario == "delay" or every:
+        kw["delay"] = round(scale)
+    if scenario == "push" or every:
+        kw["pushes"] = [push]
+    return kw
+
+
+def run_all(trials: int, seed: int) -> tuple[list[dict], dict]:
+    robot = br.Robot.paper()
+    plan = br.plan(robot, Q0, TARGET)
+    rows = []
+    for name, make in controllers(robot, plan).items():
+        for scenario in SCENARIOS:
+            n = 1 if scenario == "nominal" else trials
+            for trial in range(n):
+                kw = track_kwargs(scenario, robot, plan, seed, trial)
+                run = br.track(robot, plan, controller=make(), **kw)
+                ex, ey = run.tip_error[-1]
+                rows.append(
+                    {
+                        "controller": name,
+                        "scenario": scenario,
+                        "trial": trial,
+                        "final_ex_m": float(ex),
+                        "final_ey_m": float(ey),
+                        "final_error_m": float(np.hypot(ex, ey)),
+                        "success": bool(max(abs(ex), abs(ey)) < SUCCESS),
+                        "max_abs_tau_Nm": float(np.abs(run.tau).max()),
+                        "energy_abs_J": run.energy_abs,
+                        "qp_failures": run.qp_failures,
+                        "completed": run.completed,
+                    }
+                )
+    meta = {"T_s": plan.T, "plan_energy_abs_J": plan.energy_abs}
+    return rows, meta
+
+
+def summarise(rows: list[dict]) -> dict:
+    table: dict = {}
+    for r in rows:
+        table.setdefault(r["controller"], {}).setdefault(r["scenario"], []).append(r)
+    out = {}
+    for ctrl, by in table.items():
+        out[ctrl] = {}
+        for scenario, rs in by.items():
+            err = np.array([r["final_error_m"] for r in rs])
+            out[ctrl][scenario] = {
+                "trials": len(rs),
+                "success_rate": float(np.mean([r["success"] for r in rs])),
+                "median_error_mm": float(1e3 * np.median(err)),
+                "p95_error_mm": float(1e3 * np.percentile(err, 95)),
+                "qp_failures": int(sum(r["qp_failures"] for r in rs)),
+            }
+    return out
+
+
+def print_table(summary: dict) -> None:
+    print("\nsuccess rate (final tip error < 2 cm in x and y) | median final error, mm")
+    head = "".join(f"{s:>17s}" for s in SCENARIOS)
+    print(f"{'controller':18s}{head}")
+    for ctrl, by in summary.items():
+        cells = "".join(
+            f"{100 * by[s]['success_rate']:6.0f} % {by[s]['median_error_mm']:7.1f}"
+            for s in SCENARIOS
+        )
+        print(f"{ctrl:18s}{cells}")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--trials", type=int, default=50, help="trials per disturbed scenario")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--out", type=Path, default=Path("out/monte_carlo"))
+    args = parser.parse_args()
+    if args.trials < 1:
+        parser.error("--trials must be at least 1")
+    t0 = time.perf_counter()
+    rows, meta = run_all(args.trials, args.seed)
+    summary = summarise(rows)
+    print_table(summary)
+    args.out.mkdir(parents=True, exist_ok=True)
+    result = {
+        "scenario": "tracking swing q0=[-2.35,0,-1.55,0] → (0.8,0), T=2·T_freefall, 1 kHz",
+        "disturbances": {
+            "mismatch": f"masses and COMs × U[{1 - MISMATCH}, {1 + MISMATCH}] per link",
+            "noise": {"sigma_q_rad": NOISE[0], "sigma_qd_rad_s": NOISE[1]},
+            "delay_steps": 1,
+            "push": {"max_force_N": PUSH_FORCE, "duration_s": PUSH_DURATION, "at": "T/2"},
+            "all ×3": f"all four at {STRESS}× (delay {round(STRESS)} steps)",
+        },
+        "success_criterion_m": SUCCESS,
+        "trials": args.trials,
+        "seed": args.seed,
+        **meta,
+        "summary": summary,
+        "wall_time_s": time.perf_counter() - t0,
+    }
+    (args.out / "monte_carlo.json").write_text(json.dumps(result, indent=2) + "\n")
+    with (args.out / "monte_carlo.csv").open("w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=list(rows[0]))
+        w.writeheader()
+        w.writerows(rows)
+    print(
+        f"\nwrote {args.out}/monte_carlo.json and monte_carlo.csv ({result['wall_time_s']:.0f} s)"
+    )
+
+
+if __name__ == "__main__":
+    main()
