@@ -161,7 +161,10 @@ def track(
       control times (:func:`~brachiation.control.reference_samples`).
     - ``duration``: simulated time, s; ``None`` → the plan's swing time ``T`` (``round(T/dt)``
       steps): the grasp happens at ``T``, so the final tip error is the paper's measure. Beyond
-      ``T`` the reference holds the final pose at rest (see ``Run``).
+      ``T`` the reference holds the final pose at rest with the grasp-holding torque (see
+      ``Run``); the grasp itself is not simulated, and since that pose is no equilibrium of the
+      chain hanging from one bar, the MPC keeps the tip on the bar for about 0.1 s (within
+      0.5 mm on the tracking swing) before the robot falls away.
     - ``noise``: Gaussian sensor noise, σ (rad on ``q``, rad/s on ``qd``) or ``(σ_q, σ_qd)``,
       from a PCG stream seeded by ``seed``.
     - ``delay``: the controller sees the measurement from ``delay`` steps earlier.
