@@ -348,7 +348,7 @@ def main() -> None:
         "repeats": rep,
     }
     tmp = RESULTS.with_suffix(".json.tmp")
-    tmp.write_text(json.dumps(result, indent=2) + "\n")
+    tmp.write_text(json.dumps(result, indent=2, ensure_ascii=False) + "\n")
     tmp.replace(RESULTS)
     print(f"wrote {RESULTS.relative_to(ROOT)}")
 
