@@ -155,6 +155,7 @@ def test_bad_controller_arguments_raise_value_errors(robot, plan):
         dict(horizon=0),
         dict(horizon=2.5),
         dict(horizon=True),
+        dict(horizon=10**9),
         dict(dt=0.0),
         dict(dt=-1e-3),
         dict(dt=float("inf")),

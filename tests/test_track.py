@@ -183,6 +183,8 @@ def test_bad_arguments_raise_value_errors(robot, swing, exact_plan):
         dict(dt=-0.001),
         dict(dt=float("nan")),
         dict(duration=0.0),
+        dict(duration=1e9),
+        dict(delay=10**9),
         dict(noise=-1.0),
         dict(noise=(1e-3, 1e-2, 1.0)),
         dict(delay=-1),

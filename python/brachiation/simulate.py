@@ -200,6 +200,10 @@ def track(
     big_t = float(t[-1])
     duration = big_t if duration is None else _positive(duration, "duration")
     steps = max(1, round(duration / dt))
+    if steps > 10_000_000:
+        raise ParameterError(
+            f"`duration` / `dt` = {steps} control steps exceed the limit of 10 000 000"
+        )
     sq, sqd = _noise(noise)
     delay = _count(delay, "delay", 0)
     if isinstance(seed, bool) or not isinstance(seed, numbers.Integral) or not 0 <= seed < 2**64:

@@ -144,6 +144,9 @@ pub struct RunOptions {
 }
 
 impl RunOptions {
+    /// Longest run, control steps (about 2.8 h at 1 kHz, a few GB of histories).
+    pub const MAX_STEPS: usize = 10_000_000;
+
     /// Noise-free, delay-free, push-free run of `steps` steps of `dt`.
     pub fn new(dt: f64, steps: usize) -> Self {
         RunOptions {
@@ -168,6 +171,26 @@ impl RunOptions {
             return Err(Error::param(
                 "duration",
                 "must cover at least one control step",
+            ));
+        }
+        if self.steps > Self::MAX_STEPS {
+            return Err(Error::param(
+                "duration",
+                format!(
+                    "{} control steps exceed the limit of {} (the histories would not fit in \
+                     memory); shorten the run or raise dt",
+                    self.steps,
+                    Self::MAX_STEPS
+                ),
+            ));
+        }
+        if self.delay > self.steps {
+            return Err(Error::param(
+                "delay",
+                format!(
+                    "{} steps is longer than the run ({} steps)",
+                    self.delay, self.steps
+                ),
             ));
         }
         for (name, v) in [("noise", self.noise_q), ("noise", self.noise_qd)] {

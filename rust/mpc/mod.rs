@@ -149,6 +149,15 @@ impl MpcConfig {
         if self.horizon == 0 {
             return Err(Error::param("horizon", "must be at least 1 step"));
         }
+        if self.horizon > 10_000 {
+            return Err(Error::param(
+                "horizon",
+                format!(
+                    "{} steps is beyond any real-time use (at most 10000)",
+                    self.horizon
+                ),
+            ));
+        }
         if !(self.dt.is_finite() && self.dt > 0.0) {
             return Err(Error::param(
                 "dt",

@@ -507,6 +507,14 @@ fn bad_arguments_are_errors_not_panics() {
     c.horizon = 0;
     assert!(err(c).contains("horizon"));
     let mut c = base.clone();
+    c.horizon = 1 << 40;
+    c.blocks = vec![1 << 40];
+    assert!(err(c).contains("horizon"));
+    let mut c = base.clone();
+    c.horizon = 1 << 40;
+    c.blocks = vec![1 << 40];
+    assert!(err(c).contains("horizon"));
+    let mut c = base.clone();
     c.blocks = vec![5, 5];
     assert!(err(c).contains("blocks"));
     let mut c = base.clone();
@@ -572,6 +580,16 @@ fn bad_arguments_are_errors_not_panics() {
             noise_q: -1.0,
             ..RunOptions::new(DT, 10)
         },
+        RunOptions {
+            delay: 11,
+            ..RunOptions::new(DT, 10)
+        },
+        RunOptions::new(DT, 1 << 40),
+        RunOptions {
+            delay: 11,
+            ..RunOptions::new(DT, 10)
+        },
+        RunOptions::new(DT, 1 << 40),
     ] {
         assert!(run_closed_loop(&robot, &r4, &mut ol, &o, None).is_err());
     }
