@@ -162,9 +162,9 @@ impl Robot {
         let mut masses = Vec::with_capacity(4);
         let mut coms = Vec::with_capacity(4);
         let mut inertias = Vec::with_capacity(4);
-        for i in 0..4 {
-            let s = new_l[i] / base.lengths[i];
-            lengths.push(new_l[i]);
+        for (i, &l) in new_l.iter().enumerate() {
+            let s = l / base.lengths[i];
+            lengths.push(l);
             masses.push(base.masses[i] * s);
             coms.push(base.coms[i] * s);
             inertias.push(base.inertias[i] * s * s * s);
@@ -253,10 +253,10 @@ mod tests {
         let (l, m, c, i) = ok();
         let e = Robot::new(l, vec![0.5, -1.0, 0.5], c, i, 0.02).unwrap_err();
         assert!(e.to_string().contains("masses"), "{e}");
-        let (l, m2, _, i) = ok();
-        let e = Robot::new(l, m2, vec![0.1, 0.4, 0.1], i, 0.02).unwrap_err();
+        let (l, m2, _, inertia) = ok();
+        let e = Robot::new(l, m2, vec![0.1, 0.4, 0.1], inertia, 0.02).unwrap_err();
         assert!(e.to_string().contains("coms"), "{e}");
-        let (l, _, c, i) = ok();
+        let (l, _, c, _) = ok();
         let e = Robot::new(l, m.clone(), c, vec![0.01, f64::NAN, 0.01], 0.02).unwrap_err();
         assert!(e.to_string().contains("inertias"), "{e}");
         let e = Robot::new(

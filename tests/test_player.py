@@ -17,10 +17,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from brachiation._core import simulate
 
 import brachiation as br
 from brachiation import player
+from brachiation._core import simulate
 from brachiation.cli import run as cli_run
 from brachiation.io import BodyHistory, SavedRun, load_run, save_run
 

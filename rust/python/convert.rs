@@ -66,6 +66,10 @@ pub type CoreResult<T> = Result<T, PyCoreError>;
 
 /// Any array-like → float64 ndarray, or a `ShapeError` naming `arg`.
 fn as_f64_array<'py>(obj: &Bound<'py, PyAny>, arg: &str) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+    // Fast path: already a float64 ndarray (the common case on the hot path), no conversion.
+    if let Ok(arr) = obj.cast::<PyArrayDyn<f64>>() {
+        return Ok(arr.clone());
+    }
     let py = obj.py();
     let np = py.import("numpy")?;
     let arr = np
@@ -103,7 +107,7 @@ fn check_finite(arg: &str, v: &[f64]) -> PyResult<()> {
 pub fn vec1(obj: &Bound<'_, PyAny>, arg: &str, n: Option<usize>) -> PyResult<Vec<f64>> {
     let arr = as_f64_array(obj, arg)?;
     let shape = arr.shape().to_vec();
-    let ok = shape.len() == 1 && n.is_none_or(|n| shape[0] == n);
+    let ok = shape.len() == 1 && n.map_or(true, |n| shape[0] == n);
     if !ok {
         let want = n.map_or("(k,)".to_string(), |n| format!("({n},)"));
         return Err(ShapeError::new_err(format!(
@@ -125,7 +129,7 @@ pub fn mat2(
 ) -> PyResult<(usize, Vec<f64>)> {
     let arr = as_f64_array(obj, arg)?;
     let shape = arr.shape().to_vec();
-    let ok = shape.len() == 2 && shape[1] == cols && rows.is_none_or(|r| shape[0] == r);
+    let ok = shape.len() == 2 && shape[1] == cols && rows.map_or(true, |r| shape[0] == r);
     if !ok {
         let want = match rows {
             Some(r) => format!("({r}, {cols})"),

@@ -6,6 +6,9 @@ use pyo3::prelude::*;
 use super::convert::{mat2, mat_to_py, positive, to_py1, to_py2, vec1, CoreResult};
 use crate::model::Robot;
 
+/// Two matrices returned together, e.g. `(A, B)`.
+type Pair<'py> = (Bound<'py, PyArray2<f64>>, Bound<'py, PyArray2<f64>>);
+
 /// A planar chain of n ≥ 2 links hanging from a passive grip joint (SI units).
 #[pyclass(name = "Robot", module = "brachiation._core", frozen)]
 #[derive(Clone)]
@@ -246,7 +249,7 @@ impl PyRobot {
         q: &Bound<'py, PyAny>,
         qd: &Bound<'py, PyAny>,
         tau: &Bound<'py, PyAny>,
-    ) -> PyResult<(Bound<'py, PyArray2<f64>>, Bound<'py, PyArray2<f64>>)> {
+    ) -> PyResult<Pair<'py>> {
         let (a, b) = self
             .inner
             .linearize(&self.q(q)?, &self.qd(qd)?, &self.tau(tau)?)
