@@ -255,3 +255,16 @@ def test_generalized_force_rejects_malformed_input_cleanly(data, robot):
     with pytest.raises(ValueError) as excinfo:
         robot.generalized_force(q, link, s, force)
     assert_clean_value_error(excinfo, which)
+
+
+def test_every_error_is_a_brachiation_error_and_a_builtin():
+    import brachiation as br
+
+    for cls in (br.ShapeError, br.NonFiniteError, br.ParameterError, br.UnreachableTargetError):
+        assert issubclass(cls, ValueError)
+    for cls in (br.SolverError, br.PlanningError):
+        assert issubclass(cls, RuntimeError) and issubclass(cls, br.BrachiationError)
+    for cls in (br.ShapeError, br.NonFiniteError, br.ParameterError, br.UnreachableTargetError):
+        assert issubclass(cls, br.BrachiationError)
+    with pytest.raises(br.BrachiationError, match="`q`"):
+        br.Robot.paper().tip([1.0, 2.0])

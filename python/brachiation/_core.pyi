@@ -27,16 +27,16 @@ _F = NDArray[np.float64]
 class BrachiationError(Exception):
     """Base class of the library's own errors that are neither bad input nor solver failures."""
 
-class ShapeError(ValueError):
+class ShapeError(BrachiationError, ValueError):
     """An array argument has the wrong shape or length (or is not numeric)."""
 
-class NonFiniteError(ValueError):
+class NonFiniteError(BrachiationError, ValueError):
     """An array argument contains NaN or inf (or the state made the mass matrix singular)."""
 
-class ParameterError(ValueError):
+class ParameterError(BrachiationError, ValueError):
     """A model or controller parameter is non-physical (non-positive, non-finite, out of range)."""
 
-class SolverError(RuntimeError):
+class SolverError(BrachiationError, RuntimeError):
     """A numerical solver failed; the message carries its status."""
 
 # --- robot and simulation (rust/python/robot.rs) -----------------------------------------------

@@ -10,7 +10,7 @@ from brachiation._core import (
 )
 
 
-class UnreachableTargetError(ValueError):
+class UnreachableTargetError(BrachiationError, ValueError):
     """The target cannot be reached by the robot (too far, or inside an obstacle)."""
 
 

@@ -78,7 +78,7 @@ fn step_py<'py>(
 fn finite_or_not(obj: &Bound<'_, PyAny>, arg: &str, n: usize) -> PyResult<Vec<f64>> {
     match vec1(obj, arg, Some(n)) {
         Ok(v) => Ok(v),
-        Err(e) if e.is_instance_of::<super::NonFiniteError>(obj.py()) => {
+        Err(e) if super::NonFiniteError::matches(obj.py(), &e) => {
             let np = obj.py().import("numpy")?;
             let arr = np.call_method1("asarray", (obj, "float64"))?;
             arr.call_method0("tolist")?.extract()

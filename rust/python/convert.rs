@@ -2,42 +2,92 @@
 
 use numpy::ndarray::{Array1, Array2};
 use numpy::{IntoPyArray, PyArray1, PyArray2, PyArrayDyn, PyArrayMethods, PyUntypedArrayMethods};
-use pyo3::create_exception;
-use pyo3::exceptions::{PyException, PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
+use pyo3::sync::PyOnceLock;
+use pyo3::types::{PyDict, PyType};
 
 use crate::error::Error;
 
-create_exception!(
-    _core,
-    BrachiationError,
-    PyException,
-    "Base class of every error raised by brachiation."
-);
-create_exception!(
-    _core,
-    ShapeError,
-    PyValueError,
-    "An array argument has the wrong shape or length."
-);
-create_exception!(
-    _core,
-    NonFiniteError,
-    PyValueError,
-    "An array argument contains NaN or inf."
-);
-create_exception!(
-    _core,
-    ParameterError,
-    PyValueError,
-    "A model or controller parameter is non-physical."
-);
-create_exception!(
-    _core,
-    SolverError,
-    PyRuntimeError,
-    "A numerical solver failed; the message carries its status."
-);
+/// The exception hierarchy, defined in Python because every bad-input error must be both a
+/// `BrachiationError` and a `ValueError` (solver failures: and a `RuntimeError`), which needs
+/// multiple inheritance; PyO3's `create_exception!` allows one base only.
+const EXCEPTIONS: &std::ffi::CStr = c"
+class BrachiationError(Exception):
+    'Base class of every error raised by brachiation.'
+
+class ShapeError(BrachiationError, ValueError):
+    'An array argument has the wrong shape or length.'
+
+class NonFiniteError(BrachiationError, ValueError):
+    'An array argument contains NaN or inf.'
+
+class ParameterError(BrachiationError, ValueError):
+    'A model or controller parameter is non-physical.'
+
+class SolverError(BrachiationError, RuntimeError):
+    'A numerical solver failed; the message carries its status.'
+";
+
+const NAMES: [&str; 5] = [
+    "BrachiationError",
+    "ShapeError",
+    "NonFiniteError",
+    "ParameterError",
+    "SolverError",
+];
+
+static TYPES: PyOnceLock<Vec<Py<PyType>>> = PyOnceLock::new();
+
+fn exception_types(py: Python<'_>) -> &Vec<Py<PyType>> {
+    TYPES.get_or_init(py, || {
+        let ns = PyDict::new(py);
+        ns.set_item("__name__", "brachiation._core")
+            .and_then(|_| py.run(EXCEPTIONS, Some(&ns), None))
+            .expect("the exception classes are valid Python");
+        NAMES
+            .iter()
+            .map(|name| {
+                ns.get_item(name)
+                    .ok()
+                    .flatten()
+                    .and_then(|t| t.cast_into::<PyType>().ok())
+                    .expect("defined above")
+                    .unbind()
+            })
+            .collect()
+    })
+}
+
+macro_rules! exception {
+    ($name:ident, $index:expr) => {
+        #[doc = concat!("Handle of the Python exception `", stringify!($name), "`.")]
+        pub struct $name;
+
+        impl $name {
+            /// A lazily raised instance with message `msg`.
+            pub fn new_err(msg: impl Into<String>) -> PyErr {
+                let msg: String = msg.into();
+                Python::attach(|py| PyErr::from_type(Self::type_object(py), msg))
+            }
+
+            /// The Python class.
+            pub fn type_object(py: Python<'_>) -> Bound<'_, PyType> {
+                exception_types(py)[$index].bind(py).clone()
+            }
+
+            /// Whether `err` is an instance of this class.
+            pub fn matches(py: Python<'_>, err: &PyErr) -> bool {
+                err.is_instance(py, Self::type_object(py).as_any())
+            }
+        }
+    };
+}
+
+exception!(BrachiationError, 0);
+exception!(ShapeError, 1);
+exception!(NonFiniteError, 2);
+exception!(ParameterError, 3);
+exception!(SolverError, 4);
 
 /// Wrapper so that `?` converts core errors at the boundary.
 pub struct PyCoreError(pub Error);

@@ -18,11 +18,11 @@ pub use convert::{BrachiationError, NonFiniteError, ParameterError, ShapeError, 
 #[pyo3(name = "_core")]
 fn core_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
     let py = m.py();
-    m.add("BrachiationError", py.get_type::<BrachiationError>())?;
-    m.add("ShapeError", py.get_type::<ShapeError>())?;
-    m.add("NonFiniteError", py.get_type::<NonFiniteError>())?;
-    m.add("ParameterError", py.get_type::<ParameterError>())?;
-    m.add("SolverError", py.get_type::<SolverError>())?;
+    m.add("BrachiationError", BrachiationError::type_object(py))?;
+    m.add("ShapeError", ShapeError::type_object(py))?;
+    m.add("NonFiniteError", NonFiniteError::type_object(py))?;
+    m.add("ParameterError", ParameterError::type_object(py))?;
+    m.add("SolverError", SolverError::type_object(py))?;
     robot::register(m)?;
     scene::register(m)?;
     collision::register(m)?;

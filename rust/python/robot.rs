@@ -44,7 +44,7 @@ impl PyRobot {
             // Non-finite parameters are reported by the model's own validation, naming the field.
             let v = vec1(o, name, None);
             match v {
-                Err(e) if e.is_instance_of::<super::NonFiniteError>(o.py()) => {
+                Err(e) if super::NonFiniteError::matches(o.py(), &e) => {
                     Err(super::ParameterError::new_err(format!(
                         "invalid parameter `{name}`: contains a non-finite value"
                     )))
