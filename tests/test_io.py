@@ -41,3 +41,14 @@ def test_broken_files(tmp_path, wall_run):
         load_run(tmp_path / "other.npz")
     with pytest.raises(RunFileError, match="not found"):
         load_run(tmp_path / "missing.npz")
+
+
+def test_run_save_and_to_html(tmp_path, wall_run):
+    robot, wall, run = wall_run
+    assert run.robot == robot and run.target == (0.5, 0.0) and run.obstacles == [wall]
+    back = load_run(run.save(tmp_path / "r.npz"))
+    np.testing.assert_array_equal(back.q, run.q)
+    assert back.obstacles == [wall] and back.meta["controller"] == run.controller
+    page = run.to_html(tmp_path / "r.html")
+    text = page.read_text()
+    assert "<canvas" in text and "http://" not in text and "https://" not in text

@@ -97,6 +97,29 @@ class Run:
     completed: bool = True
     contacts: list = field(default_factory=list)
     bodies: list = field(default_factory=list)
+    robot: Robot | None = None
+    target: tuple[float, float] | None = None
+    obstacles: list = field(default_factory=list)
+
+    def save(self, path, *, meta: dict | None = None):
+        """Writes the run (arrays, robot, target, obstacles, bodies, contacts) to ``path``
+        (.npz + JSON metadata, lossless; :func:`brachiation.io.load_run` reads it back)."""
+        from brachiation.io import save_run
+
+        return save_run(
+            self,
+            path,
+            robot=self.robot,
+            target=self.target,
+            obstacles=self.obstacles,
+            meta={"controller": self.controller, **(meta or {})},
+        )
+
+    def to_html(self, path, **kw):
+        """A self-contained replay page of this run (see :func:`brachiation.player.write_html`)."""
+        from brachiation.player import write_html
+
+        return write_html(self, path, **kw)
 
     @property
     def tip_error(self) -> np.ndarray:
@@ -259,4 +282,12 @@ def track(
         completed=r["failure"] is None,
         contacts=[] if contact is None else contact.contacts,
         bodies=[] if contact is None else contact.trajectories(len(r["t"])),
+        robot=robot,
+        target=_target(plan),
+        obstacles=list(obstacles),
     )
+
+
+def _target(plan) -> tuple[float, float] | None:
+    target = getattr(plan, "target", None)
+    return None if target is None else (float(target[0]), float(target[1]))
