@@ -14,14 +14,15 @@ and turns a plan into the reference the core tracks (:func:`reference_samples`).
 
 from __future__ import annotations
 
-import numbers
-
 import numpy as np
 from scipy.interpolate import CubicHermiteSpline, CubicSpline
 
 from brachiation import _core
 from brachiation._core import Robot
 from brachiation.errors import ParameterError, ShapeError
+from brachiation.validate import count as _count
+from brachiation.validate import positive as _positive
+from brachiation.validate import robot as _robot
 
 __all__ = [
     "MPC",
@@ -37,30 +38,6 @@ DEFAULT_REFERENCE_DT = 0.001
 
 
 # ------------------------------------------------------------------------------ plans
-def _robot(robot, name: str = "robot") -> Robot:
-    if not isinstance(robot, Robot):
-        raise ParameterError(f"`{name}` must be a brachiation.Robot, got {type(robot).__name__}")
-    return robot
-
-
-def _positive(x, name: str) -> float:
-    try:
-        v = float(x)
-    except (TypeError, ValueError):
-        raise ParameterError(f"`{name}` must be a positive number, got {x!r}") from None
-    if not (np.isfinite(v) and v > 0):
-        raise ParameterError(f"`{name}` must be finite and positive, got {x!r}")
-    return v
-
-
-def _count(x, name: str, minimum: int) -> int:
-    if isinstance(x, bool) or not isinstance(x, numbers.Integral):
-        raise ParameterError(f"`{name}` must be an integer, got {x!r}")
-    if int(x) < minimum:
-        raise ParameterError(f"`{name}` must be ≥ {minimum}, got {x}")
-    return int(x)
-
-
 def _plan_arrays(plan, robot: Robot):
     """The plan's ``t, q, qd, tau`` as float arrays, checked against ``robot``."""
     other = getattr(plan, "robot", None)

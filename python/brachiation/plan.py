@@ -80,6 +80,9 @@ from brachiation.symbolic import (
     segment_point_distance_sq,
     segment_segment_distance_sq_terms,
 )
+from brachiation.validate import positive as _positive
+from brachiation.validate import robot as _robot
+from brachiation.validate import vector as _vector
 
 METHODS = ("paper", "trapezoidal")
 """Available transcriptions; see the module docstring."""
@@ -125,28 +128,6 @@ FREEFALL_DT = 1e-3  # RK4 step of that search, s
 
 
 # ------------------------------------------------------------------------------ validation
-def _vector(x, name: str, size: int) -> np.ndarray:
-    try:
-        a = np.asarray(x, dtype=float)
-    except (TypeError, ValueError) as e:
-        raise ShapeError(f"`{name}` is not a numeric array: {e}") from None
-    if a.shape != (size,):
-        raise ShapeError(f"`{name}` has the wrong shape: expected ({size},), got {a.shape}")
-    if not np.all(np.isfinite(a)):
-        raise NonFiniteError(f"`{name}` contains NaN or inf: {a}")
-    return a.copy()
-
-
-def _positive(x, name: str) -> float:
-    try:
-        v = float(x)
-    except (TypeError, ValueError):
-        raise ParameterError(f"`{name}` must be a positive number, got {x!r}") from None
-    if not (math.isfinite(v) and v > 0.0):
-        raise ParameterError(f"`{name}` must be finite and positive, got {x!r}")
-    return v
-
-
 def _weight(w, name: str, size: int, default: float) -> np.ndarray:
     """A symmetric positive semidefinite (size×size) weight; a (size,) input is its diagonal."""
     if w is None:
@@ -169,12 +150,6 @@ def _weight(w, name: str, size: int, default: float) -> np.ndarray:
     if lo < -1e-12 * max(1.0, np.abs(a).max()):
         raise ParameterError(f"`{name}` must be positive semidefinite (least eigenvalue {lo:.3g})")
     return 0.5 * (a + a.T)
-
-
-def _robot(robot) -> Robot:
-    if not isinstance(robot, Robot):
-        raise ParameterError(f"`robot` must be a brachiation.Robot, got {type(robot).__name__}")
-    return robot
 
 
 def _obstacles(obstacles) -> tuple[Obstacle, ...]:
