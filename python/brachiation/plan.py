@@ -87,6 +87,8 @@ from brachiation.validate import vector as _vector
 METHODS = ("paper", "trapezoidal")
 """Available transcriptions; see the module docstring."""
 SOLVERS = ("auto", "ipopt", "fatrop")
+COSTS = ("sum", "integral")
+"""Objectives: the paper's sum over the knots, or that sum times the step (a time integral)."""
 GUESSES = ("passive", "passive-ik", "interpolation")
 """Initial guesses tried (in this order) when no warm start is given."""
 
@@ -167,6 +169,29 @@ def _obstacles(obstacles) -> tuple[Obstacle, ...]:
                 f"`obstacles[{i}]` must be a brachiation.Obstacle, got {type(o).__name__}"
             )
     return obs
+
+
+def _cost(cost) -> str:
+    if cost not in COSTS:
+        raise ParameterError(f"`cost` must be one of {COSTS}, got {cost!r}")
+    return cost
+
+
+def _time_bounds(T_bounds) -> tuple[float, float]:
+    """``(T_min, T_max)`` s of a free swing time: finite, ``0 < T_min < T_max``."""
+    if T_bounds is None:
+        raise ParameterError("`T_bounds` = (T_min, T_max) in s is required with T='free'")
+    try:
+        lo, hi = (float(v) for v in T_bounds)
+    except (TypeError, ValueError):
+        raise ParameterError(
+            f"`T_bounds` must be a pair (T_min, T_max) of numbers in s, got {T_bounds!r}"
+        ) from None
+    if not (math.isfinite(lo) and math.isfinite(hi)):
+        raise NonFiniteError(f"`T_bounds` must be finite, got ({lo}, {hi})")
+    if not 0.0 < lo < hi:
+        raise ParameterError(f"`T_bounds` must satisfy 0 < T_min < T_max, got ({lo}, {hi})")
+    return lo, hi
 
 
 def _method(method) -> str:
@@ -631,12 +656,26 @@ class _IterationLimit(ca.Callback):
 
 
 class _Transcription:
-    """One NLP for a fixed knot count N (parameters: q0, qd0, target, T)."""
+    """One NLP for a fixed knot count N (parameters: q0, qd0, target, T).
 
-    def __init__(self, planner: Planner, N: int, self_collision: bool):
+    With ``free_time`` the swing time is the last decision variable instead (within bounds given
+    at solve time as ``lbx[-1], ubx[-1]``; the parameter T is then unused), and ``cost="integral"``
+    multiplies the stage cost by the step ``h = T/N``.
+    """
+
+    def __init__(
+        self,
+        planner: Planner,
+        N: int,
+        self_collision: bool,
+        free_time: bool = False,
+        cost: str = "sum",
+    ):
         t_build = time.perf_counter()
         self.N = N
         self.self_collision = self_collision
+        self.free_time = free_time
+        self.cost = cost
         self.planner = planner
         robot, sym, n = planner.robot, planner._sym, planner.robot.n
         nu = n - 1
@@ -646,9 +685,11 @@ class _Transcription:
         self.n, self.nu = n, nu
         self.nw = 3 * n - 1 + (n if self.implicit else 0)
         method = planner.method
-        w = ca.SX.sym("w", self.nw * (N + 1))
+        w = ca.SX.sym("w", self.nw * (N + 1) + (1 if free_time else 0))
         p = ca.SX.sym("p", 2 * n + 3)
         q0, qd0, target, T = p[:n], p[n : 2 * n], p[2 * n : 2 * n + 2], p[2 * n + 2]
+        if free_time:
+            T = w[-1]
         h = T / N
         stage = [w[k * self.nw : (k + 1) * self.nw] for k in range(N + 1)]
         Q = [s[:n] for s in stage]
@@ -712,6 +753,8 @@ class _Transcription:
         f = 0
         for k in range(N + 1):
             f = f + ca.bilin(ca.DM(Q1), QD[k], QD[k]) + ca.bilin(ca.DM(R1), U[k], U[k])
+        if cost == "integral":
+            f = h * f
 
         self.lbg, self.ubg = np.array(lbg), np.array(ubg)
         q_lo, q_hi, qd_max, tau_max = state_bounds(robot)
@@ -721,13 +764,16 @@ class _Transcription:
         self.lbx = np.tile(stage_lo, N + 1)
         self.ubx = np.tile(stage_hi, N + 1)
         if method == "paper":  # τ_N = 0 (the paper fixes the last torque), and q̈_N (see above)
-            self.lbx[N * self.nw + 2 * n :] = 0.0
-            self.ubx[N * self.nw + 2 * n :] = 0.0
+            self.lbx[N * self.nw + 2 * n : (N + 1) * self.nw] = 0.0
+            self.ubx[N * self.nw + 2 * n : (N + 1) * self.nw] = 0.0
+        if free_time:  # placeholders; the solve sets the T bounds
+            self.lbx = np.append(self.lbx, 0.0)
+            self.ubx = np.append(self.ubx, math.inf)
         self._nlp = {"x": w, "p": p, "f": f, "g": ca.vertcat(*g)}
         self.iteration_limit = _IterationLimit(w.numel(), len(lbg), p.numel())
         self._equality = eq
         self._solvers: dict[tuple[str, bool], ca.Function] = {}
-        self.solver(planner._backends()[0], warm=False)
+        self.solver(planner._backends(free_time)[0], warm=False)
         self.build_time = time.perf_counter() - t_build
 
     def solver(self, backend: str, warm: bool) -> ca.Function:
@@ -796,7 +842,8 @@ class _Transcription:
             rows.append(rk)
         return rows
 
-    def pack(self, q, qd, tau) -> np.ndarray:
+    def pack(self, q, qd, tau, T: float | None = None) -> np.ndarray:
+        """Decision vector of knot arrays (and of the swing time ``T`` s for free time)."""
         cols = [q, qd, tau]
         if self.implicit:
             robot = self.planner.robot
@@ -806,10 +853,12 @@ class _Transcription:
             if self.planner.method == "paper":
                 acc[-1] = 0.0
             cols.append(acc)
-        return np.concatenate(cols, axis=1).ravel()
+        w = np.concatenate(cols, axis=1).ravel()
+        return np.append(w, T) if self.free_time else w
 
     def unpack(self, w):
-        w = np.asarray(w, dtype=float).reshape(self.N + 1, self.nw)
+        w = np.asarray(w, dtype=float).ravel()[: (self.N + 1) * self.nw]
+        w = w.reshape(self.N + 1, self.nw)
         n = self.n
         return w[:, :n].copy(), w[:, n : 2 * n].copy(), w[:, 2 * n : 3 * n - 1].copy()
 
@@ -906,8 +955,11 @@ class Planner:
         self._nlps: dict[tuple[int, bool], _Transcription] = {}
         self._lengths = np.asarray(self.robot.lengths)
 
-    def _backends(self) -> tuple[str, ...]:
-        """Solvers tried in order: ``"auto"`` is fatrop, then IPOPT if fatrop fails."""
+    def _backends(self, free_time: bool = False) -> tuple[str, ...]:
+        """Solvers tried in order: ``"auto"`` is fatrop, then IPOPT if fatrop fails. A free
+        swing time couples every stage (it is not a stage variable): IPOPT only."""
+        if free_time:
+            return ("ipopt",)
         if self.solver == "auto":
             return ("fatrop", "ipopt") if self.method == "paper" else ("ipopt",)
         return (self.solver,)
@@ -943,14 +995,21 @@ class Planner:
         """Number of steps N used for swing time ``T`` (s)."""
         return max(1, round(_positive(T, "T") / self.dt))
 
-    def nlp(self, N: int, self_collision: bool | None = None) -> _Transcription:
+    def nlp(
+        self,
+        N: int,
+        self_collision: bool | None = None,
+        free_time: bool = False,
+        cost: str = "sum",
+    ) -> _Transcription:
         """The (cached) NLP with ``N`` steps, with or without the self-collision rows (default:
-        what a first solve uses); builds it on first use."""
+        what a first solve uses), with a fixed or free swing time and the cost ``cost``
+        (``"sum"`` or ``"integral"``, see :meth:`solve`); builds it on first use."""
         if self_collision is None:
             self_collision = self._needs_self_collision() and not self.lazy_self_collision
-        key = (N, bool(self_collision))
+        key = (N, bool(self_collision), bool(free_time), _cost(cost))
         if key not in self._nlps:
-            self._nlps[key] = _Transcription(self, N, bool(self_collision))
+            self._nlps[key] = _Transcription(self, N, bool(self_collision), bool(free_time), cost)
         return self._nlps[key]
 
     # ------------------------------------------------------------------------ validation
@@ -1064,20 +1123,27 @@ class Planner:
         return q, qd, np.zeros((N + 1, n - 1))
 
     # ------------------------------------------------------------------------------ solving
-    def _solve_once(self, nlp: _Transcription, params, x0, lam=None, lbg=None, limit=None):
+    def _solve_once(
+        self, nlp: _Transcription, params, x0, lam=None, lbg=None, limit=None, time_bounds=None
+    ):
         """Solves with the first backend that converges; returns (solution, stats, backend).
-        ``limit`` caps IPOPT's iterations (see ``EXPLORE_ITERATIONS``)."""
+        ``limit`` caps IPOPT's iterations (see ``EXPLORE_ITERATIONS``); ``time_bounds``
+        ``(T_min, T_max)`` s bound the swing time of a free-time NLP."""
+        lbx, ubx = nlp.lbx, nlp.ubx
+        if nlp.free_time:
+            lbx, ubx = lbx.copy(), ubx.copy()
+            lbx[-1], ubx[-1] = time_bounds
         args = {
             "x0": x0,
             "p": params,
-            "lbx": nlp.lbx,
-            "ubx": nlp.ubx,
+            "lbx": lbx,
+            "ubx": ubx,
             "lbg": nlp.lbg if lbg is None else lbg,
             "ubg": nlp.ubg,
         }
         if lam is not None:
             args["lam_x0"], args["lam_g0"] = lam
-        for backend in self._backends():
+        for backend in self._backends(nlp.free_time):
             solver = nlp.solver(backend, warm=lam is not None)
             nlp.iteration_limit.limit, nlp.iteration_limit.count = limit, 0
             sol = solver(**args)
@@ -1086,9 +1152,39 @@ class Planner:
                 break
         return sol, stats, backend
 
-    def solve(self, q0, target, T=None, warm_start=None, *, qd0=None) -> Plan:
+    def solve(
+        self,
+        q0,
+        target,
+        T=None,
+        warm_start=None,
+        *,
+        qd0=None,
+        T_bounds=None,
+        cost: str = "sum",
+    ) -> Plan:
         """Plans the swing from ``q0: (n,)`` rad (at rest unless ``qd0: (n,)`` rad/s) to the
         tip at ``target: (2,)`` m in ``T`` s (``None``: ``2·freefall_time``).
+
+        Free final time: ``T="free"`` with ``T_bounds=(T_min, T_max)`` s makes the swing time a
+        decision variable in those bounds (IPOPT; fatrop needs stage-wise variables). The knot
+        count stays fixed at ``N = round(T_guess/dt)``, ``T_guess = 2·freefall_time`` clipped
+        into the bounds (their geometric mean if the passive swing never reaches ``x_mid``),
+        the step is ``T/N`` and the initial guesses are built for ``T_guess``; the returned
+        plan has ``t = linspace(0, T_opt, N+1)`` and passes the same check. The objective
+        ``cost`` decides what "optimal time" means:
+
+        - ``"sum"`` (the paper's, default): ``Σ_k ‖q̇_k‖²_{Q1} + ‖τ_k‖²_{R1}`` over the N+1
+          knots — a sum, not a time integral. With N fixed it does not scale with T, so a
+          longer swing is not charged for lasting longer (slower velocities lower it); and
+          its values for fixed T are not comparable across T with different N.
+        - ``"integral"``: that sum times the step ``h = T/N`` (rectangle rule of
+          ``∫ ‖q̇‖²_{Q1} + ‖τ‖²_{R1} dt``, (rad²/s + 10·N²·m²)·s with the default weights), a
+          cost per unit time whose free-time optimum is the effort-optimal swing time. For a
+          fixed T it is the sum scaled by a constant: the same optimal plan.
+
+        ``plan.cost`` is the objective in use; ``plan.objective()`` always returns the sum.
+        ``T_bounds`` only goes with ``T="free"``.
 
         With ``warm_start`` (a previous :class:`Plan` of this robot, any ``T``), that plan —
         mapped onto the new knots by normalised time — is the only initial guess (and its
@@ -1110,7 +1206,24 @@ class Planner:
         ``2·freefall_time(robot, q0, target)`` (released from rest, whatever ``qd0``).
         """
         t_start = time.perf_counter()
-        q0, qd0, target, T = self._validate_swing(q0, target, T, qd0)
+        cost = _cost(cost)
+        time_bounds = None
+        if isinstance(T, str):
+            if T != "free":
+                raise ParameterError(f"`T` must be a time in s, None or 'free', got {T!r}")
+            time_bounds = _time_bounds(T_bounds)
+            if self.solver == "fatrop":
+                raise ParameterError("`T='free'` needs IPOPT (solver 'auto' or 'ipopt')")
+            q0, qd0, target, _ = self._validate_swing(q0, target, time_bounds[1], qd0)
+            try:
+                T = 2.0 * freefall_time(self.robot, q0, target)
+            except ParameterError:
+                T = math.sqrt(time_bounds[0] * time_bounds[1])
+            T = min(max(T, time_bounds[0]), time_bounds[1])
+        else:
+            if T_bounds is not None:
+                raise ParameterError("`T_bounds` is only used with T='free'")
+            q0, qd0, target, T = self._validate_swing(q0, target, T, qd0)
         N = self.knots(T)
         params = np.concatenate([q0, qd0, target, [T]])
         attempts = []
@@ -1132,7 +1245,9 @@ class Planner:
             # Once a verified plan exists, further guesses only explore for a better optimum:
             # a guess that needs more than EXPLORE_ITERATIONS IPOPT iterations is dropped.
             limit = None if best is None else EXPLORE_ITERATIONS
-            plan = self._attempt(name, guess, params, N, T, q0, qd0, target, limit)
+            plan = self._attempt(
+                name, guess, params, N, T, q0, qd0, target, limit, time_bounds, cost
+            )
             if plan.success:
                 # Ties (the same optimum from two guesses) keep the earlier guess.
                 if best is None or plan.cost < best.cost - 1e-9 * abs(best.cost):
@@ -1158,8 +1273,23 @@ class Planner:
         r = self.robot
         return self.self_collision and r.n >= 3 and r.link_radius > 0
 
-    def _attempt(self, name, guess, params, N, T, q0, qd0, target, limit=None) -> Plan:
+    def _attempt(
+        self,
+        name,
+        guess,
+        params,
+        N,
+        T,
+        q0,
+        qd0,
+        target,
+        limit=None,
+        time_bounds=None,
+        cost="sum",
+    ) -> Plan:
         """One solve from ``guess = (q, qd, tau, lam)``, then the independent check.
+
+        ``T`` is the swing time (s), or with ``time_bounds`` the initial guess of a free one.
 
         Self-collision rows are added lazily: the NLP without them is solved first; if its
         solution keeps every non-adjacent pair apart at the knots, it is a KKT point of the
@@ -1176,21 +1306,29 @@ class Planner:
         q, qd, tau, lam = guess
         full_sc = self._needs_self_collision()
         with_sc = full_sc and not self.lazy_self_collision
-        nlp = self.nlp(N, self_collision=with_sc)
+        free = time_bounds is not None
+        nlp = self.nlp(N, self_collision=with_sc, free_time=free, cost=cost)
         lbg = nlp.lbg
         rounds = iterations = 0
         while True:
-            key = (N, with_sc)
+            key = (N, with_sc, free, cost)
             lam_ok = lam is not None and lam[0] == key and lam[2].size == nlp.lbg.size
             sol, stats, backend = self._solve_once(
-                nlp, params, nlp.pack(q, qd, tau), (lam[1], lam[2]) if lam_ok else None, lbg, limit
+                nlp,
+                params,
+                nlp.pack(q, qd, tau, T),
+                (lam[1], lam[2]) if lam_ok else None,
+                lbg,
+                limit,
+                time_bounds,
             )
             iterations += int(stats.get("iter_count", 0))
             qs, qds, taus = nlp.unpack(sol["x"])
+            T_sol = float(sol["x"][-1]) if free else T
             lam_x = np.asarray(sol["lam_x"]).ravel()
             lam_g = np.asarray(sol["lam_g"]).ravel()
             plan = Plan(
-                t=np.linspace(0.0, T, N + 1),
+                t=np.linspace(0.0, T_sol, N + 1),
                 q=qs,
                 qd=qds,
                 tau=taus,
@@ -1210,16 +1348,23 @@ class Planner:
                     "lam_g": lam_g,
                     "guess": name,
                     "backend": backend,
+                    "cost": cost,
+                    "T_bounds": time_bounds,
                 },
             )
             converged = bool(stats.get("success"))
-            plan.failures = tuple(self.check(plan, q0=q0, qd0=qd0, converged=converged))
+            failures = self.check(plan, q0=q0, qd0=qd0, converged=converged)
+            if free and not (
+                time_bounds[0] - CHECK_BOUNDS <= T_sol <= time_bounds[1] + CHECK_BOUNDS
+            ):
+                failures.append(f"swing time {T_sol:.6f} s outside T_bounds {time_bounds}")
+            plan.failures = tuple(failures)
             plan.success = not plan.failures
             if not converged:
                 return plan
             if full_sc and not with_sc and _self_clearance(self.robot, plan.q).min() < 0.0:
                 with_sc = True  # re-solve from the same guess with the self-collision rows
-                nlp = self.nlp(N, self_collision=True)
+                nlp = self.nlp(N, self_collision=True, free_time=free, cost=cost)
                 lbg, lam = nlp.lbg, None
                 continue
             tightened = self._tighten(plan, nlp, lbg) if self.obstacles else None
@@ -1227,7 +1372,7 @@ class Planner:
                 return plan
             rounds += 1
             lbg = tightened
-            q, qd, tau, lam = qs, qds, taus, (key, lam_x, lam_g)
+            q, qd, tau, lam, T = qs, qds, taus, (key, lam_x, lam_g), T_sol
 
     def _tighten(self, plan: Plan, nlp: _Transcription, lbg: np.ndarray):
         """Lower bounds with the knot rows around every sub-margin dip of the 1 ms trajectory
@@ -1332,19 +1477,22 @@ def plan(
     method: str = "paper",
     Q1=None,
     R1=None,
+    T_bounds=None,
+    cost: str = "sum",
     **planner_options,
 ) -> Plan:
     """Plans one swing (builds a :class:`Planner` and solves once); see :meth:`Planner.solve`.
 
     ``robot``: the Robot; ``q0: (n,)`` rad; ``target: (2,)`` m; ``T`` s (``None``:
     ``2·freefall_time``); ``qd0: (n,)`` rad/s (``None``: at rest); ``obstacles``: Obstacles;
-    ``dt`` s; ``method`` ``"paper"``/``"trapezoidal"``; ``Q1``/``R1`` cost weights. Further
+    ``dt`` s; ``method`` ``"paper"``/``"trapezoidal"``; ``Q1``/``R1`` cost weights;
+    ``T="free"`` with ``T_bounds=(T_min, T_max)`` s and ``cost`` plan the swing time too. Further
     keyword arguments go to :class:`Planner` (``margin``, ``solver``, ``verbose``, …).
     """
     planner = Planner(
         robot, method=method, dt=dt, obstacles=obstacles, Q1=Q1, R1=R1, **planner_options
     )
-    return planner.solve(q0, target, T=T, qd0=qd0)
+    return planner.solve(q0, target, T=T, qd0=qd0, T_bounds=T_bounds, cost=cost)
 
 
 __all__ = [
