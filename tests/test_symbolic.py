@@ -173,10 +173,8 @@ def test_segment_segment_distance_is_exact():
     assert crossings > 3  # the crossing branch was exercised
 
 
-def test_capsule_clearance_matches_rust_when_available():
+def test_capsule_clearance_matches_rust():
     robot = br.Robot.paper()
-    if not hasattr(robot, "clearance"):
-        pytest.skip("Robot.clearance not in this build of the core")
     obs = br.Obstacle(center=(0.3, -0.5), radius=0.1)
     sym = SymbolicRobot(robot)
     rng = np.random.default_rng(4)
