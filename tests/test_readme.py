@@ -1,0 +1,19 @@
+"""The README's Python examples run as written (so they cannot rot)."""
+
+import re
+from pathlib import Path
+
+import pytest
+
+README = Path(__file__).resolve().parents[1] / "README.md"
+BLOCKS = re.findall(r"```python\n(.*?)```", README.read_text(), re.S)
+
+
+def test_readme_has_examples():
+    assert len(BLOCKS) >= 2
+
+
+@pytest.mark.parametrize("i", range(len(BLOCKS)))
+def test_readme_example_runs(i, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)  # the examples write files
+    exec(compile(BLOCKS[i], f"README block {i}", "exec"), {"__name__": "readme"})
