@@ -44,31 +44,50 @@ pub(crate) fn configs(obj: &Bound<'_, PyAny>, arg: &str, n: usize) -> PyResult<C
     }
 }
 
-/// A sequence of `Obstacle`, else a `ParameterError` naming the bad entry.
-pub(crate) fn obstacle_list(obj: &Bound<'_, PyAny>, arg: &str) -> PyResult<Vec<Obstacle>> {
-    if obj.cast::<PyObstacle>().is_ok() {
+/// A sequence of the frozen pyclass `T` (named `what` in messages), mapped through `inner`;
+/// else a `ParameterError` naming the bad entry. A lone `T` is refused with a hint.
+fn class_list<T, U>(
+    obj: &Bound<'_, PyAny>,
+    arg: &str,
+    what: &str,
+    inner: impl Fn(&T) -> U,
+) -> PyResult<Vec<U>>
+where
+    T: pyo3::PyClass<Frozen = pyo3::pyclass::boolean_struct::True> + Sync,
+{
+    if obj.cast::<T>().is_ok() {
         return Err(ParameterError::new_err(format!(
-            "`{arg}` must be a sequence of Obstacle, got a single Obstacle (wrap it in a list)"
+            "`{arg}` must be a sequence of {what}, got a single {what} (wrap it in a list)"
         )));
     }
     let iter = obj.try_iter().map_err(|_| {
         ParameterError::new_err(format!(
-            "`{arg}` must be a sequence of Obstacle, got {}",
+            "`{arg}` must be a sequence of {what}, got {}",
             type_name(obj)
         ))
     })?;
     let mut out = Vec::new();
     for (k, item) in iter.enumerate() {
         let item = item?;
-        let o = item.cast::<PyObstacle>().map_err(|_| {
+        let o = item.cast::<T>().map_err(|_| {
             ParameterError::new_err(format!(
-                "`{arg}[{k}]` must be an Obstacle, got {}",
+                "`{arg}[{k}]` must be a{} {what}, got {}",
+                if what.starts_with(['A', 'E', 'I', 'O', 'U']) {
+                    "n"
+                } else {
+                    ""
+                },
                 type_name(&item)
             ))
         })?;
-        out.push(o.get().inner);
+        out.push(inner(o.get()));
     }
     Ok(out)
+}
+
+/// A sequence of `Obstacle`, else a `ParameterError` naming the bad entry.
+pub(crate) fn obstacle_list(obj: &Bound<'_, PyAny>, arg: &str) -> PyResult<Vec<Obstacle>> {
+    class_list(obj, arg, "Obstacle", |o: &PyObstacle| o.inner)
 }
 
 fn type_name(obj: &Bound<'_, PyAny>) -> String {
@@ -162,29 +181,7 @@ impl PyRobot {
 
 /// A sequence of `FreeBody`, else a `ParameterError` naming the bad entry.
 pub(crate) fn body_list(obj: &Bound<'_, PyAny>, arg: &str) -> PyResult<Vec<FreeBody>> {
-    if obj.cast::<PyFreeBody>().is_ok() {
-        return Err(ParameterError::new_err(format!(
-            "`{arg}` must be a sequence of FreeBody, got a single FreeBody (wrap it in a list)"
-        )));
-    }
-    let iter = obj.try_iter().map_err(|_| {
-        ParameterError::new_err(format!(
-            "`{arg}` must be a sequence of FreeBody, got {}",
-            type_name(obj)
-        ))
-    })?;
-    let mut out = Vec::new();
-    for (k, item) in iter.enumerate() {
-        let item = item?;
-        let b = item.cast::<PyFreeBody>().map_err(|_| {
-            ParameterError::new_err(format!(
-                "`{arg}[{k}]` must be a FreeBody, got {}",
-                type_name(&item)
-            ))
-        })?;
-        out.push(b.get().inner);
-    }
-    Ok(out)
+    class_list(obj, arg, "FreeBody", |b: &PyFreeBody| b.inner)
 }
 
 /// One impact: time `t` (s); the robot `link` (0-based) or `None`; the free `body` or `None`;
