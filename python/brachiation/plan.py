@@ -66,6 +66,7 @@ from pathlib import Path
 
 import casadi as ca
 import numpy as np
+from scipy.interpolate import CubicHermiteSpline
 
 from brachiation._core import Obstacle, Robot, simulate
 from brachiation.errors import (
@@ -242,17 +243,17 @@ def _self_clearance(robot: Robot, q: np.ndarray) -> np.ndarray:
 
 # ------------------------------------------------------------------------------------ Plan
 def _hermite(t_knots, y, dy, t):
-    """Cubic Hermite interpolation of ``y`` (slopes ``dy``) at ``t``; exact at the knots."""
+    """Cubic Hermite interpolation of ``y`` (slopes ``dy``) at ``t`` (scipy), its derivative,
+    and for each time the knot interval ``k`` and the fraction ``u ∈ [0, 1]`` within it."""
+    spline = CubicHermiteSpline(t_knots, y, dy, axis=0)
     k = np.clip(np.searchsorted(t_knots, t, side="right") - 1, 0, len(t_knots) - 2)
-    h = t_knots[k + 1] - t_knots[k]
-    u = ((t - t_knots[k]) / h)[:, None]
-    hh = h[:, None]
-    u2, u3 = u * u, u * u * u
-    y0, y1, m0, m1 = y[k], y[k + 1], dy[k], dy[k + 1]
-    val = (2 * u3 - 3 * u2 + 1) * y0 + (u3 - 2 * u2 + u) * hh * m0 + (-2 * u3 + 3 * u2) * y1
-    val = val + (u3 - u2) * hh * m1
-    der = (6 * u2 - 6 * u) / hh * (y0 - y1) + (3 * u2 - 4 * u + 1) * m0 + (3 * u2 - 2 * u) * m1
-    return val, der, k, u[:, 0]
+    u = (t - t_knots[k]) / (t_knots[k + 1] - t_knots[k])
+    val, der = spline(t), spline.derivative()(t)
+    # Knot times give the knot values bit for bit (polynomial evaluation may round).
+    for end in (k, k + 1):
+        hit = t == t_knots[end]
+        val[hit], der[hit] = y[end[hit]], dy[end[hit]]
+    return val, der, k, u
 
 
 @dataclass(eq=False)
