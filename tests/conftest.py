@@ -1,5 +1,7 @@
-"""Shared fixtures: the paper's robot, a seeded generator, and random physical chains."""
+"""Shared fixtures: the paper's robot, a seeded generator, random physical chains, and a
+physically exact reference for the trackers."""
 
+import types
 from collections.abc import Callable
 
 import numpy as np
@@ -33,3 +35,16 @@ def make_robot(rng: np.random.Generator) -> Callable[[int], br.Robot]:
         return br.Robot(lengths, masses, coms, inertias, link_radius=0.02)
 
     return make
+
+
+@pytest.fixture(scope="module")
+def exact_plan() -> types.SimpleNamespace:
+    """A physically exact plan-like object of the paper's robot at 1 ms, 0.6 s: the RK4 states
+    under smooth torques from q0 = [−2.35, 0, −1.55, 0] at rest (``t, q, qd, tau``)."""
+    robot = br.Robot.paper()
+    dt, steps = 1e-3, 600
+    t = np.arange(steps + 1) * dt
+    tau = np.stack([0.4 * np.sin((2 + j) * t + j) for j in range(3)], axis=1)
+    x0 = np.array([-2.35, 0.0, -1.55, 0.0, 0.0, 0.0, 0.0, 0.0])
+    xs = br.simulate(robot, x0, tau[:-1], dt)
+    return types.SimpleNamespace(t=t, q=xs[:, :4], qd=xs[:, 4:], tau=tau)

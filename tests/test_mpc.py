@@ -21,13 +21,8 @@ def robot() -> br.Robot:
 
 
 @pytest.fixture(scope="module")
-def plan(robot):
-    """A physically exact 1 ms plan-like object (RK4 under smooth torques), 0.6 s."""
-    dt, steps = 1e-3, 600
-    t = np.arange(steps + 1) * dt
-    tau = np.stack([0.4 * np.sin((2 + j) * t + j) for j in range(3)], axis=1)
-    xs = br.simulate(robot, np.concatenate([Q0, np.zeros(4)]), tau[:-1], dt)
-    return types.SimpleNamespace(t=t, q=xs[:, :4], qd=xs[:, 4:], tau=tau)
+def plan(exact_plan):
+    return exact_plan
 
 
 def _states(plan, rng):

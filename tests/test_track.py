@@ -24,16 +24,6 @@ def swing(robot):
 
 
 @pytest.fixture(scope="module")
-def exact_plan(robot):
-    """A physically exact plan-like object at 1 ms: RK4 under smooth torques."""
-    dt, steps = 1e-3, 600
-    t = np.arange(steps + 1) * dt
-    tau = np.stack([0.4 * np.sin((2 + j) * t + j) for j in range(3)], axis=1)
-    xs = br.simulate(robot, np.concatenate([Q0, np.zeros(4)]), tau[:-1], dt)
-    return types.SimpleNamespace(t=t, q=xs[:, :4], qd=xs[:, 4:], tau=tau)
-
-
-@pytest.fixture(scope="module")
 def mpc_run(robot, swing):
     return br.track(robot, swing, controller=br.MPC(robot), dt=0.001)
 
