@@ -231,7 +231,6 @@ def _cmd_track(a, sc):
     from brachiation.control import TVLQR, OpenLoop, PDFeedforward
     from brachiation.experiments.common import out_dir, run_metrics, write_json
     from brachiation.experiments.tracking import make_mpc, make_plan
-    from brachiation.io import save_run
     from brachiation.plan import Plan
     from brachiation.simulate import track
 
@@ -252,7 +251,7 @@ def _cmd_track(a, sc):
         f"E = {run.energy:.3f} J, status {run.status}"
     )
     write_json(out / "metrics.json", m)
-    save_run(run, out / "run.npz", robot=robot, target=p.target, meta={"controller": a.controller})
+    run.save(out / "run.npz")
     plots.save(plots.tip_tracking(run, p), out / "tip_tracking.png")
     plots.save(plots.joints(p, run), out / "joints.png")
     print(f"wrote {out}/run.npz, metrics.json, tip_tracking.png, joints.png")

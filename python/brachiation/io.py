@@ -93,8 +93,19 @@ class SavedRun:
         return write_html(self, path, **kw)
 
 
-def save_run(run, path: str | Path, *, robot: Robot, target=None, obstacles=(), meta=None) -> Path:
-    """Writes ``run`` (a :class:`brachiation.Run` or :class:`SavedRun`) to ``path`` (.npz)."""
+def save_run(
+    run, path: str | Path, *, robot: Robot | None = None, target=None, obstacles=None, meta=None
+) -> Path:
+    """Writes ``run`` (a :class:`brachiation.Run` or :class:`SavedRun`) to ``path`` (.npz).
+
+    ``robot``, ``target`` and ``obstacles`` default to the run's own (a ``Run`` from
+    :func:`brachiation.track` carries them); pass them for runs that do not, or to draw
+    obstacles the run was not simulated with."""
+    robot = robot if robot is not None else getattr(run, "robot", None)
+    if robot is None:
+        raise ValueError("save_run needs the run's robot: pass robot= (the run carries none)")
+    target = target if target is not None else getattr(run, "target", None)
+    obstacles = obstacles if obstacles is not None else (getattr(run, "obstacles", None) or ())
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     arrays = {

@@ -106,14 +106,7 @@ class Run:
         (.npz + JSON metadata, lossless; :func:`brachiation.io.load_run` reads it back)."""
         from brachiation.io import save_run
 
-        return save_run(
-            self,
-            path,
-            robot=self.robot,
-            target=self.target,
-            obstacles=self.obstacles,
-            meta={"controller": self.controller, **(meta or {})},
-        )
+        return save_run(self, path, meta={"controller": self.controller, **(meta or {})})
 
     def to_html(self, path, **kw):
         """A self-contained replay page of this run (see :func:`brachiation.player.write_html`)."""

@@ -47,7 +47,8 @@ def avoid(sc: Scenario, out: str | Path, *, quiet: bool = False) -> dict:
         }
         tag = name.split()[0]
         p.save(out / f"plan_{tag}.npz")
-        save_run(run, out / f"run_{tag}.npz", robot=sc.robot, target=sc.target, obstacles=obstacles)
+        # Drawn with the disc although the run was not simulated against it (no walls).
+        save_run(run, out / f"run_{tag}.npz", obstacles=obstacles)
         say(
             f"{name}: E = {p.energy:.3f} J (E_abs {p.energy_abs:.3f} J), min clearance plan "
             f"{1e3 * np.min(c_plan):+.1f} mm, tracked run {1e3 * np.min(c_run):+.1f} mm, "

@@ -14,7 +14,6 @@ from brachiation._core import FreeBody, Obstacle
 from brachiation.config import Scenario
 from brachiation.experiments.common import out_dir, run_metrics, write_json
 from brachiation.experiments.tracking import make_mpc, make_plan
-from brachiation.io import save_run
 
 
 def place_body(
@@ -95,7 +94,7 @@ def robustness(
             }
         )
         tag = name.split()[0].lower()
-        save_run(run, out / f"run_{tag}.npz", robot=sc.robot, target=sc.target)
+        run.save(out / f"run_{tag}.npz")
         r = rows[-1]
         say(
             f"{name:>16}: first contact {r['first_contact_s']:.3f} s, final tip error "

@@ -8,7 +8,6 @@ from pathlib import Path
 from brachiation import plots
 from brachiation.config import Scenario
 from brachiation.experiments.common import out_dir, plan_metrics, run_metrics, write_json
-from brachiation.io import save_run
 
 
 def make_plan(sc: Scenario, *, obstacles=None):
@@ -65,7 +64,7 @@ def demo(sc: Scenario, out: str | Path, *, quiet: bool = False) -> dict:
     }
     write_json(out / "metrics.json", metrics)
     p.save(out / "plan.npz")
-    save_run(run, out / "run.npz", robot=sc.robot, target=sc.target, meta={"controller": "MPC"})
+    run.save(out / "run.npz")
     ref = p.resample(0.001)
     plots.save(
         plots.stick_diagram(

@@ -8,7 +8,6 @@ import numpy as np
 
 from brachiation import plots
 from brachiation.experiments.common import out_dir, run_metrics, write_json
-from brachiation.io import save_run
 
 
 def world_stick(traversal, *, title="Ladder traversal"):
@@ -46,7 +45,7 @@ def ladder_experiment(robot, bars, q0, out: str | Path, *, quiet: bool = False) 
     tr = traverse(robot, bars, q0)
     swings = []
     paths = []
-    for i, (run, rb, origin, p) in enumerate(zip(tr, tr.robots, tr.origins, tr.plans, strict=True)):
+    for i, (run, origin, p) in enumerate(zip(tr, tr.origins, tr.plans, strict=True)):
         m = run_metrics(run)
         m |= {"origin_m": origin, "target_m": p.target, "T_s": p.T, "plan_energy_J": p.energy}
         swings.append(m)
@@ -56,11 +55,8 @@ def ladder_experiment(robot, bars, q0, out: str | Path, *, quiet: bool = False) 
             f"({1e3 * ex:+.2f}, {1e3 * ey:+.2f}) mm, E = {run.energy:.3f} J"
         )
         paths.append(
-            save_run(
-                run,
+            run.save(
                 out / f"swing{i + 1}.npz",
-                robot=rb,
-                target=p.target,
                 meta={"origin": list(map(float, origin)), "swing": i + 1},
             )
         )
