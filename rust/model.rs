@@ -285,6 +285,29 @@ mod tests {
     }
 
     #[test]
+    fn ratio_family_scales_each_link_as_conventions_say() {
+        // CONVENTIONS.md: arms of 0.71 m, L4 = L1, L3 = L2, m ∝ L, com/L and I/(m·L²) constant.
+        let p = Robot::paper();
+        for r2 in [0.2, 0.35, 0.65, 0.8] {
+            let r = Robot::paper_with_ratio(r2).unwrap();
+            let l = r.lengths();
+            assert!((l[0] - r2 * 0.71).abs() < 1e-15 && (l[0] + l[1] - 0.71).abs() < 1e-15);
+            assert!((l[3] - l[0]).abs() < 1e-15 && (l[2] - l[1]).abs() < 1e-15);
+            for (i, &li) in l.iter().enumerate() {
+                let rel = |a: f64, b: f64| ((a - b) / b).abs() < 1e-12;
+                assert!(rel(r.masses()[i] / li, p.masses()[i] / p.lengths()[i]));
+                assert!(rel(r.coms()[i] / li, p.coms()[i] / p.lengths()[i]));
+                let shape =
+                    |rb: &Robot| rb.inertias()[i] / (rb.masses()[i] * rb.lengths()[i].powi(2));
+                assert!(rel(shape(&r), shape(&p)), "r2 = {r2}, link {i}");
+            }
+        }
+        assert!(
+            Robot::paper_with_ratio(1.0).is_err() && Robot::paper_with_ratio(f64::NAN).is_err()
+        );
+    }
+
+    #[test]
     fn reversed_twice_is_identity() {
         let p = Robot::paper();
         let rr = p.reversed().reversed();
