@@ -96,7 +96,7 @@ def step_stats(robot, plan, kw, repeats: int) -> dict:
         "max_abs_tau_Nm": float(np.abs(run.tau).max()),
         "energy_J": run.energy,
         "energy_abs_J": run.energy_abs,
-        "qp_failures": run.qp_failures,
+        "fallbacks": run.fallbacks,
         "run": run,
     }
 

@@ -30,7 +30,7 @@ import numpy as np
 
 import brachiation as br
 from brachiation._core import simulate
-from brachiation.plan import Planner, freefall_time
+from brachiation.planning import Planner, freefall_time
 from brachiation.symbolic import SymbolicRobot
 
 Q0 = np.array([-2.35, 0.0, -1.55, 0.0])

@@ -12,10 +12,10 @@ import subprocess
 from pathlib import Path
 
 import brachiation as br
+from brachiation.closedloop import track
 from brachiation.control import MPC, OpenLoop, PDFeedforward
-from brachiation.plan import plan
+from brachiation.planning import plan
 from brachiation.player import write_html
-from brachiation.simulate import track
 
 DOCS = Path(__file__).resolve().parent
 

@@ -122,7 +122,7 @@ def run_all(trials: int, seed: int) -> tuple[list[dict], dict]:
                         "success": bool(max(abs(ex), abs(ey)) < SUCCESS),
                         "max_abs_tau_Nm": float(np.abs(run.tau).max()),
                         "energy_abs_J": run.energy_abs,
-                        "qp_failures": run.qp_failures,
+                        "fallbacks": run.fallbacks,
                         "completed": run.completed,
                     }
                 )
@@ -144,7 +144,7 @@ def summarise(rows: list[dict]) -> dict:
                 "success_rate": float(np.mean([r["success"] for r in rs])),
                 "median_error_mm": float(1e3 * np.median(err)),
                 "p95_error_mm": float(1e3 * np.percentile(err, 95)),
-                "qp_failures": int(sum(r["qp_failures"] for r in rs)),
+                "fallbacks": int(sum(r["fallbacks"] for r in rs)),
             }
     return out
 

@@ -6,11 +6,11 @@ import numpy as np
 import pytest
 
 from brachiation import cli
+from brachiation.closedloop import Run
 from brachiation.config import Scenario
 from brachiation.experiments.avoidance import avoid, default_scenario
 from brachiation.experiments.robustness import robustness
 from brachiation.experiments.tracking import demo
-from brachiation.io import load_run
 
 
 def test_demo_meets_the_tracking_acceptance(tmp_path):
@@ -18,10 +18,10 @@ def test_demo_meets_the_tracking_acceptance(tmp_path):
     ex, ey = m["run"]["final_tip_error_m"]
     assert abs(ex) <= 5e-3 and abs(ey) <= 5e-3
     assert max(abs(m["run"]["tau_min_Nm"]), abs(m["run"]["tau_max_Nm"])) <= 5.0
-    assert m["run"]["qp_failures"] == 0
+    assert m["run"]["fallbacks"] == 0
     for f in ("metrics.json", "plan.npz", "run.npz", "stick.png", "tip_tracking.png", "joints.png"):
         assert (tmp_path / f).stat().st_size > 1000, f
-    saved = load_run(tmp_path / "run.npz")
+    saved = Run.load(tmp_path / "run.npz")
     assert saved.energy == pytest.approx(m["run"]["energy_J"])
     assert json.loads((tmp_path / "metrics.json").read_text())["plan"]["T_s"] > 0.5
 
@@ -41,7 +41,7 @@ def test_robustness_mpc_recovers_and_beats_open_loop(tmp_path):
     assert abs(rows["MPC"]["first_contact_s"] - 0.62) < 0.02
     assert rows["MPC"]["success"]  # final tip error < 2 cm
     assert rows["open loop"]["final_tip_error_mm"] > 5 * rows["MPC"]["final_tip_error_mm"]
-    run = load_run(tmp_path / "run_mpc.npz")
+    run = Run.load(tmp_path / "run_mpc.npz")
     speed = np.linalg.norm(run.bodies[0].velocity[-1])
     assert speed > 0.5  # the disc was knocked away
     assert (tmp_path / "robustness.csv").read_text().count("\n") == 5
@@ -50,7 +50,7 @@ def test_robustness_mpc_recovers_and_beats_open_loop(tmp_path):
 def test_track_command_writes_run(tmp_path, capsys):
     assert cli.run(["track", "--controller", "tvlqr", "--out", str(tmp_path)]) == 0
     assert "final tip error" in capsys.readouterr().out
-    assert load_run(tmp_path / "run.npz").tau.shape[1] == 3
+    assert Run.load(tmp_path / "run.npz").tau.shape[1] == 3
 
 
 def test_animate_saved_run(tmp_path, capsys):

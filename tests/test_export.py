@@ -301,7 +301,7 @@ def test_replay_matches_simulate_closed_loop():
 def test_replay_matches_tracked_run():
     """The paper's tracking swing (plan, then MPC at 1 kHz on the RK4 plant): MuJoCo replaying
     ``run.tau`` from ``run.q[0], run.qd[0]`` retraces ``run.q``."""
-    from brachiation.plan import plan
+    from brachiation.planning import plan
 
     robot = br.Robot.paper()
     run = br.track(robot, plan(robot, Q0, [0.8, 0.0]), dt=1e-3)

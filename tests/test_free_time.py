@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 import brachiation as br
-from brachiation.plan import Planner, freefall_time
+from brachiation.planning import Planner, freefall_time
 
 Q0 = [-2.35, 0.0, -1.55, 0.0]
 TARGET = (0.8, 0.0)

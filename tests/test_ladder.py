@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 import brachiation as br
-from brachiation.ladder import regrasp_state
+from brachiation.traversal import regrasp_state
 
 Q0 = [-2.35, 0.0, -1.55, 0.0]
 

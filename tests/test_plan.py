@@ -8,7 +8,7 @@ import pytest
 
 import brachiation as br
 from brachiation._core import simulate
-from brachiation.plan import Plan, Planner, freefall_time
+from brachiation.planning import Plan, Planner, freefall_time
 
 Q0 = np.array([-2.35, 0.0, -1.55, 0.0])
 TARGET = np.array([0.8, 0.0])
@@ -75,7 +75,7 @@ def test_tracking_plan_is_verified(robot, tracking):
     assert np.abs(p.tau).max() <= robot.torque_limit + 1e-9
     assert np.all(p.tau[-1] == 0.0)
     np.testing.assert_allclose(p.tip[-1], TARGET, atol=1e-6)
-    assert p.robot == robot and p.duration == p.T
+    assert p.robot == robot and not hasattr(p, "duration")
     # The better of the two local optima of MEASUREMENTS.md (≈ 2391 there, ≈ 3614 the worse).
     assert p.cost < 2500
     assert p.cost == pytest.approx(p.objective(), rel=1e-9)
@@ -162,7 +162,7 @@ def test_save_load_is_lossless(tmp_path, tracking):
     assert Plan.load(with_obs.save(tmp_path / "o.npz")).obstacles == (OBSTACLE,)
     bad = tmp_path / "bad.npz"
     np.savez(bad, t=p.t)
-    with pytest.raises(ValueError, match="path"):
+    with pytest.raises(br.PlanFileError, match=r"bad\.npz: .*not a brachiation file"):
         Plan.load(bad)
 
 

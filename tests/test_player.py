@@ -22,7 +22,7 @@ import brachiation as br
 from brachiation import player
 from brachiation._core import simulate
 from brachiation.cli import run as cli_run
-from brachiation.io import BodyHistory, SavedRun, load_run, save_run
+from brachiation.closedloop import Run
 
 CHROMIUM = "/usr/bin/chromium"
 CHROMEDRIVER = "/usr/bin/chromedriver"
@@ -34,7 +34,7 @@ def _hex(c: str) -> tuple[int, int, int]:
     return tuple(int(c[i : i + 2], 16) for i in (1, 3, 5))
 
 
-def make_run(duration: float = 3.0, amp: float = 0.3, target_at_end: bool = True, **kw) -> SavedRun:
+def make_run(duration: float = 3.0, amp: float = 0.3, target_at_end: bool = True, **kw) -> Run:
     """A driven swing of the paper's robot at 1 kHz; the reference tip is the tracked tip plus a
     decaying offset (zero at the end), and the target bar is where the tip ends up."""
     robot = br.Robot.paper()
@@ -48,19 +48,25 @@ def make_run(duration: float = 3.0, amp: float = 0.3, target_at_end: bool = True
     tip = np.array([robot.tip(qi) for qi in q])
     err = 0.01 * np.c_[np.sin(3 * t), np.cos(2 * t)] * (1 - t / t[-1])[:, None]
     target = tuple(tip[-1]) if target_at_end else (0.8, 0.0)
-    return SavedRun(
+    return Run(
         t=t,
         q=q,
         qd=qd,
         tau=tau,
         tip=tip,
-        tip_error=err,
+        tip_ref=tip - err,
+        q_ref=q,
+        qd_ref=qd,
+        tau_ref=tau,
         solve_times=np.zeros(k),
-        robot=robot,
         energy=0.0,
         energy_abs=0.0,
-        qp_failures=0,
+        fallbacks=0,
         status="synthetic",
+        controller="",
+        dt=DT,
+        T=float(t[-1]),
+        robot=robot,
         target=target,
         **kw,
     )
@@ -71,11 +77,19 @@ def runs(tmp_path_factory):
     d = tmp_path_factory.mktemp("player")
     a = make_run(obstacles=[br.Obstacle(center=(0.3, -0.45), radius=0.1)])
     pos = np.c_[np.linspace(-0.4, 0.1, len(a.t)), np.full(len(a.t), -0.6)]
-    a.bodies = [BodyHistory(position=pos, velocity=np.zeros_like(pos), radius=0.05, mass=0.4)]
+    a.bodies = [
+        br.BodyTrajectory(
+            position=pos,
+            velocity=np.zeros_like(pos),
+            spin=np.zeros(len(pos)),
+            radius=0.05,
+            mass=0.4,
+        )
+    ]
     b = make_run(duration=2.0, amp=-0.4)
-    pa = save_run(a, d / "a.npz", robot=a.robot, target=a.target, obstacles=a.obstacles)
-    pb = save_run(b, d / "b.npz", robot=b.robot, target=b.target, meta={"controller": "PD"})
-    return {"dir": d, "a": pa, "b": pb, "run_a": load_run(pa), "run_b": load_run(pb)}
+    b.meta = {"controller": "PD"}
+    pa, pb = a.save(d / "a.npz"), b.save(d / "b.npz")
+    return {"dir": d, "a": pa, "b": pb, "run_a": Run.load(pa), "run_b": Run.load(pb)}
 
 
 @pytest.fixture(scope="module")
@@ -347,34 +361,34 @@ def test_page_is_compact(runs):
     assert size < 350_000, size  # a 3 s run at 1 kHz
 
 
-def test_to_html_and_bad_arguments(runs, tmp_path):
-    out = runs["run_a"].to_html(tmp_path / "via_method.html", max_frames=300)
+def test_write_html_and_bad_arguments(runs, tmp_path):
+    out = br.write_html(runs["run_a"], tmp_path / "via_method.html", max_frames=300)
     data = json.loads(re.search(r'id="player-data">(.*?)</script>', out.read_text(), re.S).group(1))
     assert len(data["ticks"]) <= 300
     plain = tmp_path / "plain.txt"
     plain.write_text("")
     assert out.stat().st_mode & 0o777 == plain.stat().st_mode & 0o777  # not mkstemp's 0600
-    with pytest.raises(ValueError, match="mode"):
+    with pytest.raises(br.ParameterError, match="mode"):
         player.write_html([runs["a"]], tmp_path / "x.html", mode="side-by-side")
-    with pytest.raises(ValueError, match="labels"):
+    with pytest.raises(br.ParameterError, match="labels"):
         player.write_html([runs["a"]], tmp_path / "x.html", labels=["a", "b"])
-    with pytest.raises(ValueError, match=r"\.html"):
+    with pytest.raises(br.ParameterError, match=r"\.html"):
         player.write_html([runs["a"]], tmp_path / "x.png")
-    with pytest.raises(ValueError, match="max_frames"):
+    with pytest.raises(br.ParameterError, match="max_frames"):
         player.write_html([runs["a"]], tmp_path / "x.html", max_frames=1)
     bad = make_run(duration=0.1)
     bad.q = bad.q[:-1]
-    with pytest.raises(ValueError, match=r"runs\[0\]\.q has shape"):
+    with pytest.raises(br.ParameterError, match=r"runs\[0\]\.q has shape"):
         player.write_html(bad, tmp_path / "x.html")
     bad = make_run(duration=0.1)
     bad.tau[3, 1] = np.nan
-    with pytest.raises(ValueError, match=r"runs\[0\]\.tau contains NaN"):
+    with pytest.raises(br.ParameterError, match=r"runs\[0\]\.tau contains NaN"):
         player.write_html(bad, tmp_path / "x.html")
     assert not (tmp_path / "x.html").exists()
 
 
 def test_a_ladder_traversal_is_chained_with_its_origins():
-    class Traversal(list):  # the shape of brachiation.ladder.Traversal
+    class Traversal(list):  # the shape of brachiation.traversal.Traversal
         pass
 
     a, b = make_run(duration=0.5), make_run(duration=0.5, amp=-0.4)
@@ -394,7 +408,7 @@ def test_a_ladder_traversal_is_chained_with_its_origins():
     assert data["runs"][1]["lengths"] == list(trav.robots[1].lengths)
     assert len(data["ticks"]) <= 600 and data["ticks"][-1] == pytest.approx(1.0)
     assert np.all(np.diff(data["ticks"]) >= 0)
-    with pytest.raises(ValueError, match="no robot"):
+    with pytest.raises(br.ParameterError, match="no robot"):
         player.page_data(list(trav))
 
 

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 import brachiation as br
-from brachiation.ladder import check_reachable, regrasp_state
+from brachiation.traversal import check_reachable, regrasp_state
 
 
 def random_robot(rng, n):

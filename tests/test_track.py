@@ -30,7 +30,7 @@ def mpc_run(robot, swing):
 
 def test_tracking_scenario_meets_the_acceptance(robot, swing, mpc_run):
     run = mpc_run
-    assert run.status == "ok" and run.qp_failures == 0
+    assert run.status == "ok" and run.fallbacks == 0
     # The run covers the swing: round(T / dt) steps of 1 ms.
     assert run.tau.shape == (round(swing.T / 0.001), 3)
     ex, ey = run.tip_error[-1]
@@ -100,7 +100,7 @@ def test_perfect_model_reproduces_an_exact_plan(robot, exact_plan):
 def test_baselines_on_the_swing(robot, swing):
     for ctrl in (br.OpenLoop(), br.PDFeedforward(robot), br.TVLQR(robot, swing)):
         run = br.track(robot, swing, controller=ctrl)
-        assert run.status == "ok" and run.qp_failures == 0
+        assert run.status == "ok" and run.fallbacks == 0
         assert np.abs(run.tau).max() <= robot.torque_limit
     tv = br.track(robot, swing, controller=br.TVLQR(robot, swing))
     assert np.abs(tv.tip_error[-1]).max() < 5e-3
@@ -152,7 +152,7 @@ def test_after_the_swing_the_reference_holds_the_grasp(robot, swing):
 
 def test_failures_never_raise(robot, swing):
     run = br.track(robot, swing, controller=br.MPC(robot, max_iter=1), duration=0.05)
-    assert run.qp_failures == 50 and "fell back" in run.status
+    assert run.fallbacks == 50 and "fell back" in run.status
     np.testing.assert_array_equal(run.tau, np.clip(run.tau_ref, -5, 5))
     ctrl = br.MPC(robot)
     ctrl.reset(swing)

@@ -1,39 +1,50 @@
 """brachiation: plan and track energy-optimal swings of underactuated brachiation robots.
 
-The pipeline reads model → plan → control → simulate → experiments → plots → cli. The
-dynamics, simulation, collision queries and the MPC run in the compiled Rust core
+The pipeline reads model → planning → control → closedloop → experiments → plots/player → cli.
+The dynamics, simulation, collision queries and the MPC run in the compiled Rust core
 (``brachiation._core``); the collocation planner (CasADi + IPOPT), the experiments and the
 plots live here. SI units everywhere (m, kg, s, rad, N·m, J).
 """
 
-from brachiation._core import BodyTrajectory, ContactEvent, ContactModel, FreeBody, Obstacle, Robot
-from brachiation._core import simulate as _core_simulate
+from brachiation._core import (
+    BodyTrajectory,
+    ContactEvent,
+    ContactModel,
+    FreeBody,
+    Obstacle,
+    Robot,
+    simulate,
+)
+from brachiation.closedloop import Push, Run, track
 from brachiation.control import MPC, TVLQR, OpenLoop, PDFeedforward
 from brachiation.errors import (
     BrachiationError,
+    ConfigError,
+    FileFormatError,
     NonFiniteError,
     ParameterError,
+    PlanFileError,
     PlanningError,
+    RunFileError,
     ShapeError,
     SolverError,
+    TraversalError,
     UnreachableTargetError,
 )
 from brachiation.export import replay_in_mujoco
-from brachiation.ladder import Traversal, ladder
-from brachiation.plan import Plan, Planner, freefall_time, plan
-from brachiation.simulate import Push, Run, track
-
-# Importing the module `brachiation.simulate` (home of `track`) binds the package attribute
-# `simulate` to that module; the public name is the RK4 rollout function.
-simulate = _core_simulate
+from brachiation.planning import Plan, Planner, freefall_time, plan
+from brachiation.player import write_html
+from brachiation.traversal import Traversal, ladder
 
 __all__ = [
     "MPC",
     "TVLQR",
     "BodyTrajectory",
     "BrachiationError",
+    "ConfigError",
     "ContactEvent",
     "ContactModel",
+    "FileFormatError",
     "FreeBody",
     "NonFiniteError",
     "Obstacle",
@@ -41,14 +52,17 @@ __all__ = [
     "PDFeedforward",
     "ParameterError",
     "Plan",
+    "PlanFileError",
     "Planner",
     "PlanningError",
     "Push",
     "Robot",
     "Run",
+    "RunFileError",
     "ShapeError",
     "SolverError",
     "Traversal",
+    "TraversalError",
     "UnreachableTargetError",
     "freefall_time",
     "ladder",
@@ -56,5 +70,6 @@ __all__ = [
     "replay_in_mujoco",
     "simulate",
     "track",
+    "write_html",
 ]
 __version__ = "0.1.0"

@@ -8,7 +8,8 @@ from pathlib import Path
 import numpy as np
 
 from brachiation import plots
-from brachiation.io import load_run
+from brachiation.closedloop import Run
+from brachiation.errors import ParameterError
 
 
 def animate(run_path: str | Path, out: str | Path | None = None, *, fps: int = 30) -> Path:
@@ -19,13 +20,13 @@ def animate(run_path: str | Path, out: str | Path | None = None, *, fps: int = 3
     from matplotlib.patches import Circle
 
     if fps <= 0:
-        raise ValueError(f"fps must be positive, got {fps}")
-    run = load_run(run_path)
+        raise ParameterError(f"fps must be positive, got {fps}")
+    run = Run.load(run_path)
     out = Path(out) if out else Path(run_path).with_suffix(".gif")
     if out.suffix not in (".gif", ".mp4"):
-        raise ValueError(f"animation output must end in .gif or .mp4, got {out.name}")
+        raise ParameterError(f"animation output must end in .gif or .mp4, got {out.name}")
     if out.suffix == ".mp4" and shutil.which("ffmpeg") is None:
-        raise ValueError("MP4 output needs ffmpeg on the PATH; write a .gif instead")
+        raise ParameterError("MP4 output needs ffmpeg on the PATH; write a .gif instead")
     t = run.t
     frames = np.unique(np.r_[np.searchsorted(t, np.arange(t[0], t[-1], 1.0 / fps)), len(t) - 1])
     robot = run.robot
@@ -39,7 +40,7 @@ def animate(run_path: str | Path, out: str | Path | None = None, *, fps: int = 3
     ax.set_aspect("equal")
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
-    ax.plot(run.ref_tip[:, 0], run.ref_tip[:, 1], label="planned tip", **plots.PLAN_STYLE)
+    ax.plot(run.tip_ref[:, 0], run.tip_ref[:, 1], label="planned tip", **plots.PLAN_STYLE)
     plots.draw_bar(ax, (0, 0), "grip")
     if run.target is not None:
         plots.draw_bar(ax, run.target, "target", color="C2")

@@ -9,7 +9,8 @@ from __future__ import annotations
 import argparse
 import sys
 
-from brachiation.config import ConfigError, Scenario, load, robot_from_table
+from brachiation.config import Scenario, load, robot_from_table
+from brachiation.errors import ConfigError
 
 EXIT_BAD_INPUT = 2
 EXIT_SOLVER = 3
@@ -228,11 +229,11 @@ def _cmd_plan(a, sc):
 
 def _cmd_track(a, sc):
     from brachiation import plots
+    from brachiation.closedloop import track
     from brachiation.control import TVLQR, OpenLoop, PDFeedforward
     from brachiation.experiments.common import out_dir, run_metrics, write_json
     from brachiation.experiments.tracking import make_mpc, make_plan
-    from brachiation.plan import Plan
-    from brachiation.simulate import track
+    from brachiation.planning import Plan
 
     out = out_dir(a.out)
     p = Plan.load(a.plan) if a.plan else make_plan(sc)

@@ -33,7 +33,10 @@ from pathlib import Path
 
 import numpy as np
 
+from brachiation import io
 from brachiation._core import Obstacle, Robot
+from brachiation.errors import ConfigError
+from brachiation.planning.limits import DEFAULT_MARGIN
 
 PAPER_Q0 = (-2.35, 0.0, -1.55, 0.0)
 PAPER_TARGET = (0.8, 0.0)
@@ -47,10 +50,6 @@ _SCENARIO_KEYS = {"q0", "qd0", "target", "T", "dt", "method", "margin", "obstacl
 _MPC_KEYS = {"horizon", "dt"}
 
 
-class ConfigError(ValueError):
-    """A malformed configuration file or flag combination."""
-
-
 @dataclass(frozen=True)
 class Scenario:
     """One swing: start state, target bar, swing time and surroundings (SI units)."""
@@ -62,7 +61,7 @@ class Scenario:
     T: float | None = None
     dt: float = 0.01
     method: str = "paper"
-    margin: float = 0.01
+    margin: float = DEFAULT_MARGIN
     obstacles: tuple[Obstacle, ...] = ()
     mpc_horizon: int | None = None
     mpc_dt: float | None = None
@@ -83,15 +82,8 @@ def robot_from_table(t: dict) -> Robot:
         if extra:
             raise ConfigError(f"[robot]: r2 cannot be combined with {sorted(extra)}")
         return Robot.paper_with_ratio(float(t["r2"]))
-    base = Robot.paper()
-    arrays = {}
-    for k in ("lengths", "masses", "coms", "inertias"):
-        arrays[k] = t.get(k, getattr(base, k).tolist())
-    return Robot(
-        **arrays,
-        link_radius=float(t.get("link_radius", base.link_radius)),
-        torque_limit=float(t.get("torque_limit", base.torque_limit)),
-    )
+    # The paper's robot with the table's keys on top, through the one robot serialisation.
+    return io.robot_from_dict({**io.robot_to_dict(Robot.paper()), **t})
 
 
 def _floats(name: str, v, length: int | None = None) -> tuple[float, ...]:
@@ -113,9 +105,9 @@ def load(path: str | Path | None) -> Scenario:
     try:
         data = tomllib.loads(Path(path).read_text())
     except FileNotFoundError:
-        raise ConfigError(f"config file not found: {path}") from None
+        raise ConfigError("config file not found", path=path) from None
     except tomllib.TOMLDecodeError as e:
-        raise ConfigError(f"malformed config {path}: {e}") from None
+        raise ConfigError(f"malformed config ({e})", path=path) from None
     unknown = set(data) - {"robot", "scenario", "mpc"}
     if unknown:
         raise ConfigError(
@@ -151,7 +143,7 @@ def load(path: str | Path | None) -> Scenario:
         T=float(T) if T else None,
         dt=float(s.get("dt", 0.01)),
         method=str(s.get("method", "paper")),
-        margin=float(s.get("margin", 0.01)),
+        margin=float(s.get("margin", DEFAULT_MARGIN)),
         obstacles=tuple(obstacles),
         mpc_horizon=int(m["horizon"]) if "horizon" in m else None,
         mpc_dt=float(m["dt"]) if "dt" in m else None,

@@ -1,7 +1,7 @@
 """Tracking controllers: the paper's linear MPC and three baselines, one interface.
 
 Every controller tracks a plan (anything with ``t (N+1,)``, ``q``, ``qd (N+1, n)`` and
-``tau (N+1, n−1)``; a :class:`~brachiation.plan.Plan` or a duck-typed object) and is driven
+``tau (N+1, n−1)``; a :class:`~brachiation.Plan` or a duck-typed object) and is driven
 either by :func:`brachiation.track` (the closed loop in Rust, no Python per step) or by hand,
 for hardware or another simulator::
 
@@ -17,12 +17,9 @@ from __future__ import annotations
 import numpy as np
 from scipy.interpolate import CubicHermiteSpline, CubicSpline
 
-from brachiation import _core
+from brachiation import _core, validate
 from brachiation._core import Robot
-from brachiation.errors import ParameterError, ShapeError
-from brachiation.validate import count as _count
-from brachiation.validate import positive as _positive
-from brachiation.validate import robot as _robot
+from brachiation.errors import ParameterError
 
 __all__ = [
     "MPC",
@@ -39,38 +36,15 @@ DEFAULT_REFERENCE_DT = 0.001
 
 # ------------------------------------------------------------------------------ plans
 def _plan_arrays(plan, robot: Robot):
-    """The plan's ``t, q, qd, tau`` as float arrays, checked against ``robot``."""
+    """The plan's ``t, q, qd, tau`` as float arrays (:func:`brachiation.validate.plan_arrays`),
+    refused when the plan carries another robot."""
     other = getattr(plan, "robot", None)
     if other is not None and other != robot:
         raise ParameterError(
             "the plan was made for another robot (plan.robot differs from robot); plan for "
             "this robot, or pass the plan's robot and use `plant=` for model mismatch"
         )
-    n = robot.n
-    try:
-        t = np.asarray(plan.t, dtype=float)
-        q = np.asarray(plan.q, dtype=float)
-        qd = np.asarray(plan.qd, dtype=float)
-        tau = np.asarray(plan.tau, dtype=float)
-    except AttributeError as e:
-        raise ParameterError(
-            f"`plan` needs arrays t, q, qd and tau (a brachiation.Plan or alike): {e}"
-        ) from None
-    if t.ndim != 1 or t.size < 2:
-        raise ShapeError(f"`plan.t` must have shape (N+1,) with N ≥ 1, got {t.shape}")
-    k = t.size
-    for name, a, cols in (("plan.q", q, n), ("plan.qd", qd, n), ("plan.tau", tau, n - 1)):
-        if a.shape != (k, cols):
-            raise ShapeError(
-                f"`{name}` has the wrong shape: expected ({k}, {cols}) for a {n}-link robot, "
-                f"got {a.shape}"
-            )
-    for name, a in (("plan.t", t), ("plan.q", q), ("plan.qd", qd), ("plan.tau", tau)):
-        if not np.all(np.isfinite(a)):
-            raise ParameterError(f"`{name}` contains NaN or inf")
-    if np.any(np.diff(t) <= 0):
-        raise ParameterError("`plan.t` must be strictly increasing")
-    return t, q, qd, tau
+    return validate.plan_arrays(plan, robot.n)
 
 
 def reference_samples(robot: Robot, plan, dt: float = DEFAULT_REFERENCE_DT):
@@ -84,8 +58,8 @@ def reference_samples(robot: Robot, plan, dt: float = DEFAULT_REFERENCE_DT):
     already on the grid is used as it is. The last torque sample is set to the one before it
     (see :func:`_last_torque`).
     """
-    robot = _robot(robot)
-    dt = _positive(dt, "dt")
+    robot = validate.robot(robot)
+    dt = validate.positive(dt, "dt")
     t, q, qd, tau = _plan_arrays(plan, robot)
     t0 = t[0]
     tt = t - t0
@@ -121,26 +95,6 @@ def _last_torque(tau: np.ndarray) -> np.ndarray:
     return tau
 
 
-def _weight(w, name: str, size: int):
-    """``None`` (default), a scalar (``w·I``), a vector (diagonal) or a ``(size, size)`` matrix.
-
-    Definiteness is checked by the core (which names the weight in its error)."""
-    if w is None:
-        return None
-    a = np.asarray(w, dtype=float)
-    if a.ndim == 0:
-        a = float(a) * np.eye(size)
-    elif a.ndim == 1:
-        if a.shape != (size,):
-            raise ShapeError(f"`{name}` as a diagonal must have shape ({size},), got {a.shape}")
-        a = np.diag(a)
-    elif a.shape != (size, size):
-        raise ShapeError(f"`{name}` must have shape ({size}, {size}), got {a.shape}")
-    if not np.all(np.isfinite(a)):
-        raise ParameterError(f"`{name}` contains NaN or inf")
-    return a
-
-
 # ------------------------------------------------------------------------ controllers
 class Controller:
     """Base of the tracking controllers: ``reset(plan)`` then ``step(t, q, qd)``."""
@@ -153,7 +107,7 @@ class Controller:
         """Tracks ``plan`` from now on; its reference is sampled every ``dt`` seconds
         (:func:`reference_samples`) and interpolated linearly in between."""
         if self.robot is None:
-            robot = _robot(getattr(plan, "robot", None), "plan.robot")
+            robot = validate.robot(getattr(plan, "robot", None), "plan.robot")
         else:
             robot = self.robot
         self._reset_arrays(robot, *reference_samples(robot, plan, dt))
@@ -200,8 +154,8 @@ class MPC(Controller):
 
     Prediction steps past the end of the plan carry no state cost while the swing is on (a
     shrinking horizon); after it the reference holds the final pose (``brachiation.Run``).
-    Weights may be a scalar (times identity), a vector (diagonal) or a full matrix; they must
-    be symmetric positive semidefinite.
+    Weights follow :func:`brachiation.validate.weight`: a scalar (times identity), a vector
+    (diagonal) or a full matrix, symmetric positive semidefinite (``None``: the default).
     """
 
     name = "mpc"
@@ -222,15 +176,15 @@ class MPC(Controller):
         tol: float | None = None,
         max_iter: int | None = None,
     ):
-        self.robot = _robot(robot)
+        self.robot = validate.robot(robot)
         n = robot.n
         if horizon is not None:
-            horizon = _count(horizon, "horizon", 1)
+            horizon = validate.count(horizon, "horizon", 1)
         if dt is not None:
-            dt = _positive(dt, "dt")
+            dt = validate.positive(dt, "dt")
         if blocks is not None:
             try:
-                blocks = [_count(b, "blocks", 1) for b in blocks]
+                blocks = [validate.count(b, "blocks", 1) for b in blocks]
             except TypeError:
                 raise ParameterError(
                     f"`blocks` must be a sequence of integers, got {blocks!r}"
@@ -241,17 +195,17 @@ class MPC(Controller):
                     f"`blocks` must sum to the horizon ({h} steps), got {blocks} = {sum(blocks)}"
                 )
         if tol is not None:
-            tol = _positive(tol, "tol")
+            tol = validate.positive(tol, "tol")
         if max_iter is not None:
-            max_iter = _count(max_iter, "max_iter", 1)
+            max_iter = validate.count(max_iter, "max_iter", 1)
         self._core = _core.MpcCore(
             robot,
             horizon=horizon,
             dt=dt,
             blocks=blocks,
-            Q=_weight(Q, "Q", 2 * n),
-            W=_weight(W, "W", 2),
-            R=_weight(R, "R", n - 1),
+            Q=validate.weight(Q, "Q", 2 * n),
+            W=validate.weight(W, "W", 2),
+            R=validate.weight(R, "R", n - 1),
             discretization=str(discretization),
             prediction=str(prediction),
             linearize_about=str(linearize_about),
@@ -314,7 +268,7 @@ class PDFeedforward(Controller):
     name = "pd_feedforward"
 
     def __init__(self, robot: Robot, kp=30.0, kd=3.0):
-        self.robot = _robot(robot)
+        self.robot = validate.robot(robot)
         self._core = _core.PdCore(robot, np.atleast_1d(kp), np.atleast_1d(kd))
 
     kp = property(lambda self: self._core.kp)
@@ -350,16 +304,16 @@ class TVLQR(Controller):
         discretization: str = "exact",
         dt: float = DEFAULT_REFERENCE_DT,
     ):
-        self.robot = _robot(robot)
+        self.robot = validate.robot(robot)
         n = robot.n
         if terminal_scale is not None:
             terminal_scale = float(terminal_scale)
         self._core = _core.TvlqrCore(
             robot,
-            Q=_weight(Q, "Q", 2 * n),
-            R=_weight(R, "R", n - 1),
-            W=_weight(W, "W", 2),
-            Qf=_weight(Qf, "Qf", 2 * n),
+            Q=validate.weight(Q, "Q", 2 * n),
+            R=validate.weight(R, "R", n - 1),
+            W=validate.weight(W, "W", 2),
+            Qf=validate.weight(Qf, "Qf", 2 * n),
             terminal_scale=terminal_scale,
             discretization=str(discretization),
         )
@@ -367,4 +321,4 @@ class TVLQR(Controller):
 
     def gain(self, k: int):
         """Gain ``K_k`` ``(n−1, 2n)`` of reference interval ``k``."""
-        return self._core.gain(_count(k, "k", 0))
+        return self._core.gain(validate.count(k, "k", 0))

@@ -10,13 +10,36 @@ from brachiation._core import (
 )
 
 
+class FileFormatError(BrachiationError, ValueError):
+    """A file (plan, run or configuration) that is missing, truncated or malformed:
+    ``problem`` says what is wrong, ``path`` names the file (``None`` when no file is involved,
+    e.g. a bad command-line flag combination); the message is ``"{path}: {problem}"``."""
+
+    def __init__(self, problem: str, path=None):
+        self.path = None if path is None else str(path)
+        self.problem = problem
+        super().__init__(problem if path is None else f"{path}: {problem}")
+
+
+class PlanFileError(FileFormatError):
+    """A plan file that :meth:`brachiation.Plan.load` cannot read."""
+
+
+class RunFileError(FileFormatError):
+    """A run file that :meth:`brachiation.Run.load` cannot read."""
+
+
+class ConfigError(FileFormatError):
+    """A malformed configuration file or command-line flag combination."""
+
+
 class UnreachableTargetError(BrachiationError, ValueError):
     """The target cannot be reached by the robot (too far, or inside an obstacle)."""
 
 
 class PlanningError(SolverError):
     """The planner did not return a verified plan. ``status`` is the solver's status,
-    ``plan`` the last iterate (a :class:`~brachiation.plan.Plan` with ``success=False``)."""
+    ``plan`` the last iterate (a :class:`~brachiation.Plan` with ``success=False``)."""
 
     def __init__(self, message: str, status: str = "", plan=None):
         super().__init__(message)
@@ -24,12 +47,26 @@ class PlanningError(SolverError):
         self.plan = plan
 
 
+class TraversalError(SolverError):
+    """A ladder traversal stopped at a swing. ``traversal`` is the
+    :class:`~brachiation.traversal.Traversal` so far (its plans and runs up to the failure)."""
+
+    def __init__(self, message: str, traversal=None):
+        super().__init__(message)
+        self.traversal = traversal
+
+
 __all__ = [
     "BrachiationError",
+    "ConfigError",
+    "FileFormatError",
     "NonFiniteError",
     "ParameterError",
+    "PlanFileError",
     "PlanningError",
+    "RunFileError",
     "ShapeError",
     "SolverError",
+    "TraversalError",
     "UnreachableTargetError",
 ]

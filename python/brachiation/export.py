@@ -29,7 +29,7 @@ def model_string(robot: Robot, fmt: str) -> str:
         return robot.to_urdf()
     if fmt == "mjcf":
         return robot.to_mjcf()
-    raise ValueError(f"`fmt` must be one of {FORMATS}, got {fmt!r}")
+    raise ParameterError(f"`fmt` must be one of {FORMATS}, got {fmt!r}")
 
 
 def export(robot: Robot, fmt: str, path: str | os.PathLike[str]) -> Path:

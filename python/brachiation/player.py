@@ -19,7 +19,6 @@ import json
 import os
 import re
 import tempfile
-import zlib
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from importlib import resources
@@ -27,7 +26,8 @@ from pathlib import Path
 
 import numpy as np
 
-from brachiation.io import RunFileError, load_run
+from brachiation.closedloop import Run
+from brachiation.errors import ParameterError
 
 MODES = ("overlay", "chain")
 DEFAULT_MAX_FRAMES = 2000
@@ -57,32 +57,22 @@ class _Entry:
     summary: str = ""
 
 
-def _read(path) -> object:
-    """``load_run`` with every way a damaged file can fail mapped to :class:`RunFileError`."""
-    try:
-        return load_run(path)
-    except RunFileError:
-        raise
-    except (KeyError, TypeError, IndexError, zlib.error, UnicodeError) as e:
-        raise RunFileError(f"{path}: malformed run file ({type(e).__name__}: {e})") from None
-
-
 def _array(run, name: str, i: int, shape: tuple) -> np.ndarray:
     v = getattr(run, name, None)
     if v is None:
-        raise ValueError(f"runs[{i}] has no `{name}`")
+        raise ParameterError(f"runs[{i}] has no `{name}`")
     a = np.asarray(v, dtype=float)
     if a.shape != shape:
-        raise ValueError(f"runs[{i}].{name} has shape {a.shape}, expected {shape}")
+        raise ParameterError(f"runs[{i}].{name} has shape {a.shape}, expected {shape}")
     if not np.all(np.isfinite(a)):
-        raise ValueError(f"runs[{i}].{name} contains NaN or inf")
+        raise ParameterError(f"runs[{i}].{name} contains NaN or inf")
     return a
 
 
 def _point(v, what: str) -> np.ndarray:
     a = np.asarray(v, dtype=float)
     if a.shape != (2,) or not np.all(np.isfinite(a)):
-        raise ValueError(f"{what} must be a finite (x, y) point in m, got {v!r}")
+        raise ParameterError(f"{what} must be a finite (x, y) point in m, got {v!r}")
     return a
 
 
@@ -90,25 +80,25 @@ def _entry(run, i: int, label, robot, origin, target, obstacles, chain: bool) ->
     stem = None
     if isinstance(run, str | os.PathLike):
         stem = Path(run).stem
-        run = _read(run)
+        run = Run.load(run)
     robot = robot if robot is not None else getattr(run, "robot", None)
     if robot is None:
-        raise ValueError(f"runs[{i}] carries no robot; pass robots=[...]")
+        raise ParameterError(f"runs[{i}] carries no robot; pass robots=[...]")
     n = int(robot.n)
     t = getattr(run, "t", None)
     if t is None:
-        raise ValueError(f"runs[{i}] has no `t`")
+        raise ParameterError(f"runs[{i}] has no `t`")
     t = np.asarray(t, dtype=float)
     if t.ndim != 1 or t.size < 1:
-        raise ValueError(f"runs[{i}].t must be a non-empty 1-D array of times in s")
+        raise ParameterError(f"runs[{i}].t must be a non-empty 1-D array of times in s")
     k1 = t.size
     t = _array(run, "t", i, (k1,))
     if np.any(np.diff(t) <= 0):
-        raise ValueError(f"runs[{i}].t must be strictly increasing")
+        raise ParameterError(f"runs[{i}].t must be strictly increasing")
     q = _array(run, "q", i, (k1, n))
     tau = _array(run, "tau", i, (k1 - 1, n - 1))
     tip = _array(run, "tip", i, (k1, 2))
-    err = _array(run, "tip_error", i, (k1, 2))
+    ref = _array(run, "tip_ref", i, (k1, 2))
     meta = dict(getattr(run, "meta", None) or {})
     if origin is None:
         origin = meta.get("origin", (0.0, 0.0))
@@ -122,13 +112,13 @@ def _entry(run, i: int, label, robot, origin, target, obstacles, chain: bool) ->
     for o in obstacles:
         c = _point(o.center, f"obstacle centre of runs[{i}]")
         if not (np.isfinite(o.radius) and o.radius > 0):
-            raise ValueError(f"obstacle radius of runs[{i}] must be positive, got {o.radius}")
+            raise ParameterError(f"obstacle radius of runs[{i}] must be positive, got {o.radius}")
         discs.append((c, float(o.radius)))
     bodies = []
     for j, b in enumerate(getattr(run, "bodies", None) or []):
         pos = np.asarray(b.position, dtype=float)
         if pos.shape != (k1, 2) or not np.all(np.isfinite(pos)):
-            raise ValueError(
+            raise ParameterError(
                 f"runs[{i}].bodies[{j}].position must be finite with shape ({k1}, 2), "
                 f"got {pos.shape}"
             )
@@ -141,7 +131,7 @@ def _entry(run, i: int, label, robot, origin, target, obstacles, chain: bool) ->
         v = getattr(run, key, None)
         if v is not None and np.isfinite(v):
             parts.append(f"{name} = {float(v):.3f} {unit}")
-    e_end = 1e3 * float(np.linalg.norm(err[-1]))
+    e_end = 1e3 * float(np.linalg.norm(tip[-1] - ref[-1]))
     parts.append(f"final tip error {e_end:.1f} mm")
     status = getattr(run, "status", None)
     if status:
@@ -153,7 +143,7 @@ def _entry(run, i: int, label, robot, origin, target, obstacles, chain: bool) ->
         q=q,
         tau=tau,
         tip=tip,
-        ref=tip - err,
+        ref=ref,
         origin=origin,
         target=target,
         obstacles=discs,
@@ -232,11 +222,11 @@ def page_data(
 ) -> dict:
     """The JSON document the page replays (see :func:`write_html` for the arguments)."""
     if mode not in MODES:
-        raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
+        raise ParameterError(f"mode must be one of {MODES}, got {mode!r}")
     if isinstance(max_frames, bool) or not isinstance(max_frames, int | np.integer):
-        raise ValueError(f"max_frames must be an integer, got {max_frames!r}")
+        raise ParameterError(f"max_frames must be an integer, got {max_frames!r}")
     if max_frames < 2:
-        raise ValueError(f"max_frames must be at least 2, got {max_frames}")
+        raise ParameterError(f"max_frames must be at least 2, got {max_frames}")
     if isinstance(runs, str | os.PathLike) or hasattr(runs, "q"):
         runs = [runs]
     else:
@@ -250,7 +240,7 @@ def page_data(
             targets = [np.asarray(b) - np.asarray(o) for b, o in pairs]
         runs = list(runs)
     if not runs:
-        raise ValueError("runs is empty: nothing to replay")
+        raise ParameterError("runs is empty: nothing to replay")
     per_run = {
         "labels": labels,
         "robots": robots,
@@ -260,7 +250,7 @@ def page_data(
     }
     for name, seq in per_run.items():
         if seq is not None and len(seq) != len(runs):
-            raise ValueError(f"{name} has {len(seq)} entries for {len(runs)} runs")
+            raise ParameterError(f"{name} has {len(seq)} entries for {len(runs)} runs")
     chain = mode == "chain"
     entries = [
         _entry(
@@ -355,22 +345,22 @@ def write_html(
 ) -> Path:
     """Writes a self-contained HTML page replaying ``runs`` to ``path`` and returns the path.
 
-    ``runs``: one run or a sequence of them; each a :class:`~brachiation.io.SavedRun`, a
-    ``brachiation.Run``, or the path of a saved ``.npz`` (a ladder traversal may be passed as
+    ``runs``: one run or a sequence of them; each a :class:`~brachiation.Run` (or an object with its
+    attributes), or the path of a saved ``.npz`` (a ladder traversal may be passed as
     is: its robots, grip origins and bars are used). Each run needs ``t`` (K+1,) s, ``q``
-    (K+1, n) rad, ``tau`` (K, n−1) N·m, ``tip`` and ``tip_error`` (K+1, 2) m, and a robot
+    (K+1, n) rad, ``tau`` (K, n−1) N·m, ``tip`` and ``tip_ref`` (K+1, 2) m, and a robot
     (``run.robot`` or ``robots[i]``); ``targets[i]`` (x, y) m and ``obstacles[i]`` (a list of
     :class:`~brachiation.Obstacle`) override the run's own. ``mode``: ``"overlay"`` puts the
     runs on one clock, ``"chain"`` plays them one after another, each in its grip frame
     shifted by its world origin (``origins[i]``, else ``run.meta["origin"]``, else (0, 0)) in
     m. At most ``max_frames`` frames per run are inlined (overlay) or in total (chain), evenly
     spread in time, the last frame always kept. The file appears only once complete: a bad
-    run raises (``RunFileError`` for a damaged file, ``ValueError`` naming the argument
+    run raises (``RunFileError`` for a damaged file, ``ParameterError`` naming the argument
     otherwise) and leaves ``path`` untouched.
     """
     path = Path(path)
     if path.suffix.lower() not in (".html", ".htm"):
-        raise ValueError(f"player output must end in .html, got {path.name}")
+        raise ParameterError(f"player output must end in .html, got {path.name}")
     text = render_html(
         runs,
         labels,

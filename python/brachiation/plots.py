@@ -82,7 +82,7 @@ def stick_diagram(
     obstacles: Sequence = (),
     bodies: Sequence = (),
     tip_path: np.ndarray | None = None,
-    ref_tip_path: np.ndarray | None = None,
+    tip_ref: np.ndarray | None = None,
     title: str | None = None,
     frames: int = 12,
 ):
@@ -106,8 +106,8 @@ def stick_diagram(
         c = cmap(0.15 + 0.8 * j / max(len(idx) - 1, 1))
         ax.plot(p[:, 0], p[:, 1], "-", color=c, lw=2.0, alpha=0.9, zorder=4)
         ax.plot(p[1:-1, 0], p[1:-1, 1], "o", color=c, ms=2.5, zorder=4)
-    if ref_tip_path is not None:
-        ax.plot(ref_tip_path[:, 0], ref_tip_path[:, 1], label="planned tip", **PLAN_STYLE)
+    if tip_ref is not None:
+        ax.plot(tip_ref[:, 0], tip_ref[:, 1], label="planned tip", **PLAN_STYLE)
     if tip_path is None:
         tip_path = np.array([robot.tip(qk) for qk in q])
     ax.plot(tip_path[:, 0], tip_path[:, 1], color="C3", lw=1.2, label="tip path", zorder=4)
@@ -170,7 +170,7 @@ def joints(plan=None, run=None, *, title: str | None = None):
 def tip_tracking(run, plan=None, *, title: str | None = None):
     """Tip x, y [m] over time (run vs reference) and the tip error [mm]."""
     fig, axes = plt.subplots(1, 2, figsize=(10.0, 3.6), layout="constrained")
-    ref = run.tip - run.tip_error
+    ref = run.tip_ref
     for j, name in enumerate("xy"):
         axes[0].plot(run.t, run.tip[:, j], color=f"C{j}", label=f"tip {name} (run)")
         axes[0].plot(run.t, ref[:, j], color=f"C{j}", ls="--", lw=1.1, label=f"tip {name} (plan)")

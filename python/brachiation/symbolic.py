@@ -22,6 +22,8 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
+from brachiation.errors import ShapeError
+
 GRAVITY = 9.81
 """Standard gravity along −y, m/s² (the same constant as the Rust core)."""
 
@@ -30,11 +32,11 @@ def _col(x, length: int, name: str):
     """A CasADi column of `length` entries from a symbol, DM, list or ndarray."""
     if isinstance(x, (ca.SX, ca.MX, ca.DM)):
         if x.numel() != length:
-            raise ValueError(f"`{name}` must have {length} entries, got {x.numel()}")
+            raise ShapeError(f"`{name}` must have {length} entries, got {x.numel()}")
         return ca.reshape(x, length, 1)
     arr = np.asarray(x, dtype=float).reshape(-1)
     if arr.size != length:
-        raise ValueError(f"`{name}` must have {length} entries, got {arr.size}")
+        raise ShapeError(f"`{name}` must have {length} entries, got {arr.size}")
     return ca.DM(arr)
 
 

@@ -3,6 +3,7 @@ constraint, both tracked by the MPC, clearances on the 1 ms trajectories."""
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -12,7 +13,6 @@ from brachiation._core import Obstacle
 from brachiation.config import AVOID_OBSTACLE, AVOID_TARGET, Scenario
 from brachiation.experiments.common import out_dir, plan_metrics, run_metrics, write_json
 from brachiation.experiments.tracking import make_mpc, make_plan
-from brachiation.io import save_run
 
 
 def default_scenario(sc: Scenario | None = None) -> Scenario:
@@ -24,7 +24,7 @@ def default_scenario(sc: Scenario | None = None) -> Scenario:
 
 
 def avoid(sc: Scenario, out: str | Path, *, quiet: bool = False) -> dict:
-    from brachiation.simulate import track
+    from brachiation.closedloop import track
 
     out = out_dir(out)
     say = (lambda *a: None) if quiet else print
@@ -48,7 +48,7 @@ def avoid(sc: Scenario, out: str | Path, *, quiet: bool = False) -> dict:
         tag = name.split()[0]
         p.save(out / f"plan_{tag}.npz")
         # Drawn with the disc although the run was not simulated against it (no walls).
-        save_run(run, out / f"run_{tag}.npz", obstacles=obstacles)
+        replace(run, obstacles=list(obstacles)).save(out / f"run_{tag}.npz")
         say(
             f"{name}: E = {p.energy:.3f} J (E_abs {p.energy_abs:.3f} J), min clearance plan "
             f"{1e3 * np.min(c_plan):+.1f} mm, tracked run {1e3 * np.min(c_run):+.1f} mm, "
@@ -60,7 +60,7 @@ def avoid(sc: Scenario, out: str | Path, *, quiet: bool = False) -> dict:
             runs[name].q,
             target=sc.target,
             obstacles=obstacles,
-            ref_tip_path=p.resample(0.001).tip,
+            tip_ref=p.resample(0.001).tip,
             tip_path=runs[name].tip,
             title=f"Obstacle scenario, {name}",
         )

@@ -61,6 +61,6 @@ def run_metrics(run) -> dict:
         "tau_max_Nm": float(run.tau.max()),
         "solve_time_median_us": float(np.median(st)) if st.size else 0.0,
         "solve_time_p99_us": float(np.percentile(st, 99)) if st.size else 0.0,
-        "qp_failures": int(run.qp_failures),
+        "fallbacks": int(run.fallbacks),
         "status": str(run.status),
     }

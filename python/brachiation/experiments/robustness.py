@@ -12,6 +12,7 @@ import numpy as np
 from brachiation import plots
 from brachiation._core import FreeBody, Obstacle
 from brachiation.config import Scenario
+from brachiation.errors import ParameterError
 from brachiation.experiments.common import out_dir, run_metrics, write_json
 from brachiation.experiments.tracking import make_mpc, make_plan
 
@@ -23,7 +24,7 @@ def place_body(
     0 is the grip, n the tip) whose first contact with the nominal swing is at ``t_hit`` (s),
     found by bisection over the points of that path."""
     if not 1 <= point <= robot.n:
-        raise ValueError(f"point must be a joint index in [1, {robot.n}], got {point}")
+        raise ParameterError(f"point must be a joint index in [1, {robot.n}], got {point}")
     t, q = fine_plan.t, fine_plan.q
     path = np.array([robot.joint_positions(qk)[point] for qk in q])
 
@@ -55,15 +56,15 @@ def robustness(
     """Places a free disc on the nominal path of joint ``point`` (default 3: the elbow of the
     swinging arm) so that the swing hits it at ``t_hit``, then tracks with every controller.
     ``point = n`` puts it on the tip path (the hardest hit: the tip moves fastest)."""
+    from brachiation.closedloop import track
     from brachiation.control import TVLQR, OpenLoop, PDFeedforward
-    from brachiation.simulate import track
 
     out = out_dir(out)
     say = (lambda *a: None) if quiet else print
     p = make_plan(sc)
     fine = p.resample(0.001)
     if not 0.0 < t_hit < p.T:
-        raise ValueError(f"t_hit = {t_hit} s must lie inside the swing (0, {p.T:.3f}) s")
+        raise ParameterError(f"t_hit = {t_hit} s must lie inside the swing (0, {p.T:.3f}) s")
     center = place_body(sc.robot, fine, t_hit, radius, point)
     say(f"free disc ({mass} kg, r = {radius} m) placed at ({center[0]:.3f}, {center[1]:.3f}) m")
     controllers = {
@@ -112,7 +113,7 @@ def robustness(
         sc.robot,
         mpc_run.q,
         target=sc.target,
-        ref_tip_path=fine.tip,
+        tip_ref=fine.tip,
         tip_path=mpc_run.tip,
         title="MPC through the hit (disc: start, path, end)",
     )

@@ -19,6 +19,7 @@ import numpy as np
 
 from brachiation import plots
 from brachiation.config import SWEEP_Q0, SWEEP_TARGET
+from brachiation.errors import ParameterError
 from brachiation.experiments.common import out_dir, write_json
 
 DEFAULT_R2 = (0.2, 0.35, 0.5, 0.65, 0.8)
@@ -47,7 +48,7 @@ def cell_name(r2: float, dT: float) -> str:
 def t_star(r2: float) -> float:
     """T* = 2·T_freefall (s) of the study scenario for ratio ``r2``."""
     from brachiation._core import Robot
-    from brachiation.plan import freefall_time
+    from brachiation.planning import freefall_time
 
     return 2.0 * freefall_time(Robot.paper_with_ratio(r2), list(SWEEP_Q0), list(SWEEP_TARGET))
 
@@ -56,7 +57,7 @@ def solve_row(r2: float, dTs: tuple[float, ...], method: str = "paper", dt: floa
     """Plans every dT for one r2 with one reusable Planner (runs on a dask worker)."""
     from brachiation._core import Robot
     from brachiation.errors import PlanningError
-    from brachiation.plan import Planner
+    from brachiation.planning import Planner
 
     robot = Robot.paper_with_ratio(r2)
     ts = t_star(r2)
@@ -116,7 +117,7 @@ def run_sweep(
     r2s, dTs = tuple(float(r) for r in r2s), tuple(float(d) for d in dTs)
     for r in r2s:
         if not 0.0 < r < 1.0:
-            raise ValueError(f"r2 must lie in (0, 1), got {r}")
+            raise ParameterError(f"r2 must lie in (0, 1), got {r}")
     todo = {r: tuple(d for d in dTs if not (cells / cell_name(r, d)).exists()) for r in r2s}
     todo = {r: d for r, d in todo.items() if d}
     n_cells = sum(len(d) for d in todo.values())

@@ -12,7 +12,7 @@ from brachiation.experiments.common import out_dir, plan_metrics, run_metrics, w
 
 def make_plan(sc: Scenario, *, obstacles=None):
     """Plans the scenario's swing (``obstacles=None``: the scenario's own)."""
-    from brachiation.plan import plan
+    from brachiation.planning import plan
 
     obstacles = sc.obstacles if obstacles is None else obstacles
     return plan(
@@ -35,7 +35,7 @@ def make_mpc(sc: Scenario):
 
 def demo(sc: Scenario, out: str | Path, *, quiet: bool = False) -> dict:
     """Plan, track with the MPC at 1 kHz, print and write metrics, arrays and figures."""
-    from brachiation.simulate import track
+    from brachiation.closedloop import track
 
     out = out_dir(out)
     say = (lambda *a: None) if quiet else print
@@ -54,7 +54,7 @@ def demo(sc: Scenario, out: str | Path, *, quiet: bool = False) -> dict:
         f"E = {run.energy:.3f} J, E_abs = {run.energy_abs:.3f} J, "
         f"tau in [{m['tau_min_Nm']:.2f}, {m['tau_max_Nm']:.2f}] N·m, "
         f"MPC step median {m['solve_time_median_us']:.0f} µs, p99 {m['solve_time_p99_us']:.0f} µs, "
-        f"QP failures {m['qp_failures']}, status {run.status}"
+        f"fallbacks {m['fallbacks']}, status {run.status}"
     )
     metrics = {
         "scenario": {"q0": sc.q0, "target": sc.target, "dt": sc.dt, "method": sc.method},
@@ -71,7 +71,7 @@ def demo(sc: Scenario, out: str | Path, *, quiet: bool = False) -> dict:
             sc.robot,
             run.q,
             target=sc.target,
-            ref_tip_path=ref.tip,
+            tip_ref=ref.tip,
             tip_path=run.tip,
             title="Tracking swing (MPC at 1 kHz)",
         ),

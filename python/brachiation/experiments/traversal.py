@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -37,8 +38,8 @@ def world_stick(traversal, *, title="Ladder traversal"):
 def ladder_experiment(robot, bars, q0, out: str | Path, *, quiet: bool = False) -> dict:
     """Plans and tracks every swing, writes per-swing runs (with their world origin), metrics,
     a world-frame stick figure and a chained replay page."""
-    from brachiation.ladder import traverse
     from brachiation.player import write_html
+    from brachiation.traversal import traverse
 
     out = out_dir(out)
     say = (lambda *a: None) if quiet else print
@@ -55,9 +56,8 @@ def ladder_experiment(robot, bars, q0, out: str | Path, *, quiet: bool = False) 
             f"({1e3 * ex:+.2f}, {1e3 * ey:+.2f}) mm, E = {run.energy:.3f} J"
         )
         paths.append(
-            run.save(
-                out / f"swing{i + 1}.npz",
-                meta={"origin": list(map(float, origin)), "swing": i + 1},
+            replace(run, meta={"origin": list(map(float, origin)), "swing": i + 1}).save(
+                out / f"swing{i + 1}.npz"
             )
         )
     totals = {"energy_J": tr.energy, "energy_abs_J": tr.energy_abs, "time_s": tr.time}

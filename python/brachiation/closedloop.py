@@ -7,15 +7,15 @@ step). See ``rust/control/runner.rs`` for the order of operations within a step.
 
 from __future__ import annotations
 
-import numbers
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 
-from brachiation import _core
-from brachiation._core import Robot
-from brachiation.control import MPC, Controller, _count, _positive, _robot, reference_samples
-from brachiation.errors import ParameterError
+from brachiation import _core, io, validate
+from brachiation._core import BodyTrajectory, ContactEvent, Robot
+from brachiation.control import MPC, Controller, reference_samples
+from brachiation.errors import ParameterError, RunFileError
 
 __all__ = ["Push", "Run", "track"]
 
@@ -25,8 +25,10 @@ class Push:
     """An external force on the robot: ``force = (fx, fy)`` N in the world frame on link
     ``link`` (**0-based**: link 0 hangs from the grip, link n−1 carries the tip) at ``s`` m
     from its proximal joint (``None``: the link's centre of mass), during
-    ``[t, t + duration)`` s. The impulse is ``force·duration`` (N·s), exact whatever the
-    control period (a step partly covered gets the force scaled by the overlap)."""
+    ``[t, t + duration)`` s (``duration``, here and in :func:`track`, is always the length
+    of a time interval in s: of the push, of the simulated run). The impulse is
+    ``force·duration`` (N·s), exact whatever the control period (a step partly covered gets
+    the force scaled by the overlap)."""
 
     t: float
     link: int
@@ -35,24 +37,13 @@ class Push:
     s: float | None = None
 
     def __post_init__(self):
-        try:
-            t = float(self.t)
-        except (TypeError, ValueError):
-            raise ParameterError(f"`Push.t` must be a number, got {self.t!r}") from None
-        if not (np.isfinite(t) and t >= 0):
-            raise ParameterError(f"`Push.t` must be finite and ≥ 0, got {self.t!r}")
-        link = _count(self.link, "Push.link", 0)
-        f = np.asarray(self.force, dtype=float)
-        if f.shape != (2,) or not np.all(np.isfinite(f)):
-            raise ParameterError(
-                f"`Push.force` must be two finite numbers (fx, fy), got {self.force!r}"
-            )
-        d = _positive(self.duration, "Push.duration")
-        s = None if self.s is None else float(self.s)
+        t, link, force, duration, s = validate.push(
+            self.t, self.link, self.force, self.duration, self.s
+        )
         object.__setattr__(self, "t", t)
         object.__setattr__(self, "link", link)
-        object.__setattr__(self, "force", (float(f[0]), float(f[1])))
-        object.__setattr__(self, "duration", d)
+        object.__setattr__(self, "force", force)
+        object.__setattr__(self, "duration", duration)
         object.__setattr__(self, "s", s)
 
     @property
@@ -72,9 +63,15 @@ class Run:
       (the plan, then its final pose at rest with the grasp-holding torque after ``T``);
     - ``energy`` = ``Σ_k τ_k·(q_{k+1} − q_k)`` over the actuated joints, ``energy_abs`` with
       absolute values per term, J (CONVENTIONS.md);
-    - ``solve_times (K,)`` wall time of each controller step, s; ``qp_failures`` steps that fell
-      back to the saturated reference torque; ``status`` ``"ok"`` or what went wrong;
-    - ``contacts``, ``bodies``: contact events and free-body histories (empty without bodies).
+    - ``solve_times (K,)`` wall time of each controller step, s; ``fallbacks`` steps whose
+      torque fell back to the saturated reference (a failed QP or a non-finite measurement);
+      ``status`` ``"ok"`` or what went wrong;
+    - ``contacts``: :class:`~brachiation.ContactEvent` list, ``bodies``: one
+      :class:`~brachiation.BodyTrajectory` per free body (empty without bodies);
+    - ``robot``, ``target`` (m), ``obstacles``: what the run was simulated with; ``meta``
+      free JSON annotations (the player reads ``label`` and a ladder swing's world ``origin``).
+
+    ``run.save(path)`` writes it losslessly, ``Run.load(path)`` reads it back.
     """
 
     t: np.ndarray
@@ -89,7 +86,7 @@ class Run:
     solve_times: np.ndarray
     energy: float
     energy_abs: float
-    qp_failures: int
+    fallbacks: int
     status: str
     controller: str
     dt: float
@@ -100,19 +97,45 @@ class Run:
     robot: Robot | None = None
     target: tuple[float, float] | None = None
     obstacles: list = field(default_factory=list)
+    meta: dict = field(default_factory=dict)
 
-    def save(self, path, *, meta: dict | None = None):
-        """Writes the run (arrays, robot, target, obstacles, bodies, contacts) to ``path``
-        (.npz + JSON metadata, lossless; :func:`brachiation.io.load_run` reads it back)."""
-        from brachiation.io import save_run
+    def save(self, path) -> Path:
+        """Writes the run to ``path`` (``.npz`` of float64 arrays + JSON header): every field
+        round-trips through :meth:`load` (arrays bit for bit, contacts, bodies with spin, robot,
+        target, obstacles, controller, status, fallbacks, dt, T). Returns the path."""
+        if self.robot is None:
+            raise ParameterError("`Run.robot` is None: a run file needs the robot")
+        arrays = {k: getattr(self, k) for k in _ARRAYS}
+        for i, b in enumerate(self.bodies):
+            for k in ("position", "velocity", "spin"):
+                arrays[f"body{i}_{k}"] = getattr(b, k)
+        info = {
+            "robot": io.robot_to_dict(self.robot),
+            "target": None if self.target is None else [float(x) for x in self.target],
+            "obstacles": io.obstacles_to_list(self.obstacles),
+            "bodies": [{"radius": float(b.radius), "mass": float(b.mass)} for b in self.bodies],
+            "contacts": [_contact_to_dict(c) for c in self.contacts],
+            "meta": self.meta,
+            **{k: _plain(getattr(self, k)) for k in _SCALARS},
+        }
+        return io.write(path, FORMAT, arrays, info)
 
-        return save_run(self, path, meta={"controller": self.controller, **(meta or {})})
-
-    def to_html(self, path, **kw):
-        """A self-contained replay page of this run (see :func:`brachiation.player.write_html`)."""
-        from brachiation.player import write_html
-
-        return write_html(self, path, **kw)
+    @classmethod
+    def load(cls, path) -> Run:
+        """Reads a run written by :meth:`save` (the same types as a run from :func:`track`);
+        raises :class:`~brachiation.errors.RunFileError` naming the file and the problem."""
+        data, info = io.read(path, FORMAT, _ARRAYS, RunFileError)
+        run = io.decode(path, info, lambda m: _from_file(cls, data, m), RunFileError)
+        n, k1 = run.robot.n, run.t.size
+        shapes = {"q": (k1, n), "qd": (k1, n), "tau": (k1 - 1, n - 1), "tip": (k1, 2)}
+        shapes.update(tip_ref=(k1, 2), q_ref=(k1, n), qd_ref=(k1, n), tau_ref=(k1 - 1, n - 1))
+        for name, shape in shapes.items():
+            a = getattr(run, name)
+            if a.shape != shape:
+                raise RunFileError(f"`{name}` has shape {a.shape}, expected {shape}", path=path)
+            if not np.all(np.isfinite(a)):
+                raise RunFileError(f"`{name}` contains NaN or inf", path=path)
+        return run
 
     @property
     def tip_error(self) -> np.ndarray:
@@ -136,18 +159,6 @@ class Run:
             f"final tip error=({e[0]:+.2f}, {e[1]:+.2f}) mm, E={self.energy:.3f} J, "
             f"status={self.status!r})"
         )
-
-
-def _noise(noise) -> tuple[float, float]:
-    a = np.atleast_1d(np.asarray(noise, dtype=float))
-    if a.shape == (1,):
-        a = np.array([a[0], a[0]])
-    if a.shape != (2,) or not np.all(np.isfinite(a)) or np.any(a < 0):
-        raise ParameterError(
-            "`noise` must be a standard deviation ≥ 0 (rad on q and rad/s on qd) or a pair "
-            f"(σ_q, σ_qd), got {noise!r}"
-        )
-    return float(a[0]), float(a[1])
 
 
 def track(
@@ -193,9 +204,9 @@ def track(
 
     The robot starts at the plan's initial state. Errors: bad arguments raise ``ValueError``
     subclasses naming the argument (a plan for another robot included); the run itself never
-    raises on numerical trouble — see ``Run.status`` and ``Run.qp_failures``.
+    raises on numerical trouble — see ``Run.status`` and ``Run.fallbacks``.
     """
-    robot = _robot(robot)
+    robot = validate.robot(robot)
     if controller is None:
         controller = MPC(robot)
     if not isinstance(controller, Controller):
@@ -208,22 +219,21 @@ def track(
             "`controller` was built for another robot; build it for `robot` and pass the "
             "mismatched model as `plant=`"
         )
-    dt = _positive(dt, "dt")
-    plant = robot if plant is None else _robot(plant, "plant")
+    dt = validate.positive(dt, "dt")
+    plant = robot if plant is None else validate.robot(plant, "plant")
     if plant.n != robot.n:
         raise ParameterError(f"`plant` has {plant.n} links but `robot` has {robot.n}")
     t, q, qd, tau = reference_samples(robot, plan, dt)
     big_t = float(t[-1])
-    duration = big_t if duration is None else _positive(duration, "duration")
+    duration = big_t if duration is None else validate.positive(duration, "duration")
     steps = max(1, round(duration / dt))
     if steps > 10_000_000:
         raise ParameterError(
             f"`duration` / `dt` = {steps} control steps exceed the limit of 10 000 000"
         )
-    sq, sqd = _noise(noise)
-    delay = _count(delay, "delay", 0)
-    if isinstance(seed, bool) or not isinstance(seed, numbers.Integral) or not 0 <= seed < 2**64:
-        raise ParameterError(f"`seed` must be an integer in [0, 2**64), got {seed!r}")
+    sq, sqd = validate.noise(noise)
+    delay = validate.count(delay, "delay", 0)
+    seed = validate.seed(seed)
     try:
         push_list = list(pushes)
     except TypeError:
@@ -251,7 +261,7 @@ def track(
         noise_qd=sqd,
         delay=delay,
         pushes=raw,
-        seed=int(seed),
+        seed=seed,
         contact=contact,
     )
     return Run(
@@ -267,7 +277,7 @@ def track(
         solve_times=r["solve_times"],
         energy=float(r["energy"]),
         energy_abs=float(r["energy_abs"]),
-        qp_failures=int(r["fallbacks"]),
+        fallbacks=int(r["fallbacks"]),
         status=str(r["status"]),
         controller=controller.name,
         dt=dt,
@@ -278,6 +288,49 @@ def track(
         robot=robot,
         target=_target(plan),
         obstacles=list(obstacles),
+    )
+
+
+FORMAT = "brachiation.run/2"
+"""Tag of run files (``/1`` lacked the reference, contact geometry and body spin)."""
+_ARRAYS = ("t", "q", "qd", "tau", "tip", "tip_ref", "q_ref", "qd_ref", "tau_ref", "solve_times")
+_SCALARS = ("energy", "energy_abs", "fallbacks", "status", "controller", "dt", "T", "completed")
+_CONTACT = ("t", "link", "body", "obstacle", "other_body", "impulse", "point", "normal", "gap")
+
+
+def _plain(v):
+    """``v`` as a JSON value (numpy scalars and arrays to Python floats and lists)."""
+    if isinstance(v, np.ndarray):
+        return v.tolist()
+    if isinstance(v, np.generic):
+        return v.item()
+    return v
+
+
+def _contact_to_dict(c) -> dict:
+    return {k: _plain(getattr(c, k)) for k in _CONTACT}
+
+
+def _from_file(cls, data: dict, m: dict) -> Run:
+    bodies = [
+        BodyTrajectory(
+            position=data[f"body{i}_position"],
+            velocity=data[f"body{i}_velocity"],
+            spin=data[f"body{i}_spin"],
+            radius=b["radius"],
+            mass=b["mass"],
+        )
+        for i, b in enumerate(m["bodies"])
+    ]
+    return cls(
+        **{k: data[k] for k in _ARRAYS},
+        **{k: m[k] for k in _SCALARS},
+        contacts=[ContactEvent(**c) for c in m["contacts"]],
+        bodies=bodies,
+        robot=io.robot_from_dict(m["robot"]),
+        target=None if m["target"] is None else tuple(m["target"]),
+        obstacles=io.obstacles_from_list(m["obstacles"]),
+        meta=m["meta"],
     )
 
 

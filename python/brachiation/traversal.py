@@ -15,6 +15,12 @@ from collections.abc import Sequence
 import numpy as np
 
 from brachiation._core import Robot
+from brachiation.errors import (
+    NonFiniteError,
+    ShapeError,
+    TraversalError,
+    UnreachableTargetError,
+)
 
 
 def regrasp_state(q: np.ndarray, qd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -28,7 +34,7 @@ def regrasp_state(q: np.ndarray, qd: np.ndarray) -> tuple[np.ndarray, np.ndarray
     q = np.asarray(q, dtype=float)
     qd = np.asarray(qd, dtype=float)
     if q.ndim != 1 or q.shape != qd.shape or q.size < 2:
-        raise ValueError(f"q and qd must be equal-length 1-D arrays, got {q.shape}, {qd.shape}")
+        raise ShapeError(f"`q` and `qd` must be equal-length 1-D arrays, got {q.shape}, {qd.shape}")
     theta_n = np.sum(q)
     thetad_n = np.sum(qd)
     q_new = np.empty_like(q)
@@ -63,9 +69,9 @@ class Traversal(list):
 def _bars(bars) -> np.ndarray:
     b = np.asarray(bars, dtype=float)
     if b.ndim != 2 or b.shape[1] != 2 or len(b) < 1:
-        raise ValueError(f"bars must be a sequence of (x, y) points in m, got shape {b.shape}")
+        raise ShapeError(f"`bars` must be a sequence of (x, y) points in m, got shape {b.shape}")
     if not np.all(np.isfinite(b)):
-        raise ValueError("bars contain NaN or inf")
+        raise NonFiniteError("`bars` contain NaN or inf")
     return b
 
 
@@ -75,12 +81,12 @@ def check_reachable(robot: Robot, bars: np.ndarray, start=(0.0, 0.0)) -> None:
     for i, b in enumerate(bars):
         d = float(np.linalg.norm(b - prev))
         if d >= robot.reach:
-            raise ValueError(
+            raise UnreachableTargetError(
                 f"bar {i} at ({b[0]:.3f}, {b[1]:.3f}) m is {d:.3f} m from the previous grip: "
                 f"out of reach (the stretched robot spans {robot.reach:.3f} m)"
             )
         if d < 1e-3:
-            raise ValueError(
+            raise UnreachableTargetError(
                 f"bar {i} at ({b[0]:.3f}, {b[1]:.3f}) m coincides with the previous grip"
             )
         prev = b
@@ -102,12 +108,13 @@ def traverse(
     """Plans and tracks one swing per bar (world frame, origin at the first grip).
 
     Each swing starts from the measured end state of the previous one, mapped by
-    :func:`regrasp_state`. Raises ``ValueError`` naming an unreachable bar before moving, and
-    ``RuntimeError`` if a swing misses its bar (the runs so far are on ``error.traversal``).
+    :func:`regrasp_state`. Raises :class:`~brachiation.errors.UnreachableTargetError` naming
+    an unreachable bar before moving, and :class:`~brachiation.errors.TraversalError` (a
+    ``RuntimeError``) if a swing misses its bar (the runs so far are on ``error.traversal``).
     """
+    from brachiation.closedloop import track
     from brachiation.control import MPC
-    from brachiation.plan import Planner
-    from brachiation.simulate import track
+    from brachiation.planning import Planner
 
     b = _bars(bars)
     check_reachable(robot, b)
@@ -115,7 +122,7 @@ def traverse(
     q = np.asarray(q0, dtype=float)
     qd = np.zeros_like(q) if qd0 is None else np.asarray(qd0, dtype=float)
     if q.shape != (robot.n,):
-        raise ValueError(f"q0 must have shape ({robot.n},), got {q.shape}")
+        raise ShapeError(f"`q0` must have shape ({robot.n},), got {q.shape}")
     origin = np.zeros(2)
     current = robot
     planners: dict[int, Planner] = {}
@@ -138,13 +145,12 @@ def traverse(
         err = float(np.linalg.norm(run.tip_error[-1]))
         tip_v = current.tip_velocity(run.q[-1], run.qd[-1])
         if err > grasp_tolerance or np.linalg.norm(tip_v) > grasp_speed:
-            e = RuntimeError(
+            raise TraversalError(
                 f"swing {i} missed bar {i}: tip {1e3 * err:.1f} mm from the bar moving at "
                 f"{np.linalg.norm(tip_v):.3f} m/s (tolerance {1e3 * grasp_tolerance:.0f} mm, "
-                f"{grasp_speed} m/s)"
+                f"{grasp_speed} m/s)",
+                traversal=out,
             )
-            e.traversal = out
-            raise e
         # Grasp: the gripper closes on the bar (the tip snaps to it), the old grip opens.
         q, qd = regrasp_state(run.q[-1], run.qd[-1])
         origin = bar.copy()

@@ -1,0 +1,80 @@
+"""Free-fall time: how long the passive robot takes to swing its tip halfway to the target
+(CONVENTIONS.md: the swing time is ``T = 2·T_freefall``)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from brachiation import validate
+from brachiation._core import simulate
+from brachiation.errors import ParameterError
+
+FREEFALL_T_MAX = 10.0  # longest passive swing searched for the x_mid crossing, s
+FREEFALL_DT = 1e-3  # RK4 step of that search, s
+
+
+def tip_state(lengths: np.ndarray, q: np.ndarray, qd: np.ndarray):
+    """Tip position and velocity ``(K, 2)`` each of batches ``q, qd: (K, n)``."""
+    th = np.cumsum(q, axis=-1)
+    thd = np.cumsum(qd, axis=-1)
+    c, s = np.cos(th), np.sin(th)
+    pos = np.stack([(lengths * c).sum(-1), (lengths * s).sum(-1)], axis=-1)
+    vel = np.stack([-(lengths * s * thd).sum(-1), (lengths * c * thd).sum(-1)], axis=-1)
+    return pos, vel
+
+
+def freefall_time(robot, q0, target, *, t_max: float = FREEFALL_T_MAX) -> float:
+    """Time (s) the passive robot, released from rest at ``q0``, needs to bring its tip to
+    ``x_mid = (x_tip(q0) + x_target)/2`` (CONVENTIONS.md: the swing time is ``2·T_freefall``).
+
+    Every joint is passive (``τ = 0``). The Rust RK4 runs at 1 ms; the crossing is located
+    inside the bracketing step by the root of the cubic Hermite interpolant of ``x_tip`` built
+    from the positions and the exact tip velocities at both ends (error O(dt⁴), far below the
+    step). Raises :class:`~brachiation.errors.ParameterError` (a ``ValueError``) when the
+    target has the start's x or the tip does not reach ``x_mid`` within ``t_max``.
+    """
+    robot = validate.robot(robot)
+    n = robot.n
+    q0 = validate.vector(q0, "q0", n)
+    target = validate.vector(target, "target", 2)
+    t_max = validate.positive(t_max, "t_max")
+    lengths = np.asarray(robot.lengths)
+    x0 = float(robot.tip(q0)[0])
+    x_mid = 0.5 * (x0 + target[0])
+    direction = math.copysign(1.0, target[0] - x0)
+    if abs(target[0] - x0) < 1e-9:
+        raise ParameterError(
+            f"`target` has the start tip's x = {x0:.6g} m: the swing direction is undefined"
+        )
+    dt = FREEFALL_DT
+    chunk = 250
+    state = np.concatenate([q0, np.zeros(n)])
+    t0 = 0.0
+    zeros = np.zeros((chunk, n - 1))
+    while t0 < t_max:
+        xs = np.asarray(simulate(robot, state, zeros, dt))
+        pos, vel = tip_state(lengths, xs[:, :n], xs[:, n:])
+        g = direction * (pos[:, 0] - x_mid)
+        hit = np.nonzero(g[1:] >= 0.0)[0]
+        if hit.size:
+            j = int(hit[0])
+            p0, p1 = g[j], g[j + 1]
+            m0, m1 = direction * vel[j, 0] * dt, direction * vel[j + 1, 0] * dt
+            # Cubic Hermite on u ∈ [0, 1]; bisection + Newton-safe root by numpy's roots.
+            coef = [2 * p0 + m0 - 2 * p1 + m1, -3 * p0 - 2 * m0 + 3 * p1 - m1, m0, p0]
+            roots = np.roots(coef)
+            real = roots[np.abs(roots.imag) < 1e-9].real
+            real = real[(real >= -1e-9) & (real <= 1 + 1e-9)]
+            u = float(real.min()) if real.size else p0 / (p0 - p1)
+            return t0 + (j + min(max(u, 0.0), 1.0)) * dt
+        state = xs[-1]
+        t0 += chunk * dt
+    raise ParameterError(
+        f"the passive robot's tip does not reach x_mid = {x_mid:.4f} m within {t_max} s "
+        "(target unreachable by a passive swing): pass T explicitly"
+    )
+
+
+__all__ = ["freefall_time", "tip_state"]

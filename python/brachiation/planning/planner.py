@@ -1,0 +1,483 @@
+"""The multi-start planner (:class:`Planner`, :func:`plan`): validates a swing, builds and
+caches the NLP per knot count (:mod:`~brachiation.planning.transcription`), solves it from the
+initial guesses (:mod:`~brachiation.planning.guesses`) and keeps the verified plan of least cost
+(:mod:`~brachiation.planning.verify`).
+
+Obstacle rows act at the knots; where the 1 ms interpolant dips below the margin between two
+knots (≈ 0.1 mm in the paper's scenario), the rows at those knots are tightened by the dip and
+the NLP re-solved warm, so the plan keeps the margin on the 1 ms trajectory the check (and the
+MPC) uses. Self-collision rows are added only when a solution without them violates them.
+
+The accelerations ``q̈_k`` are decision variables tied to the torques by the inverse-dynamics
+residual (``dynamics="implicit"``, default) — the same feasible set as substituting the forward
+dynamics (``dynamics="explicit"``), with far smaller derivative expressions.
+
+Between knots a plan is its transcription's own interpolant: ``q`` is the cubic Hermite spline
+through ``(q_k, q̇_k)`` — for both methods that cubic is exactly the quadratic the transcription
+assumes — ``q̇`` its derivative, ``τ`` held (paper) or linear (trapezoidal).
+
+Local optima: the problem has several (MEASUREMENTS.md: a straight joint-space interpolation and
+a passive-swing guess land at different ones). Without a warm start, :meth:`Planner.solve` solves
+from several initial guesses (``GUESSES``: the passive swing; the passive swing blended into an
+inverse-kinematics pose at the target; straight interpolation to that pose) and keeps the
+verified plan of least cost. On the tracking scenario all three reach cost 2401.1; on the
+obstacle scenario the passive swing reaches 3671 and the other two ≈ 11 600, and on off-nominal
+swing times (the parameter study) the best guess varies.
+
+Every plan is checked independently of CasADi (Rust dynamics, kinematics and collision
+queries; see :meth:`Planner.solve`): ``success`` means the solver converged *and* the check
+holds, otherwise :class:`~brachiation.errors.PlanningError` is raised.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+
+from brachiation import validate
+from brachiation.errors import ParameterError, PlanningError
+from brachiation.planning import verify
+from brachiation.planning.freefall import freefall_time
+from brachiation.planning.guesses import GUESSES, initial_guess, warm_guess
+from brachiation.planning.limits import DEFAULT_MARGIN, state_bounds
+from brachiation.planning.trajectory import METHODS, Plan
+from brachiation.planning.transcription import Transcription, solver_status
+from brachiation.symbolic import SymbolicRobot
+
+SOLVERS = ("auto", "ipopt", "fatrop")
+COSTS = ("sum", "integral")
+"""Objectives: the paper's sum over the knots, or that sum times the step (a time integral)."""
+EXPLORE_ITERATIONS = 150
+"""IPOPT iteration budget of the guesses tried after a first verified plan (they can only
+improve on it; in the obstacle scenario the worse optima take 90–500 iterations)."""
+MAX_TIGHTENING = 6  # rounds of obstacle-row tightening against inter-knot dips
+
+
+class Planner:
+    """Reusable collocation planner: the NLP is built once per knot count and re-solved.
+
+    ``q0``, ``qd0``, ``target`` and ``T`` are CasADi parameters of the NLP, so a new swing
+    (another start, target or duration) re-solves without rebuilding. The knot count is
+    ``N = round(T/dt)``: a ``T`` that rounds to a new ``N`` builds (and caches) one more NLP;
+    ``T`` values with the same ``N`` share it (the step is then ``T/N``). Robot, method, weights,
+    obstacles and margin are fixed per Planner.
+
+    Parameters (SI units):
+        robot: the :class:`~brachiation.Robot` to plan for.
+        method: ``"paper"`` (default) or ``"trapezoidal"``; see the module docstring.
+        dt: nominal knot step, s (0.01 as in the paper).
+        obstacles: discs to avoid (``brachiation.Obstacle``).
+        Q1, R1: cost weights, (n, n) and (n−1, n−1) symmetric PSD (or their diagonals);
+            defaults ``I`` and ``10·I``.
+        margin: extra obstacle clearance, m (0.01).
+        self_collision: keep non-adjacent links ≥ 2·link_radius apart (axis distance).
+        lazy_self_collision: add those rows only when a solution without them violates them
+            (exact, see :meth:`_attempt`); ``False`` always includes them.
+        solver: ``"auto"`` (default: fatrop for ``"paper"``, falling back to IPOPT whenever
+            fatrop does not converge; IPOPT for ``"trapezoidal"``), ``"ipopt"`` (MUMPS) or
+            ``"fatrop"`` (``"paper"`` only).
+        dynamics: ``"implicit"`` (default) or ``"explicit"``, see the module docstring.
+        guesses: initial guesses tried without a warm start (non-empty subset of ``GUESSES``).
+        verbose: print the solvers' iterations and timings (silent by default).
+        solver_options: extra options per backend, ``{"ipopt": {...}, "fatrop": {...}}``.
+    """
+
+    def __init__(
+        self,
+        robot,
+        method: str = "paper",
+        dt: float = 0.01,
+        obstacles=(),
+        *,
+        Q1=None,
+        R1=None,
+        margin: float = DEFAULT_MARGIN,
+        self_collision: bool = True,
+        lazy_self_collision: bool = True,
+        solver: str = "auto",
+        dynamics: str = "implicit",
+        guesses=GUESSES,
+        verbose: bool = False,
+        solver_options: dict | None = None,
+    ):
+        self.robot = validate.robot(robot)
+        n = self.robot.n
+        self.method = validate.choice(method, "method", METHODS)
+        self.dt = validate.positive(dt, "dt")
+        self.obstacles = validate.obstacles(obstacles)
+        self.Q1 = validate.weight(Q1, "Q1", n, 1.0)
+        self.R1 = validate.weight(R1, "R1", n - 1, 10.0)
+        self.margin = validate.nonnegative(margin, "margin")
+        self.self_collision = bool(self_collision)
+        self.lazy_self_collision = bool(lazy_self_collision)
+        solver = validate.choice(solver, "solver", SOLVERS)
+        if solver == "fatrop" and method != "paper":
+            raise ParameterError("`solver='fatrop'` needs the explicit method='paper'")
+        self.solver = solver
+        self.dynamics = validate.choice(dynamics, "dynamics", ("implicit", "explicit"))
+        guesses = (guesses,) if isinstance(guesses, str) else tuple(guesses)
+        if not guesses or any(g not in GUESSES for g in guesses):
+            raise ParameterError(
+                f"`guesses` must be a non-empty subset of {GUESSES}, got {guesses}"
+            )
+        self.guesses = guesses
+        self.verbose = bool(verbose)
+        solver_options = dict(solver_options or {})
+        if not set(solver_options) <= {"ipopt", "fatrop"} or not all(
+            isinstance(v, dict) for v in solver_options.values()
+        ):
+            raise ParameterError(
+                "`solver_options` must map 'ipopt' and/or 'fatrop' to option dicts, got "
+                f"{solver_options!r}"
+            )
+        self.solver_options = solver_options
+        self._sym = SymbolicRobot(self.robot)
+        self._nlps: dict[tuple[int, bool], Transcription] = {}
+
+    def _backends(self, free_time: bool = False) -> tuple[str, ...]:
+        """Solvers tried in order: ``"auto"`` is fatrop, then IPOPT if fatrop fails. A free
+        swing time couples every stage (it is not a stage variable): IPOPT only."""
+        if free_time:
+            return ("ipopt",)
+        if self.solver == "auto":
+            return ("fatrop", "ipopt") if self.method == "paper" else ("ipopt",)
+        return (self.solver,)
+
+    def knots(self, T: float) -> int:
+        """Number of steps N used for swing time ``T`` (s)."""
+        return max(1, round(validate.positive(T, "T") / self.dt))
+
+    def nlp(
+        self,
+        N: int,
+        self_collision: bool | None = None,
+        free_time: bool = False,
+        cost: str = "sum",
+    ) -> Transcription:
+        """The (cached) NLP with ``N`` steps, with or without the self-collision rows (default:
+        what a first solve uses), with a fixed or free swing time and the cost ``cost``
+        (``"sum"`` or ``"integral"``, see :meth:`solve`); builds it on first use."""
+        if self_collision is None:
+            self_collision = self._needs_self_collision() and not self.lazy_self_collision
+        key = (N, bool(self_collision), bool(free_time), validate.choice(cost, "cost", COSTS))
+        if key not in self._nlps:
+            self._nlps[key] = Transcription(self, N, bool(self_collision), bool(free_time), cost)
+        return self._nlps[key]
+
+    def _swing(self, q0, target, T, qd0):
+        """Checked ``(q0, qd0, target, T)`` of a swing (see :func:`verify.check_swing`)."""
+        return verify.check_swing(
+            self.robot, self.obstacles, self.margin, self.self_collision, q0, target, T, qd0
+        )
+
+    def _solve_once(
+        self, nlp: Transcription, params, x0, lam=None, lbg=None, limit=None, time_bounds=None
+    ):
+        """Solves with the first backend that converges; returns (solution, stats, backend).
+        ``limit`` caps IPOPT's iterations (see ``EXPLORE_ITERATIONS``); ``time_bounds``
+        ``(T_min, T_max)`` s bound the swing time of a free-time NLP."""
+        lbx, ubx = nlp.lbx, nlp.ubx
+        if nlp.free_time:
+            lbx, ubx = lbx.copy(), ubx.copy()
+            lbx[-1], ubx[-1] = time_bounds
+        args = {
+            "x0": x0,
+            "p": params,
+            "lbx": lbx,
+            "ubx": ubx,
+            "lbg": nlp.lbg if lbg is None else lbg,
+            "ubg": nlp.ubg,
+        }
+        if lam is not None:
+            args["lam_x0"], args["lam_g0"] = lam
+        for backend in self._backends(nlp.free_time):
+            solver = nlp.solver(backend, warm=lam is not None)
+            nlp.iteration_limit.limit, nlp.iteration_limit.count = limit, 0
+            sol = solver(**args)
+            stats = solver.stats()
+            if stats.get("success"):
+                break
+        return sol, stats, backend
+
+    def solve(
+        self,
+        q0,
+        target,
+        T=None,
+        warm_start=None,
+        *,
+        qd0=None,
+        T_bounds=None,
+        cost: str = "sum",
+    ) -> Plan:
+        """Plans the swing from ``q0: (n,)`` rad (at rest unless ``qd0: (n,)`` rad/s) to the
+        tip at ``target: (2,)`` m in ``T`` s (``None``: ``2·freefall_time``).
+
+        Free final time: ``T="free"`` with ``T_bounds=(T_min, T_max)`` s makes the swing time a
+        decision variable in those bounds (IPOPT; fatrop needs stage-wise variables). The knot
+        count stays fixed at ``N = round(T_guess/dt)``, ``T_guess = 2·freefall_time`` clipped
+        into the bounds (their geometric mean if the passive swing never reaches ``x_mid``),
+        the step is ``T/N`` and the initial guesses are built for ``T_guess``; the returned
+        plan has ``t = linspace(0, T_opt, N+1)`` and passes the same check. The objective
+        ``cost`` decides what "optimal time" means:
+
+        - ``"sum"`` (the paper's, default): ``Σ_k ‖q̇_k‖²_{Q1} + ‖τ_k‖²_{R1}`` over the N+1
+          knots — a sum, not a time integral. With N fixed it does not scale with T, so a
+          longer swing is not charged for lasting longer (slower velocities lower it); and
+          its values for fixed T are not comparable across T with different N.
+        - ``"integral"``: that sum times the step ``h = T/N`` (rectangle rule of
+          ``∫ ‖q̇‖²_{Q1} + ‖τ‖²_{R1} dt``, (rad²/s + 10·N²·m²)·s with the default weights), a
+          cost per unit time whose free-time optimum is the effort-optimal swing time. For a
+          fixed T it is the sum scaled by a constant: the same optimal plan.
+
+        ``plan.cost`` is the objective in use; ``plan.objective()`` always returns the sum.
+        ``T_bounds`` only goes with ``T="free"``.
+
+        With ``warm_start`` (a previous :class:`Plan` of this robot, any ``T``), that plan —
+        mapped onto the new knots by normalised time — is the only initial guess (and its
+        solver multipliers are reused when the knot count matches); if it fails, the standard
+        guesses follow. Without it every guess in ``self.guesses`` is solved and the verified
+        plan of least cost is kept.
+
+        Success means the solver converged *and* an independent check holds (:meth:`check`):
+        transcription residuals recomputed with the Rust forward dynamics, initial state, final
+        tip error and tip speed (Rust kinematics), bounds at the knots, obstacle clearance
+        ≥ margin at the knots *and* on the ``resample(0.001)`` trajectory (Rust capsule
+        queries), self-clearance ≥ 0 likewise. Otherwise raises
+        :class:`~brachiation.errors.PlanningError` with the solver status and the best last
+        iterate as ``plan`` (``success=False``, ``failures`` listing the failed checks).
+        Raises :class:`~brachiation.errors.UnreachableTargetError` (a ``ValueError``) before
+        solving when the target is farther than ``robot.reach``, inside the chain's inner
+        unreachable disc, or inside an obstacle inflated by link radius and margin; other bad
+        arguments raise ``ValueError`` subclasses naming them. ``T=None`` uses
+        ``2·freefall_time(robot, q0, target)`` (released from rest, whatever ``qd0``).
+        """
+        t_start = time.perf_counter()
+        cost = validate.choice(cost, "cost", COSTS)
+        time_bounds = None
+        if isinstance(T, str):
+            if T != "free":
+                raise ParameterError(f"`T` must be a time in s, None or 'free', got {T!r}")
+            time_bounds = validate.time_bounds(T_bounds)
+            if self.solver == "fatrop":
+                raise ParameterError("`T='free'` needs IPOPT (solver 'auto' or 'ipopt')")
+            q0, qd0, target, _ = self._swing(q0, target, time_bounds[1], qd0)
+            try:
+                T = 2.0 * freefall_time(self.robot, q0, target)
+            except ParameterError:
+                T = math.sqrt(time_bounds[0] * time_bounds[1])
+            T = min(max(T, time_bounds[0]), time_bounds[1])
+        else:
+            if T_bounds is not None:
+                raise ParameterError("`T_bounds` is only used with T='free'")
+            q0, qd0, target, T = self._swing(q0, target, T, qd0)
+        N = self.knots(T)
+        params = np.concatenate([q0, qd0, target, [T]])
+        attempts = []
+        if warm_start is not None:
+            if not isinstance(warm_start, Plan):
+                raise ParameterError(
+                    f"`warm_start` must be a Plan, got {type(warm_start).__name__}"
+                )
+            if warm_start.robot != self.robot:
+                raise ParameterError("`warm_start` was planned for another robot")
+            attempts.append("warm start")
+        attempts.extend(self.guesses)
+        best, best_bad = None, None
+        for name in attempts:
+            if name == "warm start":
+                guess = warm_guess(warm_start, self.method, N, T)
+            else:
+                guess = (
+                    *initial_guess(
+                        name, self.robot, self.obstacles, self.margin, q0, qd0, target, T, N
+                    ),
+                    None,
+                )
+            # Once a verified plan exists, further guesses only explore for a better optimum:
+            # a guess that needs more than EXPLORE_ITERATIONS IPOPT iterations is dropped.
+            limit = None if best is None else EXPLORE_ITERATIONS
+            plan = self._attempt(
+                name, guess, params, N, T, q0, qd0, target, limit, time_bounds, cost
+            )
+            if plan.success:
+                # Ties (the same optimum from two guesses) keep the earlier guess.
+                if best is None or plan.cost < best.cost - 1e-9 * abs(best.cost):
+                    best = plan
+                if name == "warm start":
+                    break
+            elif best_bad is None or len(plan.failures) < len(best_bad.failures):
+                best_bad = plan
+        chosen = best if best is not None else best_bad
+        chosen.replay_error = chosen.compute_replay_error()
+        chosen.solve_time = time.perf_counter() - t_start
+        if best is None:
+            raise PlanningError(
+                f"no verified plan ({len(attempts)} initial guesses); best attempt "
+                f"'{chosen._solver_state['guess']}': status {chosen.status}, failed checks: "
+                + "; ".join(chosen.failures),
+                status=chosen.status,
+                plan=chosen,
+            )
+        return chosen
+
+    def _needs_self_collision(self) -> bool:
+        r = self.robot
+        return self.self_collision and r.n >= 3 and r.link_radius > 0
+
+    def _attempt(
+        self,
+        name,
+        guess,
+        params,
+        N,
+        T,
+        q0,
+        qd0,
+        target,
+        limit=None,
+        time_bounds=None,
+        cost="sum",
+    ) -> Plan:
+        """One solve from ``guess = (q, qd, tau, lam)``, then the independent check.
+
+        ``T`` is the swing time (s), or with ``time_bounds`` the initial guess of a free one.
+
+        Self-collision rows are added lazily: the NLP without them is solved first; if its
+        solution keeps every non-adjacent pair apart at the knots, it is a KKT point of the
+        full problem as well (the omitted constraints are inactive, with zero multipliers);
+        only otherwise is the NLP with them solved, from the same guess.
+
+        Obstacle rows hold at the knots; between two knots the 1 ms interpolant can dip below
+        the margin (by ≈ 0.1 mm in the paper's obstacle scenario). Where it does, the rows of
+        that link and obstacle at the two bracketing knots are tightened by the shortfall (their
+        lower bounds are solve-time numbers, so nothing is rebuilt) and the NLP is re-solved
+        warm-started, until the 1 ms trajectory keeps the margin (at most
+        ``MAX_TIGHTENING`` rounds).
+        """
+        q, qd, tau, lam = guess
+        full_sc = self._needs_self_collision()
+        with_sc = full_sc and not self.lazy_self_collision
+        free = time_bounds is not None
+        nlp = self.nlp(N, self_collision=with_sc, free_time=free, cost=cost)
+        lbg = nlp.lbg
+        rounds = iterations = 0
+        while True:
+            key = (N, with_sc, free, cost)
+            lam_ok = lam is not None and lam[0] == key and lam[2].size == nlp.lbg.size
+            sol, stats, backend = self._solve_once(
+                nlp,
+                params,
+                nlp.pack(q, qd, tau, T),
+                (lam[1], lam[2]) if lam_ok else None,
+                lbg,
+                limit,
+                time_bounds,
+            )
+            iterations += int(stats.get("iter_count", 0))
+            qs, qds, taus = nlp.unpack(sol["x"])
+            T_sol = float(sol["x"][-1]) if free else T
+            lam_x = np.asarray(sol["lam_x"]).ravel()
+            lam_g = np.asarray(sol["lam_g"]).ravel()
+            plan = Plan(
+                t=np.linspace(0.0, T_sol, N + 1),
+                q=qs,
+                qd=qds,
+                tau=taus,
+                robot=self.robot,
+                target=target,
+                obstacles=self.obstacles,
+                method=self.method,
+                status=solver_status(backend, stats),
+                cost=float(sol["f"]),
+                iterations=iterations,
+                margin=self.margin,
+                Q1=self.Q1,
+                R1=self.R1,
+                _solver_state={
+                    "key": key,
+                    "lam_x": lam_x,
+                    "lam_g": lam_g,
+                    "guess": name,
+                    "backend": backend,
+                    "cost": cost,
+                    "T_bounds": time_bounds,
+                },
+            )
+            converged = bool(stats.get("success"))
+            failures = self.check(plan, q0=q0, qd0=qd0, converged=converged)
+            slack = verify.CHECK_BOUNDS
+            if free and not (time_bounds[0] - slack <= T_sol <= time_bounds[1] + slack):
+                failures.append(f"swing time {T_sol:.6f} s outside T_bounds {time_bounds}")
+            plan.failures = tuple(failures)
+            plan.success = not plan.failures
+            if not converged:
+                return plan
+            if full_sc and not with_sc and verify.self_clearance(self.robot, plan.q).min() < 0.0:
+                with_sc = True  # re-solve from the same guess with the self-collision rows
+                nlp = self.nlp(N, self_collision=True, free_time=free, cost=cost)
+                lbg, lam = nlp.lbg, None
+                continue
+            tightened = nlp.tighten(plan, lbg) if self.obstacles else None
+            if tightened is None or rounds >= MAX_TIGHTENING:
+                return plan
+            rounds += 1
+            lbg = tightened
+            q, qd, tau, lam, T = qs, qds, taus, (key, lam_x, lam_g), T_sol
+
+    def check(self, plan: Plan, *, q0=None, qd0=None, converged: bool = True) -> list[str]:
+        """Independent verification of ``plan`` (Rust dynamics, kinematics and collision):
+        the list of failed checks, empty if the plan is valid
+        (:func:`brachiation.planning.verify.check`; see :meth:`solve`)."""
+        return verify.check(
+            plan,
+            self_collision=self.self_collision,
+            q0=q0,
+            qd0=qd0,
+            converged=converged,
+        )
+
+
+def plan(
+    robot,
+    q0,
+    target,
+    T=None,
+    qd0=None,
+    obstacles=(),
+    dt: float = 0.01,
+    method: str = "paper",
+    Q1=None,
+    R1=None,
+    T_bounds=None,
+    cost: str = "sum",
+    **planner_options,
+) -> Plan:
+    """Plans one swing (builds a :class:`Planner` and solves once); see :meth:`Planner.solve`.
+
+    ``robot``: the Robot; ``q0: (n,)`` rad; ``target: (2,)`` m; ``T`` s (``None``:
+    ``2·freefall_time``); ``qd0: (n,)`` rad/s (``None``: at rest); ``obstacles``: Obstacles;
+    ``dt`` s; ``method`` ``"paper"``/``"trapezoidal"``; ``Q1``/``R1`` cost weights;
+    ``T="free"`` with ``T_bounds=(T_min, T_max)`` s and ``cost`` plan the swing time too. Further
+    keyword arguments go to :class:`Planner` (``margin``, ``solver``, ``verbose``, …).
+    """
+    planner = Planner(
+        robot, method=method, dt=dt, obstacles=obstacles, Q1=Q1, R1=R1, **planner_options
+    )
+    return planner.solve(q0, target, T=T, qd0=qd0, T_bounds=T_bounds, cost=cost)
+
+
+__all__ = [
+    "GUESSES",
+    "METHODS",
+    "Plan",
+    "Planner",
+    "freefall_time",
+    "plan",
+    "state_bounds",
+]
+
+
+__all__ = ["COSTS", "SOLVERS", "Planner", "plan"]

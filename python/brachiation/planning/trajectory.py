@@ -1,0 +1,289 @@
+"""The planned swing (:class:`Plan`): knot arrays, derived quantities, the transcription's
+own interpolant, re-simulation, and its file (``Plan.save``/``Plan.load``)."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from scipy.interpolate import CubicHermiteSpline
+
+from brachiation import io, validate
+from brachiation._core import Robot, simulate
+from brachiation.errors import ParameterError, PlanFileError, ShapeError
+from brachiation.planning.limits import DEFAULT_MARGIN
+
+METHODS = ("paper", "trapezoidal")
+"""Available transcriptions (see :mod:`brachiation.planning.transcription`)."""
+FORMAT = "brachiation.plan/2"
+"""Tag of plan files (``/1`` stored the header under another key)."""
+_ARRAYS = ("t", "q", "qd", "tau", "target", "Q1", "R1")
+
+
+def _hermite(t_knots, y, dy, t):
+    """Cubic Hermite interpolation of ``y`` (slopes ``dy``) at ``t`` (scipy), its derivative,
+    and for each time the knot interval ``k`` and the fraction ``u ∈ [0, 1]`` within it."""
+    spline = CubicHermiteSpline(t_knots, y, dy, axis=0)
+    k = np.clip(np.searchsorted(t_knots, t, side="right") - 1, 0, len(t_knots) - 2)
+    u = (t - t_knots[k]) / (t_knots[k + 1] - t_knots[k])
+    val, der = spline(t), spline.derivative()(t)
+    # Knot times give the knot values bit for bit (polynomial evaluation may round).
+    for end in (k, k + 1):
+        hit = t == t_knots[end]
+        val[hit], der[hit] = y[end[hit]], dy[end[hit]]
+    return val, der, k, u
+
+
+@dataclass(eq=False)
+class Plan:
+    """A planned swing. Time-major arrays on the knots ``t_k = k·dt``:
+
+    - ``t: (N+1,)`` s, ``q: (N+1, n)`` rad, ``qd: (N+1, n)`` rad/s,
+    - ``tau: (N+1, n−1)`` N·m: ``tau[k]`` acts from knot k (held to knot k+1 for
+      ``method="paper"``, where ``tau[N] = 0``; linear to ``tau[k+1]`` for ``"trapezoidal"``).
+
+    ``cost`` is the NLP objective at the knots; ``energy``/``energy_abs`` (J) the signed and
+    absolute actuator work of this trajectory (CONVENTIONS.md); ``replay_error`` (rad) the
+    largest joint-angle gap between the 1 ms resampled plan and a Rust RK4 re-simulation of its
+    torques; ``solve_time`` (s) the wall time of :meth:`Planner.solve` (all guesses and checks,
+    not the NLP build); ``iterations`` IPOPT's count for the returned solution.
+    """
+
+    t: np.ndarray
+    q: np.ndarray
+    qd: np.ndarray
+    tau: np.ndarray
+    robot: Robot
+    target: np.ndarray
+    obstacles: tuple = ()
+    method: str = "paper"
+    success: bool = False
+    status: str = ""
+    cost: float = math.nan
+    solve_time: float = math.nan
+    iterations: int = 0
+    replay_error: float = math.nan
+    margin: float = DEFAULT_MARGIN
+    Q1: np.ndarray | None = None
+    R1: np.ndarray | None = None
+    failures: tuple = ()
+    """Which checks failed (empty for a successful plan)."""
+    _solver_state: dict | None = field(default=None, repr=False)
+
+    def __post_init__(self):
+        self.robot = validate.robot(self.robot)
+        n = self.robot.n
+        self.t, self.q, self.qd, self.tau = validate.plan_arrays(self, n, "Plan")
+        self.target = validate.vector(self.target, "target", 2)
+        self.obstacles = validate.obstacles(self.obstacles)
+        self.method = validate.choice(self.method, "method", METHODS)
+        self.Q1 = validate.weight(self.Q1, "Q1", n, 1.0)
+        self.R1 = validate.weight(self.R1, "R1", n - 1, 10.0)
+        self.failures = tuple(self.failures)
+
+    # ---------------------------------------------------------------------- derived values
+    @property
+    def n(self) -> int:
+        """Number of links."""
+        return self.robot.n
+
+    @property
+    def N(self) -> int:
+        """Number of steps (knots − 1)."""
+        return self.t.size - 1
+
+    @property
+    def T(self) -> float:
+        """Swing time, s."""
+        return float(self.t[-1] - self.t[0])
+
+    @property
+    def dt(self) -> float:
+        """Knot step ``T/N``, s (the nominal ``dt`` rounded so that ``N·dt = T``)."""
+        return self.T / self.N
+
+    @property
+    def tip(self) -> np.ndarray:
+        """Tip positions ``(N+1, 2)``, m (Rust ``robot.tip`` at every knot)."""
+        return np.array([self.robot.tip(qk) for qk in self.q])
+
+    @property
+    def tip_velocity(self) -> np.ndarray:
+        """Tip velocities ``J(q)·q̇`` ``(N+1, 2)``, m/s."""
+        return np.array(
+            [self.robot.tip_velocity(a, b) for a, b in zip(self.q, self.qd, strict=True)]
+        )
+
+    @property
+    def qdd(self) -> np.ndarray:
+        """Joint accelerations at the knots from the Rust forward dynamics ``(N+1, n)``, rad/s²."""
+        return np.array(
+            [
+                self.robot.forward_dynamics(a, b, c)
+                for a, b, c in zip(self.q, self.qd, self.tau, strict=True)
+            ]
+        )
+
+    def _step_work(self) -> np.ndarray:
+        """Work of each actuated joint over each step ``(N, n−1)``, J, exact for the interpolant."""
+        dq = np.diff(self.q[:, 1:], axis=0)
+        if self.method == "paper":
+            return self.tau[:-1] * dq
+        # Linear torque times the linear velocity of the quadratic q(t): ∫ τ q̇ dt exactly.
+        h = np.diff(self.t)[:, None]
+        a, b = self.tau[:-1], np.diff(self.tau, axis=0)
+        c, d = self.qd[:-1, 1:], np.diff(self.qd[:, 1:], axis=0)
+        return h * (a * c + 0.5 * (a * d + b * c) + b * d / 3.0)
+
+    @property
+    def energy(self) -> float:
+        """Signed actuator work ``E = Σ_i ∫ q̇_i τ_i dt``, J (the paper's energy)."""
+        return float(self._step_work().sum())
+
+    @property
+    def energy_abs(self) -> float:
+        """Absolute actuator work ``Σ |τ_i Δq_i|`` per step and joint, J (no regeneration)."""
+        return float(np.abs(self._step_work()).sum())
+
+    def objective(self) -> float:
+        """``Σ_k ‖q̇_k‖²_{Q1} + ‖τ_k‖²_{R1}`` of these arrays (the NLP cost on the knots)."""
+        return float(
+            np.einsum("ki,ij,kj->", self.qd, self.Q1, self.qd)
+            + np.einsum("ki,ij,kj->", self.tau, self.R1, self.tau)
+        )
+
+    # ------------------------------------------------------------------------ interpolation
+    def at(self, t) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(q, qd, tau)`` at times ``t: (K,)`` s within ``[0, T]`` (the plan's interpolant).
+
+        ``q`` is the cubic Hermite spline through ``(q_k, q̇_k)`` (for both transcriptions the
+        exact quadratic they assume between knots), ``qd`` its derivative, ``tau`` held from knot
+        k (paper) or linear (trapezoidal). Knot times return the knot values exactly.
+        """
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        if t.ndim != 1 or not np.all(np.isfinite(t)):
+            raise ShapeError("`t` must be a finite 1-D array of times")
+        if t.size and (t.min() < self.t[0] - 1e-12 or t.max() > self.t[-1] + 1e-12):
+            raise ParameterError(f"`t` must lie within [{self.t[0]}, {self.t[-1]}] s")
+        q, qd, k, u = _hermite(self.t, self.q, self.qd, t)
+        if self.method == "paper":
+            at_end = u >= 1.0
+            tau = np.where(at_end[:, None], self.tau[k + 1], self.tau[k])
+        else:
+            tau = self.tau[k] + u[:, None] * (self.tau[k + 1] - self.tau[k])
+        return q, qd, tau
+
+    def resample(self, dt: float) -> Plan:
+        """The same plan on a finer (or coarser) uniform grid; a new :class:`Plan`.
+
+        Each knot step is divided into ``m = max(1, round(self.dt / dt))`` equal sub-steps, so
+        every knot is a sample and reproduced exactly, and the new step is ``self.dt / m``
+        (1.0043 ms for ``dt = 0.001`` when the knot step is 10.043 ms). Values between knots
+        come from :meth:`at`. Solver metadata (status, cost, …) is carried over.
+        """
+        dt = validate.positive(dt, "dt")
+        m = max(1, round(self.dt / dt))
+        frac = np.arange(m) / m
+        t = (self.t[:-1, None] + frac[None, :] * np.diff(self.t)[:, None]).ravel()
+        t = np.append(t, self.t[-1])
+        q, qd, tau = self.at(t)
+        # Exact knot values (the Hermite form already returns them; this removes rounding).
+        q[::m], qd[::m], tau[::m] = self.q, self.qd, self.tau
+        return Plan(
+            t=t,
+            q=q,
+            qd=qd,
+            tau=tau,
+            robot=self.robot,
+            target=self.target,
+            obstacles=self.obstacles,
+            method=self.method,
+            success=self.success,
+            status=self.status,
+            cost=self.cost,
+            solve_time=self.solve_time,
+            iterations=self.iterations,
+            replay_error=self.replay_error,
+            margin=self.margin,
+            Q1=self.Q1,
+            R1=self.R1,
+            failures=self.failures,
+        )
+
+    def replay(self, dt: float = 1e-3) -> tuple[Plan, np.ndarray]:
+        """Re-simulates the torques with the Rust RK4 on the ``resample(dt)`` grid.
+
+        Returns the resampled plan and the simulated states ``(K+1, 2n)``; the torque of each
+        fine step is the interpolant's mean over it (held, or the midpoint of a linear ramp).
+        """
+        fine = self.resample(dt)
+        tau = fine.tau[:-1] if self.method == "paper" else 0.5 * (fine.tau[:-1] + fine.tau[1:])
+        x0 = np.concatenate([fine.q[0], fine.qd[0]])
+        return fine, np.asarray(simulate(self.robot, x0, tau, fine.dt))
+
+    def compute_replay_error(self, dt: float = 1e-3) -> float:
+        """Largest joint-angle gap (rad) between the resampled plan and its RK4 re-simulation."""
+        fine, x = self.replay(dt)
+        return float(np.abs(x[:, : self.n] - fine.q).max())
+
+    # ---------------------------------------------------------------------------------- I/O
+    def save(self, path) -> Path:
+        """Writes the plan to ``path`` (``.npz`` appended if missing): arrays exact float64,
+        everything else in the JSON header (robot, target, obstacles, method, solver
+        metadata, margin, failures), so that :meth:`load` restores it field by field."""
+        path = Path(path)
+        if path.suffix != ".npz":
+            path = path.with_name(path.name + ".npz")
+        arrays = {k: getattr(self, k) for k in ("t", "q", "qd", "tau", "target", "Q1", "R1")}
+        info = {
+            "robot": io.robot_to_dict(self.robot),
+            "obstacles": io.obstacles_to_list(self.obstacles),
+            "method": self.method,
+            "success": bool(self.success),
+            "status": str(self.status),
+            "cost": float(self.cost),
+            "solve_time": float(self.solve_time),
+            "iterations": int(self.iterations),
+            "replay_error": float(self.replay_error),
+            "margin": float(self.margin),
+            "failures": list(self.failures),
+        }
+        return io.write(path, FORMAT, arrays, info)
+
+    @classmethod
+    def load(cls, path) -> Plan:
+        """Reads a plan written by :meth:`save`; raises
+        :class:`~brachiation.errors.PlanFileError` naming the file and the problem."""
+        arrays, info = io.read(path, FORMAT, _ARRAYS, PlanFileError)
+        return io.decode(
+            path,
+            info,
+            lambda m: cls(
+                robot=io.robot_from_dict(m["robot"]),
+                obstacles=tuple(io.obstacles_from_list(m["obstacles"])),
+                method=m["method"],
+                success=m["success"],
+                status=m["status"],
+                cost=m["cost"],
+                solve_time=m["solve_time"],
+                iterations=m["iterations"],
+                replay_error=m["replay_error"],
+                margin=m["margin"],
+                failures=tuple(m["failures"]),
+                **{k: arrays[k] for k in _ARRAYS},
+            ),
+            PlanFileError,
+        )
+
+    def __repr__(self) -> str:
+        return (
+            f"Plan(method={self.method!r}, n={self.n}, N={self.N}, T={self.T:.4f} s, "
+            f"success={self.success}, status={self.status!r}, cost={self.cost:.2f}, "
+            f"energy={self.energy:.3f} J, energy_abs={self.energy_abs:.3f} J, "
+            f"replay_error={self.replay_error:.2e} rad)"
+        )
+
+
+__all__ = ["METHODS", "Plan"]

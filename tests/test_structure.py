@@ -1,0 +1,82 @@
+"""The package's shape: every module imports, no import cycle between its modules (a small AST
+walk over python/brachiation, function-level imports included), no module named like a public
+function, no Python file over 500 lines without a comment at its top saying why."""
+
+import ast
+import importlib
+from pathlib import Path
+
+import brachiation as br
+
+ROOT = Path(br.__file__).parent
+
+
+def _modules() -> dict[str, Path]:
+    out = {}
+    for path in sorted(ROOT.rglob("*.py")):
+        parts = path.relative_to(ROOT.parent).with_suffix("").parts
+        if parts[-1] == "__init__":
+            parts = parts[:-1]
+        out[".".join(parts)] = path
+    return out
+
+
+def _imports(name: str, path: Path, modules: dict) -> set[str]:
+    """Package modules ``name`` imports anywhere in its file (``brachiation._core`` excluded:
+    it is the compiled extension, which imports nothing back)."""
+    package = name if path.name == "__init__.py" else name.rpartition(".")[0]
+    found = set()
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.Import):
+            found |= {a.name for a in node.names}
+        elif isinstance(node, ast.ImportFrom):
+            base = node.module or ""
+            if node.level:
+                base = ".".join(package.split(".")[: len(package.split(".")) - node.level + 1])
+                base = f"{base}.{node.module}" if node.module else base
+            for a in node.names:
+                sub = f"{base}.{a.name}"
+                if sub != "brachiation._core":
+                    found.add(sub if sub in modules else base)
+    return {m for m in found if m in modules and m != name}
+
+
+def test_every_module_imports():
+    for name in _modules():
+        if name.endswith("__main__"):  # runs the CLI when imported
+            continue
+        assert importlib.import_module(name).__name__ == name
+
+
+def test_no_import_cycle():
+    modules = _modules()
+    graph = {m: _imports(m, p, modules) for m, p in modules.items()}
+    assert graph["brachiation.player"] >= {"brachiation.closedloop"}  # the walk sees edges
+    state: dict[str, int] = {}
+
+    def visit(m, stack):
+        state[m] = 1
+        for d in sorted(graph[m]):
+            assert state.get(d) != 1, "import cycle: " + " → ".join([*stack, m, d])
+            if d not in state:
+                visit(d, [*stack, m])
+        state[m] = 2
+
+    for m in graph:
+        if m not in state:
+            visit(m, [])
+
+
+def test_no_module_is_named_like_a_public_function():
+    names = {m.rpartition(".")[2] for m in _modules()}
+    functions = {k for k in br.__all__ if callable(getattr(br, k)) and k[0].islower()}
+    assert not names & functions, names & functions
+    assert isinstance(importlib.import_module("brachiation").simulate, type(len))  # Rust
+
+
+def test_files_stay_short_or_say_why():
+    for name, path in _modules().items():
+        lines = path.read_text().splitlines()
+        if len(lines) > 500:
+            head = "\n".join(lines[:15]).lower()
+            assert "500 lines" in head, f"{name} has {len(lines)} lines and no reason at its top"
