@@ -174,8 +174,8 @@ def track(
     seed: int = 0,
     bodies=(),
     obstacles=(),
-    restitution: float = 0.5,
-    friction: float = 0.3,
+    restitution: float | None = None,
+    friction: float | None = None,
 ) -> Run:
     """Tracks ``plan`` with ``controller`` in closed loop and returns the :class:`Run`.
 
@@ -199,8 +199,9 @@ def track(
     - ``bodies``: :class:`~brachiation.FreeBody` discs the robot can hit and knock away;
       ``obstacles``: :class:`~brachiation.Obstacle` walls it can touch (fixed, infinite mass).
       Impacts are impulses with Newton ``restitution`` e ∈ [0, 1] and Coulomb ``friction``
-      μ ≥ 0 (:class:`~brachiation.ContactModel`); ``Run.contacts`` lists them and
-      ``Run.bodies`` holds each body's ``position``/``velocity`` ``(K+1, 2)``.
+      μ ≥ 0 (``None``: the defaults of :class:`~brachiation.ContactModel`, kept in the core);
+      ``Run.contacts`` lists them and ``Run.bodies`` holds each body's ``position``,
+      ``velocity`` ``(K+1, 2)`` and ``spin``.
 
     The robot starts at the plan's initial state. Errors: bad arguments raise ``ValueError``
     subclasses naming the argument (a plan for another robot included); the run itself never
@@ -243,8 +244,9 @@ def track(
             raise ParameterError(f"`pushes` must hold brachiation.Push objects, got {p!r}")
     raw = [(p.t, p.link, p.force[0], p.force[1], p.duration, p.s) for p in push_list]
     # Validates bodies, obstacles, restitution and friction; used only if there is something.
+    given = {"restitution": restitution, "friction": friction}
     contact = _core.ContactModel(
-        plant, bodies, obstacles, restitution=restitution, friction=friction
+        plant, bodies, obstacles, **{k: v for k, v in given.items() if v is not None}
     )
     if not (contact.body_states() or contact.obstacles):
         contact = None
@@ -265,16 +267,7 @@ def track(
         contact=contact,
     )
     return Run(
-        t=r["t"],
-        q=r["q"],
-        qd=r["qd"],
-        tau=r["tau"],
-        tip=r["tip"],
-        tip_ref=r["tip_ref"],
-        q_ref=r["q_ref"],
-        qd_ref=r["qd_ref"],
-        tau_ref=r["tau_ref"],
-        solve_times=r["solve_times"],
+        **{k: r[k] for k in _ARRAYS},
         energy=float(r["energy"]),
         energy_abs=float(r["energy_abs"]),
         fallbacks=int(r["fallbacks"]),

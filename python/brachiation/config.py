@@ -36,7 +36,7 @@ import numpy as np
 from brachiation import io
 from brachiation._core import Obstacle, Robot
 from brachiation.errors import ConfigError
-from brachiation.planning.limits import DEFAULT_MARGIN
+from brachiation.planning.limits import DEFAULT_KNOT_DT, DEFAULT_MARGIN
 
 PAPER_Q0 = (-2.35, 0.0, -1.55, 0.0)
 PAPER_TARGET = (0.8, 0.0)
@@ -59,7 +59,7 @@ class Scenario:
     qd0: tuple[float, ...] | None = None
     target: tuple[float, float] = PAPER_TARGET
     T: float | None = None
-    dt: float = 0.01
+    dt: float = DEFAULT_KNOT_DT
     method: str = "paper"
     margin: float = DEFAULT_MARGIN
     obstacles: tuple[Obstacle, ...] = ()
@@ -141,7 +141,7 @@ def load(path: str | Path | None) -> Scenario:
         qd0=_floats("scenario.qd0", s["qd0"], n) if "qd0" in s else None,
         target=_floats("scenario.target", s.get("target", PAPER_TARGET), 2),
         T=float(T) if T else None,
-        dt=float(s.get("dt", 0.01)),
+        dt=float(s.get("dt", DEFAULT_KNOT_DT)),
         method=str(s.get("method", "paper")),
         margin=float(s.get("margin", DEFAULT_MARGIN)),
         obstacles=tuple(obstacles),

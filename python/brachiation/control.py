@@ -189,11 +189,7 @@ class MPC(Controller):
                 raise ParameterError(
                     f"`blocks` must be a sequence of integers, got {blocks!r}"
                 ) from None
-            h = 20 if horizon is None else horizon
-            if sum(blocks) != h:
-                raise ParameterError(
-                    f"`blocks` must sum to the horizon ({h} steps), got {blocks} = {sum(blocks)}"
-                )
+            # That the blocks sum to the horizon (default or given) is the core's check.
         if tol is not None:
             tol = validate.positive(tol, "tol")
         if max_iter is not None:

@@ -26,6 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
+from brachiation import validate
 from brachiation.closedloop import Run
 from brachiation.errors import ParameterError
 
@@ -221,12 +222,8 @@ def page_data(
     title: str | None = None,
 ) -> dict:
     """The JSON document the page replays (see :func:`write_html` for the arguments)."""
-    if mode not in MODES:
-        raise ParameterError(f"mode must be one of {MODES}, got {mode!r}")
-    if isinstance(max_frames, bool) or not isinstance(max_frames, int | np.integer):
-        raise ParameterError(f"max_frames must be an integer, got {max_frames!r}")
-    if max_frames < 2:
-        raise ParameterError(f"max_frames must be at least 2, got {max_frames}")
+    mode = validate.choice(mode, "mode", MODES)
+    max_frames = validate.count(max_frames, "max_frames", 2)
     if isinstance(runs, str | os.PathLike) or hasattr(runs, "q"):
         runs = [runs]
     else:

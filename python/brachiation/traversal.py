@@ -21,6 +21,7 @@ from brachiation.errors import (
     TraversalError,
     UnreachableTargetError,
 )
+from brachiation.planning.limits import DEFAULT_KNOT_DT
 
 
 def regrasp_state(q: np.ndarray, qd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -99,7 +100,7 @@ def traverse(
     *,
     qd0=None,
     controller_factory=None,
-    dt_plan: float = 0.01,
+    dt_plan: float = DEFAULT_KNOT_DT,
     method: str = "paper",
     grasp_tolerance: float = 0.02,
     grasp_speed: float = 0.1,

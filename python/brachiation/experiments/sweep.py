@@ -21,6 +21,7 @@ from brachiation import plots
 from brachiation.config import SWEEP_Q0, SWEEP_TARGET
 from brachiation.errors import ParameterError
 from brachiation.experiments.common import out_dir, write_json
+from brachiation.planning.limits import DEFAULT_KNOT_DT
 
 DEFAULT_R2 = (0.2, 0.35, 0.5, 0.65, 0.8)
 MAX_ITER = 250  # per initial guess and solver
@@ -53,7 +54,9 @@ def t_star(r2: float) -> float:
     return 2.0 * freefall_time(Robot.paper_with_ratio(r2), list(SWEEP_Q0), list(SWEEP_TARGET))
 
 
-def solve_row(r2: float, dTs: tuple[float, ...], method: str = "paper", dt: float = 0.01) -> list:
+def solve_row(
+    r2: float, dTs: tuple[float, ...], method: str = "paper", dt: float = DEFAULT_KNOT_DT
+) -> list:
     """Plans every dT for one r2 with one reusable Planner (runs on a dask worker)."""
     from brachiation._core import Robot
     from brachiation.errors import PlanningError

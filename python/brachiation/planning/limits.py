@@ -18,6 +18,8 @@ QD_MAX = 15.0
 """Bound on every joint velocity, rad/s."""
 DEFAULT_MARGIN = 0.01
 """Extra clearance kept from obstacles, m (the one place this default is written)."""
+DEFAULT_KNOT_DT = 0.01
+"""Nominal knot step of the planner, s (the paper's 10 ms)."""
 FOLD_SIN = math.sin(math.pi - Q_REL_MAX)
 """Least sine of the angle between two adjacent links allowed by |q_i| ≤ Q_REL_MAX."""
 
@@ -32,4 +34,12 @@ def state_bounds(robot: Robot) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.n
     return q_lo, q_hi, np.full(n, QD_MAX), np.full(n - 1, robot.torque_limit)
 
 
-__all__ = ["DEFAULT_MARGIN", "Q1_MAX", "Q1_MIN", "QD_MAX", "Q_REL_MAX", "state_bounds"]
+__all__ = [
+    "DEFAULT_KNOT_DT",
+    "DEFAULT_MARGIN",
+    "Q1_MAX",
+    "Q1_MIN",
+    "QD_MAX",
+    "Q_REL_MAX",
+    "state_bounds",
+]

@@ -3,18 +3,8 @@ caches the NLP per knot count (:mod:`~brachiation.planning.transcription`), solv
 initial guesses (:mod:`~brachiation.planning.guesses`) and keeps the verified plan of least cost
 (:mod:`~brachiation.planning.verify`).
 
-Obstacle rows act at the knots; where the 1 ms interpolant dips below the margin between two
-knots (≈ 0.1 mm in the paper's scenario), the rows at those knots are tightened by the dip and
-the NLP re-solved warm, so the plan keeps the margin on the 1 ms trajectory the check (and the
-MPC) uses. Self-collision rows are added only when a solution without them violates them.
-
-The accelerations ``q̈_k`` are decision variables tied to the torques by the inverse-dynamics
-residual (``dynamics="implicit"``, default) — the same feasible set as substituting the forward
-dynamics (``dynamics="explicit"``), with far smaller derivative expressions.
-
-Between knots a plan is its transcription's own interpolant: ``q`` is the cubic Hermite spline
-through ``(q_k, q̇_k)`` — for both methods that cubic is exactly the quadratic the transcription
-assumes — ``q̇`` its derivative, ``τ`` held (paper) or linear (trapezoidal).
+The transcription itself (methods, obstacle-row tightening, implicit dynamics) is described in
+:mod:`brachiation.planning.transcription`.
 
 Local optima: the problem has several (MEASUREMENTS.md: a straight joint-space interpolation and
 a passive-swing guess land at different ones). Without a warm start, :meth:`Planner.solve` solves
@@ -41,7 +31,7 @@ from brachiation.errors import ParameterError, PlanningError
 from brachiation.planning import verify
 from brachiation.planning.freefall import freefall_time
 from brachiation.planning.guesses import GUESSES, initial_guess, warm_guess
-from brachiation.planning.limits import DEFAULT_MARGIN, state_bounds
+from brachiation.planning.limits import DEFAULT_KNOT_DT, DEFAULT_MARGIN, state_bounds
 from brachiation.planning.trajectory import METHODS, Plan
 from brachiation.planning.transcription import Transcription, solver_status
 from brachiation.symbolic import SymbolicRobot
@@ -67,11 +57,11 @@ class Planner:
     Parameters (SI units):
         robot: the :class:`~brachiation.Robot` to plan for.
         method: ``"paper"`` (default) or ``"trapezoidal"``; see the module docstring.
-        dt: nominal knot step, s (0.01 as in the paper).
+        dt: nominal knot step, s (``DEFAULT_KNOT_DT`` = 0.01, the paper's).
         obstacles: discs to avoid (``brachiation.Obstacle``).
         Q1, R1: cost weights, (n, n) and (n−1, n−1) symmetric PSD (or their diagonals);
             defaults ``I`` and ``10·I``.
-        margin: extra obstacle clearance, m (0.01).
+        margin: extra obstacle clearance, m (``DEFAULT_MARGIN`` = 0.01).
         self_collision: keep non-adjacent links ≥ 2·link_radius apart (axis distance).
         lazy_self_collision: add those rows only when a solution without them violates them
             (exact, see :meth:`_attempt`); ``False`` always includes them.
@@ -88,7 +78,7 @@ class Planner:
         self,
         robot,
         method: str = "paper",
-        dt: float = 0.01,
+        dt: float = DEFAULT_KNOT_DT,
         obstacles=(),
         *,
         Q1=None,
@@ -447,7 +437,7 @@ def plan(
     T=None,
     qd0=None,
     obstacles=(),
-    dt: float = 0.01,
+    dt: float = DEFAULT_KNOT_DT,
     method: str = "paper",
     Q1=None,
     R1=None,

@@ -3,6 +3,7 @@ own interpolant, re-simulation, and its file (``Plan.save``/``Plan.load``)."""
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -20,6 +21,16 @@ METHODS = ("paper", "trapezoidal")
 FORMAT = "brachiation.plan/2"
 """Tag of plan files (``/1`` stored the header under another key)."""
 _ARRAYS = ("t", "q", "qd", "tau", "target", "Q1", "R1")
+_META = (
+    "method",
+    "success",
+    "status",
+    "cost",
+    "solve_time",
+    "iterations",
+    "replay_error",
+    "margin",
+)
 
 
 def _hermite(t_knots, y, dy, t):
@@ -191,26 +202,7 @@ class Plan:
         q, qd, tau = self.at(t)
         # Exact knot values (the Hermite form already returns them; this removes rounding).
         q[::m], qd[::m], tau[::m] = self.q, self.qd, self.tau
-        return Plan(
-            t=t,
-            q=q,
-            qd=qd,
-            tau=tau,
-            robot=self.robot,
-            target=self.target,
-            obstacles=self.obstacles,
-            method=self.method,
-            success=self.success,
-            status=self.status,
-            cost=self.cost,
-            solve_time=self.solve_time,
-            iterations=self.iterations,
-            replay_error=self.replay_error,
-            margin=self.margin,
-            Q1=self.Q1,
-            R1=self.R1,
-            failures=self.failures,
-        )
+        return dataclasses.replace(self, t=t, q=q, qd=qd, tau=tau, _solver_state=None)
 
     def replay(self, dt: float = 1e-3) -> tuple[Plan, np.ndarray]:
         """Re-simulates the torques with the Rust RK4 on the ``resample(dt)`` grid.
@@ -240,15 +232,8 @@ class Plan:
         info = {
             "robot": io.robot_to_dict(self.robot),
             "obstacles": io.obstacles_to_list(self.obstacles),
-            "method": self.method,
-            "success": bool(self.success),
-            "status": str(self.status),
-            "cost": float(self.cost),
-            "solve_time": float(self.solve_time),
-            "iterations": int(self.iterations),
-            "replay_error": float(self.replay_error),
-            "margin": float(self.margin),
             "failures": list(self.failures),
+            **{k: getattr(self, k) for k in _META},
         }
         return io.write(path, FORMAT, arrays, info)
 
@@ -263,15 +248,8 @@ class Plan:
             lambda m: cls(
                 robot=io.robot_from_dict(m["robot"]),
                 obstacles=tuple(io.obstacles_from_list(m["obstacles"])),
-                method=m["method"],
-                success=m["success"],
-                status=m["status"],
-                cost=m["cost"],
-                solve_time=m["solve_time"],
-                iterations=m["iterations"],
-                replay_error=m["replay_error"],
-                margin=m["margin"],
                 failures=tuple(m["failures"]),
+                **{k: m[k] for k in _META},
                 **{k: arrays[k] for k in _ARRAYS},
             ),
             PlanFileError,
