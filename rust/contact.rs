@@ -191,6 +191,32 @@ impl ContactEvent {
             _ => None,
         }
     }
+
+    /// The `(first, second)` pair that the accessors [`link`](Self::link),
+    /// [`body`](Self::body), [`obstacle`](Self::obstacle) and [`other_body`](Self::other_body)
+    /// describe (their inverse): link–body, link–wall, body–wall or body–body.
+    pub fn participants(
+        link: Option<usize>,
+        body: Option<usize>,
+        obstacle: Option<usize>,
+        other_body: Option<usize>,
+    ) -> Result<(Participant, Participant)> {
+        use Participant::{Body, Link, Obstacle};
+        match (link, body, obstacle, other_body) {
+            (Some(l), Some(b), None, None) => Ok((Link(l), Body(b))),
+            (Some(l), None, Some(k), None) => Ok((Link(l), Obstacle(k))),
+            (None, Some(b), Some(k), None) => Ok((Body(b), Obstacle(k))),
+            (None, Some(b), None, Some(c)) => Ok((Body(b), Body(c))),
+            _ => Err(Error::param(
+                "link",
+                format!(
+                    "link={link:?}, body={body:?}, obstacle={obstacle:?}, \
+                     other_body={other_body:?} is no contact pair (link–body, link–obstacle, \
+                     body–obstacle or body–other_body)"
+                ),
+            )),
+        }
+    }
 }
 
 /// State of one free disc during a simulation.

@@ -21,15 +21,6 @@ use std::fmt::Write;
 use crate::error::{Error, Result};
 use crate::model::{Robot, GRAVITY};
 
-/// Lower bound of `q1`, rad (CONVENTIONS.md: `q1 ∈ [−3π/2, π/2]`).
-pub const Q1_LOWER: f64 = -1.5 * std::f64::consts::PI;
-/// Upper bound of `q1`, rad.
-pub const Q1_UPPER: f64 = std::f64::consts::FRAC_PI_2;
-/// Bound on the relative angles, `|q2…qn| ≤ 2.8` rad (CONVENTIONS.md).
-pub const Q_REL_LIMIT: f64 = 2.8;
-/// Joint speed bound, `|qd| ≤ 15` rad/s (CONVENTIONS.md); URDF requires one per joint.
-pub const QD_LIMIT: f64 = 15.0;
-
 /// MuJoCo's integrators, spelled as `<option integrator=…>` expects.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum MjIntegrator {
@@ -81,7 +72,7 @@ pub struct MjcfOptions {
     pub timestep: f64,
     /// Integrator (default RK4, as the project's plant).
     pub integrator: MjIntegrator,
-    /// Write the joint ranges of CONVENTIONS.md as MuJoCo limits. A MuJoCo limit only acts once
+    /// Write the robot's joint ranges (`Robot::q_min`, `q_max`) as MuJoCo limits. A MuJoCo limit only acts once
     /// the joint leaves its range (zero margin), so inside the range the dynamics are unchanged;
     /// `false` leaves every joint unlimited.
     pub joint_limits: bool,
@@ -123,15 +114,6 @@ fn model_name(robot: &Robot, name: Option<&str>) -> Result<String> {
             "name",
             format!("{name:?} must be non-empty and use only letters, digits, '_', '-' and '.'"),
         ))
-    }
-}
-
-/// Range of joint `i` (0-based), rad.
-fn joint_range(i: usize) -> (f64, f64) {
-    if i == 0 {
-        (Q1_LOWER, Q1_UPPER)
-    } else {
-        (-Q_REL_LIMIT, Q_REL_LIMIT)
     }
 }
 
@@ -184,7 +166,7 @@ impl Robot {
             } else {
                 (format!("link{i}"), self.lengths()[i - 1])
             };
-            let (lo, hi) = joint_range(i);
+            let (lo, hi) = (self.q_min()[i], self.q_max()[i]);
             let effort = if i == 0 { 0.0 } else { self.torque_limit() };
             let j = i + 1;
             let _ = writeln!(s, "  <joint name=\"joint{j}\" type=\"revolute\">");
@@ -198,7 +180,7 @@ impl Robot {
                 num(lo),
                 num(hi),
                 num(effort),
-                num(QD_LIMIT)
+                num(self.qd_max()[i])
             );
             let _ = writeln!(s, "    <dynamics damping=\"0\" friction=\"0\"/>");
             let _ = writeln!(s, "  </joint>");
@@ -352,7 +334,7 @@ impl Robot {
                 num(offset)
             );
             let limits = if opts.joint_limits {
-                let (lo, hi) = joint_range(i);
+                let (lo, hi) = (self.q_min()[i], self.q_max()[i]);
                 format!("limited=\"true\" range=\"{} {}\"", num(lo), num(hi))
             } else {
                 "limited=\"false\"".to_string()
@@ -468,7 +450,7 @@ mod tests {
             .iter()
             .map(|v| v.parse().unwrap())
             .collect();
-        assert_eq!(lower[0], Q1_LOWER);
+        assert_eq!(lower, r.q_min());
         assert_eq!(u.matches("<transmission ").count(), 3);
         // The transmission's `<joint name=…>` has no `type`: joint 1 must have none.
         assert!(!u.contains("<joint name=\"joint1\">"));
@@ -503,7 +485,14 @@ mod tests {
 
     #[test]
     fn numbers_round_trip_exactly() {
-        for x in [0.1 + 0.2, 1e-300, 1e300, -2.5, Q1_LOWER, 0.0] {
+        for x in [
+            0.1 + 0.2,
+            1e-300,
+            1e300,
+            -2.5,
+            -1.5 * std::f64::consts::PI,
+            0.0,
+        ] {
             assert_eq!(num(x).parse::<f64>().unwrap(), x);
         }
     }

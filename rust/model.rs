@@ -9,6 +9,17 @@ use crate::error::{Error, Result};
 /// Standard gravity, m/s², acting along −y.
 pub const GRAVITY: f64 = 9.81;
 
+/// Default capsule radius of every link, m (CONVENTIONS.md).
+pub const DEFAULT_LINK_RADIUS: f64 = 0.02;
+/// Default symmetric actuator limit, N·m (CONVENTIONS.md: ±5 N·m on joints 2…n).
+pub const DEFAULT_TORQUE_LIMIT: f64 = 5.0;
+/// Default range of `q1`, rad (CONVENTIONS.md: `q1 ∈ [−3π/2, π/2]`).
+pub const DEFAULT_Q1_RANGE: (f64, f64) = (-1.5 * std::f64::consts::PI, std::f64::consts::FRAC_PI_2);
+/// Default bound on the relative angles, rad (CONVENTIONS.md: `|q2…qn| ≤ 2.8`).
+pub const DEFAULT_Q_REL_MAX: f64 = 2.8;
+/// Default joint speed bound, rad/s (CONVENTIONS.md: `|qd| ≤ 15`).
+pub const DEFAULT_QD_MAX: f64 = 15.0;
+
 /// Immutable model of a planar brachiation robot (the "model" of Pinocchio's model/data split;
 /// scratch space lives in [`crate::dynamics::Workspace`]).
 #[derive(Debug, Clone, PartialEq)]
@@ -19,6 +30,12 @@ pub struct Robot {
     inertias: Vec<f64>,
     link_radius: f64,
     torque_limit: f64,
+    /// Lower joint bounds, rad (`n`).
+    q_min: Vec<f64>,
+    /// Upper joint bounds, rad (`n`).
+    q_max: Vec<f64>,
+    /// Symmetric joint speed bounds `|qd_i| ≤ qd_max[i]`, rad/s (`n`).
+    qd_max: Vec<f64>,
     /// Constant coupling coefficients of the absolute-angle mass matrix:
     /// `M_θ[i][j] = h[i][j]·cos(θ_i − θ_j)`, row-major `n×n`.
     pub(crate) h: Vec<f64>,
@@ -56,7 +73,14 @@ impl Robot {
         inertias: Vec<f64>,
         link_radius: f64,
     ) -> Result<Self> {
-        Self::with_torque_limit(lengths, masses, coms, inertias, link_radius, 5.0)
+        Self::with_torque_limit(
+            lengths,
+            masses,
+            coms,
+            inertias,
+            link_radius,
+            DEFAULT_TORQUE_LIMIT,
+        )
     }
 
     /// As [`Robot::new`], with the symmetric actuator limit `|τ_i| ≤ torque_limit` (N·m).
@@ -125,6 +149,11 @@ impl Robot {
                 h[j * n + i] = h[i * n + j];
             }
         }
+        let (q1_lo, q1_hi) = DEFAULT_Q1_RANGE;
+        let mut q_min = vec![-DEFAULT_Q_REL_MAX; n];
+        let mut q_max = vec![DEFAULT_Q_REL_MAX; n];
+        q_min[0] = q1_lo;
+        q_max[0] = q1_hi;
         Ok(Robot {
             lengths,
             masses,
@@ -132,9 +161,47 @@ impl Robot {
             inertias,
             link_radius,
             torque_limit,
+            q_min,
+            q_max,
+            qd_max: vec![DEFAULT_QD_MAX; n],
             h,
             gc,
         })
+    }
+
+    /// The same robot with joint bounds `q_min[i] < q_max[i]` (rad, `n` each, finite) and speed
+    /// bounds `qd_max[i] > 0` (rad/s, `n`). Errors name the field.
+    pub fn with_joint_limits(
+        mut self,
+        q_min: Vec<f64>,
+        q_max: Vec<f64>,
+        qd_max: Vec<f64>,
+    ) -> Result<Self> {
+        let n = self.n();
+        for (name, v) in [("q_min", &q_min), ("q_max", &q_max), ("qd_max", &qd_max)] {
+            if v.len() != n {
+                return Err(Error::param(
+                    name,
+                    format!("has {} entries but the robot has {n} joints", v.len()),
+                ));
+            }
+            if let Some((i, x)) = v.iter().enumerate().find(|(_, x)| !x.is_finite()) {
+                return Err(Error::param(name, format!("entry {i} is not finite ({x})")));
+            }
+        }
+        check_positive("qd_max", &qd_max)?;
+        for (i, (lo, hi)) in q_min.iter().zip(&q_max).enumerate() {
+            if lo >= hi {
+                return Err(Error::param(
+                    "q_max",
+                    format!("entry {i} = {hi} must exceed q_min[{i}] = {lo}"),
+                ));
+            }
+        }
+        self.q_min = q_min;
+        self.q_max = q_max;
+        self.qd_max = qd_max;
+        Ok(self)
     }
 
     /// The paper's robot (Table I, inertia `I_yy` about the COM; CONVENTIONS.md), link radius 2 cm.
@@ -144,7 +211,7 @@ impl Robot {
             vec![0.35, 0.56, 0.56, 0.35],
             vec![0.2059, 0.1832, 0.1718, 0.1491],
             vec![0.015, 0.024, 0.024, 0.015],
-            0.02,
+            DEFAULT_LINK_RADIUS,
         )
         .expect("Table I parameters are valid")
     }
@@ -198,6 +265,20 @@ impl Robot {
             self.link_radius,
             self.torque_limit,
         )
+        .and_then(|r| {
+            // q1 stays absolute; relative joint i of the reversed chain is the negated joint
+            // n−i of this one, so its range is the mirrored one.
+            let n = self.n();
+            let mut q_min = self.q_min.clone();
+            let mut q_max = self.q_max.clone();
+            let mut qd_max = self.qd_max.clone();
+            for i in 1..n {
+                q_min[i] = -self.q_max[n - i];
+                q_max[i] = -self.q_min[n - i];
+                qd_max[i] = self.qd_max[n - i];
+            }
+            r.with_joint_limits(q_min, q_max, qd_max)
+        })
         .expect("reversing a valid robot gives a valid robot")
     }
 
@@ -232,6 +313,18 @@ impl Robot {
     /// Symmetric actuator limit, N·m.
     pub fn torque_limit(&self) -> f64 {
         self.torque_limit
+    }
+    /// Lower joint bounds, rad (`n`; CONVENTIONS.md defaults `q1 ≥ −3π/2`, `q_i ≥ −2.8`).
+    pub fn q_min(&self) -> &[f64] {
+        &self.q_min
+    }
+    /// Upper joint bounds, rad (`n`; defaults `q1 ≤ π/2`, `q_i ≤ 2.8`).
+    pub fn q_max(&self) -> &[f64] {
+        &self.q_max
+    }
+    /// Joint speed bounds `|qd_i| ≤ qd_max[i]`, rad/s (`n`; default 15).
+    pub fn qd_max(&self) -> &[f64] {
+        &self.qd_max
     }
     /// Length of the stretched chain, m: no target farther than this from the grip is reachable.
     pub fn reach(&self) -> f64 {
@@ -305,6 +398,43 @@ mod tests {
         assert!(
             Robot::paper_with_ratio(1.0).is_err() && Robot::paper_with_ratio(f64::NAN).is_err()
         );
+    }
+
+    #[test]
+    fn joint_limits_default_to_conventions_and_are_validated() {
+        let p = Robot::paper();
+        assert_eq!(p.q_min(), [-1.5 * std::f64::consts::PI, -2.8, -2.8, -2.8]);
+        assert_eq!(p.q_max(), [std::f64::consts::FRAC_PI_2, 2.8, 2.8, 2.8]);
+        assert_eq!(p.qd_max(), [15.0; 4]);
+        let e = p
+            .clone()
+            .with_joint_limits(vec![0.0; 4], vec![0.0; 4], vec![1.0; 4]);
+        assert!(e.unwrap_err().to_string().contains("q_max"));
+        let e = p
+            .clone()
+            .with_joint_limits(vec![0.0; 4], vec![1.0; 4], vec![1.0; 3]);
+        assert!(e.unwrap_err().to_string().contains("qd_max"));
+        let e = p
+            .clone()
+            .with_joint_limits(vec![f64::NAN; 4], vec![1.0; 4], vec![1.0; 4]);
+        assert!(e.unwrap_err().to_string().contains("q_min"));
+        let e = p.with_joint_limits(vec![0.0; 4], vec![1.0; 4], vec![0.0; 4]);
+        assert!(e.unwrap_err().to_string().contains("qd_max"));
+    }
+
+    #[test]
+    fn reversed_mirrors_the_relative_joint_limits() {
+        let r = Robot::paper()
+            .with_joint_limits(
+                vec![-4.0, -1.0, -2.0, -3.0],
+                vec![1.0, 0.5, 0.6, 0.7],
+                vec![9.0, 1.0, 2.0, 3.0],
+            )
+            .unwrap()
+            .reversed();
+        assert_eq!(r.q_min(), [-4.0, -0.7, -0.6, -0.5]);
+        assert_eq!(r.q_max(), [1.0, 3.0, 2.0, 1.0]);
+        assert_eq!(r.qd_max(), [9.0, 3.0, 2.0, 1.0]);
     }
 
     #[test]

@@ -167,6 +167,16 @@ def test_disc_on_a_wall_and_two_discs(robot):
     kinds = [(c.link, c.body, c.other_body, c.obstacle) for c in m.contacts]
     assert kinds[0] == (None, 0, 1, None)
     assert (None, 1, None, 0) in kinds
+    # Every event and history rebuilds from its fields (as a loaded run file does).
+    for c in m.contacts:
+        fields = ("t", "link", "body", "obstacle", "other_body", "impulse", "point", "normal")
+        args = [getattr(c, f) for f in fields]
+        assert br.ContactEvent(*args, c.gap) == c
+    for h in m.bodies:
+        back = br.BodyTrajectory(h.position, h.velocity, h.spin, h.radius, h.mass)
+        assert len(back) == len(h) and (back.radius, back.mass) == (h.radius, h.mass)
+        for f in ("position", "velocity", "spin"):
+            np.testing.assert_array_equal(getattr(back, f), getattr(h, f))
     (va, vb) = (np.array(s.velocity) for s in m.body_states())
     # a stopped, b came back from the wall at 1 m/s and then hit a: a leaves at −1 m/s.
     np.testing.assert_allclose(va, [-1.0, 0.0], atol=1e-12)
@@ -268,6 +278,25 @@ def test_gravity_on_a_free_body(robot, swing):
 
 
 # --- bad input --------------------------------------------------------------------------------
+
+
+def test_rebuilt_events_and_histories_reject_bad_fields():
+    ok = dict(t=0.1, impulse=(1.0, 0.0), point=(0.0, 0.0), normal=(1.0, 0.0), gap=0.0)
+    with pytest.raises(br.ParameterError, match="no contact pair"):
+        br.ContactEvent(link=1, body=None, obstacle=None, other_body=None, **ok)
+    with pytest.raises(br.ParameterError, match="no contact pair"):
+        br.ContactEvent(link=1, body=0, obstacle=2, other_body=None, **ok)
+    with pytest.raises(br.ShapeError, match="normal"):
+        br.ContactEvent(0.1, 1, 0, None, None, (1.0, 0.0), (0.0, 0.0), (1.0,), 0.0)
+    with pytest.raises(br.ParameterError, match="gap"):
+        br.ContactEvent(link=1, body=0, obstacle=None, other_body=None, **{**ok, "gap": math.nan})
+    p = np.zeros((3, 2))
+    with pytest.raises(br.ShapeError, match="velocity"):
+        br.BodyTrajectory(p, np.zeros((2, 2)), np.zeros(3), 0.05, 0.4)
+    with pytest.raises(br.ShapeError, match="spin"):
+        br.BodyTrajectory(p, p, np.zeros(4), 0.05, 0.4)
+    with pytest.raises(br.ParameterError, match="mass"):
+        br.BodyTrajectory(p, p, np.zeros(3), 0.05, 0.0)
 
 
 def test_bad_bodies_raise_value_errors_naming_the_field(robot, swing):

@@ -1,6 +1,7 @@
 """The compiled core through its Python bindings: physics identities, an independent
 cross-check against Pinocchio, shapes and errors."""
 
+import json
 import pickle
 
 import numpy as np
@@ -288,6 +289,49 @@ def test_robot_attributes_pickle_and_reversal(paper):
     np.testing.assert_allclose(rev.coms, 0.355 - paper.coms[::-1], rtol=1e-15)
     np.testing.assert_array_equal(rev.masses, paper.masses[::-1])
     np.testing.assert_allclose(rev.reversed().coms, paper.coms, rtol=1e-15)
+
+
+def test_joint_limits_default_to_conventions_and_round_trip_through_dict(paper):
+    np.testing.assert_array_equal(paper.q_min, [-1.5 * np.pi, -2.8, -2.8, -2.8])
+    np.testing.assert_array_equal(paper.q_max, [0.5 * np.pi, 2.8, 2.8, 2.8])
+    np.testing.assert_array_equal(paper.qd_max, [15.0] * 4)
+    custom = br.Robot(
+        **valid_params(),
+        link_radius=0.01,
+        torque_limit=3.0,
+        q_min=[-4.0, -1.0, -2.0],
+        q_max=[1.0, 0.5, 0.6],
+        qd_max=[9.0, 1.0, 2.0],
+    )
+    d = custom.to_dict()
+    assert json.loads(json.dumps(d)) == d
+    back = br.Robot.from_dict(d)
+    assert back == custom and back != br.Robot(**valid_params())
+    for key in d:
+        np.testing.assert_array_equal(getattr(back, key), d[key])
+    assert pickle.loads(pickle.dumps(custom)) == custom
+    # Keys beyond the four arrays default as in the constructor.
+    assert br.Robot.from_dict(valid_params()) == br.Robot(**valid_params())
+    np.testing.assert_array_equal(custom.reversed().q_min, [-4.0, -0.6, -0.5])
+
+
+def test_robot_dict_and_joint_limit_errors_name_the_key():
+    with pytest.raises(br.ParameterError, match="lacks the key `coms`"):
+        br.Robot.from_dict({k: v for k, v in valid_params().items() if k != "coms"})
+    with pytest.raises(br.ParameterError, match="unknown key `mass`"):
+        br.Robot.from_dict({**valid_params(), "mass": 1.0})
+    with pytest.raises(br.ParameterError, match="must be a dict"):
+        br.Robot.from_dict([1.0])
+    with pytest.raises(br.ParameterError, match="link_radius"):
+        br.Robot.from_dict({**valid_params(), "link_radius": "wide"})
+    with pytest.raises(br.ParameterError, match="q_max"):
+        br.Robot(**valid_params(), q_min=[0.0] * 3, q_max=[0.0] * 3)
+    with pytest.raises(br.ParameterError, match="qd_max"):
+        br.Robot(**valid_params(), qd_max=[1.0, 0.0, 1.0])
+    with pytest.raises(br.ParameterError, match="q_min"):
+        br.Robot(**valid_params(), q_min=[0.0, np.nan, 0.0])
+    with pytest.raises(br.ParameterError, match="q_min"):
+        br.Robot(**valid_params(), q_min=[0.0, 0.0])
 
 
 # --- errors ------------------------------------------------------------------------------------

@@ -14,7 +14,7 @@ Stub sections follow the binding files in ``rust/python/``; a binding file that 
 ``Robot`` (``#[pymethods] impl PyRobot``) adds them inside the class under a comment naming it.
 """
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from typing import Any, final
 
 import numpy as np
@@ -58,6 +58,9 @@ class Robot:
         inertias: ArrayLike,
         link_radius: float = 0.02,
         torque_limit: float = 5.0,
+        q_min: ArrayLike | None = None,
+        q_max: ArrayLike | None = None,
+        qd_max: ArrayLike | None = None,
     ) -> Robot:
         """Validating constructor.
 
@@ -68,11 +71,37 @@ class Robot:
             inertias: (n,) planar inertias about the COM, kg·m², > 0.
             link_radius: capsule radius of every link, m, ≥ 0.
             torque_limit: symmetric actuator limit ``|tau_i| ≤ torque_limit``, N·m, > 0.
+            q_min: (n,) lower joint bounds, rad (default CONVENTIONS.md: q1 ≥ −3π/2,
+                q2…qn ≥ −2.8).
+            q_max: (n,) upper joint bounds, rad, each > ``q_min`` (default q1 ≤ π/2,
+                q2…qn ≤ 2.8).
+            qd_max: (n,) joint speed bounds ``|qd_i| ≤ qd_max[i]``, rad/s, > 0 (default 15).
 
         Raises:
             ParameterError: a non-positive or non-finite entry, a COM outside its link, fewer
-                than two links, or arrays of different lengths (the message names the field).
+                than two links, arrays of different lengths, or ``q_max ≤ q_min`` (the message
+                names the field).
             ShapeError: an argument that is not a 1-D numeric array.
+        """
+
+    def to_dict(self) -> dict[str, Any]:
+        """Every parameter as floats and lists of floats (JSON-ready); inverse of ``from_dict``.
+
+        >>> r = Robot.paper()
+        >>> Robot.from_dict(r.to_dict()) == r
+        True
+        >>> sorted(r.to_dict())  # doctest: +NORMALIZE_WHITESPACE
+        ['coms', 'inertias', 'lengths', 'link_radius', 'masses', 'q_max', 'q_min', 'qd_max',
+         'torque_limit']
+        """
+
+    @staticmethod
+    def from_dict(d: Mapping[str, Any]) -> Robot:
+        """The robot a ``to_dict`` dict describes; keys as the constructor's arguments.
+
+        ``lengths``, ``masses``, ``coms``, ``inertias`` are required, the others default as in
+        the constructor. Raises ``ParameterError`` naming a missing or unknown key, a non-dict
+        ``d``, or an invalid value.
         """
 
     @staticmethod
@@ -117,6 +146,18 @@ class Robot:
     @property
     def torque_limit(self) -> float:
         """Symmetric actuator limit, N·m."""
+
+    @property
+    def q_min(self) -> _F:
+        """(n,) lower joint bounds, rad."""
+
+    @property
+    def q_max(self) -> _F:
+        """(n,) upper joint bounds, rad."""
+
+    @property
+    def qd_max(self) -> _F:
+        """(n,) joint speed bounds, rad/s: ``|qd_i| ≤ qd_max[i]``."""
 
     @property
     def reach(self) -> float:
@@ -181,8 +222,8 @@ class Robot:
         Root link ``world`` (the grip), links ``link1…linkN``, revolute joints ``joint1…jointN``
         about z, a massless ``tip`` link; inertias about each COM (planar moment on ``izz``,
         ``ixx = iyy = izz``); joint 1 ``effort="0"`` (passive), joints 2…n ``effort =
-        torque_limit`` with a ``SimpleTransmission``; limits q1 ∈ [−3π/2, π/2], |q2…| ≤ 2.8 rad,
-        |qd| ≤ 15 rad/s. URDF has no gravity: set (0, −9.81, 0) m/s² in the simulator.
+        torque_limit`` with a ``SimpleTransmission``; limits from ``q_min``, ``q_max`` and
+        ``qd_max``. URDF has no gravity: set (0, −9.81, 0) m/s² in the simulator.
         ``name``: model name (default ``brachiation_<n>link``; letters, digits, ``_-.``).
 
         Raises:
@@ -207,7 +248,8 @@ class Robot:
         Args:
             timestep: integration step, s, > 0.
             integrator: ``"Euler"``, ``"RK4"``, ``"implicit"`` or ``"implicitfast"``.
-            joint_limits: write the joint ranges (MuJoCo limits act only outside them).
+            joint_limits: write ``q_min``/``q_max`` as joint ranges (MuJoCo limits act only
+                outside them).
             name: model name (default ``brachiation_<n>link``).
 
         Raises:
@@ -322,6 +364,26 @@ class ContactEvent:
     the first exerts on the second; the first receives its negative.
     """
 
+    def __new__(
+        cls,
+        t: float,
+        link: int | None,
+        body: int | None,
+        obstacle: int | None,
+        other_body: int | None,
+        impulse: ArrayLike,
+        point: ArrayLike,
+        normal: ArrayLike,
+        gap: float,
+    ) -> ContactEvent:
+        """Every field, as the properties give them back (e.g. read from a saved run).
+
+        Exactly one pair is set: ``link``–``body``, ``link``–``obstacle``, ``body``–``obstacle``
+        or ``body``–``other_body``; else ``ParameterError`` naming ``link``. ``impulse``,
+        ``point``, ``normal``: (2,) N·s, m, unit; ``t`` s and ``gap`` m finite.
+        """
+
+    def __eq__(self, other: object, /) -> bool: ...
     @property
     def t(self) -> float:
         """Time of the impact, s (a plant-step boundary, at most one step before touching)."""
@@ -361,6 +423,15 @@ class ContactEvent:
 @final
 class BodyTrajectory:
     """History of one free disc, one row per recorded instant (initial state, then each step)."""
+
+    def __new__(
+        cls, position: ArrayLike, velocity: ArrayLike, spin: ArrayLike, radius: float, mass: float
+    ) -> BodyTrajectory:
+        """Every field, as the properties give them back (e.g. read from a saved run).
+
+        ``position``, ``velocity``: (S, 2) m, m/s; ``spin``: (S,) rad/s; ``radius`` m and
+        ``mass`` kg > 0. Raises ``ShapeError`` or ``ParameterError`` naming the argument.
+        """
 
     @property
     def position(self) -> _F:

@@ -198,6 +198,50 @@ pub struct PyContactEvent {
 
 #[pymethods]
 impl PyContactEvent {
+    /// Every field, as the getters give them back (e.g. from a saved run). Exactly one of the
+    /// pairs link–body, link–obstacle, body–obstacle, body–other_body is set.
+    #[new]
+    #[pyo3(signature = (t, link, body, obstacle, other_body, impulse, point, normal, gap))]
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        t: f64,
+        link: Option<usize>,
+        body: Option<usize>,
+        obstacle: Option<usize>,
+        other_body: Option<usize>,
+        impulse: &Bound<'_, PyAny>,
+        point: &Bound<'_, PyAny>,
+        normal: &Bound<'_, PyAny>,
+        gap: f64,
+    ) -> PyResult<Self> {
+        let (first, second) =
+            ContactEvent::participants(link, body, obstacle, other_body).map_err(PyCoreError)?;
+        let pair = |o: &Bound<'_, PyAny>, arg: &str| -> PyResult<[f64; 2]> {
+            let v = vec1(o, arg, Some(2))?;
+            Ok([v[0], v[1]])
+        };
+        for (arg, x) in [("t", t), ("gap", gap)] {
+            if !x.is_finite() {
+                return Err(ParameterError::new_err(format!(
+                    "`{arg}` must be finite, got {x}"
+                )));
+            }
+        }
+        Ok(PyContactEvent {
+            inner: ContactEvent {
+                t,
+                first,
+                second,
+                impulse: pair(impulse, "impulse")?,
+                point: pair(point, "point")?,
+                normal: pair(normal, "normal")?,
+                gap,
+            },
+        })
+    }
+    fn __eq__(&self, other: &Self) -> bool {
+        self.inner == other.inner
+    }
     #[getter]
     fn t(&self) -> f64 {
         self.inner.t
@@ -264,8 +308,48 @@ pub struct PyBodyTrajectory {
     mass: f64,
 }
 
+impl PyBodyTrajectory {
+    /// From row-major `(S, 2)` position and velocity and `(S,)` spin.
+    fn from_rows(
+        py: Python<'_>,
+        samples: usize,
+        position: Vec<f64>,
+        velocity: Vec<f64>,
+        spin: Vec<f64>,
+        radius: f64,
+        mass: f64,
+    ) -> Self {
+        PyBodyTrajectory {
+            position: to_py2(py, samples, 2, position).unbind(),
+            velocity: to_py2(py, samples, 2, velocity).unbind(),
+            spin: to_py1(py, spin).unbind(),
+            samples,
+            radius,
+            mass,
+        }
+    }
+}
+
 #[pymethods]
 impl PyBodyTrajectory {
+    /// Every field, as the getters give them back (e.g. from a saved run): `position`,
+    /// `velocity` (S, 2) m and m/s, `spin` (S,) rad/s, `radius` m > 0, `mass` kg > 0.
+    #[new]
+    fn new(
+        py: Python<'_>,
+        position: &Bound<'_, PyAny>,
+        velocity: &Bound<'_, PyAny>,
+        spin: &Bound<'_, PyAny>,
+        radius: f64,
+        mass: f64,
+    ) -> PyResult<Self> {
+        let (s, p) = mat2(position, "position", None, 2)?;
+        let (_, v) = mat2(velocity, "velocity", Some(s), 2)?;
+        let w = vec1(spin, "spin", Some(s))?;
+        let radius = positive("radius", radius)?;
+        let mass = positive("mass", mass)?;
+        Ok(Self::from_rows(py, s, p, v, w, radius, mass))
+    }
     #[getter]
     fn position(&self, py: Python<'_>) -> Py<PyArray2<f64>> {
         self.position.clone_ref(py)
@@ -445,14 +529,9 @@ impl PyContactModel {
             p.truncate(2 * s);
             v.truncate(2 * s);
             w.truncate(s);
-            out.push(PyBodyTrajectory {
-                position: to_py2(py, s, 2, p).unbind(),
-                velocity: to_py2(py, s, 2, v).unbind(),
-                spin: to_py1(py, w).unbind(),
-                samples: s,
-                radius: b.radius,
-                mass: b.mass,
-            });
+            out.push(PyBodyTrajectory::from_rows(
+                py, s, p, v, w, b.radius, b.mass,
+            ));
         }
         Ok(out)
     }

@@ -3,8 +3,36 @@
 use numpy::{PyArray1, PyArray2};
 use pyo3::prelude::*;
 
-use super::convert::{mat2, mat_to_py, positive, to_py1, to_py2, vec1, CoreResult};
-use crate::model::Robot;
+use pyo3::types::PyDict;
+
+use super::convert::{mat2, mat_to_py, positive, to_py1, to_py2, vec1, CoreResult, PyCoreError};
+use crate::model::{Robot, DEFAULT_LINK_RADIUS, DEFAULT_TORQUE_LIMIT};
+
+/// The keys of `Robot.to_dict()`.
+const ROBOT_KEYS: [&str; 9] = [
+    "lengths",
+    "masses",
+    "coms",
+    "inertias",
+    "link_radius",
+    "torque_limit",
+    "q_min",
+    "q_max",
+    "qd_max",
+];
+
+/// A 1-D parameter array; non-finite entries are reported by the model's own validation,
+/// naming the field, as a `ParameterError`.
+fn param(o: &Bound<'_, PyAny>, name: &str) -> PyResult<Vec<f64>> {
+    match vec1(o, name, None) {
+        Err(e) if super::NonFiniteError::matches(o.py(), &e) => {
+            Err(super::ParameterError::new_err(format!(
+                "invalid parameter `{name}`: contains a non-finite value"
+            )))
+        }
+        other => other,
+    }
+}
 
 /// Two matrices returned together, e.g. `(A, B)`.
 type Pair<'py> = (Bound<'py, PyArray2<f64>>, Bound<'py, PyArray2<f64>>);
@@ -31,7 +59,11 @@ impl PyRobot {
 #[pymethods]
 impl PyRobot {
     #[new]
-    #[pyo3(signature = (lengths, masses, coms, inertias, link_radius=0.02, torque_limit=5.0))]
+    #[pyo3(signature = (
+        lengths, masses, coms, inertias, link_radius=DEFAULT_LINK_RADIUS,
+        torque_limit=DEFAULT_TORQUE_LIMIT, q_min=None, q_max=None, qd_max=None
+    ))]
+    #[allow(clippy::too_many_arguments)]
     fn new(
         lengths: &Bound<'_, PyAny>,
         masses: &Bound<'_, PyAny>,
@@ -39,29 +71,99 @@ impl PyRobot {
         inertias: &Bound<'_, PyAny>,
         link_radius: f64,
         torque_limit: f64,
+        q_min: Option<&Bound<'_, PyAny>>,
+        q_max: Option<&Bound<'_, PyAny>>,
+        qd_max: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<Self> {
-        let get = |o: &Bound<'_, PyAny>, name: &str| -> PyResult<Vec<f64>> {
-            // Non-finite parameters are reported by the model's own validation, naming the field.
-            let v = vec1(o, name, None);
-            match v {
-                Err(e) if super::NonFiniteError::matches(o.py(), &e) => {
-                    Err(super::ParameterError::new_err(format!(
-                        "invalid parameter `{name}`: contains a non-finite value"
-                    )))
-                }
-                other => other,
-            }
-        };
         let inner = Robot::with_torque_limit(
-            get(lengths, "lengths")?,
-            get(masses, "masses")?,
-            get(coms, "coms")?,
-            get(inertias, "inertias")?,
+            param(lengths, "lengths")?,
+            param(masses, "masses")?,
+            param(coms, "coms")?,
+            param(inertias, "inertias")?,
             link_radius,
             torque_limit,
         )
-        .map_err(super::convert::PyCoreError)?;
+        .map_err(PyCoreError)?;
+        // Unset bounds keep the robot's defaults (CONVENTIONS.md, `brachiation::model`).
+        let bound = |o: Option<&Bound<'_, PyAny>>, name: &str, default: &[f64]| match o {
+            Some(o) => param(o, name),
+            None => Ok(default.to_vec()),
+        };
+        let q_min = bound(q_min, "q_min", inner.q_min())?;
+        let q_max = bound(q_max, "q_max", inner.q_max())?;
+        let qd_max = bound(qd_max, "qd_max", inner.qd_max())?;
+        let inner = inner
+            .with_joint_limits(q_min, q_max, qd_max)
+            .map_err(PyCoreError)?;
         Ok(PyRobot { inner })
+    }
+
+    /// Every parameter as a plain dict of floats and lists of floats (JSON-ready); the inverse
+    /// of `from_dict`.
+    fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let r = &self.inner;
+        let d = PyDict::new(py);
+        d.set_item("lengths", r.lengths().to_vec())?;
+        d.set_item("masses", r.masses().to_vec())?;
+        d.set_item("coms", r.coms().to_vec())?;
+        d.set_item("inertias", r.inertias().to_vec())?;
+        d.set_item("link_radius", r.link_radius())?;
+        d.set_item("torque_limit", r.torque_limit())?;
+        d.set_item("q_min", r.q_min().to_vec())?;
+        d.set_item("q_max", r.q_max().to_vec())?;
+        d.set_item("qd_max", r.qd_max().to_vec())?;
+        Ok(d)
+    }
+
+    /// The robot a `to_dict` dict describes. `lengths`, `masses`, `coms`, `inertias` are
+    /// required; the other keys default as in the constructor; an unknown key is an error.
+    #[staticmethod]
+    fn from_dict(d: &Bound<'_, PyAny>) -> PyResult<Self> {
+        let d = d
+            .cast::<PyDict>()
+            .map_err(|_| super::ParameterError::new_err("robot `d` must be a dict"))?;
+        for key in d.keys() {
+            let key: String = key.extract().map_err(|_| {
+                super::ParameterError::new_err("robot dict `d` has a non-string key")
+            })?;
+            if !ROBOT_KEYS.contains(&key.as_str()) {
+                return Err(super::ParameterError::new_err(format!(
+                    "robot dict `d` has unknown key `{key}`; known: {}",
+                    ROBOT_KEYS.join(", ")
+                )));
+            }
+        }
+        let required = |k: &str| -> PyResult<Bound<'_, PyAny>> {
+            d.get_item(k)?.ok_or_else(|| {
+                super::ParameterError::new_err(format!("robot dict `d` lacks the key `{k}`"))
+            })
+        };
+        let scalar = |k: &str, default: f64| -> PyResult<f64> {
+            match d.get_item(k)? {
+                Some(v) => v.extract().map_err(|_| {
+                    super::ParameterError::new_err(format!(
+                        "robot dict entry `{k}` is not a number"
+                    ))
+                }),
+                None => Ok(default),
+            }
+        };
+        let (q_min, q_max, qd_max) = (
+            d.get_item("q_min")?,
+            d.get_item("q_max")?,
+            d.get_item("qd_max")?,
+        );
+        Self::new(
+            &required("lengths")?,
+            &required("masses")?,
+            &required("coms")?,
+            &required("inertias")?,
+            scalar("link_radius", DEFAULT_LINK_RADIUS)?,
+            scalar("torque_limit", DEFAULT_TORQUE_LIMIT)?,
+            q_min.as_ref(),
+            q_max.as_ref(),
+            qd_max.as_ref(),
+        )
     }
 
     /// The paper's robot (Table I, inertia about the COM).
@@ -115,6 +217,21 @@ impl PyRobot {
     fn torque_limit(&self) -> f64 {
         self.inner.torque_limit()
     }
+    /// Lower joint bounds (n,), rad.
+    #[getter]
+    fn q_min<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        to_py1(py, self.inner.q_min().to_vec())
+    }
+    /// Upper joint bounds (n,), rad.
+    #[getter]
+    fn q_max<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        to_py1(py, self.inner.q_max().to_vec())
+    }
+    /// Joint speed bounds (n,), rad/s: ``|qd_i| ≤ qd_max[i]``.
+    #[getter]
+    fn qd_max<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        to_py1(py, self.inner.qd_max().to_vec())
+    }
     #[getter]
     fn reach(&self) -> f64 {
         self.inner.reach()
@@ -125,10 +242,7 @@ impl PyRobot {
         py: Python<'py>,
         q: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        let m = self
-            .inner
-            .mass_matrix(&self.q(q)?)
-            .map_err(super::convert::PyCoreError)?;
+        let m = self.inner.mass_matrix(&self.q(q)?).map_err(PyCoreError)?;
         Ok(mat_to_py(py, &m))
     }
 
@@ -141,7 +255,7 @@ impl PyRobot {
         let b = self
             .inner
             .bias(&self.q(q)?, &self.qd(qd)?)
-            .map_err(super::convert::PyCoreError)?;
+            .map_err(PyCoreError)?;
         Ok(to_py1(py, b.as_slice().to_vec()))
     }
 
@@ -150,10 +264,7 @@ impl PyRobot {
         py: Python<'py>,
         q: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        let g = self
-            .inner
-            .gravity(&self.q(q)?)
-            .map_err(super::convert::PyCoreError)?;
+        let g = self.inner.gravity(&self.q(q)?).map_err(PyCoreError)?;
         Ok(to_py1(py, g.as_slice().to_vec()))
     }
 
@@ -167,7 +278,7 @@ impl PyRobot {
         let a = self
             .inner
             .forward_dynamics(&self.q(q)?, &self.qd(qd)?, &self.tau(tau)?)
-            .map_err(super::convert::PyCoreError)?;
+            .map_err(PyCoreError)?;
         Ok(to_py1(py, a.as_slice().to_vec()))
     }
 
@@ -182,7 +293,7 @@ impl PyRobot {
         let f = self
             .inner
             .inverse_dynamics(&self.q(q)?, &self.qd(qd)?, &qdd)
-            .map_err(super::convert::PyCoreError)?;
+            .map_err(PyCoreError)?;
         Ok(to_py1(py, f.as_slice().to_vec()))
     }
 
@@ -194,7 +305,7 @@ impl PyRobot {
         let pts = self
             .inner
             .joint_positions(&self.q(q)?)
-            .map_err(super::convert::PyCoreError)?;
+            .map_err(PyCoreError)?;
         let rows = pts.len();
         Ok(to_py2(py, rows, 2, pts.into_iter().flatten().collect()))
     }
@@ -204,10 +315,7 @@ impl PyRobot {
         py: Python<'py>,
         q: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        let t = self
-            .inner
-            .tip(&self.q(q)?)
-            .map_err(super::convert::PyCoreError)?;
+        let t = self.inner.tip(&self.q(q)?).map_err(PyCoreError)?;
         Ok(to_py1(py, t.to_vec()))
     }
 
@@ -216,10 +324,7 @@ impl PyRobot {
         py: Python<'py>,
         q: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        let j = self
-            .inner
-            .tip_jacobian(&self.q(q)?)
-            .map_err(super::convert::PyCoreError)?;
+        let j = self.inner.tip_jacobian(&self.q(q)?).map_err(PyCoreError)?;
         Ok(mat_to_py(py, &j))
     }
 
@@ -232,7 +337,7 @@ impl PyRobot {
         let v = self
             .inner
             .tip_velocity(&self.q(q)?, &self.qd(qd)?)
-            .map_err(super::convert::PyCoreError)?;
+            .map_err(PyCoreError)?;
         Ok(to_py1(py, v.to_vec()))
     }
 
@@ -240,7 +345,7 @@ impl PyRobot {
         Ok(self
             .inner
             .energy(&self.q(q)?, &self.qd(qd)?)
-            .map_err(super::convert::PyCoreError)?)
+            .map_err(PyCoreError)?)
     }
 
     fn linearize<'py>(
@@ -253,7 +358,7 @@ impl PyRobot {
         let (a, b) = self
             .inner
             .linearize(&self.q(q)?, &self.qd(qd)?, &self.tau(tau)?)
-            .map_err(super::convert::PyCoreError)?;
+            .map_err(PyCoreError)?;
         Ok((mat_to_py(py, &a), mat_to_py(py, &b)))
     }
 
@@ -270,7 +375,7 @@ impl PyRobot {
         let g = self
             .inner
             .generalized_force(&self.q(q)?, link, s, [f[0], f[1]])
-            .map_err(super::convert::PyCoreError)?;
+            .map_err(PyCoreError)?;
         Ok(to_py1(py, g.as_slice().to_vec()))
     }
 
@@ -300,6 +405,9 @@ impl PyRobot {
             self.inner.inertias().to_vec(),
             self.inner.link_radius(),
             self.inner.torque_limit(),
+            self.inner.q_min().to_vec(),
+            self.inner.q_max().to_vec(),
+            self.inner.qd_max().to_vec(),
         )
             .into_pyobject(py)?
             .into_any();
@@ -324,7 +432,7 @@ fn simulate<'py>(
     let r = robot.inner.clone();
     let states = py
         .detach(move || crate::integrate::rollout(&r, &x0, &tau, dt))
-        .map_err(super::convert::PyCoreError)?;
+        .map_err(PyCoreError)?;
     let rows = states.len() / (2 * n);
     Ok(to_py2(py, rows, 2 * n, states))
 }
