@@ -67,6 +67,32 @@ def test_no_import_cycle():
             visit(m, [])
 
 
+# The README's Layout, bottom-up: a module imports only from its own layer or those before it.
+LAYERS = [
+    ["errors", "validate"],
+    ["io", "symbolic"],
+    ["planning"],
+    ["control", "closedloop"],
+    ["traversal", "export", "config"],
+    ["plots", "player", "animate"],
+    ["experiments", "cli", "__main__"],
+]
+
+
+def _layer(module: str) -> int:
+    parts = module.split(".")
+    if len(parts) == 1:
+        return len(LAYERS)  # the package itself: the public face, on top of everything
+    return next(i for i, names in enumerate(LAYERS) if parts[1] in names)
+
+
+def test_layers_import_only_downward():
+    modules = _modules()
+    for m, path in modules.items():
+        for d in _imports(m, path, modules):
+            assert _layer(d) <= _layer(m), f"{m} (layer {_layer(m)}) imports {d} ({_layer(d)})"
+
+
 def test_no_module_is_named_like_a_public_function():
     names = {m.rpartition(".")[2] for m in _modules()}
     functions = {k for k in br.__all__ if callable(getattr(br, k)) and k[0].islower()}

@@ -110,7 +110,7 @@ class Run:
             for k in ("position", "velocity", "spin"):
                 arrays[f"body{i}_{k}"] = getattr(b, k)
         info = {
-            "robot": io.robot_to_dict(self.robot),
+            "robot": self.robot.to_dict(),
             "target": None if self.target is None else [float(x) for x in self.target],
             "obstacles": io.obstacles_to_list(self.obstacles),
             "bodies": [{"radius": float(b.radius), "mass": float(b.mass)} for b in self.bodies],
@@ -320,7 +320,7 @@ def _from_file(cls, data: dict, m: dict) -> Run:
         **{k: m[k] for k in _SCALARS},
         contacts=[ContactEvent(**c) for c in m["contacts"]],
         bodies=bodies,
-        robot=io.robot_from_dict(m["robot"]),
+        robot=Robot.from_dict(m["robot"]),
         target=None if m["target"] is None else tuple(m["target"]),
         obstacles=io.obstacles_from_list(m["obstacles"]),
         meta=m["meta"],

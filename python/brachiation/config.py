@@ -33,7 +33,6 @@ from pathlib import Path
 
 import numpy as np
 
-from brachiation import io
 from brachiation._core import Obstacle, Robot
 from brachiation.errors import ConfigError
 from brachiation.planning.limits import DEFAULT_KNOT_DT, DEFAULT_MARGIN
@@ -82,8 +81,10 @@ def robot_from_table(t: dict) -> Robot:
         if extra:
             raise ConfigError(f"[robot]: r2 cannot be combined with {sorted(extra)}")
         return Robot.paper_with_ratio(float(t["r2"]))
-    # The paper's robot with the table's keys on top, through the one robot serialisation.
-    return io.robot_from_dict({**io.robot_to_dict(Robot.paper()), **t})
+    # The paper's robot with the table's keys on top, through the one robot serialisation
+    # (joint limits stay the constructor's defaults, sized for the table's links).
+    base = {k: v for k, v in Robot.paper().to_dict().items() if k in _ROBOT_KEYS}
+    return Robot.from_dict({**base, **t})
 
 
 def _floats(name: str, v, length: int | None = None) -> tuple[float, ...]:

@@ -1,7 +1,8 @@
-"""Files, the bottom layer: one ``.npz`` of float64 arrays plus a JSON header, and the one
-serialisation of the objects plan and run files, configurations and the player share (robot,
-obstacles). :meth:`brachiation.Plan.save`/``load`` and :meth:`brachiation.Run.save`/``load``
-are built on :func:`write` and :func:`read`; this module imports no data class above it.
+"""Files, the bottom layer: one ``.npz`` of float64 arrays plus a JSON header, and the
+serialisation of obstacles (the robot's is the core's ``Robot.to_dict``/``Robot.from_dict``,
+shared by plan files, run files and configurations). :meth:`brachiation.Plan.save`/``load``
+and :meth:`brachiation.Run.save`/``load`` are built on :func:`write` and :func:`read`; this
+module imports no data class above it.
 
 JSON floats are written with Python's shortest round-trip ``repr`` and arrays as float64, so a
 file restores its object bit for bit.
@@ -16,32 +17,11 @@ from pathlib import Path
 
 import numpy as np
 
-from brachiation._core import Obstacle, Robot
+from brachiation._core import Obstacle
 from brachiation.errors import BrachiationError, FileFormatError
 
 HEADER = "info_json"
 """Name of the array holding the JSON header (UTF-8 bytes) in every file."""
-
-
-def robot_to_dict(robot: Robot) -> dict:
-    """The robot's parameters as plain JSON types (lengths, masses, coms, inertias ``(n,)``
-    m, kg, m, kg·m²; link_radius m; torque_limit N·m); :func:`robot_from_dict` inverts it."""
-    return {
-        "lengths": [float(v) for v in robot.lengths],
-        "masses": [float(v) for v in robot.masses],
-        "coms": [float(v) for v in robot.coms],
-        "inertias": [float(v) for v in robot.inertias],
-        "link_radius": float(robot.link_radius),
-        "torque_limit": float(robot.torque_limit),
-    }
-
-
-def robot_from_dict(d: dict) -> Robot:
-    """The :class:`~brachiation.Robot` of :func:`robot_to_dict` (bad values raise the core's
-    ``ParameterError``/``ShapeError``)."""
-    return Robot(
-        d["lengths"], d["masses"], d["coms"], d["inertias"], d["link_radius"], d["torque_limit"]
-    )
 
 
 def obstacles_to_list(obstacles) -> list[list[float]]:

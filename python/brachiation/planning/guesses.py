@@ -11,7 +11,7 @@ import numpy as np
 
 from brachiation._core import Robot, simulate
 from brachiation.planning.freefall import tip_state
-from brachiation.planning.limits import Q1_MIN, state_bounds
+from brachiation.planning.limits import state_bounds
 from brachiation.planning.verify import obstacle_clearance
 
 GUESSES = ("passive", "passive-ik", "interpolation")
@@ -44,7 +44,8 @@ def final_pose(robot: Robot, obstacles, margin: float, q0: np.ndarray, target) -
     """A collision-free IK pose at the target, seeded with the mirror image of ``q0``."""
     mirror = -q0.copy()
     mirror[0] = math.pi - q0[0]
-    mirror[0] = (mirror[0] - Q1_MIN) % (2 * math.pi) + Q1_MIN
+    lo = float(robot.q_min[0])
+    mirror[0] = (mirror[0] - lo) % (2 * math.pi) + lo
     best, best_err = None, math.inf
     for seed in (mirror, q0):
         q, err = ik(robot, target, seed)

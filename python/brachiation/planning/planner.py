@@ -31,7 +31,7 @@ from brachiation.errors import ParameterError, PlanningError
 from brachiation.planning import verify
 from brachiation.planning.freefall import freefall_time
 from brachiation.planning.guesses import GUESSES, initial_guess, warm_guess
-from brachiation.planning.limits import DEFAULT_KNOT_DT, DEFAULT_MARGIN, state_bounds
+from brachiation.planning.limits import DEFAULT_KNOT_DT, DEFAULT_MARGIN
 from brachiation.planning.trajectory import METHODS, Plan
 from brachiation.planning.transcription import Transcription, solver_status
 from brachiation.symbolic import SymbolicRobot
@@ -457,17 +457,6 @@ def plan(
         robot, method=method, dt=dt, obstacles=obstacles, Q1=Q1, R1=R1, **planner_options
     )
     return planner.solve(q0, target, T=T, qd0=qd0, T_bounds=T_bounds, cost=cost)
-
-
-__all__ = [
-    "GUESSES",
-    "METHODS",
-    "Plan",
-    "Planner",
-    "freefall_time",
-    "plan",
-    "state_bounds",
-]
 
 
 __all__ = ["COSTS", "SOLVERS", "Planner", "plan"]

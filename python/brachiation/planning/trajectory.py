@@ -230,7 +230,7 @@ class Plan:
             path = path.with_name(path.name + ".npz")
         arrays = {k: getattr(self, k) for k in ("t", "q", "qd", "tau", "target", "Q1", "R1")}
         info = {
-            "robot": io.robot_to_dict(self.robot),
+            "robot": self.robot.to_dict(),
             "obstacles": io.obstacles_to_list(self.obstacles),
             "failures": list(self.failures),
             **{k: getattr(self, k) for k in _META},
@@ -246,7 +246,7 @@ class Plan:
             path,
             info,
             lambda m: cls(
-                robot=io.robot_from_dict(m["robot"]),
+                robot=Robot.from_dict(m["robot"]),
                 obstacles=tuple(io.obstacles_from_list(m["obstacles"])),
                 failures=tuple(m["failures"]),
                 **{k: m[k] for k in _META},

@@ -7,7 +7,7 @@ the nominal ``dt``). The NLP (CONVENTIONS.md, "Planner"):
     min  Σ_{k=0}^{N} ‖q̇_k‖²_{Q1} + ‖τ_k‖²_{R1}                 (Q1 = I, R1 = 10·I by default)
     s.t. transcription of M q̈ + C q̇ + G = Bτ between the knots (``method``)
          q_0 = q0, q̇_0 = q̇0,   tip(q_N) = target,   J(q_N) q̇_N = 0
-         q1 ∈ [−3π/2, π/2], |q2…qn| ≤ 2.8 rad, |q̇| ≤ 15 rad/s, |τ| ≤ robot.torque_limit
+         robot.q_min ≤ q ≤ robot.q_max, |q̇| ≤ robot.qd_max, |τ| ≤ robot.torque_limit
          dist(link_i, centre) ≥ r + link_radius + margin       every knot, link and obstacle
          dist(link_i, link_j) ≥ 2·link_radius                   non-adjacent links, every knot
 
@@ -49,7 +49,7 @@ import time
 import casadi as ca
 import numpy as np
 
-from brachiation.planning.limits import FOLD_SIN, state_bounds
+from brachiation.planning.limits import fold_sine, state_bounds
 from brachiation.planning.verify import CHECK_CLEARANCE, CHECK_DT, link_clearances
 from brachiation.symbolic import segment_point_distance_sq, segment_segment_distance_sq_terms
 
@@ -303,9 +303,10 @@ class Transcription:
                     sym.lengths[i] ** 2,
                     sym.lengths[j] ** 2,
                 )
-                if j == i + 2 and sym.lengths[i + 1] * FOLD_SIN >= d_min:
+                fold = min(fold_sine(robot, i + 1), fold_sine(robot, i + 2))
+                if j == i + 2 and sym.lengths[i + 1] * fold >= d_min:
                     # Joint i+1 to link i+2 and joint i+2 to link i are ≥ L_{i+1}·sin(π − 2.8)
-                    # apart by the joint bounds alone; only the outer endpoints can touch.
+                    # apart by the (default) joint bounds alone; only the outer endpoints touch.
                     terms = [terms[0], terms[3]]
                 rows.extend((t, d_min**2) for t in terms)
         return rows

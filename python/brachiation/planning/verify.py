@@ -10,7 +10,7 @@ from brachiation import validate
 from brachiation._core import Robot
 from brachiation.errors import ParameterError, UnreachableTargetError
 from brachiation.planning.freefall import freefall_time
-from brachiation.planning.limits import Q_REL_MAX, QD_MAX, state_bounds
+from brachiation.planning.limits import state_bounds
 
 # Tolerances of the independent check (SI units). IPOPT solves to 1e-8 (scaled); these leave
 # room for its scaling and bound relaxation while still catching any wrong plan.
@@ -117,10 +117,11 @@ def check_swing(robot: Robot, obstacles, margin: float, self_collision: bool, q0
     q_lo, q_hi, qd_max, _ = state_bounds(robot)
     if np.any(q0 < q_lo) or np.any(q0 > q_hi):
         raise ParameterError(
-            f"`q0` = {q0} lies outside the joint bounds (q1 ∈ [−3π/2, π/2], |q2…| ≤ {Q_REL_MAX})"
+            f"`q0` = {q0} lies outside the joint bounds robot.q_min = {q_lo}, "
+            f"robot.q_max = {q_hi} (rad)"
         )
     if np.any(np.abs(qd0) > qd_max):
-        raise ParameterError(f"`qd0` exceeds the velocity bound {QD_MAX} rad/s")
+        raise ParameterError(f"`qd0` exceeds the velocity bound robot.qd_max = {qd_max} rad/s")
     dist = float(np.linalg.norm(target))
     reach = float(robot.reach)
     if dist > reach:
