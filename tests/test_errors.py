@@ -2,6 +2,8 @@
 (ValueError for bad input, RuntimeError for a failed solve or traversal), with a message that
 names the argument or the file."""
 
+import sys
+
 import numpy as np
 import pytest
 
@@ -107,3 +109,13 @@ def test_failures_are_runtime_errors(robot):
     )
     assert isinstance(e, br.SolverError) and isinstance(e.traversal, br.Traversal)
     assert len(e.traversal) == 1 and len(e.traversal.plans) == 1
+
+
+def test_a_missing_optional_package_is_an_import_error(robot, monkeypatch):
+    monkeypatch.setitem(sys.modules, "mujoco", None)  # `import mujoco` now fails
+    _raises(
+        lambda: br.replay_in_mujoco(robot, np.zeros(8), np.zeros((3, 3)), 1e-3),
+        br.MissingDependencyError,
+        ImportError,
+        "pip install mujoco",
+    )

@@ -47,6 +47,11 @@ class PlanningError(SolverError):
         self.plan = plan
 
 
+class MissingDependencyError(BrachiationError, ImportError):
+    """An optional package a function needs (e.g. ``mujoco`` for ``replay_in_mujoco``) is not
+    installed; the message names it and how to install it."""
+
+
 class TraversalError(SolverError):
     """A ladder traversal stopped at a swing. ``traversal`` is the
     :class:`~brachiation.traversal.Traversal` so far (its plans and runs up to the failure)."""
@@ -60,6 +65,7 @@ __all__ = [
     "BrachiationError",
     "ConfigError",
     "FileFormatError",
+    "MissingDependencyError",
     "NonFiniteError",
     "ParameterError",
     "PlanFileError",

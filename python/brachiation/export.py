@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from brachiation._core import Robot
-from brachiation.errors import NonFiniteError, ParameterError, ShapeError
+from brachiation.errors import MissingDependencyError, NonFiniteError, ParameterError, ShapeError
 
 FORMATS = ("urdf", "mjcf")
 """File formats :func:`export` writes."""
@@ -79,7 +79,9 @@ def replay_in_mujoco(
     try:
         import mujoco
     except ImportError as e:  # pragma: no cover - depends on the environment
-        raise ImportError("replay_in_mujoco needs the `mujoco` package (pip install mujoco)") from e
+        raise MissingDependencyError(
+            "replay_in_mujoco needs the `mujoco` package (pip install mujoco)"
+        ) from e
     n = robot.n
     x0 = _as_array(x0, "x0", 1)
     if x0.shape != (2 * n,):

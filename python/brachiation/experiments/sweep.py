@@ -196,7 +196,7 @@ def _cell(rows, r, d):
     for row in rows:
         if math.isclose(row["r2"], r) and math.isclose(row["dT_s"], d):
             return row
-    raise KeyError((r, d))
+    raise ParameterError(f"the sweep has no cell r2 = {r}, dT = {d} s")
 
 
 def conclusions(r2s, dTs, energy: np.ndarray) -> dict:
