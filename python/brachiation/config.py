@@ -34,6 +34,8 @@ from pathlib import Path
 import numpy as np
 
 from brachiation._core import Obstacle, Robot
+from brachiation.errors import ConfigError
+from brachiation.planning.limits import DEFAULT_KNOT_DT, DEFAULT_MARGIN
 
 PAPER_Q0 = (-2.35, 0.0, -1.55, 0.0)
 PAPER_TARGET = (0.8, 0.0)
@@ -47,10 +49,6 @@ _SCENARIO_KEYS = {"q0", "qd0", "target", "T", "dt", "method", "margin", "obstacl
 _MPC_KEYS = {"horizon", "dt"}
 
 
-class ConfigError(ValueError):
-    """A malformed configuration file or flag combination."""
-
-
 @dataclass(frozen=True)
 class Scenario:
     """One swing: start state, target bar, swing time and surroundings (SI units)."""
@@ -60,9 +58,9 @@ class Scenario:
     qd0: tuple[float, ...] | None = None
     target: tuple[float, float] = PAPER_TARGET
     T: float | None = None
-    dt: float = 0.01
+    dt: float = DEFAULT_KNOT_DT
     method: str = "paper"
-    margin: float = 0.01
+    margin: float = DEFAULT_MARGIN
     obstacles: tuple[Obstacle, ...] = ()
     mpc_horizon: int | None = None
     mpc_dt: float | None = None
@@ -83,15 +81,10 @@ def robot_from_table(t: dict) -> Robot:
         if extra:
             raise ConfigError(f"[robot]: r2 cannot be combined with {sorted(extra)}")
         return Robot.paper_with_ratio(float(t["r2"]))
-    base = Robot.paper()
-    arrays = {}
-    for k in ("lengths", "masses", "coms", "inertias"):
-        arrays[k] = t.get(k, getattr(base, k).tolist())
-    return Robot(
-        **arrays,
-        link_radius=float(t.get("link_radius", base.link_radius)),
-        torque_limit=float(t.get("torque_limit", base.torque_limit)),
-    )
+    # The paper's robot with the table's keys on top, through the one robot serialisation
+    # (joint limits stay the constructor's defaults, sized for the table's links).
+    base = {k: v for k, v in Robot.paper().to_dict().items() if k in _ROBOT_KEYS}
+    return Robot.from_dict({**base, **t})
 
 
 def _floats(name: str, v, length: int | None = None) -> tuple[float, ...]:
@@ -113,9 +106,9 @@ def load(path: str | Path | None) -> Scenario:
     try:
         data = tomllib.loads(Path(path).read_text())
     except FileNotFoundError:
-        raise ConfigError(f"config file not found: {path}") from None
+        raise ConfigError("config file not found", path=path) from None
     except tomllib.TOMLDecodeError as e:
-        raise ConfigError(f"malformed config {path}: {e}") from None
+        raise ConfigError(f"malformed config ({e})", path=path) from None
     unknown = set(data) - {"robot", "scenario", "mpc"}
     if unknown:
         raise ConfigError(
@@ -149,9 +142,9 @@ def load(path: str | Path | None) -> Scenario:
         qd0=_floats("scenario.qd0", s["qd0"], n) if "qd0" in s else None,
         target=_floats("scenario.target", s.get("target", PAPER_TARGET), 2),
         T=float(T) if T else None,
-        dt=float(s.get("dt", 0.01)),
+        dt=float(s.get("dt", DEFAULT_KNOT_DT)),
         method=str(s.get("method", "paper")),
-        margin=float(s.get("margin", 0.01)),
+        margin=float(s.get("margin", DEFAULT_MARGIN)),
         obstacles=tuple(obstacles),
         mpc_horizon=int(m["horizon"]) if "horizon" in m else None,
         mpc_dt=float(m["dt"]) if "dt" in m else None,

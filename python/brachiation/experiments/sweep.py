@@ -19,7 +19,9 @@ import numpy as np
 
 from brachiation import plots
 from brachiation.config import SWEEP_Q0, SWEEP_TARGET
+from brachiation.errors import ParameterError
 from brachiation.experiments.common import out_dir, write_json
+from brachiation.planning.limits import DEFAULT_KNOT_DT
 
 DEFAULT_R2 = (0.2, 0.35, 0.5, 0.65, 0.8)
 MAX_ITER = 250  # per initial guess and solver
@@ -47,16 +49,18 @@ def cell_name(r2: float, dT: float) -> str:
 def t_star(r2: float) -> float:
     """T* = 2·T_freefall (s) of the study scenario for ratio ``r2``."""
     from brachiation._core import Robot
-    from brachiation.plan import freefall_time
+    from brachiation.planning import freefall_time
 
     return 2.0 * freefall_time(Robot.paper_with_ratio(r2), list(SWEEP_Q0), list(SWEEP_TARGET))
 
 
-def solve_row(r2: float, dTs: tuple[float, ...], method: str = "paper", dt: float = 0.01) -> list:
+def solve_row(
+    r2: float, dTs: tuple[float, ...], method: str = "paper", dt: float = DEFAULT_KNOT_DT
+) -> list:
     """Plans every dT for one r2 with one reusable Planner (runs on a dask worker)."""
     from brachiation._core import Robot
     from brachiation.errors import PlanningError
-    from brachiation.plan import Planner
+    from brachiation.planning import Planner
 
     robot = Robot.paper_with_ratio(r2)
     ts = t_star(r2)
@@ -116,7 +120,7 @@ def run_sweep(
     r2s, dTs = tuple(float(r) for r in r2s), tuple(float(d) for d in dTs)
     for r in r2s:
         if not 0.0 < r < 1.0:
-            raise ValueError(f"r2 must lie in (0, 1), got {r}")
+            raise ParameterError(f"r2 must lie in (0, 1), got {r}")
     todo = {r: tuple(d for d in dTs if not (cells / cell_name(r, d)).exists()) for r in r2s}
     todo = {r: d for r, d in todo.items() if d}
     n_cells = sum(len(d) for d in todo.values())
@@ -192,7 +196,7 @@ def _cell(rows, r, d):
     for row in rows:
         if math.isclose(row["r2"], r) and math.isclose(row["dT_s"], d):
             return row
-    raise KeyError((r, d))
+    raise ParameterError(f"the sweep has no cell r2 = {r}, dT = {d} s")
 
 
 def conclusions(r2s, dTs, energy: np.ndarray) -> dict:
