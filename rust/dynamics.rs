@@ -1,4 +1,5 @@
-//! Kinematics and rigid-body dynamics of the planar chain, closed form in O(n²).
+//! Rigid-body dynamics of the planar chain, closed form in O(n²) (positions, Jacobians and
+//! point forces: [`crate::kinematics`]).
 //!
 //! The generalised coordinates are the paper's: `q1` absolute, `q2…qn` relative. Internally
 //! everything is computed in absolute link angles `θ = S q` (`S` lower-triangular ones), where the
@@ -109,10 +110,10 @@ impl Robot {
         }
     }
 
-    fn check_q(&self, q: &[f64]) -> Result<()> {
+    pub(crate) fn check_q(&self, q: &[f64]) -> Result<()> {
         check_len("q", q, self.n())
     }
-    fn check_qd(&self, qd: &[f64]) -> Result<()> {
+    pub(crate) fn check_qd(&self, qd: &[f64]) -> Result<()> {
         check_len("qd", qd, self.n())
     }
     fn check_tau(&self, tau: &[f64]) -> Result<()> {
@@ -344,63 +345,6 @@ impl Robot {
         (kin, pot)
     }
 
-    /// Joint positions `[grip, joint 2, …, tip]` (n+1 points), m.
-    pub fn joint_positions(&self, q: &[f64]) -> Result<Vec<[f64; 2]>> {
-        self.check_q(q)?;
-        let mut pts = Vec::with_capacity(self.n() + 1);
-        let (mut x, mut y, mut th) = (0.0, 0.0, 0.0);
-        pts.push([0.0, 0.0]);
-        for (qi, l) in q.iter().zip(self.lengths()) {
-            th += qi;
-            x += l * th.cos();
-            y += l * th.sin();
-            pts.push([x, y]);
-        }
-        Ok(pts)
-    }
-
-    /// Tip (swinging gripper) position, m.
-    pub fn tip(&self, q: &[f64]) -> Result<[f64; 2]> {
-        Ok(*self.joint_positions(q)?.last().expect("n ≥ 2"))
-    }
-
-    /// Jacobian (2×n) of a point on link `link` (0-based) at distance `s` from its proximal joint.
-    pub fn point_jacobian(&self, q: &[f64], link: usize, s: f64) -> Result<DMatrix<f64>> {
-        self.check_q(q)?;
-        if link >= self.n() {
-            return Err(Error::param("link", format!("{link} ≥ n = {}", self.n())));
-        }
-        let n = self.n();
-        let mut jt = DMatrix::zeros(2, n); // w.r.t. θ
-        let mut th = 0.0;
-        for j in 0..=link {
-            th += q[j];
-            let a = if j == link { s } else { self.lengths()[j] };
-            jt[(0, j)] = -a * th.sin();
-            jt[(1, j)] = a * th.cos();
-        }
-        // J_q = J_θ S: suffix sums along columns.
-        for j in (0..n - 1).rev() {
-            for r in 0..2 {
-                jt[(r, j)] += jt[(r, j + 1)];
-            }
-        }
-        Ok(jt)
-    }
-
-    /// Tip Jacobian `∂tip/∂q` (2×n), m/rad.
-    pub fn tip_jacobian(&self, q: &[f64]) -> Result<DMatrix<f64>> {
-        self.point_jacobian(q, self.n() - 1, self.lengths()[self.n() - 1])
-    }
-
-    /// Tip velocity `J(q)·qd`, m/s.
-    pub fn tip_velocity(&self, q: &[f64], qd: &[f64]) -> Result<[f64; 2]> {
-        self.check_qd(qd)?;
-        let j = self.tip_jacobian(q)?;
-        let v = j * DVector::from_column_slice(qd);
-        Ok([v[0], v[1]])
-    }
-
     /// Exact continuous-time Jacobians of `ẋ = f(x, u)`: `A = ∂f/∂x` (2n×2n), `B = ∂f/∂u`
     /// (2n×(n−1)), analytic (differentiating the closed form), written into `a` and `b`.
     pub fn linearize_into(
@@ -557,18 +501,6 @@ impl Robot {
         let mut b = DMatrix::zeros(2 * n, n - 1);
         self.linearize_into(q, qd, tau, &mut ws, &mut a, &mut b)?;
         Ok((a, b))
-    }
-
-    /// Generalised force (n) of a planar force `f` (N) applied at distance `s` (m) along `link`.
-    pub fn generalized_force(
-        &self,
-        q: &[f64],
-        link: usize,
-        s: f64,
-        f: [f64; 2],
-    ) -> Result<DVector<f64>> {
-        let j = self.point_jacobian(q, link, s)?;
-        Ok(j.transpose() * DVector::from_column_slice(&f))
     }
 }
 

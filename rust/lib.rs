@@ -24,6 +24,7 @@ pub mod dynamics;
 pub mod error;
 pub mod export;
 pub mod integrate;
+pub mod kinematics;
 pub mod model;
 pub mod mpc;
 pub mod scene;

@@ -1,8 +1,8 @@
 //! The trajectory a controller tracks: the plan resampled to a uniform grid, plus what it
 //! holds after the swing.
 
-use crate::control::tip_and_jacobian;
 use crate::error::{check_finite, Error, Result};
+use crate::kinematics::tip_and_jacobian;
 use crate::model::Robot;
 use nalgebra::{DMatrix, DVector};
 

@@ -21,9 +21,10 @@ use rand_distr::{Distribution, StandardNormal};
 use rand_pcg::rand_core::SeedableRng;
 use rand_pcg::Pcg64Mcg;
 
-use crate::control::{add_point_force, saturate, tip_and_jacobian, Controller, Reference};
+use crate::control::{saturate, Controller, Reference};
 use crate::error::{Error, Result};
 use crate::integrate::Rk4;
+use crate::kinematics::{add_point_force, tip_and_jacobian};
 use crate::model::Robot;
 
 /// A planar force `force` (N) on link `link` (0-based: link 0 hangs from the grip) at `s`

@@ -19,11 +19,12 @@ use std::sync::Arc;
 use nalgebra::{DMatrix, DVector};
 
 use crate::control::{
-    check_reference, check_step_args, check_weight, no_reference, saturate, tip_and_jacobian,
-    Controller, Reference, StepInfo,
+    check_reference, check_step_args, check_weight, no_reference, saturate, Controller, Reference,
+    StepInfo,
 };
 use crate::dynamics::Workspace;
 use crate::error::{Error, Result};
+use crate::kinematics::tip_and_jacobian;
 use crate::model::Robot;
 use crate::mpc::{Discretization, Discretizer};
 

@@ -41,12 +41,13 @@ use clarabel::solver::SolverStatus;
 use nalgebra::{DMatrix, DVector};
 
 use crate::control::{
-    check_reference, check_step_args, check_weight, no_reference, saturate, tip_and_jacobian,
-    Controller, Reference, StepInfo,
+    check_reference, check_step_args, check_weight, no_reference, saturate, Controller, Reference,
+    StepInfo,
 };
 use crate::dynamics::Workspace;
 use crate::error::{check_len, Error, Result};
 use crate::integrate::Rk4;
+use crate::kinematics::tip_and_jacobian;
 use crate::model::Robot;
 use qp::{ClarabelQp, Condenser, StepData};
 
