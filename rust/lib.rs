@@ -25,6 +25,7 @@ pub mod error;
 pub mod export;
 pub mod integrate;
 pub mod kinematics;
+pub mod linear;
 pub mod model;
 pub mod mpc;
 pub mod scene;

@@ -8,7 +8,8 @@ use std::hint::black_box;
 use std::sync::Arc;
 
 use brachiation::control::{Controller, Reference};
-use brachiation::mpc::{Discretization, Discretizer, Mpc, MpcConfig};
+use brachiation::linear::{Discretization, Discretizer};
+use brachiation::mpc::{Mpc, MpcConfig};
 use brachiation::{rollout, Robot};
 use criterion::{criterion_group, criterion_main, Criterion};
 use nalgebra::DMatrix;

@@ -25,8 +25,8 @@ use crate::control::{
 use crate::dynamics::Workspace;
 use crate::error::{Error, Result};
 use crate::kinematics::tip_and_jacobian;
+use crate::linear::{Discretization, Discretizer};
 use crate::model::Robot;
-use crate::mpc::{Discretization, Discretizer};
 
 /// TVLQR weights. [`TvlqrConfig::defaults`] gives the documented defaults.
 #[derive(Debug, Clone, PartialEq)]

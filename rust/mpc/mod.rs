@@ -27,11 +27,8 @@
 //! - a shrinking horizon at the end of the swing: prediction steps past the plan's end carry no
 //!   state cost (the plan says nothing there; freezing the final sample made the MPC brake).
 
-mod discretize;
 mod qp;
-mod small;
 
-pub use discretize::{Discretization, Discretizer};
 pub use qp::{QpInfo, QpSettings};
 
 use std::sync::Arc;
@@ -48,6 +45,7 @@ use crate::dynamics::Workspace;
 use crate::error::{check_len, Error, Result};
 use crate::integrate::Rk4;
 use crate::kinematics::tip_and_jacobian;
+use crate::linear::{Discretization, Discretizer};
 use crate::model::Robot;
 use qp::{ClarabelQp, Condenser, StepData};
 

@@ -30,8 +30,8 @@ use clarabel::solver::{
 };
 use nalgebra::{DMatrix, DVector};
 
-use super::small::{gemm_nn, gemm_tn_upper_acc, gemv_n, gemv_t_acc};
 use crate::error::{Error, Result};
+use crate::linear::small::{gemm_nn, gemm_tn_upper_acc, gemv_n, gemv_t_acc};
 
 /// Builds `H` and `g` of the condensed QP; buffers sized once.
 #[derive(Debug, Clone)]

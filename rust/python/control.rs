@@ -16,8 +16,9 @@ use crate::control::{
     run_closed_loop, Controller, OpenLoop, PdFeedforward, Push, Reference, RunOptions, RunResult,
     Tvlqr, TvlqrConfig,
 };
+use crate::linear::Discretization;
 use crate::model::Robot;
-use crate::mpc::{Discretization, LinearizeAbout, Mpc, MpcConfig, Prediction, QpSettings};
+use crate::mpc::{LinearizeAbout, Mpc, MpcConfig, Prediction, QpSettings};
 
 /// A square weight from a 2-D array (`None`: keep the default).
 fn weight(obj: Option<&Bound<'_, PyAny>>, name: &str, k: usize) -> PyResult<Option<DMatrix<f64>>> {

@@ -10,7 +10,8 @@ use brachiation::control::{
     run_closed_loop, Controller, OpenLoop, PdFeedforward, Push, Reference, RunOptions, Tvlqr,
     TvlqrConfig,
 };
-use brachiation::mpc::{Discretization, Discretizer, LinearizeAbout, Mpc, MpcConfig, Prediction};
+use brachiation::linear::{Discretization, Discretizer};
+use brachiation::mpc::{LinearizeAbout, Mpc, MpcConfig, Prediction};
 use brachiation::{rollout, Error, Robot};
 use nalgebra::{DMatrix, DVector};
 
