@@ -60,10 +60,9 @@ use nalgebra::{Cholesky, DMatrix, DVector, Dyn};
 use parry2d_f64::query::Contact;
 
 use crate::collision::{capsule_disc, check_obstacles, disc_disc};
-use crate::control::PlantHook;
 use crate::error::{check_finite, check_len, Error, Result};
-use crate::integrate::Rk4;
 use crate::model::{Robot, GRAVITY};
+use crate::plant::PlantHook;
 use crate::scene::{FreeBody, Obstacle};
 
 /// Material and numerical parameters of the contact model.
@@ -880,55 +879,18 @@ impl ContactModel {
     }
 }
 
-/// The closed-loop runner's hook: one [`ContactModel::step`] after every plant step.
+/// The plant hook of the runner and of [`crate::integrate::rollout`]: one
+/// [`ContactModel::step`] after every plant step.
 impl PlantHook for ContactModel {
     fn after_step(&mut self, plant: &Robot, t: f64, x: &mut [f64]) -> Result<()> {
         self.step(plant, t, x).map(|_| ())
     }
-}
-
-/// Open-loop RK4 rollout with contacts: `K = tau.len() / (n−1)` steps of `dt` from `x0` (2n)
-/// with the torques `tau` (`K×(n−1)`, row-major, each held over its step), calling
-/// [`ContactModel::step`] after every step. Returns the states `(K+1)×2n`, row-major; the
-/// bodies' histories and the impacts are in `model`.
-pub fn rollout_with_contacts(
-    robot: &Robot,
-    x0: &[f64],
-    tau: &[f64],
-    dt: f64,
-    model: &mut ContactModel,
-) -> Result<Vec<f64>> {
-    let n = robot.n();
-    let nu = robot.nu();
-    check_len("x0", x0, 2 * n)?;
-    check_finite("x0", x0)?;
-    check_finite("tau", tau)?;
-    if tau.len() % nu != 0 {
-        return Err(Error::shape(
-            "tau",
-            format!("(K, {nu})"),
-            format!("{} values", tau.len()),
-        ));
+    fn time(&self) -> f64 {
+        ContactModel::time(self)
     }
-    if !(dt.is_finite() && dt > 0.0) {
-        return Err(Error::param(
-            "dt",
-            format!("must be finite and positive, got {dt}"),
-        ));
+    fn reserve(&mut self, steps: usize) {
+        ContactModel::reserve(self, steps);
     }
-    let k = tau.len() / nu;
-    model.reserve(k);
-    let t0 = model.time();
-    let mut out = Vec::with_capacity((k + 1) * 2 * n);
-    out.extend_from_slice(x0);
-    let mut x = x0.to_vec();
-    let mut rk = Rk4::new(robot);
-    for s in 0..k {
-        rk.step(robot, &mut x, &tau[s * nu..(s + 1) * nu], None, dt)?;
-        model.step(robot, t0 + (s + 1) as f64 * dt, &mut x)?;
-        out.extend_from_slice(&x);
-    }
-    Ok(out)
 }
 
 /// The impulse `(P_n, P_t)` of one contact with inverse inertia `k = [nn, nt, tt]`, velocity

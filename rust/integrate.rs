@@ -1,8 +1,9 @@
 //! Classical RK4 with zero-order-hold torques: one step, and whole rollouts in one call.
 
 use crate::dynamics::{arr, theta_input, Workspace};
-use crate::error::{check_len, Error, Result};
+use crate::error::{check_finite, check_len, Error, Result};
 use crate::model::Robot;
+use crate::plant::PlantHook;
 
 /// Reusable RK4 stepper: owns its stage buffers and the dynamics workspace, so stepping never
 /// allocates.
@@ -132,32 +133,57 @@ fn step_fixed<const N: usize>(
 
 /// Rolls out `K = tau.len() / (n−1)` RK4 steps of `dt` from `x0` (2n) with torques `tau`
 /// (`K×(n−1)`, row-major, each held over its step). Returns the states `(K+1)×2n`, row-major.
-pub fn rollout(robot: &Robot, x0: &[f64], tau: &[f64], dt: f64) -> Result<Vec<f64>> {
+///
+/// With a `hook` (e.g. a [`crate::contact::ContactModel`]), every step is bracketed as in the
+/// closed-loop runner: [`PlantHook::external_force`] over `[t, t + dt)`, the RK4 step, then
+/// [`PlantHook::after_step`] at `t + dt`, with `t` counted from the hook's [`PlantHook::time`].
+pub fn rollout(
+    robot: &Robot,
+    x0: &[f64],
+    tau: &[f64],
+    dt: f64,
+    mut hook: Option<&mut dyn PlantHook>,
+) -> Result<Vec<f64>> {
     let n = robot.n();
     let nu = robot.nu();
     check_len("x0", x0, 2 * n)?;
-    crate::error::check_finite("x0", x0)?;
-    crate::error::check_finite("tau", tau)?;
+    check_finite("x0", x0)?;
+    check_finite("tau", tau)?;
     if tau.len() % nu != 0 {
-        return Err(crate::Error::shape(
+        return Err(Error::shape(
             "tau",
             format!("(K, {nu})"),
             format!("{} values", tau.len()),
         ));
     }
     if !(dt.is_finite() && dt > 0.0) {
-        return Err(crate::Error::param(
+        return Err(Error::param(
             "dt",
             format!("must be finite and positive, got {dt}"),
         ));
     }
     let k = tau.len() / nu;
+    let t0 = hook.as_deref().map_or(0.0, |h| h.time());
+    if let Some(h) = hook.as_deref_mut() {
+        h.reserve(k);
+    }
     let mut out = Vec::with_capacity((k + 1) * 2 * n);
     out.extend_from_slice(x0);
     let mut x = x0.to_vec();
+    let mut f_ext = vec![0.0; n];
     let mut rk = Rk4::new(robot);
     for s in 0..k {
-        rk.step(robot, &mut x, &tau[s * nu..(s + 1) * nu], None, dt)?;
+        let t = t0 + s as f64 * dt;
+        let u = &tau[s * nu..(s + 1) * nu];
+        match hook.as_deref_mut() {
+            None => rk.step(robot, &mut x, u, None, dt)?,
+            Some(h) => {
+                f_ext.fill(0.0);
+                let forced = h.external_force(robot, t, dt, &x, &mut f_ext)?;
+                rk.step(robot, &mut x, u, forced.then_some(&f_ext[..]), dt)?;
+                h.after_step(robot, t0 + (s + 1) as f64 * dt, &mut x)?;
+            }
+        }
         out.extend_from_slice(&x);
     }
     Ok(out)

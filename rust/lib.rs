@@ -28,6 +28,7 @@ pub mod kinematics;
 pub mod linear;
 pub mod model;
 pub mod mpc;
+pub mod plant;
 pub mod scene;
 
 #[cfg(feature = "python")]

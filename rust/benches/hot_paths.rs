@@ -76,7 +76,7 @@ fn hot_paths(c: &mut Criterion) {
     x_rest[..4].copy_from_slice(&Q0);
     let tau_zero = vec![0.0; 2000 * (n - 1)];
     c.bench_function("rollout_2000", |b| {
-        b.iter(|| rollout(&robot, black_box(&x_rest), black_box(&tau_zero), 1e-3).unwrap())
+        b.iter(|| rollout(&robot, black_box(&x_rest), black_box(&tau_zero), 1e-3, None).unwrap())
     });
 }
 

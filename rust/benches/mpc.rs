@@ -25,7 +25,7 @@ fn reference(robot: &Robot) -> Arc<Reference> {
         tau.extend([0.3 * (3.0 * t).sin(), -0.2 * t, 0.1 * (5.0 * t).cos()]);
     }
     let x0 = [-2.35, 0.0, -1.55, 0.0, 0.0, 0.0, 0.0, 0.0];
-    let xs = rollout(robot, &x0, &tau[..k * nu], 1e-3).unwrap();
+    let xs = rollout(robot, &x0, &tau[..k * nu], 1e-3, None).unwrap();
     let mut q = Vec::new();
     let mut qd = Vec::new();
     for row in xs.chunks(2 * n) {

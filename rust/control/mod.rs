@@ -16,7 +16,7 @@ mod tvlqr;
 
 pub use baselines::{OpenLoop, PdFeedforward};
 pub use reference::Reference;
-pub use runner::{run_closed_loop, PlantHook, Push, RunOptions, RunResult};
+pub use runner::{run_closed_loop, Push, RunOptions, RunResult};
 pub use tvlqr::{Tvlqr, TvlqrConfig};
 
 use crate::error::{check_len, Error, Result};

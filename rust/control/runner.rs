@@ -26,6 +26,7 @@ use crate::error::{Error, Result};
 use crate::integrate::Rk4;
 use crate::kinematics::{add_point_force, tip_and_jacobian};
 use crate::model::Robot;
+use crate::plant::PlantHook;
 
 /// A planar force `force` (N) on link `link` (0-based: link 0 hangs from the grip) at `s`
 /// metres from its proximal joint, applied during `[t, t + duration)`.
@@ -101,27 +102,6 @@ impl Push {
         let a = t0.max(self.t);
         let b = (t0 + dt).min(self.t + self.duration);
         ((b - a) / dt).max(0.0)
-    }
-}
-
-/// Per-step extension point of the plant (contacts with free bodies and walls live here).
-pub trait PlantHook: Send {
-    /// Adds a generalised force (n) acting on the plant during `[t, t + dt)` at state `x`
-    /// into `f_ext`; returns whether it added anything.
-    fn external_force(
-        &mut self,
-        _plant: &Robot,
-        _t: f64,
-        _dt: f64,
-        _x: &[f64],
-        _f_ext: &mut [f64],
-    ) -> Result<bool> {
-        Ok(false)
-    }
-    /// Called after the plant stepped to `t` with the new state `x = [q, q̇]` (mutable, e.g. for
-    /// contact impulses).
-    fn after_step(&mut self, _plant: &Robot, _t: f64, _x: &mut [f64]) -> Result<()> {
-        Ok(())
     }
 }
 

@@ -14,9 +14,7 @@ use super::convert::{mat2, positive, to_py1, to_py2, vec1, PyCoreError, ShapeErr
 use super::robot::PyRobot;
 use super::scene::{PyFreeBody, PyObstacle};
 use super::ParameterError;
-use crate::contact::{
-    rollout_with_contacts, ContactEvent, ContactModel, ContactParams, Participant,
-};
+use crate::contact::{ContactEvent, ContactModel, ContactParams, Participant};
 use crate::scene::{FreeBody, Obstacle};
 
 /// One configuration or a batch of `K` of them (row-major `K × n`).
@@ -402,8 +400,13 @@ impl PyContactModel {
 #[pymethods]
 impl PyContactModel {
     #[new]
-    #[pyo3(signature = (robot, bodies=None, obstacles=None, restitution=0.5, friction=0.3,
-                        restitution_threshold=0.01, slop=1e-4, recovery=0.2, t0=0.0))]
+    // Defaults: the core's `ContactParams::default()`, read, not retyped.
+    #[pyo3(signature = (robot, bodies=None, obstacles=None,
+                        restitution=ContactParams::default().restitution,
+                        friction=ContactParams::default().friction,
+                        restitution_threshold=ContactParams::default().restitution_threshold,
+                        slop=ContactParams::default().slop,
+                        recovery=ContactParams::default().recovery, t0=0.0))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         robot: &PyRobot,
@@ -480,7 +483,7 @@ impl PyContactModel {
         let robot = self.inner.robot().clone();
         let model = &mut self.inner;
         let states = py
-            .detach(|| rollout_with_contacts(&robot, &x0, &tau, dt, model))
+            .detach(|| crate::integrate::rollout(&robot, &x0, &tau, dt, Some(model)))
             .map_err(PyCoreError)?;
         let rows = states.len() / (2 * n);
         Ok(to_py2(py, rows, 2 * n, states))

@@ -431,7 +431,7 @@ fn simulate<'py>(
     let dt = positive("dt", dt)?;
     let r = robot.inner.clone();
     let states = py
-        .detach(move || crate::integrate::rollout(&r, &x0, &tau, dt))
+        .detach(move || crate::integrate::rollout(&r, &x0, &tau, dt, None))
         .map_err(PyCoreError)?;
     let rows = states.len() / (2 * n);
     Ok(to_py2(py, rows, 2 * n, states))

@@ -161,7 +161,7 @@ fn integrators_reject_wrong_lengths() {
         for bad in wrong_lengths(2 * n) {
             let mut xb = bad.clone();
             assert_shape_err(rk.step(&r, &mut xb, &tau, None, 1e-3), "x");
-            assert_shape_err(rollout(&r, &bad, &vec![0.0; 5 * nu], 1e-3), "x0");
+            assert_shape_err(rollout(&r, &bad, &vec![0.0; 5 * nu], 1e-3, None), "x0");
         }
         for bad in wrong_lengths(nu) {
             assert_shape_err(rk.step(&r, &mut x, &bad, None, 1e-3), "tau");
@@ -170,11 +170,11 @@ fn integrators_reject_wrong_lengths() {
             assert_shape_err(rk.step(&r, &mut x, &tau, Some(&bad), 1e-3), "f_ext");
         }
         // tau must hold whole rows of n − 1 torques.
-        assert_shape_err(rollout(&r, &x, &vec![0.0; 5 * nu + 1], 1e-3), "tau");
+        assert_shape_err(rollout(&r, &x, &vec![0.0; 5 * nu + 1], 1e-3, None), "tau");
         // An empty torque sequence is a rollout of zero steps.
-        assert_eq!(rollout(&r, &x, &[], 1e-3).unwrap(), x);
+        assert_eq!(rollout(&r, &x, &[], 1e-3, None).unwrap(), x);
         for dt in [0.0, -1e-3, f64::NAN, f64::INFINITY] {
-            match rollout(&r, &x, &vec![0.0; nu], dt) {
+            match rollout(&r, &x, &vec![0.0; nu], dt, None) {
                 Err(Error::InvalidParameter { field, .. }) => assert_eq!(field, "dt"),
                 other => panic!("{other:?}"),
             }
@@ -183,13 +183,13 @@ fn integrators_reject_wrong_lengths() {
             let mut x0 = x.clone();
             x0[1] = bad_x;
             assert!(matches!(
-                rollout(&r, &x0, &vec![0.0; nu], 1e-3),
+                rollout(&r, &x0, &vec![0.0; nu], 1e-3, None),
                 Err(Error::NonFinite { .. })
             ));
             let mut t = vec![0.0; 2 * nu];
             t[nu] = bad_x;
             assert!(matches!(
-                rollout(&r, &x, &t, 1e-3),
+                rollout(&r, &x, &t, 1e-3, None),
                 Err(Error::NonFinite { .. })
             ));
         }

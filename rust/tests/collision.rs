@@ -138,7 +138,7 @@ fn bad_input_is_an_error_not_a_panic() {
 // --- contact -----------------------------------------------------------------------------------
 
 mod contact {
-    use brachiation::contact::rollout_with_contacts;
+    use brachiation::rollout;
     use brachiation::{ContactModel, ContactParams, FreeBody, Obstacle, Participant, Robot};
     use nalgebra::{DMatrix, DVector};
     use proptest::prelude::*;
@@ -432,7 +432,7 @@ mod contact {
                 let mut m = ContactModel::new(&robot, &[body], &[], params(0.8, 0.3), 0.0).unwrap();
                 let steps = (2.0 * start / speed / DT) as usize + 50;
                 let tau = vec![0.0; 3 * steps];
-                let states = rollout_with_contacts(&robot, &x, &tau, DT, &mut m).unwrap();
+                let states = rollout(&robot, &x, &tau, DT, Some(&mut m)).unwrap();
                 let (pos, vel, _) = m.history(0).unwrap();
                 let mut min_gap = f64::INFINITY;
                 for k in 0..=steps {
@@ -465,7 +465,7 @@ mod contact {
         let x = vec![-2.6, 0.0, 0.0, 0.0, 5.0, 0.0, 0.0, 0.0]; // tip speed ≈ 7 m/s
         let mut m = ContactModel::new(&robot, &[], &[wall], params(0.3, 0.3), 0.0).unwrap();
         let steps = 600;
-        let states = rollout_with_contacts(&robot, &x, &vec![0.0; 3 * steps], DT, &mut m).unwrap();
+        let states = rollout(&robot, &x, &vec![0.0; 3 * steps], DT, Some(&mut m)).unwrap();
 
         let mut min_gap = f64::INFINITY;
         for k in 0..=steps {
@@ -486,11 +486,11 @@ mod contact {
         let robot = Robot::paper();
         // Passive swing from the paper's start pose, tau = 0; find where the tip is at 0.3 s.
         let x0 = vec![-2.35, 0.0, -1.55, 0.0, 0.0, 0.0, 0.0, 0.0];
-        let free = brachiation::rollout(&robot, &x0, &vec![0.0; 3 * 300], DT).unwrap();
+        let free = brachiation::rollout(&robot, &x0, &vec![0.0; 3 * 300], DT, None).unwrap();
         let tip = robot.tip(&free[300 * 8..300 * 8 + 4]).unwrap();
         let body = FreeBody::new(tip, 0.05, 0.4, [0.0, 0.0], false).unwrap();
         let mut m = ContactModel::new(&robot, &[body], &[], params(0.5, 0.0), 0.0).unwrap();
-        let states = rollout_with_contacts(&robot, &x0, &vec![0.0; 3 * 600], DT, &mut m).unwrap();
+        let states = rollout(&robot, &x0, &vec![0.0; 3 * 600], DT, Some(&mut m)).unwrap();
         let ev = *m.events().first().expect("the swing hits the disc");
         assert!(ev.t < 0.3);
         let (_, vel, _) = m.history(0).unwrap();
@@ -533,7 +533,7 @@ mod contact {
             0.0,
             0.0,
         ];
-        rollout_with_contacts(&robot, &x0, &vec![0.0; 3 * 3000], DT, &mut m).unwrap();
+        rollout(&robot, &x0, &vec![0.0; 3 * 3000], DT, Some(&mut m)).unwrap();
         let (pos, vel, _) = m.history(0).unwrap();
         let s = pos.len() / 2;
         let mut lowest = f64::INFINITY;
@@ -565,7 +565,7 @@ mod contact {
         let robot = Robot::paper();
         let steps = 500;
         let x0 = vec![-2.35, 0.0, -1.55, 0.0, 0.0, 0.0, 0.0, 0.0];
-        let free = brachiation::rollout(&robot, &x0, &vec![0.0; 3 * steps], DT).unwrap();
+        let free = brachiation::rollout(&robot, &x0, &vec![0.0; 3 * steps], DT, None).unwrap();
         let (mut q, mut qd) = (Vec::new(), Vec::new());
         for k in 0..=steps {
             q.extend_from_slice(&free[k * 8..k * 8 + 4]);

@@ -378,7 +378,7 @@ fn work_and_energy_change(r: &Robot, tau: &[f64], hold: usize, dt: f64) -> (f64,
         .collect();
     let mut x0 = vec![0.0; 2 * n];
     x0[0] = -1.2;
-    let xs = rollout(r, &x0, &fine, dt).unwrap();
+    let xs = rollout(r, &x0, &fine, dt, None).unwrap();
     let state = |k: usize| &xs[k * 2 * n..(k + 1) * 2 * n];
     let (mut work, mut work_abs) = (0.0, 0.0);
     for k in 0..steps {
@@ -446,7 +446,7 @@ fn unforced_rk4_conserves_energy_of_the_paper_robot() {
     let r = Robot::paper();
     let mut x0 = [0.0; 8];
     x0[..4].copy_from_slice(&Q0);
-    let xs = rollout(&r, &x0, &vec![0.0; 2000 * 3], 1e-3).unwrap();
+    let xs = rollout(&r, &x0, &vec![0.0; 2000 * 3], 1e-3, None).unwrap();
     assert_eq!(xs.len(), 2001 * 8);
     let e0 = total_energy(&r, &x0);
     let mut drift: f64 = 0.0;
@@ -467,7 +467,7 @@ fn step_by_step_equals_rollout_and_f_ext_is_used() {
     let mut x = [0.0; 8];
     x[..4].copy_from_slice(&Q0);
     let tau: Vec<f64> = (0..300).map(|k| (k as f64 * 0.01).sin()).collect();
-    let xs = rollout(&r, &x, &tau, 1e-3).unwrap();
+    let xs = rollout(&r, &x, &tau, 1e-3, None).unwrap();
     let mut rk = Rk4::new(&r);
     for k in 0..100 {
         rk.step(&r, &mut x, &tau[3 * k..3 * k + 3], None, 1e-3)

@@ -33,7 +33,7 @@ fn consistent_reference(robot: &Robot, steps: usize) -> Arc<Reference> {
     if n > 2 {
         x0[2] = -1.55;
     }
-    let xs = rollout(robot, &x0, &tau[..steps * nu], DT).unwrap();
+    let xs = rollout(robot, &x0, &tau[..steps * nu], DT, None).unwrap();
     let (mut q, mut qd) = (Vec::new(), Vec::new());
     for row in xs.chunks(2 * n) {
         q.extend_from_slice(&row[..n]);
@@ -85,7 +85,7 @@ fn direct_cost(
         Prediction::Linear => vec![x_star.clone(); steps],
         Prediction::Nonlinear => {
             let flat: Vec<f64> = ud.iter().flatten().copied().collect();
-            let xs = rollout(robot, &x_star, &flat, cfg.dt).unwrap();
+            let xs = rollout(robot, &x_star, &flat, cfg.dt, None).unwrap();
             xs.chunks(nx).skip(1).map(|c| c.to_vec()).collect()
         }
     };
@@ -353,7 +353,7 @@ fn runs_are_physically_consistent() {
     let n = plant.n();
     // Replaying the applied torques through the plain rollout reproduces the states.
     let x0: Vec<f64> = res.q[..n].iter().chain(&res.qd[..n]).copied().collect();
-    let xs = rollout(&plant, &x0, &res.tau, DT).unwrap();
+    let xs = rollout(&plant, &x0, &res.tau, DT, None).unwrap();
     for k in 0..=steps {
         for i in 0..n {
             assert_eq!(xs[k * 2 * n + i], res.q[k * n + i]);
