@@ -102,7 +102,7 @@ def step_stats(robot, plan, kw, repeats: int) -> dict:
 
 
 def solve_quadprog(d):
-    p, c, lb, ub = d["P"], d["q"], d["lb"], d["ub"]
+    p, c, lb, ub = d.P, d.q, d.lb, d.ub
     nv = c.size
     cmat = np.hstack([np.eye(nv), -np.eye(nv)])
     b = np.concatenate([lb, -ub])
@@ -110,7 +110,7 @@ def solve_quadprog(d):
 
 
 def solve_clarabel_py(d):
-    p, c, lb, ub = d["P"], d["q"], d["lb"], d["ub"]
+    p, c, lb, ub = d.P, d.q, d.lb, d.ub
     nv = c.size
     pu = sparse.csc_matrix(np.triu(p))
     a = sparse.csc_matrix(np.vstack([np.eye(nv), -np.eye(nv)]))
@@ -156,8 +156,8 @@ def qp_comparison(robot, plan, kw, run, every: int, reps: int) -> dict:
             us, (xc, own) = timed(solve_clarabel_py(d), reps)
             cl_wall.append(us)
             cl_own.append(own * 1e6)
-            scale = max(1.0, np.abs(d["x"]).max())
-            err = max(err, np.abs(xq - d["x"]).max() / scale, np.abs(xc - d["x"]).max() / scale)
+            scale = max(1.0, np.abs(d.x).max())
+            err = max(err, np.abs(xq - d.x).max() / scale, np.abs(xc - d.x).max() / scale)
         ctrl.step(run.t[k], run.q[k], run.qd[k])
         if probe:
             rust_qp.append(ctrl.last_times[1] * 1e6)

@@ -41,16 +41,16 @@ def test_qp_solution_satisfies_kkt_and_matches_other_solvers(robot, plan, rng):
     active = 0
     for t, q, qd in _states(plan, rng):
         d = ctrl.qp(t, q, qd)
-        p, c, lb, ub, x = d["P"], d["q"], d["lb"], d["ub"], d["x"]
+        p, c, lb, ub, x = d.P, d.q, d.lb, d.ub, d.x
         nv = ctrl.n_variables
         assert p.shape == (nv, nv) and c.shape == lb.shape == ub.shape == x.shape == (nv,)
-        assert d["status"] in ("Solved", "AlmostSolved")
+        assert d.status in ("Solved", "AlmostSolved")
         np.testing.assert_allclose(p, p.T, rtol=0, atol=1e-9 * np.abs(p).max())
         assert np.linalg.eigvalsh(p).min() > 0
         # KKT of min ½xᵀPx + cᵀx, lb ≤ x ≤ ub, with Clarabel's duals.
         grad = p @ x + c
         scale = max(1.0, np.abs(grad).max(), np.abs(p).max())
-        zu, zl = d["z_upper"], d["z_lower"]
+        zu, zl = d.z_upper, d.z_lower
         np.testing.assert_allclose(grad + zu - zl, 0.0, atol=1e-5 * scale)
         assert np.all(x <= ub + 1e-6) and np.all(x >= lb - 1e-6)
         assert np.all(zu >= -1e-9) and np.all(zl >= -1e-9)
@@ -121,7 +121,7 @@ def test_qp_is_the_prediction_cost(robot, plan):
     c0 = cost(np.zeros(6))
     for _ in range(5):
         v = rng.uniform(-2, 2, 6)
-        quad = 0.5 * v @ d["P"] @ v + d["q"] @ v
+        quad = 0.5 * v @ d.P @ v + d.q @ v
         assert cost(v) - c0 == pytest.approx(quad, rel=1e-7, abs=1e-7)
 
 

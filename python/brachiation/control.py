@@ -113,7 +113,7 @@ class Controller:
         self._reset_arrays(robot, *reference_samples(robot, plan, dt))
 
     def _reset_arrays(self, robot, t, q, qd, tau) -> None:
-        self._core.reset(t, q, qd, tau)
+        self._core.reset(robot, t, q, qd, tau)
 
     def step(self, t: float, q, qd) -> np.ndarray:
         """Torque ``(n−1,)`` N·m to hold from time ``t`` (s, from the start of the plan) given
@@ -170,53 +170,47 @@ class MPC(Controller):
         R=None,
         *,
         blocks=None,
-        discretization: str = "exact",
-        prediction: str = "nonlinear",
-        linearize_about: str = "applied",
+        discretization: str | None = None,
+        prediction: str | None = None,
+        linearize_about: str | None = None,
         tol: float | None = None,
         max_iter: int | None = None,
     ):
         self.robot = validate.robot(robot)
         n = robot.n
+        # Unset options keep the core's defaults (`MPCSettings`); the core validates the rest.
+        given = dict(discretization=discretization, prediction=prediction)
+        given.update(linearize_about=linearize_about, tol=tol, max_iter=max_iter)
         if horizon is not None:
-            horizon = validate.count(horizon, "horizon", 1)
+            given["horizon"] = validate.count(horizon, "horizon", 1)
         if dt is not None:
-            dt = validate.positive(dt, "dt")
+            given["dt"] = validate.positive(dt, "dt")
         if blocks is not None:
             try:
-                blocks = [validate.count(b, "blocks", 1) for b in blocks]
+                given["blocks"] = [validate.count(b, "blocks", 1) for b in blocks]
             except TypeError:
                 raise ParameterError(
                     f"`blocks` must be a sequence of integers, got {blocks!r}"
                 ) from None
-            # That the blocks sum to the horizon (default or given) is the core's check.
         if tol is not None:
-            tol = validate.positive(tol, "tol")
+            given["tol"] = validate.positive(tol, "tol")
         if max_iter is not None:
-            max_iter = validate.count(max_iter, "max_iter", 1)
-        self._core = _core.MpcCore(
-            robot,
-            horizon=horizon,
-            dt=dt,
-            blocks=blocks,
-            Q=validate.weight(Q, "Q", 2 * n),
-            W=validate.weight(W, "W", 2),
-            R=validate.weight(R, "R", n - 1),
-            discretization=str(discretization),
-            prediction=str(prediction),
-            linearize_about=str(linearize_about),
-            tol=tol,
-            max_iter=max_iter,
-        )
+            given["max_iter"] = validate.count(max_iter, "max_iter", 1)
+        given.update(Q=validate.weight(Q, "Q", 2 * n), W=validate.weight(W, "W", 2), R=validate.weight(R, "R", n - 1))
+        settings = _core.MPCSettings(**{k: v for k, v in given.items() if v is not None})
+        self._core = _core.MpcCore(robot, settings)
 
-    horizon = property(lambda self: self._core.horizon, doc="Prediction steps N.")
-    dt = property(lambda self: self._core.dt, doc="Prediction step, s.")
-    blocks = property(lambda self: tuple(self._core.blocks), doc="Input block lengths (steps).")
-    Q = property(lambda self: self._core.Q, doc="State weight (2n, 2n).")
-    W = property(lambda self: self._core.W, doc="Tip weight (2, 2), 1/m².")
-    R = property(lambda self: self._core.R, doc="Input weight (n−1, n−1) on τ − τ_plan.")
-    discretization = property(lambda self: self._core.discretization)
-    prediction = property(lambda self: self._core.prediction)
+    settings = property(
+        lambda self: self._core.settings, doc="Every option in effect (``MPCSettings``)."
+    )
+    horizon = property(lambda self: self.settings.horizon, doc="Prediction steps N.")
+    dt = property(lambda self: self.settings.dt, doc="Prediction step, s.")
+    blocks = property(lambda self: tuple(self.settings.blocks), doc="Input block lengths (steps).")
+    Q = property(lambda self: self.settings.Q, doc="State weight (2n, 2n).")
+    W = property(lambda self: self.settings.W, doc="Tip weight (2, 2), 1/m².")
+    R = property(lambda self: self.settings.R, doc="Input weight (n−1, n−1) on τ − τ_plan.")
+    discretization = property(lambda self: self.settings.discretization)
+    prediction = property(lambda self: self.settings.prediction)
     n_variables = property(lambda self: self._core.n_variables, doc="QP variables.")
     last_status = property(
         lambda self: self._core.last_status, doc="Clarabel's status of the last step."
@@ -226,10 +220,10 @@ class MPC(Controller):
         doc="Wall times (s) of the last step: (linearise + discretise + condense, QP solve).",
     )
 
-    def qp(self, t: float, q, qd) -> dict:
+    def qp(self, t: float, q, qd) -> _core.QPSnapshot:
         """The condensed QP of a step at ``(t, q, qd)`` without applying it:
-        ``min ½ vᵀ P v + qᵀ v`` s.t. ``lb ≤ v ≤ ub``, as a dict with ``P, q, lb, ub`` and
-        Clarabel's ``x``, duals ``z_upper``, ``z_lower``, ``status`` and ``iterations``.
+        ``min ½ vᵀ P v + qᵀ v`` s.t. ``lb ≤ v ≤ ub``, as a ``QPSnapshot`` with ``P, q, lb, ub``
+        and Clarabel's ``x``, duals ``z_upper``, ``z_lower``, ``status`` and ``iterations``.
         ``v`` stacks the input blocks, ``(n−1)`` torques each."""
         return self._core.qp(float(t), q, qd)
 
@@ -247,9 +241,6 @@ class OpenLoop(Controller):
 
     def __init__(self):
         self._core = _core.OpenLoopCore()
-
-    def _reset_arrays(self, robot, t, q, qd, tau) -> None:
-        self._core.reset(robot, t, q, qd, tau)
 
 
 class PDFeedforward(Controller):
@@ -297,22 +288,21 @@ class TVLQR(Controller):
         Qf=None,
         *,
         terminal_scale: float | None = None,
-        discretization: str = "exact",
+        discretization: str | None = None,
         dt: float = DEFAULT_REFERENCE_DT,
     ):
         self.robot = validate.robot(robot)
         n = robot.n
-        if terminal_scale is not None:
-            terminal_scale = float(terminal_scale)
-        self._core = _core.TvlqrCore(
-            robot,
+        given = dict(
             Q=validate.weight(Q, "Q", 2 * n),
             R=validate.weight(R, "R", n - 1),
             W=validate.weight(W, "W", 2),
             Qf=validate.weight(Qf, "Qf", 2 * n),
-            terminal_scale=terminal_scale,
-            discretization=str(discretization),
+            terminal_scale=None if terminal_scale is None else float(terminal_scale),
+            discretization=discretization,
         )
+        settings = _core.TVLQRSettings(**{k: v for k, v in given.items() if v is not None})
+        self._core = _core.TvlqrCore(robot, settings)
         self.reset(plan, dt)
 
     def gain(self, k: int):

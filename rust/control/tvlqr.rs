@@ -46,6 +46,9 @@ pub struct TvlqrConfig {
 }
 
 impl TvlqrConfig {
+    /// Default multiplier of the terminal weight.
+    pub const TERMINAL_SCALE: f64 = 100.0;
+
     /// `Q = diag(10·I, I)`, `W = 1e5·I` (a tenth of the MPC's: with `1e6` the Riccati gains
     /// grow large enough to destabilise under noise), `R = 1e-2·I`, and a terminal weight
     /// of 100 stage weights, exact discretisation.
@@ -58,8 +61,8 @@ impl TvlqrConfig {
             r: DMatrix::from_diagonal_element(n - 1, n - 1, 1e-2),
             w: DMatrix::from_diagonal_element(2, 2, 1e5),
             qf: None,
-            terminal_scale: 100.0,
-            discretization: Discretization::Exact,
+            terminal_scale: Self::TERMINAL_SCALE,
+            discretization: Discretization::default(),
         }
     }
 

@@ -4,9 +4,10 @@
 use nalgebra::DMatrix;
 
 use super::small::gemm_nn;
+use crate::error::{Error, Result};
 
-/// How the continuous linearisation becomes a discrete prediction model.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+/// How the continuous linearisation becomes a discrete prediction model (default: exact).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum Discretization {
     /// The paper's forward Euler: `Φ = I + hA`, `Γ = hI`. First order; the prediction error
     /// grows with `h·‖A‖`.
@@ -14,16 +15,21 @@ pub enum Discretization {
     /// Exact zero-order hold of the linear model: `Φ = e^{Ah}`, `Γ = ∫₀ʰ e^{As} ds`, by a
     /// Taylor series with scaling and squaring (‖A‖h ≤ ½ per scaled step, terms down to
     /// 1e-18). Costs a handful of `2n×2n` products and allows longer prediction steps.
+    #[default]
     Exact,
 }
 
 impl Discretization {
-    /// Parses `"euler"` or `"exact"` (also `"zoh"`).
-    pub fn parse(s: &str) -> Option<Self> {
+    /// Parses `"euler"` or `"exact"` (also `"zoh"`), ignoring case; else an error naming
+    /// `discretization`.
+    pub fn parse(s: &str) -> Result<Self> {
         match s.to_ascii_lowercase().as_str() {
-            "euler" => Some(Discretization::Euler),
-            "exact" | "zoh" => Some(Discretization::Exact),
-            _ => None,
+            "euler" => Ok(Discretization::Euler),
+            "exact" | "zoh" => Ok(Discretization::Exact),
+            _ => Err(Error::param(
+                "discretization",
+                format!("must be \"exact\" or \"euler\", got {s:?}"),
+            )),
         }
     }
     /// Name as parsed by [`Discretization::parse`].
@@ -163,7 +169,8 @@ mod tests {
             gap > 0.9 * second && gap < 1.1 * second,
             "{gap} vs {second}"
         );
-        assert_eq!(Discretization::parse("ZOH"), Some(Discretization::Exact));
-        assert_eq!(Discretization::parse("rk4"), None);
+        assert_eq!(Discretization::parse("ZOH").unwrap(), Discretization::Exact);
+        let e = Discretization::parse("rk4").unwrap_err();
+        assert!(e.to_string().contains("discretization"), "{e}");
     }
 }

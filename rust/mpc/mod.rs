@@ -49,8 +49,8 @@ use crate::linear::{Discretization, Discretizer};
 use crate::model::Robot;
 use qp::{ClarabelQp, Condenser, StepData};
 
-/// How the horizon's nominal (zero-deviation) trajectory is predicted.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+/// How the horizon's nominal (zero-deviation) trajectory is predicted (default: nonlinear).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum Prediction {
     /// The paper's: the affine model `x_{j+1} = Φ x_j + B_d u_j + F̄` about the measured state
     /// all along the horizon, tip `tip(q*) + J(q*) δq`. First-order accurate in the distance
@@ -59,16 +59,20 @@ pub enum Prediction {
     /// The same Jacobians (measured state, last torque) for the deviations, around the model's
     /// own RK4 prediction under the reference torques (and its exact tips). On an exact
     /// reference from an exact state the QP's optimum is the reference torque itself.
+    #[default]
     Nonlinear,
 }
 
 impl Prediction {
-    /// Parses `"linear"` or `"nonlinear"`.
-    pub fn parse(s: &str) -> Option<Self> {
+    /// Parses `"linear"` or `"nonlinear"`, ignoring case; else an error naming `prediction`.
+    pub fn parse(s: &str) -> Result<Self> {
         match s.to_ascii_lowercase().as_str() {
-            "linear" => Some(Prediction::Linear),
-            "nonlinear" => Some(Prediction::Nonlinear),
-            _ => None,
+            "linear" => Ok(Prediction::Linear),
+            "nonlinear" => Ok(Prediction::Nonlinear),
+            _ => Err(Error::param(
+                "prediction",
+                format!("must be \"nonlinear\" or \"linear\", got {s:?}"),
+            )),
         }
     }
     /// Name as parsed by [`Prediction::parse`].
@@ -81,12 +85,34 @@ impl Prediction {
 }
 
 /// About which torque the dynamics are linearised (the state is always the measured one).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum LinearizeAbout {
     /// The torque applied at the previous step (the paper's `u*`, the default).
+    #[default]
     LastApplied,
     /// The reference torque at the current time.
     Reference,
+}
+
+impl LinearizeAbout {
+    /// Parses `"applied"` or `"reference"`; else an error naming `linearize_about`.
+    pub fn parse(s: &str) -> Result<Self> {
+        match s {
+            "applied" => Ok(LinearizeAbout::LastApplied),
+            "reference" => Ok(LinearizeAbout::Reference),
+            _ => Err(Error::param(
+                "linearize_about",
+                format!("must be \"applied\" or \"reference\", got {s:?}"),
+            )),
+        }
+    }
+    /// Name as parsed by [`LinearizeAbout::parse`].
+    pub fn as_str(&self) -> &'static str {
+        match self {
+            LinearizeAbout::LastApplied => "applied",
+            LinearizeAbout::Reference => "reference",
+        }
+    }
 }
 
 /// MPC parameters. [`MpcConfig::paper_defaults`] gives the documented defaults.
@@ -135,11 +161,18 @@ impl MpcConfig {
             q: DMatrix::from_diagonal(&DVector::from_vec(qd)),
             w: DMatrix::from_diagonal_element(2, 2, 1e6),
             r: DMatrix::from_diagonal_element(n - 1, n - 1, 1e-2),
-            discretization: Discretization::Exact,
-            prediction: Prediction::Nonlinear,
-            linearize_about: LinearizeAbout::LastApplied,
+            discretization: Discretization::default(),
+            prediction: Prediction::default(),
+            linearize_about: LinearizeAbout::default(),
             qp: QpSettings::default(),
         }
+    }
+
+    /// Sets the horizon to `horizon` steps and the input blocks to their default for it
+    /// ([`default_blocks`]): a new horizon invalidates the old blocking.
+    pub fn set_horizon(&mut self, horizon: usize) {
+        self.horizon = horizon;
+        self.blocks = default_blocks(horizon);
     }
 
     /// Checks every field against `robot`, naming the offending one.

@@ -1,15 +1,17 @@
-//! Controllers (`MpcCore`, `OpenLoopCore`, `PdCore`, `TvlqrCore`) and the closed-loop runner
-//! (`run_closed_loop`). The public Python faces (`br.MPC`, `br.track`, …) live in
-//! `brachiation/control.py` and `brachiation/simulate.py`, which resample the plan and call these.
+//! Controllers (`MpcCore`, `OpenLoopCore`, `PdCore`, `TvlqrCore`), their settings
+//! (`MPCSettings`, `TVLQRSettings`: field-for-field mirrors of the core `MpcConfig` and
+//! `TvlqrConfig`, defaults read from the core), the closed-loop runner (`run_closed_loop`) and
+//! its typed result (`RunResult`). The public Python faces (`br.MPC`, `br.track`, …) resample
+//! the plan and call these. Mechanical only: every rule (defaults, parsing, validation, the
+//! blocks of a new horizon) is the core's.
 
 use std::sync::Arc;
 
 use nalgebra::DMatrix;
-use numpy::PyArray1;
+use numpy::{PyArray1, PyArray2};
 use pyo3::prelude::*;
-use pyo3::types::PyDict;
 
-use super::convert::{mat2, mat_to_py, to_py1, to_py2, vec1, PyCoreError};
+use super::convert::{mat2, mat_to_py, square, to_py1, to_py2, vec1, PyCoreError};
 use super::robot::PyRobot;
 use super::ParameterError;
 use crate::control::{
@@ -20,24 +22,19 @@ use crate::linear::Discretization;
 use crate::model::Robot;
 use crate::mpc::{LinearizeAbout, Mpc, MpcConfig, Prediction, QpSettings};
 
-/// A square weight from a 2-D array (`None`: keep the default).
-fn weight(obj: Option<&Bound<'_, PyAny>>, name: &str, k: usize) -> PyResult<Option<DMatrix<f64>>> {
+/// An optional square weight (`None` or Python `None`: the core's default for the robot).
+fn weight(obj: Option<&Bound<'_, PyAny>>, name: &str) -> PyResult<Option<DMatrix<f64>>> {
     match obj {
-        None => Ok(None),
-        Some(o) if o.is_none() => Ok(None),
-        Some(o) => {
-            let (_, v) = mat2(o, name, Some(k), k)?;
-            Ok(Some(DMatrix::from_row_slice(k, k, &v)))
-        }
+        Some(o) if !o.is_none() => Ok(Some(square(o, name)?)),
+        _ => Ok(None),
     }
 }
 
-fn discretization(s: &str) -> PyResult<Discretization> {
-    Discretization::parse(s).ok_or_else(|| {
-        ParameterError::new_err(format!(
-            "`discretization` must be \"exact\" or \"euler\", got {s:?}"
-        ))
-    })
+fn weight_to_py<'py>(
+    py: Python<'py>,
+    w: &Option<DMatrix<f64>>,
+) -> Option<Bound<'py, PyArray2<f64>>> {
+    w.as_ref().map(|m| mat_to_py(py, m))
 }
 
 /// Builds a reference for `robot` from plan arrays `t (M+1,)`, `q`, `qd (M+1, n)`,
@@ -59,25 +56,10 @@ fn reference(
     ))
 }
 
-fn step_py<'py>(
-    py: Python<'py>,
-    c: &mut dyn Controller,
-    n: usize,
-    t: f64,
-    q: &Bound<'py, PyAny>,
-    qd: &Bound<'py, PyAny>,
-) -> PyResult<Bound<'py, PyArray1<f64>>> {
-    // Non-finite states are the controller's business (it falls back), so only shapes here.
-    let q = finite_or_not(q, "q", n)?;
-    let qd = finite_or_not(qd, "qd", n)?;
-    let mut tau = vec![0.0; n - 1];
-    c.step(t, &q, &qd, &mut tau).map_err(PyCoreError)?;
-    Ok(to_py1(py, tau))
-}
-
-/// A 1-D float vector of length `n`, NaN allowed (a sensor glitch must not raise).
-fn finite_or_not(obj: &Bound<'_, PyAny>, arg: &str, n: usize) -> PyResult<Vec<f64>> {
-    match vec1(obj, arg, Some(n)) {
+/// A 1-D float vector, NaN allowed (a sensor glitch must not raise); its length is checked by
+/// the controller.
+fn measurement(obj: &Bound<'_, PyAny>, arg: &str) -> PyResult<Vec<f64>> {
+    match vec1(obj, arg, None) {
         Ok(v) => Ok(v),
         Err(e) if super::NonFiniteError::matches(obj.py(), &e) => {
             let np = obj.py().import("numpy")?;
@@ -88,23 +70,131 @@ fn finite_or_not(obj: &Bound<'_, PyAny>, arg: &str, n: usize) -> PyResult<Vec<f6
     }
 }
 
-/// The linear MPC (Rust core). Use `brachiation.MPC`, which documents the defaults.
-#[pyclass(name = "MpcCore", module = "brachiation._core")]
-pub struct PyMpc {
-    inner: Mpc,
+/// `reset` and `step` of a controller class whose field `inner` is the core controller:
+/// written once for all four.
+macro_rules! controller_class {
+    ($class:ty) => {
+        #[pymethods]
+        impl $class {
+            /// Sets the reference from plan arrays at the control rate (`robot`: the chain
+            /// they belong to), GIL released.
+            fn reset(
+                &mut self,
+                py: Python<'_>,
+                robot: &PyRobot,
+                t: &Bound<'_, PyAny>,
+                q: &Bound<'_, PyAny>,
+                qd: &Bound<'_, PyAny>,
+                tau: &Bound<'_, PyAny>,
+            ) -> PyResult<()> {
+                let r = reference(&robot.inner, t, q, qd, tau)?;
+                let inner = &mut self.inner;
+                Ok(py.detach(|| inner.reset(&r)).map_err(PyCoreError)?)
+            }
+
+            /// Torque (n−1,) N·m for the measured state `q`, `qd` (n,) at time `t` s.
+            fn step<'py>(
+                &mut self,
+                py: Python<'py>,
+                t: f64,
+                q: &Bound<'py, PyAny>,
+                qd: &Bound<'py, PyAny>,
+            ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+                // Non-finite states are the controller's business (it falls back), and so
+                // are the lengths (named in its error).
+                let q = measurement(q, "q")?;
+                let qd = measurement(qd, "qd")?;
+                let mut tau = vec![0.0; q.len().saturating_sub(1)];
+                self.inner.step(t, &q, &qd, &mut tau).map_err(PyCoreError)?;
+                Ok(to_py1(py, tau))
+            }
+        }
+    };
+}
+
+/// The `robot` getter of a controller class with a `robot` field.
+macro_rules! robot_getter {
+    ($class:ty) => {
+        #[pymethods]
+        impl $class {
+            #[getter]
+            fn robot(&self) -> PyRobot {
+                PyRobot {
+                    inner: self.robot.clone(),
+                }
+            }
+        }
+    };
+}
+
+// --- MPC ---------------------------------------------------------------------------------------
+
+/// Every field of the core `MpcConfig`; `blocks`, `Q`, `W`, `R` left `None` take the core's
+/// default for the robot (the blocks: the default blocking of `horizon`).
+#[pyclass(name = "MPCSettings", module = "brachiation._core", frozen)]
+#[derive(Clone)]
+pub struct PyMpcSettings {
+    horizon: usize,
+    dt: f64,
+    blocks: Option<Vec<usize>>,
+    q: Option<DMatrix<f64>>,
+    w: Option<DMatrix<f64>>,
+    r: Option<DMatrix<f64>>,
+    discretization: Discretization,
+    prediction: Prediction,
+    linearize_about: LinearizeAbout,
+    qp: QpSettings,
+}
+
+impl Default for PyMpcSettings {
+    /// The core's defaults (`MpcConfig::HORIZON`, `DT`, the enums' and `QpSettings`'s).
+    fn default() -> Self {
+        PyMpcSettings {
+            horizon: MpcConfig::HORIZON,
+            dt: MpcConfig::DT,
+            blocks: None,
+            q: None,
+            w: None,
+            r: None,
+            discretization: Discretization::default(),
+            prediction: Prediction::default(),
+            linearize_about: LinearizeAbout::default(),
+            qp: QpSettings::default(),
+        }
+    }
+}
+
+impl PyMpcSettings {
+    fn config(&self, robot: &Robot) -> MpcConfig {
+        let mut cfg = MpcConfig::paper_defaults(robot);
+        cfg.set_horizon(self.horizon);
+        if let Some(b) = &self.blocks {
+            cfg.blocks = b.clone();
+        }
+        cfg.dt = self.dt;
+        cfg.q = self.q.clone().unwrap_or(cfg.q);
+        cfg.w = self.w.clone().unwrap_or(cfg.w);
+        cfg.r = self.r.clone().unwrap_or(cfg.r);
+        cfg.discretization = self.discretization;
+        cfg.prediction = self.prediction;
+        cfg.linearize_about = self.linearize_about;
+        cfg.qp = self.qp;
+        cfg
+    }
 }
 
 #[pymethods]
-impl PyMpc {
+impl PyMpcSettings {
     #[new]
-    #[pyo3(signature = (robot, horizon=None, dt=None, blocks=None, Q=None, W=None, R=None,
-                        discretization="exact", prediction="nonlinear", linearize_about="applied",
-                        tol=None, max_iter=None))]
+    #[pyo3(signature = (horizon=MpcConfig::HORIZON, dt=MpcConfig::DT, blocks=None, Q=None,
+                        W=None, R=None, discretization=Discretization::default().as_str(),
+                        prediction=Prediction::default().as_str(),
+                        linearize_about=LinearizeAbout::default().as_str(),
+                        tol=QpSettings::default().tol, max_iter=QpSettings::default().max_iter))]
     #[allow(non_snake_case, clippy::too_many_arguments)]
     fn new(
-        robot: &PyRobot,
-        horizon: Option<usize>,
-        dt: Option<f64>,
+        horizon: usize,
+        dt: f64,
         blocks: Option<Vec<usize>>,
         Q: Option<&Bound<'_, PyAny>>,
         W: Option<&Bound<'_, PyAny>>,
@@ -112,160 +202,190 @@ impl PyMpc {
         discretization: &str,
         prediction: &str,
         linearize_about: &str,
-        tol: Option<f64>,
-        max_iter: Option<u32>,
+        tol: f64,
+        max_iter: u32,
     ) -> PyResult<Self> {
-        let r = &robot.inner;
-        let mut cfg = MpcConfig::paper_defaults(r);
-        if let Some(h) = horizon {
-            cfg.horizon = h;
-            cfg.blocks = crate::mpc::default_blocks(h);
-        }
-        if let Some(b) = blocks {
-            cfg.blocks = b;
-        }
-        if let Some(d) = dt {
-            cfg.dt = d;
-        }
-        let n = r.n();
-        if let Some(m) = weight(Q, "Q", 2 * n)? {
-            cfg.q = m;
-        }
-        if let Some(m) = weight(W, "W", 2)? {
-            cfg.w = m;
-        }
-        if let Some(m) = weight(R, "R", n - 1)? {
-            cfg.r = m;
-        }
-        cfg.discretization = self::discretization(discretization)?;
-        cfg.prediction = Prediction::parse(prediction).ok_or_else(|| {
-            ParameterError::new_err(format!(
-                "`prediction` must be \"nonlinear\" or \"linear\", got {prediction:?}"
-            ))
-        })?;
-        cfg.linearize_about = match linearize_about {
-            "applied" => LinearizeAbout::LastApplied,
-            "reference" => LinearizeAbout::Reference,
-            other => {
-                return Err(ParameterError::new_err(format!(
-                    "`linearize_about` must be \"applied\" or \"reference\", got {other:?}"
-                )))
-            }
-        };
-        let mut qp = QpSettings::default();
-        if let Some(t) = tol {
-            qp.tol = t;
-        }
-        if let Some(m) = max_iter {
-            qp.max_iter = m;
-        }
-        cfg.qp = qp;
-        Ok(PyMpc {
-            inner: Mpc::new(r, cfg).map_err(PyCoreError)?,
+        Ok(PyMpcSettings {
+            horizon,
+            dt,
+            blocks,
+            q: weight(Q, "Q")?,
+            w: weight(W, "W")?,
+            r: weight(R, "R")?,
+            discretization: Discretization::parse(discretization).map_err(PyCoreError)?,
+            prediction: Prediction::parse(prediction).map_err(PyCoreError)?,
+            linearize_about: LinearizeAbout::parse(linearize_about).map_err(PyCoreError)?,
+            qp: QpSettings { tol, max_iter },
         })
     }
-
-    /// Sets the reference from plan arrays (already at the control rate).
-    fn reset(
-        &mut self,
-        t: &Bound<'_, PyAny>,
-        q: &Bound<'_, PyAny>,
-        qd: &Bound<'_, PyAny>,
-        tau: &Bound<'_, PyAny>,
-    ) -> PyResult<()> {
-        let r = reference(self.inner.robot(), t, q, qd, tau)?;
-        Ok(self.inner.reset(&r).map_err(PyCoreError)?)
-    }
-
-    /// Torque (n−1,) for the measured state at time t.
-    fn step<'py>(
-        &mut self,
-        py: Python<'py>,
-        t: f64,
-        q: &Bound<'py, PyAny>,
-        qd: &Bound<'py, PyAny>,
-    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        let n = self.inner.robot().n();
-        step_py(py, &mut self.inner, n, t, q, qd)
-    }
-
-    /// The condensed QP at (t, q, qd) and Clarabel's solution, without applying it.
-    fn qp<'py>(
-        &mut self,
-        py: Python<'py>,
-        t: f64,
-        q: &Bound<'py, PyAny>,
-        qd: &Bound<'py, PyAny>,
-    ) -> PyResult<Bound<'py, PyDict>> {
-        let n = self.inner.robot().n();
-        let q = vec1(q, "q", Some(n))?;
-        let qd = vec1(qd, "qd", Some(n))?;
-        let s = self.inner.qp_snapshot(t, &q, &qd).map_err(PyCoreError)?;
-        let d = PyDict::new(py);
-        d.set_item("P", mat_to_py(py, &s.p))?;
-        d.set_item("q", to_py1(py, s.q))?;
-        d.set_item("lb", to_py1(py, s.lb))?;
-        d.set_item("ub", to_py1(py, s.ub))?;
-        d.set_item("x", to_py1(py, s.x))?;
-        d.set_item("z_upper", to_py1(py, s.z_upper))?;
-        d.set_item("z_lower", to_py1(py, s.z_lower))?;
-        d.set_item("status", format!("{:?}", s.info.status))?;
-        d.set_item("iterations", s.info.iterations)?;
-        Ok(d)
-    }
-
     #[getter]
     fn horizon(&self) -> usize {
-        self.inner.config().horizon
+        self.horizon
     }
     #[getter]
     fn dt(&self) -> f64 {
-        self.inner.config().dt
+        self.dt
     }
     #[getter]
-    fn blocks(&self) -> Vec<usize> {
-        self.inner.config().blocks.clone()
-    }
-    #[getter]
-    #[allow(non_snake_case)]
-    fn Q<'py>(&self, py: Python<'py>) -> Bound<'py, numpy::PyArray2<f64>> {
-        mat_to_py(py, &self.inner.config().q)
+    fn blocks(&self) -> Option<Vec<usize>> {
+        self.blocks.clone()
     }
     #[getter]
     #[allow(non_snake_case)]
-    fn W<'py>(&self, py: Python<'py>) -> Bound<'py, numpy::PyArray2<f64>> {
-        mat_to_py(py, &self.inner.config().w)
+    fn Q<'py>(&self, py: Python<'py>) -> Option<Bound<'py, PyArray2<f64>>> {
+        weight_to_py(py, &self.q)
     }
     #[getter]
     #[allow(non_snake_case)]
-    fn R<'py>(&self, py: Python<'py>) -> Bound<'py, numpy::PyArray2<f64>> {
-        mat_to_py(py, &self.inner.config().r)
+    fn W<'py>(&self, py: Python<'py>) -> Option<Bound<'py, PyArray2<f64>>> {
+        weight_to_py(py, &self.w)
+    }
+    #[getter]
+    #[allow(non_snake_case)]
+    fn R<'py>(&self, py: Python<'py>) -> Option<Bound<'py, PyArray2<f64>>> {
+        weight_to_py(py, &self.r)
     }
     #[getter]
     fn discretization(&self) -> &'static str {
-        self.inner.config().discretization.as_str()
+        self.discretization.as_str()
     }
     #[getter]
     fn prediction(&self) -> &'static str {
-        self.inner.config().prediction.as_str()
+        self.prediction.as_str()
+    }
+    #[getter]
+    fn linearize_about(&self) -> &'static str {
+        self.linearize_about.as_str()
     }
     #[getter]
     fn tol(&self) -> f64 {
-        self.inner.config().qp.tol
+        self.qp.tol
     }
     #[getter]
     fn max_iter(&self) -> u32 {
-        self.inner.config().qp.max_iter
+        self.qp.max_iter
+    }
+    fn __repr__(&self) -> String {
+        format!(
+            "MPCSettings(horizon={}, dt={}, blocks={:?}, discretization={:?}, prediction={:?}, \
+             linearize_about={:?}, tol={}, max_iter={})",
+            self.horizon,
+            self.dt,
+            self.blocks,
+            self.discretization.as_str(),
+            self.prediction.as_str(),
+            self.linearize_about.as_str(),
+            self.qp.tol,
+            self.qp.max_iter
+        )
+    }
+}
+
+/// The condensed QP of one MPC step and Clarabel's solution: `min ½ vᵀ P v + qᵀ v`,
+/// `lb ≤ v ≤ ub`.
+#[pyclass(name = "QPSnapshot", module = "brachiation._core", frozen)]
+pub struct PyQpSnapshot {
+    inner: crate::mpc::QpSnapshot,
+}
+
+#[pymethods]
+impl PyQpSnapshot {
+    #[getter]
+    #[allow(non_snake_case)]
+    fn P<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+        mat_to_py(py, &self.inner.p)
+    }
+    #[getter]
+    fn q<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        to_py1(py, self.inner.q.clone())
+    }
+    #[getter]
+    fn lb<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        to_py1(py, self.inner.lb.clone())
+    }
+    #[getter]
+    fn ub<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        to_py1(py, self.inner.ub.clone())
+    }
+    #[getter]
+    fn x<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        to_py1(py, self.inner.x.clone())
+    }
+    #[getter]
+    fn z_upper<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        to_py1(py, self.inner.z_upper.clone())
+    }
+    #[getter]
+    fn z_lower<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        to_py1(py, self.inner.z_lower.clone())
+    }
+    #[getter]
+    fn status(&self) -> String {
+        format!("{:?}", self.inner.info.status)
+    }
+    #[getter]
+    fn iterations(&self) -> u32 {
+        self.inner.info.iterations
+    }
+}
+
+/// The linear MPC (Rust core). Use `brachiation.MPC`, which documents the defaults.
+#[pyclass(name = "MpcCore", module = "brachiation._core")]
+pub struct PyMpc {
+    inner: Mpc,
+    robot: Robot,
+}
+
+controller_class!(PyMpc);
+robot_getter!(PyMpc);
+
+#[pymethods]
+impl PyMpc {
+    #[new]
+    #[pyo3(signature = (robot, settings=None))]
+    fn new(robot: &PyRobot, settings: Option<PyRef<'_, PyMpcSettings>>) -> PyResult<Self> {
+        let r = &robot.inner;
+        let settings = settings.map(|s| s.clone()).unwrap_or_default();
+        Ok(PyMpc {
+            inner: Mpc::new(r, settings.config(r)).map_err(PyCoreError)?,
+            robot: r.clone(),
+        })
+    }
+
+    /// The condensed QP at (t, q, qd) and Clarabel's solution, without applying it.
+    fn qp(
+        &mut self,
+        t: f64,
+        q: &Bound<'_, PyAny>,
+        qd: &Bound<'_, PyAny>,
+    ) -> PyResult<PyQpSnapshot> {
+        let n = self.robot.n();
+        let q = vec1(q, "q", Some(n))?;
+        let qd = vec1(qd, "qd", Some(n))?;
+        let inner = self.inner.qp_snapshot(t, &q, &qd).map_err(PyCoreError)?;
+        Ok(PyQpSnapshot { inner })
+    }
+
+    /// The settings in effect, every field resolved (blocks and weights included).
+    #[getter]
+    fn settings(&self) -> PyMpcSettings {
+        let c = self.inner.config();
+        PyMpcSettings {
+            horizon: c.horizon,
+            dt: c.dt,
+            blocks: Some(c.blocks.clone()),
+            q: Some(c.q.clone()),
+            w: Some(c.w.clone()),
+            r: Some(c.r.clone()),
+            discretization: c.discretization,
+            prediction: c.prediction,
+            linearize_about: c.linearize_about,
+            qp: c.qp,
+        }
     }
     #[getter]
     fn n_variables(&self) -> usize {
         self.inner.n_variables()
-    }
-    #[getter]
-    fn robot(&self) -> PyRobot {
-        PyRobot {
-            inner: self.inner.robot().clone(),
-        }
     }
     /// Clarabel's status of the last step (`None` if it fell back before solving).
     #[getter]
@@ -284,11 +404,15 @@ impl PyMpc {
     }
 }
 
+// --- baselines ---------------------------------------------------------------------------------
+
 /// Open-loop replay of the planned torques (Rust core).
 #[pyclass(name = "OpenLoopCore", module = "brachiation._core")]
 pub struct PyOpenLoop {
     inner: OpenLoop,
 }
+
+controller_class!(PyOpenLoop);
 
 #[pymethods]
 impl PyOpenLoop {
@@ -298,31 +422,6 @@ impl PyOpenLoop {
             inner: OpenLoop::new(),
         }
     }
-    /// Sets the reference; `robot` gives the chain the arrays belong to.
-    fn reset(
-        &mut self,
-        robot: &PyRobot,
-        t: &Bound<'_, PyAny>,
-        q: &Bound<'_, PyAny>,
-        qd: &Bound<'_, PyAny>,
-        tau: &Bound<'_, PyAny>,
-    ) -> PyResult<()> {
-        let r = reference(&robot.inner, t, q, qd, tau)?;
-        Ok(self.inner.reset(&r).map_err(PyCoreError)?)
-    }
-    fn step<'py>(
-        &mut self,
-        py: Python<'py>,
-        t: f64,
-        q: &Bound<'py, PyAny>,
-        qd: &Bound<'py, PyAny>,
-    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        let n = self
-            .inner
-            .n()
-            .ok_or_else(|| PyCoreError(crate::control::no_reference()))?;
-        step_py(py, &mut self.inner, n, t, q, qd)
-    }
 }
 
 /// PD on the actuated joints plus the planned torque (Rust core).
@@ -331,6 +430,9 @@ pub struct PyPd {
     inner: PdFeedforward,
     robot: Robot,
 }
+
+controller_class!(PyPd);
+robot_getter!(PyPd);
 
 #[pymethods]
 impl PyPd {
@@ -343,26 +445,6 @@ impl PyPd {
             robot: robot.inner.clone(),
         })
     }
-    fn reset(
-        &mut self,
-        t: &Bound<'_, PyAny>,
-        q: &Bound<'_, PyAny>,
-        qd: &Bound<'_, PyAny>,
-        tau: &Bound<'_, PyAny>,
-    ) -> PyResult<()> {
-        let r = reference(&self.robot, t, q, qd, tau)?;
-        Ok(self.inner.reset(&r).map_err(PyCoreError)?)
-    }
-    fn step<'py>(
-        &mut self,
-        py: Python<'py>,
-        t: f64,
-        q: &Bound<'py, PyAny>,
-        qd: &Bound<'py, PyAny>,
-    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        let n = self.robot.n();
-        step_py(py, &mut self.inner, n, t, q, qd)
-    }
     #[getter]
     fn kp<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
         to_py1(py, self.inner.kp().to_vec())
@@ -371,11 +453,74 @@ impl PyPd {
     fn kd<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
         to_py1(py, self.inner.kd().to_vec())
     }
+}
+
+// --- TVLQR -------------------------------------------------------------------------------------
+
+/// Every field of the core `TvlqrConfig`; weights left `None` take the core's default for
+/// the robot (`Qf = None`: `terminal_scale` stage weights).
+#[pyclass(name = "TVLQRSettings", module = "brachiation._core", frozen)]
+#[derive(Clone)]
+pub struct PyTvlqrSettings {
+    q: Option<DMatrix<f64>>,
+    r: Option<DMatrix<f64>>,
+    w: Option<DMatrix<f64>>,
+    qf: Option<DMatrix<f64>>,
+    terminal_scale: f64,
+    discretization: Discretization,
+}
+
+#[pymethods]
+impl PyTvlqrSettings {
+    #[new]
+    #[pyo3(signature = (Q=None, R=None, W=None, Qf=None,
+                        terminal_scale=TvlqrConfig::TERMINAL_SCALE,
+                        discretization=Discretization::default().as_str()))]
+    #[allow(non_snake_case)]
+    fn new(
+        Q: Option<&Bound<'_, PyAny>>,
+        R: Option<&Bound<'_, PyAny>>,
+        W: Option<&Bound<'_, PyAny>>,
+        Qf: Option<&Bound<'_, PyAny>>,
+        terminal_scale: f64,
+        discretization: &str,
+    ) -> PyResult<Self> {
+        Ok(PyTvlqrSettings {
+            q: weight(Q, "Q")?,
+            r: weight(R, "R")?,
+            w: weight(W, "W")?,
+            qf: weight(Qf, "Qf")?,
+            terminal_scale,
+            discretization: Discretization::parse(discretization).map_err(PyCoreError)?,
+        })
+    }
     #[getter]
-    fn robot(&self) -> PyRobot {
-        PyRobot {
-            inner: self.robot.clone(),
-        }
+    #[allow(non_snake_case)]
+    fn Q<'py>(&self, py: Python<'py>) -> Option<Bound<'py, PyArray2<f64>>> {
+        weight_to_py(py, &self.q)
+    }
+    #[getter]
+    #[allow(non_snake_case)]
+    fn R<'py>(&self, py: Python<'py>) -> Option<Bound<'py, PyArray2<f64>>> {
+        weight_to_py(py, &self.r)
+    }
+    #[getter]
+    #[allow(non_snake_case)]
+    fn W<'py>(&self, py: Python<'py>) -> Option<Bound<'py, PyArray2<f64>>> {
+        weight_to_py(py, &self.w)
+    }
+    #[getter]
+    #[allow(non_snake_case)]
+    fn Qf<'py>(&self, py: Python<'py>) -> Option<Bound<'py, PyArray2<f64>>> {
+        weight_to_py(py, &self.qf)
+    }
+    #[getter]
+    fn terminal_scale(&self) -> f64 {
+        self.terminal_scale
+    }
+    #[getter]
+    fn discretization(&self) -> &'static str {
+        self.discretization.as_str()
     }
 }
 
@@ -386,68 +531,31 @@ pub struct PyTvlqr {
     robot: Robot,
 }
 
+controller_class!(PyTvlqr);
+robot_getter!(PyTvlqr);
+
 #[pymethods]
 impl PyTvlqr {
     #[new]
-    #[pyo3(signature = (robot, Q=None, R=None, W=None, Qf=None, terminal_scale=None,
-                        discretization="exact"))]
-    #[allow(non_snake_case)]
-    fn new(
-        robot: &PyRobot,
-        Q: Option<&Bound<'_, PyAny>>,
-        R: Option<&Bound<'_, PyAny>>,
-        W: Option<&Bound<'_, PyAny>>,
-        Qf: Option<&Bound<'_, PyAny>>,
-        terminal_scale: Option<f64>,
-        discretization: &str,
-    ) -> PyResult<Self> {
+    #[pyo3(signature = (robot, settings=None))]
+    fn new(robot: &PyRobot, settings: Option<PyRef<'_, PyTvlqrSettings>>) -> PyResult<Self> {
         let r = &robot.inner;
-        let n = r.n();
         let mut cfg = TvlqrConfig::defaults(r);
-        if let Some(m) = weight(Q, "Q", 2 * n)? {
-            cfg.q = m;
+        if let Some(s) = settings.map(|s| s.clone()) {
+            cfg.q = s.q.unwrap_or(cfg.q);
+            cfg.r = s.r.unwrap_or(cfg.r);
+            cfg.w = s.w.unwrap_or(cfg.w);
+            cfg.qf = s.qf;
+            cfg.terminal_scale = s.terminal_scale;
+            cfg.discretization = s.discretization;
         }
-        if let Some(m) = weight(R, "R", n - 1)? {
-            cfg.r = m;
-        }
-        if let Some(m) = weight(W, "W", 2)? {
-            cfg.w = m;
-        }
-        cfg.qf = weight(Qf, "Qf", 2 * n)?;
-        if let Some(s) = terminal_scale {
-            cfg.terminal_scale = s;
-        }
-        cfg.discretization = self::discretization(discretization)?;
         Ok(PyTvlqr {
             inner: Tvlqr::new(r, cfg).map_err(PyCoreError)?,
             robot: r.clone(),
         })
     }
-    /// Sets the reference and runs the backward Riccati pass along it.
-    fn reset(
-        &mut self,
-        py: Python<'_>,
-        t: &Bound<'_, PyAny>,
-        q: &Bound<'_, PyAny>,
-        qd: &Bound<'_, PyAny>,
-        tau: &Bound<'_, PyAny>,
-    ) -> PyResult<()> {
-        let r = reference(&self.robot, t, q, qd, tau)?;
-        let inner = &mut self.inner;
-        Ok(py.detach(|| inner.reset(&r)).map_err(PyCoreError)?)
-    }
-    fn step<'py>(
-        &mut self,
-        py: Python<'py>,
-        t: f64,
-        q: &Bound<'py, PyAny>,
-        qd: &Bound<'py, PyAny>,
-    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        let n = self.robot.n();
-        step_py(py, &mut self.inner, n, t, q, qd)
-    }
     /// Gain K_k ((n−1), 2n) of grid interval k.
-    fn gain<'py>(&self, py: Python<'py>, k: usize) -> PyResult<Bound<'py, numpy::PyArray2<f64>>> {
+    fn gain<'py>(&self, py: Python<'py>, k: usize) -> PyResult<Bound<'py, PyArray2<f64>>> {
         let (n, nu) = (self.robot.n(), self.robot.nu());
         let g = self.inner.gain(k).ok_or_else(|| {
             ParameterError::new_err(format!(
@@ -456,13 +564,9 @@ impl PyTvlqr {
         })?;
         Ok(to_py2(py, nu, 2 * n, g.to_vec()))
     }
-    #[getter]
-    fn robot(&self) -> PyRobot {
-        PyRobot {
-            inner: self.robot.clone(),
-        }
-    }
 }
+
+// --- closed loop -------------------------------------------------------------------------------
 
 /// Runs `f` on the Rust controller inside any of the core controller classes, GIL released.
 fn with_controller<F>(py: Python<'_>, ctrl: &Bound<'_, PyAny>, f: F) -> PyResult<CoreResultRun>
@@ -489,7 +593,100 @@ where
 
 type CoreResultRun = crate::error::Result<RunResult>;
 
-/// The closed loop (see `rust/control/runner.rs`): returns a dict of histories.
+/// Histories of one closed-loop run (the core `RunResult`): `K` steps, `n` links.
+#[pyclass(name = "RunResult", module = "brachiation._core", frozen)]
+pub struct PyRunResult {
+    inner: RunResult,
+}
+
+impl PyRunResult {
+    fn rows<'py>(&self, py: Python<'py>, v: &[f64], cols: usize) -> Bound<'py, PyArray2<f64>> {
+        to_py2(py, v.len() / cols.max(1), cols, v.to_vec())
+    }
+}
+
+#[pymethods]
+impl PyRunResult {
+    /// (K+1,) times, s.
+    #[getter]
+    fn t<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        to_py1(py, self.inner.t.clone())
+    }
+    #[getter]
+    fn q<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+        self.rows(py, &self.inner.q, self.inner.n)
+    }
+    #[getter]
+    fn qd<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+        self.rows(py, &self.inner.qd, self.inner.n)
+    }
+    #[getter]
+    fn tau<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+        self.rows(py, &self.inner.tau, self.inner.n - 1)
+    }
+    #[getter]
+    fn tip<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+        self.rows(py, &self.inner.tip, 2)
+    }
+    #[getter]
+    fn tip_ref<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+        self.rows(py, &self.inner.tip_ref, 2)
+    }
+    #[getter]
+    fn q_ref<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+        self.rows(py, &self.inner.q_ref, self.inner.n)
+    }
+    #[getter]
+    fn qd_ref<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+        self.rows(py, &self.inner.qd_ref, self.inner.n)
+    }
+    #[getter]
+    fn tau_ref<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+        self.rows(py, &self.inner.tau_ref, self.inner.n - 1)
+    }
+    #[getter]
+    fn solve_times<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        to_py1(py, self.inner.solve_times.clone())
+    }
+    #[getter]
+    fn dt(&self) -> f64 {
+        self.inner.dt
+    }
+    #[getter]
+    fn steps(&self) -> usize {
+        self.inner.steps()
+    }
+    #[getter]
+    fn energy(&self) -> f64 {
+        self.inner.energy()
+    }
+    #[getter]
+    fn energy_abs(&self) -> f64 {
+        self.inner.energy_abs()
+    }
+    #[getter]
+    fn status(&self) -> String {
+        self.inner.status()
+    }
+    #[getter]
+    fn fallbacks(&self) -> usize {
+        self.inner.fallbacks
+    }
+    #[getter]
+    fn failure(&self) -> Option<String> {
+        self.inner.failure.clone()
+    }
+    fn __repr__(&self) -> String {
+        format!(
+            "RunResult({} steps, dt={}, status={:?})",
+            self.inner.steps(),
+            self.inner.dt,
+            self.inner.status()
+        )
+    }
+}
+
+/// The closed loop (see `rust/control/runner.rs`).
 #[pyfunction]
 #[pyo3(signature = (plant, controller, t, q, qd, tau, dt, steps, noise_q=0.0, noise_qd=0.0,
                     delay=0, pushes=Vec::new(), seed=0, contact=None))]
@@ -510,7 +707,7 @@ fn run_closed_loop_py<'py>(
     pushes: Vec<(f64, usize, f64, f64, f64, Option<f64>)>,
     seed: u64,
     contact: Option<&Bound<'py, super::collision::PyContactModel>>,
-) -> PyResult<Bound<'py, PyDict>> {
+) -> PyResult<PyRunResult> {
     let robot = plant.inner.clone();
     let reference = reference(&robot, t, q, qd, tau)?;
     let pushes = pushes
@@ -530,41 +727,23 @@ fn run_closed_loop_py<'py>(
     // Free bodies and walls: the contact model is the runner's plant hook.
     let mut contact = contact.map(|c| c.try_borrow_mut()).transpose()?;
     let hook = contact.as_deref_mut().map(|m| &mut m.inner);
-    let res = with_controller(py, controller, |c| {
-        let hook = hook.map(|m| m as &mut dyn crate::control::PlantHook);
+    let inner = with_controller(py, controller, |c| {
+        let hook = hook.map(|m| m as &mut dyn crate::plant::PlantHook);
         run_closed_loop(&robot, &reference, c, &opts, hook)
     })?
     .map_err(PyCoreError)?;
-    run_to_dict(py, res)
-}
-
-fn run_to_dict(py: Python<'_>, r: RunResult) -> PyResult<Bound<'_, PyDict>> {
-    let (n, nu) = (r.n, r.n - 1);
-    let k = r.steps();
-    let d = PyDict::new(py);
-    d.set_item("energy", r.energy())?;
-    d.set_item("energy_abs", r.energy_abs())?;
-    d.set_item("status", r.status())?;
-    d.set_item("fallbacks", r.fallbacks)?;
-    d.set_item("failure", r.failure.clone())?;
-    d.set_item("t", to_py1(py, r.t))?;
-    d.set_item("q", to_py2(py, k + 1, n, r.q))?;
-    d.set_item("qd", to_py2(py, k + 1, n, r.qd))?;
-    d.set_item("tau", to_py2(py, k, nu, r.tau))?;
-    d.set_item("tip", to_py2(py, k + 1, 2, r.tip))?;
-    d.set_item("tip_ref", to_py2(py, k + 1, 2, r.tip_ref))?;
-    d.set_item("q_ref", to_py2(py, k + 1, n, r.q_ref))?;
-    d.set_item("qd_ref", to_py2(py, k + 1, n, r.qd_ref))?;
-    d.set_item("tau_ref", to_py2(py, k, nu, r.tau_ref))?;
-    d.set_item("solve_times", to_py1(py, r.solve_times))?;
-    Ok(d)
+    Ok(PyRunResult { inner })
 }
 
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<PyMpcSettings>()?;
+    m.add_class::<PyTvlqrSettings>()?;
+    m.add_class::<PyQpSnapshot>()?;
     m.add_class::<PyMpc>()?;
     m.add_class::<PyOpenLoop>()?;
     m.add_class::<PyPd>()?;
     m.add_class::<PyTvlqr>()?;
+    m.add_class::<PyRunResult>()?;
     let f = wrap_pyfunction!(run_closed_loop_py, m)?;
     m.add("run_closed_loop", f)?;
     Ok(())

@@ -195,6 +195,17 @@ pub fn mat2(
     Ok((shape[0], v))
 }
 
+/// A finite square 2-D array (any size), row-major into a matrix.
+pub fn square(obj: &Bound<'_, PyAny>, arg: &str) -> PyResult<nalgebra::DMatrix<f64>> {
+    let k = as_f64_array(obj, arg)?
+        .shape()
+        .first()
+        .copied()
+        .unwrap_or(0);
+    let (_, v) = mat2(obj, arg, Some(k), k)?;
+    Ok(nalgebra::DMatrix::from_row_slice(k, k, &v))
+}
+
 /// A finite positive scalar, or a `ParameterError` naming it.
 pub fn positive(arg: &str, x: f64) -> PyResult<f64> {
     if x.is_finite() && x > 0.0 {
