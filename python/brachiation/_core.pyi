@@ -22,6 +22,30 @@ from numpy.typing import ArrayLike, NDArray
 
 _F = NDArray[np.float64]
 
+__all__ = [
+    "BrachiationError",
+    "ShapeError",
+    "NonFiniteError",
+    "ParameterError",
+    "SolverError",
+    "Robot",
+    "simulate",
+    "Obstacle",
+    "FreeBody",
+    "ContactEvent",
+    "BodyTrajectory",
+    "ContactModel",
+    "MPCSettings",
+    "TVLQRSettings",
+    "QPSnapshot",
+    "MpcCore",
+    "OpenLoopCore",
+    "PdCore",
+    "TvlqrCore",
+    "RunResult",
+    "run_closed_loop",
+]
+
 # --- errors (rust/python/convert.rs) -----------------------------------------------------------
 
 class BrachiationError(Exception):
@@ -56,8 +80,8 @@ class Robot:
         masses: ArrayLike,
         coms: ArrayLike,
         inertias: ArrayLike,
-        link_radius: float = 0.02,
-        torque_limit: float = 5.0,
+        link_radius: float = ...,
+        torque_limit: float = ...,
         q_min: ArrayLike | None = None,
         q_max: ArrayLike | None = None,
         qd_max: ArrayLike | None = None,
@@ -69,8 +93,10 @@ class Robot:
             masses: (n,) link masses, kg, > 0.
             coms: (n,) COM distances from the proximal joint, m, within ``[0, lengths[i]]``.
             inertias: (n,) planar inertias about the COM, kg·m², > 0.
-            link_radius: capsule radius of every link, m, ≥ 0.
-            torque_limit: symmetric actuator limit ``|tau_i| ≤ torque_limit``, N·m, > 0.
+            link_radius: capsule radius of every link, m, ≥ 0 (default: the core's
+                ``DEFAULT_LINK_RADIUS``, 0.02).
+            torque_limit: symmetric actuator limit ``|tau_i| ≤ torque_limit``, N·m, > 0
+                (default: the core's ``DEFAULT_TORQUE_LIMIT``, 5).
             q_min: (n,) lower joint bounds, rad (default CONVENTIONS.md: q1 ≥ −3π/2,
                 q2…qn ≥ −2.8).
             q_max: (n,) upper joint bounds, rad, each > ``q_min`` (default q1 ≤ π/2,
@@ -87,12 +113,8 @@ class Robot:
     def to_dict(self) -> dict[str, Any]:
         """Every parameter as floats and lists of floats (JSON-ready); inverse of ``from_dict``.
 
-        >>> r = Robot.paper()
-        >>> Robot.from_dict(r.to_dict()) == r
-        True
-        >>> sorted(r.to_dict())  # doctest: +NORMALIZE_WHITESPACE
-        ['coms', 'inertias', 'lengths', 'link_radius', 'masses', 'q_max', 'q_min', 'qd_max',
-         'torque_limit']
+        Keys: ``lengths``, ``masses``, ``coms``, ``inertias``, ``link_radius``,
+        ``torque_limit``, ``q_min``, ``q_max``, ``qd_max``.
         """
 
     @staticmethod
@@ -474,14 +496,17 @@ class ContactModel:
         robot: Robot,
         bodies: Sequence[FreeBody] | None = None,
         obstacles: Sequence[Obstacle] | None = None,
-        restitution: float = 0.5,
-        friction: float = 0.3,
-        restitution_threshold: float = 0.01,
-        slop: float = 1e-4,
-        recovery: float = 0.2,
+        restitution: float = ...,
+        friction: float = ...,
+        restitution_threshold: float = ...,
+        slop: float = ...,
+        recovery: float = ...,
         t0: float = 0.0,
     ) -> ContactModel:
-        """Args:
+        """Defaults (``...``) are the core's ``ContactParams::default()``: e = 0.5, μ = 0.3,
+        threshold 0.01 m/s, slop 0.1 mm, recovery 0.2.
+
+        Args:
             robot: the (plant) robot.
             bodies: free discs; obstacles: fixed walls.
             restitution: e ∈ [0, 1]; friction: μ ≥ 0.
@@ -541,73 +566,121 @@ class ContactModel:
 # arrays here are the reference already at the control times: ``t (M+1,)`` s starting at 0 and
 # strictly increasing, ``q``, ``qd (M+1, n)``, ``tau (M+1, n−1)``.
 
+class _ControllerCore:
+    """``reset``/``step`` shared by the four controller cores (one macro in control.rs)."""
+
+    def reset(
+        self, robot: Robot, t: ArrayLike, q: ArrayLike, qd: ArrayLike, tau: ArrayLike
+    ) -> None:
+        """Sets the reference (see the section comment; ``robot``: the chain the arrays belong
+        to), GIL released; raises ParameterError for a plan of another number of links."""
+
+    def step(self, t: float, q: ArrayLike, qd: ArrayLike) -> _F:
+        """Torque (n−1,) N·m from time ``t`` s for the measured ``q``, ``qd`` (n,). NaN in the
+        measurement falls back to the saturated reference torque (no error); a wrong length
+        raises ShapeError naming ``q`` or ``qd``."""
+
 @final
-class MpcCore:
-    """The linear MPC (rust/mpc): linearise at the measured state, discretise, condense over the
-    horizon with blocked torque deviations from the plan, solve the box-constrained QP with
-    Clarabel, apply the first input."""
+class MPCSettings:
+    """Every field of the core ``MpcConfig`` (rust/mpc/mod.rs), defaults read from the core:
+    ``horizon=20`` steps of ``dt=0.001`` s, ``blocks=None`` (the core's blocking of the
+    horizon: ``(2, 6, 12)`` for 20, ~10/30/60 % in general), ``Q``, ``W``, ``R`` ``None`` (the
+    core's defaults for the robot: ``diag(10·I, I)``, ``1e6·I₂``, ``1e-2·I``),
+    ``discretization`` ``"exact"`` | ``"euler"``, ``prediction`` ``"nonlinear"`` |
+    ``"linear"``, ``linearize_about`` ``"applied"`` | ``"reference"``, Clarabel's ``tol`` and
+    ``max_iter`` (1e-7, 50). Checked against the robot by ``MpcCore``.
+    """
 
     def __new__(
         cls,
-        robot: Robot,
-        horizon: int | None = None,
-        dt: float | None = None,
+        horizon: int = ...,
+        dt: float = ...,
         blocks: Sequence[int] | None = None,
         Q: ArrayLike | None = None,
         W: ArrayLike | None = None,
         R: ArrayLike | None = None,
-        discretization: str = "exact",
-        prediction: str = "nonlinear",
-        linearize_about: str = "applied",
-        tol: float | None = None,
-        max_iter: int | None = None,
-    ) -> MpcCore:
-        """``None`` keeps the default (``horizon=20`` steps of ``dt=0.001`` s, blocks
-        ``(2, 6, 12)``, ``Q=diag(10·I, I)`` (2n, 2n), ``W=1e6·I`` (2, 2), ``R=1e-2·I``
-        (n−1, n−1), ``tol=1e-7``, ``max_iter=50``). A new ``horizon`` without ``blocks`` gets
-        blocks of ~10/30/60 % of it. ``discretization``: ``"exact"`` | ``"euler"``;
-        ``prediction``: ``"nonlinear"`` | ``"linear"``; ``linearize_about``: ``"applied"`` |
-        ``"reference"``.
-
-        Raises:
-            ParameterError: zero horizon, blocks not summing to it, weights not symmetric PSD,
-                bad strings; ShapeError: weights of the wrong shape.
-        """
-
-    def reset(self, t: ArrayLike, q: ArrayLike, qd: ArrayLike, tau: ArrayLike) -> None:
-        """Sets the reference (see the section comment); raises ParameterError for a plan of
-        another number of links."""
-
-    def step(self, t: float, q: ArrayLike, qd: ArrayLike) -> _F:
-        """Torque (n−1,) N·m from time ``t`` s for the measured ``q``, ``qd`` (n,). NaN in the
-        measurement falls back to the saturated reference torque (no error)."""
-
-    def qp(self, t: float, q: ArrayLike, qd: ArrayLike) -> dict[str, Any]:
-        """The condensed QP at (t, q, qd), not applied: ``P`` (nv, nv), ``q``, ``lb``, ``ub``
-        (nv,) of ``min ½vᵀPv + qᵀv, lb ≤ v ≤ ub`` (v: per block, the torque deviation from the
-        plan), Clarabel's ``x``, ``z_upper``, ``z_lower`` (duals ≥ 0 of the two bounds),
-        ``status`` (str), ``iterations``."""
-
+        discretization: str = ...,
+        prediction: str = ...,
+        linearize_about: str = ...,
+        tol: float = ...,
+        max_iter: int = ...,
+    ) -> MPCSettings:
+        """Raises ParameterError naming a bad string; ShapeError for a non-square weight."""
     @property
     def horizon(self) -> int: ...
     @property
     def dt(self) -> float: ...
     @property
-    def blocks(self) -> list[int]: ...
+    def blocks(self) -> list[int] | None: ...
     @property
-    def Q(self) -> _F: ...
+    def Q(self) -> _F | None: ...
     @property
-    def W(self) -> _F: ...
+    def W(self) -> _F | None: ...
     @property
-    def R(self) -> _F: ...
+    def R(self) -> _F | None: ...
     @property
     def discretization(self) -> str: ...
     @property
     def prediction(self) -> str: ...
     @property
+    def linearize_about(self) -> str: ...
+    @property
     def tol(self) -> float: ...
     @property
     def max_iter(self) -> int: ...
+
+@final
+class QPSnapshot:
+    """The condensed QP of one MPC step, not applied: ``min ½vᵀPv + qᵀv, lb ≤ v ≤ ub`` (v: per
+    block, the torque deviation from the plan) and Clarabel's solution."""
+
+    @property
+    def P(self) -> _F:
+        """(nv, nv) Hessian."""
+    @property
+    def q(self) -> _F:
+        """(nv,) linear term."""
+    @property
+    def lb(self) -> _F:
+        """(nv,) lower bounds."""
+    @property
+    def ub(self) -> _F:
+        """(nv,) upper bounds."""
+    @property
+    def x(self) -> _F:
+        """(nv,) Clarabel's solution."""
+    @property
+    def z_upper(self) -> _F:
+        """(nv,) duals ≥ 0 of ``v ≤ ub``."""
+    @property
+    def z_lower(self) -> _F:
+        """(nv,) duals ≥ 0 of ``v ≥ lb``."""
+    @property
+    def status(self) -> str:
+        """Clarabel's status, e.g. ``"Solved"``."""
+    @property
+    def iterations(self) -> int: ...
+
+@final
+class MpcCore(_ControllerCore):
+    """The linear MPC (rust/mpc): linearise at the measured state, discretise, condense over the
+    horizon with blocked torque deviations from the plan, solve the box-constrained QP with
+    Clarabel, apply the first input."""
+
+    def __new__(cls, robot: Robot, settings: MPCSettings | None = None) -> MpcCore:
+        """``settings=None``: ``MPCSettings()``.
+
+        Raises:
+            ParameterError: zero horizon, blocks not summing to it, weights not symmetric PSD;
+                ShapeError: weights of the wrong size for ``robot``.
+        """
+
+    def qp(self, t: float, q: ArrayLike, qd: ArrayLike) -> QPSnapshot:
+        """The condensed QP at (t, q, qd) and Clarabel's solution, without applying it."""
+
+    @property
+    def settings(self) -> MPCSettings:
+        """The settings in effect, every field resolved (blocks and weights included)."""
     @property
     def n_variables(self) -> int:
         """QP variables, ``len(blocks)·(n−1)``."""
@@ -623,24 +696,17 @@ class MpcCore:
         """Wall times of the last step, s: (linearise + discretise + condense, QP)."""
 
 @final
-class OpenLoopCore:
+class OpenLoopCore(_ControllerCore):
     """Replays the reference torques."""
 
     def __new__(cls) -> OpenLoopCore: ...
-    def reset(
-        self, robot: Robot, t: ArrayLike, q: ArrayLike, qd: ArrayLike, tau: ArrayLike
-    ) -> None:
-        """``robot`` gives the number of links of the arrays."""
-    def step(self, t: float, q: ArrayLike, qd: ArrayLike) -> _F: ...
 
 @final
-class PdCore:
+class PdCore(_ControllerCore):
     """PD on the actuated joints plus the reference torque, saturated."""
 
     def __new__(cls, robot: Robot, kp: ArrayLike, kd: ArrayLike) -> PdCore:
         """``kp`` N·m/rad, ``kd`` N·m·s/rad: (1,) or (n−1,), finite and ≥ 0."""
-    def reset(self, t: ArrayLike, q: ArrayLike, qd: ArrayLike, tau: ArrayLike) -> None: ...
-    def step(self, t: float, q: ArrayLike, qd: ArrayLike) -> _F: ...
     @property
     def kp(self) -> _F: ...
     @property
@@ -649,28 +715,100 @@ class PdCore:
     def robot(self) -> Robot: ...
 
 @final
-class TvlqrCore:
-    """Time-varying LQR along the reference (discrete Riccati pass at ``reset``)."""
+class TVLQRSettings:
+    """Every field of the core ``TvlqrConfig`` (rust/control/tvlqr.rs), defaults read from the
+    core: weights ``None`` → ``Q=diag(10·I, I)``, ``R=1e-2·I`` (positive definite), ``W=1e5·I``
+    on the tip, ``Qf=None`` → ``terminal_scale·(Q + CᵀWC)`` at the end, ``terminal_scale=100``,
+    ``discretization="exact"``."""
 
     def __new__(
         cls,
-        robot: Robot,
         Q: ArrayLike | None = None,
         R: ArrayLike | None = None,
         W: ArrayLike | None = None,
         Qf: ArrayLike | None = None,
-        terminal_scale: float | None = None,
-        discretization: str = "exact",
-    ) -> TvlqrCore:
-        """Defaults ``Q=diag(10·I, I)``, ``R=1e-2·I`` (positive definite), ``W=1e5·I`` on the
-        tip, ``Qf=None`` → ``terminal_scale·(Q + CᵀWC)`` at the end, ``terminal_scale=100``."""
-    def reset(self, t: ArrayLike, q: ArrayLike, qd: ArrayLike, tau: ArrayLike) -> None:
-        """Sets the reference and computes the gains (GIL released)."""
-    def step(self, t: float, q: ArrayLike, qd: ArrayLike) -> _F: ...
+        terminal_scale: float = ...,
+        discretization: str = ...,
+    ) -> TVLQRSettings: ...
+    @property
+    def Q(self) -> _F | None: ...
+    @property
+    def R(self) -> _F | None: ...
+    @property
+    def W(self) -> _F | None: ...
+    @property
+    def Qf(self) -> _F | None: ...
+    @property
+    def terminal_scale(self) -> float: ...
+    @property
+    def discretization(self) -> str: ...
+
+@final
+class TvlqrCore(_ControllerCore):
+    """Time-varying LQR along the reference (discrete Riccati pass at ``reset``)."""
+
+    def __new__(cls, robot: Robot, settings: TVLQRSettings | None = None) -> TvlqrCore:
+        """``settings=None``: ``TVLQRSettings()``."""
     def gain(self, k: int) -> _F:
         """Gain ``K_k`` (n−1, 2n) of reference interval ``k``."""
     @property
     def robot(self) -> Robot: ...
+
+@final
+class RunResult:
+    """Histories of one closed-loop run (the core ``RunResult``), ``K`` steps of ``dt``."""
+
+    @property
+    def t(self) -> _F:
+        """(K+1,) times, s."""
+    @property
+    def q(self) -> _F:
+        """(K+1, n) joint angles, rad."""
+    @property
+    def qd(self) -> _F:
+        """(K+1, n) joint rates, rad/s."""
+    @property
+    def tau(self) -> _F:
+        """(K, n−1) applied torques, N·m."""
+    @property
+    def tip(self) -> _F:
+        """(K+1, 2) tip positions, m."""
+    @property
+    def tip_ref(self) -> _F:
+        """(K+1, 2) reference tip, m."""
+    @property
+    def q_ref(self) -> _F:
+        """(K+1, n) reference angles, rad."""
+    @property
+    def qd_ref(self) -> _F:
+        """(K+1, n) reference rates, rad/s."""
+    @property
+    def tau_ref(self) -> _F:
+        """(K, n−1) reference torques, N·m."""
+    @property
+    def solve_times(self) -> _F:
+        """(K,) wall time of each controller step, s."""
+    @property
+    def dt(self) -> float:
+        """Control period, s."""
+    @property
+    def steps(self) -> int:
+        """Steps simulated, K."""
+    @property
+    def energy(self) -> float:
+        """Signed actuator work, J."""
+    @property
+    def energy_abs(self) -> float:
+        """Absolute actuator work, J."""
+    @property
+    def status(self) -> str:
+        """``"ok"`` or what went wrong (early stop, fallback count)."""
+    @property
+    def fallbacks(self) -> int:
+        """Steps that fell back to the saturated reference torque."""
+    @property
+    def failure(self) -> str | None:
+        """Why the run stopped early, if it did."""
 
 def run_closed_loop(
     plant: Robot,
@@ -684,16 +822,14 @@ def run_closed_loop(
     noise_q: float = 0.0,
     noise_qd: float = 0.0,
     delay: int = 0,
-    pushes: Sequence[tuple[float, int, float, float, float, float | None]] = (),
+    pushes: Sequence[tuple[float, int, float, float, float, float | None]] = ...,
     seed: int = 0,
-) -> dict[str, Any]:
+    contact: ContactModel | None = None,
+) -> RunResult:
     """The closed loop in Rust (GIL released): ``steps`` control periods of ``dt`` s on the RK4
     ``plant`` from the reference's initial state; the controller is reset on the reference
     first. ``noise_q`` rad / ``noise_qd`` rad/s: Gaussian sensor noise (seeded PCG);
     ``delay``: measurement delay in steps; ``pushes``: ``(t, link, fx, fy, duration, s)``
-    (link 0-based, s m from its proximal joint or None for the COM).
-
-    Returns a dict: ``t`` (K+1,), ``q``, ``qd``, ``q_ref``, ``qd_ref`` (K+1, n), ``tau``,
-    ``tau_ref`` (K, n−1), ``tip``, ``tip_ref`` (K+1, 2), ``solve_times`` (K,) s, ``energy``,
-    ``energy_abs`` J, ``fallbacks`` int, ``status`` str, ``failure`` str | None.
+    (link 0-based, s m from its proximal joint or None for the COM); ``contact``: free bodies
+    and walls, the plant hook after every step (its events and histories grow).
     """

@@ -156,6 +156,14 @@ class MPC(Controller):
     shrinking horizon); after it the reference holds the final pose (``brachiation.Run``).
     Weights follow :func:`brachiation.validate.weight`: a scalar (times identity), a vector
     (diagonal) or a full matrix, symmetric positive semidefinite (``None``: the default).
+    Unset options keep the core's defaults (``brachiation._core.MPCSettings``); a new
+    ``horizon`` without ``blocks`` gets the core's blocking of it:
+
+    >>> from brachiation import MPC, Robot
+    >>> MPC(Robot.paper(), horizon=10).blocks
+    (1, 3, 6)
+    >>> MPC(Robot.paper()).settings.horizon
+    20
     """
 
     name = "mpc"
