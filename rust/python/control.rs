@@ -296,30 +296,6 @@ impl PyQpSnapshot {
         mat_to_py(py, &self.inner.p)
     }
     #[getter]
-    fn q<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        to_py1(py, self.inner.q.clone())
-    }
-    #[getter]
-    fn lb<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        to_py1(py, self.inner.lb.clone())
-    }
-    #[getter]
-    fn ub<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        to_py1(py, self.inner.ub.clone())
-    }
-    #[getter]
-    fn x<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        to_py1(py, self.inner.x.clone())
-    }
-    #[getter]
-    fn z_upper<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        to_py1(py, self.inner.z_upper.clone())
-    }
-    #[getter]
-    fn z_lower<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        to_py1(py, self.inner.z_lower.clone())
-    }
-    #[getter]
     fn status(&self) -> String {
         format!("{:?}", self.inner.info.status)
     }
@@ -327,6 +303,31 @@ impl PyQpSnapshot {
     fn iterations(&self) -> u32 {
         self.inner.info.iterations
     }
+}
+
+/// The `(nv,)` vector getters of `QPSnapshot`.
+macro_rules! snapshot_getters {
+    ($($name:ident: $doc:literal;)*) => {
+        #[pymethods]
+        impl PyQpSnapshot {
+            $(
+                #[doc = $doc]
+                #[getter]
+                fn $name<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+                    to_py1(py, self.inner.$name.clone())
+                }
+            )*
+        }
+    };
+}
+
+snapshot_getters! {
+    q: "(nv,) linear term.";
+    lb: "(nv,) lower bounds.";
+    ub: "(nv,) upper bounds.";
+    x: "(nv,) Clarabel's solution.";
+    z_upper: "(nv,) duals ≥ 0 of `v ≤ ub`.";
+    z_lower: "(nv,) duals ≥ 0 of `v ≥ lb`.";
 }
 
 /// The linear MPC (Rust core). Use `brachiation.MPC`, which documents the defaults.
@@ -599,10 +600,33 @@ pub struct PyRunResult {
     inner: RunResult,
 }
 
-impl PyRunResult {
-    fn rows<'py>(&self, py: Python<'py>, v: &[f64], cols: usize) -> Bound<'py, PyArray2<f64>> {
-        to_py2(py, v.len() / cols.max(1), cols, v.to_vec())
-    }
+/// The `(rows, cols)` array getters of `RunResult`, one per history field.
+macro_rules! history_getters {
+    ($($name:ident: $cols:expr, $doc:literal;)*) => {
+        #[pymethods]
+        impl PyRunResult {
+            $(
+                #[doc = $doc]
+                #[getter]
+                fn $name<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+                    let cols: usize = ($cols)(&self.inner);
+                    let v = self.inner.$name.clone();
+                    to_py2(py, v.len() / cols.max(1), cols, v)
+                }
+            )*
+        }
+    };
+}
+
+history_getters! {
+    q: |r: &RunResult| r.n, "(K+1, n) joint angles, rad.";
+    qd: |r: &RunResult| r.n, "(K+1, n) joint rates, rad/s.";
+    tau: |r: &RunResult| r.n - 1, "(K, n−1) applied torques, N·m.";
+    tip: |_: &RunResult| 2, "(K+1, 2) tip positions, m.";
+    tip_ref: |_: &RunResult| 2, "(K+1, 2) reference tip, m.";
+    q_ref: |r: &RunResult| r.n, "(K+1, n) reference angles, rad.";
+    qd_ref: |r: &RunResult| r.n, "(K+1, n) reference rates, rad/s.";
+    tau_ref: |r: &RunResult| r.n - 1, "(K, n−1) reference torques, N·m.";
 }
 
 #[pymethods]
@@ -611,38 +635,6 @@ impl PyRunResult {
     #[getter]
     fn t<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
         to_py1(py, self.inner.t.clone())
-    }
-    #[getter]
-    fn q<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
-        self.rows(py, &self.inner.q, self.inner.n)
-    }
-    #[getter]
-    fn qd<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
-        self.rows(py, &self.inner.qd, self.inner.n)
-    }
-    #[getter]
-    fn tau<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
-        self.rows(py, &self.inner.tau, self.inner.n - 1)
-    }
-    #[getter]
-    fn tip<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
-        self.rows(py, &self.inner.tip, 2)
-    }
-    #[getter]
-    fn tip_ref<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
-        self.rows(py, &self.inner.tip_ref, 2)
-    }
-    #[getter]
-    fn q_ref<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
-        self.rows(py, &self.inner.q_ref, self.inner.n)
-    }
-    #[getter]
-    fn qd_ref<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
-        self.rows(py, &self.inner.qd_ref, self.inner.n)
-    }
-    #[getter]
-    fn tau_ref<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
-        self.rows(py, &self.inner.tau_ref, self.inner.n - 1)
     }
     #[getter]
     fn solve_times<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
