@@ -212,3 +212,24 @@ def test_open_loop_and_pd_stepping(robot, plan):
     np.testing.assert_allclose(tau, plan.tau[200] - np.array([10.0, 20.0, 30.0]) * dq[1:])
     with pytest.raises(ValueError):
         br.OpenLoop().reset(plan)  # no robot to tell the arrays' shape
+
+
+def test_settings_mirror_the_core_and_name_bad_fields(robot, plan):
+    from brachiation import _core
+
+    s = _core.MPCSettings()
+    assert (s.horizon, s.dt, s.blocks, s.Q) == (20, 0.001, None, None)
+    assert (s.discretization, s.prediction, s.linearize_about) == ("exact", "nonlinear", "applied")
+    # The settings in effect resolve blocks and weights; a new horizon re-blocks in the core.
+    resolved = _core.MpcCore(robot, _core.MPCSettings(horizon=10)).settings
+    assert resolved.blocks == [1, 3, 6] and resolved.Q.shape == (8, 8)
+    for field, bad in [("discretization", "rk9"), ("prediction", "x"), ("linearize_about", "x")]:
+        with pytest.raises(br.ParameterError, match=field):
+            _core.MPCSettings(**{field: bad})
+    with pytest.raises(br.ParameterError, match="blocks"):
+        _core.MpcCore(robot, _core.MPCSettings(blocks=[5, 5]))
+    t = _core.TVLQRSettings()
+    assert (t.terminal_scale, t.discretization, t.Qf) == (100.0, "exact", None)
+    # The closed loop returns typed histories.
+    run = br.track(robot, plan, br.OpenLoop(), duration=0.01)
+    assert run.q.shape == (11, 4) and run.tau.shape == (10, 3)
