@@ -204,7 +204,11 @@ class MPC(Controller):
             given["tol"] = validate.positive(tol, "tol")
         if max_iter is not None:
             given["max_iter"] = validate.count(max_iter, "max_iter", 1)
-        given.update(Q=validate.weight(Q, "Q", 2 * n), W=validate.weight(W, "W", 2), R=validate.weight(R, "R", n - 1))
+        given.update(
+            Q=validate.weight(Q, "Q", 2 * n),
+            W=validate.weight(W, "W", 2),
+            R=validate.weight(R, "R", n - 1),
+        )
         settings = _core.MPCSettings(**{k: v for k, v in given.items() if v is not None})
         self._core = _core.MpcCore(robot, settings)
 
