@@ -37,6 +37,22 @@ fn weight_to_py<'py>(
     w.as_ref().map(|m| mat_to_py(py, m))
 }
 
+/// The weight getters of a settings class (`None`: the core's default for the robot).
+macro_rules! weight_getters {
+    ($class:ty: $($name:ident => $field:ident),*) => {
+        #[pymethods]
+        impl $class {
+            $(
+                #[getter]
+                #[allow(non_snake_case)]
+                fn $name<'py>(&self, py: Python<'py>) -> Option<Bound<'py, PyArray2<f64>>> {
+                    weight_to_py(py, &self.$field)
+                }
+            )*
+        }
+    };
+}
+
 /// Builds a reference for `robot` from plan arrays `t (M+1,)`, `q`, `qd (M+1, n)`,
 /// `tau (M+1, n−1)`.
 fn reference(
@@ -183,6 +199,8 @@ impl PyMpcSettings {
     }
 }
 
+weight_getters!(PyMpcSettings: Q => q, W => w, R => r);
+
 #[pymethods]
 impl PyMpcSettings {
     #[new]
@@ -229,21 +247,6 @@ impl PyMpcSettings {
     #[getter]
     fn blocks(&self) -> Option<Vec<usize>> {
         self.blocks.clone()
-    }
-    #[getter]
-    #[allow(non_snake_case)]
-    fn Q<'py>(&self, py: Python<'py>) -> Option<Bound<'py, PyArray2<f64>>> {
-        weight_to_py(py, &self.q)
-    }
-    #[getter]
-    #[allow(non_snake_case)]
-    fn W<'py>(&self, py: Python<'py>) -> Option<Bound<'py, PyArray2<f64>>> {
-        weight_to_py(py, &self.w)
-    }
-    #[getter]
-    #[allow(non_snake_case)]
-    fn R<'py>(&self, py: Python<'py>) -> Option<Bound<'py, PyArray2<f64>>> {
-        weight_to_py(py, &self.r)
     }
     #[getter]
     fn discretization(&self) -> &'static str {
@@ -471,6 +474,8 @@ pub struct PyTvlqrSettings {
     discretization: Discretization,
 }
 
+weight_getters!(PyTvlqrSettings: Q => q, R => r, W => w, Qf => qf);
+
 #[pymethods]
 impl PyTvlqrSettings {
     #[new]
@@ -494,26 +499,6 @@ impl PyTvlqrSettings {
             terminal_scale,
             discretization: Discretization::parse(discretization).map_err(PyCoreError)?,
         })
-    }
-    #[getter]
-    #[allow(non_snake_case)]
-    fn Q<'py>(&self, py: Python<'py>) -> Option<Bound<'py, PyArray2<f64>>> {
-        weight_to_py(py, &self.q)
-    }
-    #[getter]
-    #[allow(non_snake_case)]
-    fn R<'py>(&self, py: Python<'py>) -> Option<Bound<'py, PyArray2<f64>>> {
-        weight_to_py(py, &self.r)
-    }
-    #[getter]
-    #[allow(non_snake_case)]
-    fn W<'py>(&self, py: Python<'py>) -> Option<Bound<'py, PyArray2<f64>>> {
-        weight_to_py(py, &self.w)
-    }
-    #[getter]
-    #[allow(non_snake_case)]
-    fn Qf<'py>(&self, py: Python<'py>) -> Option<Bound<'py, PyArray2<f64>>> {
-        weight_to_py(py, &self.qf)
     }
     #[getter]
     fn terminal_scale(&self) -> f64 {
