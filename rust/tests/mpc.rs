@@ -503,33 +503,33 @@ fn failures_fall_back_and_are_counted() {
 fn bad_arguments_are_errors_not_panics() {
     let robot = Robot::paper();
     let base = MpcConfig::paper_defaults(&robot);
-    let err = |cfg: MpcConfig| Mpc::new(&robot, cfg).unwrap_err().to_string();
+    // Each edit of the defaults must be rejected with an error naming the field.
+    type Edit = fn(&mut MpcConfig);
+    let cases: [(&str, Edit); 7] = [
+        ("horizon", |c| c.horizon = 0),
+        ("horizon", |c| {
+            c.horizon = 1 << 40;
+            c.blocks = vec![1 << 40];
+        }),
+        ("blocks", |c| c.blocks = vec![5, 5]),
+        ("blocks", |c| c.blocks = vec![0, 20]),
+        ("dt", |c| c.dt = -1e-3),
+        ("Q", |c| c.q[(3, 3)] = -1.0),
+        ("W", |c| {
+            c.w = DMatrix::from_row_slice(2, 2, &[1.0, 2.0, 0.0, 1.0]);
+        }),
+    ];
+    for (field, edit) in cases {
+        let mut c = base.clone();
+        edit(&mut c);
+        let e = Mpc::new(&robot, c).unwrap_err().to_string();
+        assert!(e.contains(field), "{field}: {e}");
+    }
+    // A new horizon re-blocks in the core, so the defaults stay valid.
     let mut c = base.clone();
-    c.horizon = 0;
-    assert!(err(c).contains("horizon"));
-    let mut c = base.clone();
-    c.horizon = 1 << 40;
-    c.blocks = vec![1 << 40];
-    assert!(err(c).contains("horizon"));
-    let mut c = base.clone();
-    c.horizon = 1 << 40;
-    c.blocks = vec![1 << 40];
-    assert!(err(c).contains("horizon"));
-    let mut c = base.clone();
-    c.blocks = vec![5, 5];
-    assert!(err(c).contains("blocks"));
-    let mut c = base.clone();
-    c.blocks = vec![0, 20];
-    assert!(err(c).contains("blocks"));
-    let mut c = base.clone();
-    c.dt = -1e-3;
-    assert!(err(c).contains("dt"));
-    let mut c = base.clone();
-    c.q[(3, 3)] = -1.0;
-    assert!(err(c).contains("Q"));
-    let mut c = base.clone();
-    c.w = DMatrix::from_row_slice(2, 2, &[1.0, 2.0, 0.0, 1.0]);
-    assert!(err(c).contains("W"));
+    c.set_horizon(7);
+    assert_eq!(c.blocks.iter().sum::<usize>(), 7);
+    assert!(Mpc::new(&robot, c).is_ok());
     let mut c = base.clone();
     c.r = DMatrix::identity(2, 2);
     assert!(matches!(Mpc::new(&robot, c), Err(Error::Shape { .. })));
@@ -581,11 +581,6 @@ fn bad_arguments_are_errors_not_panics() {
             noise_q: -1.0,
             ..RunOptions::new(DT, 10)
         },
-        RunOptions {
-            delay: 11,
-            ..RunOptions::new(DT, 10)
-        },
-        RunOptions::new(DT, 1 << 40),
         RunOptions {
             delay: 11,
             ..RunOptions::new(DT, 10)
