@@ -17,6 +17,13 @@ use nalgebra::{DMatrix, DVector};
 
 const DT: f64 = 1e-3;
 
+/// The paper's robot and an exactly feasible reference of `steps` steps for it.
+fn paper_reference(steps: usize) -> (Robot, Arc<Reference>) {
+    let robot = Robot::paper();
+    let r = consistent_reference(&robot, steps);
+    (robot, r)
+}
+
 /// A physically consistent reference: RK4 at 1 ms under smooth torques from the paper's start
 /// pose, `steps` steps (the final torque row repeats the last one).
 fn consistent_reference(robot: &Robot, steps: usize) -> Arc<Reference> {
@@ -146,8 +153,7 @@ fn noise(i: usize) -> f64 {
 
 #[test]
 fn condensed_qp_equals_the_direct_rollout_cost() {
-    let robot = Robot::paper();
-    let r = consistent_reference(&robot, 400);
+    let (robot, r) = paper_reference(400);
     let nu = robot.nu();
     for blocks in [vec![1, 3, 4], vec![2, 6], vec![8], vec![1; 8], vec![3, 5]] {
         for (disc, pred) in [
@@ -184,20 +190,8 @@ fn condensed_qp_equals_the_direct_rollout_cost() {
                 let snap = m.qp_snapshot(t, &q, &qd).unwrap();
                 let nv = blocks.len() * nu;
                 assert_eq!(snap.p.shape(), (nv, nv));
-                let zero = vec![0.0; nv];
-                let j0 = direct_cost(
-                    &robot,
-                    &cfg,
-                    &r,
-                    t,
-                    &q,
-                    &qd,
-                    &u_star,
-                    &expand(&zero, &blocks, nu),
-                );
-                for trial in 0..4 {
-                    let v: Vec<f64> = (0..nv).map(|k| 3.0 * noise(100 * trial + k + 7)).collect();
-                    let jv = direct_cost(
+                let cost = |v: &[f64]| {
+                    direct_cost(
                         &robot,
                         &cfg,
                         &r,
@@ -205,8 +199,13 @@ fn condensed_qp_equals_the_direct_rollout_cost() {
                         &q,
                         &qd,
                         &u_star,
-                        &expand(&v, &blocks, nu),
-                    );
+                        &expand(v, &blocks, nu),
+                    )
+                };
+                let j0 = cost(&vec![0.0; nv]);
+                for trial in 0..4 {
+                    let v: Vec<f64> = (0..nv).map(|k| 3.0 * noise(100 * trial + k + 7)).collect();
+                    let jv = cost(&v);
                     let vv = DVector::from_vec(v.clone());
                     let quad = 0.5 * (vv.transpose() * &snap.p * &vv)[0]
                         + snap.q.iter().zip(&v).map(|(a, b)| a * b).sum::<f64>();
@@ -224,8 +223,7 @@ fn condensed_qp_equals_the_direct_rollout_cost() {
 
 #[test]
 fn qp_solution_satisfies_kkt_with_active_bounds() {
-    let robot = Robot::paper();
-    let r = consistent_reference(&robot, 400);
+    let (robot, r) = paper_reference(400);
     let mut m = Mpc::new(&robot, MpcConfig::paper_defaults(&robot)).unwrap();
     m.reset(&r).unwrap();
     let n = robot.n();
@@ -284,9 +282,8 @@ fn qp_solution_satisfies_kkt_with_active_bounds() {
 
 #[test]
 fn perfect_model_reproduces_a_consistent_reference() {
-    let robot = Robot::paper();
     let steps = 800;
-    let r = consistent_reference(&robot, steps);
+    let (robot, r) = paper_reference(steps);
     let n = robot.n();
     for (name, mut c) in [
         (
@@ -322,9 +319,8 @@ fn perfect_model_reproduces_a_consistent_reference() {
 fn open_loop_and_pd_replay_the_reference_exactly() {
     // tau[k] is held over [t_k, t_{k+1}): with the same RK4 the replay is the reference, bit for
     // bit, and PD sees zero error so it adds nothing.
-    let robot = Robot::paper();
     let steps = 300;
-    let r = consistent_reference(&robot, steps);
+    let (robot, r) = paper_reference(steps);
     let mut ol = OpenLoop::new();
     let mut pd = PdFeedforward::new(&robot, &[30.0], &[3.0]).unwrap();
     for c in [&mut ol as &mut dyn Controller, &mut pd] {
@@ -379,9 +375,8 @@ fn runs_are_physically_consistent() {
 
 #[test]
 fn a_push_delivers_its_impulse() {
-    let robot = Robot::paper();
     let steps = 400;
-    let r = consistent_reference(&robot, steps);
+    let (robot, r) = paper_reference(steps);
     let n = robot.n();
     // 2 ms starting half-way into a step: overlaps of ½, 1, 1, ½ … exactly 2 ms in total.
     let (t0, d, f) = (0.2005, 0.002, [30.0, -20.0]);
@@ -417,9 +412,8 @@ fn a_push_delivers_its_impulse() {
 
 #[test]
 fn noise_and_delay_are_seeded_and_exact() {
-    let robot = Robot::paper();
     let steps = 200;
-    let r = consistent_reference(&robot, steps);
+    let (robot, r) = paper_reference(steps);
     let cfg = MpcConfig::paper_defaults(&robot);
     let run = |noise: f64, delay: usize, seed: u64| {
         let mut m = Mpc::new(&robot, cfg.clone()).unwrap();
@@ -464,9 +458,8 @@ fn noise_and_delay_are_seeded_and_exact() {
 
 #[test]
 fn failures_fall_back_and_are_counted() {
-    let robot = Robot::paper();
     let steps = 50;
-    let r = consistent_reference(&robot, steps);
+    let (robot, r) = paper_reference(steps);
     let mut cfg = MpcConfig::paper_defaults(&robot);
     cfg.qp.max_iter = 1;
     let mut m = Mpc::new(&robot, cfg).unwrap();
@@ -597,9 +590,8 @@ fn bad_arguments_are_errors_not_panics() {
 
 #[test]
 fn tvlqr_and_mpc_reject_a_push_that_open_loop_does_not() {
-    let robot = Robot::paper();
     let steps = 700;
-    let r = consistent_reference(&robot, steps);
+    let (robot, r) = paper_reference(steps);
     let push = Push::new(&robot, 0.3, 2, [0.0, 40.0], 0.01, None).unwrap();
     let opts = RunOptions {
         pushes: vec![push],
