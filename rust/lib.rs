@@ -24,8 +24,11 @@ pub mod dynamics;
 pub mod error;
 pub mod export;
 pub mod integrate;
+pub mod kinematics;
+pub mod linear;
 pub mod model;
 pub mod mpc;
+pub mod plant;
 pub mod scene;
 
 #[cfg(feature = "python")]

@@ -41,16 +41,16 @@ def test_qp_solution_satisfies_kkt_and_matches_other_solvers(robot, plan, rng):
     active = 0
     for t, q, qd in _states(plan, rng):
         d = ctrl.qp(t, q, qd)
-        p, c, lb, ub, x = d["P"], d["q"], d["lb"], d["ub"], d["x"]
+        p, c, lb, ub, x = d.P, d.q, d.lb, d.ub, d.x
         nv = ctrl.n_variables
         assert p.shape == (nv, nv) and c.shape == lb.shape == ub.shape == x.shape == (nv,)
-        assert d["status"] in ("Solved", "AlmostSolved")
+        assert d.status in ("Solved", "AlmostSolved")
         np.testing.assert_allclose(p, p.T, rtol=0, atol=1e-9 * np.abs(p).max())
         assert np.linalg.eigvalsh(p).min() > 0
         # KKT of min ½xᵀPx + cᵀx, lb ≤ x ≤ ub, with Clarabel's duals.
         grad = p @ x + c
         scale = max(1.0, np.abs(grad).max(), np.abs(p).max())
-        zu, zl = d["z_upper"], d["z_lower"]
+        zu, zl = d.z_upper, d.z_lower
         np.testing.assert_allclose(grad + zu - zl, 0.0, atol=1e-5 * scale)
         assert np.all(x <= ub + 1e-6) and np.all(x >= lb - 1e-6)
         assert np.all(zu >= -1e-9) and np.all(zl >= -1e-9)
@@ -121,7 +121,7 @@ def test_qp_is_the_prediction_cost(robot, plan):
     c0 = cost(np.zeros(6))
     for _ in range(5):
         v = rng.uniform(-2, 2, 6)
-        quad = 0.5 * v @ d["P"] @ v + d["q"] @ v
+        quad = 0.5 * v @ d.P @ v + d.q @ v
         assert cost(v) - c0 == pytest.approx(quad, rel=1e-7, abs=1e-7)
 
 
@@ -212,3 +212,24 @@ def test_open_loop_and_pd_stepping(robot, plan):
     np.testing.assert_allclose(tau, plan.tau[200] - np.array([10.0, 20.0, 30.0]) * dq[1:])
     with pytest.raises(ValueError):
         br.OpenLoop().reset(plan)  # no robot to tell the arrays' shape
+
+
+def test_settings_mirror_the_core_and_name_bad_fields(robot, plan):
+    from brachiation import _core
+
+    s = _core.MPCSettings()
+    assert (s.horizon, s.dt, s.blocks, s.Q) == (20, 0.001, None, None)
+    assert (s.discretization, s.prediction, s.linearize_about) == ("exact", "nonlinear", "applied")
+    # The settings in effect resolve blocks and weights; a new horizon re-blocks in the core.
+    resolved = _core.MpcCore(robot, _core.MPCSettings(horizon=10)).settings
+    assert resolved.blocks == [1, 3, 6] and resolved.Q.shape == (8, 8)
+    for field, bad in [("discretization", "rk9"), ("prediction", "x"), ("linearize_about", "x")]:
+        with pytest.raises(br.ParameterError, match=field):
+            _core.MPCSettings(**{field: bad})
+    with pytest.raises(br.ParameterError, match="blocks"):
+        _core.MpcCore(robot, _core.MPCSettings(blocks=[5, 5]))
+    t = _core.TVLQRSettings()
+    assert (t.terminal_scale, t.discretization, t.Qf) == (100.0, "exact", None)
+    # The closed loop returns typed histories.
+    run = br.track(robot, plan, br.OpenLoop(), duration=0.01)
+    assert run.q.shape == (11, 4) and run.tau.shape == (10, 3)

@@ -19,13 +19,14 @@ use std::sync::Arc;
 use nalgebra::{DMatrix, DVector};
 
 use crate::control::{
-    check_reference, check_step_args, check_weight, no_reference, saturate, tip_and_jacobian,
-    Controller, Reference, StepInfo,
+    check_reference, check_step_args, check_weight, no_reference, saturate, Controller, Reference,
+    StepInfo,
 };
 use crate::dynamics::Workspace;
 use crate::error::{Error, Result};
+use crate::kinematics::tip_and_jacobian;
+use crate::linear::{Discretization, Discretizer};
 use crate::model::Robot;
-use crate::mpc::{Discretization, Discretizer};
 
 /// TVLQR weights. [`TvlqrConfig::defaults`] gives the documented defaults.
 #[derive(Debug, Clone, PartialEq)]
@@ -45,6 +46,9 @@ pub struct TvlqrConfig {
 }
 
 impl TvlqrConfig {
+    /// Default multiplier of the terminal weight.
+    pub const TERMINAL_SCALE: f64 = 100.0;
+
     /// `Q = diag(10·I, I)`, `W = 1e5·I` (a tenth of the MPC's: with `1e6` the Riccati gains
     /// grow large enough to destabilise under noise), `R = 1e-2·I`, and a terminal weight
     /// of 100 stage weights, exact discretisation.
@@ -57,8 +61,8 @@ impl TvlqrConfig {
             r: DMatrix::from_diagonal_element(n - 1, n - 1, 1e-2),
             w: DMatrix::from_diagonal_element(2, 2, 1e5),
             qf: None,
-            terminal_scale: 100.0,
-            discretization: Discretization::Exact,
+            terminal_scale: Self::TERMINAL_SCALE,
+            discretization: Discretization::default(),
         }
     }
 

@@ -10,11 +10,19 @@ use brachiation::control::{
     run_closed_loop, Controller, OpenLoop, PdFeedforward, Push, Reference, RunOptions, Tvlqr,
     TvlqrConfig,
 };
-use brachiation::mpc::{Discretization, Discretizer, LinearizeAbout, Mpc, MpcConfig, Prediction};
+use brachiation::linear::{Discretization, Discretizer};
+use brachiation::mpc::{LinearizeAbout, Mpc, MpcConfig, Prediction};
 use brachiation::{rollout, Error, Robot};
 use nalgebra::{DMatrix, DVector};
 
 const DT: f64 = 1e-3;
+
+/// The paper's robot and an exactly feasible reference of `steps` steps for it.
+fn paper_reference(steps: usize) -> (Robot, Arc<Reference>) {
+    let robot = Robot::paper();
+    let r = consistent_reference(&robot, steps);
+    (robot, r)
+}
 
 /// A physically consistent reference: RK4 at 1 ms under smooth torques from the paper's start
 /// pose, `steps` steps (the final torque row repeats the last one).
@@ -32,7 +40,7 @@ fn consistent_reference(robot: &Robot, steps: usize) -> Arc<Reference> {
     if n > 2 {
         x0[2] = -1.55;
     }
-    let xs = rollout(robot, &x0, &tau[..steps * nu], DT).unwrap();
+    let xs = rollout(robot, &x0, &tau[..steps * nu], DT, None).unwrap();
     let (mut q, mut qd) = (Vec::new(), Vec::new());
     for row in xs.chunks(2 * n) {
         q.extend_from_slice(&row[..n]);
@@ -84,7 +92,7 @@ fn direct_cost(
         Prediction::Linear => vec![x_star.clone(); steps],
         Prediction::Nonlinear => {
             let flat: Vec<f64> = ud.iter().flatten().copied().collect();
-            let xs = rollout(robot, &x_star, &flat, cfg.dt).unwrap();
+            let xs = rollout(robot, &x_star, &flat, cfg.dt, None).unwrap();
             xs.chunks(nx).skip(1).map(|c| c.to_vec()).collect()
         }
     };
@@ -145,8 +153,7 @@ fn noise(i: usize) -> f64 {
 
 #[test]
 fn condensed_qp_equals_the_direct_rollout_cost() {
-    let robot = Robot::paper();
-    let r = consistent_reference(&robot, 400);
+    let (robot, r) = paper_reference(400);
     let nu = robot.nu();
     for blocks in [vec![1, 3, 4], vec![2, 6], vec![8], vec![1; 8], vec![3, 5]] {
         for (disc, pred) in [
@@ -183,20 +190,8 @@ fn condensed_qp_equals_the_direct_rollout_cost() {
                 let snap = m.qp_snapshot(t, &q, &qd).unwrap();
                 let nv = blocks.len() * nu;
                 assert_eq!(snap.p.shape(), (nv, nv));
-                let zero = vec![0.0; nv];
-                let j0 = direct_cost(
-                    &robot,
-                    &cfg,
-                    &r,
-                    t,
-                    &q,
-                    &qd,
-                    &u_star,
-                    &expand(&zero, &blocks, nu),
-                );
-                for trial in 0..4 {
-                    let v: Vec<f64> = (0..nv).map(|k| 3.0 * noise(100 * trial + k + 7)).collect();
-                    let jv = direct_cost(
+                let cost = |v: &[f64]| {
+                    direct_cost(
                         &robot,
                         &cfg,
                         &r,
@@ -204,8 +199,13 @@ fn condensed_qp_equals_the_direct_rollout_cost() {
                         &q,
                         &qd,
                         &u_star,
-                        &expand(&v, &blocks, nu),
-                    );
+                        &expand(v, &blocks, nu),
+                    )
+                };
+                let j0 = cost(&vec![0.0; nv]);
+                for trial in 0..4 {
+                    let v: Vec<f64> = (0..nv).map(|k| 3.0 * noise(100 * trial + k + 7)).collect();
+                    let jv = cost(&v);
                     let vv = DVector::from_vec(v.clone());
                     let quad = 0.5 * (vv.transpose() * &snap.p * &vv)[0]
                         + snap.q.iter().zip(&v).map(|(a, b)| a * b).sum::<f64>();
@@ -223,8 +223,7 @@ fn condensed_qp_equals_the_direct_rollout_cost() {
 
 #[test]
 fn qp_solution_satisfies_kkt_with_active_bounds() {
-    let robot = Robot::paper();
-    let r = consistent_reference(&robot, 400);
+    let (robot, r) = paper_reference(400);
     let mut m = Mpc::new(&robot, MpcConfig::paper_defaults(&robot)).unwrap();
     m.reset(&r).unwrap();
     let n = robot.n();
@@ -283,9 +282,8 @@ fn qp_solution_satisfies_kkt_with_active_bounds() {
 
 #[test]
 fn perfect_model_reproduces_a_consistent_reference() {
-    let robot = Robot::paper();
     let steps = 800;
-    let r = consistent_reference(&robot, steps);
+    let (robot, r) = paper_reference(steps);
     let n = robot.n();
     for (name, mut c) in [
         (
@@ -321,9 +319,8 @@ fn perfect_model_reproduces_a_consistent_reference() {
 fn open_loop_and_pd_replay_the_reference_exactly() {
     // tau[k] is held over [t_k, t_{k+1}): with the same RK4 the replay is the reference, bit for
     // bit, and PD sees zero error so it adds nothing.
-    let robot = Robot::paper();
     let steps = 300;
-    let r = consistent_reference(&robot, steps);
+    let (robot, r) = paper_reference(steps);
     let mut ol = OpenLoop::new();
     let mut pd = PdFeedforward::new(&robot, &[30.0], &[3.0]).unwrap();
     for c in [&mut ol as &mut dyn Controller, &mut pd] {
@@ -352,7 +349,7 @@ fn runs_are_physically_consistent() {
     let n = plant.n();
     // Replaying the applied torques through the plain rollout reproduces the states.
     let x0: Vec<f64> = res.q[..n].iter().chain(&res.qd[..n]).copied().collect();
-    let xs = rollout(&plant, &x0, &res.tau, DT).unwrap();
+    let xs = rollout(&plant, &x0, &res.tau, DT, None).unwrap();
     for k in 0..=steps {
         for i in 0..n {
             assert_eq!(xs[k * 2 * n + i], res.q[k * n + i]);
@@ -378,9 +375,8 @@ fn runs_are_physically_consistent() {
 
 #[test]
 fn a_push_delivers_its_impulse() {
-    let robot = Robot::paper();
     let steps = 400;
-    let r = consistent_reference(&robot, steps);
+    let (robot, r) = paper_reference(steps);
     let n = robot.n();
     // 2 ms starting half-way into a step: overlaps of ½, 1, 1, ½ … exactly 2 ms in total.
     let (t0, d, f) = (0.2005, 0.002, [30.0, -20.0]);
@@ -416,9 +412,8 @@ fn a_push_delivers_its_impulse() {
 
 #[test]
 fn noise_and_delay_are_seeded_and_exact() {
-    let robot = Robot::paper();
     let steps = 200;
-    let r = consistent_reference(&robot, steps);
+    let (robot, r) = paper_reference(steps);
     let cfg = MpcConfig::paper_defaults(&robot);
     let run = |noise: f64, delay: usize, seed: u64| {
         let mut m = Mpc::new(&robot, cfg.clone()).unwrap();
@@ -463,9 +458,8 @@ fn noise_and_delay_are_seeded_and_exact() {
 
 #[test]
 fn failures_fall_back_and_are_counted() {
-    let robot = Robot::paper();
     let steps = 50;
-    let r = consistent_reference(&robot, steps);
+    let (robot, r) = paper_reference(steps);
     let mut cfg = MpcConfig::paper_defaults(&robot);
     cfg.qp.max_iter = 1;
     let mut m = Mpc::new(&robot, cfg).unwrap();
@@ -502,33 +496,33 @@ fn failures_fall_back_and_are_counted() {
 fn bad_arguments_are_errors_not_panics() {
     let robot = Robot::paper();
     let base = MpcConfig::paper_defaults(&robot);
-    let err = |cfg: MpcConfig| Mpc::new(&robot, cfg).unwrap_err().to_string();
+    // Each edit of the defaults must be rejected with an error naming the field.
+    type Edit = fn(&mut MpcConfig);
+    let cases: [(&str, Edit); 7] = [
+        ("horizon", |c| c.horizon = 0),
+        ("horizon", |c| {
+            c.horizon = 1 << 40;
+            c.blocks = vec![1 << 40];
+        }),
+        ("blocks", |c| c.blocks = vec![5, 5]),
+        ("blocks", |c| c.blocks = vec![0, 20]),
+        ("dt", |c| c.dt = -1e-3),
+        ("Q", |c| c.q[(3, 3)] = -1.0),
+        ("W", |c| {
+            c.w = DMatrix::from_row_slice(2, 2, &[1.0, 2.0, 0.0, 1.0]);
+        }),
+    ];
+    for (field, edit) in cases {
+        let mut c = base.clone();
+        edit(&mut c);
+        let e = Mpc::new(&robot, c).unwrap_err().to_string();
+        assert!(e.contains(field), "{field}: {e}");
+    }
+    // A new horizon re-blocks in the core, so the defaults stay valid.
     let mut c = base.clone();
-    c.horizon = 0;
-    assert!(err(c).contains("horizon"));
-    let mut c = base.clone();
-    c.horizon = 1 << 40;
-    c.blocks = vec![1 << 40];
-    assert!(err(c).contains("horizon"));
-    let mut c = base.clone();
-    c.horizon = 1 << 40;
-    c.blocks = vec![1 << 40];
-    assert!(err(c).contains("horizon"));
-    let mut c = base.clone();
-    c.blocks = vec![5, 5];
-    assert!(err(c).contains("blocks"));
-    let mut c = base.clone();
-    c.blocks = vec![0, 20];
-    assert!(err(c).contains("blocks"));
-    let mut c = base.clone();
-    c.dt = -1e-3;
-    assert!(err(c).contains("dt"));
-    let mut c = base.clone();
-    c.q[(3, 3)] = -1.0;
-    assert!(err(c).contains("Q"));
-    let mut c = base.clone();
-    c.w = DMatrix::from_row_slice(2, 2, &[1.0, 2.0, 0.0, 1.0]);
-    assert!(err(c).contains("W"));
+    c.set_horizon(7);
+    assert_eq!(c.blocks.iter().sum::<usize>(), 7);
+    assert!(Mpc::new(&robot, c).is_ok());
     let mut c = base.clone();
     c.r = DMatrix::identity(2, 2);
     assert!(matches!(Mpc::new(&robot, c), Err(Error::Shape { .. })));
@@ -585,11 +579,6 @@ fn bad_arguments_are_errors_not_panics() {
             ..RunOptions::new(DT, 10)
         },
         RunOptions::new(DT, 1 << 40),
-        RunOptions {
-            delay: 11,
-            ..RunOptions::new(DT, 10)
-        },
-        RunOptions::new(DT, 1 << 40),
     ] {
         assert!(run_closed_loop(&robot, &r4, &mut ol, &o, None).is_err());
     }
@@ -601,9 +590,8 @@ fn bad_arguments_are_errors_not_panics() {
 
 #[test]
 fn tvlqr_and_mpc_reject_a_push_that_open_loop_does_not() {
-    let robot = Robot::paper();
     let steps = 700;
-    let r = consistent_reference(&robot, steps);
+    let (robot, r) = paper_reference(steps);
     let push = Push::new(&robot, 0.3, 2, [0.0, 40.0], 0.01, None).unwrap();
     let opts = RunOptions {
         pushes: vec![push],
