@@ -251,7 +251,7 @@ def test_start_in_collision_is_refused(robot):
         ({"T": -1.0}, "T"),
         ({"T": np.nan}, "T"),
         ({"qd0": [0.0, 0.0]}, "qd0"),
-        ({"qd0": [0.0, 0.0, 99.0, 0.0]}, "qd0"),
+        ({"qd0": [0.0, 0.0, np.nan, 0.0]}, "qd0"),
         ({"dt": 0.0}, "dt"),
         ({"method": "euler"}, "method"),
         ({"Q1": -np.eye(4)}, "Q1"),

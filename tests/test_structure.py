@@ -72,7 +72,7 @@ LAYERS = [
     ["errors", "validate"],
     ["io", "symbolic"],
     ["planning"],
-    ["control", "closedloop"],
+    ["control", "replan", "closedloop"],
     ["traversal", "export", "config"],
     ["plots", "player", "animate"],
     ["experiments", "cli", "__main__"],

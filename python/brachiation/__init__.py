@@ -35,6 +35,7 @@ from brachiation.errors import (
 from brachiation.export import replay_in_mujoco
 from brachiation.planning import Plan, Planner, freefall_time, plan
 from brachiation.player import write_html
+from brachiation.replan import MonitorSettings, Replan, Replanner
 from brachiation.traversal import Traversal, ladder
 
 __all__ = [
@@ -48,6 +49,7 @@ __all__ = [
     "FileFormatError",
     "FreeBody",
     "MissingDependencyError",
+    "MonitorSettings",
     "NonFiniteError",
     "Obstacle",
     "OpenLoop",
@@ -58,6 +60,8 @@ __all__ = [
     "Planner",
     "PlanningError",
     "Push",
+    "Replan",
+    "Replanner",
     "Robot",
     "Run",
     "RunFileError",

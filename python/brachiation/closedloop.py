@@ -7,6 +7,7 @@ step). See ``rust/control/runner.rs`` for the order of operations within a step.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -16,6 +17,8 @@ from brachiation import _core, io, validate
 from brachiation._core import BodyTrajectory, ContactEvent, Robot
 from brachiation.control import MPC, Controller, reference_samples
 from brachiation.errors import ParameterError, RunFileError
+from brachiation.planning import Plan
+from brachiation.replan import Replan, Replanner
 
 __all__ = ["Push", "Run", "track"]
 
@@ -69,7 +72,9 @@ class Run:
     - ``contacts``: :class:`~brachiation.ContactEvent` list, ``bodies``: one
       :class:`~brachiation.BodyTrajectory` per free body (empty without bodies);
     - ``robot``, ``target`` (m), ``obstacles``: what the run was simulated with; ``meta``
-      free JSON annotations (the player reads ``label`` and a ladder swing's world ``origin``).
+      free JSON annotations (the player reads ``label`` and a ladder swing's world ``origin``);
+    - ``replans``: the :class:`~brachiation.Replan` records of ``track(replan=…)``, in order
+      (the reference switches to ``replan.plan`` at ``replan.t_applied``).
 
     ``run.save(path)`` writes it losslessly, ``Run.load(path)`` reads it back.
     """
@@ -98,6 +103,7 @@ class Run:
     target: tuple[float, float] | None = None
     obstacles: list = field(default_factory=list)
     meta: dict = field(default_factory=dict)
+    replans: list = field(default_factory=list)
 
     def save(self, path) -> Path:
         """Writes the run to ``path`` (``.npz`` of float64 arrays + JSON header): every field
@@ -109,6 +115,10 @@ class Run:
         for i, b in enumerate(self.bodies):
             for k in ("position", "velocity", "spin"):
                 arrays[f"body{i}_{k}"] = getattr(b, k)
+        for i, r in enumerate(self.replans):
+            if r.plan is not None:
+                for k in _PLAN_ARRAYS:
+                    arrays[f"replan{i}_{k}"] = getattr(r.plan, k)
         info = {
             "robot": self.robot.to_dict(),
             "target": None if self.target is None else [float(x) for x in self.target],
@@ -116,6 +126,7 @@ class Run:
             "bodies": [{"radius": float(b.radius), "mass": float(b.mass)} for b in self.bodies],
             "contacts": [_contact_to_dict(c) for c in self.contacts],
             "meta": self.meta,
+            "replans": [_replan_to_dict(r) for r in self.replans],
             **{k: _plain(getattr(self, k)) for k in _SCALARS},
         }
         return io.write(path, FORMAT, arrays, info)
@@ -176,6 +187,7 @@ def track(
     obstacles=(),
     restitution: float | None = None,
     friction: float | None = None,
+    replan: Replanner | None = None,
 ) -> Run:
     """Tracks ``plan`` with ``controller`` in closed loop and returns the :class:`Run`.
 
@@ -203,6 +215,10 @@ def track(
       ``Run.contacts`` lists them and ``Run.bodies`` holds each body's ``position``,
       ``velocity`` ``(K+1, 2)`` and ``spin``.
 
+    - ``replan``: a :class:`~brachiation.Replanner`: re-plans inside the loop when its
+      measurement-only monitor fires (:mod:`brachiation.replan`); ``Run.replans`` lists the
+      re-plans, and with ``duration=None`` the run lasts until the last plan ends.
+
     The robot starts at the plan's initial state. Errors: bad arguments raise ``ValueError``
     subclasses naming the argument (a plan for another robot included); the run itself never
     raises on numerical trouble — see ``Run.status`` and ``Run.fallbacks``.
@@ -226,6 +242,7 @@ def track(
         raise ParameterError(f"`plant` has {plant.n} links but `robot` has {robot.n}")
     t, q, qd, tau = reference_samples(robot, plan, dt)
     big_t = float(t[-1])
+    until_plan_end = duration is None
     duration = big_t if duration is None else validate.positive(duration, "duration")
     steps = max(1, round(duration / dt))
     if steps > 10_000_000:
@@ -250,22 +267,21 @@ def track(
     )
     if not (contact.body_states() or contact.obstacles):
         contact = None
-    r = _core.run_closed_loop(
-        plant,
-        controller._core,
-        t,
-        q,
-        qd,
-        tau,
-        dt,
-        steps,
-        noise_q=sq,
-        noise_qd=sqd,
-        delay=delay,
-        pushes=raw,
-        seed=seed,
-        contact=contact,
-    )
+    opts = {"noise_q": sq, "noise_qd": sqd, "delay": delay, "pushes": raw, "seed": seed}
+    ref = (t, q, qd, tau)
+    if replan is None:
+        r = _core.run_closed_loop(plant, controller._core, *ref, dt, steps, contact=contact, **opts)
+    else:
+        if not isinstance(replan, Replanner):
+            raise ParameterError(
+                f"`replan` must be a brachiation.Replanner, got {type(replan).__name__}"
+            )
+        if replan.robot != robot:
+            raise ParameterError("`replan` plans for another robot than `robot`")
+        r = _replanning_loop(
+            replan, plan, plant, controller, ref, dt, steps, until_plan_end, opts, contact
+        )
+        big_t = replan.t_origin + replan.plan.T
     return Run(
         **{k: getattr(r, k) for k in _ARRAYS},
         energy=r.energy,
@@ -281,7 +297,54 @@ def track(
         robot=robot,
         target=_target(plan),
         obstacles=list(obstacles),
+        replans=[] if replan is None else list(replan.replans),
     )
+
+
+def _replanning_loop(rp, plan, plant, controller, ref, dt, steps, until_plan_end, opts, contact):
+    """The closed loop in pieces (see :mod:`brachiation.replan`): advance until the monitor
+    fires, predict the state at the expected latency, re-plan from it, keep tracking the old
+    plan until the solve is done, switch; repeat while the re-planner allows."""
+    rp.reset(plan)
+    loop = _core.ClosedLoop(plant, controller._core, *ref, dt, steps, **opts)
+    end = steps
+    while True:
+        watch = rp.monitor if rp.can_replan(loop.time) else None
+        ev = loop.advance(controller._core, end, contact=contact, monitor=watch)
+        if ev is None or isinstance(ev, str):  # the end, or the plant failed
+            break
+        if not rp.can_replan(ev.t):
+            continue
+        q, qd = loop.last_measurement()
+        k_trigger = round(ev.t / dt)
+        k_start = k_trigger + max(1, math.ceil(rp.expected_latency() / dt - 1e-9))
+        q, qd = loop.predict(rp.robot, controller._core, q, qd, ev.t, k_start - k_trigger)
+        r = rp.solve(
+            k_start * dt,
+            q,
+            qd,
+            t_trigger=ev.t,
+            t_detect=ev.t_detect,
+            reason=ev.reason,
+            value=ev.value,
+        )
+        if not r.success:
+            rp.monitor.reset()
+            continue
+        # Never before the solve is done (its wall time, rounded up to the control period).
+        k_apply = max(k_start, k_trigger + math.ceil(r.solve_time / dt - 1e-9))
+        if until_plan_end:
+            end = max(end, k_apply)
+        if loop.advance(controller._core, min(k_apply, end), contact=contact) is not None:
+            break
+        if loop.step_index < k_apply:  # the run ended before the plan was ready
+            break
+        rt, rq, rqd, rtau = reference_samples(rp.robot, r.plan, dt)
+        loop.switch_reference(controller._core, rt, rq, rqd, rtau, k_start * dt)
+        rp.adopt(r, k_apply * dt)
+        if until_plan_end:
+            end = max(k_apply, k_start + round(r.plan.T / dt))
+    return loop.finish()
 
 
 FORMAT = "brachiation.run/2"
@@ -289,6 +352,9 @@ FORMAT = "brachiation.run/2"
 _ARRAYS = ("t", "q", "qd", "tau", "tip", "tip_ref", "q_ref", "qd_ref", "tau_ref", "solve_times")
 _SCALARS = ("energy", "energy_abs", "fallbacks", "status", "controller", "dt", "T", "completed")
 _CONTACT = ("t", "link", "body", "obstacle", "other_body", "impulse", "point", "normal", "gap")
+_REPLAN = ("t_detect", "t_trigger", "t_start", "reason", "value", "solve_time", "success")
+_REPLAN += ("status", "t_applied", "overrun")
+_PLAN_ARRAYS = ("t", "q", "qd", "tau")
 
 
 def _plain(v):
@@ -304,6 +370,30 @@ def _contact_to_dict(c) -> dict:
     return {k: _plain(getattr(c, k)) for k in _CONTACT}
 
 
+def _replan_to_dict(r: Replan) -> dict:
+    d = {k: _plain(getattr(r, k)) for k in _REPLAN}
+    d["plan"] = None if r.plan is None else {"method": r.plan.method, "margin": r.plan.margin}
+    return d
+
+
+def _replan_from_file(i: int, d: dict, data: dict, robot, target, obstacles) -> Replan:
+    p = d["plan"]
+    plan = None
+    if p is not None:
+        arrays = {k: data[f"replan{i}_{k}"] for k in _PLAN_ARRAYS}
+        plan = Plan(
+            **arrays,
+            robot=robot,
+            target=target,
+            obstacles=obstacles,
+            method=p["method"],
+            margin=p["margin"],
+            success=d["success"],
+            status=d["status"],
+        )
+    return Replan(**{k: d[k] for k in _REPLAN}, plan=plan)
+
+
 def _from_file(cls, data: dict, m: dict) -> Run:
     bodies = [
         BodyTrajectory(
@@ -315,15 +405,22 @@ def _from_file(cls, data: dict, m: dict) -> Run:
         )
         for i, b in enumerate(m["bodies"])
     ]
+    robot = Robot.from_dict(m["robot"])
+    obstacles = io.obstacles_from_list(m["obstacles"])
+    replans = [
+        _replan_from_file(i, d, data, robot, m["target"], obstacles)
+        for i, d in enumerate(m["replans"])
+    ]
     return cls(
         **{k: data[k] for k in _ARRAYS},
         **{k: m[k] for k in _SCALARS},
         contacts=[ContactEvent(**c) for c in m["contacts"]],
         bodies=bodies,
-        robot=Robot.from_dict(m["robot"]),
+        robot=robot,
         target=None if m["target"] is None else tuple(m["target"]),
-        obstacles=io.obstacles_from_list(m["obstacles"]),
+        obstacles=obstacles,
         meta=m["meta"],
+        replans=replans,
     )
 
 

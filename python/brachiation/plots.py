@@ -255,3 +255,47 @@ def freefall_vs_ratio(r2: np.ndarray, t_star: np.ndarray, *, title=None):
     if title:
         ax.set_title(title)
     return fig
+
+
+def hit_map(rows: Sequence[dict], controllers: Sequence[str], points, fractions):
+    """One panel per controller: final tip error (mm, log colour scale) of the hit at each
+    (point, swing fraction); recovered cells are marked ✓."""
+    from matplotlib.colors import LogNorm
+
+    with plt.rc_context(STYLE):
+        fig, axes = plt.subplots(
+            1, len(controllers), figsize=(3.3 * len(controllers), 3.0), squeeze=False
+        )
+        for ax, c in zip(axes[0], controllers, strict=True):
+            grid = np.full((len(points), len(fractions)), np.nan)
+            ok = np.zeros_like(grid, dtype=bool)
+            for r in rows:
+                if r["controller"] != c:
+                    continue
+                i, j = list(points).index(r["point"]), list(fractions).index(r["fraction"])
+                grid[i, j] = max(r["final_tip_error_mm"], 0.01)
+                ok[i, j] = r["recovered"]
+            im = ax.imshow(grid, cmap="magma_r", norm=LogNorm(0.1, 1000.0), aspect="auto")
+            for i in range(len(points)):
+                for j in range(len(fractions)):
+                    v = grid[i, j]
+                    txt = f"{v:.0f}" if v >= 10 else f"{v:.1f}"
+                    ax.text(
+                        j,
+                        i,
+                        txt + (" ✓" if ok[i, j] else ""),
+                        ha="center",
+                        va="center",
+                        fontsize=7,
+                        color="w" if v > 30 else "k",
+                    )
+            ax.set_xticks(range(len(fractions)), [f"{f:.2f}" for f in fractions])
+            n = max(points)
+            ax.set_yticks(
+                range(len(points)), ["tip" if p == n else f"joint {p + 1}" for p in points]
+            )
+            ax.set_xlabel("swing fraction at the hit")
+            ax.set_title(f"{c}: {int(ok.sum())}/{ok.size} recovered", fontsize=9)
+            ax.grid(False)
+        fig.colorbar(im, ax=axes[0].tolist(), label="final tip error [mm]", shrink=0.85)
+    return fig

@@ -210,3 +210,24 @@ def time_bounds(x, name: str = "T_bounds") -> tuple[float, float]:
     if not 0.0 < lo < hi:
         raise ParameterError(f"`{name}` must satisfy 0 < T_min < T_max, got ({lo}, {hi})")
     return lo, hi
+
+
+def fraction(x, name: str) -> float:
+    """``x`` as a float in (0, 1]."""
+    v = positive(x, name)
+    if v > 1.0:
+        raise ParameterError(f"`{name}` must lie in (0, 1], got {x!r}")
+    return v
+
+
+def approach(x, name: str = "approach") -> tuple[float, float] | None:
+    """``None``, or ``(duration s, speed m/s)``, both finite and positive."""
+    if x is None:
+        return None
+    try:
+        d, v = (float(a) for a in x)
+    except (TypeError, ValueError):
+        raise ParameterError(
+            f"`{name}` must be None or (duration s, speed m/s), got {x!r}"
+        ) from None
+    return positive(d, f"{name} duration"), positive(v, f"{name} speed")

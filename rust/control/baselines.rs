@@ -40,6 +40,9 @@ impl Controller for OpenLoop {
         r.tau_at(t, tau);
         Ok(StepInfo::default())
     }
+    fn duplicate(&self) -> Result<Box<dyn Controller>> {
+        Ok(Box::new(self.clone()))
+    }
 }
 
 /// PD on the actuated joints plus the planned torque:
@@ -125,5 +128,8 @@ impl Controller for PdFeedforward {
         }
         saturate(tau, limit);
         Ok(StepInfo::default())
+    }
+    fn duplicate(&self) -> Result<Box<dyn Controller>> {
+        Ok(Box::new(self.clone()))
     }
 }

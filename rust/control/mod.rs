@@ -10,13 +10,17 @@
 //! AcroMonk / Drake choice) and the paper's linear MPC, [`crate::mpc::Mpc`].
 
 mod baselines;
+pub mod monitor;
 mod reference;
 pub mod runner;
 mod tvlqr;
 
 pub use baselines::{OpenLoop, PdFeedforward};
+pub use monitor::{Monitor, MonitorSettings, Trigger};
 pub use reference::Reference;
-pub use runner::{run_closed_loop, Push, RunOptions, RunResult};
+pub use runner::{
+    predict_closed_loop, run_closed_loop, ClosedLoop, Pause, Push, RunOptions, RunResult,
+};
 pub use tvlqr::{Tvlqr, TvlqrConfig};
 
 use crate::error::{check_len, Error, Result};
@@ -42,6 +46,9 @@ pub trait Controller: Send {
     fn reset(&mut self, reference: &std::sync::Arc<Reference>) -> Result<()>;
     /// Torque (n − 1, N·m) to hold from time `t` (s) on, given the measured `q`, `qd` (n).
     fn step(&mut self, t: f64, q: &[f64], qd: &[f64], tau: &mut [f64]) -> Result<StepInfo>;
+    /// An independent copy with the same model and settings, tracking the same reference, its
+    /// solver state fresh: what a re-planner simulates to predict the loop ahead.
+    fn duplicate(&self) -> Result<Box<dyn Controller>>;
 }
 
 /// Clamps every entry to `±limit`.

@@ -21,6 +21,7 @@ use rand_distr::{Distribution, StandardNormal};
 use rand_pcg::rand_core::SeedableRng;
 use rand_pcg::Pcg64Mcg;
 
+use crate::control::monitor::{Monitor, Trigger};
 use crate::control::{saturate, Controller, Reference};
 use crate::error::{Error, Result};
 use crate::integrate::Rk4;
@@ -284,157 +285,564 @@ pub fn run_closed_loop(
     reference: &Arc<Reference>,
     controller: &mut dyn Controller,
     opts: &RunOptions,
-    mut hook: Option<&mut dyn PlantHook>,
+    hook: Option<&mut dyn PlantHook>,
 ) -> Result<RunResult> {
-    opts.validate()?;
-    let (n, nu) = (plant.n(), plant.nu());
-    if reference.n() != n {
+    let mut run = ClosedLoop::new(plant, reference, controller, opts)?;
+    run.advance(controller, hook, opts.steps, None)?;
+    Ok(run.finish())
+}
+
+/// Predicts the state `steps` control periods of `dt` after run time `t0`, starting from the
+/// measured `x0 = [q, q̇]`: `model` (the controller's model, not the plant) in closed loop with
+/// a [`Controller::duplicate`] of `controller` tracking `reference`, whose time 0 is run time
+/// `t_origin` — no noise, delay, pushes or contacts (nothing a robot could know ahead).
+#[allow(clippy::too_many_arguments)]
+pub fn predict_closed_loop(
+    model: &Robot,
+    controller: &dyn Controller,
+    reference: &Arc<Reference>,
+    t_origin: f64,
+    x0: &[f64],
+    t0: f64,
+    dt: f64,
+    steps: usize,
+) -> Result<Vec<f64>> {
+    let n = model.n();
+    crate::error::check_len("x0", x0, 2 * n)?;
+    crate::error::check_finite("x0", x0)?;
+    if !(dt.is_finite() && dt > 0.0) {
         return Err(Error::param(
-            "plant",
-            format!(
-                "the plant has {n} links but the plan is for {} links",
-                reference.n()
-            ),
+            "dt",
+            format!("must be finite and positive, got {dt}"),
         ));
     }
-    for p in &opts.pushes {
-        // Re-validate against this plant (a push may have been built for another robot).
-        Push::new(plant, p.t, p.link, p.force, p.duration, Some(p.s))?;
+    if steps > RunOptions::MAX_STEPS {
+        return Err(Error::param(
+            "steps",
+            format!("{steps} exceed {}", RunOptions::MAX_STEPS),
+        ));
     }
-    controller.reset(reference)?;
-    let k_max = opts.steps;
-    let dt = opts.dt;
-    let limit = plant.torque_limit();
-
-    let mut res = RunResult {
-        n,
-        dt,
-        t: Vec::with_capacity(k_max + 1),
-        q: Vec::with_capacity((k_max + 1) * n),
-        qd: Vec::with_capacity((k_max + 1) * n),
-        tau: Vec::with_capacity(k_max * nu),
-        tip: Vec::with_capacity((k_max + 1) * 2),
-        tip_ref: Vec::with_capacity((k_max + 1) * 2),
-        q_ref: Vec::with_capacity((k_max + 1) * n),
-        qd_ref: Vec::with_capacity((k_max + 1) * n),
-        tau_ref: Vec::with_capacity(k_max * nu),
-        solve_times: Vec::with_capacity(k_max),
-        fallbacks: 0,
-        failure: None,
-        requested_steps: k_max,
-    };
-
-    let mut x = vec![0.0; 2 * n];
-    {
-        let (q0, qd0) = x.split_at_mut(n);
-        reference.state_at(0.0, q0, qd0);
-    }
-    let mut rk4 = Rk4::new(plant);
-    let mut rng = Pcg64Mcg::seed_from_u64(opts.seed);
-    let slots = opts.delay + 1;
-    let mut meas = vec![0.0; slots * 2 * n];
-    let mut tau = vec![0.0; nu];
-    let mut tau_ref = vec![0.0; nu];
-    let mut f_ext = vec![0.0; n];
-    let mut qr = vec![0.0; n];
-    let mut qdr = vec![0.0; n];
-    let mut jac = vec![0.0; 2 * n];
-    let mut tip = [0.0; 2];
-
-    let record_state = |res: &mut RunResult, t: f64, x: &[f64], qr: &mut [f64], qdr: &mut [f64]| {
-        res.t.push(t);
-        res.q.extend_from_slice(&x[..n]);
-        res.qd.extend_from_slice(&x[n..]);
-        reference.state_at(t, qr, qdr);
-        res.q_ref.extend_from_slice(qr);
-        res.qd_ref.extend_from_slice(qdr);
-        let tr = reference.tip_at(t);
-        res.tip_ref.extend_from_slice(&tr);
-    };
-
-    record_state(&mut res, 0.0, &x, &mut qr, &mut qdr);
-    tip_and_jacobian(plant, &x[..n], &mut tip, &mut jac);
-    res.tip.extend_from_slice(&tip);
-
-    for k in 0..k_max {
-        let t = k as f64 * dt;
-        // 1. measurement into its slot of the delay line.
-        let slot = k % slots;
-        let m = &mut meas[slot * 2 * n..(slot + 1) * 2 * n];
-        m.copy_from_slice(&x);
-        if opts.noise_q > 0.0 || opts.noise_qd > 0.0 {
-            for (i, v) in m.iter_mut().enumerate() {
-                let sigma = if i < n { opts.noise_q } else { opts.noise_qd };
-                let e: f64 = StandardNormal.sample(&mut rng);
-                *v += sigma * e;
-            }
-        }
-        // 2. the controller on the delayed measurement.
-        let seen = if k >= opts.delay {
-            (k - opts.delay) % slots
-        } else {
-            0
-        };
-        let m = &meas[seen * 2 * n..(seen + 1) * 2 * n];
-        reference.tau_at(t, &mut tau_ref);
-        let start = Instant::now();
-        let info = controller.step(t, &m[..n], &m[n..], &mut tau)?;
-        res.solve_times.push(start.elapsed().as_secs_f64());
-        let mut fallback = info.fallback;
-        if !tau.iter().all(|u| u.is_finite()) {
-            tau.copy_from_slice(&tau_ref);
-            fallback = true;
-        }
-        if fallback {
-            res.fallbacks += 1;
+    let mut c = controller.duplicate()?;
+    c.reset(reference)?;
+    let mut x = x0.to_vec();
+    let mut tau = vec![0.0; model.nu()];
+    let mut rk4 = Rk4::new(model);
+    let limit = model.torque_limit();
+    for k in 0..steps {
+        let t = t0 + k as f64 * dt;
+        let info = c.step(t - t_origin, &x[..n], &x[n..], &mut tau)?;
+        if info.fallback || !tau.iter().all(|u| u.is_finite()) {
+            reference.tau_at(t - t_origin, &mut tau);
         }
         saturate(&mut tau, limit);
-        // 3. external forces over [t, t + dt).
-        f_ext.fill(0.0);
-        let mut forced = false;
+        rk4.step(model, &mut x, &tau, None, dt)?;
+        if !x.iter().all(|v| v.is_finite()) {
+            return Err(Error::param("x0", "the predicted state became non-finite"));
+        }
+    }
+    Ok(x)
+}
+
+/// Why [`ClosedLoop::advance`] returned.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Pause {
+    /// The requested step was reached.
+    Reached,
+    /// The monitor fired (the run can go on).
+    Event(Trigger),
+    /// The plant failed or diverged; the run cannot go on (see [`RunResult::failure`]).
+    Failed,
+}
+
+/// The closed loop as a resumable object: [`run_closed_loop`] in pieces. It pauses when a
+/// [`Monitor`] fires, so that a re-planner can solve while the loop goes on tracking the old
+/// reference, and switches to a new reference at a later step.
+///
+/// The current reference is tracked in its own time: the controller sees `t − t_origin`, where
+/// `t_origin` is the run time its plan starts at (0 for the first). Pushes, noise and delay keep
+/// run time.
+pub struct ClosedLoop {
+    plant: Robot,
+    opts: RunOptions,
+    reference: Arc<Reference>,
+    t_origin: f64,
+    x: Vec<f64>,
+    k: usize,
+    rk4: Rk4,
+    rng: Pcg64Mcg,
+    meas: Vec<f64>,
+    applied: Vec<f64>,
+    tau: Vec<f64>,
+    tau_ref: Vec<f64>,
+    f_ext: Vec<f64>,
+    qr: Vec<f64>,
+    qdr: Vec<f64>,
+    jac: Vec<f64>,
+    res: RunResult,
+    failed: bool,
+}
+
+impl ClosedLoop {
+    /// Starts a run at the reference's initial state and resets `controller` on it.
+    /// `opts.steps` is the expected length (the histories are reserved for it); `advance` may
+    /// go further, up to [`RunOptions::MAX_STEPS`].
+    pub fn new(
+        plant: &Robot,
+        reference: &Arc<Reference>,
+        controller: &mut dyn Controller,
+        opts: &RunOptions,
+    ) -> Result<Self> {
+        opts.validate()?;
+        let (n, nu) = (plant.n(), plant.nu());
+        if reference.n() != n {
+            return Err(Error::param(
+                "plant",
+                format!(
+                    "the plant has {n} links but the plan is for {} links",
+                    reference.n()
+                ),
+            ));
+        }
         for p in &opts.pushes {
-            let w = p.overlap(t, dt);
-            if w > 0.0 {
-                add_point_force(
-                    plant,
-                    &x[..n],
-                    p.link,
-                    p.s,
-                    [w * p.force[0], w * p.force[1]],
-                    &mut f_ext,
-                );
-                forced = true;
+            // Re-validate against this plant (a push may have been built for another robot).
+            Push::new(plant, p.t, p.link, p.force, p.duration, Some(p.s))?;
+        }
+        controller.reset(reference)?;
+        let k_max = opts.steps;
+        let mut x = vec![0.0; 2 * n];
+        {
+            let (q0, qd0) = x.split_at_mut(n);
+            reference.state_at(0.0, q0, qd0);
+        }
+        let res = RunResult {
+            n,
+            dt: opts.dt,
+            t: Vec::with_capacity(k_max + 1),
+            q: Vec::with_capacity((k_max + 1) * n),
+            qd: Vec::with_capacity((k_max + 1) * n),
+            tau: Vec::with_capacity(k_max * nu),
+            tip: Vec::with_capacity((k_max + 1) * 2),
+            tip_ref: Vec::with_capacity((k_max + 1) * 2),
+            q_ref: Vec::with_capacity((k_max + 1) * n),
+            qd_ref: Vec::with_capacity((k_max + 1) * n),
+            tau_ref: Vec::with_capacity(k_max * nu),
+            solve_times: Vec::with_capacity(k_max),
+            fallbacks: 0,
+            failure: None,
+            requested_steps: k_max,
+        };
+        let slots = opts.delay + 1;
+        let mut run = ClosedLoop {
+            plant: plant.clone(),
+            opts: opts.clone(),
+            reference: Arc::clone(reference),
+            t_origin: 0.0,
+            x,
+            k: 0,
+            rk4: Rk4::new(plant),
+            rng: Pcg64Mcg::seed_from_u64(opts.seed),
+            meas: vec![0.0; slots * 2 * n],
+            applied: vec![0.0; slots * nu],
+            tau: vec![0.0; nu],
+            tau_ref: vec![0.0; nu],
+            f_ext: vec![0.0; n],
+            qr: vec![0.0; n],
+            qdr: vec![0.0; n],
+            jac: vec![0.0; 2 * n],
+            res,
+            failed: false,
+        };
+        run.record_state(0.0);
+        Ok(run)
+    }
+
+    /// Control steps simulated so far.
+    pub fn step_index(&self) -> usize {
+        self.k
+    }
+
+    /// Run time now, s.
+    pub fn time(&self) -> f64 {
+        self.k as f64 * self.opts.dt
+    }
+
+    /// Control period, s.
+    pub fn dt(&self) -> f64 {
+        self.opts.dt
+    }
+
+    /// The run time at which the current reference starts, s.
+    pub fn t_origin(&self) -> f64 {
+        self.t_origin
+    }
+
+    /// The measurement the controller saw at the last step (`[q̃, q̇̃]`, 2n; the initial state
+    /// before the first step): what a re-planner may use.
+    pub fn last_measurement(&self) -> &[f64] {
+        let n = self.plant.n();
+        if self.k == 0 {
+            return &self.x;
+        }
+        let slot = self.seen_slot(self.k - 1);
+        &self.meas[slot * 2 * n..(slot + 1) * 2 * n]
+    }
+
+    fn seen_slot(&self, k: usize) -> usize {
+        if k >= self.opts.delay {
+            (k - self.opts.delay) % (self.opts.delay + 1)
+        } else {
+            0
+        }
+    }
+
+    /// Switches to `reference`, whose time 0 is run time `t_origin` (≤ now), from the next step
+    /// on; `controller` is reset on it.
+    pub fn switch_reference(
+        &mut self,
+        reference: &Arc<Reference>,
+        t_origin: f64,
+        controller: &mut dyn Controller,
+    ) -> Result<()> {
+        if reference.n() != self.plant.n() {
+            return Err(Error::param(
+                "plan",
+                format!(
+                    "the new plan is for {} links, the plant has {}",
+                    reference.n(),
+                    self.plant.n()
+                ),
+            ));
+        }
+        if !(t_origin.is_finite() && t_origin <= self.time() + 1e-9) {
+            return Err(Error::param(
+                "t_origin",
+                format!(
+                    "must be finite and not after the current time {:.4} s, got {t_origin}",
+                    self.time()
+                ),
+            ));
+        }
+        controller.reset(reference)?;
+        self.reference = Arc::clone(reference);
+        self.t_origin = t_origin;
+        Ok(())
+    }
+
+    fn record_state(&mut self, t: f64) {
+        let n = self.plant.n();
+        let local = t - self.t_origin;
+        self.res.t.push(t);
+        self.res.q.extend_from_slice(&self.x[..n]);
+        self.res.qd.extend_from_slice(&self.x[n..]);
+        self.reference.state_at(local, &mut self.qr, &mut self.qdr);
+        self.res.q_ref.extend_from_slice(&self.qr);
+        self.res.qd_ref.extend_from_slice(&self.qdr);
+        let tr = self.reference.tip_at(local);
+        self.res.tip_ref.extend_from_slice(&tr);
+        let mut tip = [0.0; 2];
+        tip_and_jacobian(&self.plant, &self.x[..n], &mut tip, &mut self.jac);
+        self.res.tip.extend_from_slice(&tip);
+    }
+
+    /// Simulates until step `until` (exclusive of later steps), or until `monitor` fires, or the
+    /// plant fails. The monitor sees exactly what the controller sees (the delayed, noisy
+    /// measurement) and the torque applied from the time of that measurement on.
+    pub fn advance(
+        &mut self,
+        controller: &mut dyn Controller,
+        mut hook: Option<&mut dyn PlantHook>,
+        until: usize,
+        mut monitor: Option<&mut Monitor>,
+    ) -> Result<Pause> {
+        if until > RunOptions::MAX_STEPS {
+            return Err(Error::param(
+                "duration",
+                format!(
+                    "{until} control steps exceed the limit of {}",
+                    RunOptions::MAX_STEPS
+                ),
+            ));
+        }
+        if self.failed {
+            return Ok(Pause::Failed);
+        }
+        let (n, nu) = (self.plant.n(), self.plant.nu());
+        let dt = self.opts.dt;
+        let slots = self.opts.delay + 1;
+        let limit = self.plant.torque_limit();
+        while self.k < until {
+            let k = self.k;
+            let t = k as f64 * dt;
+            let local = t - self.t_origin;
+            // 1. measurement into its slot of the delay line.
+            let slot = k % slots;
+            {
+                let m = &mut self.meas[slot * 2 * n..(slot + 1) * 2 * n];
+                m.copy_from_slice(&self.x);
+                if self.opts.noise_q > 0.0 || self.opts.noise_qd > 0.0 {
+                    for (i, v) in m.iter_mut().enumerate() {
+                        let sigma = if i < n {
+                            self.opts.noise_q
+                        } else {
+                            self.opts.noise_qd
+                        };
+                        let e: f64 = StandardNormal.sample(&mut self.rng);
+                        *v += sigma * e;
+                    }
+                }
+            }
+            // 2. the controller on the delayed measurement.
+            let seen = self.seen_slot(k);
+            let m = &self.meas[seen * 2 * n..(seen + 1) * 2 * n];
+            self.reference.tau_at(local, &mut self.tau_ref);
+            let start = Instant::now();
+            let info = controller.step(local, &m[..n], &m[n..], &mut self.tau)?;
+            self.res.solve_times.push(start.elapsed().as_secs_f64());
+            let mut fallback = info.fallback;
+            if !self.tau.iter().all(|u| u.is_finite()) {
+                self.tau.copy_from_slice(&self.tau_ref);
+                fallback = true;
+            }
+            if fallback {
+                self.res.fallbacks += 1;
+            }
+            saturate(&mut self.tau, limit);
+            // The torque applied from this step on, filed under the measurement's slot so the
+            // monitor pairs each measurement with the torque that followed it.
+            self.applied[slot * nu..(slot + 1) * nu].copy_from_slice(&self.tau);
+            // 3. external forces over [t, t + dt).
+            self.f_ext.fill(0.0);
+            let mut forced = false;
+            for p in &self.opts.pushes {
+                let w = p.overlap(t, dt);
+                if w > 0.0 {
+                    add_point_force(
+                        &self.plant,
+                        &self.x[..n],
+                        p.link,
+                        p.s,
+                        [w * p.force[0], w * p.force[1]],
+                        &mut self.f_ext,
+                    );
+                    forced = true;
+                }
+            }
+            if let Some(h) = hook.as_deref_mut() {
+                forced |= h.external_force(&self.plant, t, dt, &self.x, &mut self.f_ext)?;
+            }
+            // 4. the plant.
+            let fx = if forced { Some(&self.f_ext[..]) } else { None };
+            let stepped = self.rk4.step(&self.plant, &mut self.x, &self.tau, fx, dt);
+            let t_next = (k + 1) as f64 * dt;
+            // 5. contact hook, then record.
+            let stepped = match (stepped, hook.as_deref_mut()) {
+                (Ok(()), Some(h)) => h.after_step(&self.plant, t_next, &mut self.x),
+                (r, _) => r,
+            };
+            if let Err(e) = stepped {
+                self.res.failure = Some(format!("plant step failed at t = {t:.4} s: {e}"));
+                self.res.solve_times.pop();
+                self.failed = true;
+                return Ok(Pause::Failed);
+            }
+            if !self.x.iter().all(|v| v.is_finite()) {
+                self.res.failure = Some(format!(
+                    "plant state became non-finite at t = {t_next:.4} s"
+                ));
+                self.res.solve_times.pop();
+                self.failed = true;
+                return Ok(Pause::Failed);
+            }
+            self.res.tau.extend_from_slice(&self.tau);
+            self.res.tau_ref.extend_from_slice(&self.tau_ref);
+            self.k += 1;
+            self.record_state(t_next);
+            // 6. the monitor on the measurement the controller used, with the torque that
+            // followed it (the one applied `delay` steps ago: `applied` is indexed like `meas`).
+            if let Some(mon) = monitor.as_deref_mut() {
+                let m = &self.meas[seen * 2 * n..(seen + 1) * 2 * n];
+                let t_meas = (k.saturating_sub(self.opts.delay)) as f64 * dt;
+                let a = &self.applied[seen * nu..(seen + 1) * nu];
+                let tip_ref = self.reference.tip_at(t_meas - self.t_origin);
+                if k >= self.opts.delay {
+                    if let Some(tr) = mon.update(t_meas, m, a, tip_ref)? {
+                        return Ok(Pause::Event(tr));
+                    }
+                }
             }
         }
-        if let Some(h) = hook.as_deref_mut() {
-            forced |= h.external_force(plant, t, dt, &x, &mut f_ext)?;
-        }
-        // 4. the plant.
-        let fx = if forced { Some(&f_ext[..]) } else { None };
-        let stepped = rk4.step(plant, &mut x, &tau, fx, dt);
-        let t_next = (k + 1) as f64 * dt;
-        // 5. contact hook, then record.
-        let stepped = match (stepped, hook.as_deref_mut()) {
-            (Ok(()), Some(h)) => h.after_step(plant, t_next, &mut x),
-            (r, _) => r,
-        };
-        if let Err(e) = stepped {
-            res.failure = Some(format!("plant step failed at t = {t:.4} s: {e}"));
-            break;
-        }
-        if !x.iter().all(|v| v.is_finite()) {
-            res.failure = Some(format!(
-                "plant state became non-finite at t = {t_next:.4} s"
-            ));
-            break;
-        }
-        res.tau.extend_from_slice(&tau);
-        res.tau_ref.extend_from_slice(&tau_ref);
-        record_state(&mut res, t_next, &x, &mut qr, &mut qdr);
-        tip_and_jacobian(plant, &x[..n], &mut tip, &mut jac);
-        res.tip.extend_from_slice(&tip);
+        Ok(Pause::Reached)
     }
-    // Keep solve_times aligned with tau on an early stop.
-    res.solve_times.truncate(res.tau.len() / nu.max(1));
-    Ok(res)
+
+    /// The reference tracked now.
+    pub fn reference(&self) -> &Arc<Reference> {
+        &self.reference
+    }
+
+    /// The simulated robot.
+    pub fn result_robot(&self) -> &Robot {
+        &self.plant
+    }
+
+    /// The histories so far.
+    pub fn result(&self) -> &RunResult {
+        &self.res
+    }
+
+    /// Ends the run and returns its histories.
+    pub fn finish(mut self) -> RunResult {
+        let nu = self.plant.nu();
+        // Keep solve_times aligned with tau.
+        self.res
+            .solve_times
+            .truncate(self.res.tau.len() / nu.max(1));
+        self.res.requested_steps = self.res.requested_steps.max(self.k);
+        self.res
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::control::{MonitorSettings, PdFeedforward};
+    use crate::integrate::rollout;
+
+    /// A passive swing from the paper's start pose, as a reference of `m` steps of `dt`.
+    fn passive_reference(robot: &Robot, m: usize, dt: f64) -> Arc<Reference> {
+        let x0 = [-2.35, 0.0, -1.55, 0.0, 0.0, 0.0, 0.0, 0.0];
+        let tau = vec![0.0; m * robot.nu()];
+        let xs = rollout(robot, &x0, &tau, dt).unwrap();
+        let n = robot.n();
+        let (mut q, mut qd) = (Vec::new(), Vec::new());
+        for row in xs.chunks(2 * n) {
+            q.extend_from_slice(&row[..n]);
+            qd.extend_from_slice(&row[n..]);
+        }
+        Arc::new(Reference::uniform(robot, dt, q, qd, vec![0.0; (m + 1) * robot.nu()]).unwrap())
+    }
+
+    fn pd(robot: &Robot) -> PdFeedforward {
+        PdFeedforward::new(robot, &[20.0; 3], &[1.0; 3]).unwrap()
+    }
+
+    #[test]
+    fn advancing_in_pieces_equals_one_run() {
+        let robot = Robot::paper();
+        let reference = passive_reference(&robot, 300, 1e-3);
+        let mut opts = RunOptions::new(1e-3, 300);
+        opts.noise_q = 1e-3;
+        opts.noise_qd = 1e-2;
+        opts.delay = 2;
+        opts.seed = 7;
+        opts.pushes = vec![Push::new(&robot, 0.1, 3, [5.0, 0.0], 0.01, None).unwrap()];
+        let mut c1 = pd(&robot);
+        let whole = run_closed_loop(&robot, &reference, &mut c1, &opts, None).unwrap();
+        let mut c2 = pd(&robot);
+        let mut run = ClosedLoop::new(&robot, &reference, &mut c2, &opts).unwrap();
+        for until in [1, 17, 150, 151, 300] {
+            assert_eq!(
+                run.advance(&mut c2, None, until, None).unwrap(),
+                Pause::Reached
+            );
+            assert_eq!(run.step_index(), until);
+        }
+        let pieces = run.finish();
+        assert_eq!(whole.q, pieces.q);
+        assert_eq!(whole.tau, pieces.tau);
+        assert_eq!(whole.fallbacks, pieces.fallbacks);
+    }
+
+    #[test]
+    fn monitor_fires_on_the_push_and_not_before() {
+        let robot = Robot::paper();
+        let reference = passive_reference(&robot, 400, 1e-3);
+        let mut opts = RunOptions::new(1e-3, 400);
+        opts.pushes = vec![Push::new(&robot, 0.2, 3, [0.0, 400.0], 0.001, None).unwrap()];
+        let mut c = pd(&robot);
+        let mut run = ClosedLoop::new(&robot, &reference, &mut c, &opts).unwrap();
+        let mut mon = Monitor::new(&robot, MonitorSettings::default()).unwrap();
+        match run.advance(&mut c, None, 400, Some(&mut mon)).unwrap() {
+            Pause::Event(tr) => {
+                assert_eq!(tr.reason, "rate_jump", "{tr:?}");
+                assert!((0.2..0.205).contains(&tr.t_detect), "{tr:?}");
+                assert!((tr.t - tr.t_detect - 0.01).abs() < 1e-9, "{tr:?}");
+                assert_eq!(run.step_index(), (tr.t / 1e-3).round() as usize + 1);
+            }
+            p => panic!("expected an event, got {p:?}"),
+        }
+        // The run goes on after the event.
+        assert_eq!(
+            run.advance(&mut c, None, 400, None).unwrap(),
+            Pause::Reached
+        );
+    }
+
+    #[test]
+    fn switching_reference_tracks_it_in_its_own_time() {
+        let robot = Robot::paper();
+        let dt = 1e-3;
+        let reference = passive_reference(&robot, 200, dt);
+        let mut c = pd(&robot);
+        let mut run =
+            ClosedLoop::new(&robot, &reference, &mut c, &RunOptions::new(dt, 200)).unwrap();
+        run.advance(&mut c, None, 100, None).unwrap();
+        // The same passive swing, restarted from the state at 0.1 s: its time 0 is run time 0.1.
+        let x = run.last_measurement().to_vec();
+        let n = robot.n();
+        let tail = rollout(
+            &robot,
+            &{
+                let mut x1 = x.clone();
+                Rk4::new(&robot)
+                    .step(&robot, &mut x1, &[0.0; 3], None, dt)
+                    .unwrap();
+                x1
+            },
+            &vec![0.0; 100 * 3],
+            dt,
+        )
+        .unwrap();
+        let (mut q, mut qd) = (Vec::new(), Vec::new());
+        for row in tail.chunks(2 * n) {
+            q.extend_from_slice(&row[..n]);
+            qd.extend_from_slice(&row[n..]);
+        }
+        let r2 = Arc::new(Reference::uniform(&robot, dt, q, qd, vec![0.0; 101 * 3]).unwrap());
+        assert!(
+            run.switch_reference(&r2, 0.2, &mut c).is_err(),
+            "origin after now"
+        );
+        run.switch_reference(&r2, 0.1, &mut c).unwrap();
+        run.advance(&mut c, None, 200, None).unwrap();
+        let res = run.finish();
+        // A passive reference tracked from its own start: the PD adds nothing.
+        let k = 150;
+        for i in 0..n {
+            assert!((res.q[k * n + i] - res.q_ref[k * n + i]).abs() < 1e-9);
+        }
+    }
+
+    #[test]
+    fn prediction_equals_the_loop_on_the_model() {
+        let robot = Robot::paper();
+        let dt = 1e-3;
+        let reference = passive_reference(&robot, 300, dt);
+        let mut c = pd(&robot);
+        let x0 = [-2.3, 0.05, -1.5, 0.1, 0.2, 0.0, -0.3, 0.1];
+        let x = predict_closed_loop(&robot, &c, &reference, 0.0, &x0, 0.05, dt, 40).unwrap();
+        // The same by hand.
+        let mut y = x0.to_vec();
+        let mut tau = [0.0; 3];
+        let mut rk4 = Rk4::new(&robot);
+        c.reset(&reference).unwrap();
+        for k in 0..40 {
+            c.step(0.05 + k as f64 * dt, &y[..4], &y[4..], &mut tau)
+                .unwrap();
+            rk4.step(&robot, &mut y, &tau, None, dt).unwrap();
+        }
+        for i in 0..8 {
+            assert!((x[i] - y[i]).abs() < 1e-12);
+        }
+        assert!(predict_closed_loop(&robot, &c, &reference, 0.0, &x0[..3], 0.0, dt, 1).is_err());
+    }
 }

@@ -222,4 +222,8 @@ impl Controller for Tvlqr {
         saturate(tau, limit);
         Ok(StepInfo::default())
     }
+
+    fn duplicate(&self) -> Result<Box<dyn Controller>> {
+        Ok(Box::new(self.clone()))
+    }
 }

@@ -599,4 +599,12 @@ impl Controller for Mpc {
         self.u_prev.copy_from_slice(tau);
         Ok(StepInfo { fallback: !ok })
     }
+
+    fn duplicate(&self) -> Result<Box<dyn Controller>> {
+        let mut c = Mpc::new(&self.robot, self.cfg.clone())?;
+        if let Some(r) = &self.reference {
+            c.reset(r)?;
+        }
+        Ok(Box::new(c))
+    }
 }

@@ -55,7 +55,7 @@ macro_rules! weight_getters {
 
 /// Builds a reference for `robot` from plan arrays `t (M+1,)`, `q`, `qd (M+1, n)`,
 /// `tau (M+1, n−1)`.
-fn reference(
+pub(super) fn reference(
     robot: &Robot,
     t: &Bound<'_, PyAny>,
     q: &Bound<'_, PyAny>,
@@ -555,9 +555,10 @@ impl PyTvlqr {
 // --- closed loop -------------------------------------------------------------------------------
 
 /// Runs `f` on the Rust controller inside any of the core controller classes, GIL released.
-fn with_controller<F>(py: Python<'_>, ctrl: &Bound<'_, PyAny>, f: F) -> PyResult<CoreResultRun>
+pub(super) fn with_controller<F, T>(py: Python<'_>, ctrl: &Bound<'_, PyAny>, f: F) -> PyResult<T>
 where
-    F: FnOnce(&mut dyn Controller) -> crate::error::Result<RunResult> + Send,
+    F: FnOnce(&mut dyn Controller) -> T + Send,
+    T: Send,
 {
     macro_rules! try_class {
         ($t:ty) => {
@@ -577,12 +578,10 @@ where
     ))
 }
 
-type CoreResultRun = crate::error::Result<RunResult>;
-
 /// Histories of one closed-loop run (the core `RunResult`): `K` steps, `n` links.
 #[pyclass(name = "RunResult", module = "brachiation._core", frozen)]
 pub struct PyRunResult {
-    inner: RunResult,
+    pub(super) inner: RunResult,
 }
 
 /// The `(rows, cols)` array getters of `RunResult`, one per history field.

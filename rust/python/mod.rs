@@ -2,6 +2,7 @@
 //! `PyX` exported as `X`. Every entry point returns `PyResult`; panics are caught by PyO3 and
 //! surface as `PanicException`, but the core returns `Err` for every bad input so none occur.
 
+mod closedloop;
 mod collision;
 mod control;
 mod convert;
@@ -27,5 +28,6 @@ fn core_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
     scene::register(m)?;
     collision::register(m)?;
     control::register(m)?;
+    closedloop::register(m)?;
     Ok(())
 }

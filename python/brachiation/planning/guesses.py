@@ -10,6 +10,7 @@ import math
 import numpy as np
 
 from brachiation._core import Robot, simulate
+from brachiation.errors import ParameterError
 from brachiation.planning.freefall import tip_state
 from brachiation.planning.limits import state_bounds
 from brachiation.planning.verify import obstacle_clearance
@@ -99,3 +100,13 @@ def warm_guess(prev, method: str, N: int, T: float):
 
 
 __all__ = ["GUESSES", "final_pose", "ik", "initial_guess", "warm_guess"]
+
+
+def guess_names(guesses, *, allow_empty: bool) -> tuple[str, ...]:
+    """``guesses`` (a name or names of :data:`GUESSES`) as a tuple; empty only if allowed (a
+    warm start alone)."""
+    names = (guesses,) if isinstance(guesses, str) else tuple(guesses)
+    if any(g not in GUESSES for g in names) or not (names or allow_empty):
+        need = "a subset" if allow_empty else "a non-empty subset"
+        raise ParameterError(f"`guesses` must be {need} of {GUESSES}, got {names}")
+    return names

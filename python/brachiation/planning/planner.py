@@ -30,7 +30,7 @@ from brachiation import validate
 from brachiation.errors import ParameterError, PlanningError
 from brachiation.planning import verify
 from brachiation.planning.freefall import freefall_time
-from brachiation.planning.guesses import GUESSES, initial_guess, warm_guess
+from brachiation.planning.guesses import GUESSES, guess_names, initial_guess, warm_guess
 from brachiation.planning.limits import DEFAULT_KNOT_DT, DEFAULT_MARGIN
 from brachiation.planning.trajectory import METHODS, Plan
 from brachiation.planning.transcription import Transcription, solver_status
@@ -72,6 +72,11 @@ class Planner:
         guesses: initial guesses tried without a warm start (non-empty subset of ``GUESSES``).
         verbose: print the solvers' iterations and timings (silent by default).
         solver_options: extra options per backend, ``{"ipopt": {...}, "fatrop": {...}}``.
+        approach: ``None``, or ``(duration, speed)`` (s, m/s): at the knots of the last
+            ``duration`` the tip is at most that fast — the gripper arrives slowly instead of
+            braking within the last knot step, which a tracking controller cannot follow.
+        torque_headroom: plans use at most this fraction of ``robot.torque_limit`` (default
+            1), the rest is left to the tracking controller.
     """
 
     def __init__(
@@ -91,6 +96,8 @@ class Planner:
         guesses=GUESSES,
         verbose: bool = False,
         solver_options: dict | None = None,
+        approach=None,
+        torque_headroom: float = 1.0,
     ):
         self.robot = validate.robot(robot)
         n = self.robot.n
@@ -107,12 +114,7 @@ class Planner:
             raise ParameterError("`solver='fatrop'` needs the explicit method='paper'")
         self.solver = solver
         self.dynamics = validate.choice(dynamics, "dynamics", ("implicit", "explicit"))
-        guesses = (guesses,) if isinstance(guesses, str) else tuple(guesses)
-        if not guesses or any(g not in GUESSES for g in guesses):
-            raise ParameterError(
-                f"`guesses` must be a non-empty subset of {GUESSES}, got {guesses}"
-            )
-        self.guesses = guesses
+        self.guesses = guess_names(guesses, allow_empty=False)
         self.verbose = bool(verbose)
         solver_options = dict(solver_options or {})
         if not set(solver_options) <= {"ipopt", "fatrop"} or not all(
@@ -123,6 +125,9 @@ class Planner:
                 f"{solver_options!r}"
             )
         self.solver_options = solver_options
+        self.approach = validate.approach(approach)
+        self.torque_headroom = validate.fraction(torque_headroom, "torque_headroom")
+        self._deadline: float | None = None  # time.perf_counter() value, set per solve
         self._sym = SymbolicRobot(self.robot)
         self._nlps: dict[tuple[int, bool], Transcription] = {}
 
@@ -168,9 +173,12 @@ class Planner:
         """Solves with the first backend that converges; returns (solution, stats, backend).
         ``limit`` caps IPOPT's iterations (see ``EXPLORE_ITERATIONS``); ``time_bounds``
         ``(T_min, T_max)`` s bound the swing time of a free-time NLP."""
-        lbx, ubx = nlp.lbx, nlp.ubx
+        # The start state is given (equality rows fix it): the velocity bound holds from knot 1
+        # on, so that a re-plan may start from a state faster than the bound.
+        n = self.robot.n
+        lbx, ubx = nlp.lbx.copy(), nlp.ubx.copy()
+        lbx[n : 2 * n], ubx[n : 2 * n] = -math.inf, math.inf
         if nlp.free_time:
-            lbx, ubx = lbx.copy(), ubx.copy()
             lbx[-1], ubx[-1] = time_bounds
         args = {
             "x0": x0,
@@ -185,6 +193,7 @@ class Planner:
         for backend in self._backends(nlp.free_time):
             solver = nlp.solver(backend, warm=lam is not None)
             nlp.iteration_limit.limit, nlp.iteration_limit.count = limit, 0
+            nlp.iteration_limit.deadline = self._deadline
             sol = solver(**args)
             stats = solver.stats()
             if stats.get("success"):
@@ -201,6 +210,11 @@ class Planner:
         qd0=None,
         T_bounds=None,
         cost: str = "sum",
+        T_guess=None,
+        knots=None,
+        guesses=None,
+        time_limit=None,
+        max_iterations=None,
     ) -> Plan:
         """Plans the swing from ``q0: (n,)`` rad (at rest unless ``qd0: (n,)`` rad/s) to the
         tip at ``target: (2,)`` m in ``T`` s (``None``: ``2·freefall_time``).
@@ -223,13 +237,17 @@ class Planner:
           fixed T it is the sum scaled by a constant: the same optimal plan.
 
         ``plan.cost`` is the objective in use; ``plan.objective()`` always returns the sum.
-        ``T_bounds`` only goes with ``T="free"``.
+        ``T_bounds`` only goes with ``T="free"``, and so does ``T_guess`` (s), which replaces
+        the free-fall guess, and ``knots`` (the step count N, default ``round(T_guess/dt)``):
+        a re-planner re-solves NLPs it has built.
 
         With ``warm_start`` (a previous :class:`Plan` of this robot, any ``T``), that plan —
         mapped onto the new knots by normalised time — is the only initial guess (and its
         solver multipliers are reused when the knot count matches); if it fails, the standard
-        guesses follow. Without it every guess in ``self.guesses`` is solved and the verified
-        plan of least cost is kept.
+        guesses follow (``guesses`` overrides ``self.guesses``; ``()`` with a warm start tries
+        it alone). Without it every guess is solved and the verified plan of least cost is
+        kept. ``time_limit`` (s) and ``max_iterations`` bound the solver: an attempt stopped by
+        them fails its checks, and no further guess is tried after the time limit.
 
         Success means the solver converged *and* an independent check holds (:meth:`check`):
         transcription residuals recomputed with the Rust forward dynamics, initial state, final
@@ -245,6 +263,11 @@ class Planner:
         ``2·freefall_time(robot, q0, target)`` (released from rest, whatever ``qd0``).
         """
         t_start = time.perf_counter()
+        if time_limit is not None:
+            time_limit = t_start + validate.positive(time_limit, "time_limit")
+        self._deadline = time_limit
+        if max_iterations is not None:
+            max_iterations = validate.count(max_iterations, "max_iterations", 1)
         cost = validate.choice(cost, "cost", COSTS)
         time_bounds = None
         if isinstance(T, str):
@@ -254,16 +277,19 @@ class Planner:
             if self.solver == "fatrop":
                 raise ParameterError("`T='free'` needs IPOPT (solver 'auto' or 'ipopt')")
             q0, qd0, target, _ = self._swing(q0, target, time_bounds[1], qd0)
-            try:
-                T = 2.0 * freefall_time(self.robot, q0, target)
-            except ParameterError:
-                T = math.sqrt(time_bounds[0] * time_bounds[1])
+            if T_guess is not None:
+                T = validate.positive(T_guess, "T_guess")
+            else:
+                try:
+                    T = 2.0 * freefall_time(self.robot, q0, target)
+                except ParameterError:
+                    T = math.sqrt(time_bounds[0] * time_bounds[1])
             T = min(max(T, time_bounds[0]), time_bounds[1])
         else:
-            if T_bounds is not None:
-                raise ParameterError("`T_bounds` is only used with T='free'")
+            if T_bounds is not None or T_guess is not None or knots is not None:
+                raise ParameterError("`T_bounds`, `T_guess`, `knots` only go with T='free'")
             q0, qd0, target, T = self._swing(q0, target, T, qd0)
-        N = self.knots(T)
+        N = self.knots(T) if knots is None else validate.count(knots, "knots", 1)
         params = np.concatenate([q0, qd0, target, [T]])
         attempts = []
         if warm_start is not None:
@@ -274,9 +300,13 @@ class Planner:
             if warm_start.robot != self.robot:
                 raise ParameterError("`warm_start` was planned for another robot")
             attempts.append("warm start")
-        attempts.extend(self.guesses)
+        if guesses is None:
+            guesses = self.guesses
+        attempts.extend(guess_names(guesses, allow_empty=warm_start is not None))
         best, best_bad = None, None
         for name in attempts:
+            if self._deadline is not None and time.perf_counter() > self._deadline:
+                break
             if name == "warm start":
                 guess = warm_guess(warm_start, self.method, N, T)
             else:
@@ -288,7 +318,7 @@ class Planner:
                 )
             # Once a verified plan exists, further guesses only explore for a better optimum:
             # a guess that needs more than EXPLORE_ITERATIONS IPOPT iterations is dropped.
-            limit = None if best is None else EXPLORE_ITERATIONS
+            limit = max_iterations if best is None else EXPLORE_ITERATIONS
             plan = self._attempt(
                 name, guess, params, N, T, q0, qd0, target, limit, time_bounds, cost
             )
@@ -427,6 +457,9 @@ class Planner:
             q0=q0,
             qd0=qd0,
             converged=converged,
+            approach=self.approach,
+            dt=self.dt,
+            torque_headroom=self.torque_headroom,
         )
 
 

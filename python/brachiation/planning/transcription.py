@@ -50,7 +50,12 @@ import casadi as ca
 import numpy as np
 
 from brachiation.planning.limits import fold_sine, state_bounds
-from brachiation.planning.verify import CHECK_CLEARANCE, CHECK_DT, link_clearances
+from brachiation.planning.verify import (
+    CHECK_CLEARANCE,
+    CHECK_DT,
+    approach_window,
+    link_clearances,
+)
 from brachiation.symbolic import segment_point_distance_sq, segment_segment_distance_sq_terms
 
 
@@ -113,6 +118,7 @@ class IterationLimit(ca.Callback):
         ca.Callback.__init__(self)
         self.sizes = {"x": nx, "f": 1, "g": ng, "lam_x": nx, "lam_g": ng, "lam_p": np_}
         self.limit: int | None = None
+        self.deadline: float | None = None  # a time.perf_counter() value
         self.count = 0
         self.construct("brachiation_iteration_limit", {})
 
@@ -133,7 +139,9 @@ class IterationLimit(ca.Callback):
 
     def eval(self, arg):
         self.count += 1
-        return [1 if self.limit is not None and self.count > self.limit else 0]
+        over = self.limit is not None and self.count > self.limit
+        late = self.deadline is not None and time.perf_counter() > self.deadline
+        return [1 if over or late else 0]
 
 
 class Transcription:
@@ -205,6 +213,7 @@ class Transcription:
             acc = [fd(Q[k], QD[k], U[k]) for k in range(N + 1)]
             dyn_rows = [None] * (N + 1)
         path = self._path_constraints(Q)
+        approach_knots = approach_window(planner.approach, planner.dt)
         self.obstacle_row = {}  # (knot, obstacle, link) → row index in g
         for k in range(N):
             # Gap-closing rows x_{k+1} − F(x_k, u_k), the stage structure fatrop requires.
@@ -223,6 +232,9 @@ class Transcription:
                 if tag is not None:
                     self.obstacle_row[tag] = len(lbg)
                 add(expr, lo, math.inf)
+            if k >= N - approach_knots:
+                v = sym.tip_velocity(Q[k], QD[k])
+                add(ca.dot(v, v), -math.inf, planner.approach[1] ** 2)
         if dyn_rows[N] is not None:
             add(dyn_rows[N], 0.0, 0.0)
         for expr, lo, tag in path[N]:
@@ -241,6 +253,7 @@ class Transcription:
 
         self.lbg, self.ubg = np.array(lbg), np.array(ubg)
         q_lo, q_hi, qd_max, tau_max = state_bounds(robot)
+        tau_max = planner.torque_headroom * tau_max
         acc_free = np.full(n if self.implicit else 0, math.inf)
         stage_lo = np.concatenate([q_lo, -qd_max, -tau_max, -acc_free])
         stage_hi = np.concatenate([q_hi, qd_max, tau_max, acc_free])

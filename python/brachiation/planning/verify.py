@@ -4,6 +4,8 @@ is only called a success when something other than CasADi agrees."""
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from brachiation import validate
@@ -42,14 +44,29 @@ def self_clearance(robot: Robot, q: np.ndarray) -> np.ndarray:
     return np.atleast_1d(np.asarray(robot.self_clearance(np.atleast_2d(q)), dtype=float))
 
 
+def approach_window(approach, dt: float) -> int:
+    """Knots before the last one that the ``approach`` speed limit covers (0 without one)."""
+    return 0 if approach is None else math.ceil(approach[0] / dt - 1e-9)
+
+
 def check(
-    plan, *, self_collision: bool = True, q0=None, qd0=None, converged: bool = True
+    plan,
+    *,
+    self_collision: bool = True,
+    q0=None,
+    qd0=None,
+    converged: bool = True,
+    approach=None,
+    dt: float = 0.01,
+    torque_headroom: float = 1.0,
 ) -> list[str]:
     """Independent verification of ``plan`` (a :class:`~brachiation.Plan`) with the Rust
     dynamics, kinematics and collision queries, none of CasADi: the list of failed checks,
     empty if the plan is valid. ``q0``/``qd0`` (n,) are the required start, ``converged``
     whether the solver reported success, ``self_collision`` whether non-adjacent links must
-    keep apart. See :meth:`brachiation.Planner.solve` for the list."""
+    keep apart; ``approach``, ``dt`` and ``torque_headroom`` the planner's. See
+    :meth:`brachiation.Planner.solve` for the list. The start state is given, so the velocity
+    bound is checked from knot 1 on."""
     robot = plan.robot
     failures = [] if converged else [f"solver did not converge ({plan.status})"]
     h = np.diff(plan.t)[:, None]
@@ -73,11 +90,20 @@ def check(
     tip_v = float(np.linalg.norm(robot.tip_velocity(plan.q[-1], plan.qd[-1])))
     if tip_v > CHECK_TIP_VELOCITY:
         failures.append(f"final tip speed {tip_v:.2e} m/s > {CHECK_TIP_VELOCITY:g}")
+    m = approach_window(approach, dt)
+    if m:
+        v_app = max(
+            float(np.linalg.norm(robot.tip_velocity(a, b)))
+            for a, b in zip(plan.q[-m - 1 :], plan.qd[-m - 1 :], strict=True)
+        )
+        if v_app > approach[1] + CHECK_TIP_VELOCITY:
+            failures.append(f"approach tip speed {v_app:.3f} m/s > {approach[1]:g}")
     q_lo, q_hi, qd_max, tau_max = state_bounds(robot)
+    tau_max = torque_headroom * tau_max
     viol = max(
         (q_lo - plan.q).max(),
         (plan.q - q_hi).max(),
-        (np.abs(plan.qd) - qd_max).max(),
+        (np.abs(plan.qd[1:]) - qd_max).max(),
         (np.abs(plan.tau) - tau_max).max(),
     )
     if viol > CHECK_BOUNDS:
@@ -114,14 +140,12 @@ def check_swing(robot: Robot, obstacles, margin: float, self_collision: bool, q0
     q0 = validate.vector(q0, "q0", n)
     qd0 = np.zeros(n) if qd0 is None else validate.vector(qd0, "qd0", n)
     target = validate.vector(target, "target", 2)
-    q_lo, q_hi, qd_max, _ = state_bounds(robot)
+    q_lo, q_hi, _, _ = state_bounds(robot)
     if np.any(q0 < q_lo) or np.any(q0 > q_hi):
         raise ParameterError(
             f"`q0` = {q0} lies outside the joint bounds robot.q_min = {q_lo}, "
             f"robot.q_max = {q_hi} (rad)"
         )
-    if np.any(np.abs(qd0) > qd_max):
-        raise ParameterError(f"`qd0` exceeds the velocity bound robot.qd_max = {qd_max} rad/s")
     dist = float(np.linalg.norm(target))
     reach = float(robot.reach)
     if dist > reach:

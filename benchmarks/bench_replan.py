@@ -1,0 +1,126 @@
+"""Re-planning speed from the hit map's post-impact states, warm against cold.
+
+Scenario: the paper's tracking swing (q0 = [-2.35, 0, -1.55, 0], target (0.8, 0)); a free
+0.4 kg disc (radius 0.05 m) on the planned path of each joint and the tip, hit at 25 … 75 % of
+the swing, tracked by the MPC alone; the post-impact state is the one 20 ms after the first
+contact (the issue's reference). From each state, timed (wall clock):
+
+- **warm**: ``Replanner.solve`` — the free-time re-plan the loop runs (trapezoidal twin planner,
+  warm-started from the rest of the plan, NLPs built once beforehand), median of
+  ``--repeats`` solves per state;
+- **cold**: ``br.plan(robot, q, target, qd0=qd, T="free", T_bounds=…)`` with the same bounds —
+  a fresh Planner and every initial guess, as a user without a re-planner would do (once per
+  state: it takes seconds).
+
+Prints the medians, the p95 and the cold/warm ratios, and writes
+``benchmarks/results/replan.json``. Run: ``python benchmarks/bench_replan.py [--quick]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import statistics
+import time
+from pathlib import Path
+
+import numpy as np
+
+import brachiation as br
+from brachiation.experiments.robustness import place_body
+
+Q0 = np.array([-2.35, 0.0, -1.55, 0.0])
+TARGET = (0.8, 0.0)
+FRACTIONS = (0.25, 0.35, 0.45, 0.55, 0.65, 0.75)
+RESULTS = Path(__file__).parent / "results" / "replan.json"
+
+
+def post_impact_states(robot, plan, points, fractions):
+    """``(label, t, q, qd)`` 20 ms after the first contact of each hit (MPC alone)."""
+    fine = plan.resample(0.001)
+    out = []
+    for point in points:
+        for frac in fractions:
+            c = place_body(robot, fine, frac * plan.T, 0.05, point)
+            run = br.track(robot, plan, bodies=[br.FreeBody(center=c, radius=0.05, mass=0.4)])
+            if not run.contacts:
+                continue
+            k = round((run.contacts[0].t + 0.02) / run.dt)
+            out.append((f"point {point} at {frac:.2f}", float(run.t[k]), run.q[k], run.qd[k]))
+    return out
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--quick", action="store_true", help="two states, one repeat (smoke run)")
+    ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--no-cold", action="store_true", help="skip the cold plans")
+    args = ap.parse_args()
+    robot = br.Robot.paper()
+    planner = br.Planner(robot)
+    plan = planner.solve(Q0, TARGET)
+    points = (robot.n,) if args.quick else tuple(range(1, robot.n + 1))
+    fractions = (0.35, 0.55) if args.quick else FRACTIONS
+    repeats = 1 if args.quick else args.repeats
+    states = post_impact_states(robot, plan, points, fractions)
+    rp = br.Replanner(planner, TARGET)
+    t0 = time.perf_counter()
+    rp.reset(plan)
+    build = time.perf_counter() - t0
+    rows = []
+    for label, t, q, qd in states:
+        warm, ok = [], True
+        for _ in range(repeats):
+            r = rp.solve(t, q, qd)
+            warm.append(r.solve_time)
+            ok = ok and r.success
+        rest = plan.T - t
+        bounds = (max(rp.T_min, 0.5 * rest), max(rest, rp.T_min) + rp.T_extra)
+        row = {
+            "state": label,
+            "t_s": t,
+            "warm_s": statistics.median(warm),
+            "warm_success": ok,
+            "warm_iterations": int(r.plan.iterations) if r.plan is not None else None,
+        }
+        if not args.no_cold:
+            t1 = time.perf_counter()
+            try:
+                br.plan(robot, q, TARGET, qd0=qd, T="free", T_bounds=bounds)
+                cold_ok = True
+            except br.PlanningError:
+                cold_ok = False
+            row.update(cold_s=time.perf_counter() - t1, cold_success=cold_ok)
+            row["ratio"] = row["cold_s"] / row["warm_s"]
+        rows.append(row)
+        cold = f", cold {row['cold_s'] * 1e3:8.1f} ms" if "cold_s" in row else ""
+        print(f"{label:>20}: warm {row['warm_s'] * 1e3:6.1f} ms (ok={ok}){cold}", flush=True)
+    warm = np.array([r["warm_s"] for r in rows])
+    summary = {
+        "states": len(rows),
+        "nlp_build_s": build,
+        "warm_median_s": float(np.median(warm)),
+        "warm_p95_s": float(np.percentile(warm, 95)),
+        "warm_success": int(sum(r["warm_success"] for r in rows)),
+    }
+    if not args.no_cold:
+        cold = np.array([r["cold_s"] for r in rows])
+        summary.update(
+            cold_median_s=float(np.median(cold)),
+            cold_success=int(sum(r["cold_success"] for r in rows)),
+            ratio_of_medians=float(np.median(cold) / np.median(warm)),
+            ratio_min=float(min(r["ratio"] for r in rows)),
+        )
+    print(json.dumps(summary, indent=1))
+    if not args.quick:
+        RESULTS.parent.mkdir(parents=True, exist_ok=True)
+        machine = {"cpus": os.cpu_count(), "python": platform.python_version()}
+        RESULTS.write_text(
+            json.dumps({"machine": machine, "summary": summary, "rows": rows}, indent=1) + "\n"
+        )
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,152 @@
+"""The hit map: a free disc on the planned path of every joint and the tip, hit at every swing
+fraction, tracked by the MPC alone and with in-loop re-planning (MPC and TVLQR).
+
+A hit is *recovered* when, at the end of the last plan (the run's end: re-planned swings end
+later than the nominal one), the tip is within :data:`RECOVERED_ERROR` of the bar and slower
+than :data:`RECOVERED_SPEED` — the bar can be grasped.
+"""
+
+from __future__ import annotations
+
+import csv
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from brachiation.config import Scenario
+from brachiation.experiments.common import out_dir, write_json
+from brachiation.experiments.executor import run_tasks
+
+FRACTIONS = (0.25, 0.35, 0.45, 0.55, 0.65, 0.75)
+CONTROLLERS = ("MPC", "MPC + re-planning", "TVLQR + re-planning")
+RECOVERED_ERROR = 0.02  # m, the paper's tolerance
+RECOVERED_SPEED = 0.1  # m/s, slow enough to close a gripper on the bar
+COLUMNS = [
+    "controller",
+    "point",
+    "fraction",
+    "first_contact_s",
+    "final_tip_error_mm",
+    "final_tip_speed_m_s",
+    "recovered",
+    "replans",
+    "replans_applied",
+    "t_end_s",
+]
+
+
+def hit_cells(
+    controller: str,
+    plan_file: str,
+    points: tuple,
+    fractions: tuple,
+    mass: float,
+    radius: float,
+    latency: float | None,
+) -> list[dict]:
+    """Every (point, fraction) hit of one controller (runs on a worker: one Planner and one
+    Replanner, their NLPs built once, serve all the cells)."""
+    from brachiation._core import FreeBody
+    from brachiation.closedloop import track
+    from brachiation.control import MPC, TVLQR
+    from brachiation.experiments.robustness import place_body
+    from brachiation.planning import Plan, Planner
+    from brachiation.replan import Replanner
+
+    plan = Plan.load(plan_file)
+    robot = plan.robot
+    fine = plan.resample(0.001)
+    replanner = None
+    if controller.endswith("re-planning"):
+        planner = Planner(robot, obstacles=plan.obstacles, margin=plan.margin)
+        replanner = Replanner(planner, plan.target, latency=latency)
+    rows = []
+    for point in points:
+        for frac in fractions:
+            center = place_body(robot, fine, frac * plan.T, radius, point)
+            ctrl = TVLQR(robot, plan) if controller.startswith("TVLQR") else MPC(robot)
+            body = FreeBody(center=center, radius=radius, mass=mass)
+            run = track(robot, plan, controller=ctrl, bodies=[body], replan=replanner)
+            err = float(np.linalg.norm(run.tip_error[-1]))
+            speed = float(np.linalg.norm(robot.tip_velocity(run.q[-1], run.qd[-1])))
+            hits = [c.t for c in run.contacts]
+            rows.append(
+                {
+                    "controller": controller,
+                    "point": point,
+                    "fraction": frac,
+                    "first_contact_s": min(hits) if hits else float("nan"),
+                    "final_tip_error_mm": 1e3 * err,
+                    "final_tip_speed_m_s": speed,
+                    "recovered": err < RECOVERED_ERROR and speed < RECOVERED_SPEED,
+                    "replans": len(run.replans),
+                    "replans_applied": sum(r.t_applied is not None for r in run.replans),
+                    "t_end_s": float(run.t[-1]),
+                    "solve_times_s": [r.solve_time for r in run.replans],
+                }
+            )
+    return rows
+
+
+def hit_map(
+    sc: Scenario,
+    out: str | Path,
+    *,
+    controllers=CONTROLLERS,
+    fractions=FRACTIONS,
+    points=None,
+    mass: float = 0.4,
+    radius: float = 0.05,
+    latency: float | None = None,
+    workers: int = 2,
+    scheduler: str | None = None,
+    quiet: bool = False,
+) -> dict:
+    """Runs the map (``points``: joint indices 1…n, n = the tip; default all) and writes
+    ``hitmap.csv``, ``hitmap.png`` and ``metrics.json`` (recovered counts per controller and
+    the re-plan solve times) to ``out``. ``latency`` is the re-planner's (``None``: measured
+    solve times)."""
+    from brachiation import plots
+    from brachiation.experiments.tracking import make_plan
+
+    out = out_dir(out)
+    say = (lambda *a: None) if quiet else print
+    plan = make_plan(sc)
+    points = tuple(range(1, sc.robot.n + 1)) if points is None else tuple(points)
+    with tempfile.TemporaryDirectory() as tmp:
+        plan_file = str(plan.save(Path(tmp) / "plan.npz"))
+        tasks = [
+            (c, plan_file, points, tuple(fractions), mass, radius, latency) for c in controllers
+        ]
+        results = run_tasks(hit_cells, tasks, workers=workers, scheduler=scheduler)
+    rows = [r for rs in results for r in rs]
+    with (out / "hitmap.csv").open("w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=COLUMNS, extrasaction="ignore")
+        w.writeheader()
+        w.writerows(rows)
+    summary = {}
+    for c in controllers:
+        mine = [r for r in rows if r["controller"] == c]
+        times = [t for r in mine for t in r["solve_times_s"]]
+        summary[c] = {
+            "recovered": sum(r["recovered"] for r in mine),
+            "hits": len(mine),
+            "replans": sum(r["replans"] for r in mine),
+            "replan_solve_median_s": float(np.median(times)) if times else None,
+            "replan_solve_p95_s": float(np.percentile(times, 95)) if times else None,
+        }
+        say(f"{c:>20}: {summary[c]['recovered']} of {summary[c]['hits']} hits recovered")
+    fig = plots.hit_map(rows, controllers, points, fractions)
+    plots.save(fig, out / "hitmap.png")
+    result = {
+        "recovered_error_m": RECOVERED_ERROR,
+        "recovered_speed_m_s": RECOVERED_SPEED,
+        "mass_kg": mass,
+        "radius_m": radius,
+        "latency_s": latency,
+        "controllers": summary,
+        "cells": rows,
+    }
+    write_json(out / "metrics.json", result)
+    return result

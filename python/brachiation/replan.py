@@ -1,0 +1,367 @@
+"""Re-planning inside the closed loop: recover from hits that tracking alone cannot absorb.
+
+A :class:`Replanner` watches what a real robot has — the measured state, the torque it
+applied, its own model's one-step prediction and the reference tip — through the Rust
+:class:`~brachiation._core.Monitor` (never the simulator's contact list). When the monitor fires
+(a joint-rate jump no smooth model error explains, or the tip drifting from the reference) it
+re-plans to the same bar, with the same obstacles and final conditions (tip on the bar at zero
+speed), the remaining swing time free within bounds, warm-started from the rest of the current
+plan (time-shifted and blended into the new start state).
+
+Where the new plan starts: from a **prediction of the state when it takes effect**, not the
+stale measurement. At the trigger (measurement time ``t_trigger``) the expected latency ``L``
+(the fixed ``latency``, or the median of this re-planner's past solve times) gives the start
+time ``t_start = t_trigger + ceil(L/dt)·dt``; the state there is predicted by simulating the
+controller's *model* from the measurement, in closed loop with a duplicate of the controller
+tracking the old plan (``_core.predict_closed_loop``) — what the robot will do meanwhile, as far
+as it can know. The new plan's time 0 is ``t_start``.
+
+Honest latency: the plan takes effect at ``t_applied = max(t_start, t_trigger + ceil(S/dt)·dt)``
+with ``S`` the measured wall time of the solve — never before the solve is done; a solve longer
+than the fixed latency is an ``overrun`` (counted, applied late, tracked from its own time
+``t_applied − t_start``). Until then the controller keeps tracking the old plan. A re-plan that
+fails its verification is recorded and the old plan stays.
+
+How re-plans are solved: with a twin of the given planner (same robot, obstacles, margin and
+weights) that uses the trapezoidal transcription (second order: a short swing planned on
+coarse knots still replays within millimetres, where the paper's first-order update drifts),
+a slow final approach of the tip (:data:`APPROACH`, which a tracking controller can follow) and
+torque headroom (:data:`TORQUE_HEADROOM` of the limit, the rest left to tracking).
+
+Speed: the free-time NLPs are built once per knot count (knot counts are rounded to multiples
+of :data:`KNOT_BUCKET`) before the run, so a re-plan is a warm IPOPT solve of a built NLP.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from brachiation._core import Monitor, MonitorSettings
+from brachiation.errors import BrachiationError, ParameterError
+from brachiation.planning import Plan, Planner, freefall_time
+from brachiation.validate import count as _count
+from brachiation.validate import positive as _positive
+from brachiation.validate import vector as _vector
+
+__all__ = ["KNOT_BUCKET", "MonitorSettings", "Replan", "Replanner"]
+
+KNOT_BUCKET = 10
+"""Re-plans use knot counts rounded to a multiple of this (NLPs are built once per count)."""
+MAX_REPLANS = 3
+"""Default bound on re-plans per run."""
+T_MIN = 0.2
+"""Shortest re-planned swing, s."""
+T_EXTRA = 0.6
+"""A re-planned swing may last this much longer than the rest of the current plan, s."""
+MAX_ITERATIONS = 60
+"""IPOPT iterations of one re-plan at most: over the hit map the median re-plan converges in 13
+and 95 % in fewer than 50; one that needs more is rarely worth waiting for."""
+TIME_LIMIT = 0.25
+"""Wall-time limit of one re-plan, s: a later plan would arrive too late to help."""
+APPROACH = (0.05, 0.05)
+"""Re-planned swings: over their last 0.05 s the tip moves at most at 0.05 m/s."""
+TORQUE_HEADROOM = 0.8
+"""Re-planned swings use at most this fraction of the torque limit."""
+REPLAN_DT = 0.02
+"""Knot step of re-plans, s: twice the paper's, which halves the solve time; the trapezoidal
+rule keeps the replay within a few centimetres of joint angle over a re-planned swing."""
+LATENCY_GUESS = 0.05
+"""Expected solve time before any re-plan was measured, s."""
+MIN_REMAINING = 0.05
+"""No re-plan is started with less than this left of the current plan (the bar is reached), s."""
+
+
+@dataclass(frozen=True)
+class Replan:
+    """One re-plan (run time in s):
+
+    - ``t_detect``: first threshold crossing; ``t_trigger``: the measurement the monitor fired
+      on (``t_detect`` + its ``settle``); ``t_start``: the new plan's time 0, whose state was
+      predicted from that measurement;
+    - ``reason`` (``"rate_jump"``/``"tip_deviation"``) and ``value`` (rad/s or m) at detection;
+    - ``solve_time``: wall time of the solve, s; ``t_applied``: when the new plan took effect
+      (``None`` if it did not: failed, or the run ended first); ``overrun``: the solve took
+      longer than the fixed latency;
+    - ``success``, ``status`` (the solver's status or the failed checks), ``plan`` (the verified
+      new plan, or the last iterate when it failed, or ``None``).
+    """
+
+    t_detect: float
+    t_trigger: float
+    t_start: float
+    reason: str
+    value: float
+    solve_time: float
+    success: bool
+    status: str
+    plan: Plan | None
+    t_applied: float | None = None
+    overrun: bool = False
+
+    def applied_at(self, t: float | None) -> Replan:
+        """This re-plan with ``t_applied`` set."""
+        return Replan(**{**self.__dict__, "t_applied": t})
+
+
+class Replanner:
+    """Event-triggered re-planning for :func:`brachiation.track` (``replan=``) or any control
+    loop (:meth:`step`).
+
+    Parameters (SI units):
+        planner: the :class:`~brachiation.Planner` whose robot, obstacles, margin and weights
+            re-plans keep (solved by a twin planner, see the module documentation; its NLPs
+            are built once, in :meth:`reset`).
+        target: the bar, ``(2,)`` m.
+        settings: the monitor's thresholds (:class:`~brachiation.MonitorSettings`; defaults
+            from the Rust core).
+        latency: ``None`` (default): a new plan takes effect after its measured solve time;
+            a number (s): after exactly that (reproducible), unless the solve overran it.
+        method, dt, approach, torque_headroom: the twin planner's transcription, knot step
+            (s), final approach ``(duration s, speed m/s)`` and torque fraction (defaults
+            ``"trapezoidal"``, :data:`REPLAN_DT`, :data:`APPROACH`, :data:`TORQUE_HEADROOM`).
+        max_replans: re-plans per run at most (default 3).
+        T_min, T_extra: the re-planned swing time is free in
+            ``[max(T_min, T_rest/2), max(T_rest, T_min) + T_extra]`` (``T_rest``: what is left of
+            the current plan).
+        time_limit, max_iterations: wall-time (s) and IPOPT-iteration limits of one re-plan
+            (defaults :data:`TIME_LIMIT`, :data:`MAX_ITERATIONS`): a solve that has not
+            converged by then fails and the current plan stays.
+    """
+
+    def __init__(
+        self,
+        planner: Planner,
+        target,
+        *,
+        settings: MonitorSettings | None = None,
+        latency: float | None = None,
+        max_replans: int = MAX_REPLANS,
+        T_min: float = T_MIN,
+        T_extra: float = T_EXTRA,
+        time_limit: float = TIME_LIMIT,
+        max_iterations: int = MAX_ITERATIONS,
+        method: str = "trapezoidal",
+        dt: float = REPLAN_DT,
+        approach=APPROACH,
+        torque_headroom: float = TORQUE_HEADROOM,
+    ):
+        if not isinstance(planner, Planner):
+            raise ParameterError(
+                f"`planner` must be a brachiation.Planner, got {type(planner).__name__}"
+            )
+        self.base_planner = planner
+        self.planner = Planner(
+            planner.robot,
+            method=method,
+            dt=dt,
+            obstacles=planner.obstacles,
+            Q1=planner.Q1,
+            R1=planner.R1,
+            margin=planner.margin,
+            self_collision=planner.self_collision,
+            solver="ipopt",
+            approach=approach,
+            torque_headroom=torque_headroom,
+        )
+        self.robot = planner.robot
+        self.target = _vector(target, "target", 2)
+        if settings is None:
+            settings = MonitorSettings()
+        if not isinstance(settings, MonitorSettings):
+            raise ParameterError(
+                f"`settings` must be a brachiation.MonitorSettings, got {type(settings).__name__}"
+            )
+        self.settings = settings
+        self.latency = None if latency is None else _positive(latency, "latency")
+        self.max_replans = _count(max_replans, "max_replans", 0)
+        self.T_min = _positive(T_min, "T_min")
+        self.T_extra = _positive(T_extra, "T_extra")
+        self.time_limit = _positive(time_limit, "time_limit")
+        self.max_iterations = _count(max_iterations, "max_iterations", 1)
+        self.replans: list[Replan] = []
+        self._history: list[Replan] = []
+        self._plan: Plan | None = None
+        self._origin = 0.0
+        self._monitor: Monitor | None = None
+
+    # ------------------------------------------------------------------ state of one run
+    def reset(self, plan: Plan, t0: float = 0.0) -> None:
+        """Starts a run on ``plan`` whose time 0 is run time ``t0`` s: clears the re-plan list
+        and the monitor, and builds the NLPs re-plans of this swing can need."""
+        if not isinstance(plan, Plan):
+            raise ParameterError(f"`plan` must be a brachiation.Plan, got {type(plan).__name__}")
+        if plan.robot != self.robot:
+            raise ParameterError("`plan` was made for another robot than the planner's")
+        self._plan, self._origin = plan, float(t0)
+        self.replans = []
+        self._monitor = Monitor(self.robot, self.settings)
+        for N in range(KNOT_BUCKET, self._knots(plan.T + self.T_extra) + 1, KNOT_BUCKET):
+            self.planner.nlp(N, free_time=True)
+
+    @property
+    def plan(self) -> Plan | None:
+        """The plan being tracked now (the last applied re-plan, or the plan of ``reset``)."""
+        return self._plan
+
+    @property
+    def t_origin(self) -> float:
+        """Run time at which :attr:`plan` starts, s."""
+        return self._origin
+
+    @property
+    def monitor(self) -> Monitor:
+        """The run's event monitor (after :meth:`reset`)."""
+        if self._monitor is None:
+            raise BrachiationError("call Replanner.reset(plan) before using the monitor")
+        return self._monitor
+
+    def can_replan(self, t: float) -> bool:
+        """Whether a trigger at run time ``t`` s would start a re-plan (budget left and enough
+        of the current plan ahead)."""
+        if self._plan is None or len(self.replans) >= self.max_replans:
+            return False
+        return self._origin + self._plan.T - t >= MIN_REMAINING
+
+    def _knots(self, T: float) -> int:
+        n = max(1, round(T / self.planner.dt / KNOT_BUCKET))
+        return n * KNOT_BUCKET
+
+    # ------------------------------------------------------------------------ one re-plan
+    def expected_latency(self) -> float:
+        """The fixed latency, or the median of the past solve times (:data:`LATENCY_GUESS`
+        before the first), s."""
+        if self.latency is not None:
+            return self.latency
+        times = [r.solve_time for r in self._history[-20:]]
+        return float(np.median(times)) if times else LATENCY_GUESS
+
+    def solve(
+        self,
+        t: float,
+        q,
+        qd,
+        *,
+        t_trigger: float | None = None,
+        t_detect: float | None = None,
+        reason="",
+        value=0.0,
+    ):
+        """Re-plans from ``q``, ``qd`` ``(n,)`` (rad, rad/s), the (predicted) state at run time
+        ``t`` s, which becomes the new plan's time 0; returns the :class:`Replan` (not yet
+        applied) and records it in :attr:`replans`."""
+        if self._plan is None:
+            raise BrachiationError("call Replanner.reset(plan) before re-planning")
+        q = _vector(q, "q", self.robot.n)
+        qd = _vector(qd, "qd", self.robot.n)
+        t_trigger = t if t_trigger is None else float(t_trigger)
+        rest = max(self._origin + self._plan.T - t, 0.0)
+        T_lo = max(self.T_min, 0.5 * rest)
+        T_hi = max(rest, self.T_min) + self.T_extra
+        # The swing time guess: the rest of the plan, or the passive swing's time from the new
+        # start if longer (a hit that took energy out needs longer to reach the bar).
+        try:
+            passive = 2.0 * freefall_time(self.robot, q, self.target)
+        except BrachiationError:
+            passive = rest
+        T_guess = min(max(rest, passive, T_lo), T_hi)
+        N = self._knots(T_guess)
+        warm = self._shifted(t - self._origin, q, qd, T_guess, N)
+        start = time.perf_counter()
+        try:
+            new = self.planner.solve(
+                q,
+                self.target,
+                T="free",
+                T_bounds=(T_lo, T_hi),
+                T_guess=T_guess,
+                knots=N,
+                warm_start=warm,
+                qd0=qd,
+                guesses=(),
+                time_limit=self.time_limit,
+                max_iterations=self.max_iterations,
+            )
+            ok, status = True, new.status
+        except BrachiationError as e:
+            new = getattr(e, "plan", None)
+            ok, status = False, str(e)
+        solve_time = time.perf_counter() - start
+        r = Replan(
+            t_detect=t_trigger if t_detect is None else float(t_detect),
+            t_trigger=t_trigger,
+            t_start=float(t),
+            reason=str(reason),
+            value=float(value),
+            solve_time=solve_time,
+            success=ok,
+            status=status,
+            plan=new,
+        )
+        self.replans.append(r)
+        self._history.append(r)
+        return r
+
+    def adopt(self, r: Replan, t_applied: float) -> Replan:
+        """Marks ``r`` applied at run time ``t_applied`` s: it becomes the current plan."""
+        overrun = self.latency is not None and r.solve_time > self.latency
+        done = Replan(**{**r.__dict__, "t_applied": float(t_applied), "overrun": overrun})
+        self.replans[self.replans.index(r)] = done
+        if r.success:
+            self._plan, self._origin = r.plan, r.t_start
+            if self._monitor is not None:
+                self._monitor.reset()
+        return done
+
+    def _shifted(self, t_local: float, q, qd, T: float, N: int) -> Plan:
+        """The rest of the current plan from ``t_local`` stretched over ``T`` s on ``N`` knots,
+        its start blended (linearly over the swing) into the measured state: the warm start."""
+        p = self._plan
+        s = np.linspace(0.0, 1.0, N + 1)
+        rest = max(p.T - t_local, 1e-6)
+        tq, tqd, ttau = p.at(np.clip(t_local + s * rest, 0.0, p.T))
+        tqd = tqd * (rest / T)
+        w = (1.0 - s)[:, None]
+        tq = tq + w * (q - tq[0])
+        tqd = tqd + w * (qd - tqd[0])
+        if self.planner.method == "paper":
+            ttau[-1] = 0.0
+        return Plan(
+            t=s * T,
+            q=tq,
+            qd=tqd,
+            tau=ttau,
+            robot=self.robot,
+            target=self.target,
+            obstacles=self.planner.obstacles,
+            method=self.planner.method,
+            status="warm start",
+        )
+
+    # ------------------------------------------------------- a loop of someone else's
+    def tip_ref(self, t: float) -> np.ndarray:
+        """The current plan's tip at run time ``t`` s (its final tip after it ends), m."""
+        p = self._plan
+        if p is None:
+            raise BrachiationError("call Replanner.reset(plan) first")
+        q, _, _ = p.at(float(np.clip(t - self._origin, 0.0, p.T)))
+        return np.asarray(self.robot.tip(q))
+
+    def step(self, t: float, q, qd, applied) -> Replan | None:
+        """The hook for another loop (hardware, MuJoCo): call once per control period with the
+        measurement ``q``, ``qd`` ``(n,)`` at run time ``t`` s and the torque ``applied``
+        ``(n−1,)`` N·m from then on. Returns ``None``, or — when the monitor fired — the
+        :class:`Replan`, solved here (blocking) from the measured state and, if successful,
+        already adopted: reset the controller on ``replan.plan`` and step it with
+        ``t − replan.t_start`` from now on (``t_start`` is ``t``: a blocking loop has no
+        latency to predict across)."""
+        if not (isinstance(t, int | float) and math.isfinite(t)):
+            raise ParameterError(f"`t` must be a finite time in s, got {t!r}")
+        ev = self.monitor.update(t, q, qd, applied, self.tip_ref(t))
+        if ev is None or not self.can_replan(ev.t):
+            return None
+        r = self.solve(ev.t, q, qd, t_detect=ev.t_detect, reason=ev.reason, value=ev.value)
+        return self.adopt(r, t) if r.success else r

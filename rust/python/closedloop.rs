@@ -1,0 +1,429 @@
+//! Bindings of the resumable closed loop and the event monitor (`rust/control/runner.rs`,
+//! `rust/control/monitor.rs`); the in-loop re-planner (`brachiation/replan.py`) drives them.
+
+use std::sync::Arc;
+
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+
+use super::collision::PyContactModel;
+use super::control::{reference, with_controller, PyRunResult};
+use super::convert::{to_py1, vec1, PyCoreError};
+use super::robot::PyRobot;
+use super::ParameterError;
+use crate::control::{
+    predict_closed_loop, ClosedLoop, Monitor, MonitorSettings, Pause, Push, RunOptions, Trigger,
+};
+use crate::plant::PlantHook;
+
+/// Thresholds of the measurement-only event monitor (see `rust/control/monitor.rs`); the
+/// defaults are the core's `MonitorSettings::default()`.
+#[pyclass(
+    name = "MonitorSettings",
+    module = "brachiation._core",
+    get_all,
+    set_all
+)]
+#[derive(Clone)]
+pub struct PyMonitorSettings {
+    /// Largest joint-rate prediction error tolerated, rad/s.
+    pub rate_jump: f64,
+    /// Largest tip deviation from the reference tolerated, m.
+    pub tip_deviation: f64,
+    /// Delay between the first threshold crossing and firing, s.
+    pub settle: f64,
+    /// Quiet time after firing, s.
+    pub min_interval: f64,
+}
+
+impl From<PyMonitorSettings> for MonitorSettings {
+    fn from(s: PyMonitorSettings) -> Self {
+        MonitorSettings {
+            rate_jump: s.rate_jump,
+            tip_deviation: s.tip_deviation,
+            settle: s.settle,
+            min_interval: s.min_interval,
+        }
+    }
+}
+
+#[pymethods]
+impl PyMonitorSettings {
+    #[new]
+    #[pyo3(signature = (**kwargs))]
+    fn new(kwargs: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
+        let d = MonitorSettings::default();
+        let mut s = PyMonitorSettings {
+            rate_jump: d.rate_jump,
+            tip_deviation: d.tip_deviation,
+            settle: d.settle,
+            min_interval: d.min_interval,
+        };
+        if let Some(kw) = kwargs {
+            for (k, v) in kw.iter() {
+                let key: String = k.extract()?;
+                let val: f64 = v.extract().map_err(|_| {
+                    ParameterError::new_err(format!("`{key}` must be a number (SI units)"))
+                })?;
+                match key.as_str() {
+                    "rate_jump" => s.rate_jump = val,
+                    "tip_deviation" => s.tip_deviation = val,
+                    "settle" => s.settle = val,
+                    "min_interval" => s.min_interval = val,
+                    _ => {
+                        return Err(ParameterError::new_err(format!(
+                            "unknown monitor setting `{key}` (rate_jump, tip_deviation, \
+                             settle, min_interval)"
+                        )))
+                    }
+                }
+            }
+        }
+        MonitorSettings::from(s.clone())
+            .validate()
+            .map_err(PyCoreError)?;
+        Ok(s)
+    }
+
+    fn __repr__(&self) -> String {
+        format!(
+            "MonitorSettings(rate_jump={}, tip_deviation={}, settle={}, min_interval={})",
+            self.rate_jump, self.tip_deviation, self.settle, self.min_interval
+        )
+    }
+}
+
+/// Why the monitor fired: run time `t` of the measurement it fired on, `t_detect` of the first
+/// threshold crossing, `reason` (`"rate_jump"` or `"tip_deviation"`) and the signal `value`
+/// (rad/s or m).
+#[pyclass(name = "Trigger", module = "brachiation._core", get_all, frozen)]
+#[derive(Clone)]
+pub struct PyTrigger {
+    pub t: f64,
+    pub t_detect: f64,
+    pub reason: String,
+    pub value: f64,
+}
+
+impl From<Trigger> for PyTrigger {
+    fn from(t: Trigger) -> Self {
+        PyTrigger {
+            t: t.t,
+            t_detect: t.t_detect,
+            reason: t.reason.to_string(),
+            value: t.value,
+        }
+    }
+}
+
+#[pymethods]
+impl PyTrigger {
+    fn __repr__(&self) -> String {
+        format!(
+            "Trigger(t={:.4}, t_detect={:.4}, reason={:?}, value={:.4})",
+            self.t, self.t_detect, self.reason, self.value
+        )
+    }
+}
+
+/// The measurement-only event monitor: `update(t, q, qd, applied, tip_ref)` per control step
+/// on a real robot or another simulator; `ClosedLoop.advance` calls it inside the loop.
+#[pyclass(name = "Monitor", module = "brachiation._core")]
+pub struct PyMonitor {
+    pub inner: Monitor,
+}
+
+#[pymethods]
+impl PyMonitor {
+    #[new]
+    #[pyo3(signature = (robot, settings=None))]
+    fn new(robot: &PyRobot, settings: Option<PyRef<'_, PyMonitorSettings>>) -> PyResult<Self> {
+        let s = settings
+            .map(|s| MonitorSettings::from(s.clone()))
+            .unwrap_or_default();
+        Ok(PyMonitor {
+            inner: Monitor::new(&robot.inner, s).map_err(PyCoreError)?,
+        })
+    }
+
+    /// Feeds one measurement (`q`, `qd` (n,) rad, rad/s at `t` s), the torque `applied`
+    /// (n−1,) N·m from `t` on, and the reference tip (2,) m at `t`; returns a `Trigger` when
+    /// the monitor fires, else `None`.
+    fn update(
+        &mut self,
+        t: f64,
+        q: &Bound<'_, PyAny>,
+        qd: &Bound<'_, PyAny>,
+        applied: &Bound<'_, PyAny>,
+        tip_ref: &Bound<'_, PyAny>,
+    ) -> PyResult<Option<PyTrigger>> {
+        let n = q.len()?;
+        let mut x = vec1(q, "q", Some(n)).or_else(|_| nan_ok(q, "q", n))?;
+        x.extend(nan_ok(qd, "qd", n)?);
+        let a = vec1(applied, "applied", None)?;
+        let tr = vec1(tip_ref, "tip_ref", Some(2))?;
+        Ok(self
+            .inner
+            .update(t, &x, &a, [tr[0], tr[1]])
+            .map_err(PyCoreError)?
+            .map(PyTrigger::from))
+    }
+
+    /// Forgets the previous measurement and any armed event.
+    fn reset(&mut self) {
+        self.inner.reset();
+    }
+
+    /// `(prediction error rad/s, tip deviation m)` of the last update.
+    #[getter]
+    fn last_signals(&self) -> (f64, f64) {
+        self.inner.last_signals()
+    }
+
+    /// The thresholds in use.
+    #[getter]
+    fn settings(&self) -> PyMonitorSettings {
+        let s = self.inner.settings();
+        PyMonitorSettings {
+            rate_jump: s.rate_jump,
+            tip_deviation: s.tip_deviation,
+            settle: s.settle,
+            min_interval: s.min_interval,
+        }
+    }
+}
+
+/// A 1-D vector of length `n` where NaN/inf are allowed (the monitor skips them).
+fn nan_ok(obj: &Bound<'_, PyAny>, arg: &str, n: usize) -> PyResult<Vec<f64>> {
+    let np = obj.py().import("numpy")?;
+    let arr = np.call_method1("asarray", (obj, "float64"))?;
+    let v: Vec<f64> = arr
+        .call_method0("ravel")?
+        .call_method0("tolist")?
+        .extract()?;
+    if v.len() != n {
+        return Err(super::ShapeError::new_err(format!(
+            "`{arg}` must have shape ({n},), got {} values",
+            v.len()
+        )));
+    }
+    Ok(v)
+}
+
+/// The closed loop in pieces (`rust/control/runner.rs`): `advance` until a step or an event,
+/// `switch_reference` to a new plan, `finish` for the histories (the dict of
+/// `run_closed_loop`).
+#[pyclass(name = "ClosedLoop", module = "brachiation._core")]
+pub struct PyClosedLoop {
+    inner: Option<ClosedLoop>,
+    n: usize,
+}
+
+impl PyClosedLoop {
+    fn get(&mut self) -> PyResult<&mut ClosedLoop> {
+        self.inner.as_mut().ok_or_else(|| {
+            pyo3::exceptions::PyRuntimeError::new_err("this ClosedLoop has already finished")
+        })
+    }
+}
+
+#[pymethods]
+impl PyClosedLoop {
+    #[new]
+    #[pyo3(signature = (plant, controller, t, q, qd, tau, dt, steps, noise_q=0.0, noise_qd=0.0,
+                        delay=0, pushes=Vec::new(), seed=0))]
+    #[allow(clippy::too_many_arguments)]
+    fn new<'py>(
+        py: Python<'py>,
+        plant: &PyRobot,
+        controller: &Bound<'py, PyAny>,
+        t: &Bound<'py, PyAny>,
+        q: &Bound<'py, PyAny>,
+        qd: &Bound<'py, PyAny>,
+        tau: &Bound<'py, PyAny>,
+        dt: f64,
+        steps: usize,
+        noise_q: f64,
+        noise_qd: f64,
+        delay: usize,
+        pushes: Vec<(f64, usize, f64, f64, f64, Option<f64>)>,
+        seed: u64,
+    ) -> PyResult<Self> {
+        let robot = plant.inner.clone();
+        let reference = reference(&robot, t, q, qd, tau)?;
+        let pushes = pushes
+            .into_iter()
+            .map(|(t, link, fx, fy, dur, s)| Push::new(&robot, t, link, [fx, fy], dur, s))
+            .collect::<crate::error::Result<Vec<_>>>()
+            .map_err(PyCoreError)?;
+        let opts = RunOptions {
+            dt,
+            steps,
+            noise_q,
+            noise_qd,
+            delay,
+            pushes,
+            seed,
+        };
+        let run = with_controller(py, controller, |c| {
+            ClosedLoop::new(&robot, &reference, c, &opts)
+        })?
+        .map_err(PyCoreError)?;
+        Ok(PyClosedLoop {
+            inner: Some(run),
+            n: robot.n(),
+        })
+    }
+
+    /// Simulates up to step `until` (GIL released); returns `None` when it got there, a
+    /// `Trigger` when `monitor` fired, or the string `"failed"` when the plant failed.
+    #[pyo3(signature = (controller, until, contact=None, monitor=None))]
+    fn advance<'py>(
+        &mut self,
+        py: Python<'py>,
+        controller: &Bound<'py, PyAny>,
+        until: usize,
+        contact: Option<&Bound<'py, PyContactModel>>,
+        monitor: Option<&Bound<'py, PyMonitor>>,
+    ) -> PyResult<Py<PyAny>> {
+        let run = self.get()?;
+        let mut contact = contact.map(|c| c.try_borrow_mut()).transpose()?;
+        let hook = contact
+            .as_deref_mut()
+            .map(|m| &mut m.inner as &mut dyn PlantHook);
+        let mut monitor = monitor.map(|m| m.try_borrow_mut()).transpose()?;
+        let mon = monitor.as_deref_mut().map(|m| &mut m.inner);
+        let pause = with_controller(py, controller, |c| run.advance(c, hook, until, mon))?
+            .map_err(PyCoreError)?;
+        Ok(match pause {
+            Pause::Reached => py.None(),
+            Pause::Failed => "failed".into_pyobject(py)?.into_any().unbind(),
+            Pause::Event(t) => Py::new(py, PyTrigger::from(t))?.into_any(),
+        })
+    }
+
+    /// Tracks the plan `(t, q, qd, tau)` from the next step on; its time 0 is run time
+    /// `t_origin` s (≤ now). The controller is reset on it.
+    #[allow(clippy::too_many_arguments)]
+    fn switch_reference<'py>(
+        &mut self,
+        py: Python<'py>,
+        controller: &Bound<'py, PyAny>,
+        t: &Bound<'py, PyAny>,
+        q: &Bound<'py, PyAny>,
+        qd: &Bound<'py, PyAny>,
+        tau: &Bound<'py, PyAny>,
+        t_origin: f64,
+    ) -> PyResult<()> {
+        let run = self.get()?;
+        let reference = reference(run.result_robot(), t, q, qd, tau)?;
+        let r = Arc::clone(&reference);
+        with_controller(py, controller, |c| run.switch_reference(&r, t_origin, c))?
+            .map_err(PyCoreError)?;
+        Ok(())
+    }
+
+    /// Predicts the state `steps` control periods after run time `t0` from the measured `q`,
+    /// `qd` (n,): the controller's `model` in closed loop with a duplicate of `controller`
+    /// tracking the current reference (see `predict_closed_loop`). Returns `(q, qd)`.
+    #[allow(clippy::too_many_arguments)]
+    fn predict<'py>(
+        &mut self,
+        py: Python<'py>,
+        model: &PyRobot,
+        controller: &Bound<'py, PyAny>,
+        q: &Bound<'py, PyAny>,
+        qd: &Bound<'py, PyAny>,
+        t0: f64,
+        steps: usize,
+    ) -> PyResult<Pair<'py>> {
+        let run = self.get()?;
+        let n = model.inner.n();
+        let mut x0 = vec1(q, "q", Some(n))?;
+        x0.extend(vec1(qd, "qd", Some(n))?);
+        let (reference, t_origin, dt) = (Arc::clone(run.reference()), run.t_origin(), run.dt());
+        let model = model.inner.clone();
+        let x = with_controller(py, controller, |c| {
+            predict_closed_loop(&model, c, &reference, t_origin, &x0, t0, dt, steps)
+        })?
+        .map_err(PyCoreError)?;
+        Ok((to_py1(py, x[..n].to_vec()), to_py1(py, x[n..].to_vec())))
+    }
+
+    /// The measurement the controller saw at the last step: `(q, qd)` (n,) each.
+    fn last_measurement<'py>(&mut self, py: Python<'py>) -> PyResult<Pair<'py>> {
+        let n = self.n;
+        let m = self.get()?.last_measurement().to_vec();
+        Ok((to_py1(py, m[..n].to_vec()), to_py1(py, m[n..].to_vec())))
+    }
+
+    /// Run time now, s.
+    #[getter]
+    fn time(&mut self) -> PyResult<f64> {
+        Ok(self.get()?.time())
+    }
+
+    /// Control steps simulated so far.
+    #[getter]
+    fn step_index(&mut self) -> PyResult<usize> {
+        Ok(self.get()?.step_index())
+    }
+
+    /// Ends the run: its histories (as `run_closed_loop` returns them).
+    fn finish(&mut self) -> PyResult<PyRunResult> {
+        let run = self.inner.take().ok_or_else(|| {
+            pyo3::exceptions::PyRuntimeError::new_err("this ClosedLoop has already finished")
+        })?;
+        Ok(PyRunResult {
+            inner: run.finish(),
+        })
+    }
+}
+
+/// Predicts the state `steps` control periods of `dt` after run time `t0` from the measured
+/// `q0`, `qd0` (n,): `model` in closed loop with a duplicate of `controller` tracking the plan
+/// `(t, q, qd, tau)` whose time 0 is run time `t_origin` (no noise, delay, pushes or
+/// contacts). Returns `(q, qd)`.
+#[pyfunction]
+#[allow(clippy::too_many_arguments)]
+fn predict_closed_loop_py<'py>(
+    py: Python<'py>,
+    model: &PyRobot,
+    controller: &Bound<'py, PyAny>,
+    t: &Bound<'py, PyAny>,
+    q: &Bound<'py, PyAny>,
+    qd: &Bound<'py, PyAny>,
+    tau: &Bound<'py, PyAny>,
+    t_origin: f64,
+    q0: &Bound<'py, PyAny>,
+    qd0: &Bound<'py, PyAny>,
+    t0: f64,
+    dt: f64,
+    steps: usize,
+) -> PyResult<Pair<'py>> {
+    let model = model.inner.clone();
+    let n = model.n();
+    let reference = reference(&model, t, q, qd, tau)?;
+    let mut x0 = vec1(q0, "q0", Some(n))?;
+    x0.extend(vec1(qd0, "qd0", Some(n))?);
+    let x = with_controller(py, controller, |c| {
+        predict_closed_loop(&model, c, &reference, t_origin, &x0, t0, dt, steps)
+    })?
+    .map_err(PyCoreError)?;
+    Ok((to_py1(py, x[..n].to_vec()), to_py1(py, x[n..].to_vec())))
+}
+
+type Pair<'py> = (
+    Bound<'py, numpy::PyArray1<f64>>,
+    Bound<'py, numpy::PyArray1<f64>>,
+);
+
+pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<PyMonitorSettings>()?;
+    m.add_class::<PyTrigger>()?;
+    m.add_class::<PyMonitor>()?;
+    m.add_class::<PyClosedLoop>()?;
+    let f = wrap_pyfunction!(predict_closed_loop_py, m)?;
+    m.add("predict_closed_loop", f)?;
+    Ok(())
+}
