@@ -348,7 +348,7 @@ class Replanner:
         if p is None:
             raise BrachiationError("call Replanner.reset(plan) first")
         q, _, _ = p.at(float(np.clip(t - self._origin, 0.0, p.T)))
-        return np.asarray(self.robot.tip(q))
+        return np.asarray(self.robot.tip(np.ravel(q)))
 
     def step(self, t: float, q, qd, applied) -> Replan | None:
         """The hook for another loop (hardware, MuJoCo): call once per control period with the

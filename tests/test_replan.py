@@ -1,0 +1,194 @@
+"""In-loop re-planning: the monitor fires on hits and only on hits (from measurements), the
+re-plan takes effect no earlier than its solve, recovers a hit tracking alone cannot absorb,
+keeps the old plan when it fails, round-trips through run files, and drives another loop."""
+
+import math
+
+import numpy as np
+import pytest
+
+import brachiation as br
+from brachiation.control import reference_samples
+from brachiation.experiments.robustness import place_body
+
+Q0 = np.array([-2.35, 0.0, -1.55, 0.0])
+TARGET = (0.8, 0.0)
+LATENCY = 0.06  # s: fixed, so that runs are reproducible while the solves stay shorter
+
+
+@pytest.fixture(scope="module")
+def robot():
+    return br.Robot.paper()
+
+
+@pytest.fixture(scope="module")
+def planner(robot):
+    return br.Planner(robot)
+
+
+@pytest.fixture(scope="module")
+def nominal(planner):
+    return planner.solve(Q0, TARGET)
+
+
+@pytest.fixture(scope="module")
+def replanner(planner):
+    return br.Replanner(planner, TARGET, latency=LATENCY)
+
+
+def scaled(robot, factor):
+    return br.Robot(
+        lengths=robot.lengths,
+        masses=np.asarray(robot.masses) * factor,
+        coms=robot.coms,
+        inertias=np.asarray(robot.inertias) * factor,
+        link_radius=robot.link_radius,
+    )
+
+
+@pytest.fixture(scope="module")
+def tip_hit(robot, nominal, replanner):
+    """The disc on the tip's path at 35 % of the swing: tracking alone ends 7 cm off."""
+    center = place_body(robot, nominal.resample(0.001), 0.35 * nominal.T, 0.05, robot.n)
+
+    def body():
+        return br.FreeBody(center=center, radius=0.05, mass=0.4)
+
+    alone = br.track(robot, nominal, bodies=[body()])
+    run = br.track(robot, nominal, bodies=[body()], replan=replanner)
+    return alone, run
+
+
+@pytest.mark.parametrize(
+    "case",
+    ["nominal", "noise", "mass -10 %", "mass +10 %"],
+)
+def test_the_monitor_is_silent_without_a_hit(robot, nominal, replanner, case):
+    kw = {
+        "nominal": {},
+        "noise": {"noise": (0.002, 0.02), "seed": 5},
+        "mass -10 %": {"plant": scaled(robot, 0.9)},
+        "mass +10 %": {"plant": scaled(robot, 1.1)},
+    }[case]
+    run = br.track(robot, nominal, replan=replanner, **kw)
+    assert run.replans == []
+    # Without a trigger the resumable loop is the plain one, step for step.
+    plain = br.track(robot, nominal, **kw)
+    np.testing.assert_array_equal(run.q, plain.q)
+    np.testing.assert_array_equal(run.tau, plain.tau)
+
+
+def test_a_tip_hit_that_tracking_cannot_absorb_is_recovered(robot, tip_hit):
+    alone, run = tip_hit
+    assert np.linalg.norm(alone.tip_error[-1]) > 0.05
+    assert run.replans and run.replans[0].reason == "rate_jump"
+    first = run.replans[0]
+    assert first.success and first.t_applied is not None
+    # Detected from the measurements within a step of the first contact.
+    assert abs(first.t_detect - alone.contacts[0].t) <= 2e-3
+    # The run lasts until the last applied plan ends; the tip is on the bar, slowly.
+    last = [r for r in run.replans if r.t_applied is not None][-1]
+    assert run.t[-1] == pytest.approx(last.t_start + last.plan.T, abs=1.5e-3)
+    assert np.linalg.norm(run.tip_error[-1]) < 0.02
+    assert np.linalg.norm(robot.tip_velocity(run.q[-1], run.qd[-1])) < 0.1
+    assert np.allclose(run.tip_ref[-1], TARGET, atol=1e-6)
+
+
+def test_a_replan_takes_effect_no_earlier_than_its_solve(robot, tip_hit):
+    _, run = tip_hit
+    dt = run.dt
+    for r in run.replans:
+        if r.t_applied is None:
+            continue
+        assert r.t_start == pytest.approx(r.t_trigger + LATENCY, abs=dt + 1e-9)
+        assert r.t_applied >= r.t_trigger + r.solve_time - 1e-9
+        assert r.t_applied >= r.t_start - 1e-9
+        assert r.overrun == (r.solve_time > LATENCY)
+        # The reference switches at t_applied, to the new plan in its own time.
+        k = round(r.t_applied / dt)
+        q_new, _, _ = r.plan.at(r.t_applied + dt - r.t_start)
+        np.testing.assert_allclose(run.q_ref[k + 1], np.ravel(q_new), atol=1e-9)
+
+
+def test_a_failed_replan_is_recorded_and_the_old_plan_stays(robot, planner, nominal):
+    center = place_body(robot, nominal.resample(0.001), 0.35 * nominal.T, 0.05, robot.n)
+    rp = br.Replanner(planner, TARGET, latency=LATENCY, max_iterations=1, max_replans=2)
+    run = br.track(
+        robot,
+        nominal,
+        bodies=[br.FreeBody(center=center, radius=0.05, mass=0.4)],
+        replan=rp,
+        duration=nominal.T,
+    )
+    assert len(run.replans) == 2
+    assert all(not r.success and r.t_applied is None for r in run.replans)
+    assert "did not converge" in run.replans[0].status
+    _, q, _, _ = reference_samples(robot, nominal, run.dt)
+    np.testing.assert_allclose(run.q_ref, q, atol=1e-12)
+    assert run.t[-1] == pytest.approx(nominal.T, abs=run.dt)
+
+
+def test_replans_round_trip_through_run_files(tip_hit, tmp_path):
+    _, run = tip_hit
+    back = br.Run.load(run.save(tmp_path / "hit.npz"))
+    assert len(back.replans) == len(run.replans)
+    for a, b in zip(run.replans, back.replans, strict=True):
+        for k in ("t_detect", "t_trigger", "t_start", "reason", "value", "solve_time"):
+            assert getattr(a, k) == getattr(b, k), k
+        for k in ("success", "status", "t_applied", "overrun"):
+            assert getattr(a, k) == getattr(b, k), k
+        if a.plan is not None:
+            for k in ("t", "q", "qd", "tau"):
+                np.testing.assert_array_equal(getattr(a.plan, k), getattr(b.plan, k))
+            assert b.plan.method == a.plan.method and b.plan.robot == a.plan.robot
+
+
+def test_the_step_hook_drives_another_loop(robot, planner, nominal):
+    """A loop of one's own (a robot, MuJoCo): measure, ``rp.step``, ``ctrl.step``, apply."""
+    rp = br.Replanner(planner, TARGET)
+    rp.reset(nominal)
+    ctrl = br.MPC(robot)
+    ctrl.reset(nominal)
+    dt, t0 = 1e-3, 0.0
+    x = np.concatenate([Q0, np.zeros(robot.n)])
+    tau = np.zeros(robot.n - 1)
+    fired = []
+    k_end = round(nominal.T / dt)
+    k = 0
+    while k < k_end:
+        t = k * dt
+        if k == round(0.4 / dt):
+            x[2 * robot.n - 1] += 6.0  # an impact on the last joint: its rate jumps
+        r = rp.step(t, x[: robot.n], x[robot.n :], tau)
+        if r is not None:
+            fired.append(r)
+            if r.success:
+                ctrl.reset(r.plan)
+                t0 = r.t_start
+                k_end = round((r.t_start + r.plan.T) / dt)
+        tau = np.asarray(ctrl.step(t - t0, x[: robot.n], x[robot.n :]))
+        x = np.asarray(br.simulate(robot, x, tau[None, :], dt))[-1]
+        k += 1
+    assert len(fired) == 1 and fired[0].success and fired[0].reason == "rate_jump"
+    assert 0.4 <= fired[0].t_detect <= 0.402
+    tip = np.asarray(robot.tip(x[: robot.n]))
+    assert np.linalg.norm(tip - TARGET) < 0.02
+
+
+def test_bad_arguments_name_themselves(robot, planner, nominal):
+    with pytest.raises(br.ParameterError, match="planner"):
+        br.Replanner("planner", TARGET)
+    with pytest.raises(br.NonFiniteError, match="target"):
+        br.Replanner(planner, (math.nan, 0.0))
+    with pytest.raises(br.ParameterError, match="latency"):
+        br.Replanner(planner, TARGET, latency=-1.0)
+    with pytest.raises(br.ParameterError, match="max_replans"):
+        br.Replanner(planner, TARGET, max_replans=-1)
+    with pytest.raises(br.ParameterError, match="replan"):
+        br.track(robot, nominal, replan=5)
+    with pytest.raises(br.ParameterError, match="rate_jump"):
+        br.MonitorSettings(rate_jump=-1.0)
+    with pytest.raises(br.ParameterError, match="bogus"):
+        br.MonitorSettings(bogus=1.0)
+    with pytest.raises(br.BrachiationError, match="reset"):
+        br.Replanner(planner, TARGET).step(0.0, Q0, np.zeros(4), np.zeros(3))
