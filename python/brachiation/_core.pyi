@@ -25,10 +25,13 @@ _F = NDArray[np.float64]
 __all__ = [
     "BodyTrajectory",
     "BrachiationError",
+    "ClosedLoop",
     "ContactEvent",
     "ContactModel",
     "FreeBody",
     "MPCSettings",
+    "Monitor",
+    "MonitorSettings",
     "MpcCore",
     "NonFiniteError",
     "Obstacle",
@@ -41,7 +44,9 @@ __all__ = [
     "ShapeError",
     "SolverError",
     "TVLQRSettings",
+    "Trigger",
     "TvlqrCore",
+    "predict_closed_loop",
     "run_closed_loop",
     "simulate",
 ]
@@ -833,3 +838,140 @@ def run_closed_loop(
     (link 0-based, s m from its proximal joint or None for the COM); ``contact``: free bodies
     and walls, the plant hook after every step (its events and histories grow).
     """
+
+_Controller = MpcCore | TvlqrCore | PdCore | OpenLoopCore
+
+@final
+class MonitorSettings:
+    """Thresholds of the measurement-only event monitor (SI units); the defaults are the core's
+    ``MonitorSettings::default()``. Keyword arguments only; unknown or negative ones raise
+    ``ParameterError``."""
+
+    rate_jump: float
+    """Largest joint-rate prediction error tolerated, rad/s."""
+    tip_deviation: float
+    """Largest tip deviation from the reference tolerated, m."""
+    settle: float
+    """Delay between the first threshold crossing and firing, s."""
+    min_interval: float
+    """Quiet time after firing, s."""
+    def __new__(cls, **kwargs: float) -> MonitorSettings: ...
+
+@final
+class Trigger:
+    """Why the monitor fired (run time in s)."""
+
+    @property
+    def t(self) -> float:
+        """Time of the measurement it fired on, s."""
+    @property
+    def t_detect(self) -> float:
+        """First threshold crossing, s."""
+    @property
+    def reason(self) -> str:
+        """``"rate_jump"`` or ``"tip_deviation"``."""
+    @property
+    def value(self) -> float:
+        """The signal at detection, rad/s or m."""
+
+@final
+class Monitor:
+    """The measurement-only event monitor: the model's one-step prediction against the
+    measured rates, and the tip's deviation from the reference."""
+
+    def __new__(cls, robot: Robot, settings: MonitorSettings | None = None) -> Monitor: ...
+    def update(
+        self, t: float, q: ArrayLike, qd: ArrayLike, applied: ArrayLike, tip_ref: ArrayLike
+    ) -> Trigger | None:
+        """Feeds one measurement (``q``, ``qd`` (n,) at ``t`` s), the torque ``applied``
+        (n−1,) N·m from ``t`` on and the reference tip (2,) m; a ``Trigger`` when it fires."""
+    def reset(self) -> None:
+        """Forgets the previous measurement and any armed event."""
+    @property
+    def last_signals(self) -> tuple[float, float]:
+        """``(prediction error rad/s, tip deviation m)`` of the last update."""
+    @property
+    def settings(self) -> MonitorSettings:
+        """The thresholds in use."""
+
+@final
+class ClosedLoop:
+    """The closed loop in pieces: ``advance`` to a step or an event, ``switch_reference``,
+    ``predict``, ``finish``."""
+
+    def __new__(
+        cls,
+        plant: Robot,
+        controller: _Controller,
+        t: ArrayLike,
+        q: ArrayLike,
+        qd: ArrayLike,
+        tau: ArrayLike,
+        dt: float,
+        steps: int,
+        noise_q: float = 0.0,
+        noise_qd: float = 0.0,
+        delay: int = 0,
+        pushes: Sequence[tuple[float, int, float, float, float, float | None]] = ...,
+        seed: int = 0,
+    ) -> ClosedLoop: ...
+    def advance(
+        self,
+        controller: _Controller,
+        until: int,
+        contact: ContactModel | None = None,
+        monitor: Monitor | None = None,
+    ) -> Trigger | str | None:
+        """Simulates to step ``until`` (GIL released): ``None`` when there, a ``Trigger`` when
+        the monitor fired, ``"failed"`` when the plant failed."""
+    def switch_reference(
+        self,
+        controller: _Controller,
+        t: ArrayLike,
+        q: ArrayLike,
+        qd: ArrayLike,
+        tau: ArrayLike,
+        t_origin: float,
+    ) -> None:
+        """Tracks the plan ``(t, q, qd, tau)`` from the next step on; its time 0 is run time
+        ``t_origin`` s (≤ now)."""
+    def predict(
+        self,
+        model: Robot,
+        controller: _Controller,
+        q: ArrayLike,
+        qd: ArrayLike,
+        t0: float,
+        steps: int,
+    ) -> tuple[_F, _F]:
+        """The state ``steps`` periods after ``t0`` from the measured ``q``, ``qd``: ``model``
+        in closed loop with a duplicate of ``controller`` on the current reference."""
+    def last_measurement(self) -> tuple[_F, _F]:
+        """The measurement the controller saw at the last step, ``(q, qd)``."""
+    @property
+    def time(self) -> float:
+        """Run time now, s."""
+    @property
+    def step_index(self) -> int:
+        """Control steps simulated so far."""
+    def finish(self) -> RunResult:
+        """Ends the run and returns its histories."""
+
+def predict_closed_loop(
+    model: Robot,
+    controller: _Controller,
+    t: ArrayLike,
+    q: ArrayLike,
+    qd: ArrayLike,
+    tau: ArrayLike,
+    t_origin: float,
+    q0: ArrayLike,
+    qd0: ArrayLike,
+    t0: float,
+    dt: float,
+    steps: int,
+) -> tuple[_F, _F]:
+    """The state ``steps`` periods of ``dt`` after run time ``t0`` from the measured ``q0``,
+    ``qd0``: ``model`` in closed loop with a duplicate of ``controller`` tracking the plan
+    ``(t, q, qd, tau)`` whose time 0 is run time ``t_origin`` (no noise, delay, pushes,
+    contacts)."""

@@ -711,7 +711,7 @@ mod tests {
     fn passive_reference(robot: &Robot, m: usize, dt: f64) -> Arc<Reference> {
         let x0 = [-2.35, 0.0, -1.55, 0.0, 0.0, 0.0, 0.0, 0.0];
         let tau = vec![0.0; m * robot.nu()];
-        let xs = rollout(robot, &x0, &tau, dt).unwrap();
+        let xs = rollout(robot, &x0, &tau, dt, None).unwrap();
         let n = robot.n();
         let (mut q, mut qd) = (Vec::new(), Vec::new());
         for row in xs.chunks(2 * n) {
@@ -800,6 +800,7 @@ mod tests {
             },
             &vec![0.0; 100 * 3],
             dt,
+            None,
         )
         .unwrap();
         let (mut q, mut qd) = (Vec::new(), Vec::new());
