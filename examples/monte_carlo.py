@@ -13,7 +13,8 @@ T = 2·T_freefall, 10 ms knots); every controller tracks it at 1 kHz on an RK4 p
 - ``all ×3``: a stress level past it: ±30 % mismatch, 3× the noise, a 3-step delay, pushes up to
   150 N — where the controllers start to separate.
 
-A trial succeeds when the final tip error is below 2 cm in both x and y (the paper's measure).
+A trial succeeds when the final tip error is below 2 cm in both x and y (the paper's measure) —
+for "MPC + re-planning" at the end of the last plan (``br.Replanner``, measured latencies).
 Each trial draws from its own generator ``default_rng([seed, trial])`` (plant, push) and uses the
 trial index as the sensor-noise seed, so every number here is reproducible. The same draws are
 used for every controller.
@@ -49,6 +50,7 @@ def controllers(robot: br.Robot, plan) -> dict:
     """Fresh controllers (each run resets them anyway)."""
     return {
         "MPC": lambda: br.MPC(robot),
+        "MPC + re-planning": lambda: br.MPC(robot),
         "TVLQR": lambda: br.TVLQR(robot, plan),
         "PD + feedforward": lambda: br.PDFeedforward(robot),
         "open loop": lambda: br.OpenLoop(),
@@ -102,14 +104,18 @@ def track_kwargs(scenario: str, robot: br.Robot, plan, seed: int, trial: int) ->
 
 def run_all(trials: int, seed: int) -> tuple[list[dict], dict]:
     robot = br.Robot.paper()
-    plan = br.plan(robot, Q0, TARGET)
+    planner = br.Planner(robot)
+    plan = planner.solve(Q0, TARGET)
+    # One re-planner for the re-planning row (its NLPs are built once); measured latencies.
+    replanner = br.Replanner(planner, TARGET)
     rows = []
     for name, make in controllers(robot, plan).items():
         for scenario in SCENARIOS:
             n = 1 if scenario == "nominal" else trials
             for trial in range(n):
                 kw = track_kwargs(scenario, robot, plan, seed, trial)
-                run = br.track(robot, plan, controller=make(), **kw)
+                rp = replanner if name.endswith("re-planning") else None
+                run = br.track(robot, plan, controller=make(), replan=rp, **kw)
                 ex, ey = run.tip_error[-1]
                 rows.append(
                     {
@@ -124,6 +130,7 @@ def run_all(trials: int, seed: int) -> tuple[list[dict], dict]:
                         "energy_abs_J": run.energy_abs,
                         "fallbacks": run.fallbacks,
                         "completed": run.completed,
+                        "replans": len(run.replans),
                     }
                 )
     meta = {"T_s": plan.T, "plan_energy_abs_J": plan.energy_abs}

@@ -147,6 +147,23 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="J",
         help="place the disc on the path of joint J (1..n; n = the tip) (3: swinging elbow)",
     )
+    p.add_argument(
+        "--map",
+        action="store_true",
+        help="the hit map instead: every joint and the tip × swing fractions 0.25…0.75, for "
+        "MPC, MPC + re-planning and TVLQR + re-planning (hitmap.csv, hitmap.png)",
+    )
+    p.add_argument(
+        "--latency",
+        type=float,
+        default=None,
+        metavar="S",
+        help="fixed re-planning latency [s] (reproducible); default: the measured solve times",
+    )
+    p.add_argument("--workers", type=int, default=2, help="--map: local worker processes")
+    p.add_argument(
+        "--scheduler", default=None, metavar="ADDRESS", help="--map: a Dask scheduler address"
+    )
     _out(p, "out/robustness")
 
     p = sub.add_parser("sweep", help="arm-length ratio × swing time energy study (parallel)")
@@ -316,7 +333,28 @@ def run(argv: list[str] | None = None) -> int:
         elif a.command == "robustness":
             from brachiation.experiments.robustness import robustness
 
-            robustness(sc, a.out, t_hit=a.t_hit, mass=a.body_mass, radius=a.body_radius)
+            if a.map:
+                from brachiation.experiments.hitmap import hit_map
+
+                hit_map(
+                    sc,
+                    a.out,
+                    mass=a.body_mass,
+                    radius=a.body_radius,
+                    latency=a.latency,
+                    workers=a.workers,
+                    scheduler=a.scheduler,
+                )
+            else:
+                robustness(
+                    sc,
+                    a.out,
+                    t_hit=a.t_hit,
+                    mass=a.body_mass,
+                    radius=a.body_radius,
+                    point=a.hit_point,
+                    latency=a.latency,
+                )
         elif a.command == "ladder":
             from brachiation.experiments.traversal import ladder_experiment
 

@@ -51,13 +51,19 @@ def robustness(
     mass: float = 0.4,
     radius: float = 0.05,
     point: int = 3,
+    latency: float | None = None,
     quiet: bool = False,
 ) -> dict:
     """Places a free disc on the nominal path of joint ``point`` (default 3: the elbow of the
     swinging arm) so that the swing hits it at ``t_hit``, then tracks with every controller.
-    ``point = n`` puts it on the tip path (the hardest hit: the tip moves fastest)."""
+    ``point = n`` puts it on the tip path (the hardest hit: the tip moves fastest). The row
+    "MPC + re-planning" re-plans inside the loop (:class:`~brachiation.Replanner`, its
+    ``latency``: ``None`` for the measured solve times); its final error is taken at the end of
+    the last plan."""
     from brachiation.closedloop import track
     from brachiation.control import TVLQR, OpenLoop, PDFeedforward
+    from brachiation.planning import Planner
+    from brachiation.replan import Replanner
 
     out = out_dir(out)
     say = (lambda *a: None) if quiet else print
@@ -67,8 +73,12 @@ def robustness(
         raise ParameterError(f"t_hit = {t_hit} s must lie inside the swing (0, {p.T:.3f}) s")
     center = place_body(sc.robot, fine, t_hit, radius, point)
     say(f"free disc ({mass} kg, r = {radius} m) placed at ({center[0]:.3f}, {center[1]:.3f}) m")
+    replanner = Replanner(
+        Planner(sc.robot, obstacles=sc.obstacles, margin=sc.margin), sc.target, latency=latency
+    )
     controllers = {
         "MPC": make_mpc(sc),
+        "MPC + re-planning": make_mpc(sc),
         "TVLQR": TVLQR(sc.robot, p),
         "PD + feedforward": PDFeedforward(sc.robot),
         "open loop": OpenLoop(),
@@ -76,7 +86,8 @@ def robustness(
     runs, rows = {}, []
     for name, ctrl in controllers.items():
         body = FreeBody(center=center, radius=radius, mass=mass)
-        run = track(sc.robot, p, controller=ctrl, dt=0.001, bodies=[body])
+        rp = replanner if name.endswith("re-planning") else None
+        run = track(sc.robot, p, controller=ctrl, dt=0.001, bodies=[body], replan=rp)
         runs[name] = run
         m = run_metrics(run)
         hits = [c.t for c in run.contacts]
@@ -92,9 +103,11 @@ def robustness(
                 "energy_J": m["energy_J"],
                 "energy_abs_J": m["energy_abs_J"],
                 "body_speed_after_m_s": float(np.linalg.norm(run.bodies[0].velocity[-1])),
+                "replans": len(run.replans),
+                "t_end_s": float(run.t[-1]),
             }
         )
-        tag = name.split()[0].lower()
+        tag = name.split()[0].lower() + ("_replan" if rp is not None else "")
         run.save(out / f"run_{tag}.npz")
         r = rows[-1]
         say(
