@@ -56,6 +56,7 @@ class _Entry:
     obstacles: list = field(default_factory=list)
     bodies: list = field(default_factory=list)
     summary: str = ""
+    replans: list = field(default_factory=list)
 
 
 def _array(run, name: str, i: int, shape: tuple) -> np.ndarray:
@@ -124,6 +125,19 @@ def _entry(run, i: int, label, robot, origin, target, obstacles, chain: bool) ->
                 f"got {pos.shape}"
             )
         bodies.append((pos, float(b.radius)))
+    replans = []
+    for r in getattr(run, "replans", None) or []:
+        xy = [float(np.interp(r.t_trigger, t, tip[:, j])) for j in range(2)]
+        applied = None if r.t_applied is None else float(r.t_applied - t[0])
+        replans.append(
+            {
+                "t_trigger": float(r.t_trigger - t[0]),
+                "t_applied": applied,
+                "xy": xy,
+                "reason": str(r.reason),
+                "success": bool(r.success),
+            }
+        )
     if label is None:
         label = meta.get("label") or meta.get("controller") or getattr(run, "controller", None)
         label = label or (f"swing {i + 1}" if chain else stem or f"run {i + 1}")
@@ -134,6 +148,10 @@ def _entry(run, i: int, label, robot, origin, target, obstacles, chain: bool) ->
             parts.append(f"{name} = {float(v):.3f} {unit}")
     e_end = 1e3 * float(np.linalg.norm(tip[-1] - ref[-1]))
     parts.append(f"final tip error {e_end:.1f} mm")
+    if replans:
+        parts.append(
+            f"{sum(r['t_applied'] is not None for r in replans)}/{len(replans)} re-plans applied"
+        )
     status = getattr(run, "status", None)
     if status:
         parts.append(str(status))
@@ -150,6 +168,7 @@ def _entry(run, i: int, label, robot, origin, target, obstacles, chain: bool) ->
         obstacles=discs,
         bodies=bodies,
         summary=f"{label}: " + ", ".join(parts),
+        replans=replans,
     )
 
 
@@ -292,6 +311,7 @@ def page_data(
                 "tip": _flat(e.tip[idx], _DP_XY),
                 "ref": _flat(e.ref[idx], _DP_XY),
                 "frames_total": len(e.t),
+                "replans": e.replans,
             }
         )
     if chain:

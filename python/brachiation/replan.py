@@ -10,7 +10,8 @@ plan (time-shifted and blended into the new start state).
 
 Where the new plan starts: from a **prediction of the state when it takes effect**, not the
 stale measurement. At the trigger (measurement time ``t_trigger``) the expected latency ``L``
-(the fixed ``latency``, or the median of this re-planner's past solve times) gives the start
+(the fixed ``latency``, or the 90th percentile of this re-planner's recent solve times) gives
+the start
 time ``t_start = t_trigger + ceil(L/dt)·dt``; the state there is predicted by simulating the
 controller's *model* from the measurement, in closed loop with a duplicate of the controller
 tracking the old plan (``_core.predict_closed_loop``) — what the robot will do meanwhile, as far
@@ -232,12 +233,13 @@ class Replanner:
 
     # ------------------------------------------------------------------------ one re-plan
     def expected_latency(self) -> float:
-        """The fixed latency, or the median of the past solve times (:data:`LATENCY_GUESS`
-        before the first), s."""
+        """The fixed latency, or the 90th percentile of the last 20 solve times
+        (:data:`LATENCY_GUESS` before the first), s: a plan that arrives after its start time
+        was predicted from a state the robot has already left, so the estimate errs long."""
         if self.latency is not None:
             return self.latency
         times = [r.solve_time for r in self._history[-20:]]
-        return float(np.median(times)) if times else LATENCY_GUESS
+        return float(np.percentile(times, 90)) if times else LATENCY_GUESS
 
     def solve(
         self,
