@@ -11,11 +11,10 @@ plan (time-shifted and blended into the new start state).
 Where the new plan starts: from a **prediction of the state when it takes effect**, not the
 stale measurement. At the trigger (measurement time ``t_trigger``) the expected latency ``L``
 (the fixed ``latency``, or the 90th percentile of this re-planner's recent solve times) gives
-the start
-time ``t_start = t_trigger + ceil(L/dt)·dt``; the state there is predicted by simulating the
-controller's *model* from the measurement, in closed loop with a duplicate of the controller
-tracking the old plan (``_core.predict_closed_loop``) — what the robot will do meanwhile, as far
-as it can know. The new plan's time 0 is ``t_start``.
+the start time ``t_start = t_trigger + ceil(L/dt)·dt``; the state there is predicted by
+simulating the controller's *model* from the measurement, in closed loop with a duplicate of
+the controller tracking the old plan (``_core.predict_closed_loop``) — what the robot will do
+meanwhile, as far as it can know. The new plan's time 0 is ``t_start``.
 
 Honest latency: the plan takes effect at ``t_applied = max(t_start, t_trigger + ceil(S/dt)·dt)``
 with ``S`` the measured wall time of the solve — never before the solve is done; a solve longer
