@@ -7,13 +7,11 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use super::collision::PyContactModel;
-use super::control::{reference, with_controller, PyRunResult};
+use super::control::{reference, run_options, with_controller, PushTuple, PyRunResult};
 use super::convert::{to_py1, vec1, PyCoreError};
 use super::robot::PyRobot;
 use super::ParameterError;
-use crate::control::{
-    predict_closed_loop, ClosedLoop, Monitor, MonitorSettings, Pause, Push, RunOptions, Trigger,
-};
+use crate::control::{predict_closed_loop, ClosedLoop, Monitor, MonitorSettings, Pause, Trigger};
 use crate::plant::PlantHook;
 
 /// Thresholds of the measurement-only event monitor (see `rust/control/monitor.rs`); the
@@ -246,25 +244,12 @@ impl PyClosedLoop {
         noise_q: f64,
         noise_qd: f64,
         delay: usize,
-        pushes: Vec<(f64, usize, f64, f64, f64, Option<f64>)>,
+        pushes: Vec<PushTuple>,
         seed: u64,
     ) -> PyResult<Self> {
         let robot = plant.inner.clone();
         let reference = reference(&robot, t, q, qd, tau)?;
-        let pushes = pushes
-            .into_iter()
-            .map(|(t, link, fx, fy, dur, s)| Push::new(&robot, t, link, [fx, fy], dur, s))
-            .collect::<crate::error::Result<Vec<_>>>()
-            .map_err(PyCoreError)?;
-        let opts = RunOptions {
-            dt,
-            steps,
-            noise_q,
-            noise_qd,
-            delay,
-            pushes,
-            seed,
-        };
+        let opts = run_options(&robot, dt, steps, (noise_q, noise_qd), delay, pushes, seed)?;
         let run = with_controller(py, controller, |c| {
             ClosedLoop::new(&robot, &reference, c, &opts)
         })?
@@ -338,16 +323,14 @@ impl PyClosedLoop {
         steps: usize,
     ) -> PyResult<Pair<'py>> {
         let run = self.get()?;
-        let n = model.inner.n();
-        let mut x0 = vec1(q, "q", Some(n))?;
-        x0.extend(vec1(qd, "qd", Some(n))?);
         let (reference, t_origin, dt) = (Arc::clone(run.reference()), run.t_origin(), run.dt());
-        let model = model.inner.clone();
-        let x = with_controller(py, controller, |c| {
-            predict_closed_loop(&model, c, &reference, t_origin, &x0, t0, dt, steps)
-        })?
-        .map_err(PyCoreError)?;
-        Ok((to_py1(py, x[..n].to_vec()), to_py1(py, x[n..].to_vec())))
+        let ahead = Ahead {
+            t_origin,
+            t0,
+            dt,
+            steps,
+        };
+        predict(py, model, controller, &reference, q, qd, ahead)
     }
 
     /// The measurement the controller saw at the last step: `(q, qd)` (n,) each.
@@ -401,13 +384,40 @@ fn predict_closed_loop_py<'py>(
     dt: f64,
     steps: usize,
 ) -> PyResult<Pair<'py>> {
+    let reference = reference(&model.inner, t, q, qd, tau)?;
+    let ahead = Ahead {
+        t_origin,
+        t0,
+        dt,
+        steps,
+    };
+    predict(py, model, controller, &reference, q0, qd0, ahead)
+}
+
+/// When a prediction starts and how far it looks: run times in s, `steps` periods of `dt`.
+struct Ahead {
+    t_origin: f64,
+    t0: f64,
+    dt: f64,
+    steps: usize,
+}
+
+/// `predict_closed_loop` from Python arrays: the predicted `(q, qd)`.
+fn predict<'py>(
+    py: Python<'py>,
+    model: &PyRobot,
+    controller: &Bound<'py, PyAny>,
+    reference: &Arc<crate::control::Reference>,
+    q0: &Bound<'py, PyAny>,
+    qd0: &Bound<'py, PyAny>,
+    a: Ahead,
+) -> PyResult<Pair<'py>> {
     let model = model.inner.clone();
     let n = model.n();
-    let reference = reference(&model, t, q, qd, tau)?;
-    let mut x0 = vec1(q0, "q0", Some(n))?;
-    x0.extend(vec1(qd0, "qd0", Some(n))?);
+    let mut x0 = vec1(q0, "q", Some(n))?;
+    x0.extend(vec1(qd0, "qd", Some(n))?);
     let x = with_controller(py, controller, |c| {
-        predict_closed_loop(&model, c, &reference, t_origin, &x0, t0, dt, steps)
+        predict_closed_loop(&model, c, reference, a.t_origin, &x0, a.t0, a.dt, a.steps)
     })?
     .map_err(PyCoreError)?;
     Ok((to_py1(py, x[..n].to_vec()), to_py1(py, x[n..].to_vec())))

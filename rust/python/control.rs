@@ -680,26 +680,14 @@ fn run_closed_loop_py<'py>(
     noise_q: f64,
     noise_qd: f64,
     delay: usize,
-    pushes: Vec<(f64, usize, f64, f64, f64, Option<f64>)>,
+    pushes: Vec<PushTuple>,
     seed: u64,
     contact: Option<&Bound<'py, super::collision::PyContactModel>>,
 ) -> PyResult<PyRunResult> {
     let robot = plant.inner.clone();
     let reference = reference(&robot, t, q, qd, tau)?;
-    let pushes = pushes
-        .into_iter()
-        .map(|(t, link, fx, fy, dur, s)| Push::new(&robot, t, link, [fx, fy], dur, s))
-        .collect::<crate::error::Result<Vec<_>>>()
-        .map_err(PyCoreError)?;
-    let opts = RunOptions {
-        dt,
-        steps,
-        noise_q,
-        noise_qd,
-        delay,
-        pushes,
-        seed,
-    };
+    let noise = (noise_q, noise_qd);
+    let opts = run_options(&robot, dt, steps, noise, delay, pushes, seed)?;
     // Free bodies and walls: the contact model is the runner's plant hook.
     let mut contact = contact.map(|c| c.try_borrow_mut()).transpose()?;
     let hook = contact.as_deref_mut().map(|m| &mut m.inner);
@@ -709,6 +697,35 @@ fn run_closed_loop_py<'py>(
     })?
     .map_err(PyCoreError)?;
     Ok(PyRunResult { inner })
+}
+
+/// A push as the Python layer passes it: `(t, link, fx, fy, duration, s)`.
+pub(super) type PushTuple = (f64, usize, f64, f64, f64, Option<f64>);
+
+/// The core run options from the binding arguments (pushes validated against `robot`).
+pub(super) fn run_options(
+    robot: &crate::model::Robot,
+    dt: f64,
+    steps: usize,
+    (noise_q, noise_qd): (f64, f64),
+    delay: usize,
+    pushes: Vec<PushTuple>,
+    seed: u64,
+) -> PyResult<RunOptions> {
+    let pushes = pushes
+        .into_iter()
+        .map(|(t, link, fx, fy, dur, s)| Push::new(robot, t, link, [fx, fy], dur, s))
+        .collect::<crate::error::Result<Vec<_>>>()
+        .map_err(PyCoreError)?;
+    Ok(RunOptions {
+        dt,
+        steps,
+        noise_q,
+        noise_qd,
+        delay,
+        pushes,
+        seed,
+    })
 }
 
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
