@@ -47,7 +47,6 @@ __all__ = [
     "Trigger",
     "TvlqrCore",
     "predict_closed_loop",
-    "run_closed_loop",
     "simulate",
 ]
 
@@ -814,30 +813,6 @@ class RunResult:
     @property
     def failure(self) -> str | None:
         """Why the run stopped early, if it did."""
-
-def run_closed_loop(
-    plant: Robot,
-    controller: MpcCore | TvlqrCore | PdCore | OpenLoopCore,
-    t: ArrayLike,
-    q: ArrayLike,
-    qd: ArrayLike,
-    tau: ArrayLike,
-    dt: float,
-    steps: int,
-    noise_q: float = 0.0,
-    noise_qd: float = 0.0,
-    delay: int = 0,
-    pushes: Sequence[tuple[float, int, float, float, float, float | None]] = ...,
-    seed: int = 0,
-    contact: ContactModel | None = None,
-) -> RunResult:
-    """The closed loop in Rust (GIL released): ``steps`` control periods of ``dt`` s on the RK4
-    ``plant`` from the reference's initial state; the controller is reset on the reference
-    first. ``noise_q`` rad / ``noise_qd`` rad/s: Gaussian sensor noise (seeded PCG);
-    ``delay``: measurement delay in steps; ``pushes``: ``(t, link, fx, fy, duration, s)``
-    (link 0-based, s m from its proximal joint or None for the COM); ``contact``: free bodies
-    and walls, the plant hook after every step (its events and histories grow).
-    """
 
 _Controller = MpcCore | TvlqrCore | PdCore | OpenLoopCore
 

@@ -270,7 +270,9 @@ def track(
     opts = {"noise_q": sq, "noise_qd": sqd, "delay": delay, "pushes": raw, "seed": seed}
     ref = (t, q, qd, tau)
     if replan is None:
-        r = _core.run_closed_loop(plant, controller._core, *ref, dt, steps, contact=contact, **opts)
+        loop = _core.ClosedLoop(plant, controller._core, *ref, dt, steps, **opts)
+        loop.advance(controller._core, steps, contact=contact)
+        r = loop.finish()
     else:
         if not isinstance(replan, Replanner):
             raise ParameterError(

@@ -1,6 +1,6 @@
 //! Controllers (`MpcCore`, `OpenLoopCore`, `PdCore`, `TvlqrCore`), their settings
 //! (`MPCSettings`, `TVLQRSettings`: field-for-field mirrors of the core `MpcConfig` and
-//! `TvlqrConfig`, defaults read from the core), the closed-loop runner (`run_closed_loop`) and
+//! `TvlqrConfig`, defaults read from the core), the closed-loop `RunResult` (the runner itself: `closedloop.rs`) and
 //! its typed result (`RunResult`). The public Python faces (`br.MPC`, `br.track`, …) resample
 //! the plan and call these. Mechanical only: every rule (defaults, parsing, validation, the
 //! blocks of a new horizon) is the core's.
@@ -15,8 +15,7 @@ use super::convert::{mat2, mat_to_py, square, to_py1, to_py2, vec1, PyCoreError}
 use super::robot::PyRobot;
 use super::ParameterError;
 use crate::control::{
-    run_closed_loop, Controller, OpenLoop, PdFeedforward, Push, Reference, RunOptions, RunResult,
-    Tvlqr, TvlqrConfig,
+    Controller, OpenLoop, PdFeedforward, Push, Reference, RunOptions, RunResult, Tvlqr, TvlqrConfig,
 };
 use crate::linear::Discretization;
 use crate::model::Robot;
@@ -662,43 +661,6 @@ impl PyRunResult {
     }
 }
 
-/// The closed loop (see `rust/control/runner.rs`).
-#[pyfunction]
-#[pyo3(signature = (plant, controller, t, q, qd, tau, dt, steps, noise_q=0.0, noise_qd=0.0,
-                    delay=0, pushes=Vec::new(), seed=0, contact=None))]
-#[allow(clippy::too_many_arguments)]
-fn run_closed_loop_py<'py>(
-    py: Python<'py>,
-    plant: &PyRobot,
-    controller: &Bound<'py, PyAny>,
-    t: &Bound<'py, PyAny>,
-    q: &Bound<'py, PyAny>,
-    qd: &Bound<'py, PyAny>,
-    tau: &Bound<'py, PyAny>,
-    dt: f64,
-    steps: usize,
-    noise_q: f64,
-    noise_qd: f64,
-    delay: usize,
-    pushes: Vec<PushTuple>,
-    seed: u64,
-    contact: Option<&Bound<'py, super::collision::PyContactModel>>,
-) -> PyResult<PyRunResult> {
-    let robot = plant.inner.clone();
-    let reference = reference(&robot, t, q, qd, tau)?;
-    let noise = (noise_q, noise_qd);
-    let opts = run_options(&robot, dt, steps, noise, delay, pushes, seed)?;
-    // Free bodies and walls: the contact model is the runner's plant hook.
-    let mut contact = contact.map(|c| c.try_borrow_mut()).transpose()?;
-    let hook = contact.as_deref_mut().map(|m| &mut m.inner);
-    let inner = with_controller(py, controller, |c| {
-        let hook = hook.map(|m| m as &mut dyn crate::plant::PlantHook);
-        run_closed_loop(&robot, &reference, c, &opts, hook)
-    })?
-    .map_err(PyCoreError)?;
-    Ok(PyRunResult { inner })
-}
-
 /// A push as the Python layer passes it: `(t, link, fx, fy, duration, s)`.
 pub(super) type PushTuple = (f64, usize, f64, f64, f64, Option<f64>);
 
@@ -737,7 +699,5 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyPd>()?;
     m.add_class::<PyTvlqr>()?;
     m.add_class::<PyRunResult>()?;
-    let f = wrap_pyfunction!(run_closed_loop_py, m)?;
-    m.add("run_closed_loop", f)?;
     Ok(())
 }
