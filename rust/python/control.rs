@@ -2,8 +2,8 @@
 //! (`MPCSettings`, `TVLQRSettings`: field-for-field mirrors of the core `MpcConfig` and
 //! `TvlqrConfig`, defaults read from the core) and the closed loop's typed result
 //! (`RunResult`; the loop itself is bound in `closedloop.rs`). The public Python faces
-//! (`br.MPC`, `br.track`, …) resample the plan and call these. Mechanical only: every rule (defaults, parsing, validation, the
-//! blocks of a new horizon) is the core's.
+//! (`br.MPC`, `br.track`, …) resample the plan and call these. Mechanical only: every rule
+//! (defaults, parsing, validation, the blocks of a new horizon) is the core's.
 
 use std::sync::Arc;
 
