@@ -341,6 +341,10 @@ def _replanning_loop(rp, plan, plant, controller, ref, dt, steps, until_plan_end
             break
         if loop.step_index < k_apply:  # the run ended before the plan was ready
             break
+        gap = rp.stale(r, k_apply * dt, loop.last_measurement()[0])
+        if gap is not None:
+            rp.reject(r, f"when ready the tip was {1e3 * gap:.0f} mm from the plan's")
+            continue
         rt, rq, rqd, rtau = reference_samples(rp.robot, r.plan, dt)
         loop.switch_reference(controller._core, rt, rq, rqd, rtau, k_start * dt)
         rp.adopt(r, k_apply * dt)

@@ -20,7 +20,9 @@ Honest latency: the plan takes effect at ``t_applied = max(t_start, t_trigger + 
 with ``S`` the measured wall time of the solve — never before the solve is done; a solve longer
 than the fixed latency is an ``overrun`` (counted, applied late, tracked from its own time
 ``t_applied − t_start``). Until then the controller keeps tracking the old plan. A re-plan that
-fails its verification is recorded and the old plan stays.
+fails its verification is recorded and the old plan stays; so does one that, when it is
+ready, finds the measured tip farther than the monitor's ``tip_deviation`` from where it
+expects it (a late plan for a state the robot has left: :meth:`Replanner.stale`).
 
 How re-plans are solved: with a twin of the given planner (same robot, obstacles, margin and
 weights) that uses the trapezoidal transcription (second order: a short swing planned on
@@ -71,6 +73,8 @@ REPLAN_DT = 0.02
 rule keeps the replay within a few centimetres of joint angle over a re-planned swing."""
 LATENCY_GUESS = 0.05
 """Expected solve time before any re-plan was measured, s."""
+_clock = time.perf_counter
+"""The wall clock solves are timed with (the tests replace it to make latencies exact)."""
 MIN_REMAINING = 0.05
 """No re-plan is started with less than this left of the current plan (the bar is reached), s."""
 
@@ -271,7 +275,7 @@ class Replanner:
         T_guess = min(max(rest, passive, T_lo), T_hi)
         N = self._knots(T_guess)
         warm = self._shifted(t - self._origin, q, qd, T_guess, N)
-        start = time.perf_counter()
+        start = _clock()
         try:
             new = self.planner.solve(
                 q,
@@ -290,7 +294,7 @@ class Replanner:
         except BrachiationError as e:
             new = getattr(e, "plan", None)
             ok, status = False, str(e)
-        solve_time = time.perf_counter() - start
+        solve_time = _clock() - start
         r = Replan(
             t_detect=t_trigger if t_detect is None else float(t_detect),
             t_trigger=t_trigger,
@@ -308,14 +312,35 @@ class Replanner:
 
     def adopt(self, r: Replan, t_applied: float) -> Replan:
         """Marks ``r`` applied at run time ``t_applied`` s: it becomes the current plan."""
-        overrun = self.latency is not None and r.solve_time > self.latency
-        done = Replan(**{**r.__dict__, "t_applied": float(t_applied), "overrun": overrun})
+        done = Replan(**{**r.__dict__, "t_applied": float(t_applied), "overrun": self._overran(r)})
         self.replans[self.replans.index(r)] = done
         if r.success:
             self._plan, self._origin = r.plan, r.t_start
             if self._monitor is not None:
                 self._monitor.reset()
         return done
+
+    def stale(self, r: Replan, t: float, q) -> float | None:
+        """How far (m) the measured tip at run time ``t`` s is from where ``r``'s plan has it,
+        if farther than the monitor's ``tip_deviation`` (else ``None``): a plan that became
+        ready after its start (an overrun) may find the robot elsewhere, and tracking a plan
+        the robot is not on is worse than keeping the old one."""
+        q_plan, _, _ = r.plan.at(float(np.clip(t - r.t_start, 0.0, r.plan.T)))
+        tip_plan = np.asarray(self.robot.tip(np.ravel(q_plan)))
+        gap = float(np.linalg.norm(np.asarray(self.robot.tip(q)) - tip_plan))
+        return gap if gap > self.settings.tip_deviation else None
+
+    def reject(self, r: Replan, reason: str) -> Replan:
+        """Records that the verified ``r`` was not applied, and why."""
+        done = Replan(**{**r.__dict__, "status": f"{r.status}; not applied: {reason}"})
+        done = Replan(**{**done.__dict__, "overrun": self._overran(r)})
+        self.replans[self.replans.index(r)] = done
+        if self._monitor is not None:
+            self._monitor.reset()
+        return done
+
+    def _overran(self, r: Replan) -> bool:
+        return self.latency is not None and r.solve_time > self.latency
 
     def _shifted(self, t_local: float, q, qd, T: float, N: int) -> Plan:
         """The rest of the current plan from ``t_local`` stretched over ``T`` s on ``N`` knots,
