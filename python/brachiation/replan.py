@@ -64,8 +64,9 @@ MAX_ITERATIONS = 60
 and 95 % in fewer than 50; one that needs more is rarely worth waiting for."""
 TIME_LIMIT = 0.25
 """Wall-time limit of one re-plan, s: a later plan would arrive too late to help."""
-APPROACH = (0.05, 0.05)
-"""Re-planned swings: over their last 0.05 s the tip moves at most at 0.05 m/s."""
+APPROACH = (0.1, 0.05)
+"""Re-planned swings: over their last 0.1 s the tip moves at most at 0.05 m/s (over the hit
+map this halves the tip speed the tracked swing ends with against a 0.05 s window)."""
 TORQUE_HEADROOM = 0.8
 """Re-planned swings use at most this fraction of the torque limit."""
 REPLAN_DT = 0.02
