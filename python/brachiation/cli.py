@@ -1,7 +1,10 @@
 """The ``brachiation`` command line: every experiment of the paper, and more.
 
-Bad input ends with a one-line ``brachiation: error: …`` on stderr and exit status 2; a solver
-failure with exit status 3 and the solver's status named. Never a traceback.
+Exit status: 0 done; 2 bad input (a one-line ``brachiation: error: …`` on stderr: a bad flag,
+value or config key, a missing, damaged or foreign file); 3 a solver failure (the solver's
+status named); 4 ``track`` ran but the swing missed the bar (the tip more than 2 cm from it at
+the grasp time, or the run stopped early: the run's status is printed and the run is still
+written); 130 interrupted. Never a traceback.
 """
 
 from __future__ import annotations
@@ -14,6 +17,7 @@ from brachiation.errors import ConfigError
 
 EXIT_BAD_INPUT = 2
 EXIT_SOLVER = 3
+EXIT_MISSED = 4
 
 
 def _scenario_args(p: argparse.ArgumentParser, *, target_default: str = "(0.8, 0)") -> None:
@@ -60,11 +64,12 @@ def _scenario_args(p: argparse.ArgumentParser, *, target_default: str = "(0.8, 0
     g.add_argument("--mpc-dt", type=float, metavar="S", help="MPC prediction step [s]")
 
 
-def scenario_from_args(a: argparse.Namespace) -> Scenario:
-    """The scenario of ``--config`` (or the paper's), overridden by explicit flags."""
+def scenario_from_args(a: argparse.Namespace, base: Scenario | None = None) -> Scenario:
+    """The scenario ``base`` (default: the paper's tracking scenario) with ``--config`` on top,
+    overridden by explicit flags: an explicit value always wins, even one equal to a default."""
     from brachiation._core import Obstacle
 
-    sc = load(getattr(a, "config", None))
+    sc = load(getattr(a, "config", None), base)
     table = {}
     if a.r2 is not None:
         table["r2"] = a.r2
@@ -178,9 +183,10 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="S",
         help="swing-time offsets from T* [s]",
     )
-    p.add_argument("--workers", type=int, default=2, help="local worker processes (2)")
+    p.add_argument("--workers", type=int, default=2, help="local worker processes, ≥ 1 (2)")
     p.add_argument("--scheduler", metavar="ADDRESS", help="dask scheduler (tcp://host:port)")
     p.add_argument("--method", choices=["paper", "trapezoidal"], default="paper")
+    p.add_argument("--dt", type=float, metavar="S", help="planner knot spacing [s] (0.01)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     _out(p, "out/sweep")
 
@@ -273,6 +279,10 @@ def _cmd_track(a, sc):
     plots.save(plots.tip_tracking(run, p), out / "tip_tracking.png")
     plots.save(plots.joints(p, run), out / "joints.png")
     print(f"wrote {out}/run.npz, metrics.json, tip_tracking.png, joints.png")
+    if run.status != "ok":
+        print(f"brachiation: track: {run.status}", file=sys.stderr)
+        return EXIT_MISSED
+    return 0
 
 
 def _cmd_animate(a):
@@ -306,6 +316,7 @@ def run(argv: list[str] | None = None) -> int:
                 scheduler=a.scheduler,
                 method=a.method,
                 progress=not a.no_progress,
+                **({} if a.dt is None else {"dt": a.dt}),
             )
             return 0
         if a.command == "animate":
@@ -319,7 +330,7 @@ def run(argv: list[str] | None = None) -> int:
         if a.command == "avoid":
             from brachiation.experiments.avoidance import avoid, default_scenario
 
-            avoid(default_scenario(scenario_from_args(a)), a.out)
+            avoid(scenario_from_args(a, default_scenario()), a.out)
             return 0
         sc = scenario_from_args(a)
         if a.command == "demo":
@@ -329,7 +340,7 @@ def run(argv: list[str] | None = None) -> int:
         elif a.command == "plan":
             _cmd_plan(a, sc)
         elif a.command == "track":
-            _cmd_track(a, sc)
+            return _cmd_track(a, sc)
         elif a.command == "robustness":
             from brachiation.experiments.robustness import robustness
 

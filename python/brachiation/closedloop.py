@@ -8,6 +8,7 @@ step). See ``rust/control/runner.rs`` for the order of operations within a step.
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -68,7 +69,8 @@ class Run:
       absolute values per term, J (CONVENTIONS.md);
     - ``solve_times (K,)`` wall time of each controller step, s; ``fallbacks`` steps whose
       torque fell back to the saturated reference (a failed QP or a non-finite measurement);
-      ``status`` ``"ok"`` or what went wrong;
+      ``status`` ``"ok"`` or what went wrong (an early stop, fallbacks, or ``"missed the bar:
+      …"`` when the tip is more than ``MISS_TOLERANCE`` = 2 cm from the reference at ``T``);
     - ``contacts``: :class:`~brachiation.ContactEvent` list, ``bodies``: one
       :class:`~brachiation.BodyTrajectory` per free body (empty without bodies);
     - ``robot``, ``target`` (m), ``obstacles``: what the run was simulated with; ``meta``
@@ -135,7 +137,7 @@ class Run:
     def load(cls, path) -> Run:
         """Reads a run written by :meth:`save` (the same types as a run from :func:`track`);
         raises :class:`~brachiation.errors.RunFileError` naming the file and the problem."""
-        data, info = io.read(path, FORMAT, _ARRAYS, RunFileError)
+        data, info = io.read(path, FORMAT, _ARRAYS, RunFileError, optional=_BODY_ARRAY.fullmatch)
         run = io.decode(path, info, lambda m: _from_file(cls, data, m), RunFileError)
         n, k1 = run.robot.n, run.t.size
         shapes = {"q": (k1, n), "qd": (k1, n), "tau": (k1 - 1, n - 1), "tip": (k1, 2)}
@@ -146,6 +148,8 @@ class Run:
                 raise RunFileError(f"`{name}` has shape {a.shape}, expected {shape}", path=path)
             if not np.all(np.isfinite(a)):
                 raise RunFileError(f"`{name}` contains NaN or inf", path=path)
+        if run.t.ndim != 1 or not np.all(np.isfinite(run.t)) or np.any(np.diff(run.t) <= 0.0):
+            raise RunFileError("`t` must be finite and strictly increasing", path=path)
         return run
 
     @property
@@ -289,7 +293,7 @@ def track(
         energy=r.energy,
         energy_abs=r.energy_abs,
         fallbacks=r.fallbacks,
-        status=r.status,
+        status=_status(r.status, r, big_t, dt),
         controller=controller.name,
         dt=dt,
         T=big_t,
@@ -353,10 +357,14 @@ def _replanning_loop(rp, plan, plant, controller, ref, dt, steps, until_plan_end
     return loop.finish()
 
 
+MISS_TOLERANCE = 0.02
+"""Largest tip distance from the bar at the grasp time ``T`` for a run to be ``"ok"``, m (the
+paper's 2 cm)."""
 FORMAT = "brachiation.run/2"
 """Tag of run files (``/1`` lacked the reference, contact geometry and body spin)."""
 _ARRAYS = ("t", "q", "qd", "tau", "tip", "tip_ref", "q_ref", "qd_ref", "tau_ref", "solve_times")
 _SCALARS = ("energy", "energy_abs", "fallbacks", "status", "controller", "dt", "T", "completed")
+_BODY_ARRAY = re.compile(r"body\d+_(position|velocity|spin)")
 _CONTACT = ("t", "link", "body", "obstacle", "other_body", "impulse", "point", "normal", "gap")
 _REPLAN = ("t_detect", "t_trigger", "t_start", "reason", "value", "solve_time", "success")
 _REPLAN += ("status", "t_applied", "overrun")
@@ -428,6 +436,22 @@ def _from_file(cls, data: dict, m: dict) -> Run:
         meta=m["meta"],
         replans=replans,
     )
+
+
+def _status(core: str, r, big_t: float, dt: float) -> str:
+    """The core's status, with the miss added: a run that reaches the grasp time ``T`` with
+    the tip farther than ``MISS_TOLERANCE`` from the reference (the bar) is not ``"ok"``."""
+    k = round(big_t / dt)
+    if k >= len(r.t):
+        return core  # stopped (or asked to stop) before the grasp: nothing to judge
+    err = float(np.linalg.norm(np.asarray(r.tip[k]) - np.asarray(r.tip_ref[k])))
+    if err <= MISS_TOLERANCE:
+        return core
+    missed = (
+        f"missed the bar: the tip is {1e3 * err:.1f} mm from it at T = {big_t:.3f} s "
+        f"(tolerance {1e3 * MISS_TOLERANCE:.0f} mm)"
+    )
+    return missed if core == "ok" else f"{core}; {missed}"
 
 
 def _target(plan) -> tuple[float, float] | None:

@@ -27,6 +27,7 @@ A config file has up to three tables (every key optional)::
 
 from __future__ import annotations
 
+import math
 import tomllib
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -36,6 +37,7 @@ import numpy as np
 from brachiation._core import Obstacle, Robot
 from brachiation.errors import ConfigError
 from brachiation.planning.limits import DEFAULT_KNOT_DT, DEFAULT_MARGIN
+from brachiation.planning.trajectory import METHODS
 
 PAPER_Q0 = (-2.35, 0.0, -1.55, 0.0)
 PAPER_TARGET = (0.8, 0.0)
@@ -76,11 +78,19 @@ def robot_from_table(t: dict) -> Robot:
         raise ConfigError(
             f"[robot]: unknown key(s) {sorted(unknown)}; allowed {sorted(_ROBOT_KEYS)}"
         )
+    if not isinstance(t, dict):
+        raise ConfigError(f"`robot` must be a table ([robot]), got {t!r}")
     if "r2" in t:
         extra = set(t) - {"r2"}
         if extra:
             raise ConfigError(f"[robot]: r2 cannot be combined with {sorted(extra)}")
-        return Robot.paper_with_ratio(float(t["r2"]))
+        return Robot.paper_with_ratio(_number("robot.r2", t["r2"]))
+    for k in ("lengths", "masses", "coms", "inertias"):
+        if k in t:
+            _floats(f"robot.{k}", t[k])
+    for k in ("link_radius", "torque_limit"):
+        if k in t:
+            _number(f"robot.{k}", t[k])
     # The paper's robot with the table's keys on top, through the one robot serialisation
     # (joint limits stay the constructor's defaults, sized for the table's links).
     base = {k: v for k, v in Robot.paper().to_dict().items() if k in _ROBOT_KEYS}
@@ -88,10 +98,11 @@ def robot_from_table(t: dict) -> Robot:
 
 
 def _floats(name: str, v, length: int | None = None) -> tuple[float, ...]:
-    try:
-        out = tuple(float(x) for x in v)
-    except (TypeError, ValueError):
+    """``v`` as a tuple of finite floats (ints and floats only: a string, a bool or a complex
+    number is refused naming the key ``name``)."""
+    if not isinstance(v, list | tuple) or not all(_is_real(x) for x in v):
         raise ConfigError(f"{name} must be a list of numbers, got {v!r}") from None
+    out = tuple(float(x) for x in v)
     if length is not None and len(out) != length:
         raise ConfigError(f"{name} must have {length} entries, got {len(out)}")
     if not all(np.isfinite(out)):
@@ -99,53 +110,126 @@ def _floats(name: str, v, length: int | None = None) -> tuple[float, ...]:
     return out
 
 
-def load(path: str | Path | None) -> Scenario:
-    """Reads a TOML scenario; ``None`` gives the paper's tracking scenario."""
+def _is_real(x) -> bool:
+    return isinstance(x, int | float) and not isinstance(x, bool)
+
+
+def _number(name: str, v, *, minimum: float | None = None, positive: bool = False) -> float:
+    """``v`` as a finite float (ints and floats only), ``> 0`` with ``positive``, ``≥ minimum``
+    when given; errors name the key ``name``."""
+    if not _is_real(v) or not math.isfinite(float(v)):
+        raise ConfigError(f"{name} must be a finite number, got {v!r}")
+    v = float(v)
+    if positive and v <= 0.0:
+        raise ConfigError(f"{name} must be > 0, got {v!r}")
+    if minimum is not None and v < minimum:
+        raise ConfigError(f"{name} must be ≥ {minimum}, got {v!r}")
+    return v
+
+
+def _integer(name: str, v, minimum: int) -> int:
+    """``v`` if it is an integer ``≥ minimum`` (``2.7``, ``"abc"`` and ``true`` refused)."""
+    if isinstance(v, bool) or not isinstance(v, int):
+        raise ConfigError(f"{name} must be an integer, got {v!r}")
+    if v < minimum:
+        raise ConfigError(f"{name} must be ≥ {minimum}, got {v!r}")
+    return v
+
+
+def _table(data: dict, name: str, path) -> dict:
+    t = data.get(name, {})
+    if not isinstance(t, dict):
+        raise ConfigError(f"`{name}` must be a table ([{name}]), got {t!r}", path=path)
+    return t
+
+
+def load(path: str | Path | None, base: Scenario | None = None) -> Scenario:
+    """Reads a TOML scenario on top of ``base`` (default: the paper's tracking scenario; keys
+    absent from the file keep ``base``'s values); ``path=None`` gives ``base``. Raises
+    :class:`~brachiation.errors.ConfigError` naming the file and the key for a missing, empty,
+    unreadable or malformed file and for every value of the wrong type or range."""
+    base = Scenario() if base is None else base
     if path is None:
-        return Scenario()
+        return base
     try:
-        data = tomllib.loads(Path(path).read_text())
+        raw = Path(path).read_bytes()
     except FileNotFoundError:
         raise ConfigError("config file not found", path=path) from None
+    except OSError as e:
+        raise ConfigError(f"cannot read the config file ({e.strerror})", path=path) from None
+    if not raw.strip():
+        raise ConfigError("empty config file (expected [robot], [scenario] or [mpc])", path=path)
+    try:
+        data = tomllib.loads(raw.decode("utf-8"))
+    except UnicodeDecodeError as e:
+        raise ConfigError(
+            f"not a UTF-8 text file ({e.reason} at byte {e.start})", path=path
+        ) from None
     except tomllib.TOMLDecodeError as e:
         raise ConfigError(f"malformed config ({e})", path=path) from None
+    try:
+        return _scenario(data, base)
+    except ConfigError as e:
+        if e.path is not None:
+            raise
+        raise ConfigError(e.problem, path=path) from None
+    except ValueError as e:  # the core's checks of a robot table (ParameterError, ShapeError)
+        raise ConfigError(f"[robot]: {e}", path=path) from None
+
+
+def _scenario(data: dict, base: Scenario) -> Scenario:
     unknown = set(data) - {"robot", "scenario", "mpc"}
     if unknown:
-        raise ConfigError(
-            f"unknown table(s) {sorted(unknown)} in {path}; allowed robot, scenario, mpc"
-        )
-    robot = robot_from_table(data.get("robot", {}))
-    s = data.get("scenario", {})
+        raise ConfigError(f"unknown table(s) {sorted(unknown)}; allowed robot, scenario, mpc")
+    robot = robot_from_table(_table(data, "robot", None)) if "robot" in data else base.robot
+    s = _table(data, "scenario", None)
     bad = set(s) - _SCENARIO_KEYS
     if bad:
         raise ConfigError(
             f"[scenario]: unknown key(s) {sorted(bad)}; allowed {sorted(_SCENARIO_KEYS)}"
         )
-    m = data.get("mpc", {})
+    m = _table(data, "mpc", None)
     bad = set(m) - _MPC_KEYS
     if bad:
         raise ConfigError(f"[mpc]: unknown key(s) {sorted(bad)}; allowed {sorted(_MPC_KEYS)}")
     n = robot.n
-    q0 = _floats("scenario.q0", s["q0"], n) if "q0" in s else None
-    if q0 is None:
-        if n != 4:
-            raise ConfigError(f"scenario.q0 is required for a {n}-link robot")
-        q0 = PAPER_Q0
-    obstacles = []
-    for i, o in enumerate(s.get("obstacles", [])):
-        x, y, r = _floats(f"scenario.obstacles[{i}]", o, 3)
-        obstacles.append(Obstacle(center=(x, y), radius=r))
-    T = s.get("T")
-    return Scenario(
+    q0 = _floats("scenario.q0", s["q0"], n) if "q0" in s else base.q0
+    if len(q0) != n:
+        raise ConfigError(f"scenario.q0 is required for a {n}-link robot")
+    obstacles = base.obstacles
+    if "obstacles" in s:
+        if not isinstance(s["obstacles"], list):
+            raise ConfigError(
+                f"scenario.obstacles must be a list of [x, y, radius], got {s['obstacles']!r}"
+            )
+        obstacles = []
+        for i, o in enumerate(s["obstacles"]):
+            x, y, r = _floats(f"scenario.obstacles[{i}]", o, 3)
+            obstacles.append(
+                Obstacle(
+                    center=(x, y),
+                    radius=_number(f"scenario.obstacles[{i}] radius", r, positive=True),
+                )
+            )
+    T = _number("scenario.T", s["T"], minimum=0.0) if "T" in s else base.T
+    method = s.get("method", base.method)
+    if method not in METHODS:
+        raise ConfigError(f"scenario.method must be one of {METHODS}, got {method!r}")
+    return replace(
+        base,
         robot=robot,
         q0=q0,
-        qd0=_floats("scenario.qd0", s["qd0"], n) if "qd0" in s else None,
-        target=_floats("scenario.target", s.get("target", PAPER_TARGET), 2),
-        T=float(T) if T else None,
-        dt=float(s.get("dt", DEFAULT_KNOT_DT)),
-        method=str(s.get("method", "paper")),
-        margin=float(s.get("margin", DEFAULT_MARGIN)),
+        qd0=_floats("scenario.qd0", s["qd0"], n) if "qd0" in s else base.qd0,
+        target=_floats("scenario.target", s["target"], 2) if "target" in s else base.target,
+        T=T if T else None,
+        dt=_number("scenario.dt", s["dt"], positive=True) if "dt" in s else base.dt,
+        method=method,
+        margin=_number("scenario.margin", s["margin"], minimum=0.0)
+        if "margin" in s
+        else base.margin,
         obstacles=tuple(obstacles),
-        mpc_horizon=int(m["horizon"]) if "horizon" in m else None,
-        mpc_dt=float(m["dt"]) if "dt" in m else None,
+        mpc_horizon=_integer("mpc.horizon", m["horizon"], 1)
+        if "horizon" in m
+        else base.mpc_horizon,
+        mpc_dt=_number("mpc.dt", m["dt"], positive=True) if "dt" in m else base.mpc_dt,
     )

@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
+from brachiation import io
 from brachiation._core import Robot
 from brachiation.errors import MissingDependencyError, NonFiniteError, ParameterError, ShapeError
 
@@ -41,7 +42,7 @@ def export(robot: Robot, fmt: str, path: str | os.PathLike[str]) -> Path:
     """
     text = model_string(robot, fmt)
     path = Path(path)
-    path.write_text(text, encoding="utf-8")
+    io.write_text(path, text)
     return path
 
 

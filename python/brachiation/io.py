@@ -10,9 +10,13 @@ file restores its object bit for bit.
 
 from __future__ import annotations
 
+import contextlib
 import json
+import os
+import tempfile
 import zipfile
 import zlib
+from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
@@ -34,31 +38,72 @@ def obstacles_from_list(rows) -> list[Obstacle]:
     return [Obstacle(center=(r[0], r[1]), radius=r[2]) for r in rows]
 
 
-def write(path: str | Path, fmt: str, arrays: dict, info: dict) -> Path:
-    """Writes ``arrays`` (float64) and ``info`` (JSON, tagged ``format = fmt``) to ``path``
-    (compressed ``.npz``; parent directories are created). Returns the path."""
+@contextlib.contextmanager
+def atomic(path: str | Path) -> Iterator[Path]:
+    """A temporary path beside ``path`` to write to; on leaving the block without an error it
+    replaces ``path`` in one ``os.replace`` (a write cut off — disk full, ``ulimit -f``, a
+    signal — leaves the previous file intact and no partial one). Parent folders are created;
+    the file gets the usual permissions (``0666`` less the umask)."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    os.close(fd)
+    try:
+        yield Path(tmp)
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def write_text(path: str | Path, text: str) -> Path:
+    """Writes ``text`` (UTF-8) to ``path`` atomically (:func:`atomic`). Returns the path."""
+    path = Path(path)
+    with atomic(path) as tmp:
+        tmp.write_text(text, encoding="utf-8")
+    return path
+
+
+def write(path: str | Path, fmt: str, arrays: dict, info: dict) -> Path:
+    """Writes ``arrays`` (float64) and ``info`` (JSON, tagged ``format = fmt``) to ``path``
+    (compressed ``.npz``, written atomically: :func:`atomic`). Returns the path."""
+    path = Path(path)
     out = {k: np.asarray(v, dtype=float) for k, v in arrays.items()}
     header = json.dumps({"format": fmt, **info})
     out[HEADER] = np.frombuffer(header.encode(), dtype=np.uint8)
-    with path.open("wb") as f:
+    with atomic(path) as tmp, tmp.open("wb") as f:
         np.savez_compressed(f, **out)
     return path
 
 
-def read(path: str | Path, fmt: str, required, error=FileFormatError) -> tuple[dict, dict]:
+def read(
+    path: str | Path, fmt: str, required, error=FileFormatError, optional=None
+) -> tuple[dict, dict]:
     """``(arrays, info)`` of a file written by :func:`write` with format ``fmt``; raises
     ``error`` (a :class:`~brachiation.errors.FileFormatError`) naming the file and the problem
-    when it is missing, not an ``.npz``, of another format or lacks an array of ``required``."""
+    when it is missing, empty, not an ``.npz``, damaged, of another format or lacks an array of
+    ``required``. Only the members it knows are read (``required``, and the names for which
+    ``optional(name)`` is true): a foreign extra member, however large, is never loaded."""
     path = Path(path)
     if not path.is_file():
         raise error("file not found", path=path)
+    if path.stat().st_size == 0:
+        raise error("empty file (0 bytes)", path=path)
+    known = set(required) | {HEADER}
     try:
         with path.open("rb") as fh, np.load(fh, allow_pickle=False) as z:  # numpy leaks fh
-            data = {k: z[k] for k in z.files}
+            if not isinstance(z, np.lib.npyio.NpzFile):
+                raise ValueError("a single .npy array, not an .npz archive")
+            names = [k for k in z.files if k in known or (optional is not None and optional(k))]
+            data = {k: z[k] for k in names}
     except (zipfile.BadZipFile, zlib.error, OSError, ValueError, EOFError) as e:
-        raise error(f"not a readable .npz file ({e})", path=path) from None
+        reason = str(e)
+        if "pickled" in reason or "allow_pickle" in reason:
+            reason = "not an .npz archive"
+        raise error(f"not a readable .npz file ({reason})", path=path) from None
     if HEADER not in data:
         problem = f"an .npz file but not a brachiation file (no header; expected {fmt})"
         raise error(problem, path=path)

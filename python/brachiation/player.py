@@ -18,7 +18,6 @@ import html
 import json
 import os
 import re
-import tempfile
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from importlib import resources
@@ -26,7 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
-from brachiation import validate
+from brachiation import io, validate
 from brachiation.closedloop import Run
 from brachiation.errors import ParameterError
 
@@ -341,8 +340,9 @@ def _template() -> str:
 def render_html(runs, labels=None, mode: str = "overlay", **kw) -> str:
     """The page as a string (see :func:`write_html`)."""
     data = page_data(runs, labels, mode, **kw)
-    # `</` must not appear inside the <script> element; `<\/` is the same JSON string.
-    blob = json.dumps(data, separators=(",", ":"), allow_nan=False).replace("</", "<\\/")
+    # No `<` at all inside the <script> element (`</script>`, `<!--` would end or derail it):
+    # `\u003c` is the same JSON string.
+    blob = json.dumps(data, separators=(",", ":"), allow_nan=False).replace("<", "\\u003c")
     subs = {"__TITLE__": html.escape(data["title"]), "__DATA__": blob}
     return re.sub("__TITLE__|__DATA__", lambda m: subs[m.group(0)], _template())
 
@@ -389,18 +389,7 @@ def write_html(
         max_frames=max_frames,
         title=title,
     )
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as f:
-            f.write(text)
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600; a page is for sharing
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    io.write_text(path, text)
     return path
 
 

@@ -16,6 +16,8 @@ import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.patches import Circle
 
+from brachiation import io
+
 STYLE = {
     "figure.dpi": 110,
     "savefig.dpi": 140,
@@ -40,11 +42,13 @@ def _fig(ax, figsize=(6.0, 4.0)):
 
 
 def save(fig, path: str | Path) -> Path:
-    """Writes ``fig`` as PNG (creating the folder) and closes it."""
+    """Writes ``fig`` as PNG (creating the folder, atomically) and closes it."""
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path)
-    plt.close(fig)
+    try:
+        with io.atomic(path) as tmp:
+            fig.savefig(tmp, format=path.suffix.lstrip(".") or "png")
+    finally:
+        plt.close(fig)
     return path
 
 

@@ -41,6 +41,8 @@ def count(x, name: str, minimum: int) -> int:
 
 def vector(x, name: str, size: int) -> np.ndarray:
     """A finite float copy of ``x`` with shape ``(size,)``."""
+    if np.iscomplexobj(x):
+        raise ShapeError(f"`{name}` must be real, got a complex array")
     try:
         a = np.asarray(x, dtype=float)
     except (TypeError, ValueError) as e:

@@ -16,11 +16,12 @@ from brachiation.experiments.tracking import make_mpc, make_plan
 
 
 def default_scenario(sc: Scenario | None = None) -> Scenario:
-    """The paper's obstacle scenario: target (0.5, 0), disc r = 0.1 m at (0.55, −0.2)."""
+    """The paper's obstacle scenario: target (0.5, 0), disc r = 0.1 m at (0.55, −0.2), on top
+    of ``sc``'s robot and settings (``None``: the paper's). Command-line flags and config keys
+    are applied on top of this scenario, so an explicit target (even (0.8, 0)) wins."""
     sc = sc or Scenario()
-    obstacles = sc.obstacles or (Obstacle(center=AVOID_OBSTACLE[0], radius=AVOID_OBSTACLE[1]),)
-    target = sc.target if sc.target != Scenario().target else AVOID_TARGET
-    return sc.with_(target=target, obstacles=obstacles)
+    disc = Obstacle(center=AVOID_OBSTACLE[0], radius=AVOID_OBSTACLE[1])
+    return replace(sc, target=AVOID_TARGET, obstacles=(disc,))
 
 
 def avoid(sc: Scenario, out: str | Path, *, quiet: bool = False) -> dict:

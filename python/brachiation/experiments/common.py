@@ -2,10 +2,13 @@
 
 from __future__ import annotations
 
+import csv
 import json
 from pathlib import Path
 
 import numpy as np
+
+from brachiation import io
 
 
 def out_dir(path: str | Path) -> Path:
@@ -27,8 +30,17 @@ def _plain(x):
 
 
 def write_json(path: Path, data: dict) -> Path:
-    path.write_text(json.dumps(_plain(data), indent=2) + "\n")
-    return path
+    """Writes ``data`` (numpy values made plain) as indented JSON, atomically."""
+    return io.write_text(path, json.dumps(_plain(data), indent=2) + "\n")
+
+
+def write_csv(path: Path, rows: list[dict], columns: list[str]) -> Path:
+    """Writes ``rows`` as CSV with the header ``columns`` (other keys ignored), atomically."""
+    with io.atomic(path) as tmp, tmp.open("w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=columns, extrasaction="ignore")
+        w.writeheader()
+        w.writerows(rows)
+    return Path(path)
 
 
 def plan_metrics(plan) -> dict:

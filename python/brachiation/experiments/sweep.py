@@ -1,32 +1,46 @@
 """The paper's parameter study (Section V-A): energy over arm-length ratio r2 × swing time.
 
 Each (r2, dT) cell plans the study scenario (CONVENTIONS.md: start pose with the tip at (−1, 0),
-target (1, 0)) with T = T*(r2) + dT, T* = 2·T_freefall. Cells run on a ``dask.distributed``
-cluster: a local one of worker processes by default, a remote one with ``scheduler=ADDRESS`` —
-the same code path. Every finished cell is written to ``cells/`` at once, so an interrupted sweep
-resumes where it stopped and recomputes only what is missing.
+target (1, 0)) with T = T*(r2) + dT, T* = 2·T_freefall. The cells run on
+:func:`~brachiation.experiments.executor.run_tasks` (a local pool of worker processes by
+default, the Dask cluster at ``scheduler=ADDRESS`` otherwise) in two rounds: first, cold, the
+cell of each r2 nearest dT = 0 (the anchor); then, per r2 and per side of the anchor, a chain
+that warm-starts each cell from its solved neighbour towards the anchor (``warm=False``: every
+cell cold, from all the planner's guesses).
+
+Every finished cell is written to ``cells/`` at once (atomically), so an interrupted sweep
+resumes where it stopped and recomputes only what is missing. ``settings.json`` records every
+input that changes a cell (method, knot step, start, target, robot family, solver limits, warm
+start): resuming with other settings is refused, naming the difference. A cell that cannot be
+read is named, set aside (``*.unreadable``) and recomputed; a lock file refuses a second sweep
+on the same folder while one runs.
 """
 
 from __future__ import annotations
 
-import csv
+import contextlib
 import json
 import math
+import os
 import time
 from pathlib import Path
 
 import numpy as np
 
-from brachiation import plots
+from brachiation import io, plots, validate
 from brachiation.config import SWEEP_Q0, SWEEP_TARGET
 from brachiation.errors import ParameterError
-from brachiation.experiments.common import out_dir, write_json
+from brachiation.experiments.common import out_dir, write_csv, write_json
+from brachiation.experiments.executor import run_tasks
 from brachiation.planning.limits import DEFAULT_KNOT_DT
 
 DEFAULT_R2 = (0.2, 0.35, 0.5, 0.65, 0.8)
 MAX_ITER = 250  # per initial guess and solver
 MAX_WALL_TIME = 8.0  # s, per IPOPT attempt
 DEFAULT_DT = (-0.5, -0.25, 0.0, 0.25, 0.5)
+FORMAT = "brachiation.sweep/2"
+"""Tag of ``settings.json`` and of every cell (``/1`` cells carried no settings)."""
+LOCK = ".sweep.lock"
 COLUMNS = [
     "r2",
     "dT_s",
@@ -39,6 +53,7 @@ COLUMNS = [
     "energy_abs_J",
     "max_abs_tau_Nm",
     "solve_time_s",
+    "guess",
 ]
 
 
@@ -54,18 +69,43 @@ def t_star(r2: float) -> float:
     return 2.0 * freefall_time(Robot.paper_with_ratio(r2), list(SWEEP_Q0), list(SWEEP_TARGET))
 
 
-def solve_row(
-    r2: float, dTs: tuple[float, ...], method: str = "paper", dt: float = DEFAULT_KNOT_DT
-) -> list:
-    """Plans every dT for one r2 with one reusable Planner (runs on a dask worker)."""
+def settings(method: str = "paper", dt: float = DEFAULT_KNOT_DT, warm: bool = True) -> dict:
+    """Every input that changes a cell's result (the resume key of a sweep folder)."""
+    from brachiation._core import Robot
+
+    return {
+        "format": FORMAT,
+        "method": method,
+        "dt_s": float(dt),
+        "q0": list(SWEEP_Q0),
+        "target": list(SWEEP_TARGET),
+        "robot_family": "Robot.paper_with_ratio(r2)",
+        "robot_at_r2_0.5": Robot.paper_with_ratio(0.5).to_dict(),
+        "max_iter": MAX_ITER,
+        "max_wall_time_s": MAX_WALL_TIME,
+        "warm_start": bool(warm),
+    }
+
+
+def solve_chain(
+    r2: float,
+    dTs: tuple[float, ...],
+    method: str = "paper",
+    dt: float = DEFAULT_KNOT_DT,
+    seed: dict | None = None,
+    warm: bool = True,
+) -> list[dict]:
+    """Plans the cells ``dTs`` of one r2 in order with one reusable Planner (runs on a worker).
+    With ``warm``, each is warm-started from the last solved cell (``seed``: a cell row with
+    ``q``, ``qd``, ``tau``, or ``None``: the first from the guesses alone) and then explores the
+    planner's standard guesses too, keeping the best (``Planner.solve(explore=True)``): never
+    worse than a cold solve from those guesses. Returns the cell rows."""
     from brachiation._core import Robot
     from brachiation.errors import PlanningError
-    from brachiation.planning import Planner
+    from brachiation.planning import Plan, Planner
 
     robot = Robot.paper_with_ratio(r2)
     ts = t_star(r2)
-    # Every T has its own knot count (its own NLP), so a planner per cell costs nothing extra;
-    # the iteration cap bounds the time spent on guesses that wander at the window's edges.
     planner = Planner(
         robot,
         method=method,
@@ -75,13 +115,28 @@ def solve_row(
             "ipopt": {"max_iter": MAX_ITER, "max_wall_time": MAX_WALL_TIME},
         },
     )
-    rows, warm = [], None
+    prev = None
+    if warm and seed is not None and seed.get("success"):
+        q = np.asarray(seed["q"], dtype=float)
+        prev = Plan(
+            t=np.linspace(0.0, seed["T_s"], len(q)),
+            q=q,
+            qd=np.asarray(seed["qd"], dtype=float),
+            tau=np.asarray(seed["tau"], dtype=float),
+            robot=robot,
+            target=np.asarray(SWEEP_TARGET),
+            method=method,
+            success=True,
+        )
+    rows = []
     for dT in dTs:
         T = ts + dT
         t0 = time.perf_counter()
         row = {"r2": r2, "dT_s": dT, "T_star_s": ts, "T_s": T}
         try:
-            p = planner.solve(list(SWEEP_Q0), list(SWEEP_TARGET), T=T, warm_start=warm)
+            p = planner.solve(
+                list(SWEEP_Q0), list(SWEEP_TARGET), T=T, warm_start=prev, explore=True
+            )
             row |= {
                 "status": p.status,
                 "success": True,
@@ -89,14 +144,143 @@ def solve_row(
                 "energy_J": p.energy,
                 "energy_abs_J": p.energy_abs,
                 "max_abs_tau_Nm": float(np.abs(p.tau).max()),
+                "guess": p._solver_state["guess"],
                 "q": p.q.tolist(),
+                "qd": p.qd.tolist(),
+                "tau": p.tau.tolist(),
             }
+            prev = p if warm else None
         except PlanningError as e:
             row |= {"status": e.status or str(e), "success": False, "cost": math.nan}
             row |= {"energy_J": math.nan, "energy_abs_J": math.nan, "max_abs_tau_Nm": math.nan}
+            row["guess"] = ""
         row["solve_time_s"] = time.perf_counter() - t0
         rows.append(row)
     return rows
+
+
+@contextlib.contextmanager
+def _lock(out: Path):
+    """Refuses a second sweep on ``out`` while one runs (a lock file holding the owner's pid;
+    a lock left by a process that no longer exists is taken over)."""
+    path = out / LOCK
+    for _ in range(2):
+        try:
+            fd = os.open(path, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
+            break
+        except FileExistsError:
+            try:
+                pid = int(path.read_text().strip() or "0")
+            except (OSError, ValueError):
+                pid = 0
+            if pid > 0 and _alive(pid):
+                raise ParameterError(
+                    f"another sweep (process {pid}) is writing to {out}; wait for it to finish "
+                    f"or use another --out (remove {path} if that process is not a sweep)"
+                ) from None
+            path.unlink(missing_ok=True)  # stale: its owner is gone
+    else:
+        raise ParameterError(f"cannot take the sweep lock {path}")
+    try:
+        os.write(fd, str(os.getpid()).encode())
+        os.close(fd)
+        yield
+    finally:
+        path.unlink(missing_ok=True)
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
+def _check_settings(out: Path, cells: Path, wanted: dict) -> None:
+    """Writes ``settings.json``, or refuses a folder computed with other settings."""
+    path = out / "settings.json"
+    if not path.exists():
+        if any(cells.glob("*.json")):
+            raise ParameterError(
+                f"{cells} holds cells of a sweep without {path.name} (an older format, settings "
+                "unknown): resume refused; use another --out or delete the folder"
+            )
+        write_json(path, wanted)
+        return
+    try:
+        have = json.loads(path.read_text())
+        if not isinstance(have, dict):
+            raise ValueError("not a JSON object")
+    except (OSError, UnicodeDecodeError, ValueError) as e:
+        raise ParameterError(
+            f"{path}: unreadable sweep settings ({e}); delete the folder or use another --out"
+        ) from None
+    diff = [k for k in wanted if have.get(k) != wanted[k]]
+    if diff:
+        was = ", ".join(f"{k} = {have.get(k)!r}" for k in diff)
+        now = ", ".join(f"{k} = {wanted[k]!r}" for k in diff)
+        raise ParameterError(
+            f"{out} holds a sweep computed with {was}; this one has {now}: resume refused "
+            "(use another --out, or the same settings)"
+        )
+
+
+def _read_cell(path: Path, say) -> dict | None:
+    """The row stored in ``path``; ``None`` if absent; an unreadable or foreign cell is named,
+    renamed to ``*.unreadable`` and reported as absent (so it is recomputed)."""
+    if not path.exists():
+        return None
+    try:
+        row = json.loads(path.read_text())
+        if not isinstance(row, dict) or row.get("format") != FORMAT:
+            raise ValueError(f"not a {FORMAT} cell")
+        for k in ("r2", "dT_s", "T_s", "success"):
+            if k not in row:
+                raise ValueError(f"no {k!r}")
+    except (OSError, UnicodeDecodeError, ValueError) as e:
+        aside = path.with_name(path.name + ".unreadable")
+        os.replace(path, aside)
+        say(f"sweep: {path} is unreadable ({e}); set aside as {aside.name}, recomputing it")
+        return None
+    return row
+
+
+def _chains(r2s, dTs, stored) -> tuple[list[tuple], list[tuple]]:
+    """The tasks of the two rounds: the missing anchors (cold), then per r2 and side of the
+    anchor the missing cells in order away from it, seeded by the solved cell before them."""
+    anchor = min(dTs, key=abs)
+    first, second = [], []
+    for r in r2s:
+        if stored.get((r, anchor)) is None:
+            first.append((r, anchor))
+        for side in (
+            sorted(d for d in dTs if d > anchor),
+            sorted((d for d in dTs if d < anchor), reverse=True),
+        ):
+            missing = [d for d in side if stored.get((r, d)) is None]
+            if missing:
+                second.append((r, tuple(missing)))
+    return first, second
+
+
+def _seed(r, chain, dTs, stored, warm):
+    """The solved cell nearest the chain's first cell on the anchor's side (``None``: cold)."""
+    if not warm:
+        return None
+    anchor = min(dTs, key=abs)
+    d0 = chain[0]
+    inward = sorted(
+        (d for d in dTs if min(anchor, d0) <= d <= max(anchor, d0) and d != d0),
+        key=lambda d: abs(d - d0),
+    )
+    for d in inward:
+        row = stored.get((r, d))
+        if row is not None and row.get("success"):
+            return row
+    return None
 
 
 def run_sweep(
@@ -107,58 +291,84 @@ def run_sweep(
     workers: int = 2,
     scheduler: str | None = None,
     method: str = "paper",
+    dt: float = DEFAULT_KNOT_DT,
+    warm: bool = True,
     progress: bool = True,
     quiet: bool = False,
 ) -> list[dict]:
-    """Runs (or resumes) the sweep; returns one row per cell and writes CSV, JSON and figures."""
-    from dask.distributed import Client, LocalCluster, as_completed
+    """Runs (or resumes) the sweep over ``r2s`` × ``dTs`` (s) with ``workers`` local processes
+    or on the Dask cluster at ``scheduler``; returns one row per cell and writes CSV, JSON and
+    figures to ``out``. Bad arguments (r2 outside (0, 1), a non-finite or repeated dT,
+    ``workers`` < 1, another ``method``/``dt`` than the folder's) raise ``ParameterError``
+    before any work."""
     from tqdm import tqdm
 
-    out = out_dir(out)
-    cells = out_dir(out / "cells")
+    workers = validate.count(workers, "workers", 1)
+    method = validate.choice(method, "method", ("paper", "trapezoidal"))
+    dt = validate.positive(dt, "dt")
     say = (lambda *a: None) if quiet else print
-    r2s, dTs = tuple(float(r) for r in r2s), tuple(float(d) for d in dTs)
+    r2s, dTs = _grid(r2s, "r2"), _grid(dTs, "dT")
     for r in r2s:
         if not 0.0 < r < 1.0:
             raise ParameterError(f"r2 must lie in (0, 1), got {r}")
-    todo = {r: tuple(d for d in dTs if not (cells / cell_name(r, d)).exists()) for r in r2s}
-    todo = {r: d for r, d in todo.items() if d}
-    n_cells = sum(len(d) for d in todo.values())
-    say(f"sweep: {len(r2s)}×{len(dTs)} cells, {n_cells} to compute, results in {out}")
-    t0 = time.perf_counter()
-    if todo:
-        cluster = None
-        if scheduler:
-            client = Client(scheduler)
-        else:
-            cluster = LocalCluster(
-                n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None
-            )
-            client = Client(cluster)
+    out = out_dir(out)
+    cells = out_dir(out / "cells")
+    wanted = settings(method, dt, warm)
+    with _lock(out):
+        _check_settings(out, cells, wanted)
+        stored = {(r, d): _read_cell(cells / cell_name(r, d), say) for r in r2s for d in dTs}
+        first, second = _chains(r2s, dTs, stored)
+        n_cells = len(first) + sum(len(c) for _, c in second)
+        say(f"sweep: {len(r2s)}×{len(dTs)} cells, {n_cells} to compute, results in {out}")
+        t0 = time.perf_counter()
+        bar = tqdm(total=n_cells, disable=not progress, desc="cells", unit="cell")
+
+        def store(_i, rows):
+            for row in rows:
+                row = {"format": FORMAT, **row}
+                io.write_text(cells / cell_name(row["r2"], row["dT_s"]), json.dumps(row))
+                stored[(row["r2"], row["dT_s"])] = row
+                bar.update(1)
+
         try:
-            # One task per cell, the edges of the time window (the slowest) first, so that the
-            # workers stay busy to the end.
-            cells_todo = sorted(
-                ((r, d) for r, ds in todo.items() for d in ds), key=lambda c: -abs(c[1])
-            )
-            tasks = [client.submit(solve_row, r, (d,), method, pure=False) for r, d in cells_todo]
-            bar = tqdm(total=n_cells, disable=not progress, desc="cells", unit="cell")
-            for fut in as_completed(tasks):
-                for row in fut.result():
-                    path = cells / cell_name(row["r2"], row["dT_s"])
-                    path.write_text(json.dumps(row))
-                    bar.update(1)
-            bar.close()
+            kw = {"workers": workers, "scheduler": scheduler, "on_result": store}
+            if first:
+                run_tasks(solve_chain, [(r, (d,), method, dt, None, warm) for r, d in first], **kw)
+            tasks = [(r, c, method, dt, _seed(r, c, dTs, stored, warm), warm) for r, c in second]
+            # The longest chains first, so that the workers stay busy to the end.
+            tasks.sort(key=lambda t: -len(t[1]))
+            if tasks:
+                run_tasks(solve_chain, tasks, **kw)
         finally:
-            client.close()
-            if cluster is not None:
-                cluster.close()
-    wall = time.perf_counter() - t0
-    rows = [json.loads((cells / cell_name(r, d)).read_text()) for r in r2s for d in dTs]
-    with (out / "sweep.csv").open("w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=COLUMNS, extrasaction="ignore")
-        w.writeheader()
-        w.writerows(rows)
+            bar.close()
+        wall = time.perf_counter() - t0
+        rows = [stored[(r, d)] for r in r2s for d in dTs]
+        summary = summarise(rows, r2s, dTs, out)
+        summary |= {"wall_time_s": wall, "cells_computed": n_cells, "workers": workers}
+        write_json(out / "metrics.json", summary)
+    say(f"sweep done in {wall:.1f} s; " + "; ".join(summary["findings"]))
+    return rows
+
+
+def _grid(values, name: str) -> tuple[float, ...]:
+    try:
+        out = tuple(float(v) for v in values)
+    except (TypeError, ValueError):
+        raise ParameterError(f"`{name}` must be a list of numbers, got {values!r}") from None
+    if not out:
+        raise ParameterError(f"`{name}` needs at least one value")
+    bad = [v for v in out if not math.isfinite(v)]
+    if bad:
+        raise ParameterError(f"`{name}` values must be finite, got {bad}")
+    if len(set(out)) != len(out):
+        raise ParameterError(f"`{name}` values must be distinct, got {list(out)}")
+    return out
+
+
+def summarise(rows, r2s, dTs, out: Path) -> dict:
+    """Writes ``sweep.csv``, the heat maps, ``t_star.png`` and ``sticks.png`` of the cell
+    ``rows``; returns the summary (the paper's conclusions checked)."""
+    write_csv(out / "sweep.csv", rows, COLUMNS)
     energy = np.array([[_cell(rows, r, d)["energy_J"] for d in dTs] for r in r2s], dtype=float)
     energy_abs = np.array(
         [[_cell(rows, r, d)["energy_abs_J"] for d in dTs] for r in r2s], dtype=float
@@ -186,10 +396,8 @@ def run_sweep(
     summary["findings"] = [f"E: {f}" for f in summary["E"]["findings"]] + [
         f"E_abs: {f}" for f in summary["E_abs"]["findings"]
     ]
-    summary |= {"wall_time_s": wall, "cells_computed": n_cells, "workers": workers}
-    write_json(out / "metrics.json", summary)
-    say(f"sweep done in {wall:.1f} s; " + "; ".join(summary["findings"]))
-    return rows
+    summary["T_star_s"] = ts
+    return summary
 
 
 def _cell(rows, r, d):

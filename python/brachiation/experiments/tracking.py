@@ -24,6 +24,7 @@ def make_plan(sc: Scenario, *, obstacles=None):
         obstacles=tuple(obstacles),
         dt=sc.dt,
         method=sc.method,
+        margin=sc.margin,
     )
 
 

@@ -14,6 +14,13 @@ DEFAULT_MARGIN = 0.01
 """Extra clearance kept from obstacles, m (the one place this default is written)."""
 DEFAULT_KNOT_DT = 0.01
 """Nominal knot step of the planner, s (the paper's 10 ms)."""
+MAX_KNOTS = 2000
+"""Largest knot count ``N = round(T/dt)`` a planner builds (20 s at 10 ms; the paper's swing has
+106): beyond it the NLP's memory and time grow past what a swing needs (``Planner(max_knots=…)``
+raises it)."""
+MAX_WALL_TIME = 60.0
+"""Wall-time budget of one :meth:`~brachiation.planning.Planner.solve`, s (all guesses; the
+paper's swing takes ≈ 0.5 s; ``Planner(max_wall_time=…)`` raises it)."""
 
 
 def state_bounds(robot: Robot) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -32,4 +39,11 @@ def fold_sine(robot: Robot, j: int) -> float:
     return math.sin(math.pi - widest) if widest < math.pi else 0.0
 
 
-__all__ = ["DEFAULT_KNOT_DT", "DEFAULT_MARGIN", "fold_sine", "state_bounds"]
+__all__ = [
+    "DEFAULT_KNOT_DT",
+    "DEFAULT_MARGIN",
+    "MAX_KNOTS",
+    "MAX_WALL_TIME",
+    "fold_sine",
+    "state_bounds",
+]

@@ -31,7 +31,7 @@ from brachiation.errors import ParameterError, PlanningError
 from brachiation.planning import verify
 from brachiation.planning.freefall import freefall_time
 from brachiation.planning.guesses import GUESSES, guess_names, initial_guess, warm_guess
-from brachiation.planning.limits import DEFAULT_KNOT_DT, DEFAULT_MARGIN
+from brachiation.planning.limits import DEFAULT_KNOT_DT, DEFAULT_MARGIN, MAX_KNOTS, MAX_WALL_TIME
 from brachiation.planning.trajectory import METHODS, Plan
 from brachiation.planning.transcription import Transcription, solver_status
 from brachiation.symbolic import SymbolicRobot
@@ -77,6 +77,11 @@ class Planner:
             braking within the last knot step, which a tracking controller cannot follow.
         torque_headroom: plans use at most this fraction of ``robot.torque_limit`` (default
             1), the rest is left to the tracking controller.
+        max_knots: largest knot count ``round(T/dt)`` accepted (``MAX_KNOTS`` = 2000); a
+            longer swing or a finer step raises ``ParameterError`` before anything is built.
+        max_wall_time: wall-time budget of one :meth:`solve`, s (``MAX_WALL_TIME`` = 60): IPOPT
+            stops at it, no further guess starts after it, and a solve without a verified
+            plan by then raises :class:`~brachiation.errors.PlanningError` naming it.
     """
 
     def __init__(
@@ -98,6 +103,8 @@ class Planner:
         solver_options: dict | None = None,
         approach=None,
         torque_headroom: float = 1.0,
+        max_knots: int = MAX_KNOTS,
+        max_wall_time: float = MAX_WALL_TIME,
     ):
         self.robot = validate.robot(robot)
         n = self.robot.n
@@ -128,6 +135,8 @@ class Planner:
         self.approach = validate.approach(approach)
         self.torque_headroom = validate.fraction(torque_headroom, "torque_headroom")
         self._deadline: float | None = None  # time.perf_counter() value, set per solve
+        self.max_knots = validate.count(max_knots, "max_knots", 1)
+        self.max_wall_time = validate.positive(max_wall_time, "max_wall_time")
         self._sym = SymbolicRobot(self.robot)
         self._nlps: dict[tuple[int, bool], Transcription] = {}
 
@@ -141,8 +150,16 @@ class Planner:
         return (self.solver,)
 
     def knots(self, T: float) -> int:
-        """Number of steps N used for swing time ``T`` (s)."""
-        return max(1, round(validate.positive(T, "T") / self.dt))
+        """Number of steps N used for swing time ``T`` (s); at most ``max_knots``."""
+        T = validate.positive(T, "T")
+        N = max(1, round(T / self.dt))
+        if N > self.max_knots:
+            raise ParameterError(
+                f"`T` = {T:g} s at `dt` = {self.dt:g} s needs {N} knots, more than the limit "
+                f"max_knots = {self.max_knots}: use a shorter T or a larger dt, or raise the "
+                "limit with Planner(max_knots=…) / plan(..., max_knots=…)"
+            )
+        return N
 
     def nlp(
         self,
@@ -215,6 +232,7 @@ class Planner:
         guesses=None,
         time_limit=None,
         max_iterations=None,
+        explore: bool = False,
     ) -> Plan:
         """Plans the swing from ``q0: (n,)`` rad (at rest unless ``qd0: (n,)`` rad/s) to the
         tip at ``target: (2,)`` m in ``T`` s (``None``: ``2·freefall_time``).
@@ -245,9 +263,13 @@ class Planner:
         mapped onto the new knots by normalised time — is the only initial guess (and its
         solver multipliers are reused when the knot count matches); if it fails, the standard
         guesses follow (``guesses`` overrides ``self.guesses``; ``()`` with a warm start tries
-        it alone). Without it every guess is solved and the verified plan of least cost is
-        kept. ``time_limit`` (s) and ``max_iterations`` bound the solver: an attempt stopped by
-        them fails its checks, and no further guess is tried after the time limit.
+        it alone; ``explore=True``: the guesses follow in any case, each limited to
+        ``EXPLORE_ITERATIONS``, and the least-cost verified plan is kept — never worse than the
+        warm start, and a guard against the neighbour's local optimum). Without it every guess
+        is solved and the verified plan of least cost is kept. ``time_limit`` (s) and
+        ``max_iterations`` bound the solver: an attempt stopped by them fails its checks, and no
+        further guess is tried after the time limit (or after ``max_wall_time``, whichever
+        comes first).
 
         Success means the solver converged *and* an independent check holds (:meth:`check`):
         transcription residuals recomputed with the Rust forward dynamics, initial state, final
@@ -263,9 +285,10 @@ class Planner:
         ``2·freefall_time(robot, q0, target)`` (released from rest, whatever ``qd0``).
         """
         t_start = time.perf_counter()
+        deadline = t_start + self.max_wall_time
         if time_limit is not None:
-            time_limit = t_start + validate.positive(time_limit, "time_limit")
-        self._deadline = time_limit
+            deadline = min(deadline, t_start + validate.positive(time_limit, "time_limit"))
+        self._deadline = deadline
         if max_iterations is not None:
             max_iterations = validate.count(max_iterations, "max_iterations", 1)
         cost = validate.choice(cost, "cost", COSTS)
@@ -304,9 +327,11 @@ class Planner:
             guesses = self.guesses
         attempts.extend(guess_names(guesses, allow_empty=warm_start is not None))
         best, best_bad = None, None
+        tried = 0
         for name in attempts:
-            if self._deadline is not None and time.perf_counter() > self._deadline:
+            if tried and time.perf_counter() > self._deadline:
                 break
+            tried += 1
             if name == "warm start":
                 guess = warm_guess(warm_start, self.method, N, T)
             else:
@@ -326,13 +351,22 @@ class Planner:
                 # Ties (the same optimum from two guesses) keep the earlier guess.
                 if best is None or plan.cost < best.cost - 1e-9 * abs(best.cost):
                     best = plan
-                if name == "warm start":
+                if name == "warm start" and not explore:
                     break
             elif best_bad is None or len(plan.failures) < len(best_bad.failures):
                 best_bad = plan
         chosen = best if best is not None else best_bad
         chosen.replay_error = chosen.compute_replay_error()
         chosen.solve_time = time.perf_counter() - t_start
+        if best is None and chosen.solve_time > self.max_wall_time:
+            raise PlanningError(
+                f"no verified plan within the wall-time limit max_wall_time = "
+                f"{self.max_wall_time:g} s ({tried} of {len(attempts)} initial guesses tried; "
+                f"last status {chosen.status}): raise it with Planner(max_wall_time=…) / "
+                "plan(..., max_wall_time=…)",
+                status="wall-time limit",
+                plan=chosen,
+            )
         if best is None:
             raise PlanningError(
                 f"no verified plan ({len(attempts)} initial guesses); best attempt "

@@ -112,7 +112,8 @@ def solver_options(planner, backend: str, equality, warm: bool = False) -> dict:
 
 class IterationLimit(ca.Callback):
     """IPOPT iteration callback that stops the solve after ``limit`` iterations (``None``: no
-    limit). Unlike ``max_iter`` the limit can change between solves of one built solver."""
+    limit) or once ``time.perf_counter()`` passes ``deadline`` (s; ``None``: none). Unlike
+    ``max_iter`` both can change between solves of one built solver."""
 
     def __init__(self, nx: int, ng: int, np_: int):
         ca.Callback.__init__(self)

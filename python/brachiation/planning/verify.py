@@ -128,6 +128,10 @@ def check(
     return failures
 
 
+MIN_SCALE, MAX_SCALE = 1e-9, 1e9
+"""Range of the largest mass-matrix entry (kg·m²) the planner accepts (the paper's robot: 0.4)."""
+
+
 def check_swing(robot: Robot, obstacles, margin: float, self_collision: bool, q0, target, T, qd0):
     """The swing's arguments checked before any solve: ``(q0, qd0, target, T)`` as arrays
     (rad ``(n,)``, rad/s ``(n,)``, m ``(2,)``) and T s (``None``: ``2·freefall_time``).
@@ -140,6 +144,14 @@ def check_swing(robot: Robot, obstacles, margin: float, self_collision: bool, q0
     q0 = validate.vector(q0, "q0", n)
     qd0 = np.zeros(n) if qd0 is None else validate.vector(qd0, "qd0", n)
     target = validate.vector(target, "target", 2)
+    m = np.abs(np.asarray(robot.mass_matrix(q0)))
+    if not (np.all(np.isfinite(m)) and MIN_SCALE <= m.max() <= MAX_SCALE):
+        raise ParameterError(
+            f"the robot's mass matrix at `q0` has entries up to {m.max():.3g} kg·m², outside "
+            f"[{MIN_SCALE:g}, {MAX_SCALE:g}]: the NLP's derivatives (up to fourth powers of "
+            "them) would overflow or vanish in double precision; give masses in kg and "
+            "lengths in m"
+        )
     q_lo, q_hi, _, _ = state_bounds(robot)
     if np.any(q0 < q_lo) or np.any(q0 > q_hi):
         raise ParameterError(

@@ -1,0 +1,51 @@
+"""TOML configurations: every value of a wrong type or range is refused naming its key."""
+
+import pytest
+
+import brachiation as br
+from brachiation import config
+
+CASES = [
+    ("robot = 5", r"`robot` must be a table"),
+    ('[mpc]\nhorizon = "abc"', r"mpc\.horizon must be an integer, got 'abc'"),
+    ("[mpc]\nhorizon = 2.7", r"mpc\.horizon must be an integer, got 2\.7"),
+    ("[mpc]\nhorizon = 0", r"mpc\.horizon must be ≥ 1"),
+    ("[scenario]\nmargin = -5", r"scenario\.margin must be ≥ 0\.0, got -5"),
+    ('[scenario]\nmargin = "wide"', r"scenario\.margin must be a finite number"),
+    ("[scenario]\nmargin = nan", r"scenario\.margin must be a finite number"),
+    ('[scenario]\nq0 = [-2.35, 0, "1+2j", 0]', r"scenario\.q0 must be a list of numbers"),
+    ("[scenario]\nq0 = [-2.35, 0, [1, 2], 0]", r"scenario\.q0 must be a list of numbers"),
+    ("[scenario]\nq0 = [-2.35, 0, true, 0]", r"scenario\.q0 must be a list of numbers"),
+    ("[scenario]\nT = -1", r"scenario\.T must be ≥ 0\.0"),
+    ("[scenario]\ndt = 0", r"scenario\.dt must be > 0"),
+    ('[scenario]\nmethod = "euler"', r"scenario\.method must be one of"),
+    ("[scenario]\nobstacles = [[0.5, -0.2, -0.1]]", r"scenario\.obstacles\[0\] radius must be"),
+    ("[scenario]\nobstacles = 3", r"scenario\.obstacles must be a list"),
+    ("[robot]\nr2 = \"half\"", r"robot\.r2 must be a finite number"),
+    ("[robot]\nmasses = [1, 1, 1]", r"\[robot\]: .*mass"),
+    ("scenario = [1]", r"`scenario` must be a table"),
+]
+
+
+@pytest.mark.parametrize(("text", "problem"), CASES)
+def test_bad_value_names_the_key(tmp_path, text, problem):
+    path = tmp_path / "c.toml"
+    path.write_text(text + "\n")
+    with pytest.raises(br.ConfigError, match=problem) as e:
+        config.load(path)
+    assert e.value.path == str(path)
+
+
+def test_keys_absent_from_the_file_keep_the_base_scenario(tmp_path):
+    path = tmp_path / "c.toml"
+    path.write_text("[scenario]\nmargin = 0.1\n")
+    base = config.Scenario(target=(0.5, 0.0), margin=0.02)
+    sc = config.load(path, base)
+    assert sc.margin == 0.1 and sc.target == (0.5, 0.0)
+    assert config.load(None, base) is base
+
+
+def test_complex_arrays_are_refused_not_truncated():
+    robot = br.Robot.paper()
+    with pytest.raises(br.ShapeError, match="`q0` must be real"):
+        br.plan(robot, [-2.35 + 1j, 0, -1.55, 0], [0.8, 0.0])
