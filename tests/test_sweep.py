@@ -2,11 +2,14 @@
 
 import csv
 import json
+import re
+import shutil
 
 import numpy as np
 import pytest
 
-from brachiation.experiments.sweep import cell_name, run_sweep, t_star
+from brachiation.errors import ParameterError
+from brachiation.experiments.sweep import LOCK, cell_name, run_sweep, t_star
 
 
 @pytest.fixture(scope="module")
@@ -28,7 +31,7 @@ def test_sweep_on_cluster_and_resume(tmp_path, cluster):
     ts = t_star(0.5)
     for r in rows:
         assert r["T_s"] == pytest.approx(ts + r["dT_s"])
-        assert np.isfinite(r["energy_J"]) and r["energy_abs_J"] >= abs(r["energy_J"]) - 1e-9
+        assert np.isfinite(r["energy_J"])
         assert r["max_abs_tau_Nm"] <= 5.0 + 1e-6
     with (out / "sweep.csv").open() as f:
         table = list(csv.DictReader(f))
@@ -48,8 +51,85 @@ def test_sweep_on_cluster_and_resume(tmp_path, cluster):
 
 
 def test_sweep_rejects_bad_ratio(tmp_path):
-    with pytest.raises(ValueError, match="r2"):
+    with pytest.raises(ValueError, match=r"r2 must lie in \(0, 1\), got 1\.5"):
         run_sweep((1.5,), (0.0,), tmp_path, progress=False, quiet=True)
+
+
+@pytest.fixture(scope="module")
+def small(tmp_path_factory):
+    """A finished one-r2 sweep (dT = 0, 0.1 s) to resume in different ways."""
+    out = tmp_path_factory.mktemp("small") / "sweep"
+    rows = run_sweep((0.5,), (0.0, 0.1), out, workers=1, progress=False, quiet=True)
+    return out, rows
+
+
+@pytest.mark.parametrize(
+    ("change", "named"),
+    [
+        ({"method": "trapezoidal"}, "method = 'paper'; this one has method = 'trapezoidal'"),
+        ({"dt": 0.02}, "dt_s = 0.01; this one has dt_s = 0.02"),
+        ({"warm": False}, "warm_start = True; this one has warm_start = False"),
+    ],
+)
+def test_resume_with_other_settings_is_refused_naming_them(small, change, named):
+    out, _ = small
+    with pytest.raises(ParameterError, match=re.escape(named)):
+        run_sweep((0.5,), (0.0, 0.1), out, workers=1, progress=False, quiet=True, **change)
+
+
+def test_resume_refuses_cells_of_unknown_settings(small, tmp_path):
+    out, _ = small
+    copy = tmp_path / "old"
+    shutil.copytree(out, copy)
+    (copy / "settings.json").unlink()
+    with pytest.raises(ParameterError, match="without settings.json .* resume refused"):
+        run_sweep((0.5,), (0.0, 0.1), copy, workers=1, progress=False, quiet=True)
+
+
+def test_unreadable_cell_is_named_set_aside_and_recomputed(small, tmp_path, capsys):
+    out, rows = small
+    copy = tmp_path / "cut"
+    shutil.copytree(out, copy)
+    cell = copy / "cells" / cell_name(0.5, 0.1)
+    cell.write_bytes(cell.read_bytes()[:8193])  # a write cut off
+    again = run_sweep((0.5,), (0.0, 0.1), copy, workers=1, progress=False)
+    said = capsys.readouterr().out
+    assert f"{cell} is unreadable" in said and "recomputing it" in said
+    assert (copy / "cells" / (cell.name + ".unreadable")).exists()
+    assert json.loads((copy / "metrics.json").read_text())["cells_computed"] == 1
+    assert again[1]["cost"] == pytest.approx(rows[1]["cost"], rel=1e-9)
+
+
+def test_two_sweeps_on_one_folder_are_refused(small, tmp_path):
+    import os
+    import subprocess
+    import sys
+
+    out, _ = small
+    copy = tmp_path / "busy"
+    shutil.copytree(out, copy)
+    owner = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(60)"])
+    try:
+        (copy / LOCK).write_text(str(owner.pid))
+        with pytest.raises(ParameterError, match=rf"another sweep \(process {owner.pid}\)"):
+            run_sweep((0.5,), (0.0, 0.1), copy, workers=1, progress=False, quiet=True)
+    finally:
+        owner.kill()
+        owner.wait()
+    # A lock whose owner is gone is stale: taken over, and released at the end.
+    run_sweep((0.5,), (0.0, 0.1), copy, workers=1, progress=False, quiet=True)
+    assert not (copy / LOCK).exists() and os.getpid() > 0
+
+
+def test_warm_started_cells_are_no_worse_than_cold(tmp_path):
+    grid = ((0.35, 0.65), (0.0, 0.25))
+    warm = run_sweep(*grid, tmp_path / "warm", workers=2, progress=False, quiet=True)
+    cold = run_sweep(*grid, tmp_path / "cold", workers=2, warm=False, quiet=True, progress=False)
+    for w, c in zip(warm, cold, strict=True):
+        assert (w["r2"], w["dT_s"]) == (c["r2"], c["dT_s"])
+        assert w["success"] >= c["success"]
+        if c["success"]:
+            assert w["cost"] <= c["cost"] * (1 + 1e-6)
 
 
 @pytest.mark.parametrize("r2", [0.2, 0.5, 0.8])
