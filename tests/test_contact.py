@@ -82,7 +82,9 @@ def approaching_disc(robot, q, link, frac, speed, slip, radius=0.05, mass=0.4, g
 def random_impacts(robot, rng, count, e, mu):
     """(model, x_before, x_after, event) for `count` single impacts at random states."""
     out = []
-    while len(out) < count:
+    for _ in range(50 * count):  # a bounded search: fails below instead of hanging
+        if len(out) == count:
+            break
         q = rng.uniform(-2.5, 2.5, 4)
         qd = rng.uniform(-2.0, 2.0, 4)
         body = approaching_disc(
@@ -97,6 +99,7 @@ def random_impacts(robot, rng, count, e, mu):
         x1 = m.resolve(x0, DT)
         if len(m.contacts) == 1:
             out.append((m, x0, x1, m.contacts[0], before))
+    assert len(out) == count, f"only {len(out)} of {count} random impacts in {50 * count} draws"
     return out
 
 

@@ -223,7 +223,7 @@ def test_bad_options_raise_value_errors_naming_them():
         robot.to_mjcf(timestep=float("nan"))
     with pytest.raises(br.ParameterError, match="name"):
         robot.to_urdf(name='x" onload="')
-    with pytest.raises(TypeError):
+    with pytest.raises(TypeError, match="positional"):
         robot.to_mjcf(0.001)  # options are keyword-only
 
 

@@ -172,19 +172,19 @@ def test_bad_controller_arguments_raise_value_errors(robot, plan):
         dict(max_iter=0),
     ]
     for kw in bad:
-        with pytest.raises(ValueError):
+        with pytest.raises(ValueError, match=f"`{next(iter(kw))}`"):
             br.MPC(robot, **kw)
-    with pytest.raises(ValueError):
+    with pytest.raises(ValueError, match="`robot` must be a brachiation.Robot, got str"):
         br.MPC("paper")
     for kw in (dict(kp=-1.0), dict(kd=[1.0, 2.0]), dict(kp=np.nan)):
-        with pytest.raises(ValueError):
+        with pytest.raises(ValueError, match=f"`{next(iter(kw))}`"):
             br.PDFeedforward(robot, **kw)
     for kw in (dict(R=0.0), dict(Q=-np.eye(8)), dict(Qf=np.eye(3)), dict(W=np.eye(3))):
-        with pytest.raises(ValueError):
+        with pytest.raises(ValueError, match=f"`{next(iter(kw))}`"):
             br.TVLQR(robot, plan, **kw)
     other = types.SimpleNamespace(**vars(plan), robot=br.Robot.paper_with_ratio(0.3))
     for make in (lambda: br.TVLQR(robot, other), lambda: br.MPC(robot).reset(other)):
-        with pytest.raises(ValueError):
+        with pytest.raises(ValueError, match="another robot"):
             make()
 
 
@@ -192,7 +192,7 @@ def test_tvlqr_gains_and_stepping(robot, plan):
     ctrl = br.TVLQR(robot, plan)
     k0 = ctrl.gain(0)
     assert k0.shape == (3, 8) and np.all(np.isfinite(k0))
-    with pytest.raises(ValueError):
+    with pytest.raises(ValueError, match="`k` = 10000 is not a grid interval"):
         ctrl.gain(10_000)
     # On the plan the law returns the plan torque; off it, u = u_ref − K (x − x_ref).
     np.testing.assert_allclose(ctrl.step(plan.t[50], plan.q[50], plan.qd[50]), plan.tau[50])
@@ -210,7 +210,7 @@ def test_open_loop_and_pd_stepping(robot, plan):
     dq = np.array([0.3, 0.01, -0.02, 0.03])
     tau = pd.step(0.2, plan.q[200] + dq, plan.qd[200])
     np.testing.assert_allclose(tau, plan.tau[200] - np.array([10.0, 20.0, 30.0]) * dq[1:])
-    with pytest.raises(ValueError):
+    with pytest.raises(ValueError, match="robot"):
         br.OpenLoop().reset(plan)  # no robot to tell the arrays' shape
 
 

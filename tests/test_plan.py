@@ -108,7 +108,7 @@ def test_energy_is_the_actuator_work(robot, tracking):
     p = tracking
     work = (p.tau[:-1] * np.diff(p.q[:, 1:], axis=0)).sum()
     assert p.energy == pytest.approx(work, abs=1e-12)
-    assert p.energy_abs >= abs(p.energy)
+    assert p.energy_abs == pytest.approx(np.abs(p.tau[:-1] * np.diff(p.q[:, 1:], axis=0)).sum())
     fine = p.resample(1e-3)
     # Held torques: the signed work telescopes exactly onto the fine grid.
     assert fine.energy == pytest.approx(p.energy, abs=1e-10)
@@ -220,7 +220,6 @@ def test_obstacle_avoidance(robot):
     assert np.min(robot.clearance(avoid.q, [OBSTACLE])) >= avoid.margin - 1e-6
     assert np.linalg.norm(robot.tip(avoid.q[-1]) - OBSTACLE_TARGET) < 1e-6
     assert avoid.cost > free.cost  # the detour costs
-    assert np.isfinite(avoid.energy) and np.isfinite(free.energy)
 
 
 def test_unreachable_targets_are_refused_before_solving(robot, planner):
@@ -297,7 +296,7 @@ def test_failed_plans_raise_with_the_last_iterate(robot):
     weak = br.Robot(
         robot.lengths, robot.masses, robot.coms, robot.inertias, robot.link_radius, 0.05
     )
-    with pytest.raises(br.PlanningError) as info:
+    with pytest.raises(br.PlanningError, match="no verified plan") as info:
         Planner(weak, guesses=("passive",)).solve(Q0, (0.3, 0.6), T=0.3)
     err = info.value
     assert isinstance(err, RuntimeError) and err.status

@@ -65,5 +65,5 @@ def test_unreachable_bar_is_named():
 
 
 def test_regrasp_rejects_bad_shapes():
-    with pytest.raises(ValueError):
+    with pytest.raises(ValueError, match="`q` and `qd` must be equal-length 1-D arrays"):
         regrasp_state(np.zeros(4), np.zeros(3))

@@ -1,6 +1,7 @@
 """Closed-loop tracking (`br.track`): the paper's tracking scenario, physical consistency of the
 runs, the stepping interface, disturbances and argument checking."""
 
+import re
 import types
 
 import numpy as np
@@ -192,7 +193,8 @@ def test_bad_arguments_raise_value_errors(robot, swing, exact_plan):
         args = dict(plan=swing, controller=br.OpenLoop())
         args.update(kw)
         plan = args.pop("plan")
-        with pytest.raises(ValueError):
+        key = next(iter(kw))
+        with pytest.raises(ValueError, match=re.escape({"pushes": "push"}.get(key, key))):
             br.track(robot, plan, **args)
     for bad in (
         dict(t=-1.0, link=0, force=(1, 0)),
@@ -201,11 +203,11 @@ def test_bad_arguments_raise_value_errors(robot, swing, exact_plan):
         dict(t=0.1, link=0, force=(np.nan, 0)),
         dict(t=0.1, link=0, force=(1, 0, 0)),
     ):
-        with pytest.raises(ValueError):
+        with pytest.raises(ValueError, match=r"`Push\.(t|link|duration|force)` must be"):
             br.Push(**bad)
-    with pytest.raises(ValueError):
+    with pytest.raises(ValueError, match=r"no reference yet: call reset\(plan\) first"):
         br.MPC(robot).step(0.0, np.zeros(4), np.zeros(4))  # no reset yet
-    with pytest.raises(ValueError):
+    with pytest.raises(ValueError, match=r"`q` has the wrong shape"):
         ctrl = br.MPC(robot)
         ctrl.reset(exact_plan)
         ctrl.step(0.0, np.zeros(3), np.zeros(4))
