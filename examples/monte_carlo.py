@@ -20,13 +20,17 @@ trial index as the sensor-noise seed, so every number here is reproducible. The 
 used for every controller.
 
 Writes ``monte_carlo.json`` and ``monte_carlo.csv`` to ``--out`` (default ``out/monte_carlo``) and
-prints the table. Run: ``python examples/monte_carlo.py [--trials 50] [--seed 0]``.
+prints the table. The (controller, scenario) groups run on
+:func:`brachiation.experiments.executor.run_tasks`: ``--workers`` local processes (2), or the
+Dask cluster at ``--scheduler ADDRESS``. Run:
+``python examples/monte_carlo.py [--trials 50] [--seed 0] [--workers 2]``.
 """
 
 from __future__ import annotations
 
 import argparse
 import csv
+import functools
 import json
 import time
 from pathlib import Path
@@ -102,37 +106,63 @@ def track_kwargs(scenario: str, robot: br.Robot, plan, seed: int, trial: int) ->
     return kw
 
 
-def run_all(trials: int, seed: int) -> tuple[list[dict], dict]:
+@functools.cache
+def tracking_plan():
+    """The tracking scenario's plan (planned once per process: every worker makes its own)."""
     robot = br.Robot.paper()
     planner = br.Planner(robot)
     plan = planner.solve(Q0, TARGET)
     # One re-planner for the re-planning row (its NLPs are built once); measured latencies.
-    replanner = br.Replanner(planner, TARGET)
+    return robot, plan, br.Replanner(planner, TARGET)
+
+
+def run_group(name: str, scenario: str, trials: int, seed: int) -> list[dict]:
+    """The rows of one controller under one scenario (a task of ``run_tasks``)."""
+    robot, plan, replanner = tracking_plan()
+    make = controllers(robot, plan)[name]
+    rp = replanner if name.endswith("re-planning") else None
     rows = []
-    for name, make in controllers(robot, plan).items():
-        for scenario in SCENARIOS:
-            n = 1 if scenario == "nominal" else trials
-            for trial in range(n):
-                kw = track_kwargs(scenario, robot, plan, seed, trial)
-                rp = replanner if name.endswith("re-planning") else None
-                run = br.track(robot, plan, controller=make(), replan=rp, **kw)
-                ex, ey = run.tip_error[-1]
-                rows.append(
-                    {
-                        "controller": name,
-                        "scenario": scenario,
-                        "trial": trial,
-                        "final_ex_m": float(ex),
-                        "final_ey_m": float(ey),
-                        "final_error_m": float(np.hypot(ex, ey)),
-                        "success": bool(max(abs(ex), abs(ey)) < SUCCESS),
-                        "max_abs_tau_Nm": float(np.abs(run.tau).max()),
-                        "energy_abs_J": run.energy_abs,
-                        "fallbacks": run.fallbacks,
-                        "completed": run.completed,
-                        "replans": len(run.replans),
-                    }
-                )
+    for trial in range(1 if scenario == "nominal" else trials):
+        kw = track_kwargs(scenario, robot, plan, seed, trial)
+        run = br.track(robot, plan, controller=make(), replan=rp, **kw)
+        ex, ey = run.tip_error[-1]
+        rows.append(
+            {
+                "controller": name,
+                "scenario": scenario,
+                "trial": trial,
+                "final_ex_m": float(ex),
+                "final_ey_m": float(ey),
+                "final_error_m": float(np.hypot(ex, ey)),
+                "success": bool(max(abs(ex), abs(ey)) < SUCCESS),
+                "max_abs_tau_Nm": float(np.abs(run.tau).max()),
+                "energy_abs_J": run.energy_abs,
+                "fallbacks": run.fallbacks,
+                "completed": run.completed,
+                "replans": len(run.replans),
+            }
+        )
+    return rows
+
+
+def run_all(
+    trials: int,
+    seed: int,
+    *,
+    workers: int = 1,
+    scheduler: str | None = None,
+    names=None,
+    scenarios=SCENARIOS,
+) -> tuple[list[dict], dict]:
+    """Every (controller, scenario) group on ``run_tasks`` (``workers`` local processes or
+    the Dask cluster at ``scheduler``); rows in the order of the groups."""
+    from brachiation.experiments.executor import run_tasks
+
+    robot, plan, _ = tracking_plan()
+    names = list(controllers(robot, plan)) if names is None else list(names)
+    tasks = [(name, sc, trials, seed) for name in names for sc in scenarios]
+    groups = run_tasks(run_group, tasks, workers=workers, scheduler=scheduler)
+    rows = [row for g in groups for row in g]
     meta = {"T_s": plan.T, "plan_energy_abs_J": plan.energy_abs}
     return rows, meta
 
@@ -172,12 +202,14 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--trials", type=int, default=50, help="trials per disturbed scenario")
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--workers", type=int, default=2, help="local worker processes (2)")
+    parser.add_argument("--scheduler", metavar="ADDRESS", help="dask scheduler (tcp://host:port)")
     parser.add_argument("--out", type=Path, default=Path("out/monte_carlo"))
     args = parser.parse_args()
     if args.trials < 1:
         parser.error("--trials must be at least 1")
     t0 = time.perf_counter()
-    rows, meta = run_all(args.trials, args.seed)
+    rows, meta = run_all(args.trials, args.seed, workers=args.workers, scheduler=args.scheduler)
     summary = summarise(rows)
     print_table(summary)
     args.out.mkdir(parents=True, exist_ok=True)

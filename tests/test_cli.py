@@ -80,3 +80,12 @@ def test_help_documents_units():
     top = run_cli("--help")
     for cmd in ("demo", "plan", "track", "avoid", "robustness", "sweep", "animate", "export"):
         assert cmd in top.stdout
+
+
+def test_readme_quotes_the_unreachable_target_error_exactly(tmp_path):
+    from pathlib import Path
+
+    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+    quote = readme.split("`brachiation plan --target 9 0` prints\n\n```text\n")[1].split("\n```")[0]
+    r = run_cli("plan", "--target", "9", "0", "--out", str(tmp_path))
+    assert r.returncode == 2 and r.stderr == quote + "\n"

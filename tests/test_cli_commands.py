@@ -31,6 +31,25 @@ def test_demo_writes_plan_run_and_figures(demo_out):
     assert m["run"]["status"] == "ok" and m["plan"]["knots"] == 106
 
 
+def test_demo_reproduces_the_readme_numbers(demo_out):
+    # benchmarks/results/experiments.json is what the README's tracking table is made from
+    # (README: MPC final tip error −0.01, −0.11 mm; plan E −0.075 J, E_abs 2.207 J; run E
+    # 0.267 J, E_abs 1.867 J). The run is deterministic; the tolerances are for rounding.
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    want = json.loads((root / "benchmarks" / "results" / "experiments.json").read_text())["demo"]
+    got = _json(demo_out / "metrics.json")
+    np.testing.assert_allclose(
+        got["run"]["final_tip_error_m"], want["run"]["final_tip_error_m"], atol=2e-5
+    )
+    assert np.hypot(*got["run"]["final_tip_error_m"]) < 2e-4  # the README's 0.11 mm
+    for part, tol in (("plan", 1e-3), ("run", 3e-3)):
+        for k in ("energy_J", "energy_abs_J"):
+            assert got[part][k] == pytest.approx(want[part][k], abs=tol), (part, k)
+    assert got["plan"]["cost"] == pytest.approx(want["plan"]["cost"], rel=1e-6)
+
+
 def test_track_a_saved_plan_with_noise_delay_and_seed(demo_out, tmp_path):
     argv = ["track", "--plan", str(demo_out / "plan.npz"), "--noise", "0.002", "--delay", "2"]
     assert cli.run([*argv, "--seed", "7", "--out", str(tmp_path)]) == 0

@@ -21,7 +21,7 @@ CASES = [
     ('[scenario]\nmethod = "euler"', r"scenario\.method must be one of"),
     ("[scenario]\nobstacles = [[0.5, -0.2, -0.1]]", r"scenario\.obstacles\[0\] radius must be"),
     ("[scenario]\nobstacles = 3", r"scenario\.obstacles must be a list"),
-    ("[robot]\nr2 = \"half\"", r"robot\.r2 must be a finite number"),
+    ('[robot]\nr2 = "half"', r"robot\.r2 must be a finite number"),
     ("[robot]\nmasses = [1, 1, 1]", r"\[robot\]: .*mass"),
     ("scenario = [1]", r"`scenario` must be a table"),
 ]

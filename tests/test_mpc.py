@@ -174,7 +174,7 @@ def test_bad_controller_arguments_raise_value_errors(robot, plan):
     for kw in bad:
         with pytest.raises(ValueError, match=f"`{next(iter(kw))}`"):
             br.MPC(robot, **kw)
-    with pytest.raises(ValueError, match="`robot` must be a brachiation.Robot, got str"):
+    with pytest.raises(ValueError, match=r"`robot` must be a brachiation\.Robot, got str"):
         br.MPC("paper")
     for kw in (dict(kp=-1.0), dict(kd=[1.0, 2.0]), dict(kp=np.nan)):
         with pytest.raises(ValueError, match=f"`{next(iter(kw))}`"):

@@ -82,7 +82,7 @@ def test_resume_refuses_cells_of_unknown_settings(small, tmp_path):
     copy = tmp_path / "old"
     shutil.copytree(out, copy)
     (copy / "settings.json").unlink()
-    with pytest.raises(ParameterError, match="without settings.json .* resume refused"):
+    with pytest.raises(ParameterError, match=r"without settings\.json .* resume refused"):
         run_sweep((0.5,), (0.0, 0.1), copy, workers=1, progress=False, quiet=True)
 
 

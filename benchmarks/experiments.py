@@ -1,0 +1,79 @@
+"""The paper's experiments as the README reports them: runs ``demo``, ``avoid``, ``robustness``
+(the elbow and the tip hit point), ``ladder`` and (with ``--sweep``) the 5 × 5 sweep, and writes
+their metrics to ``benchmarks/results/experiments.json`` (and ``sweep.json``), the files the
+README's tables are generated from (``benchmarks/readme_tables.py``).
+
+Run: ``python benchmarks/experiments.py [--sweep] [--workers 2]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import tempfile
+import time
+from pathlib import Path
+
+RESULTS = Path(__file__).resolve().parent / "results"
+
+
+def machine() -> dict:
+    return {
+        "platform": platform.platform(),
+        "cpus": os.cpu_count(),
+        "python": platform.python_version(),
+        "load_average": list(os.getloadavg()),
+    }
+
+
+def experiments(out: Path) -> dict:
+    from brachiation.config import Scenario
+    from brachiation.experiments.avoidance import avoid, default_scenario
+    from brachiation.experiments.robustness import robustness
+    from brachiation.experiments.tracking import demo
+    from brachiation.experiments.traversal import ladder_experiment
+
+    sc = Scenario()
+    bars = [(0.8, 0.0), (1.55, 0.05), (2.3, -0.05)]
+    return {
+        "demo": demo(sc, out / "demo", quiet=True),
+        "avoid": avoid(default_scenario(), out / "avoid", quiet=True),
+        "robustness": robustness(sc, out / "robustness", quiet=True),
+        "robustness_tip": robustness(sc, out / "robustness_tip", point=4, quiet=True),
+        "ladder": ladder_experiment(sc.robot, bars, list(sc.q0), out / "ladder", quiet=True),
+    }
+
+
+def sweep(out: Path, workers: int) -> dict:
+    from brachiation.experiments.sweep import run_sweep
+
+    rows = run_sweep(out=out / "sweep", workers=workers, progress=False, quiet=True)
+    metrics = json.loads((out / "sweep" / "metrics.json").read_text())
+    keep = ("r2", "dT_s", "T_star_s", "T_s", "success", "cost", "energy_J", "energy_abs_J")
+    return {"cells": [{k: r[k] for k in keep} for r in rows], **metrics}
+
+
+def main(argv=None) -> None:
+    from brachiation.experiments.common import write_json
+
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--sweep", action="store_true", help="also run the 5 × 5 sweep")
+    ap.add_argument("--workers", type=int, default=2, help="sweep worker processes (2)")
+    ap.add_argument("--out", type=Path, default=RESULTS, help="results folder")
+    a = ap.parse_args(argv)
+    with tempfile.TemporaryDirectory() as tmp:
+        t0 = time.perf_counter()
+        result = experiments(Path(tmp)) | {"machine": machine()}
+        result["wall_time_s"] = time.perf_counter() - t0
+        write_json(a.out / "experiments.json", result)
+        print(f"wrote {a.out / 'experiments.json'} ({result['wall_time_s']:.0f} s)")
+        if a.sweep:
+            s = sweep(Path(tmp), a.workers) | {"machine": machine()}
+            write_json(a.out / "sweep.json", s)
+            print(f"wrote {a.out / 'sweep.json'} (sweep {s['wall_time_s']:.1f} s)")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,149 @@
+"""The README's numbers are the measurements: its marked blocks are generated from
+``benchmarks/results/*.json`` (and must agree with them), and the program reproduces those
+files at tolerances a few times the run-to-run spread (the runs are deterministic: seeded noise,
+a fixed plan; the tolerances leave room for another CPU's floating-point rounding)."""
+
+import csv
+import importlib.util
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import brachiation as br
+
+ROOT = Path(__file__).resolve().parents[1]
+RESULTS = ROOT / "benchmarks" / "results"
+
+
+def _module(path: Path, name: str):
+    spec = importlib.util.spec_from_file_location(name, path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def _results(name: str) -> dict:
+    return json.loads((RESULTS / f"{name}.json").read_text())
+
+
+def test_readme_blocks_agree_with_the_results_files():
+    tables = _module(ROOT / "benchmarks" / "readme_tables.py", "readme_tables")
+    text = (ROOT / "README.md").read_text()
+    new, names = tables.render(text)
+    assert set(names) == set(tables.BLOCKS), "every generator has its README block"
+    old = {m["name"]: m["body"] for m in tables.BLOCK.finditer(text)}
+    for m in tables.BLOCK.finditer(new):
+        assert old[m["name"]] == m["body"], f"README block {m['name']!r} differs from the JSON"
+
+
+def test_a_changed_result_changes_the_readme(monkeypatch):
+    tables = _module(ROOT / "benchmarks" / "readme_tables.py", "readme_tables")
+    real = tables.load
+
+    def drifted(name):
+        d = real(name)
+        if name == "dynamics":
+            d["rollout_us_per_step"]["brachiation simulate (Python binding)"] = 0.37
+        return d
+
+    monkeypatch.setattr(tables, "load", drifted)
+    text = (ROOT / "README.md").read_text()
+    assert tables.render(text)[0] != text
+
+
+@pytest.fixture(scope="module")
+def mc():
+    return _module(ROOT / "examples" / "monte_carlo.py", "monte_carlo")
+
+
+def test_seeded_reduced_monte_carlo_reproduces_the_study(mc):
+    # The first 3 trials of two scenarios, for every controller, against the rows of the
+    # 50-trial study (each trial draws from its own seeded generator, so they are the same
+    # draws), and the README's ordering of the controllers.
+    study = json.loads((RESULTS / "monte_carlo.json").read_text())
+    with (RESULTS / "monte_carlo.csv").open() as f:
+        stored = {(r["controller"], r["scenario"], int(r["trial"])): r for r in csv.DictReader(f)}
+    names = ("MPC", "TVLQR", "PD + feedforward", "open loop")  # re-planning: wall-time latencies
+    rows, _ = mc.run_all(3, study["seed"], workers=2, names=names, scenarios=("push", "all"))
+    assert len(rows) == 4 * 2 * 3
+    for r in rows:
+        s = stored[(r["controller"], r["scenario"], r["trial"])]
+        assert r["final_error_m"] == pytest.approx(float(s["final_error_m"]), rel=1e-3, abs=1e-6)
+        assert r["success"] == (s["success"] == "True")
+    med = {
+        c: np.median(
+            [r["final_error_m"] for r in rows if r["controller"] == c and r["scenario"] == "all"]
+        )
+        for c in ("MPC", "TVLQR", "PD + feedforward", "open loop")
+    }
+    assert med["MPC"] < med["TVLQR"] < med["PD + feedforward"] < med["open loop"]
+
+
+def test_robustness_ordering_and_numbers():
+    from brachiation.config import Scenario
+    from brachiation.experiments.robustness import robustness
+
+    want = {c["controller"]: c for c in _results("experiments")["robustness"]["controllers"]}
+    got = robustness(Scenario(), ROOT / "out" / "test_robustness", quiet=True)["controllers"]
+    err = [c["final_tip_error_mm"] for c in got]
+    assert err == sorted(err), "MPC < TVLQR < PD + feedforward < open loop"
+    for c in got:
+        w = want[c["controller"]]
+        assert c["final_tip_error_mm"] == pytest.approx(w["final_tip_error_mm"], rel=0.02)
+        assert c["first_contact_s"] == pytest.approx(w["first_contact_s"], abs=2e-3)
+        assert c["body_speed_after_m_s"] == pytest.approx(w["body_speed_after_m_s"], rel=0.02)
+    assert got[0]["final_tip_error_mm"] < 20.0 < got[1]["final_tip_error_mm"]
+
+
+def test_avoidance_numbers(tmp_path):
+    from brachiation.experiments.avoidance import avoid, default_scenario
+
+    want = _results("experiments")["avoid"]
+    got = avoid(default_scenario(), tmp_path, quiet=True)
+    for key in ("without avoidance", "with avoidance"):
+        g, w = got[key], want[key]
+        assert g["plan"]["cost"] == pytest.approx(w["plan"]["cost"], rel=1e-4)
+        assert g["plan"]["energy_J"] == pytest.approx(w["plan"]["energy_J"], abs=2e-3)
+        assert g["plan"]["energy_abs_J"] == pytest.approx(w["plan"]["energy_abs_J"], abs=2e-3)
+        for c in ("plan_min_clearance_m", "run_min_clearance_m"):
+            assert g[c] == pytest.approx(w[c], abs=2e-4), c
+    assert got["with avoidance"]["plan_min_clearance_m"] >= 0.01 - 1e-6
+
+
+def test_sweep_conclusions_on_a_reduced_grid(tmp_path):
+    from brachiation.experiments.sweep import run_sweep, t_star
+
+    study = _results("sweep")
+    r2s, dTs = (0.35, 0.8), (-0.25, 0.0, 0.25)
+    rows = run_sweep(r2s, dTs, tmp_path, workers=2, progress=False, quiet=True)
+    summary = json.loads((tmp_path / "metrics.json").read_text())
+    # 1. The least energy (E and E_abs) is at T* for every r2.
+    assert summary["E_abs"]["best_dT_per_r2_s"] == [0.0, 0.0]
+    assert summary["E"]["best_dT_per_r2_s"] == [0.0, 0.0]
+    # 3. The longest lower arm is the cheapest at T*: the paper's "shorter is cheaper" fails.
+    at = {r["r2"]: r for r in rows if r["dT_s"] == 0.0}
+    assert at[0.8]["energy_abs_J"] < at[0.35]["energy_abs_J"]
+    cells = {(c["r2"], c["dT_s"]): c for c in study["cells"]}
+    for r in rows:
+        w = cells[(r["r2"], r["dT_s"])]
+        assert r["success"] == w["success"]
+        assert r["energy_abs_J"] == pytest.approx(w["energy_abs_J"], rel=1e-3)
+    # 2. T* is not monotone in r2: least near 0.5.
+    ts = [t_star(r) for r in study["E_abs"]["r2"]]
+    np.testing.assert_allclose(ts, study["T_star_s"], rtol=1e-9)
+    assert int(np.argmin(ts)) == 2
+
+
+def test_ladder_swings_match(tmp_path):
+    from brachiation.experiments.traversal import ladder_experiment
+
+    want = _results("experiments")["ladder"]
+    robot = br.Robot.paper()
+    got = ladder_experiment(
+        robot, [(0.8, 0.0), (1.55, 0.05)], [-2.35, 0.0, -1.55, 0.0], tmp_path, quiet=True
+    )
+    for g, w in zip(got["swings"], want["swings"][:2], strict=True):
+        np.testing.assert_allclose(g["final_tip_error_m"], w["final_tip_error_m"], atol=2e-5)
+        assert g["energy_J"] == pytest.approx(w["energy_J"], abs=5e-3)
