@@ -21,7 +21,7 @@ RESULTS = ROOT / "benchmarks" / "results"
 README = ROOT / "README.md"
 BLOCK = re.compile(
     r"(<!-- BEGIN (?P<name>[\w-]+) \(benchmarks/readme_tables\.py\) -->\n)(?P<body>.*?)"
-    r"(<!-- END (?P=name) -->)",
+    r"([ \t]*<!-- END (?P=name) -->)",
     re.S,
 )
 
@@ -179,7 +179,7 @@ def sweep_table() -> str:
 
 def sweep_t_star() -> str:
     ts = load("sweep")["T_star_s"]
-    return "T* = " + ", ".join(f"{t:.3f}" for t in ts) + " s\n"
+    return "   T* = " + ", ".join(f"{t:.3f}" for t in ts) + " s\n"
 
 
 BLOCKS = {

@@ -70,6 +70,17 @@ def test_track_that_misses_the_bar_exits_4(demo_out, tmp_path, capsys):
     assert "missed the bar" in Run.load(tmp_path / "run.npz").status  # still written
 
 
+def test_animate_to_gif_and_a_damaged_run(demo_out, tmp_path, capsys):
+    from PIL import Image
+
+    gif = tmp_path / "swing.gif"
+    assert cli.run(["animate", str(demo_out / "run.npz"), "--out", str(gif), "--fps", "10"]) == 0
+    with Image.open(gif) as im:
+        assert im.n_frames >= 10
+    assert cli.run(["animate", str(tmp_path / "missing.npz")]) == cli.EXIT_BAD_INPUT
+    assert "not found" in capsys.readouterr().err
+
+
 def test_animate_to_mp4(demo_out, tmp_path):
     assert shutil.which("ffmpeg"), "ffmpeg is installed by .ci/run"
     mp4 = tmp_path / "swing.mp4"

@@ -101,8 +101,12 @@ def test_perfect_model_reproduces_an_exact_plan(robot, exact_plan):
 def test_baselines_on_the_swing(robot, swing):
     for ctrl in (br.OpenLoop(), br.PDFeedforward(robot), br.TVLQR(robot, swing)):
         run = br.track(robot, swing, controller=ctrl)
-        assert run.status == "ok" and run.fallbacks == 0
-        assert np.abs(run.tau).max() <= robot.torque_limit
+        err = np.linalg.norm(run.final_tip_error)
+        assert run.fallbacks == 0 and np.abs(run.tau).max() <= robot.torque_limit
+        # "ok" exactly when the tip is within 2 cm of the bar at T (open loop: 45 mm off).
+        assert (run.status == "ok") == (err <= 0.02), (ctrl, err, run.status)
+        if err > 0.02:
+            assert run.status.startswith(f"missed the bar: the tip is {1e3 * err:.1f} mm")
     tv = br.track(robot, swing, controller=br.TVLQR(robot, swing))
     assert np.abs(tv.tip_error[-1]).max() < 5e-3
 
@@ -211,3 +215,17 @@ def test_bad_arguments_raise_value_errors(robot, swing, exact_plan):
         ctrl = br.MPC(robot)
         ctrl.reset(exact_plan)
         ctrl.step(0.0, np.zeros(3), np.zeros(4))
+
+
+def test_a_push_that_throws_the_tip_off_the_bar_is_not_ok(robot, swing):
+    push = br.Push(t=0.5 * swing.T, link=2, force=(500.0, 0.0), duration=0.01)
+    run = br.track(robot, swing, pushes=[push])  # the case: 688 mm from the bar
+    err = np.linalg.norm(run.final_tip_error)
+    assert err > 0.5 and run.fallbacks == 0
+    assert run.status.startswith("missed the bar: the tip is ")
+
+
+def test_every_step_falling_back_is_not_ok(robot, swing):
+    run = br.track(robot, swing, controller=br.MPC(robot, max_iter=1))
+    assert run.fallbacks == run.tau.shape[0] and run.status != "ok"
+    assert f"{run.fallbacks} of {run.fallbacks} steps fell back" in run.status
