@@ -2,6 +2,7 @@
 
 import csv
 import json
+import math
 import re
 import shutil
 
@@ -145,3 +146,17 @@ def test_t_star_is_twice_the_passive_crossing(r2):
     x = simulate(robot, np.r_[SWEEP_Q0, np.zeros(4)], np.zeros((steps, 3)), half / steps)
     x_mid = (robot.tip(np.array(SWEEP_Q0))[0] + SWEEP_TARGET[0]) / 2
     assert robot.tip(x[-1, :4])[0] == pytest.approx(x_mid, abs=1e-6)
+
+
+def test_run_tasks_streams_results_on_every_backend(cluster):
+    from brachiation.experiments.executor import run_tasks
+
+    tasks = [(float(i),) for i in range(5)]
+    for kw in ({"workers": 1}, {"workers": 2}, {"scheduler": cluster.scheduler_address}):
+        seen = []
+        out = run_tasks(math.sqrt, tasks, on_result=lambda i, v: seen.append(i), **kw)
+        assert out == [math.sqrt(i) for i in range(5)] and sorted(seen) == list(range(5)), kw
+    with pytest.raises(ParameterError, match="`workers` must be ≥ 1, got 0"):
+        run_tasks(math.sqrt, tasks, workers=0)
+    with pytest.raises(ValueError, match="math domain error"):
+        run_tasks(math.sqrt, [(-1.0,), (1.0,)], workers=2)
