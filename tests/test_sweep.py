@@ -154,7 +154,7 @@ def test_run_tasks_streams_results_on_every_backend(cluster):
     tasks = [(float(i),) for i in range(5)]
     for kw in ({"workers": 1}, {"workers": 2}, {"scheduler": cluster.scheduler_address}):
         seen = []
-        out = run_tasks(math.sqrt, tasks, on_result=lambda i, v: seen.append(i), **kw)
+        out = run_tasks(math.sqrt, tasks, on_result=lambda i, v, s=seen: s.append(i), **kw)
         assert out == [math.sqrt(i) for i in range(5)] and sorted(seen) == list(range(5)), kw
     with pytest.raises(ParameterError, match="`workers` must be ≥ 1, got 0"):
         run_tasks(math.sqrt, tasks, workers=0)
