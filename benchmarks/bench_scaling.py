@@ -117,26 +117,43 @@ def main(argv=None) -> dict:
             f"{r['mpc_step_median_us']:.0f} / {r['mpc_step_p99_us']:.0f} µs, first plan "
             f"{r['first_plan_s']:.2f} s, warm re-plan {1e3 * r['warm_replan_s']:.0f} ms"
         )
+    result = summarise(rows)
+    print("exponents:", {k: round(v, 2) for k, v in result["exponents"].items()})
+    print("leaves the 1 kHz budget:", result["budget"])
+    if not a.smoke:
+        from brachiation.experiments.common import write_json
+
+        write_json(ROOT / "benchmarks" / "results" / "scaling.json", result)
+        figure(rows, result["exponents"], ROOT / "docs" / "figures" / "scaling.png")
+    return result
+
+
+def summarise(rows: list[dict]) -> dict:
+    """Exponents and the 1 kHz budget of the measured ``rows``: the least measured n whose MPC
+    step median (and, separately, p99) exceeds 1000 µs, and the n where the fitted median
+    power law reaches it."""
+    ns = [r["n"] for r in rows]
     fits = {k: exponent(ns, [r[k] for r in rows]) for k in KEYS}
-    over = [r["n"] for r in rows if max(r["mpc_step_median_us"], r["mpc_step_p99_us"]) > BUDGET_US]
-    result = {
+    med = [r["mpc_step_median_us"] for r in rows]
+    coef = np.polyfit(np.log(ns), np.log(med), 1)
+    budget = {
+        "median_first_n_over": next(
+            (r["n"] for r in rows if r["mpc_step_median_us"] > BUDGET_US), None
+        ),
+        "p99_first_n_over": next((r["n"] for r in rows if r["mpc_step_p99_us"] > BUDGET_US), None),
+        "median_fit_reaches_budget_at_n": float(np.exp((np.log(BUDGET_US) - coef[1]) / coef[0])),
+    }
+    return {
         "chain": f"{LENGTH} m, {MASS} kg, equal uniform links, q1 = -2.35, middle fold -1.55",
         "rows": rows,
         "exponents": fits,
-        "first_n_over_1kHz_budget": over[0] if over else None,
+        "budget": budget,
         "machine": {
             "platform": platform.platform(),
             "cpus": os.cpu_count(),
             "load_average": list(os.getloadavg()),
         },
     }
-    print("exponents:", {k: round(v, 2) for k, v in fits.items()}, "over budget from n =", over)
-    if not a.smoke:
-        from brachiation.experiments.common import write_json
-
-        write_json(ROOT / "benchmarks" / "results" / "scaling.json", result)
-        figure(rows, fits, ROOT / "docs" / "figures" / "scaling.png")
-    return result
 
 
 if __name__ == "__main__":

@@ -182,6 +182,39 @@ def sweep_t_star() -> str:
     return "   T* = " + ", ".join(f"{t:.3f}" for t in ts) + " s\n"
 
 
+def scaling() -> str:
+    s = load("scaling")
+    out = [
+        "| links n | rollout µs/step | MPC step median / p99 µs | first plan s | warm re-plan ms |",
+        "|---|---|---|---|---|",
+    ]
+    for r in s["rows"]:
+        out.append(
+            f"| {r['n']} | {r['rollout_us_per_step']:.2f} | {r['mpc_step_median_us']:.0f} / "
+            f"{r['mpc_step_p99_us']:.0f} | {r['first_plan_s']:.2f} | {1e3 * r['warm_replan_s']:.0f} |"
+        )
+    k = s["exponents"]
+    b = s["budget"]
+    med = b["median_first_n_over"]
+    p99 = b["p99_first_n_over"]
+    budget = (
+        "the MPC step's median leaves the 1 kHz budget (1000 µs) "
+        + (f"at n = {med}" if med is not None else f"beyond n = {s['rows'][-1]['n']}")
+        + f" (the fit reaches it at n ≈ {b['median_fit_reaches_budget_at_n']:.0f}), its p99 "
+        + (f"at n = {p99}" if p99 is not None else "nowhere in the range")
+    )
+    out += [
+        "",
+        f"Fitted growth (least squares in log-log): rollout ∝ n^{k['rollout_us_per_step']:.2f}, "
+        f"MPC step median ∝ n^{k['mpc_step_median_us']:.2f}, p99 ∝ n^{k['mpc_step_p99_us']:.2f}, "
+        f"first plan ∝ n^{k['first_plan_s']:.2f}, warm re-plan ∝ n^{k['warm_replan_s']:.2f}; "
+        f"{budget}. Measured with load average {s['machine']['load_average'][0]:.1f} on 2 cores (other "
+        "jobs running): the p99 column is dominated by preemption, the medians are the figures "
+        "to read.",
+    ]
+    return "\n".join(out) + "\n"
+
+
 BLOCKS = {
     "tracking": tracking,
     "avoidance": avoidance,
@@ -193,6 +226,7 @@ BLOCKS = {
     "speed-sim": speed_sim,
     "speed-plan": speed_plan,
     "speed-mpc": speed_mpc,
+    "scaling": scaling,
 }
 
 
