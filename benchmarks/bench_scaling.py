@@ -88,7 +88,7 @@ KEYS = {
 def figure(rows, fits, path: Path) -> None:
     from brachiation import plots
 
-    fig, ax = plots.plt.subplots(figsize=(6.4, 4.2), layout="constrained")
+    fig, ax = plots.plt.subplots(figsize=(8.4, 4.2), layout="constrained")
     ns = [r["n"] for r in rows]
     for k, label in KEYS.items():
         ys = [r[k] * (1e6 if k.endswith("_s") else 1.0) for r in rows]
@@ -97,7 +97,7 @@ def figure(rows, fits, path: Path) -> None:
     ax.set_xlabel("links n")
     ax.set_ylabel("time [µs]")
     ax.set_xticks(ns, [str(n) for n in ns])
-    ax.legend(fontsize=8)
+    ax.legend(fontsize=8, loc="center left", bbox_to_anchor=(1.02, 0.5))
     ax.set_title("Cost against chain length")
     plots.save(fig, path)
 
