@@ -267,7 +267,9 @@ def test_track_with_a_wall_stays_out_of_it(robot, swing):
     # The PD controller keeps pushing the tip into the wall: a resting contact, whose overlap
     # stays at the model's slop (0.1 mm) plus what one step's acceleration adds.
     assert np.min(robot.clearance(run.q, [wall])) > -5e-4
-    assert run.status == "ok"
+    # The wall on the tip's path stops the swing short of the bar: the run says so.
+    assert run.completed and run.fallbacks == 0
+    assert run.status.startswith("missed the bar: the tip is ")
 
 
 def test_gravity_on_a_free_body(robot, swing):
