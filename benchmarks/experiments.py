@@ -1,7 +1,8 @@
 """The paper's experiments as the README reports them: runs ``demo``, ``avoid``, ``robustness``
 (the elbow and the tip hit point), ``ladder`` and (with ``--sweep``) the 5 × 5 sweep, and writes
 their metrics to ``benchmarks/results/experiments.json`` (and ``sweep.json``), the files the
-README's tables are generated from (``benchmarks/readme_tables.py``).
+README's tables are generated from (``benchmarks/readme_tables.py``); the sweep's heat maps
+and T* figure are copied to ``docs/figures``.
 
 Run: ``python benchmarks/experiments.py [--sweep] [--workers 2]``.
 """
@@ -12,11 +13,13 @@ import argparse
 import json
 import os
 import platform
+import shutil
 import tempfile
 import time
 from pathlib import Path
 
-RESULTS = Path(__file__).resolve().parent / "results"
+ROOT = Path(__file__).resolve().parents[1]
+RESULTS = ROOT / "benchmarks" / "results"
 
 
 def machine() -> dict:
@@ -51,6 +54,8 @@ def sweep(out: Path, workers: int) -> dict:
 
     rows = run_sweep(out=out / "sweep", workers=workers, progress=False, quiet=True)
     metrics = json.loads((out / "sweep" / "metrics.json").read_text())
+    for name in ("heatmap.png", "heatmap_abs.png", "t_star.png"):  # the README's figures
+        shutil.copyfile(out / "sweep" / name, ROOT / "docs" / "figures" / name)
     keep = ("r2", "dT_s", "T_star_s", "T_s", "success", "cost", "energy_J", "energy_abs_J")
     return {"cells": [{k: r[k] for k in keep} for r in rows], **metrics}
 
