@@ -9,6 +9,7 @@ import math
 import numpy as np
 
 from brachiation._core import Robot
+from brachiation.errors import ParameterError, PlanningError
 
 DEFAULT_MARGIN = 0.01
 """Extra clearance kept from obstacles, m (the one place this default is written)."""
@@ -21,6 +22,30 @@ raises it)."""
 MAX_WALL_TIME = 60.0
 """Wall-time budget of one :meth:`~brachiation.planning.Planner.solve`, s (all guesses; the
 paper's swing takes ≈ 0.5 s; ``Planner(max_wall_time=…)`` raises it)."""
+
+
+def knot_count(T: float, dt: float, max_knots: int = MAX_KNOTS) -> int:
+    """``N = max(1, round(T/dt))`` for a swing of ``T`` s at knot step ``dt`` s; raises
+    ``ParameterError`` naming the limit and how to raise it when ``N > max_knots``."""
+    N = max(1, round(T / dt))
+    if N > max_knots:
+        raise ParameterError(
+            f"`T` = {T:g} s at `dt` = {dt:g} s needs {N} knots, more than the limit "
+            f"max_knots = {max_knots}: use a shorter T or a larger dt, or raise the "
+            "limit with Planner(max_knots=…) / plan(..., max_knots=…)"
+        )
+    return N
+
+
+def wall_time_error(max_wall_time: float, tried: int, total: int, plan) -> PlanningError:
+    """The error of a solve that found no verified plan within ``max_wall_time`` s."""
+    return PlanningError(
+        f"no verified plan within the wall-time limit max_wall_time = {max_wall_time:g} s "
+        f"({tried} of {total} initial guesses tried; last status {plan.status}): raise it "
+        "with Planner(max_wall_time=…) / plan(..., max_wall_time=…)",
+        status="wall-time limit",
+        plan=plan,
+    )
 
 
 def state_bounds(robot: Robot) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -45,5 +70,7 @@ __all__ = [
     "MAX_KNOTS",
     "MAX_WALL_TIME",
     "fold_sine",
+    "knot_count",
     "state_bounds",
+    "wall_time_error",
 ]

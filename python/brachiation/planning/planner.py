@@ -1,3 +1,5 @@
+# Over 500 lines: Planner.solve and Planner._attempt share one solve's state (deadline, lazy
+# self-collision rows, obstacle-row tightening); split apart they would pass it all around.
 """The multi-start planner (:class:`Planner`, :func:`plan`): validates a swing, builds and
 caches the NLP per knot count (:mod:`~brachiation.planning.transcription`), solves it from the
 initial guesses (:mod:`~brachiation.planning.guesses`) and keeps the verified plan of least cost
@@ -28,10 +30,10 @@ import numpy as np
 
 from brachiation import validate
 from brachiation.errors import ParameterError, PlanningError
-from brachiation.planning import verify
+from brachiation.planning import limits, verify
 from brachiation.planning.freefall import freefall_time
 from brachiation.planning.guesses import GUESSES, guess_names, initial_guess, warm_guess
-from brachiation.planning.limits import DEFAULT_KNOT_DT, DEFAULT_MARGIN, MAX_KNOTS, MAX_WALL_TIME
+from brachiation.planning.limits import DEFAULT_KNOT_DT, DEFAULT_MARGIN
 from brachiation.planning.trajectory import METHODS, Plan
 from brachiation.planning.transcription import Transcription, solver_status
 from brachiation.symbolic import SymbolicRobot
@@ -77,11 +79,8 @@ class Planner:
             braking within the last knot step, which a tracking controller cannot follow.
         torque_headroom: plans use at most this fraction of ``robot.torque_limit`` (default
             1), the rest is left to the tracking controller.
-        max_knots: largest knot count ``round(T/dt)`` accepted (``MAX_KNOTS`` = 2000); a
-            longer swing or a finer step raises ``ParameterError`` before anything is built.
-        max_wall_time: wall-time budget of one :meth:`solve`, s (``MAX_WALL_TIME`` = 60): IPOPT
-            stops at it, no further guess starts after it, and a solve without a verified
-            plan by then raises :class:`~brachiation.errors.PlanningError` naming it.
+        max_knots, max_wall_time: caps of a solve (``limits.MAX_KNOTS``, ``MAX_WALL_TIME``):
+            more knots raise ``ParameterError``; past the time, ``PlanningError`` names it.
     """
 
     def __init__(
@@ -103,8 +102,8 @@ class Planner:
         solver_options: dict | None = None,
         approach=None,
         torque_headroom: float = 1.0,
-        max_knots: int = MAX_KNOTS,
-        max_wall_time: float = MAX_WALL_TIME,
+        max_knots: int = limits.MAX_KNOTS,
+        max_wall_time: float = limits.MAX_WALL_TIME,
     ):
         self.robot = validate.robot(robot)
         n = self.robot.n
@@ -151,15 +150,7 @@ class Planner:
 
     def knots(self, T: float) -> int:
         """Number of steps N used for swing time ``T`` (s); at most ``max_knots``."""
-        T = validate.positive(T, "T")
-        N = max(1, round(T / self.dt))
-        if N > self.max_knots:
-            raise ParameterError(
-                f"`T` = {T:g} s at `dt` = {self.dt:g} s needs {N} knots, more than the limit "
-                f"max_knots = {self.max_knots}: use a shorter T or a larger dt, or raise the "
-                "limit with Planner(max_knots=…) / plan(..., max_knots=…)"
-            )
-        return N
+        return limits.knot_count(validate.positive(T, "T"), self.dt, self.max_knots)
 
     def nlp(
         self,
@@ -263,13 +254,11 @@ class Planner:
         mapped onto the new knots by normalised time — is the only initial guess (and its
         solver multipliers are reused when the knot count matches); if it fails, the standard
         guesses follow (``guesses`` overrides ``self.guesses``; ``()`` with a warm start tries
-        it alone; ``explore=True``: the guesses follow in any case, each limited to
-        ``EXPLORE_ITERATIONS``, and the least-cost verified plan is kept — never worse than the
-        warm start, and a guard against the neighbour's local optimum). Without it every guess
-        is solved and the verified plan of least cost is kept. ``time_limit`` (s) and
+        it alone; ``explore=True``: they follow anyway, capped at ``EXPLORE_ITERATIONS``, and
+        the best verified plan is kept; without a warm start every guess is solved and the
+        least-cost verified plan kept). ``time_limit`` (s, capped by ``max_wall_time``) and
         ``max_iterations`` bound the solver: an attempt stopped by them fails its checks, and no
-        further guess is tried after the time limit (or after ``max_wall_time``, whichever
-        comes first).
+        further guess is tried after the time limit.
 
         Success means the solver converged *and* an independent check holds (:meth:`check`):
         transcription residuals recomputed with the Rust forward dynamics, initial state, final
@@ -359,14 +348,7 @@ class Planner:
         chosen.replay_error = chosen.compute_replay_error()
         chosen.solve_time = time.perf_counter() - t_start
         if best is None and chosen.solve_time > self.max_wall_time:
-            raise PlanningError(
-                f"no verified plan within the wall-time limit max_wall_time = "
-                f"{self.max_wall_time:g} s ({tried} of {len(attempts)} initial guesses tried; "
-                f"last status {chosen.status}): raise it with Planner(max_wall_time=…) / "
-                "plan(..., max_wall_time=…)",
-                status="wall-time limit",
-                plan=chosen,
-            )
+            raise limits.wall_time_error(self.max_wall_time, tried, len(attempts), chosen)
         if best is None:
             raise PlanningError(
                 f"no verified plan ({len(attempts)} initial guesses); best attempt "
