@@ -121,7 +121,7 @@ def test_robustness_hit_point_reaches_the_experiment(tmp_path):
     err = {r["controller"]: r["final_tip_error_mm"] for r in m["controllers"]}
     assert err["MPC"] == pytest.approx(177, abs=10)
     assert err["TVLQR"] == pytest.approx(479, abs=25)
-    assert (tmp_path / "robustness.csv").read_text().count("\n") == 5
+    assert (tmp_path / "robustness.csv").read_text().count("\n") == 1 + len(m["controllers"])
     assert (tmp_path / "run_mpc.npz").exists() and (tmp_path / "tip_error.png").exists()
 
 

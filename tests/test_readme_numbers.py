@@ -90,15 +90,17 @@ def test_robustness_ordering_and_numbers(tmp_path):
 
     want = {c["controller"]: c for c in _results("experiments")["robustness"]["controllers"]}
     got = robustness(Scenario(), tmp_path, quiet=True)["controllers"]
-    err = [c["final_tip_error_mm"] for c in got]
-    assert err == sorted(err), "MPC < TVLQR < PD + feedforward < open loop"
+    order = ("MPC", "TVLQR", "PD + feedforward", "open loop")
+    err = {c["controller"]: c["final_tip_error_mm"] for c in got}
+    assert [err[k] for k in order] == sorted(err[k] for k in order), " < ".join(order)
     for c in got:
         w = want[c["controller"]]
         assert c["final_tip_error_mm"] == pytest.approx(w["final_tip_error_mm"], rel=0.02)
         assert c["first_contact_s"] == pytest.approx(w["first_contact_s"], abs=2e-3)
         assert c["body_speed_after_m_s"] == pytest.approx(w["body_speed_after_m_s"], rel=0.02)
-    assert got[0]["final_tip_error_mm"] < 20.0 < got[1]["final_tip_error_mm"]
-    assert got[0]["contacts"] >= 1 and (tmp_path / "robustness.csv").read_text().count("\n") == 5
+    assert err["MPC"] < 20.0 < err["TVLQR"]
+    assert got[0]["contacts"] >= 1
+    assert (tmp_path / "robustness.csv").read_text().count("\n") == 1 + len(got)
     run = br.Run.load(tmp_path / "run_mpc.npz")
     assert np.linalg.norm(run.bodies[0].velocity[-1]) > 0.5  # the disc was knocked away
 
