@@ -137,7 +137,7 @@ class Run:
     def load(cls, path) -> Run:
         """Reads a run written by :meth:`save` (the same types as a run from :func:`track`);
         raises :class:`~brachiation.errors.RunFileError` naming the file and the problem."""
-        data, info = io.read(path, FORMAT, _ARRAYS, RunFileError, optional=_BODY_ARRAY.fullmatch)
+        data, info = io.read(path, FORMAT, _ARRAYS, RunFileError, optional=_KNOWN_ARRAY.fullmatch)
         run = io.decode(path, info, lambda m: _from_file(cls, data, m), RunFileError)
         n, k1 = run.robot.n, run.t.size
         shapes = {"q": (k1, n), "qd": (k1, n), "tau": (k1 - 1, n - 1), "tip": (k1, 2)}
@@ -364,7 +364,8 @@ FORMAT = "brachiation.run/2"
 """Tag of run files (``/1`` lacked the reference, contact geometry and body spin)."""
 _ARRAYS = ("t", "q", "qd", "tau", "tip", "tip_ref", "q_ref", "qd_ref", "tau_ref", "solve_times")
 _SCALARS = ("energy", "energy_abs", "fallbacks", "status", "controller", "dt", "T", "completed")
-_BODY_ARRAY = re.compile(r"body\d+_(position|velocity|spin)")
+_KNOWN_ARRAY = re.compile(r"body\d+_(position|velocity|spin)|replan\d+_(t|q|qd|tau)")
+"""The per-body and per-re-plan arrays of a run file (the only other members read)."""
 _CONTACT = ("t", "link", "body", "obstacle", "other_body", "impulse", "point", "normal", "gap")
 _REPLAN = ("t_detect", "t_trigger", "t_start", "reason", "value", "solve_time", "success")
 _REPLAN += ("status", "t_applied", "overrun")
