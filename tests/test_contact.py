@@ -82,7 +82,9 @@ def approaching_disc(robot, q, link, frac, speed, slip, radius=0.05, mass=0.4, g
 def random_impacts(robot, rng, count, e, mu):
     """(model, x_before, x_after, event) for `count` single impacts at random states."""
     out = []
-    while len(out) < count:
+    for _ in range(50 * count):  # a bounded search: fails below instead of hanging
+        if len(out) == count:
+            break
         q = rng.uniform(-2.5, 2.5, 4)
         qd = rng.uniform(-2.0, 2.0, 4)
         body = approaching_disc(
@@ -97,6 +99,7 @@ def random_impacts(robot, rng, count, e, mu):
         x1 = m.resolve(x0, DT)
         if len(m.contacts) == 1:
             out.append((m, x0, x1, m.contacts[0], before))
+    assert len(out) == count, f"only {len(out)} of {count} random impacts in {50 * count} draws"
     return out
 
 
@@ -264,7 +267,9 @@ def test_track_with_a_wall_stays_out_of_it(robot, swing):
     # The PD controller keeps pushing the tip into the wall: a resting contact, whose overlap
     # stays at the model's slop (0.1 mm) plus what one step's acceleration adds.
     assert np.min(robot.clearance(run.q, [wall])) > -5e-4
-    assert run.status == "ok"
+    # The wall on the tip's path stops the swing short of the bar: the run says so.
+    assert run.completed and run.fallbacks == 0
+    assert run.status.startswith("missed the bar: the tip is ")
 
 
 def test_gravity_on_a_free_body(robot, swing):

@@ -9,11 +9,43 @@ import math
 import numpy as np
 
 from brachiation._core import Robot
+from brachiation.errors import ParameterError, PlanningError
 
 DEFAULT_MARGIN = 0.01
 """Extra clearance kept from obstacles, m (the one place this default is written)."""
 DEFAULT_KNOT_DT = 0.01
 """Nominal knot step of the planner, s (the paper's 10 ms)."""
+MAX_KNOTS = 2000
+"""Largest knot count ``N = round(T/dt)`` a planner builds (20 s at 10 ms; the paper's swing has
+106): beyond it the NLP's memory and time grow past what a swing needs (``Planner(max_knots=…)``
+raises it)."""
+MAX_WALL_TIME = 60.0
+"""Wall-time budget of one :meth:`~brachiation.planning.Planner.solve`, s (all guesses; the
+paper's swing takes ≈ 0.5 s; ``Planner(max_wall_time=…)`` raises it)."""
+
+
+def knot_count(T: float, dt: float, max_knots: int = MAX_KNOTS) -> int:
+    """``N = max(1, round(T/dt))`` for a swing of ``T`` s at knot step ``dt`` s; raises
+    ``ParameterError`` naming the limit and how to raise it when ``N > max_knots``."""
+    N = max(1, round(T / dt))
+    if N > max_knots:
+        raise ParameterError(
+            f"`T` = {T:g} s at `dt` = {dt:g} s needs {N} knots, more than the limit "
+            f"max_knots = {max_knots}: use a shorter T or a larger dt, or raise the "
+            "limit with Planner(max_knots=…) / plan(..., max_knots=…)"
+        )
+    return N
+
+
+def wall_time_error(max_wall_time: float, tried: int, total: int, plan) -> PlanningError:
+    """The error of a solve that found no verified plan within ``max_wall_time`` s."""
+    return PlanningError(
+        f"no verified plan within the wall-time limit max_wall_time = {max_wall_time:g} s "
+        f"({tried} of {total} initial guesses tried; last status {plan.status}): raise it "
+        "with Planner(max_wall_time=…) / plan(..., max_wall_time=…)",
+        status="wall-time limit",
+        plan=plan,
+    )
 
 
 def state_bounds(robot: Robot) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -32,4 +64,13 @@ def fold_sine(robot: Robot, j: int) -> float:
     return math.sin(math.pi - widest) if widest < math.pi else 0.0
 
 
-__all__ = ["DEFAULT_KNOT_DT", "DEFAULT_MARGIN", "fold_sine", "state_bounds"]
+__all__ = [
+    "DEFAULT_KNOT_DT",
+    "DEFAULT_MARGIN",
+    "MAX_KNOTS",
+    "MAX_WALL_TIME",
+    "fold_sine",
+    "knot_count",
+    "state_bounds",
+    "wall_time_error",
+]

@@ -1,3 +1,5 @@
+# Over 500 lines: Planner.solve and Planner._attempt share one solve's state (deadline, lazy
+# self-collision rows, obstacle-row tightening); split apart they would pass it all around.
 """The multi-start planner (:class:`Planner`, :func:`plan`): validates a swing, builds and
 caches the NLP per knot count (:mod:`~brachiation.planning.transcription`), solves it from the
 initial guesses (:mod:`~brachiation.planning.guesses`) and keeps the verified plan of least cost
@@ -28,7 +30,7 @@ import numpy as np
 
 from brachiation import validate
 from brachiation.errors import ParameterError, PlanningError
-from brachiation.planning import verify
+from brachiation.planning import limits, verify
 from brachiation.planning.freefall import freefall_time
 from brachiation.planning.guesses import GUESSES, guess_names, initial_guess, warm_guess
 from brachiation.planning.limits import DEFAULT_KNOT_DT, DEFAULT_MARGIN
@@ -77,6 +79,8 @@ class Planner:
             braking within the last knot step, which a tracking controller cannot follow.
         torque_headroom: plans use at most this fraction of ``robot.torque_limit`` (default
             1), the rest is left to the tracking controller.
+        max_knots, max_wall_time: caps of a solve (``limits.MAX_KNOTS``, ``MAX_WALL_TIME``):
+            more knots raise ``ParameterError``; past the time, ``PlanningError`` names it.
     """
 
     def __init__(
@@ -98,6 +102,8 @@ class Planner:
         solver_options: dict | None = None,
         approach=None,
         torque_headroom: float = 1.0,
+        max_knots: int = limits.MAX_KNOTS,
+        max_wall_time: float = limits.MAX_WALL_TIME,
     ):
         self.robot = validate.robot(robot)
         n = self.robot.n
@@ -128,6 +134,8 @@ class Planner:
         self.approach = validate.approach(approach)
         self.torque_headroom = validate.fraction(torque_headroom, "torque_headroom")
         self._deadline: float | None = None  # time.perf_counter() value, set per solve
+        self.max_knots = validate.count(max_knots, "max_knots", 1)
+        self.max_wall_time = validate.positive(max_wall_time, "max_wall_time")
         self._sym = SymbolicRobot(self.robot)
         self._nlps: dict[tuple[int, bool], Transcription] = {}
 
@@ -141,8 +149,8 @@ class Planner:
         return (self.solver,)
 
     def knots(self, T: float) -> int:
-        """Number of steps N used for swing time ``T`` (s)."""
-        return max(1, round(validate.positive(T, "T") / self.dt))
+        """Number of steps N used for swing time ``T`` (s); at most ``max_knots``."""
+        return limits.knot_count(validate.positive(T, "T"), self.dt, self.max_knots)
 
     def nlp(
         self,
@@ -215,6 +223,7 @@ class Planner:
         guesses=None,
         time_limit=None,
         max_iterations=None,
+        explore: bool = False,
     ) -> Plan:
         """Plans the swing from ``q0: (n,)`` rad (at rest unless ``qd0: (n,)`` rad/s) to the
         tip at ``target: (2,)`` m in ``T`` s (``None``: ``2·freefall_time``).
@@ -245,9 +254,11 @@ class Planner:
         mapped onto the new knots by normalised time — is the only initial guess (and its
         solver multipliers are reused when the knot count matches); if it fails, the standard
         guesses follow (``guesses`` overrides ``self.guesses``; ``()`` with a warm start tries
-        it alone). Without it every guess is solved and the verified plan of least cost is
-        kept. ``time_limit`` (s) and ``max_iterations`` bound the solver: an attempt stopped by
-        them fails its checks, and no further guess is tried after the time limit.
+        it alone; ``explore=True``: they follow anyway, capped at ``EXPLORE_ITERATIONS``, and
+        the best verified plan is kept; without a warm start every guess is solved and the
+        least-cost verified plan kept). ``time_limit`` (s, capped by ``max_wall_time``) and
+        ``max_iterations`` bound the solver: an attempt stopped by them fails its checks, and no
+        further guess is tried after the time limit.
 
         Success means the solver converged *and* an independent check holds (:meth:`check`):
         transcription residuals recomputed with the Rust forward dynamics, initial state, final
@@ -263,9 +274,10 @@ class Planner:
         ``2·freefall_time(robot, q0, target)`` (released from rest, whatever ``qd0``).
         """
         t_start = time.perf_counter()
+        deadline = t_start + self.max_wall_time
         if time_limit is not None:
-            time_limit = t_start + validate.positive(time_limit, "time_limit")
-        self._deadline = time_limit
+            deadline = min(deadline, t_start + validate.positive(time_limit, "time_limit"))
+        self._deadline = deadline
         if max_iterations is not None:
             max_iterations = validate.count(max_iterations, "max_iterations", 1)
         cost = validate.choice(cost, "cost", COSTS)
@@ -304,9 +316,11 @@ class Planner:
             guesses = self.guesses
         attempts.extend(guess_names(guesses, allow_empty=warm_start is not None))
         best, best_bad = None, None
+        tried = 0
         for name in attempts:
-            if self._deadline is not None and time.perf_counter() > self._deadline:
+            if tried and time.perf_counter() > self._deadline:
                 break
+            tried += 1
             if name == "warm start":
                 guess = warm_guess(warm_start, self.method, N, T)
             else:
@@ -326,13 +340,15 @@ class Planner:
                 # Ties (the same optimum from two guesses) keep the earlier guess.
                 if best is None or plan.cost < best.cost - 1e-9 * abs(best.cost):
                     best = plan
-                if name == "warm start":
+                if name == "warm start" and not explore:
                     break
             elif best_bad is None or len(plan.failures) < len(best_bad.failures):
                 best_bad = plan
         chosen = best if best is not None else best_bad
         chosen.replay_error = chosen.compute_replay_error()
         chosen.solve_time = time.perf_counter() - t_start
+        if best is None and chosen.solve_time > self.max_wall_time:
+            raise limits.wall_time_error(self.max_wall_time, tried, len(attempts), chosen)
         if best is None:
             raise PlanningError(
                 f"no verified plan ({len(attempts)} initial guesses); best attempt "
