@@ -13,7 +13,10 @@ contact (the issue's reference). From each state, timed (wall clock):
   state: it takes seconds).
 
 Prints the medians, the p95 and the cold/warm ratios, and writes
-``benchmarks/results/replan.json``. Run: ``python benchmarks/bench_replan.py [--quick]``.
+``benchmarks/results/replan.json``. With ``--hitmap`` it also runs the hit map
+(``brachiation robustness --map``: MPC, MPC + re-planning, TVLQR + re-planning, measured
+latencies) and writes ``benchmarks/results/hitmap.json``.
+Run: ``python benchmarks/bench_replan.py [--quick] [--hitmap]``.
 """
 
 from __future__ import annotations
@@ -35,6 +38,7 @@ Q0 = np.array([-2.35, 0.0, -1.55, 0.0])
 TARGET = (0.8, 0.0)
 FRACTIONS = (0.25, 0.35, 0.45, 0.55, 0.65, 0.75)
 RESULTS = Path(__file__).parent / "results" / "replan.json"
+HITMAP = Path(__file__).parent / "results" / "hitmap.json"
 
 
 def post_impact_states(robot, plan, points, fractions):
@@ -57,7 +61,19 @@ def main() -> None:
     ap.add_argument("--quick", action="store_true", help="two states, one repeat (smoke run)")
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--no-cold", action="store_true", help="skip the cold plans")
+    ap.add_argument("--hitmap", action="store_true", help="also run the hit map")
+    ap.add_argument("--workers", type=int, default=2, help="hit map worker processes")
     args = ap.parse_args()
+    if args.hitmap:
+        import tempfile
+
+        from brachiation.config import load
+        from brachiation.experiments.hitmap import hit_map
+
+        with tempfile.TemporaryDirectory() as tmp:
+            res = hit_map(load(None), tmp, workers=args.workers)
+        machine = {"cpus": os.cpu_count(), "load_1min": os.getloadavg()[0]}
+        HITMAP.write_text(json.dumps({"machine": machine, **res}, indent=1) + "\n")
     robot = br.Robot.paper()
     planner = br.Planner(robot)
     plan = planner.solve(Q0, TARGET)
@@ -116,7 +132,11 @@ def main() -> None:
     print(json.dumps(summary, indent=1))
     if not args.quick:
         RESULTS.parent.mkdir(parents=True, exist_ok=True)
-        machine = {"cpus": os.cpu_count(), "python": platform.python_version()}
+        machine = {
+            "cpus": os.cpu_count(),
+            "python": platform.python_version(),
+            "load_1min": os.getloadavg()[0],
+        }
         RESULTS.write_text(
             json.dumps({"machine": machine, "summary": summary, "rows": rows}, indent=1) + "\n"
         )

@@ -94,12 +94,51 @@ def robustness() -> str:
 def robustness_tip() -> str:
     r = {c["controller"]: c for c in load("experiments")["robustness_tip"]["controllers"]}
     mpc, lqr = r["MPC"]["final_tip_error_mm"], r["TVLQR"]["final_tip_error_mm"]
+    rp = r["MPC + re-planning"]
     return (
-        "Limits, stated plainly: a disc on the *tip's* path (`brachiation robustness "
-        "--hit-point 4`) is\nhit at 4 m/s and none of the controllers recovers within the "
-        f"swing (MPC {mpc:.0f} mm, TVLQR {lqr:.0f} mm):\nthat needs re-planning after the "
-        "impact, not tracking.\n"
+        "A disc on the *tip's* path (`brachiation robustness --hit-point 4`) is hit at 4 m/s: "
+        f"tracking\nalone does not recover within the swing (MPC {mpc:.0f} mm, TVLQR {lqr:.0f} "
+        "mm); with re-planning inside the\nloop the tip ends "
+        f"{rp['final_tip_error_mm']:.1f} mm from the bar, {rp['t_end_s']:.3f} s after the start "
+        f"({rp['replans']} re-plan{'s' if rp['replans'] != 1 else ''}).\n"
     )
+
+
+def replan_hitmap() -> str:
+    h = load("hitmap")
+    out = [
+        "| controller | hits recovered | re-plans (applied) | re-plan solve median / p95 |",
+        "|---|---|---|---|",
+    ]
+    for name, c in h["controllers"].items():
+        cells = [r for r in h["cells"] if r["controller"] == name]
+        applied = sum(r["replans_applied"] for r in cells)
+        solve = "—"
+        if c["replan_solve_median_s"] is not None:
+            solve = (
+                f"{1e3 * c['replan_solve_median_s']:.0f} / {1e3 * c['replan_solve_p95_s']:.0f} ms"
+            )
+        rec = f"{c['recovered']} of {c['hits']}"
+        if "re-planning" in name and name.startswith("MPC"):
+            name, rec = f"**{name}**", f"**{rec}**"
+        out.append(f"| {name} | {rec} | {c['replans']} ({applied}) | {solve} |")
+    load_1min = h["machine"]["load_1min"]
+    out.append(
+        f"\n(2 worker processes, 1-minute load {load_1min:.1f} on {h['machine']['cpus']} cores.)"
+    )
+    return "\n".join(out) + "\n"
+
+
+def replan_speed() -> str:
+    s = load("replan")["summary"]
+    return f"""| re-plan from the hit map's {s["states"]} post-impact states | median | p95 | verified |
+|---|---|---|---|
+| **warm** `Replanner.solve` (free T, built NLPs) | **{1e3 * s["warm_median_s"]:.0f} ms** | {1e3 * s["warm_p95_s"]:.0f} ms | {s["warm_success"]} of {s["states"]} |
+| cold `br.plan(..., T="free")`, every guess | {s["cold_median_s"]:.2f} s | — | {s["cold_success"]} of {s["states"]} |
+| cold ÷ warm | **{s["ratio_of_medians"]:.0f}×** (medians), ≥ {s["ratio_min"]:.0f}× per state | | |
+
+(1-minute load {load("replan")["machine"].get("load_1min", float("nan")):.1f} on {load("replan")["machine"]["cpus"]} cores; target p95 ≤ 50 ms.)
+"""
 
 
 def monte_carlo() -> str:
@@ -221,6 +260,8 @@ BLOCKS = {
     "robustness": robustness,
     "robustness-tip": robustness_tip,
     "monte-carlo": monte_carlo,
+    "replan-hitmap": replan_hitmap,
+    "replan-speed": replan_speed,
     "sweep": sweep_table,
     "sweep-t-star": sweep_t_star,
     "speed-sim": speed_sim,
