@@ -1,0 +1,41 @@
+"""The hit map on a reduced grid: files, counts and the recovery criterion agree."""
+
+import csv
+import json
+
+import numpy as np
+
+from brachiation.config import load
+from brachiation.experiments.hitmap import RECOVERED_ERROR, RECOVERED_SPEED, hit_map
+
+
+def test_hit_map_writes_what_it_counts(tmp_path):
+    res = hit_map(
+        load(None),
+        tmp_path,
+        controllers=("MPC", "MPC + re-planning"),
+        fractions=(0.45,),
+        points=(4,),
+        latency=0.1,
+        workers=1,
+        quiet=True,
+    )
+    with (tmp_path / "hitmap.csv").open() as f:
+        rows = list(csv.DictReader(f))
+    assert [r["controller"] for r in rows] == ["MPC", "MPC + re-planning"]
+    assert (tmp_path / "hitmap.png").stat().st_size > 10_000
+    meta = json.loads((tmp_path / "metrics.json").read_text())
+    assert meta["controllers"] == res["controllers"]
+    for r in res["cells"]:
+        ok = r["final_tip_error_mm"] < 1e3 * RECOVERED_ERROR
+        ok = ok and r["final_tip_speed_m_s"] < RECOVERED_SPEED
+        assert r["recovered"] == ok
+    alone, replanned = res["cells"]
+    assert alone["replans"] == 0 and alone["final_tip_error_mm"] > 100.0  # 0.45 m away
+    assert replanned["replans"] >= 1  # the monitor fired on the hit
+    for name, c in res["controllers"].items():
+        assert c["hits"] == 1
+        assert c["recovered"] == sum(
+            r["recovered"] for r in res["cells"] if r["controller"] == name
+        )
+    assert np.isfinite(replanned["t_end_s"])
