@@ -6,6 +6,8 @@ The dynamics, simulation, collision queries and the MPC run in the compiled Rust
 plots live here. SI units everywhere (m, kg, s, rad, N·m, J).
 """
 
+from importlib.metadata import version as _dist_version
+
 from brachiation._core import (
     BodyTrajectory,
     ContactEvent,
@@ -78,4 +80,5 @@ __all__ = [
     "track",
     "write_html",
 ]
-__version__ = "0.1.0"
+# One source of truth: Cargo.toml's version, which maturin writes into the package metadata.
+__version__ = _dist_version("brachiation")

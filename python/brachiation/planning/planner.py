@@ -54,9 +54,9 @@ class Planner:
     (another start, target or duration) re-solves without rebuilding. The knot count is
     ``N = round(T/dt)``: a ``T`` that rounds to a new ``N`` builds (and caches) one more NLP;
     ``T`` values with the same ``N`` share it (the step is then ``T/N``). Robot, method, weights,
-    obstacles and margin are fixed per Planner.
+    obstacles and margin are fixed per Planner. Arguments are in SI units.
 
-    Parameters (SI units):
+    Args:
         robot: the :class:`~brachiation.Robot` to plan for.
         method: ``"paper"`` (default) or ``"trapezoidal"``; see the module docstring.
         dt: nominal knot step, s (``DEFAULT_KNOT_DT`` = 0.01, the paper's).

@@ -1,0 +1,189 @@
+"""The tables of the results page, computed from ``benchmarks/results/*.json`` at build time.
+
+Each table function takes ``load`` (file name → parsed JSON) and returns ``(rows, sources)``:
+the first row is the header, every cell is reStructuredText. The paper's own figures (its text
+and Table/Figure captions) are the only numbers written here; everything this project measured
+is read from the files that ``brachiation demo|avoid|robustness|sweep|ladder``,
+``benchmarks/*.py`` and ``examples/monte_carlo.py`` wrote.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Callable
+from functools import cache
+from pathlib import Path
+
+RESULTS = Path(__file__).resolve().parents[2] / "benchmarks" / "results"
+
+Load = Callable[[str], dict]
+Table = tuple[list[list[str]], list[str]]
+
+
+@cache
+def load(name: str) -> dict:
+    return json.loads((RESULTS / name).read_text("utf-8"))
+
+
+def _mm(x: float) -> str:
+    return f"{1e3 * x:+.2f}"
+
+
+def tracking(load: Load) -> Table:
+    demo, mpc, plan = load("tracking.json"), load("mpc.json"), load("plan.json")
+    p, r = demo["plan"], demo["run"]
+    v = mpc["variants"]["default (20×1 ms, blocks 2+6+12, 9 vars)"]
+    auto = plan["timings"]["auto"]
+    ex, ey = r["final_tip_error_m"]
+    rows = [
+        ["", "paper", "plan (this project)", "MPC run (this project)"],
+        ["final tip error x, y [mm]", "< 20", "0 (a constraint, verified < 1e-3)", f"{_mm(ex)}, {_mm(ey)}"],
+        [
+            "torque range [N·m]",
+            "[−2.5, +4]",
+            f"[{p['tau_min_Nm']:+.2f}, {p['tau_max_Nm']:+.2f}]",
+            f"[{r['tau_min_Nm']:+.2f}, {r['tau_max_Nm']:+.2f}]",
+        ],
+        ["energy E [J]", "5.27 (plan), 5.31 (MPC)", f"{p['energy_J']:.3f}", f"{r['energy_J']:.3f}"],
+        ["absolute work E_abs [J]", "—", f"{p['energy_abs_J']:.3f}", f"{r['energy_abs_J']:.3f}"],
+        ["cost Σ‖q̇‖² + 10‖τ‖²", "—", f"{p['cost']:.1f}", "—"],
+        [
+            "solve time",
+            "< 200 ms (SNOPT)",
+            f"{auto['first_solve_incl_build_s']:.2f} s first (incl. build), "
+            f"{1e3 * auto['replan_warm_s']:.0f} ms warm re-plan",
+            f"MPC step {v['step_median_us']:.0f} µs median, {v['step_p99_us']:.0f} µs p99",
+        ],
+    ]
+    return rows, ["tracking.json", "mpc.json", "plan.json"]
+
+
+def avoidance(load: Load) -> Table:
+    d = load("avoidance.json")
+    rows = [["", "cost", "E [J]", "E_abs [J]", "least clearance, plan [mm]", "least clearance, run [mm]"]]
+    for name, m in d.items():
+        rows.append(
+            [
+                name,
+                f"{m['plan']['cost']:.0f}",
+                f"{m['plan']['energy_J']:.3f}",
+                f"{m['plan']['energy_abs_J']:.3f}",
+                f"{1e3 * m['plan_min_clearance_m']:+.1f}",
+                f"{1e3 * m['run_min_clearance_m']:+.1f}",
+            ]
+        )
+    return rows, ["avoidance.json"]
+
+
+def robustness(load: Load) -> Table:
+    d = load("robustness.json")
+    rows = [["controller", "first contact [s]", "final tip error [mm]", "largest [mm]", "disc speed after [m/s]"]]
+    for c in d["controllers"]:
+        rows.append(
+            [
+                c["controller"],
+                f"{c['first_contact_s']:.3f}",
+                f"{c['final_tip_error_mm']:.1f}",
+                f"{c['max_tip_error_mm']:.1f}",
+                f"{c['body_speed_after_m_s']:.2f}",
+            ]
+        )
+    return rows, ["robustness.json"]
+
+
+MC_SCENARIOS = ("nominal", "mismatch", "noise", "delay", "push", "all", "all ×3")
+
+
+def monte_carlo(load: Load) -> Table:
+    d = load("monte_carlo.json")
+    rows = [["controller", *MC_SCENARIOS]]
+    for ctrl, by in d["summary"].items():
+        cells = [
+            f"{100 * by[s]['success_rate']:.0f} % ({by[s]['median_error_mm']:.1f})" for s in MC_SCENARIOS
+        ]
+        rows.append([ctrl, *cells])
+    rows.append(["trials per scenario", "1", *[str(d["trials"])] * (len(MC_SCENARIOS) - 1)])
+    return rows, ["monte_carlo.json"]
+
+
+def sweep(load: Load) -> Table:
+    d = load("sweep.json")
+    e, ea = d["E"], d["E_abs"]
+    rows = [["r2", *[f"dT = {x:+.2f} s" for x in e["dT_s"]], "least E_abs at"]]
+    for i, r2 in enumerate(e["r2"]):
+        cells = []
+        for j in range(len(e["dT_s"])):
+            v, va = e["energy_J"][i][j], ea["energy_J"][i][j]
+            ok = v is not None and not (isinstance(v, float) and math.isnan(v))
+            cells.append(f"{v:+.2f} / {va:.2f}" if ok else "infeasible")
+        rows.append([f"{r2:.2f}", *cells, f"dT = {ea['best_dT_per_r2_s'][i]:+.2f} s"])
+    return rows, ["sweep.json"]
+
+
+def ladder(load: Load) -> Table:
+    d = load("ladder.json")
+    rows = [["swing", "bar [m]", "T [s]", "final tip error x, y [mm]", "E [J]", "E_abs [J]"]]
+    for i, (s, bar) in enumerate(zip(d["swings"], d["bars"], strict=True)):
+        ex, ey = s["final_tip_error_m"]
+        rows.append(
+            [
+                str(i + 1),
+                f"({bar[0]:.2f}, {bar[1]:.2f})",
+                f"{s['T_s']:.3f}",
+                f"{_mm(ex)}, {_mm(ey)}",
+                f"{s['energy_J']:.3f}",
+                f"{s['energy_abs_J']:.3f}",
+            ]
+        )
+    t = d["total"]
+    rows.append(["all", "", f"{t['time_s']:.2f} (with settling)", "", f"{t['energy_J']:.2f}", f"{t['energy_abs_J']:.2f}"])
+    return rows, ["ladder.json"]
+
+
+def speed(load: Load) -> Table:
+    d = load("dynamics.json")
+    per = d["rollout_us_per_step"]
+    rows = [["simulation, paper's robot, RK4 at 1 ms", "µs per step"]]
+    for name, us in sorted(per.items(), key=lambda kv: kv[1]):
+        rows.append([name, f"{us:.2f}"])
+    return rows, ["dynamics.json"]
+
+
+def agreement(load: Load) -> Table:
+    d = load("dynamics.json")
+    rows = [["compared", "largest absolute difference"]]
+    for name, v in d["agreement_max_abs"].items():
+        rows.append([name.replace("_", " "), f"{v:.1e}"])
+    return rows, ["dynamics.json"]
+
+
+def mpc_speed(load: Load) -> Table:
+    d = load("mpc.json")
+    rows = [["MPC variant", "QP variables", "step median [µs]", "step p99 [µs]", "final tip error [mm]", "× real time"]]
+    for name, v in d["variants"].items():
+        err = math.hypot(*v["final_tip_error_mm"])
+        rows.append(
+            [
+                name,
+                str(v["n_variables"]),
+                f"{v['step_median_us']:.0f}",
+                f"{v['step_p99_us']:.0f}",
+                f"{err:.2f}",
+                f"{v['x_real_time']:.1f}",
+            ]
+        )
+    return rows, ["mpc.json"]
+
+
+TABLES: dict[str, Callable[[Load], Table]] = {
+    "tracking": tracking,
+    "avoidance": avoidance,
+    "robustness": robustness,
+    "monte_carlo": monte_carlo,
+    "sweep": sweep,
+    "ladder": ladder,
+    "speed": speed,
+    "agreement": agreement,
+    "mpc_speed": mpc_speed,
+}
