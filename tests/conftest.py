@@ -1,13 +1,17 @@
-"""Shared fixtures: the paper's robot, a seeded generator, random physical chains, and a
-physically exact reference for the trackers."""
+"""Shared fixtures: the paper's robot, a seeded generator, random physical chains, a
+physically exact reference for the trackers, and a headless browser."""
 
 import types
 from collections.abc import Callable
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 import brachiation as br
+
+CHROMIUM = "/usr/bin/chromium"
+CHROMEDRIVER = "/usr/bin/chromedriver"
 
 
 @pytest.fixture
@@ -48,3 +52,36 @@ def exact_plan() -> types.SimpleNamespace:
     x0 = np.array([-2.35, 0.0, -1.55, 0.0, 0.0, 0.0, 0.0, 0.0])
     xs = br.simulate(robot, x0, tau[:-1], dt)
     return types.SimpleNamespace(t=t, q=xs[:, :4], qd=xs[:, 4:], tau=tau)
+
+
+@pytest.fixture(scope="module")
+def browser():
+    """Headless chromium; fails (never skips) when it is missing, since CI installs it."""
+    missing = [p for p in (CHROMIUM, CHROMEDRIVER) if not Path(p).exists()]
+    if missing:
+        pytest.fail(
+            f"browser tests need Debian's chromium and chromium-driver ({', '.join(missing)} "
+            "missing): apt-get install -y chromium chromium-driver (.ci/run does this)",
+            pytrace=False,
+        )
+    try:
+        from selenium import webdriver
+        from selenium.webdriver.chrome.service import Service
+    except ImportError:
+        pytest.fail("browser tests need selenium: pip install -e '.[test]'", pytrace=False)
+    opts = webdriver.ChromeOptions()
+    opts.binary_location = CHROMIUM
+    for arg in (
+        "--headless=new",
+        "--no-sandbox",
+        "--disable-gpu",
+        "--disable-dev-shm-usage",
+        "--force-device-scale-factor=1",
+        "--window-size=1100,1000",
+    ):
+        opts.add_argument(arg)
+    opts.set_capability("goog:loggingPrefs", {"browser": "ALL"})
+    drv = webdriver.Chrome(service=Service(CHROMEDRIVER), options=opts)
+    drv.set_page_load_timeout(30)
+    yield drv
+    drv.quit()

@@ -24,8 +24,6 @@ from brachiation._core import simulate
 from brachiation.cli import run as cli_run
 from brachiation.closedloop import Run
 
-CHROMIUM = "/usr/bin/chromium"
-CHROMEDRIVER = "/usr/bin/chromedriver"
 DT = 0.001
 Q0 = np.array([-2.35, 0.0, -1.55, 0.0])
 
@@ -90,39 +88,6 @@ def runs(tmp_path_factory):
     b.meta = {"controller": "PD"}
     pa, pb = a.save(d / "a.npz"), b.save(d / "b.npz")
     return {"dir": d, "a": pa, "b": pb, "run_a": Run.load(pa), "run_b": Run.load(pb)}
-
-
-@pytest.fixture(scope="module")
-def browser():
-    """Headless chromium; fails (never skips) when it is missing, since CI installs it."""
-    missing = [p for p in (CHROMIUM, CHROMEDRIVER) if not Path(p).exists()]
-    if missing:
-        pytest.fail(
-            f"browser tests need Debian's chromium and chromium-driver ({', '.join(missing)} "
-            "missing): apt-get install -y chromium chromium-driver (.ci/run does this)",
-            pytrace=False,
-        )
-    try:
-        from selenium import webdriver
-        from selenium.webdriver.chrome.service import Service
-    except ImportError:
-        pytest.fail("browser tests need selenium: pip install -e '.[test]'", pytrace=False)
-    opts = webdriver.ChromeOptions()
-    opts.binary_location = CHROMIUM
-    for arg in (
-        "--headless=new",
-        "--no-sandbox",
-        "--disable-gpu",
-        "--disable-dev-shm-usage",
-        "--force-device-scale-factor=1",
-        "--window-size=1100,1000",
-    ):
-        opts.add_argument(arg)
-    opts.set_capability("goog:loggingPrefs", {"browser": "ALL"})
-    drv = webdriver.Chrome(service=Service(CHROMEDRIVER), options=opts)
-    drv.set_page_load_timeout(30)
-    yield drv
-    drv.quit()
 
 
 def open_page(drv, path: Path) -> None:

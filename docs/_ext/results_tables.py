@@ -38,7 +38,12 @@ def tracking(load: Load) -> Table:
     ex, ey = r["final_tip_error_m"]
     rows = [
         ["", "paper", "plan (this project)", "MPC run (this project)"],
-        ["final tip error x, y [mm]", "< 20", "0 (a constraint, verified < 1e-3)", f"{_mm(ex)}, {_mm(ey)}"],
+        [
+            "final tip error x, y [mm]",
+            "< 20",
+            "0 (a constraint, verified < 1e-3)",
+            f"{_mm(ex)}, {_mm(ey)}",
+        ],
         [
             "torque range [N·m]",
             "[−2.5, +4]",
@@ -61,7 +66,16 @@ def tracking(load: Load) -> Table:
 
 def avoidance(load: Load) -> Table:
     d = load("avoidance.json")
-    rows = [["", "cost", "E [J]", "E_abs [J]", "least clearance, plan [mm]", "least clearance, run [mm]"]]
+    rows = [
+        [
+            "",
+            "cost",
+            "E [J]",
+            "E_abs [J]",
+            "least clearance, plan [mm]",
+            "least clearance, run [mm]",
+        ]
+    ]
     for name, m in d.items():
         rows.append(
             [
@@ -78,7 +92,15 @@ def avoidance(load: Load) -> Table:
 
 def robustness(load: Load) -> Table:
     d = load("robustness.json")
-    rows = [["controller", "first contact [s]", "final tip error [mm]", "largest [mm]", "disc speed after [m/s]"]]
+    rows = [
+        [
+            "controller",
+            "first contact [s]",
+            "final tip error [mm]",
+            "largest [mm]",
+            "disc speed after [m/s]",
+        ]
+    ]
     for c in d["controllers"]:
         rows.append(
             [
@@ -100,7 +122,8 @@ def monte_carlo(load: Load) -> Table:
     rows = [["controller", *MC_SCENARIOS]]
     for ctrl, by in d["summary"].items():
         cells = [
-            f"{100 * by[s]['success_rate']:.0f} % ({by[s]['median_error_mm']:.1f})" for s in MC_SCENARIOS
+            f"{100 * by[s]['success_rate']:.0f} % ({by[s]['median_error_mm']:.1f})"
+            for s in MC_SCENARIOS
         ]
         rows.append([ctrl, *cells])
     rows.append(["trials per scenario", "1", *[str(d["trials"])] * (len(MC_SCENARIOS) - 1)])
@@ -137,7 +160,16 @@ def ladder(load: Load) -> Table:
             ]
         )
     t = d["total"]
-    rows.append(["all", "", f"{t['time_s']:.2f} (with settling)", "", f"{t['energy_J']:.2f}", f"{t['energy_abs_J']:.2f}"])
+    rows.append(
+        [
+            "all",
+            "",
+            f"{t['time_s']:.2f} (with settling)",
+            "",
+            f"{t['energy_J']:.2f}",
+            f"{t['energy_abs_J']:.2f}",
+        ]
+    )
     return rows, ["ladder.json"]
 
 
@@ -160,7 +192,16 @@ def agreement(load: Load) -> Table:
 
 def mpc_speed(load: Load) -> Table:
     d = load("mpc.json")
-    rows = [["MPC variant", "QP variables", "step median [µs]", "step p99 [µs]", "final tip error [mm]", "× real time"]]
+    rows = [
+        [
+            "MPC variant",
+            "QP variables",
+            "step median [µs]",
+            "step p99 [µs]",
+            "final tip error [mm]",
+            "× real time",
+        ]
+    ]
     for name, v in d["variants"].items():
         err = math.hypot(*v["final_tip_error_mm"])
         rows.append(
