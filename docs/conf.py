@@ -76,7 +76,7 @@ sphinx_gallery_conf = {
     "only_warn_on_example_error": False,
     "image_scrapers": ("matplotlib",),
     "reset_modules": ("matplotlib",),
-    "within_subsection_order": "FileNameSortKey",
+    "within_subsection_order": "brachiation_docs.GalleryOrder",
     "download_all_examples": False,
     "show_signature": False,
     "remove_config_comments": True,

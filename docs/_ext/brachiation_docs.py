@@ -280,6 +280,29 @@ class ResultsTable(SphinxDirective):
         return node.children
 
 
+class GalleryOrder:
+    """sphinx-gallery sort key: the paper's experiments in its order, then those beyond it."""
+
+    ORDER = (
+        "plot_tracking.py",
+        "plot_avoidance.py",
+        "plot_robustness.py",
+        "plot_monte_carlo.py",
+        "plot_sweep.py",
+        "plot_ladder.py",
+    )
+
+    def __init__(self, src_dir: str):
+        self.src_dir = src_dir
+
+    def __call__(self, filename: str) -> tuple[int, str]:
+        rank = self.ORDER.index(filename) if filename in self.ORDER else len(self.ORDER)
+        return (rank, filename)
+
+    def __repr__(self) -> str:  # sphinx-gallery caches the configuration by its repr
+        return f"GalleryOrder({self.ORDER})"
+
+
 def _init_stubs(app):
     app.env.brachiation_stubs = parse_stubs()
 

@@ -3,22 +3,21 @@ The arm-length study
 ====================
 
 The paper's parameter study (Section V-A): the energy of the optimal swing over the arm-length
-ratio r2 = L1/(L1 + L2) (each arm 0.71 m) and the swing time T = T*(r2) + dT around
-T* = 2·T_freefall, from the straight-arm pose with the tip at (−1, 0) m to the bar at (1, 0) m.
+ratio r2 = L1/(L1 + L2) (each arm 0.71 m) and the swing time T = ``T*(r2)`` + dT around
+``T*`` = 2·T_freefall, from the straight-arm pose with the tip at (−1, 0) m to the bar at (1, 0) m.
 
-The site runs a reduced 3 × 3 grid in this process; ``BRACHIATION_FULL=1`` runs the paper's
-5 × 5 grid on two dask worker processes, as ``brachiation sweep`` does (about a minute), and the
-numbers of :doc:`/results` come from that full grid.
+Every cell is planned on its own, as ``brachiation sweep`` plans it on its dask workers. The
+site runs a reduced 3 × 3 grid; ``BRACHIATION_FULL=1`` runs the paper's 5 × 5 grid (a few
+minutes in one process), whose numbers, from ``brachiation sweep``, are on :doc:`/results`.
 """
 
 import os
-import tempfile
 from pathlib import Path
 
 import numpy as np
 
 from brachiation import plots
-from brachiation.experiments.sweep import DEFAULT_DT, DEFAULT_R2, run_sweep, solve_row, t_star
+from brachiation.experiments.sweep import DEFAULT_DT, DEFAULT_R2, solve_row, t_star
 
 FIGURES = os.environ.get("BRACHIATION_FIGURES")  # set: write the figures there as PNG too
 FULL = os.environ.get("BRACHIATION_FULL") == "1"
@@ -30,13 +29,8 @@ def keep(fig, name):
     return fig
 
 
-if FULL:
-    r2s, dTs = DEFAULT_R2, DEFAULT_DT
-    with tempfile.TemporaryDirectory() as out:
-        rows = run_sweep(r2s, dTs, out, workers=2, progress=False, quiet=True)
-else:
-    r2s, dTs = (0.2, 0.5, 0.8), (-0.25, 0.0, 0.25)
-    rows = [row for r2 in r2s for row in solve_row(r2, dTs)]
+r2s, dTs = (DEFAULT_R2, DEFAULT_DT) if FULL else ((0.2, 0.5, 0.8), (-0.25, 0.0, 0.25))
+rows = [solve_row(r2, (dT,))[0] for r2 in r2s for dT in dTs]
 for row in rows:
     state = f"E = {row['energy_J']:+.2f} J, E_abs = {row['energy_abs_J']:.2f} J"
     print(
@@ -44,7 +38,7 @@ for row in rows:
     )
 
 # %%
-# The least energy of every row is at dT = 0, i.e. near T*, as the paper finds.
+# The least energy of every row is at dT = 0, i.e. near ``T*``, as the paper finds.
 grid = {(row["r2"], row["dT_s"]): row for row in rows}
 E = np.array([[grid[r, d]["energy_J"] for d in dTs] for r in r2s])
 E_abs = np.array([[grid[r, d]["energy_abs_J"] for d in dTs] for r in r2s])
@@ -60,5 +54,5 @@ keep(
 )
 
 # %%
-# T* is least at r2 = 0.5: it does not grow monotonically with the lower arm.
+# ``T*`` is least at r2 = 0.5: it does not grow monotonically with the lower arm.
 keep(plots.freefall_vs_ratio(r2, np.array([t_star(r) for r in r2s])), "t_star.png")
