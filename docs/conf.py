@@ -61,8 +61,8 @@ nitpick_ignore_regex = [
     ("py:class", r"(Figure|Axes)"),
     # Helpers that docstrings mention but that are not public (documented in their modules'
     # source): shown as code, not linked. Public names resolve, whatever module they live in.
-    ("py:.*", r"brachiation\.(_core|control|plan|planning|simulate|closedloop)\._?\w+"),
-    ("py:.*", r"brachiation\.(io|player|ladder)\._?\w+"),
+    ("py:.*", r"brachiation\.(_core|control|planning|closedloop|traversal)(\.\w+)*"),
+    ("py:.*", r"brachiation\.(io|player|export|config|experiments|validate)(\.\w+)*"),
     ("py:.*", r"_\w+|traverse|Controller"),
 ]
 

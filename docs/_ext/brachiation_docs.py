@@ -47,15 +47,21 @@ API_GROUPS: dict[str, list[str]] = {
     "Planning": ["plan", "Planner", "Plan", "freefall_time"],
     "Tracking": ["track", "Run", "Push", "MPC", "TVLQR", "PDFeedforward", "OpenLoop"],
     "Ladders": ["ladder", "Traversal"],
-    "Other simulators": ["replay_in_mujoco"],
+    "Replay pages and other simulators": ["write_html", "replay_in_mujoco"],
     "Errors": [
         "BrachiationError",
         "ShapeError",
         "NonFiniteError",
         "ParameterError",
         "UnreachableTargetError",
+        "FileFormatError",
+        "PlanFileError",
+        "RunFileError",
+        "ConfigError",
+        "MissingDependencyError",
         "SolverError",
         "PlanningError",
+        "TraversalError",
     ],
 }
 

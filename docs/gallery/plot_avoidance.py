@@ -56,7 +56,7 @@ for ax, (name, run) in zip(axes, runs.items(), strict=True):
         ax=ax,
         target=target,
         obstacles=[disc],
-        ref_tip_path=plans[name].resample(0.001).tip,
+        tip_ref=plans[name].resample(0.001).tip,
         tip_path=run.tip,
         title=f"Obstacle scenario, {name}",
     )

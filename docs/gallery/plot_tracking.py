@@ -46,7 +46,7 @@ keep(
         robot,
         run.q,
         target=plan.target,
-        ref_tip_path=fine.tip,
+        tip_ref=fine.tip,
         tip_path=run.tip,
         title="Tracking swing (MPC at 1 kHz)",
     ),
