@@ -46,6 +46,7 @@ API_GROUPS: dict[str, list[str]] = {
     ],
     "Planning": ["plan", "Planner", "Plan", "freefall_time"],
     "Tracking": ["track", "Run", "Push", "MPC", "TVLQR", "PDFeedforward", "OpenLoop"],
+    "Re-planning": ["Replanner", "Replan", "MonitorSettings"],
     "Ladders": ["ladder", "Traversal"],
     "Replay pages and other simulators": ["write_html", "replay_in_mujoco"],
     "Errors": [
@@ -177,6 +178,13 @@ def process_docstring(app, what, name, obj, options, lines):
         text = "\n\n".join(d for d in (entry["doc"], entry.get("new_doc")) if d)
         if text:
             lines[:] = [*inspect.cleandoc(text).splitlines(), ""]
+    # "Parameters (SI units):" is the house name of a Google "Args:" section (napoleon's section
+    # headers are words only).
+    for i, line in enumerate(lines):
+        if line.strip() == "Parameters (SI units):":
+            lines[i] = line.replace("Parameters (SI units):", "Args:")
+            lines[i:i] = ["Arguments are in SI units.", ""]
+            break
     kind = "function" if what in ("property", "attribute") else what
     parsed = GoogleDocstring(lines, NAPOLEON, app, kind, name, obj, options).lines()
     lines[:] = parsed
