@@ -204,8 +204,11 @@ def test_robot_constructor_rejects_bad_parameters_cleanly(data, field, n):
     params[field] = data.draw(
         st.one_of(
             bad_vectors(n),
-            # Non-physical values in the right shape: zero, negative, or a COM off the link.
-            st.lists(st.floats(-1.0, 0.0), min_size=n, max_size=n).map(np.array),
+            # Non-physical values in the right shape: zero, negative, or a COM off the link
+            # (a COM at the joint, 0, is physical: for coms only negative values).
+            st.lists(st.floats(-1.0, 0.0, exclude_max=field == "coms"), min_size=n, max_size=n).map(
+                np.array
+            ),
             st.lists(st.floats(0.31, 10.0), min_size=n, max_size=n).map(np.array)
             if field == "coms"
             else st.just(np.r_[np.ones(n - 1), 0.0]),
