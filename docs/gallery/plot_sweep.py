@@ -6,7 +6,7 @@ The paper's parameter study (Section V-A): the energy of the optimal swing over 
 ratio r2 = L1/(L1 + L2) (each arm 0.71 m) and the swing time T = ``T*(r2)`` + dT around
 ``T*`` = 2·T_freefall, from the straight-arm pose with the tip at (−1, 0) m to the bar at (1, 0) m.
 
-Every cell is planned on its own, as ``brachiation sweep`` plans it on its dask workers. The
+Each r2 is planned as a warm-started chain over dT, as ``brachiation sweep`` plans it. The
 site runs a reduced 3 × 3 grid; ``BRACHIATION_FULL=1`` runs the paper's 5 × 5 grid (a few
 minutes in one process), whose numbers, from ``brachiation sweep``, are on :doc:`/results`.
 """
@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from brachiation import plots
-from brachiation.experiments.sweep import DEFAULT_DT, DEFAULT_R2, solve_row, t_star
+from brachiation.experiments.sweep import DEFAULT_DT, DEFAULT_R2, solve_chain, t_star
 
 FIGURES = os.environ.get("BRACHIATION_FIGURES")  # set: write the figures there as PNG too
 FULL = os.environ.get("BRACHIATION_FULL") == "1"
@@ -30,7 +30,7 @@ def keep(fig, name):
 
 
 r2s, dTs = (DEFAULT_R2, DEFAULT_DT) if FULL else ((0.2, 0.5, 0.8), (-0.25, 0.0, 0.25))
-rows = [solve_row(r2, (dT,))[0] for r2 in r2s for dT in dTs]
+rows = [row for r2 in r2s for row in solve_chain(r2, dTs)]
 for row in rows:
     state = f"E = {row['energy_J']:+.2f} J, E_abs = {row['energy_abs_J']:.2f} J"
     print(
