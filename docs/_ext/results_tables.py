@@ -114,6 +114,44 @@ def robustness(load: Load) -> Table:
     return rows, ["robustness.json"]
 
 
+def replan_hitmap(load: Load) -> Table:
+    d = load("hitmap.json")
+    rows = [["controller", "hits recovered", "re-plans (applied)", "re-plan solve median / p95"]]
+    for name, c in d["controllers"].items():
+        applied = sum(r["replans_applied"] for r in d["cells"] if r["controller"] == name)
+        solve = "—"
+        if c["replan_solve_median_s"] is not None:
+            med, p95 = 1e3 * c["replan_solve_median_s"], 1e3 * c["replan_solve_p95_s"]
+            solve = f"{med:.0f} / {p95:.0f} ms"
+        rows.append(
+            [name, f"{c['recovered']} of {c['hits']}", f"{c['replans']} ({applied})", solve]
+        )
+    load_1min = d["machine"]["load_1min"]
+    rows.append(["measured at 1-minute load", f"{load_1min:.1f}", "", ""])
+    return rows, ["hitmap.json"]
+
+
+def replan_speed(load: Load) -> Table:
+    s = load("replan.json")["summary"]
+    rows = [
+        ["from the hit map's post-impact states", "median", "p95", "verified"],
+        [
+            "warm ``Replanner.solve``",
+            f"{1e3 * s['warm_median_s']:.0f} ms",
+            f"{1e3 * s['warm_p95_s']:.0f} ms",
+            f"{s['warm_success']} of {s['states']}",
+        ],
+        [
+            "cold ``br.plan(..., T='free')``",
+            f"{s['cold_median_s']:.2f} s",
+            "",
+            f"{s['cold_success']} of {s['states']}",
+        ],
+        ["cold ÷ warm (medians)", f"{s['ratio_of_medians']:.0f}×", "", ""],
+    ]
+    return rows, ["replan.json"]
+
+
 MC_SCENARIOS = ("nominal", "mismatch", "noise", "delay", "push", "all", "all ×3")
 
 
@@ -227,4 +265,6 @@ TABLES: dict[str, Callable[[Load], Table]] = {
     "speed": speed,
     "agreement": agreement,
     "mpc_speed": mpc_speed,
+    "replan_hitmap": replan_hitmap,
+    "replan_speed": replan_speed,
 }
