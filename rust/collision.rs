@@ -23,6 +23,7 @@ use parry2d_f64::query::{self, Contact};
 use parry2d_f64::shape::{Ball, Capsule, Segment};
 
 use crate::error::{check_finite, check_len, Error, Result};
+use crate::kinematics::add_point_force;
 use crate::model::Robot;
 use crate::scene::Obstacle;
 
@@ -77,6 +78,41 @@ pub(crate) fn check_obstacles(obstacles: &[Obstacle]) -> Result<()> {
     Ok(())
 }
 
+/// Signed distance (m) between link `link`'s capsule and obstacle `o` at `q`, and its gradient
+/// `∂d/∂q` (n) into `grad`, given the joint positions `joints` of `q` ([`Robot::joints_into`]).
+///
+/// With `p` the closest point of the link's axis to the disc's centre `c`, `d = ‖p − c‖ −
+/// radius − link_radius`; by the envelope theorem (the closest point's own motion along the axis
+/// does not change `d` to first order) `∂d/∂q = n̂ᵀ J_p(q)`, `n̂ = (p − c)/‖p − c‖` (minus parry's
+/// `normal1`) and `J_p` the Jacobian of the point fixed on the link at `p`. Exact wherever `d` is
+/// differentiable (the centre is off the axis).
+pub(crate) fn link_disc_gradient(
+    robot: &Robot,
+    q: &[f64],
+    joints: &[[f64; 2]],
+    link: usize,
+    o: &Obstacle,
+    grad: &mut [f64],
+) -> Result<f64> {
+    let cap = robot.link_capsule(joints, link);
+    let c = capsule_disc(&cap, o.center, o.radius)?;
+    let nrm = vec2(c.normal1);
+    let rl = robot.link_radius();
+    // The axis point under the contact point, as an arc length from joint `link`.
+    let p = [c.point1.x - rl * nrm[0], c.point1.y - rl * nrm[1]];
+    let a = joints[link];
+    let s = ((p[0] - a[0]).powi(2) + (p[1] - a[1]).powi(2))
+        .sqrt()
+        .min(robot.lengths()[link]);
+    grad.fill(0.0);
+    add_point_force(robot, q, link, s, [-nrm[0], -nrm[1]], grad);
+    Ok(c.dist)
+}
+
+fn vec2(v: parry2d_f64::math::Vector) -> [f64; 2] {
+    [v.x, v.y]
+}
+
 impl Robot {
     /// Joint positions `[grip, joint 2, …, tip]` into `out` (n+1 points), unchecked.
     pub(crate) fn joints_into(&self, q: &[f64], out: &mut Vec<[f64; 2]>) {
@@ -126,6 +162,25 @@ impl Robot {
         let mut joints = Vec::with_capacity(self.n() + 1);
         let mut out = Vec::with_capacity(self.n() * obstacles.len());
         self.distances_unchecked(q, obstacles, &mut joints, &mut out)?;
+        Ok(out)
+    }
+
+    /// Gradients `∂d/∂q` (rad⁻¹·m) of the signed link–obstacle distances of
+    /// [`Robot::distances`] at `q` (n): row-major `(n·m) × n`, row `i·m + k` for link `i` and
+    /// obstacle `k` (see [`link_disc_gradient`] for the formula).
+    pub fn distances_jacobian(&self, q: &[f64], obstacles: &[Obstacle]) -> Result<Vec<f64>> {
+        self.check_config("q", q)?;
+        check_obstacles(obstacles)?;
+        let n = self.n();
+        let mut joints = Vec::with_capacity(n + 1);
+        self.joints_into(q, &mut joints);
+        let mut out = vec![0.0; n * obstacles.len() * n];
+        for i in 0..n {
+            for (k, o) in obstacles.iter().enumerate() {
+                let row = (i * obstacles.len() + k) * n;
+                link_disc_gradient(self, q, &joints, i, o, &mut out[row..row + n])?;
+            }
+        }
         Ok(out)
     }
 
@@ -263,6 +318,31 @@ mod tests {
         let obs = [Obstacle::new([0.0, -0.5], 0.1).unwrap()];
         let d = r.distances(&q, &obs).unwrap();
         assert!((d[1] + 0.12).abs() < 1e-12, "{d:?}");
+    }
+
+    #[test]
+    fn distance_gradient_matches_finite_differences() {
+        let r = Robot::paper();
+        let obs = [
+            Obstacle::new([0.55, -0.2], 0.1).unwrap(),
+            Obstacle::new([-0.3, -0.9], 0.05).unwrap(),
+        ];
+        let n = r.n();
+        for q in [[-2.35, 0.0, -1.55, 0.0], [-1.2, 0.4, -0.9, 0.6], [-0.6, -0.3, 1.1, -0.8]] {
+            let jac = r.distances_jacobian(&q, &obs).unwrap();
+            let h = 1e-7;
+            for c in 0..n {
+                let (mut qp, mut qm) = (q, q);
+                qp[c] += h;
+                qm[c] -= h;
+                let (dp, dm) = (r.distances(&qp, &obs).unwrap(), r.distances(&qm, &obs).unwrap());
+                for row in 0..n * obs.len() {
+                    let fd = (dp[row] - dm[row]) / (2.0 * h);
+                    let g = jac[row * n + c];
+                    assert!((fd - g).abs() < 1e-6, "q {q:?} row {row} col {c}: {g} vs {fd}");
+                }
+            }
+        }
     }
 
     #[test]

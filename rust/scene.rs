@@ -2,6 +2,10 @@
 
 use crate::error::{Error, Result};
 
+/// Extra clearance kept from obstacle discs, m: by the planner's avoidance constraint and the
+/// MPC's clearance rows (CONVENTIONS.md, "Collision primitives"; the one place it is written).
+pub const DEFAULT_MARGIN: f64 = 0.01;
+
 /// A fixed disc in the swing plane (a wall the robot must avoid or may touch). SI units.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Obstacle {

@@ -26,9 +26,15 @@
 //!   feasible reference; with the nonlinear nominal it reproduces such a reference to rounding;
 //! - a shrinking horizon at the end of the swing: prediction steps past the plan's end carry no
 //!   state cost (the plan says nothing there; freezing the final sample made the MPC brake).
+//!
+//! Optionally ([`MpcConfig::obstacles`] non-empty) the QP keeps known obstacle discs clear with
+//! linearised, slack-penalised clearance rows at a few prediction steps (the module
+//! `clearance`); without obstacles the QP is exactly the one above.
 
+mod clearance;
 mod qp;
 
+pub use clearance::ClearanceRow;
 pub use qp::{QpInfo, QpSettings};
 
 use std::sync::Arc;
@@ -47,6 +53,8 @@ use crate::integrate::Rk4;
 use crate::kinematics::tip_and_jacobian;
 use crate::linear::{Discretization, Discretizer};
 use crate::model::Robot;
+use crate::scene::{Obstacle, DEFAULT_MARGIN};
+use clearance::Clearance;
 use qp::{ClarabelQp, Condenser, StepData};
 
 /// How the horizon's nominal (zero-deviation) trajectory is predicted (default: nonlinear).
@@ -139,6 +147,21 @@ pub struct MpcConfig {
     pub linearize_about: LinearizeAbout,
     /// Clarabel options.
     pub qp: QpSettings,
+    /// Obstacle discs the prediction keeps clear of (empty: no clearance rows, the plain QP).
+    pub obstacles: Vec<Obstacle>,
+    /// Clearance kept beyond touching (surface to surface), m (the planner's margin).
+    pub clearance_margin: f64,
+    /// Cost per metre of clearance violation (linear, exact penalty on each row's slack), in the
+    /// units of the tracking cost per metre.
+    pub slack_weight: f64,
+    /// Prediction steps (1-based, increasing, within the horizon) that carry clearance rows.
+    pub clearance_steps: Vec<usize>,
+    /// A link–disc pair gets a row at a step only if its nominal clearance there (margin
+    /// included) is below this, m.
+    pub activation_distance: f64,
+    /// Clearance rows (and slacks) in the QP: the closest pairs fill them, unused rows are
+    /// inert; fixed, so the QP's dimensions never change.
+    pub max_clearance_rows: usize,
 }
 
 impl MpcConfig {
@@ -146,6 +169,14 @@ impl MpcConfig {
     pub const HORIZON: usize = 20;
     /// Default prediction step, s.
     pub const DT: f64 = 0.001;
+    /// Default clearance margin, m: the planner's.
+    pub const CLEARANCE_MARGIN: f64 = DEFAULT_MARGIN;
+    /// Default cost per metre of clearance violation.
+    pub const SLACK_WEIGHT: f64 = 1e7;
+    /// Default activation distance of a clearance row, m.
+    pub const ACTIVATION_DISTANCE: f64 = 0.05;
+    /// Default number of clearance rows.
+    pub const MAX_CLEARANCE_ROWS: usize = 8;
 
     /// Defaults for `robot` (README, "MPC defaults"): `N = 20` steps of `h = 1 ms` (a 20 ms
     /// look-ahead), inputs in blocks of 2 + 6 + 12 steps (9 QP variables for 4 links),
@@ -165,14 +196,31 @@ impl MpcConfig {
             prediction: Prediction::default(),
             linearize_about: LinearizeAbout::default(),
             qp: QpSettings::default(),
+            obstacles: Vec::new(),
+            clearance_margin: Self::CLEARANCE_MARGIN,
+            slack_weight: Self::SLACK_WEIGHT,
+            clearance_steps: default_clearance_steps(Self::HORIZON),
+            activation_distance: Self::ACTIVATION_DISTANCE,
+            max_clearance_rows: Self::MAX_CLEARANCE_ROWS,
         }
     }
 
-    /// Sets the horizon to `horizon` steps and the input blocks to their default for it
-    /// ([`default_blocks`]): a new horizon invalidates the old blocking.
+    /// Sets the horizon to `horizon` steps, and the input blocks and clearance steps to their
+    /// defaults for it ([`default_blocks`], [`default_clearance_steps`]): a new horizon
+    /// invalidates both.
     pub fn set_horizon(&mut self, horizon: usize) {
         self.horizon = horizon;
         self.blocks = default_blocks(horizon);
+        self.clearance_steps = default_clearance_steps(horizon);
+    }
+
+    /// Clearance rows of the QP: `max_clearance_rows` with obstacles, else none.
+    pub fn clearance_rows(&self) -> usize {
+        if self.obstacles.is_empty() {
+            0
+        } else {
+            self.max_clearance_rows
+        }
     }
 
     /// Checks every field against `robot`, naming the offending one.
@@ -224,8 +272,63 @@ impl MpcConfig {
         if self.qp.max_iter == 0 {
             return Err(Error::param("max_iter", "must be at least 1"));
         }
+        self.validate_clearance()
+    }
+
+    fn validate_clearance(&self) -> Result<()> {
+        crate::collision::check_obstacles(&self.obstacles)?;
+        if !(self.clearance_margin.is_finite() && self.clearance_margin >= 0.0) {
+            return Err(Error::param(
+                "clearance_margin",
+                format!("must be finite and ≥ 0 m, got {}", self.clearance_margin),
+            ));
+        }
+        if !(self.slack_weight.is_finite() && self.slack_weight > 0.0) {
+            return Err(Error::param(
+                "slack_weight",
+                format!("must be finite and positive, got {}", self.slack_weight),
+            ));
+        }
+        if !(self.activation_distance.is_finite() && self.activation_distance > 0.0) {
+            return Err(Error::param(
+                "activation_distance",
+                format!(
+                    "must be finite and positive (m), got {}",
+                    self.activation_distance
+                ),
+            ));
+        }
+        let s = &self.clearance_steps;
+        if s.is_empty()
+            || s[0] == 0
+            || s.windows(2).any(|w| w[0] >= w[1])
+            || s[s.len() - 1] > self.horizon
+        {
+            return Err(Error::param(
+                "clearance_steps",
+                format!(
+                    "must be increasing prediction steps in 1..={}, got {s:?}",
+                    self.horizon
+                ),
+            ));
+        }
+        if self.max_clearance_rows == 0 || self.max_clearance_rows > 64 {
+            return Err(Error::param(
+                "max_clearance_rows",
+                format!("must lie in 1..=64, got {}", self.max_clearance_rows),
+            ));
+        }
         Ok(())
     }
+}
+
+/// Default prediction steps of the clearance rows for a horizon of `n` steps: the ends of its
+/// quarters (5, 10, 15, 20 for 20 steps; fewer, deduplicated, for short horizons). Rows at the
+/// first steps would be wasted: torque barely moves the positions within a few milliseconds.
+pub fn default_clearance_steps(n: usize) -> Vec<usize> {
+    let mut s: Vec<usize> = (1..=4).map(|i| (i * n / 4).max(1)).collect();
+    s.dedup();
+    s
 }
 
 /// Default input blocking for a horizon of `n` steps: roughly 10 %, 30 % and 60 % of the
@@ -285,6 +388,8 @@ pub struct QpSnapshot {
     pub z_upper: Vec<f64>,
     /// Duals of `v ≥ lb` (nv, ≥ 0).
     pub z_lower: Vec<f64>,
+    /// The clearance rows in use (empty without obstacles), with their slacks.
+    pub clearance: Vec<ClearanceRow>,
     /// Solver diagnostics.
     pub info: QpInfo,
 }
@@ -320,6 +425,7 @@ pub struct Mpc {
     ub: Vec<f64>,
     disc: Discretizer,
     cond: Condenser,
+    clearance: Clearance,
     qp: ClarabelQp,
     stats: MpcStats,
 }
@@ -332,7 +438,18 @@ impl Mpc {
         let nx = 2 * n;
         let nsteps = cfg.horizon;
         let nv = cfg.blocks.len() * nu;
-        let qp = ClarabelQp::new(nv, robot.torque_limit(), &cfg.qp)?;
+        let rows = cfg.clearance_rows();
+        let qp = ClarabelQp::new(nv, rows, cfg.slack_weight, robot.torque_limit(), &cfg.qp)?;
+        let keep: &[usize] = if rows > 0 { &cfg.clearance_steps } else { &[] };
+        let clearance = Clearance::new(
+            robot,
+            &cfg.obstacles,
+            cfg.clearance_margin,
+            cfg.activation_distance,
+            keep,
+            rows,
+            nv,
+        );
         Ok(Mpc {
             robot: robot.clone(),
             ws: Workspace::new(robot),
@@ -364,7 +481,8 @@ impl Mpc {
             lb: vec![0.0; nv],
             ub: vec![0.0; nv],
             disc: Discretizer::new(nx),
-            cond: Condenser::new(nx, nu, &cfg.blocks),
+            cond: Condenser::new(nx, nu, &cfg.blocks, keep),
+            clearance,
             qp,
             reference: None,
             stats: MpcStats::EMPTY,
@@ -500,6 +618,14 @@ impl Mpc {
             w: &self.cfg.w,
             r: &self.cfg.r,
         });
+        if self.clearance.rows() > 0
+            && self
+                .clearance
+                .build(&self.robot, &self.x_bar, &self.cond.gq, &self.cond.eq)
+                .is_err()
+        {
+            return Ok(false);
+        }
         // Per-block bounds on v so that |u_d,j + v_b| ≤ τ_max at every step of the block (if the
         // plan itself exceeds the limit within a block, the closest feasible point).
         let lim = self.robot.torque_limit();
@@ -534,21 +660,32 @@ impl Mpc {
                 arg: "q, qd".to_string(),
             });
         }
-        let info = self
-            .qp
-            .solve(&self.cond.h, &self.cond.g, &self.lb, &self.ub);
+        let info = self.solve_qp();
         let nv = self.n_variables();
         let z = self.qp.z();
+        let x = self.qp.x();
         Ok(QpSnapshot {
             p: &self.cond.h * 2.0,
             q: self.cond.g.iter().map(|x| 2.0 * x).collect(),
             lb: self.lb.clone(),
             ub: self.ub.clone(),
-            x: self.qp.x().to_vec(),
+            x: x[..nv].to_vec(),
             z_upper: z[..nv].to_vec(),
-            z_lower: z[nv..].to_vec(),
+            z_lower: z[nv..2 * nv].to_vec(),
+            clearance: self.clearance.report(&x[nv..]),
             info,
         })
+    }
+
+    fn solve_qp(&mut self) -> QpInfo {
+        self.qp.solve(
+            &self.cond.h,
+            &self.cond.g,
+            &self.lb,
+            &self.ub,
+            &self.clearance.a,
+            &self.clearance.b,
+        )
     }
 }
 
@@ -578,9 +715,7 @@ impl Controller for Mpc {
         };
         if ok {
             let start = Instant::now();
-            let info = self
-                .qp
-                .solve(&self.cond.h, &self.cond.g, &self.lb, &self.ub);
+            let info = self.solve_qp();
             self.stats.qp_time = start.elapsed().as_secs_f64();
             self.stats.status = Some(info.status);
             self.stats.iterations = info.iterations;

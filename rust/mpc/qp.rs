@@ -23,6 +23,10 @@
 //! (dense upper triangle of `P`, the two identities) never changes, so the solver is built once
 //! and only `P`, `p` and `b` are overwritten each step: no re-allocation, and the symbolic
 //! factorisation of the KKT matrix is reused.
+//!
+//! With obstacles the variables gain a fixed number of clearance slacks (`super::clearance`)
+//! and the constraints their rows, dense in `v`; `A` then changes values each step, never its
+//! pattern. Without obstacles the problem is exactly the box-constrained one above.
 
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{
@@ -53,6 +57,12 @@ pub(crate) struct Condenser {
     pub h: DMatrix<f64>,
     /// Half the linear term.
     pub g: DVector<f64>,
+    /// Slot of each prediction step whose position response is kept (clearance rows).
+    capture: Vec<Option<usize>>,
+    /// Position responses `G_k^q` of the kept steps (per slot, n × nv column-major).
+    pub gq: Vec<f64>,
+    /// Position offsets `e_k^q` of the kept steps (per slot, n).
+    pub eq: Vec<f64>,
 }
 
 /// Everything the condenser needs at one control step (borrowed, row-major buffers).
@@ -79,13 +89,23 @@ pub(crate) struct StepData<'a> {
 }
 
 impl Condenser {
-    pub fn new(nx: usize, nu: usize, blocks: &[usize]) -> Self {
+    /// Buffers for `nx` states, `nu` inputs in `blocks`; the position responses of the
+    /// prediction steps `keep` (1-based) are kept for the clearance rows.
+    pub fn new(nx: usize, nu: usize, blocks: &[usize], keep: &[usize]) -> Self {
         let mut block_of = Vec::new();
         for (b, &len) in blocks.iter().enumerate() {
             block_of.extend(std::iter::repeat(b).take(len));
         }
         let nv = blocks.len() * nu;
+        let mut capture = vec![None; block_of.len()];
+        for (slot, &k) in keep.iter().enumerate() {
+            capture[k - 1] = Some(slot);
+        }
+        let n = nx / 2;
         Condenser {
+            capture,
+            gq: vec![0.0; keep.len() * n * nv],
+            eq: vec![0.0; keep.len() * n],
             nx,
             nu,
             block_of,
@@ -146,6 +166,9 @@ impl Condenser {
             if j < d.active {
                 self.add_state_cost(j, w, d);
             }
+            if let Some(slot) = self.capture[j] {
+                self.keep_positions(slot, n, nv);
+            }
             // Input cost ‖u_j − u_d,j‖²_R = ‖v_b‖²_R.
             for r in 0..nu {
                 for c in 0..nu {
@@ -160,6 +183,17 @@ impl Condenser {
                 self.h[(j, i)] = self.h[(i, j)];
             }
         }
+    }
+
+    /// Copies the position rows of `G_{j+1}` and `e_{j+1}` (in `g_next`, `e_next`) to `slot`.
+    fn keep_positions(&mut self, slot: usize, n: usize, nv: usize) {
+        let nx = self.nx;
+        let g = self.g_next.as_slice();
+        let out = &mut self.gq[slot * n * nv..(slot + 1) * n * nv];
+        for c in 0..nv {
+            out[c * n..(c + 1) * n].copy_from_slice(&g[c * nx..c * nx + n]);
+        }
+        self.eq[slot * n..(slot + 1) * n].copy_from_slice(&self.e_next.as_slice()[..n]);
     }
 
     /// Adds `‖x_j − x_d,j‖²_Q + ‖y_j − y_d,j‖²_W` of prediction step `j` (0-based, the state
@@ -255,78 +289,134 @@ impl QpInfo {
     }
 }
 
-/// The box-constrained QP `min ½vᵀPv + pᵀv, lb ≤ v ≤ ub` in a persistent Clarabel solver.
+/// The QP `min ½xᵀPx + pᵀx` over `x = [v; s]` (nv torque deviations, `rows` clearance slacks)
+/// subject to `lb ≤ v ≤ ub`, `−a_r·v − s_r ≤ b_r` and `s ≥ 0`, in a persistent Clarabel solver.
+/// Without rows it is the box-constrained QP in `v` alone.
 pub(crate) struct ClarabelQp {
     nv: usize,
+    rows: usize,
     solver: DefaultSolver<f64>,
     p_nz: Vec<f64>,
     p_lin: Vec<f64>,
+    a_nz: Vec<f64>,
     b: Vec<f64>,
 }
 
 impl std::fmt::Debug for ClarabelQp {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("ClarabelQp").field("nv", &self.nv).finish()
+        f.debug_struct("ClarabelQp")
+            .field("nv", &self.nv)
+            .field("rows", &self.rows)
+            .finish()
     }
 }
 
 impl ClarabelQp {
-    pub fn new(nv: usize, limit: f64, settings: &QpSettings) -> Result<Self> {
-        // Dense upper triangle, column by column.
-        let mut colptr = Vec::with_capacity(nv + 1);
+    /// `nv` variables in a box, plus `rows` clearance rows with one slack each, costing
+    /// `slack_weight` per unit of slack.
+    pub fn new(
+        nv: usize,
+        rows: usize,
+        slack_weight: f64,
+        limit: f64,
+        settings: &QpSettings,
+    ) -> Result<Self> {
+        // Dense upper triangle of the v block, column by column; the slack columns are empty.
+        let nx = nv + rows;
+        let mut colptr = Vec::with_capacity(nx + 1);
         let mut rowval = Vec::with_capacity(nv * (nv + 1) / 2);
         colptr.push(0);
         for j in 0..nv {
             rowval.extend(0..=j);
             colptr.push(rowval.len());
         }
+        for _ in 0..rows {
+            colptr.push(rowval.len());
+        }
         let nz: Vec<f64> = (0..nv)
             .flat_map(|j| (0..=j).map(move |i| if i == j { 1.0 } else { 0.0 }))
             .collect();
-        let p = CscMatrix::new(nv, nv, colptr, rowval, nz.clone());
-        let mut acol = Vec::with_capacity(nv + 1);
-        let mut arow = Vec::with_capacity(2 * nv);
-        let mut aval = Vec::with_capacity(2 * nv);
+        let p = CscMatrix::new(nx, nx, colptr, rowval, nz.clone());
+        // Rows: [I; −I] on v, then −a (dense, rows × nv) and −I on s, then −I on s.
+        let mut acol = Vec::with_capacity(nx + 1);
+        let mut arow = Vec::with_capacity((2 + rows) * nv + 2 * rows);
+        let mut aval = Vec::with_capacity((2 + rows) * nv + 2 * rows);
         acol.push(0);
         for j in 0..nv {
             arow.push(j);
             aval.push(1.0);
             arow.push(nv + j);
             aval.push(-1.0);
+            for r in 0..rows {
+                arow.push(2 * nv + r);
+                aval.push(0.0);
+            }
             acol.push(arow.len());
         }
-        let a = CscMatrix::new(2 * nv, nv, acol, arow, aval);
-        let b = vec![limit; 2 * nv];
-        let cones = [SupportedConeT::NonnegativeConeT(2 * nv)];
-        let q = vec![0.0; nv];
+        for r in 0..rows {
+            arow.push(2 * nv + r);
+            aval.push(-1.0);
+            arow.push(2 * nv + rows + r);
+            aval.push(-1.0);
+            acol.push(arow.len());
+        }
+        let m = 2 * nv + 2 * rows;
+        let a = CscMatrix::new(m, nx, acol, arow, aval.clone());
+        let mut b = vec![limit; 2 * nv];
+        b.extend(std::iter::repeat(1.0).take(rows));
+        b.extend(std::iter::repeat(0.0).take(rows));
+        let cones = [SupportedConeT::NonnegativeConeT(m)];
+        let mut q = vec![0.0; nv];
+        q.extend(std::iter::repeat(slack_weight).take(rows));
         let solver = DefaultSolver::new(&p, &q, &a, &b, &cones, clarabel_settings(settings)?)
             .map_err(|e| Error::Solver {
                 status: format!("Clarabel setup: {e}"),
             })?;
         Ok(ClarabelQp {
             nv,
+            rows,
             solver,
             p_nz: nz,
             p_lin: q,
+            a_nz: aval,
             b,
         })
     }
 
-    /// Solves with `P = 2h`, `p = 2g` (upper triangle of `h` used) and `lb ≤ v ≤ ub`. The
-    /// solution is in [`ClarabelQp::x`], the duals of `[I; −I] v ≤ [ub; −lb]` in
-    /// [`ClarabelQp::z`].
-    pub fn solve(&mut self, h: &DMatrix<f64>, g: &DVector<f64>, lb: &[f64], ub: &[f64]) -> QpInfo {
-        for j in 0..self.nv {
+    /// Solves with `P = 2h`, `p = 2g` (upper triangle of `h` used), `lb ≤ v ≤ ub` and the
+    /// clearance rows `b_r + a_r·v ≥ −s_r` (`a`: rows × nv row-major, `b`: rows; empty without
+    /// rows). The solution `[v; s]` is in [`ClarabelQp::x`], the duals of
+    /// `[I; −I] v ≤ [ub; −lb]` (then of the rows, then of `s ≥ 0`) in [`ClarabelQp::z`].
+    pub fn solve(
+        &mut self,
+        h: &DMatrix<f64>,
+        g: &DVector<f64>,
+        lb: &[f64],
+        ub: &[f64],
+        a: &[f64],
+        b: &[f64],
+    ) -> QpInfo {
+        let (nv, rows) = (self.nv, self.rows);
+        for j in 0..nv {
             self.b[j] = ub[j];
-            self.b[self.nv + j] = -lb[j];
+            self.b[nv + j] = -lb[j];
         }
         let mut k = 0;
-        for j in 0..self.nv {
+        for j in 0..nv {
             for i in 0..=j {
                 self.p_nz[k] = 2.0 * h[(i, j)];
                 k += 1;
             }
             self.p_lin[j] = 2.0 * g[j];
+        }
+        if rows > 0 {
+            self.b[2 * nv..2 * nv + rows].copy_from_slice(b);
+            for j in 0..nv {
+                let col = &mut self.a_nz[j * (2 + rows) + 2..(j + 1) * (2 + rows)];
+                for (r, x) in col.iter_mut().enumerate() {
+                    *x = -a[r * nv + j];
+                }
+            }
         }
         let fail = |s| QpInfo {
             status: s,
@@ -337,6 +427,7 @@ impl ClarabelQp {
             .iter()
             .chain(&self.p_lin)
             .chain(&self.b)
+            .chain(&self.a_nz)
             .all(|x| x.is_finite())
         {
             return fail(SolverStatus::NumericalError);
@@ -344,6 +435,7 @@ impl ClarabelQp {
         if self.solver.update_P(&self.p_nz).is_err()
             || self.solver.update_q(&self.p_lin).is_err()
             || self.solver.update_b(&self.b).is_err()
+            || (rows > 0 && self.solver.update_A(&self.a_nz).is_err())
         {
             return fail(SolverStatus::NumericalError);
         }
@@ -363,7 +455,7 @@ impl ClarabelQp {
     pub fn x(&self) -> &[f64] {
         &self.solver.solution.x
     }
-    /// Dual solution (one per row of `[I; −I]`, ≥ 0) of the last solve.
+    /// Dual solution (one per constraint row, ≥ 0) of the last solve.
     pub fn z(&self) -> &[f64] {
         &self.solver.solution.z
     }

@@ -123,6 +123,24 @@ impl PyRobot {
         }
     }
 
+    /// Gradients of the signed link–obstacle distances in `q` (m/rad) at one `q: (n,)`:
+    /// `(n, m, n)`, entry `[i, k, j]` = ∂d(link i, obstacle k)/∂q_j.
+    fn distances_jacobian<'py>(
+        &self,
+        py: Python<'py>,
+        q: &Bound<'py, PyAny>,
+        obstacles: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyArray3<f64>>> {
+        let obs = obstacle_list(obstacles, "obstacles")?;
+        let r = &self.inner;
+        let (n, m) = (r.n(), obs.len());
+        let q = vec1(q, "q", Some(n))?;
+        let d = r.distances_jacobian(&q, &obs).map_err(PyCoreError)?;
+        Ok(Array3::from_shape_vec((n, m, n), d)
+            .expect("n·m·n gradients")
+            .into_pyarray(py))
+    }
+
     /// Signed link–obstacle distances (m): `q: (n,)` → `(n, m)`; `q: (K, n)` → `(K, n, m)`.
     fn distances<'py>(
         &self,

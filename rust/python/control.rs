@@ -20,6 +20,7 @@ use crate::control::{
 use crate::linear::Discretization;
 use crate::model::Robot;
 use crate::mpc::{LinearizeAbout, Mpc, MpcConfig, Prediction, QpSettings};
+use crate::scene::Obstacle;
 
 /// An optional square weight (`None` or Python `None`: the core's default for the robot).
 fn weight(obj: Option<&Bound<'_, PyAny>>, name: &str) -> PyResult<Option<DMatrix<f64>>> {
@@ -144,8 +145,9 @@ macro_rules! robot_getter {
 
 // --- MPC ---------------------------------------------------------------------------------------
 
-/// Every field of the core `MpcConfig`; `blocks`, `Q`, `W`, `R` left `None` take the core's
-/// default for the robot (the blocks: the default blocking of `horizon`).
+/// Every field of the core `MpcConfig`; `blocks`, `Q`, `W`, `R`, `clearance_steps` left `None`
+/// take the core's default for the robot (the blocks and clearance steps: their defaults for
+/// `horizon`).
 #[pyclass(name = "MPCSettings", module = "brachiation._core", frozen)]
 #[derive(Clone)]
 pub struct PyMpcSettings {
@@ -159,6 +161,12 @@ pub struct PyMpcSettings {
     prediction: Prediction,
     linearize_about: LinearizeAbout,
     qp: QpSettings,
+    obstacles: Vec<Obstacle>,
+    clearance_margin: f64,
+    slack_weight: f64,
+    clearance_steps: Option<Vec<usize>>,
+    activation_distance: f64,
+    max_clearance_rows: usize,
 }
 
 impl Default for PyMpcSettings {
@@ -175,6 +183,12 @@ impl Default for PyMpcSettings {
             prediction: Prediction::default(),
             linearize_about: LinearizeAbout::default(),
             qp: QpSettings::default(),
+            obstacles: Vec::new(),
+            clearance_margin: MpcConfig::CLEARANCE_MARGIN,
+            slack_weight: MpcConfig::SLACK_WEIGHT,
+            clearance_steps: None,
+            activation_distance: MpcConfig::ACTIVATION_DISTANCE,
+            max_clearance_rows: MpcConfig::MAX_CLEARANCE_ROWS,
         }
     }
 }
@@ -194,6 +208,14 @@ impl PyMpcSettings {
         cfg.prediction = self.prediction;
         cfg.linearize_about = self.linearize_about;
         cfg.qp = self.qp;
+        cfg.obstacles = self.obstacles.clone();
+        cfg.clearance_margin = self.clearance_margin;
+        cfg.slack_weight = self.slack_weight;
+        if let Some(s) = &self.clearance_steps {
+            cfg.clearance_steps = s.clone();
+        }
+        cfg.activation_distance = self.activation_distance;
+        cfg.max_clearance_rows = self.max_clearance_rows;
         cfg
     }
 }
@@ -207,7 +229,11 @@ impl PyMpcSettings {
                         W=None, R=None, discretization=Discretization::default().as_str(),
                         prediction=Prediction::default().as_str(),
                         linearize_about=LinearizeAbout::default().as_str(),
-                        tol=QpSettings::default().tol, max_iter=QpSettings::default().max_iter))]
+                        tol=QpSettings::default().tol, max_iter=QpSettings::default().max_iter,
+                        obstacles=None, clearance_margin=MpcConfig::CLEARANCE_MARGIN,
+                        slack_weight=MpcConfig::SLACK_WEIGHT, clearance_steps=None,
+                        activation_distance=MpcConfig::ACTIVATION_DISTANCE,
+                        max_clearance_rows=MpcConfig::MAX_CLEARANCE_ROWS))]
     #[allow(non_snake_case, clippy::too_many_arguments)]
     fn new(
         horizon: usize,
@@ -221,8 +247,24 @@ impl PyMpcSettings {
         linearize_about: &str,
         tol: f64,
         max_iter: u32,
+        obstacles: Option<&Bound<'_, PyAny>>,
+        clearance_margin: f64,
+        slack_weight: f64,
+        clearance_steps: Option<Vec<usize>>,
+        activation_distance: f64,
+        max_clearance_rows: usize,
     ) -> PyResult<Self> {
+        let obstacles = match obstacles {
+            Some(o) if !o.is_none() => super::collision::obstacle_list(o, "obstacles")?,
+            _ => Vec::new(),
+        };
         Ok(PyMpcSettings {
+            obstacles,
+            clearance_margin,
+            slack_weight,
+            clearance_steps,
+            activation_distance,
+            max_clearance_rows,
             horizon,
             dt,
             blocks,
@@ -267,10 +309,39 @@ impl PyMpcSettings {
     fn max_iter(&self) -> u32 {
         self.qp.max_iter
     }
+    #[getter]
+    fn obstacles(&self) -> Vec<super::scene::PyObstacle> {
+        self.obstacles
+            .iter()
+            .map(|o| super::scene::PyObstacle { inner: *o })
+            .collect()
+    }
+    #[getter]
+    fn clearance_margin(&self) -> f64 {
+        self.clearance_margin
+    }
+    #[getter]
+    fn slack_weight(&self) -> f64 {
+        self.slack_weight
+    }
+    #[getter]
+    fn clearance_steps(&self) -> Option<Vec<usize>> {
+        self.clearance_steps.clone()
+    }
+    #[getter]
+    fn activation_distance(&self) -> f64 {
+        self.activation_distance
+    }
+    #[getter]
+    fn max_clearance_rows(&self) -> usize {
+        self.max_clearance_rows
+    }
     fn __repr__(&self) -> String {
         format!(
             "MPCSettings(horizon={}, dt={}, blocks={:?}, discretization={:?}, prediction={:?}, \
-             linearize_about={:?}, tol={}, max_iter={})",
+             linearize_about={:?}, tol={}, max_iter={}, obstacles={}, clearance_margin={}, \
+             slack_weight={}, clearance_steps={:?}, activation_distance={}, \
+             max_clearance_rows={})",
             self.horizon,
             self.dt,
             self.blocks,
@@ -278,7 +349,13 @@ impl PyMpcSettings {
             self.prediction.as_str(),
             self.linearize_about.as_str(),
             self.qp.tol,
-            self.qp.max_iter
+            self.qp.max_iter,
+            self.obstacles.len(),
+            self.clearance_margin,
+            self.slack_weight,
+            self.clearance_steps,
+            self.activation_distance,
+            self.max_clearance_rows
         )
     }
 }
@@ -304,6 +381,36 @@ impl PyQpSnapshot {
     #[getter]
     fn iterations(&self) -> u32 {
         self.inner.info.iterations
+    }
+    /// (R, 3) int: `(step, link, obstacle)` of each clearance row in use (step 1-based).
+    #[getter]
+    fn clearance_pairs(&self) -> Vec<(usize, usize, usize)> {
+        let c = &self.inner.clearance;
+        c.iter().map(|r| (r.step, r.link, r.obstacle)).collect()
+    }
+    /// (R, nv) coefficients of the clearance rows: predicted clearance = `clearance_b + A v`, m.
+    #[getter]
+    #[allow(non_snake_case)]
+    fn clearance_A<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+        let c = &self.inner.clearance;
+        let nv = self.inner.x.len();
+        let flat: Vec<f64> = c.iter().flat_map(|r| r.a.iter().copied()).collect();
+        to_py2(py, c.len(), nv, flat)
+    }
+    /// (R,) predicted clearances at `v = 0`, margin included, m.
+    #[getter]
+    fn clearance_b<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        to_py1(py, self.inner.clearance.iter().map(|r| r.b).collect())
+    }
+    /// (R,) nominal clearances `c(q̄_k)` of the rows, margin included, m.
+    #[getter]
+    fn clearance_nominal<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        to_py1(py, self.inner.clearance.iter().map(|r| r.nominal).collect())
+    }
+    /// (R,) slacks ≥ 0 of the rows in Clarabel's solution, m.
+    #[getter]
+    fn slack<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        to_py1(py, self.inner.clearance.iter().map(|r| r.slack).collect())
     }
 }
 
@@ -384,6 +491,12 @@ impl PyMpc {
             prediction: c.prediction,
             linearize_about: c.linearize_about,
             qp: c.qp,
+            obstacles: c.obstacles.clone(),
+            clearance_margin: c.clearance_margin,
+            slack_weight: c.slack_weight,
+            clearance_steps: Some(c.clearance_steps.clone()),
+            activation_distance: c.activation_distance,
+            max_clearance_rows: c.max_clearance_rows,
         }
     }
     #[getter]

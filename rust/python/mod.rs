@@ -24,6 +24,7 @@ fn core_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("NonFiniteError", NonFiniteError::type_object(py))?;
     m.add("ParameterError", ParameterError::type_object(py))?;
     m.add("SolverError", SolverError::type_object(py))?;
+    m.add("DEFAULT_MARGIN", crate::scene::DEFAULT_MARGIN)?;
     robot::register(m)?;
     scene::register(m)?;
     collision::register(m)?;
