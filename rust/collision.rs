@@ -328,18 +328,28 @@ mod tests {
             Obstacle::new([-0.3, -0.9], 0.05).unwrap(),
         ];
         let n = r.n();
-        for q in [[-2.35, 0.0, -1.55, 0.0], [-1.2, 0.4, -0.9, 0.6], [-0.6, -0.3, 1.1, -0.8]] {
+        for q in [
+            [-2.35, 0.0, -1.55, 0.0],
+            [-1.2, 0.4, -0.9, 0.6],
+            [-0.6, -0.3, 1.1, -0.8],
+        ] {
             let jac = r.distances_jacobian(&q, &obs).unwrap();
             let h = 1e-7;
             for c in 0..n {
                 let (mut qp, mut qm) = (q, q);
                 qp[c] += h;
                 qm[c] -= h;
-                let (dp, dm) = (r.distances(&qp, &obs).unwrap(), r.distances(&qm, &obs).unwrap());
+                let (dp, dm) = (
+                    r.distances(&qp, &obs).unwrap(),
+                    r.distances(&qm, &obs).unwrap(),
+                );
                 for row in 0..n * obs.len() {
                     let fd = (dp[row] - dm[row]) / (2.0 * h);
                     let g = jac[row * n + c];
-                    assert!((fd - g).abs() < 1e-6, "q {q:?} row {row} col {c}: {g} vs {fd}");
+                    assert!(
+                        (fd - g).abs() < 1e-6,
+                        "q {q:?} row {row} col {c}: {g} vs {fd}"
+                    );
                 }
             }
         }

@@ -28,6 +28,7 @@ __all__ = [
     "ClosedLoop",
     "ContactEvent",
     "ContactModel",
+    "DEFAULT_MARGIN",
     "FreeBody",
     "MPCSettings",
     "Monitor",
@@ -49,6 +50,9 @@ __all__ = [
     "predict_closed_loop",
     "simulate",
 ]
+
+DEFAULT_MARGIN: float
+"""Extra clearance kept from obstacle discs, m (0.01): the planner's and the MPC's."""
 
 # --- errors (rust/python/convert.rs) -----------------------------------------------------------
 
@@ -298,6 +302,11 @@ class Robot:
 
     def distances(self, q: ArrayLike, obstacles: Sequence[Obstacle]) -> _F:
         """Signed link–obstacle distances, m: ``q`` (n,) → (n, m); ``q`` (K, n) → (K, n, m)."""
+
+    def distances_jacobian(self, q: ArrayLike, obstacles: Sequence[Obstacle]) -> _F:
+        """Gradients of :meth:`distances` in ``q`` at one ``q`` (n,): (n, m, n), m/rad, entry
+        ``[i, k, j] = ∂d(link i, obstacle k)/∂q_j`` (the unit vector from the disc's centre to the
+        closest axis point, times that point's Jacobian)."""
 
     def self_clearance(self, q: ArrayLike) -> Any:
         """Smallest signed distance between non-adjacent link capsules, m.
@@ -608,6 +617,12 @@ class MPCSettings:
         linearize_about: str = ...,
         tol: float = ...,
         max_iter: int = ...,
+        obstacles: Sequence[Obstacle] | None = None,
+        clearance_margin: float = ...,
+        slack_weight: float = ...,
+        clearance_steps: Sequence[int] | None = None,
+        activation_distance: float = ...,
+        max_clearance_rows: int = ...,
     ) -> MPCSettings:
         """Raises ParameterError naming a bad string; ShapeError for a non-square weight."""
     @property
@@ -632,6 +647,18 @@ class MPCSettings:
     def tol(self) -> float: ...
     @property
     def max_iter(self) -> int: ...
+    @property
+    def obstacles(self) -> list[Obstacle]: ...
+    @property
+    def clearance_margin(self) -> float: ...
+    @property
+    def slack_weight(self) -> float: ...
+    @property
+    def clearance_steps(self) -> list[int] | None: ...
+    @property
+    def activation_distance(self) -> float: ...
+    @property
+    def max_clearance_rows(self) -> int: ...
 
 @final
 class QPSnapshot:
@@ -664,6 +691,21 @@ class QPSnapshot:
         """Clarabel's status, e.g. ``"Solved"``."""
     @property
     def iterations(self) -> int: ...
+    @property
+    def clearance_pairs(self) -> list[tuple[int, int, int]]:
+        """``(step, link, obstacle)`` of each clearance row in use (step 1-based)."""
+    @property
+    def clearance_A(self) -> _F:
+        """(R, nv) row coefficients: predicted clearance ``clearance_b + clearance_A @ x``, m."""
+    @property
+    def clearance_b(self) -> _F:
+        """(R,) predicted clearances at ``x = 0``, margin included, m."""
+    @property
+    def clearance_nominal(self) -> _F:
+        """(R,) clearances at the rows' nominal configurations, margin included, m."""
+    @property
+    def slack(self) -> float:
+        """The slack ≥ 0 shared by the rows, m (``clearance_b + clearance_A @ x ≥ −slack``)."""
 
 @final
 class MpcCore(_ControllerCore):

@@ -154,6 +154,19 @@ class MPC(Controller):
 
     Prediction steps past the end of the plan carry no state cost while the swing is on (a
     shrinking horizon); after it the reference holds the final pose (``brachiation.Run``).
+
+    Obstacle-aware tracking (off by default; ``rust/mpc/clearance.rs``): with ``obstacles``
+    (:class:`~brachiation.Obstacle` discs) the QP also keeps, at the prediction steps
+    ``clearance_steps`` (1-based; default the ends of the horizon's quarters, 5, 10, 15, 20),
+    the linearised clearance of each link capsule (radius ``robot.link_radius``) from each disc,
+    ``c(q̄_k) + ∇c(q̄_k)·δq_k(v) ≥ −s``, ``s ≥ 0``, with ``c = distance(segment, centre) −
+    radius − link_radius − clearance_margin`` (m; default the planner's ``DEFAULT_MARGIN`` =
+    0.01 m), ``q̄_k`` the predicted nominal and ``δq_k`` its linear response to the QP
+    variables; one slack ``s`` (m) shared by the rows costs ``slack_weight·s`` (linear: an exact
+    penalty on the largest violation; default 1e7 per metre, in the cost's units). Only pairs whose nominal clearance is below
+    ``activation_distance`` (m, default 0.05) get a row, at most ``max_clearance_rows`` (default
+    8, the closest); the QP always has that many rows and slacks, so its dimensions never
+    change. Without obstacles the QP is exactly the plain one.
     Weights follow :func:`brachiation.validate.weight`: a scalar (times identity), a vector
     (diagonal) or a full matrix, symmetric positive semidefinite (``None``: the default).
     Unset options keep the core's defaults (``brachiation._core.MPCSettings``); a new
@@ -183,6 +196,12 @@ class MPC(Controller):
         linearize_about: str | None = None,
         tol: float | None = None,
         max_iter: int | None = None,
+        obstacles=(),
+        clearance_margin: float | None = None,
+        slack_weight: float | None = None,
+        clearance_steps=None,
+        activation_distance: float | None = None,
+        max_clearance_rows: int | None = None,
     ):
         self.robot = validate.robot(robot)
         n = robot.n
@@ -209,6 +228,15 @@ class MPC(Controller):
             W=validate.weight(W, "W", 2),
             R=validate.weight(R, "R", n - 1),
         )
+        given.update(_clearance_options(obstacles, clearance_steps, max_clearance_rows))
+        if clearance_margin is not None:
+            given["clearance_margin"] = validate.nonnegative(clearance_margin, "clearance_margin")
+        if slack_weight is not None:
+            given["slack_weight"] = validate.positive(slack_weight, "slack_weight")
+        if activation_distance is not None:
+            given["activation_distance"] = validate.positive(
+                activation_distance, "activation_distance"
+            )
         settings = _core.MPCSettings(**{k: v for k, v in given.items() if v is not None})
         self._core = _core.MpcCore(robot, settings)
 
@@ -223,6 +251,10 @@ class MPC(Controller):
     R = property(lambda self: self.settings.R, doc="Input weight (n−1, n−1) on τ − τ_plan.")
     discretization = property(lambda self: self.settings.discretization)
     prediction = property(lambda self: self.settings.prediction)
+    obstacles = property(
+        lambda self: tuple(self.settings.obstacles),
+        doc="Obstacle discs kept clear by the QP's clearance rows (empty: none).",
+    )
     n_variables = property(lambda self: self._core.n_variables, doc="QP variables.")
     last_status = property(
         lambda self: self._core.last_status, doc="Clarabel's status of the last step."
@@ -244,6 +276,35 @@ class MPC(Controller):
             f"MPC(horizon={self.horizon}, dt={self.dt}, blocks={self.blocks}, "
             f"discretization={self.discretization!r})"
         )
+
+
+def _clearance_options(obstacles, clearance_steps, max_clearance_rows) -> dict:
+    """The MPC's obstacle list, clearance steps and row count, type-checked (the core checks
+    the values)."""
+    given: dict = {}
+    try:
+        obs = list(obstacles)
+    except TypeError:
+        raise ParameterError(
+            f"`obstacles` must be a sequence of brachiation.Obstacle, got {obstacles!r}"
+        ) from None
+    for o in obs:
+        if not isinstance(o, _core.Obstacle):
+            raise ParameterError(f"`obstacles` must hold brachiation.Obstacle objects, got {o!r}")
+    if obs:
+        given["obstacles"] = obs
+    if clearance_steps is not None:
+        try:
+            given["clearance_steps"] = [
+                validate.count(k, "clearance_steps", 1) for k in clearance_steps
+            ]
+        except TypeError:
+            raise ParameterError(
+                f"`clearance_steps` must be a sequence of integers, got {clearance_steps!r}"
+            ) from None
+    if max_clearance_rows is not None:
+        given["max_clearance_rows"] = validate.count(max_clearance_rows, "max_clearance_rows", 1)
+    return given
 
 
 class OpenLoop(Controller):

@@ -11,14 +11,17 @@
 //! decision variables `v`, a pair whose nominal clearance is below `activation_distance` adds
 //!
 //! ```text
-//! c(q̄_k) + ∇_q c(q̄_k) · δq_k(v) ≥ −s_r,   s_r ≥ 0,   cost + slack_weight · s_r
+//! c(q̄_k) + ∇_q c(q̄_k) · δq_k(v) ≥ −s,   s ≥ 0,   cost + slack_weight · s
 //! ```
 //!
-//! (a linear, exact penalty: when the rows are satisfiable and `slack_weight` exceeds their
-//! multipliers the slack is zero). At most `max_clearance_rows` pairs, those of smallest nominal
-//! clearance, get a row; the QP always carries exactly `max_clearance_rows` rows and slacks (an
-//! unused row reads `0·v − s ≤ 1`), so Clarabel's dimensions and sparsity never change and the
-//! solver is built once.
+//! with one slack `s` (m) shared by all rows: a linear, exact penalty on the largest violation
+//! (when the rows are satisfiable and `slack_weight` exceeds the sum of their multipliers the
+//! slack is zero). One shared slack instead of one per row keeps the KKT system small (one
+//! variable and one bound instead of `R` of each): the step stays within its time budget with
+//! eight rows. At most `max_clearance_rows` pairs, those of smallest nominal clearance, get a
+//! row; the QP always carries exactly `max_clearance_rows` rows (an unused row reads
+//! `0·v − s ≤ 1`), so Clarabel's dimensions and sparsity never change and the solver is built
+//! once.
 
 use crate::collision::{capsule_disc, link_disc_gradient};
 use crate::error::Result;
@@ -28,7 +31,7 @@ use crate::scene::Obstacle;
 /// Right-hand side of an unused row (`0·v − s ≤ INACTIVE_B`, satisfied with `s = 0`), m.
 const INACTIVE_B: f64 = 1.0;
 
-/// One clearance row in use: `b + a·v ≥ −slack`.
+/// One clearance row in use: `b + a·v ≥ −slack` (the QP's shared slack).
 #[derive(Debug, Clone, PartialEq)]
 pub struct ClearanceRow {
     /// Prediction step (1-based: the state after `step` steps).
@@ -43,8 +46,6 @@ pub struct ClearanceRow {
     pub a: Vec<f64>,
     /// `c(q̄_k) + ∇c · e_k`: the predicted clearance at `v = 0`, m.
     pub b: f64,
-    /// The row's slack in Clarabel's solution, m (≥ 0).
-    pub slack: f64,
 }
 
 /// A candidate pair at one row step.
@@ -112,13 +113,7 @@ impl Clearance {
 
     /// Fills `a`, `b` from the nominal states `x_bar` (N × nx) and the position responses of
     /// the condenser: `gq` (per row step, n × nv column-major) and `eq` (per row step, n).
-    pub fn build(
-        &mut self,
-        robot: &Robot,
-        x_bar: &[f64],
-        gq: &[f64],
-        eq: &[f64],
-    ) -> Result<()> {
+    pub fn build(&mut self, robot: &Robot, x_bar: &[f64], gq: &[f64], eq: &[f64]) -> Result<()> {
         let n = robot.n();
         let nx = 2 * n;
         let nv = self.nv;
@@ -143,8 +138,11 @@ impl Clearance {
             }
         }
         // The `rows` smallest nominal clearances (ties: earlier step, link, obstacle first).
-        self.candidates
-            .sort_unstable_by(|x, y| x.clearance.total_cmp(&y.clearance).then(x.slot.cmp(&y.slot)));
+        self.candidates.sort_unstable_by(|x, y| {
+            x.clearance
+                .total_cmp(&y.clearance)
+                .then(x.slot.cmp(&y.slot))
+        });
         self.candidates.truncate(self.rows);
         self.used.clear();
         self.used.extend_from_slice(&self.candidates);
@@ -166,8 +164,8 @@ impl Clearance {
         Ok(())
     }
 
-    /// The rows in use with the slacks `slack` (rows) of a solution.
-    pub fn report(&self, slack: &[f64]) -> Vec<ClearanceRow> {
+    /// The rows in use.
+    pub fn report(&self) -> Vec<ClearanceRow> {
         let nv = self.nv;
         self.used
             .iter()
@@ -179,7 +177,6 @@ impl Clearance {
                 nominal: c.clearance,
                 a: self.a[r * nv..(r + 1) * nv].to_vec(),
                 b: self.b[r],
-                slack: slack[r],
             })
             .collect()
     }

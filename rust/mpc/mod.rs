@@ -151,8 +151,8 @@ pub struct MpcConfig {
     pub obstacles: Vec<Obstacle>,
     /// Clearance kept beyond touching (surface to surface), m (the planner's margin).
     pub clearance_margin: f64,
-    /// Cost per metre of clearance violation (linear, exact penalty on each row's slack), in the
-    /// units of the tracking cost per metre.
+    /// Cost per metre of clearance violation: linear (an exact penalty) on the slack shared by
+    /// the rows, in the tracking cost's units per metre.
     pub slack_weight: f64,
     /// Prediction steps (1-based, increasing, within the horizon) that carry clearance rows.
     pub clearance_steps: Vec<usize>,
@@ -388,8 +388,10 @@ pub struct QpSnapshot {
     pub z_upper: Vec<f64>,
     /// Duals of `v ≥ lb` (nv, ≥ 0).
     pub z_lower: Vec<f64>,
-    /// The clearance rows in use (empty without obstacles), with their slacks.
+    /// The clearance rows in use (empty without obstacles).
     pub clearance: Vec<ClearanceRow>,
+    /// The clearance slack shared by the rows, m (≥ 0; 0 without obstacles).
+    pub slack: f64,
     /// Solver diagnostics.
     pub info: QpInfo,
 }
@@ -672,7 +674,8 @@ impl Mpc {
             x: x[..nv].to_vec(),
             z_upper: z[..nv].to_vec(),
             z_lower: z[nv..2 * nv].to_vec(),
-            clearance: self.clearance.report(&x[nv..]),
+            clearance: self.clearance.report(),
+            slack: self.qp.slack(),
             info,
         })
     }

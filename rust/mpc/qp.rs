@@ -24,8 +24,8 @@
 //! and only `P`, `p` and `b` are overwritten each step: no re-allocation, and the symbolic
 //! factorisation of the KKT matrix is reused.
 //!
-//! With obstacles the variables gain a fixed number of clearance slacks (`super::clearance`)
-//! and the constraints their rows, dense in `v`; `A` then changes values each step, never its
+//! With obstacles the variables gain one clearance slack (`super::clearance`) and the
+//! constraints a fixed number of clearance rows, dense in `v`; `A` then changes values each step, never its
 //! pattern. Without obstacles the problem is exactly the box-constrained one above.
 
 use clarabel::algebra::CscMatrix;
@@ -289,12 +289,20 @@ impl QpInfo {
     }
 }
 
-/// The QP `min ½xᵀPx + pᵀx` over `x = [v; s]` (nv torque deviations, `rows` clearance slacks)
-/// subject to `lb ≤ v ≤ ub`, `−a_r·v − s_r ≤ b_r` and `s ≥ 0`, in a persistent Clarabel solver.
-/// Without rows it is the box-constrained QP in `v` alone.
+/// Scale of the clearance slack variable: Clarabel sees `s = SLACK_COST / slack_weight · s̃`
+/// and the cost `SLACK_COST · s̃`, so that the linear cost stays of the order of the Hessian's
+/// entries whatever `slack_weight` is (with the cost `1e7·s` in metres Clarabel declared
+/// problems with active rows dual infeasible after one iteration).
+const SLACK_COST: f64 = 10.0;
+
+/// The QP `min ½xᵀPx + pᵀx` over `x = [v; s̃]` (nv torque deviations and, with clearance rows,
+/// one slack shared by all rows) subject to `lb ≤ v ≤ ub`, `−a_r·v − σ s̃ ≤ b_r` for each row
+/// and `s̃ ≥ 0`, in a persistent Clarabel solver. Without rows it is the box-constrained QP in
+/// `v` alone.
 pub(crate) struct ClarabelQp {
     nv: usize,
     rows: usize,
+    sigma: f64,
     solver: DefaultSolver<f64>,
     p_nz: Vec<f64>,
     p_lin: Vec<f64>,
@@ -312,8 +320,8 @@ impl std::fmt::Debug for ClarabelQp {
 }
 
 impl ClarabelQp {
-    /// `nv` variables in a box, plus `rows` clearance rows with one slack each, costing
-    /// `slack_weight` per unit of slack.
+    /// `nv` variables in a box, plus `rows` clearance rows sharing one slack that costs
+    /// `slack_weight` per metre.
     pub fn new(
         nv: usize,
         rows: usize,
@@ -321,8 +329,9 @@ impl ClarabelQp {
         limit: f64,
         settings: &QpSettings,
     ) -> Result<Self> {
-        // Dense upper triangle of the v block, column by column; the slack columns are empty.
-        let nx = nv + rows;
+        // Dense upper triangle of the v block, column by column; the slack column is empty.
+        let ns = usize::from(rows > 0);
+        let nx = nv + ns;
         let mut colptr = Vec::with_capacity(nx + 1);
         let mut rowval = Vec::with_capacity(nv * (nv + 1) / 2);
         colptr.push(0);
@@ -330,17 +339,18 @@ impl ClarabelQp {
             rowval.extend(0..=j);
             colptr.push(rowval.len());
         }
-        for _ in 0..rows {
+        if ns == 1 {
             colptr.push(rowval.len());
         }
         let nz: Vec<f64> = (0..nv)
             .flat_map(|j| (0..=j).map(move |i| if i == j { 1.0 } else { 0.0 }))
             .collect();
         let p = CscMatrix::new(nx, nx, colptr, rowval, nz.clone());
-        // Rows: [I; −I] on v, then −a (dense, rows × nv) and −I on s, then −I on s.
+        // Rows: [I; −I] on v; then −a (dense, rows × nv) and −σ on s̃; then −s̃ ≤ 0.
+        let sigma = SLACK_COST / slack_weight;
         let mut acol = Vec::with_capacity(nx + 1);
-        let mut arow = Vec::with_capacity((2 + rows) * nv + 2 * rows);
-        let mut aval = Vec::with_capacity((2 + rows) * nv + 2 * rows);
+        let mut arow = Vec::with_capacity((2 + rows) * nv + rows + 1);
+        let mut aval = Vec::with_capacity((2 + rows) * nv + rows + 1);
         acol.push(0);
         for j in 0..nv {
             arow.push(j);
@@ -353,21 +363,23 @@ impl ClarabelQp {
             }
             acol.push(arow.len());
         }
-        for r in 0..rows {
-            arow.push(2 * nv + r);
-            aval.push(-1.0);
-            arow.push(2 * nv + rows + r);
+        if ns == 1 {
+            for r in 0..rows {
+                arow.push(2 * nv + r);
+                aval.push(-sigma);
+            }
+            arow.push(2 * nv + rows);
             aval.push(-1.0);
             acol.push(arow.len());
         }
-        let m = 2 * nv + 2 * rows;
+        let m = 2 * nv + rows + ns;
         let a = CscMatrix::new(m, nx, acol, arow, aval.clone());
         let mut b = vec![limit; 2 * nv];
         b.extend(std::iter::repeat(1.0).take(rows));
-        b.extend(std::iter::repeat(0.0).take(rows));
+        b.extend(std::iter::repeat(0.0).take(ns));
         let cones = [SupportedConeT::NonnegativeConeT(m)];
         let mut q = vec![0.0; nv];
-        q.extend(std::iter::repeat(slack_weight).take(rows));
+        q.extend(std::iter::repeat(SLACK_COST).take(ns));
         let solver = DefaultSolver::new(&p, &q, &a, &b, &cones, clarabel_settings(settings)?)
             .map_err(|e| Error::Solver {
                 status: format!("Clarabel setup: {e}"),
@@ -375,6 +387,7 @@ impl ClarabelQp {
         Ok(ClarabelQp {
             nv,
             rows,
+            sigma,
             solver,
             p_nz: nz,
             p_lin: q,
@@ -383,10 +396,20 @@ impl ClarabelQp {
         })
     }
 
+    /// The shared clearance slack of the last solution, m (0 without rows).
+    pub fn slack(&self) -> f64 {
+        if self.rows == 0 {
+            0.0
+        } else {
+            self.sigma * self.solver.solution.x[self.nv]
+        }
+    }
+
     /// Solves with `P = 2h`, `p = 2g` (upper triangle of `h` used), `lb ≤ v ≤ ub` and the
-    /// clearance rows `b_r + a_r·v ≥ −s_r` (`a`: rows × nv row-major, `b`: rows; empty without
-    /// rows). The solution `[v; s]` is in [`ClarabelQp::x`], the duals of
-    /// `[I; −I] v ≤ [ub; −lb]` (then of the rows, then of `s ≥ 0`) in [`ClarabelQp::z`].
+    /// clearance rows `b_r + a_r·v ≥ −s` (`a`: rows × nv row-major, `b`: rows; empty without
+    /// rows). The solution `[v; s̃]` is in [`ClarabelQp::x`] (the slack in metres:
+    /// [`ClarabelQp::slack`]), the duals of `[I; −I] v ≤ [ub; −lb]` (then of the rows, then of
+    /// `s̃ ≥ 0`) in [`ClarabelQp::z`].
     pub fn solve(
         &mut self,
         h: &DMatrix<f64>,

@@ -407,10 +407,10 @@ impl PyQpSnapshot {
     fn clearance_nominal<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
         to_py1(py, self.inner.clearance.iter().map(|r| r.nominal).collect())
     }
-    /// (R,) slacks ≥ 0 of the rows in Clarabel's solution, m.
+    /// The clearance slack ≥ 0 shared by the rows in Clarabel's solution, m.
     #[getter]
-    fn slack<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        to_py1(py, self.inner.clearance.iter().map(|r| r.slack).collect())
+    fn slack(&self) -> f64 {
+        self.inner.slack
     }
 }
 

@@ -9,8 +9,8 @@ from pathlib import Path
 import numpy as np
 
 from brachiation import plots
-from brachiation._core import Obstacle
-from brachiation.config import AVOID_OBSTACLE, AVOID_TARGET, Scenario
+from brachiation._core import Obstacle, Robot
+from brachiation.config import AVOID_OBSTACLE, AVOID_TARGET, PAPER_Q0, Scenario
 from brachiation.experiments.common import out_dir, plan_metrics, run_metrics, write_json
 from brachiation.experiments.tracking import make_mpc, make_plan
 
@@ -83,3 +83,89 @@ def avoid(sc: Scenario, out: str | Path, *, quiet: bool = False) -> dict:
     }
     write_json(out / "metrics.json", summary)
     return summary
+
+
+def push_trials(
+    robot=None,
+    *,
+    runs: int = 30,
+    seed: int = 0,
+    force: tuple[float, float] = (10.0, 40.0),
+    push_duration: float = 0.01,
+    mpc_options: dict | None = None,
+) -> dict:
+    """Pushes during the avoidance swing, tracked by the MPC without and with clearance rows.
+
+    The paper's avoidance scenario (``q0 = [−2.35, 0, −1.55, 0]``, target (0.5, 0), disc of
+    radius 0.1 m at (0.55, −0.2)), planned around the disc by ``Planner(robot,
+    obstacles=[disc]).solve``. Run ``i`` (seeded by ``seed + i``) gets one :class:`Push` of
+    uniform magnitude in ``force`` N, uniform direction, ``push_duration`` s long, on a uniform
+    random link (at its centre of mass), at a uniform time in ``[0, t_closest)`` (``t_closest``:
+    the planned closest approach, from the 1 ms resampled plan). The disc is a wall of the plant
+    (``track(..., obstacles=[disc])``); a run *touches* when it records any contact event.
+    Both controllers see the same pushes; ``mpc_options`` go to the MPC with rows
+    (``obstacles=[disc]`` is added).
+
+    Returns a dict: ``scenario``, ``t_closest_s``, ``plan_min_clearance_m``, per controller
+    (``"mpc"``, ``"mpc_rows"``) ``touches`` (runs with contact), ``min_clearance_m`` (per run,
+    link–disc surface distance, m), ``final_tip_error_m`` (per run, norm), ``fallbacks``,
+    ``step_median_us``, ``step_p99_us`` (controller step wall time over all runs), and
+    ``pushes`` (per run: ``t`` s, ``link``, ``force`` N).
+    """
+    from brachiation.closedloop import Push, track
+    from brachiation.control import MPC
+    from brachiation.planning import Planner
+
+    robot = robot or Robot.paper()
+    disc = Obstacle(center=AVOID_OBSTACLE[0], radius=AVOID_OBSTACLE[1])
+    plan = Planner(robot, obstacles=[disc]).solve(list(PAPER_Q0), AVOID_TARGET)
+    fine = plan.resample(0.001)
+    c_plan = robot.clearance(fine.q, [disc])
+    t_closest = float(fine.t[int(np.argmin(c_plan))] - fine.t[0])
+    pushes = []
+    for i in range(runs):
+        rng = np.random.default_rng(seed + i)
+        mag = rng.uniform(*force)
+        ang = rng.uniform(0.0, 2.0 * np.pi)
+        pushes.append(
+            Push(
+                t=float(rng.uniform(0.0, t_closest)),
+                link=int(rng.integers(robot.n)),
+                force=(float(mag * np.cos(ang)), float(mag * np.sin(ang))),
+                duration=push_duration,
+            )
+        )
+    controllers = {
+        "mpc": lambda: MPC(robot),
+        "mpc_rows": lambda: MPC(robot, obstacles=[disc], **(mpc_options or {})),
+    }
+    out: dict = {
+        "scenario": (
+            "paper robot, q0=[-2.35,0,-1.55,0] -> (0.5,0), disc r=0.1 m at (0.55,-0.2) as a "
+            "plant wall, plan around it (Planner(obstacles=[disc])), MPC and RK4 plant at 1 kHz"
+        ),
+        "t_closest_s": t_closest,
+        "plan_min_clearance_m": float(np.min(c_plan)),
+        "pushes": [{"t": p.t, "link": p.link, "force": list(p.force)} for p in pushes],
+    }
+    for name, make in controllers.items():
+        touched, clear, err, times, fallbacks = [], [], [], [], 0
+        for p in pushes:
+            run = track(robot, plan, controller=make(), obstacles=[disc], pushes=[p])
+            touched.append(bool(run.contacts))
+            clear.append(float(np.min(robot.clearance(run.q, [disc]))))
+            err.append(float(np.linalg.norm(run.tip_error[-1])))
+            times.append(np.asarray(run.solve_times))
+            fallbacks += int(run.fallbacks)
+        st = np.concatenate(times) * 1e6
+        out[name] = {
+            "touches": int(sum(touched)),
+            "runs": runs,
+            "touched": touched,
+            "min_clearance_m": clear,
+            "final_tip_error_m": err,
+            "fallbacks": fallbacks,
+            "step_median_us": float(np.median(st)),
+            "step_p99_us": float(np.percentile(st, 99)),
+        }
+    return out

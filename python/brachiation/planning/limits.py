@@ -8,11 +8,13 @@ import math
 
 import numpy as np
 
+from brachiation import _core
 from brachiation._core import Robot
 from brachiation.errors import ParameterError, PlanningError
 
-DEFAULT_MARGIN = 0.01
-"""Extra clearance kept from obstacles, m (the one place this default is written)."""
+DEFAULT_MARGIN: float = _core.DEFAULT_MARGIN
+"""Extra clearance kept from obstacles, m: the core's (``rust/scene.rs``, the one place it is
+written), shared by the planner's avoidance constraint and the MPC's clearance rows."""
 DEFAULT_KNOT_DT = 0.01
 """Nominal knot step of the planner, s (the paper's 10 ms)."""
 MAX_KNOTS = 2000
