@@ -8,7 +8,8 @@ uniform time before the planned closest approach
 (:func:`brachiation.experiments.avoidance.push_trials`). Counts the runs with any contact event
 for ``MPC(robot)`` and ``MPC(robot, obstacles=[disc])``, and the controller step wall time
 (median, p99 over every step of every run, from the Rust loop's ``run.solve_times``), with the
-machine's load average (the 2 cores are shared). Writes ``benchmarks/results/avoidance_pushes.json``.
+machine's load average (the 2 cores are shared).
+Writes ``benchmarks/results/avoidance_pushes.json``.
 Run: ``python benchmarks/bench_avoidance.py`` (``--runs N`` for another count).
 """
 

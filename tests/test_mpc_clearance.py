@@ -21,10 +21,9 @@ def avoid_plan():
 
 
 def test_without_obstacles_tracking_is_bit_identical_to_the_plain_mpc(paper, exact_plan):
-    robot = paper
     # Recorded with the same call on main at 3660918 (before clearance rows existed).
     run = br.track(
-        robot,
+        paper,
         exact_plan,
         controller=br.MPC(paper, obstacles=()),
         pushes=[br.Push(0.1, 2, (20.0, -10.0))],
@@ -46,28 +45,26 @@ def test_without_obstacles_tracking_is_bit_identical_to_the_plain_mpc(paper, exa
 
 
 def test_clearance_gradient_matches_finite_differences(paper, rng):
-    robot = paper
     obstacles = [DISC, br.Obstacle(center=(-0.4, -0.8), radius=0.05)]
     for _ in range(5):
         q = np.array([-2.35, 0.0, -1.55, 0.0]) + rng.uniform(-0.8, 0.8, 4)
-        jac = robot.distances_jacobian(q, obstacles)
+        jac = paper.distances_jacobian(q, obstacles)
         assert jac.shape == (4, 2, 4)
         h = 1e-7
         for j in range(4):
             dq = np.zeros(4)
             dq[j] = h
-            fd = (robot.distances(q + dq, obstacles) - robot.distances(q - dq, obstacles)) / (2 * h)
+            fd = (paper.distances(q + dq, obstacles) - paper.distances(q - dq, obstacles)) / (2 * h)
             np.testing.assert_allclose(jac[:, :, j], fd, atol=1e-6)
 
 
 def test_an_active_row_holds_in_the_qp(paper, avoid_plan):
-    robot = paper
     fine = avoid_plan.resample(0.001)
-    k = int(np.argmin(robot.clearance(fine.q, [DISC])))
+    k = int(np.argmin(paper.clearance(fine.q, [DISC])))
     t = fine.t[k - 20] - fine.t[0]
     # Pushed toward the disc: the nominal prediction crosses the margin.
     q = fine.q[k - 20]
-    g = robot.distances_jacobian(q, [DISC])[3, 0]
+    g = paper.distances_jacobian(q, [DISC])[3, 0]
     qd = fine.qd[k - 20] - 4.0 * g / np.linalg.norm(g)
     ctrl = br.MPC(paper, obstacles=[DISC])
     plain = br.MPC(paper)
@@ -84,7 +81,6 @@ def test_an_active_row_holds_in_the_qp(paper, avoid_plan):
 
 
 def test_clearance_options_are_checked_by_name(paper):
-    robot = paper
     with pytest.raises(br.ParameterError, match="slack_weight"):
         br.MPC(paper, obstacles=[DISC], slack_weight=0.0)
     with pytest.raises(br.ParameterError, match="clearance_margin"):
@@ -109,7 +105,6 @@ def test_clearance_options_are_checked_by_name(paper):
 
 @pytest.mark.parametrize("seed", [14, 21])
 def test_rows_keep_pushed_runs_off_the_disc(paper, avoid_plan, seed):
-    robot = paper
     # Two of the seeded pushes of `push_trials` after which the plain MPC touches the disc.
     rng = np.random.default_rng(seed)
     mag, ang = rng.uniform(10.0, 40.0), rng.uniform(0.0, 2.0 * np.pi)

@@ -23,12 +23,12 @@ from numpy.typing import ArrayLike, NDArray
 _F = NDArray[np.float64]
 
 __all__ = [
+    "DEFAULT_MARGIN",
     "BodyTrajectory",
     "BrachiationError",
     "ClosedLoop",
     "ContactEvent",
     "ContactModel",
-    "DEFAULT_MARGIN",
     "FreeBody",
     "MPCSettings",
     "Monitor",

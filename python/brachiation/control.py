@@ -162,11 +162,12 @@ class MPC(Controller):
     ``c(q̄_k) + ∇c(q̄_k)·δq_k(v) ≥ −s``, ``s ≥ 0``, with ``c = distance(segment, centre) −
     radius − link_radius − clearance_margin`` (m; default the planner's ``DEFAULT_MARGIN`` =
     0.01 m), ``q̄_k`` the predicted nominal and ``δq_k`` its linear response to the QP
-    variables; one slack ``s`` (m) shared by the rows costs ``slack_weight·s`` (linear: an exact
-    penalty on the largest violation; default 1e7 per metre, in the cost's units). Only pairs whose nominal clearance is below
-    ``activation_distance`` (m, default 0.05) get a row, at most ``max_clearance_rows`` (default
-    8, the closest); the QP always has that many rows and slacks, so its dimensions never
-    change. Without obstacles the QP is exactly the plain one.
+    variables; one slack ``s`` (m) shared by the rows costs ``slack_weight·s`` (linear: an
+    exact penalty on the largest violation; default 1e7 per metre, in the cost's units). Only
+    pairs whose nominal clearance is below ``activation_distance`` (m, default 0.05) get a row,
+    at most ``max_clearance_rows`` (default 8, the closest); the QP always has that many rows
+    and one slack, so its dimensions never change. Without obstacles the QP is exactly the
+    plain one.
     Weights follow :func:`brachiation.validate.weight`: a scalar (times identity), a vector
     (diagonal) or a full matrix, symmetric positive semidefinite (``None``: the default).
     Unset options keep the core's defaults (``brachiation._core.MPCSettings``); a new

@@ -178,7 +178,8 @@ fn clearance_settings_are_checked_by_name() {
     let robot = Robot::paper();
     let base = MpcConfig::paper_defaults(&robot);
     let disc = Obstacle::new([0.5, -0.2], 0.1).unwrap();
-    let cases: Vec<(&str, Box<dyn Fn(&mut MpcConfig)>)> = vec![
+    type Edit = Box<dyn Fn(&mut MpcConfig)>;
+    let cases: Vec<(&str, Edit)> = vec![
         ("clearance_margin", Box::new(|c| c.clearance_margin = -0.01)),
         ("slack_weight", Box::new(|c| c.slack_weight = 0.0)),
         ("slack_weight", Box::new(|c| c.slack_weight = f64::NAN)),
