@@ -298,11 +298,13 @@ impl MpcConfig {
                 ),
             ));
         }
+        // The steps matter only with rows (a horizon set by hand keeps working without them).
         let s = &self.clearance_steps;
-        if s.is_empty()
-            || s[0] == 0
-            || s.windows(2).any(|w| w[0] >= w[1])
-            || s[s.len() - 1] > self.horizon
+        if !self.obstacles.is_empty()
+            && (s.is_empty()
+                || s[0] == 0
+                || s.windows(2).any(|w| w[0] >= w[1])
+                || s[s.len() - 1] > self.horizon)
         {
             return Err(Error::param(
                 "clearance_steps",
