@@ -433,12 +433,19 @@ impl ClarabelQp {
             self.p_lin[j] = 2.0 * g[j];
         }
         if rows > 0 {
-            self.b[2 * nv..2 * nv + rows].copy_from_slice(b);
-            for j in 0..nv {
-                let col = &mut self.a_nz[j * (2 + rows) + 2..(j + 1) * (2 + rows)];
-                for (r, x) in col.iter_mut().enumerate() {
-                    *x = -a[r * nv + j];
+            // Each row scaled to unit norm in v (an equivalent constraint): the raw coefficients
+            // are ~1e-5 m per N·m and made Clarabel stall (InsufficientProgress, 30–50
+            // iterations) once a row was nearly tight.
+            let slack_col = nv * (2 + rows);
+            for r in 0..rows {
+                let ar = &a[r * nv..(r + 1) * nv];
+                let norm = ar.iter().map(|x| x * x).sum::<f64>().sqrt();
+                let scale = if norm > 0.0 { 1.0 / norm } else { 1.0 };
+                self.b[2 * nv + r] = scale * b[r];
+                for (j, x) in ar.iter().enumerate() {
+                    self.a_nz[j * (2 + rows) + 2 + r] = -scale * x;
                 }
+                self.a_nz[slack_col + r] = -scale * self.sigma;
             }
         }
         let fail = |s| QpInfo {
