@@ -74,6 +74,24 @@ def avoidance() -> str:
     return head + "\n".join(rows) + "\n"
 
 
+def avoidance_pushes() -> str:
+    a = load("avoidance_pushes")
+    rows = []
+    for key, label in (("mpc", "MPC"), ("mpc_rows", "MPC + clearance rows")):
+        r = a[key]
+        rows.append(
+            f"| {label} | **{r['touches']} of {r['runs']}** | "
+            f"{num(1e3 * min(r['min_clearance_m']), 2, True)} mm | {r['fallbacks']} | "
+            f"{r['step_median_us']:.1f} µs | {r['step_p99_us']:.0f} µs |"
+        )
+    load1 = a["machine"]["loadavg_before"][0]
+    head = (
+        "| pushed runs (10–40 N, 10 ms) | touch the disc | least clearance | QP fallbacks | "
+        "step median | step p99 |\n|---|---|---|---|---|---|\n"
+    )
+    return head + "\n".join(rows) + f"\n\n(load average {load1:.1f} on 2 shared cores)\n"
+
+
 def robustness() -> str:
     r = load("experiments")["robustness"]["controllers"]
     out = [
@@ -257,6 +275,7 @@ def scaling() -> str:
 BLOCKS = {
     "tracking": tracking,
     "avoidance": avoidance,
+    "avoidance-pushes": avoidance_pushes,
     "robustness": robustness,
     "robustness-tip": robustness_tip,
     "monte-carlo": monte_carlo,

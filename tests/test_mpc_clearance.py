@@ -120,3 +120,20 @@ def test_rows_keep_pushed_runs_off_the_disc(paper, avoid_plan, seed):
     assert runs["plain"].contacts
     assert not runs["rows"].contacts
     assert np.linalg.norm(runs["rows"].tip_error[-1]) < 0.02
+
+
+def test_push_trials_reproduce_the_results_file():
+    import json
+    from pathlib import Path
+
+    from brachiation.experiments.avoidance import push_trials
+
+    path = Path(__file__).resolve().parents[1] / "benchmarks" / "results" / "avoidance_pushes.json"
+    saved = json.loads(path.read_text())
+    r = push_trials(runs=8)
+    for key in ("mpc", "mpc_rows"):
+        assert r[key]["touched"] == saved[key]["touched"][:8], key
+        np.testing.assert_allclose(
+            r[key]["min_clearance_m"], saved[key]["min_clearance_m"][:8], atol=1e-6
+        )
+    assert r["pushes"] == saved["pushes"][:8]
