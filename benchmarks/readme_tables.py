@@ -52,6 +52,8 @@ def summary() -> str:
     ]
     per_step = dyn["rollout_us_per_step"]
     rec = {k: c["recovered"] for k, c in hm["controllers"].items()}
+    pushed = load("avoidance_pushes")
+    plain, rows = pushed["mpc"], pushed["mpc_rows"]
     return f"""| | paper | this project |
 |---|---|---|
 | tracking: final tip error, MPC at 1 kHz | < 20 mm | **{err:.2f} mm** |
@@ -60,6 +62,7 @@ def summary() -> str:
 | hit by a free 0.4 kg disc: final tip error, MPC / TVLQR | < 20 mm | **{rob["MPC"]["final_tip_error_mm"]:.1f} mm** / {rob["TVLQR"]["final_tip_error_mm"]:.1f} mm |
 | the disc on the tip's path (`--hit-point 4`): MPC / MPC + re-planning | — | {tip["MPC"]["final_tip_error_mm"]:.0f} mm / {tip["MPC + re-planning"]["final_tip_error_mm"]:.1f} mm |
 | hit map, 24 hits recovered: MPC / MPC + re-planning (load {hm["machine"]["load_1min"]:.1f}) | — | {rec["MPC"]} / **{rec["MPC + re-planning"]}** |
+| obstacle scenario, 30 pushed runs touching the disc: MPC / MPC with clearance rows | — | {plain["touches"]} / {rows["touches"]} (step {rows["step_median_us"]:.0f} µs median) |
 | Monte-Carlo, all disturbances at once: MPC success ({mc["trials"]} trials) | — | {100 * mc["summary"]["MPC"]["all"]["success_rate"]:.0f} % |
 | planner: warm re-plan | < 200 ms (SNOPT) | **{1e3 * plan["timings"]["auto"]["replan_warm_s"]:.0f} ms** |
 | RK4 rollout, µs per step: this / MuJoCo's C rollout | — | {per_step["brachiation simulate (Python binding)"]:.2f} / {per_step["MuJoCo rollout (C loop)"]:.2f} ({dyn["rollout_speedup_vs_mujoco"]:.0f}×) |
