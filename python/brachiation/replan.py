@@ -196,7 +196,9 @@ class Replanner:
     # ------------------------------------------------------------------ state of one run
     def reset(self, plan: Plan, t0: float = 0.0) -> None:
         """Starts a run on ``plan`` whose time 0 is run time ``t0`` s: clears the re-plan list
-        and the monitor, and builds the NLPs re-plans of this swing can need."""
+        and the monitor, builds the NLPs re-plans of this swing can need and, the first time,
+        times one re-plan from the plan's own mid-swing state, so that the first trigger
+        predicts across a measured latency (a first solve in a process is also the slowest)."""
         if not isinstance(plan, Plan):
             raise ParameterError(f"`plan` must be a brachiation.Plan, got {type(plan).__name__}")
         if plan.robot != self.robot:
@@ -206,6 +208,10 @@ class Replanner:
         self._monitor = Monitor(self.robot, self.settings)
         for N in range(KNOT_BUCKET, self._knots(plan.T + self.T_extra) + 1, KNOT_BUCKET):
             self.planner.nlp(N, free_time=True)
+        if not self._history:
+            q, qd, _ = plan.at(0.5 * plan.T)
+            self.solve(self._origin + 0.5 * plan.T, np.ravel(q), np.ravel(qd), reason="warm-up")
+            self.replans = []
 
     @property
     def plan(self) -> Plan | None:
