@@ -179,7 +179,7 @@ pub fn rollout(
             None => rk.step(robot, &mut x, u, None, dt)?,
             Some(h) => {
                 f_ext.fill(0.0);
-                let forced = h.external_force(robot, t, dt, &x, &mut f_ext)?;
+                let forced = h.external_force(robot, t, dt, &x, u, &mut f_ext)?;
                 rk.step(robot, &mut x, u, forced.then_some(&f_ext[..]), dt)?;
                 h.after_step(robot, t0 + (s + 1) as f64 * dt, &mut x)?;
             }

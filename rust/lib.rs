@@ -23,6 +23,7 @@ pub mod control;
 pub mod dynamics;
 pub mod error;
 pub mod export;
+pub mod grasp;
 pub mod integrate;
 pub mod kinematics;
 pub mod linear;

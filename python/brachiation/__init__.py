@@ -9,6 +9,7 @@ plots live here. SI units everywhere (m, kg, s, rad, N·m, J).
 from importlib.metadata import version as _dist_version
 
 from brachiation._core import (
+    Bar,
     BodyTrajectory,
     ContactEvent,
     ContactModel,
@@ -17,7 +18,7 @@ from brachiation._core import (
     Robot,
     simulate,
 )
-from brachiation.closedloop import Push, Run, track
+from brachiation.closedloop import Catch, Push, Run, track
 from brachiation.control import MPC, TVLQR, OpenLoop, PDFeedforward
 from brachiation.errors import (
     BrachiationError,
@@ -43,8 +44,10 @@ from brachiation.traversal import Traversal, ladder
 __all__ = [
     "MPC",
     "TVLQR",
+    "Bar",
     "BodyTrajectory",
     "BrachiationError",
+    "Catch",
     "ConfigError",
     "ContactEvent",
     "ContactModel",

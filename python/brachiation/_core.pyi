@@ -23,12 +23,14 @@ from numpy.typing import ArrayLike, NDArray
 _F = NDArray[np.float64]
 
 __all__ = [
+    "Bar",
     "BodyTrajectory",
     "BrachiationError",
     "ClosedLoop",
     "ContactEvent",
     "ContactModel",
     "FreeBody",
+    "Grasp",
     "MPCSettings",
     "Monitor",
     "MonitorSettings",
@@ -896,9 +898,11 @@ class ClosedLoop:
         until: int,
         contact: ContactModel | None = None,
         monitor: Monitor | None = None,
+        grasp: Grasp | None = None,
     ) -> Trigger | str | None:
         """Simulates to step ``until`` (GIL released): ``None`` when there, a ``Trigger`` when
-        the monitor fired, ``"failed"`` when the plant failed."""
+        the monitor fired, ``"failed"`` when the plant failed. ``contact`` and ``grasp`` are
+        the plant hooks (contacts first)."""
     def switch_reference(
         self,
         controller: _Controller,
@@ -950,3 +954,50 @@ def predict_closed_loop(
     ``qd0``: ``model`` in closed loop with a duplicate of ``controller`` tracking the plan
     ``(t, q, qd, tau)`` whose time 0 is run time ``t_origin`` (no noise, delay, pushes,
     contacts)."""
+
+# --- grasp (rust/python/grasp.rs) ---------------------------------------------------------------
+
+@final
+class Bar:
+    """A bar in the frame of the current grip (m) with the gripper's capture criterion: the tip
+    within ``capture_radius`` (m) and slower than ``capture_speed`` (m/s)."""
+
+    def __new__(
+        cls,
+        position: tuple[float, float],
+        capture_radius: float = ...,
+        capture_speed: float = ...,
+    ) -> Bar: ...
+    @property
+    def position(self) -> tuple[float, float]:
+        """Bar position (x, y), m."""
+    @property
+    def capture_radius(self) -> float:
+        """Largest tip–bar distance at which the gripper closes, m."""
+    @property
+    def capture_speed(self) -> float:
+        """Largest tip speed at which the gripper keeps the bar, m/s."""
+    def __eq__(self, value: object, /) -> bool: ...
+    def __hash__(self) -> int: ...
+
+@final
+class Grasp:
+    """The grasp hook of one run: closes on ``bar`` at the first plant step at or after
+    ``armed_from`` s where the criterion holds, then keeps the tip on it."""
+
+    def __new__(cls, bar: Bar, armed_from: float = 0.0) -> Grasp: ...
+    @property
+    def caught(self) -> bool:
+        """Whether the gripper closed on the bar."""
+    @property
+    def capture(self) -> tuple[float, float, float, float] | None:
+        """``(t s, distance m, speed m/s, energy_lost J)`` of the catch, or None."""
+    @property
+    def closest(self) -> tuple[float, float, float]:
+        """Closest approach before the catch: ``(distance m, t s, speed m/s)``."""
+    @property
+    def max_drift(self) -> float:
+        """Largest tip–bar distance a plant step produced after the catch, m."""
+    @property
+    def reason(self) -> str | None:
+        """Why the gripper did not close, or None after a catch."""

@@ -15,13 +15,50 @@ from pathlib import Path
 import numpy as np
 
 from brachiation import _core, io, validate
-from brachiation._core import BodyTrajectory, ContactEvent, Robot
+from brachiation._core import Bar, BodyTrajectory, ContactEvent, Robot
 from brachiation.control import MPC, Controller, reference_samples
 from brachiation.errors import ParameterError, RunFileError
 from brachiation.planning import Plan
 from brachiation.replan import Replan, Replanner
 
-__all__ = ["Push", "Run", "track"]
+__all__ = ["Catch", "Push", "Run", "track"]
+
+
+@dataclass(frozen=True)
+class Catch:
+    """What the gripper did at a bar (:class:`~brachiation.Bar`): ``caught``; at the catch
+    ``t`` (s), ``distance`` (tip–bar, m) and ``speed`` (tip speed, m/s) when it closed and
+    ``energy_lost`` (J, kinetic energy removed by the inelastic catching impulse); on a miss
+    those are NaN and ``reason`` says why (closest approach, its time and speed). ``max_drift``
+    (m) is the largest tip–bar distance one plant step produced while hanging, before the
+    constraint projection put the tip back."""
+
+    caught: bool
+    t: float = float("nan")
+    speed: float = float("nan")
+    energy_lost: float = float("nan")
+    distance: float = float("nan")
+    reason: str | None = None
+    max_drift: float = 0.0
+
+    @classmethod
+    def _from_hook(cls, hook, t0: float = 0.0) -> Catch:
+        if hook.capture is None:
+            return cls(caught=False, reason=hook.reason)
+        t, d, v, e = hook.capture
+        return cls(True, t0 + t, v, e, d, None, hook.max_drift)
+
+    def to_dict(self) -> dict:
+        """JSON-ready fields (NaN as None)."""
+        return {
+            k: (None if isinstance(v, float) and v != v else v) for k, v in self.__dict__.items()
+        }
+
+    @classmethod
+    def from_dict(cls, d: dict) -> Catch:
+        """Inverse of :meth:`to_dict`."""
+        nan = float("nan")
+        return cls(**{k: (nan if v is None and k not in ("reason",) else v) for k, v in d.items()})
 
 
 @dataclass(frozen=True)
@@ -73,6 +110,7 @@ class Run:
       …"`` when the tip is more than ``MISS_TOLERANCE`` = 2 cm from the reference at ``T``);
     - ``contacts``: :class:`~brachiation.ContactEvent` list, ``bodies``: one
       :class:`~brachiation.BodyTrajectory` per free body (empty without bodies);
+    - ``grasp``: the :class:`Catch` of a run tracked with ``grasp=`` (else None);
     - ``robot``, ``target`` (m), ``obstacles``: what the run was simulated with; ``meta``
       free JSON annotations (the player reads ``label`` and a ladder swing's world ``origin``);
     - ``replans``: the :class:`~brachiation.Replan` records of ``track(replan=…)``, in order
@@ -106,6 +144,7 @@ class Run:
     obstacles: list = field(default_factory=list)
     meta: dict = field(default_factory=dict)
     replans: list = field(default_factory=list)
+    grasp: Catch | None = None
 
     def save(self, path) -> Path:
         """Writes the run to ``path`` (``.npz`` of float64 arrays + JSON header): every field
@@ -129,6 +168,7 @@ class Run:
             "contacts": [_contact_to_dict(c) for c in self.contacts],
             "meta": self.meta,
             "replans": [_replan_to_dict(r) for r in self.replans],
+            "grasp": None if self.grasp is None else self.grasp.to_dict(),
             **{k: _plain(getattr(self, k)) for k in _SCALARS},
         }
         return io.write(path, FORMAT, arrays, info)
@@ -192,6 +232,7 @@ def track(
     restitution: float | None = None,
     friction: float | None = None,
     replan: Replanner | None = None,
+    grasp: Bar | None = None,
 ) -> Run:
     """Tracks ``plan`` with ``controller`` in closed loop and returns the :class:`Run`.
 
@@ -205,9 +246,15 @@ def track(
     - ``duration``: simulated time, s; ``None`` → the plan's swing time ``T`` (``round(T/dt)``
       steps): the grasp happens at ``T``, so the final tip error is the paper's measure. Beyond
       ``T`` the reference holds the final pose at rest with the grasp-holding torque (see
-      ``Run``); the grasp itself is not simulated, and since that pose is no equilibrium of the
-      chain hanging from one bar, the MPC keeps the tip on the bar for about 0.1 s (within
-      0.5 mm on the tracking swing) before the robot falls away.
+      ``Run``). Without ``grasp=`` the catch is not simulated, and since that pose is no
+      equilibrium of the chain hanging from one bar, the MPC keeps the tip on the bar for
+      about 0.1 s (within 0.5 mm on the tracking swing) before the robot falls away.
+    - ``grasp``: a :class:`~brachiation.Bar` (in the plan's frame): the gripper closes on it
+      at the first plant step where the tip is within ``capture_radius`` and slower than
+      ``capture_speed`` (an inelastic impulse pins the tip), after which the chain hangs from
+      the grip and the bar (the tip is a holonomic constraint) to the end of the run;
+      ``Run.grasp`` is the :class:`Catch` (``caught`` False on a miss: nothing closes and
+      the swing goes on). ``rust/grasp.rs`` documents the model and its defaults.
     - ``noise``: Gaussian sensor noise, σ (rad on ``q``, rad/s on ``qd``) or ``(σ_q, σ_qd)``,
       from a PCG stream seeded by ``seed``.
     - ``delay``: the controller sees the measurement from ``delay`` steps earlier.
@@ -271,11 +318,14 @@ def track(
     )
     if not (contact.body_states() or contact.obstacles):
         contact = None
+    if grasp is not None and not isinstance(grasp, Bar):
+        raise ParameterError(f"`grasp` must be a brachiation.Bar, got {type(grasp).__name__}")
+    hook = None if grasp is None else _core.Grasp(grasp)
     opts = {"noise_q": sq, "noise_qd": sqd, "delay": delay, "pushes": raw, "seed": seed}
     ref = (t, q, qd, tau)
     if replan is None:
         loop = _core.ClosedLoop(plant, controller._core, *ref, dt, steps, **opts)
-        loop.advance(controller._core, steps, contact=contact)
+        loop.advance(controller._core, steps, contact=contact, grasp=hook)
         r = loop.finish()
     else:
         if not isinstance(replan, Replanner):
@@ -285,7 +335,7 @@ def track(
         if replan.robot != robot:
             raise ParameterError("`replan` plans for another robot than `robot`")
         r = _replanning_loop(
-            replan, plan, plant, controller, ref, dt, steps, until_plan_end, opts, contact
+            replan, plan, plant, controller, ref, dt, steps, until_plan_end, opts, contact, hook
         )
         big_t = replan.t_origin + replan.plan.T
     return Run(
@@ -304,10 +354,13 @@ def track(
         target=_target(plan),
         obstacles=list(obstacles),
         replans=[] if replan is None else list(replan.replans),
+        grasp=None if hook is None else Catch._from_hook(hook),
     )
 
 
-def _replanning_loop(rp, plan, plant, controller, ref, dt, steps, until_plan_end, opts, contact):
+def _replanning_loop(
+    rp, plan, plant, controller, ref, dt, steps, until_plan_end, opts, contact, grasp=None
+):
     """The closed loop in pieces (see :mod:`brachiation.replan`): advance until the monitor
     fires, predict the state at the expected latency, re-plan from it, keep tracking the old
     plan until the solve is done, switch; repeat while the re-planner allows."""
@@ -316,7 +369,7 @@ def _replanning_loop(rp, plan, plant, controller, ref, dt, steps, until_plan_end
     end = steps
     while True:
         watch = rp.monitor if rp.can_replan(loop.time) else None
-        ev = loop.advance(controller._core, end, contact=contact, monitor=watch)
+        ev = loop.advance(controller._core, end, contact=contact, monitor=watch, grasp=grasp)
         if ev is None or isinstance(ev, str):  # the end, or the plant failed
             break
         if not rp.can_replan(ev.t):
@@ -341,7 +394,10 @@ def _replanning_loop(rp, plan, plant, controller, ref, dt, steps, until_plan_end
         k_apply = max(k_start, k_trigger + math.ceil(r.solve_time / dt - 1e-9))
         if until_plan_end:
             end = max(end, k_apply)
-        if loop.advance(controller._core, min(k_apply, end), contact=contact) is not None:
+        if (
+            loop.advance(controller._core, min(k_apply, end), contact=contact, grasp=grasp)
+            is not None
+        ):
             break
         if loop.step_index < k_apply:  # the run ended before the plan was ready
             break
@@ -436,6 +492,7 @@ def _from_file(cls, data: dict, m: dict) -> Run:
         obstacles=obstacles,
         meta=m["meta"],
         replans=replans,
+        grasp=None if m.get("grasp") is None else Catch.from_dict(m["grasp"]),
     )
 
 

@@ -603,6 +603,13 @@ impl ClosedLoop {
                 self.tau.copy_from_slice(&self.tau_ref);
                 fallback = true;
             }
+            if let Some(h) = hook.as_deref_mut() {
+                // After a catch the gripper's hold law may take over from the swing controller.
+                self.reference.state_at(local, &mut self.qr, &mut self.qdr);
+                if h.hold_torque(&self.plant, m, &self.qr, &self.tau_ref, &mut self.tau) {
+                    fallback = false;
+                }
+            }
             if fallback {
                 self.res.fallbacks += 1;
             }
@@ -628,7 +635,8 @@ impl ClosedLoop {
                 }
             }
             if let Some(h) = hook.as_deref_mut() {
-                forced |= h.external_force(&self.plant, t, dt, &self.x, &mut self.f_ext)?;
+                forced |=
+                    h.external_force(&self.plant, t, dt, &self.x, &self.tau, &mut self.f_ext)?;
             }
             // 4. the plant.
             let fx = if forced { Some(&self.f_ext[..]) } else { None };

@@ -9,10 +9,11 @@ use pyo3::types::PyDict;
 use super::collision::PyContactModel;
 use super::control::{reference, run_options, with_controller, PushTuple, PyRunResult};
 use super::convert::{to_py1, vec1, PyCoreError};
+use super::grasp::PyGrasp;
 use super::robot::PyRobot;
 use super::ParameterError;
 use crate::control::{predict_closed_loop, ClosedLoop, Monitor, MonitorSettings, Pause, Trigger};
-use crate::plant::PlantHook;
+use crate::plant::{Hooks, PlantHook};
 
 /// Thresholds of the measurement-only event monitor (see `rust/control/monitor.rs`); the
 /// defaults are the core's `MonitorSettings::default()`.
@@ -262,7 +263,7 @@ impl PyClosedLoop {
 
     /// Simulates up to step `until` (GIL released); returns `None` when it got there, a
     /// `Trigger` when `monitor` fired, or the string `"failed"` when the plant failed.
-    #[pyo3(signature = (controller, until, contact=None, monitor=None))]
+    #[pyo3(signature = (controller, until, contact=None, monitor=None, grasp=None))]
     fn advance<'py>(
         &mut self,
         py: Python<'py>,
@@ -270,16 +271,27 @@ impl PyClosedLoop {
         until: usize,
         contact: Option<&Bound<'py, PyContactModel>>,
         monitor: Option<&Bound<'py, PyMonitor>>,
+        grasp: Option<&Bound<'py, PyGrasp>>,
     ) -> PyResult<Py<PyAny>> {
         let run = self.get()?;
+        // Free bodies and walls, then the grasp: the run's plant hooks (contacts first).
         let mut contact = contact.map(|c| c.try_borrow_mut()).transpose()?;
-        let hook = contact
-            .as_deref_mut()
-            .map(|m| &mut m.inner as &mut dyn PlantHook);
+        let mut grasp = grasp.map(|g| g.try_borrow_mut()).transpose()?;
+        let mut hooks: Vec<&mut dyn PlantHook> = Vec::new();
+        if let Some(m) = contact.as_deref_mut() {
+            hooks.push(&mut m.inner);
+        }
+        if let Some(g) = grasp.as_deref_mut() {
+            hooks.push(&mut g.inner);
+        }
         let mut monitor = monitor.map(|m| m.try_borrow_mut()).transpose()?;
         let mon = monitor.as_deref_mut().map(|m| &mut m.inner);
-        let pause = with_controller(py, controller, |c| run.advance(c, hook, until, mon))?
-            .map_err(PyCoreError)?;
+        let pause = with_controller(py, controller, |c| {
+            let mut all = Hooks(hooks);
+            let hook = (!all.0.is_empty()).then_some(&mut all as &mut dyn PlantHook);
+            run.advance(c, hook, until, mon)
+        })?
+        .map_err(PyCoreError)?;
         Ok(match pause {
             Pause::Reached => py.None(),
             Pause::Failed => "failed".into_pyobject(py)?.into_any().unbind(),

@@ -7,6 +7,7 @@ mod collision;
 mod control;
 mod convert;
 mod export;
+mod grasp;
 mod robot;
 mod scene;
 
@@ -29,5 +30,6 @@ fn core_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
     collision::register(m)?;
     control::register(m)?;
     closedloop::register(m)?;
+    grasp::register(m)?;
     Ok(())
 }
