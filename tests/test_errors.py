@@ -102,7 +102,7 @@ def test_failures_are_runtime_errors(robot):
     )
     assert isinstance(e, br.SolverError) and isinstance(e.plan, br.Plan) and not e.plan.success
     e = _raises(
-        lambda: br.ladder(robot, [(0.8, 0.0), (1.55, 0.05)], Q0, grasp_tolerance=1e-9),
+        lambda: br.ladder(robot, [(0.8, 0.0), (1.55, 0.05)], Q0, capture_radius=1e-9),
         br.TraversalError,
         RuntimeError,
         "swing 0 missed bar 0",

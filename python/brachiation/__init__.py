@@ -39,7 +39,7 @@ from brachiation.export import replay_in_mujoco
 from brachiation.planning import Plan, Planner, freefall_time, plan
 from brachiation.player import write_html
 from brachiation.replan import MonitorSettings, Replan, Replanner
-from brachiation.traversal import Traversal, ladder
+from brachiation.traversal import Traversal, ladder, traverse
 
 __all__ = [
     "MPC",
@@ -81,6 +81,7 @@ __all__ = [
     "replay_in_mujoco",
     "simulate",
     "track",
+    "traverse",
     "write_html",
 ]
 # One source of truth: Cargo.toml's version, which maturin writes into the package metadata.

@@ -1,15 +1,16 @@
-"""Travelling along a ladder: one planned and tracked swing per bar, re-grasping in between.
+"""Travelling along a ladder as one continuous simulation: plan, track, catch, re-root, repeat.
 
-When a swing ends with the tip on the next bar (within ``grasp_tolerance`` and with tip speed
-below ``grasp_speed``), the gripper closes, the old grip opens, and the chain is re-rooted at the
-new bar: the robot becomes ``robot.reversed()`` and the state is mapped into the new frame by
-:func:`regrasp_state`. Bars are given in the world frame whose origin is the first grip; each
-swing runs in the frame of its own grip (translated, never rotated), so the targets are
-differences of bar positions.
+Each swing is tracked with the simulated grasp (``rust/grasp.rs``): the gripper closes on the
+next bar when the tip is within the capture radius and slow enough, the chain hangs from both
+bars, the old grip opens, and the chain is re-rooted at the new bar: the robot becomes
+``robot.reversed()`` and the state is mapped into the new frame by :func:`regrasp_state`.
+Bars are given in the world frame whose origin is the first grip; each swing runs in the frame
+of its own grip (translated, never rotated), so the targets are differences of bar positions.
 """
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Sequence
 
 import numpy as np
@@ -17,6 +18,7 @@ import numpy as np
 from brachiation._core import Robot
 from brachiation.errors import (
     NonFiniteError,
+    ParameterError,
     ShapeError,
     TraversalError,
     UnreachableTargetError,
@@ -48,19 +50,30 @@ def regrasp_state(q: np.ndarray, qd: np.ndarray) -> tuple[np.ndarray, np.ndarray
 
 
 class Traversal(list):
-    """The runs of a ladder traversal, one per swing (a list of Run), with the totals:
-    ``energy``, ``energy_abs`` (J), ``time`` (s), and per swing ``plans``, ``robots`` and
-    ``origins`` (the world position of each swing's grip, m)."""
+    """A ladder traversal: one continuous simulation, kept as the list of its swings (one Run
+    per swing, each in the frame of its own grip) with
+
+    - ``catches``: one :class:`~brachiation.Catch` per swing attempted (the last one a miss if
+      the traversal stopped early); ``completed`` (every bar caught) and ``reason`` (why it
+      stopped, or None);
+    - ``run``: the whole traversal as one :class:`~brachiation.Run` on one clock (see
+      :func:`traverse`);
+    - totals ``energy``, ``energy_abs`` (J), ``time`` (s); per swing ``plans``, ``robots`` and
+      ``origins`` (the world position of each swing's grip, m); ``bars`` (world, m)."""
 
     def __init__(self):
         super().__init__()
         self.plans: list = []
         self.robots: list = []
         self.origins: list = []
+        self.catches: list = []
         self.energy = 0.0
         self.energy_abs = 0.0
         self.time = 0.0
         self.bars: list = []
+        self.completed = False
+        self.reason: str | None = None
+        self.run = None
 
     @property
     def runs(self) -> list:
@@ -102,17 +115,33 @@ def traverse(
     controller_factory=None,
     dt_plan: float = DEFAULT_KNOT_DT,
     method: str = "paper",
-    grasp_tolerance: float = 0.02,
-    grasp_speed: float = 0.1,
-    settle: float = 0.1,
+    capture_radius: float | None = None,
+    capture_speed: float | None = None,
+    hang: float = 0.3,
 ) -> Traversal:
-    """Plans and tracks one swing per bar (world frame, origin at the first grip).
+    """Travels along ``bars`` (world frame, origin at the first grip, m) as one continuous
+    simulation and returns the :class:`Traversal`.
 
-    Each swing starts from the measured end state of the previous one, mapped by
-    :func:`regrasp_state`. Raises :class:`~brachiation.errors.UnreachableTargetError` naming
-    an unreachable bar before moving, and :class:`~brachiation.errors.TraversalError` (a
-    ``RuntimeError``) if a swing misses its bar (the runs so far are on ``error.traversal``).
+    Per bar: plan the swing from the state measured at the release (:class:`Planner`, swing
+    time ``2·T_freefall``), track it with ``grasp=`` the bar (:func:`~brachiation.track`, the
+    controller from ``controller_factory(robot)``, default MPC) for ``T + hang`` s, so the
+    chain hangs from both bars for about ``hang`` s after the catch; then the old grip
+    releases and the chain is re-rooted at the new bar (``robot.reversed()`` and
+    :func:`regrasp_state`; the tip is pinned, so the state maps exactly) and the next swing
+    starts from that state. ``capture_radius`` (m) and ``capture_speed`` (m/s) default to
+    :class:`~brachiation.Bar`'s.
+
+    Stops at the first miss: ``completed`` False and ``reason`` naming the swing and the
+    closest approach (no exception: the swings so far are kept). ``Traversal.run`` is one
+    world-frame :class:`~brachiation.Run`: ``t`` on one clock from 0, ``tip``/``tip_ref``
+    in the world frame, ``q``/``qd`` in the coordinates of the grip holding at that time
+    (``meta["grips"]``: per swing ``t0``, ``t1`` s, the grip ``origin`` m and ``reversed``,
+    whether the chain then hangs by its other end, ``robot.reversed()``); the samples at each
+    release are kept once (the state before re-rooting). ``meta["catches"]`` lists the
+    catches. Raises :class:`~brachiation.errors.UnreachableTargetError` naming an unreachable
+    bar before moving.
     """
+    from brachiation._core import Bar
     from brachiation.closedloop import track
     from brachiation.control import MPC
     from brachiation.planning import Planner
@@ -124,6 +153,10 @@ def traverse(
     qd = np.zeros_like(q) if qd0 is None else np.asarray(qd0, dtype=float)
     if q.shape != (robot.n,):
         raise ShapeError(f"`q0` must have shape ({robot.n},), got {q.shape}")
+    if not (np.isfinite(hang) and hang >= 0):
+        raise ParameterError(f"`hang` must be finite and ≥ 0 s, got {hang}")
+    crit = {"capture_radius": capture_radius, "capture_speed": capture_speed}
+    crit = {k: v for k, v in crit.items() if v is not None}
     origin = np.zeros(2)
     current = robot
     planners: dict[int, Planner] = {}
@@ -135,30 +168,78 @@ def traverse(
         if key not in planners:
             planners[key] = Planner(current, method=method, dt=dt_plan)
         p = planners[key].solve(q, target, T=None, qd0=qd)
-        run = track(current, p, controller=factory(current), duration=p.T + settle)
+        run = track(
+            current,
+            p,
+            controller=factory(current),
+            duration=p.T + hang,
+            grasp=Bar(tuple(target), **crit),
+        )
         out.append(run)
         out.plans.append(p)
         out.robots.append(current)
         out.origins.append(origin.copy())
         out.energy += float(run.energy)
         out.energy_abs += float(run.energy_abs)
+        catch = dataclasses.replace(run.grasp, t=out.time + run.grasp.t)
+        out.catches.append(catch)
         out.time += float(run.t[-1])
-        err = float(np.linalg.norm(run.tip_error[-1]))
-        tip_v = current.tip_velocity(run.q[-1], run.qd[-1])
-        if err > grasp_tolerance or np.linalg.norm(tip_v) > grasp_speed:
-            raise TraversalError(
-                f"swing {i} missed bar {i}: tip {1e3 * err:.1f} mm from the bar moving at "
-                f"{np.linalg.norm(tip_v):.3f} m/s (tolerance {1e3 * grasp_tolerance:.0f} mm, "
-                f"{grasp_speed} m/s)",
-                traversal=out,
-            )
-        # Grasp: the gripper closes on the bar (the tip snaps to it), the old grip opens.
+        if not catch.caught:
+            out.reason = f"swing {i} missed bar {i}: {catch.reason}"
+            break
+        # The old grip opens: re-root at the new bar, the tip (pinned, at rest) is the new grip.
         q, qd = regrasp_state(run.q[-1], run.qd[-1])
         origin = bar.copy()
         current = current.reversed()
+    out.completed = out.reason is None
+    out.run = _world_run(out)
     return out
 
 
+def _world_run(tr: Traversal):
+    """The swings of ``tr`` as one Run on one clock (see :func:`traverse`)."""
+    from brachiation.closedloop import Run
+
+    t0 = 0.0
+    parts: dict[str, list] = {k: [] for k in _CAT}
+    grips = []
+    for i, (run, origin) in enumerate(zip(tr, tr.origins, strict=True)):
+        first = 0 if i == 0 else 1  # the first sample repeats the previous release
+        shift = {"tip": origin, "tip_ref": origin}
+        for k in _CAT:
+            a = getattr(run, k)
+            a = a[first:] if k in _STATES else a
+            parts[k].append(a + shift[k] if k in shift else (a + t0 if k == "t" else a))
+        t1 = t0 + float(run.t[-1])
+        grips.append({"t0": t0, "t1": t1, "origin": origin.tolist(), "reversed": i % 2 == 1})
+        t0 += float(run.t[-1])
+    last = tr[-1]
+    return Run(
+        **{k: np.concatenate(v) for k, v in parts.items()},
+        energy=tr.energy,
+        energy_abs=tr.energy_abs,
+        fallbacks=sum(r.fallbacks for r in tr),
+        status="; ".join(f"swing {i}: {r.status}" for i, r in enumerate(tr) if r.status != "ok")
+        or "ok",
+        controller=last.controller,
+        dt=last.dt,
+        T=t0,
+        completed=all(r.completed for r in tr),
+        robot=tr.robots[0],
+        target=tuple(float(v) for v in tr.bars[len(tr) - 1]),
+        meta={"grips": grips, "catches": [c.to_dict() for c in tr.catches], "ladder": True},
+        grasp=tr.catches[-1],
+    )
+
+
+_STATES = ("t", "q", "qd", "tip", "tip_ref", "q_ref", "qd_ref")
+_CAT = (*_STATES, "tau", "tau_ref", "solve_times")
+
+
 def ladder(robot: Robot, bars: Sequence, q0, **kw) -> Traversal:
-    """``br.ladder``: plans and tracks the traversal (see :func:`traverse`); a list of Runs."""
-    return traverse(robot, bars, q0, **kw)
+    """``br.ladder``: :func:`traverse`, raising :class:`~brachiation.errors.TraversalError`
+    (a ``RuntimeError``, the traversal so far on ``error.traversal``) at a miss."""
+    tr = traverse(robot, bars, q0, **kw)
+    if not tr.completed:
+        raise TraversalError(tr.reason, traversal=tr)
+    return tr

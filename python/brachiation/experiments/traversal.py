@@ -36,8 +36,12 @@ def world_stick(traversal, *, title="Ladder traversal"):
 
 
 def ladder_experiment(robot, bars, q0, out: str | Path, *, quiet: bool = False) -> dict:
-    """Plans and tracks every swing, writes per-swing runs (with their world origin), metrics,
-    a world-frame stick figure and a chained replay page."""
+    """Travels along the ladder as one continuous simulation (:func:`~brachiation.traverse`),
+    writes the whole traversal as one world-frame run (``ladder.npz``, grips in
+    ``meta["grips"]``), per-swing runs (with their world origin), metrics with every catch,
+    a world-frame stick figure and a chained replay page. Raises
+    :class:`~brachiation.errors.TraversalError` at a miss (after writing what was done)."""
+    from brachiation.errors import TraversalError
     from brachiation.player import write_html
     from brachiation.traversal import traverse
 
@@ -49,24 +53,32 @@ def ladder_experiment(robot, bars, q0, out: str | Path, *, quiet: bool = False) 
     for i, (run, origin, p) in enumerate(zip(tr, tr.origins, tr.plans, strict=True)):
         m = run_metrics(run)
         m |= {"origin_m": origin, "target_m": p.target, "T_s": p.T, "plan_energy_J": p.energy}
+        c = tr.catches[i]
+        m["catch"] = c.to_dict()
         swings.append(m)
-        ex, ey = m["final_tip_error_m"]
-        say(
-            f"swing {i + 1}: bar {i} → {i + 1}, T = {p.T:.3f} s, final tip error "
-            f"({1e3 * ex:+.2f}, {1e3 * ey:+.2f}) mm, E = {run.energy:.3f} J"
+        caught = (
+            f"caught at t = {c.t:.3f} s, {1e3 * c.distance:.1f} mm off at {c.speed:.3f} m/s, "
+            f"{1e3 * c.energy_lost:.1f} mJ lost"
+            if c.caught
+            else f"MISSED: {c.reason}"
         )
+        say(f"swing {i + 1}: bar {i} → {i + 1}, T = {p.T:.3f} s, {caught}, E = {run.energy:.3f} J")
         paths.append(
             replace(run, meta={"origin": list(map(float, origin)), "swing": i + 1}).save(
                 out / f"swing{i + 1}.npz"
             )
         )
     totals = {"energy_J": tr.energy, "energy_abs_J": tr.energy_abs, "time_s": tr.time}
+    totals |= {"completed": tr.completed, "reason": tr.reason}
+    tr.run.save(out / "ladder.npz")
     say(
-        f"ladder: {len(tr)} swings in {tr.time:.3f} s, E = {tr.energy:.3f} J, "
-        f"E_abs = {tr.energy_abs:.3f} J"
+        f"ladder: {sum(c.caught for c in tr.catches)} of {len(tr.bars)} bars caught in one run "
+        f"of {tr.time:.3f} s, E = {tr.energy:.3f} J, E_abs = {tr.energy_abs:.3f} J"
     )
     write_json(out / "metrics.json", {"bars": tr.bars, "swings": swings, "total": totals})
     plots.save(world_stick(tr), out / "ladder.png")
     write_html(tr, out / "ladder.html", mode="chain")
-    say(f"wrote {out}/metrics.json, swing*.npz, ladder.png, ladder.html")
+    say(f"wrote {out}/metrics.json, ladder.npz, swing*.npz, ladder.png, ladder.html")
+    if not tr.completed:
+        raise TraversalError(tr.reason, traversal=tr)
     return {"swings": swings, "total": totals}
