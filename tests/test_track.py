@@ -209,8 +209,8 @@ def test_bad_arguments_raise_value_errors(robot, swing, exact_plan):
     ):
         with pytest.raises(ValueError, match=r"`Push\.(t|link|duration|force)` must be"):
             br.Push(**bad)
-    with pytest.raises(ValueError, match=r"no reference yet: call reset\(plan\) first"):
-        br.MPC(robot).step(0.0, np.zeros(4), np.zeros(4))  # no reset yet
+    with pytest.raises(br.NotResetError, match="before `reset"):
+        br.MPC(robot).step(0.0, np.zeros(4), np.zeros(4))  # no reset yet: a RuntimeError
     with pytest.raises(ValueError, match=r"`q` has the wrong shape"):
         ctrl = br.MPC(robot)
         ctrl.reset(exact_plan)

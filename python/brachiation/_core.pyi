@@ -41,6 +41,7 @@ __all__ = [
     "ParameterError",
     "PdCore",
     "QPSnapshot",
+    "ReferenceCore",
     "Robot",
     "RunResult",
     "ShapeError",
@@ -586,6 +587,23 @@ class _ControllerCore:
         measurement falls back to the saturated reference torque (no error); a wrong length
         raises ShapeError naming ``q`` or ``qd``."""
 
+    def step_with_info(self, t: float, q: ArrayLike, qd: ArrayLike) -> tuple[_F, bool]:
+        """``step``, and whether it fell back to the saturated reference torque."""
+
+@final
+class ReferenceCore:
+    """A plan's reference at the control rate, evaluated at any time: the samples interpolated
+    linearly, then the final pose at rest with the grasp-holding torque."""
+
+    def __new__(
+        cls, robot: Robot, t: ArrayLike, q: ArrayLike, qd: ArrayLike, tau: ArrayLike
+    ) -> ReferenceCore: ...
+    @property
+    def duration(self) -> float:
+        """Time of the last sample (the swing time T), s."""
+    def at(self, t: float) -> tuple[_F, _F, _F, _F]:
+        """``(q (n,), qd (n,), tau (n−1,), tip (2,))`` at ``t`` s."""
+
 @final
 class MPCSettings:
     """Every field of the core ``MpcConfig`` (rust/mpc/mod.rs), defaults read from the core:
@@ -697,6 +715,9 @@ class MpcCore(_ControllerCore):
         """Clarabel's status of the last step (``None``: it fell back before solving)."""
     @property
     def last_iterations(self) -> int: ...
+    def set_applied(self, tau: ArrayLike) -> None:
+        """The torque (n−1,) N·m the actuators really applied over the last step: the next
+        linearisation is about it."""
     @property
     def last_times(self) -> tuple[float, float]:
         """Wall times of the last step, s: (linearise + discretise + condense, QP)."""

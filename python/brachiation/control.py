@@ -5,8 +5,18 @@ Every controller tracks a plan (anything with ``t (N+1,)``, ``q``, ``qd (N+1, n)
 either by :func:`brachiation.track` (the closed loop in Rust, no Python per step) or by hand,
 for hardware or another simulator::
 
-    ctrl.reset(plan)                  # once per swing
+    ctrl.reset(plan, t0=sim_time)     # once per swing; t0: the clock time of the plan's start
     tau = ctrl.step(t, q, qd)         # every control period: (n−1,) N·m
+    ctrl.step(t, q, qd, applied=tau_clipped)   # ... telling it what the actuators really did
+    q_ref, qd_ref, tau_ref, tip_ref = ctrl.reference(t)   # at any t, the holding pose past T
+    ctrl.finished(t), ctrl.T, ctrl.last_fallback, ctrl.fallbacks, ctrl.steps
+
+State mapping for a MuJoCo model from :meth:`brachiation.Robot.to_mjcf`: ``qpos`` = ``q``
+(``qpos[0]`` the absolute angle q1 of link 1, the others relative), ``qvel`` = ``q̇``,
+``ctrl`` = ``τ`` of joints 2…n (motors with gear 1). MuJoCo's sites (the tip) are computed
+in ``mj_kinematics`` inside the step, so right after ``mj_step`` with the Euler integrator
+they are one step stale: call ``mujoco.mj_kinematics`` or read the tip from
+``robot.tip(q)``.
 
 The law itself runs in the Rust core; this module validates arguments, documents the defaults
 and turns a plan into the reference the core tracks (:func:`reference_samples`).
@@ -19,7 +29,7 @@ from scipy.interpolate import CubicHermiteSpline, CubicSpline
 
 from brachiation import _core, validate
 from brachiation._core import Robot
-from brachiation.errors import ParameterError
+from brachiation.errors import NonFiniteError, NotResetError, ParameterError
 
 __all__ = [
     "MPC",
@@ -32,6 +42,8 @@ __all__ = [
 
 #: Grid of the reference built by ``reset(plan)`` when no control period is given, s.
 DEFAULT_REFERENCE_DT = 0.001
+#: What ``step`` does past the plan's end ``T`` (see :meth:`Controller.reset`).
+AFTER_END = ("hold", "passive", "raise")
 
 
 # ------------------------------------------------------------------------------ plans
@@ -97,29 +109,110 @@ def _last_torque(tau: np.ndarray) -> np.ndarray:
 
 # ------------------------------------------------------------------------ controllers
 class Controller:
-    """Base of the tracking controllers: ``reset(plan)`` then ``step(t, q, qd)``."""
+    """Base of the tracking controllers: ``reset(plan)`` then ``step(t, q, qd)``.
+
+    Counters since the last reset: ``steps``, ``fallbacks`` (steps whose torque fell back to
+    the saturated reference: a failed QP or a non-finite measurement) and ``last_fallback``.
+    """
 
     name = "controller"
     _core: object
     robot: Robot | None = None
+    _ref = None
+    _t0 = 0.0
+    after_end = "hold"
+    steps = 0
+    fallbacks = 0
+    last_fallback = False
 
-    def reset(self, plan, dt: float = DEFAULT_REFERENCE_DT) -> None:
+    def reset(
+        self, plan, dt: float = DEFAULT_REFERENCE_DT, *, t0: float = 0.0, after_end: str = "hold"
+    ) -> None:
         """Tracks ``plan`` from now on; its reference is sampled every ``dt`` seconds
-        (:func:`reference_samples`) and interpolated linearly in between."""
+        (:func:`reference_samples`) and interpolated linearly in between.
+
+        - ``t0``: the time (s, on the caller's clock, e.g. the simulator's) at which the plan
+          starts: ``step(t, …)`` and ``reference(t)`` then take that clock's ``t``.
+        - ``after_end``: what :meth:`step` does past the plan's end ``t0 + T``: ``"hold"``
+          (default) keeps tracking the final pose at rest with the grasp-holding torque (the
+          reference past ``T``); ``"passive"`` returns zero torque; ``"raise"`` raises
+          :class:`~brachiation.errors.ParameterError` naming ``t``.
+        """
         if self.robot is None:
             robot = validate.robot(getattr(plan, "robot", None), "plan.robot")
         else:
             robot = self.robot
-        self._reset_arrays(robot, *reference_samples(robot, plan, dt))
+        t0 = float(t0)
+        if not np.isfinite(t0):
+            raise NonFiniteError(f"`t0` must be finite, got {t0}")
+        if after_end not in AFTER_END:
+            raise ParameterError(f"`after_end` must be one of {AFTER_END}, got {after_end!r}")
+        arrays = reference_samples(robot, plan, dt)
+        self._reset_arrays(robot, *arrays)
+        self._ref = _core.ReferenceCore(robot, *arrays)
+        self._t0, self.after_end = t0, after_end
+        self.steps, self.fallbacks, self.last_fallback = 0, 0, False
 
     def _reset_arrays(self, robot, t, q, qd, tau) -> None:
         self._core.reset(robot, t, q, qd, tau)
 
-    def step(self, t: float, q, qd) -> np.ndarray:
-        """Torque ``(n−1,)`` N·m to hold from time ``t`` (s, from the start of the plan) given
-        the measured ``q``, ``qd`` ``(n,)``. A non-finite measurement or a failed QP never
-        raises: the controller returns the planned torque, saturated."""
-        return self._core.step(float(t), q, qd)
+    def _local(self, t, what: str) -> float:
+        if self._ref is None:
+            raise NotResetError(f"{what} before `reset(plan)`: the controller has no plan")
+        try:
+            t = float(t)
+        except (TypeError, ValueError):
+            raise ParameterError(f"`t` must be a number (s), got {t!r}") from None
+        if not np.isfinite(t):
+            raise NonFiniteError(f"`t` must be finite, got {t}")
+        return t - self._t0
+
+    @property
+    def T(self) -> float:
+        """The plan's swing time, s (raises :class:`NotResetError` before a reset)."""
+        if self._ref is None:
+            raise NotResetError("`T` before `reset(plan)`: the controller has no plan")
+        return self._ref.duration
+
+    def finished(self, t: float) -> bool:
+        """Whether ``t`` (s, the caller's clock) is at or past the plan's end ``t0 + T``."""
+        return self._local(t, "`finished`") >= self.T
+
+    def reference(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """The reference at ``t`` (s, the caller's clock): ``(q (n,) rad, qd (n,) rad/s,
+        tau (n−1,) N·m, tip (2,) m)``; before the start the initial sample, past ``T`` the
+        final pose at rest with the grasp-holding torque (what ``after_end="hold"`` tracks)."""
+        return self._ref.at(max(self._local(t, "`reference`"), 0.0))
+
+    def step(self, t: float, q, qd, *, applied=None) -> np.ndarray:
+        """Torque ``(n−1,)`` N·m to hold from time ``t`` (s, the caller's clock, see
+        ``reset(t0=)``) given the measured ``q``, ``qd`` ``(n,)``. ``applied`` ``(n−1,)``
+        N·m: the torque the actuators really applied since the last step (e.g. clipped); the
+        MPC linearises about it (the other controllers are stateless and ignore it). A
+        non-finite measurement or a failed QP never raises: the controller returns the
+        planned torque, saturated, and counts a fallback. A non-finite ``t`` raises
+        :class:`~brachiation.errors.NonFiniteError`, a step before :meth:`reset`
+        :class:`~brachiation.errors.NotResetError`."""
+        tl = self._local(t, "`step`")
+        if applied is not None:
+            self._applied(applied)
+        if tl > self.T and self.after_end != "hold":
+            if self.after_end == "raise":
+                raise ParameterError(
+                    f"`t` = {t} s is past the plan's end {self._t0 + self.T} s "
+                    '(reset with after_end="hold" or "passive" to keep stepping)'
+                )
+            self.steps += 1
+            self.last_fallback = False
+            return np.zeros(len(self._ref.at(0.0)[2]))
+        tau, fallback = self._core.step_with_info(tl, q, qd)
+        self.steps += 1
+        self.fallbacks += int(fallback)
+        self.last_fallback = bool(fallback)
+        return tau
+
+    def _applied(self, applied) -> None:
+        """Stateless laws do not use the applied torque."""
 
     def __repr__(self) -> str:
         return f"{type(self).__name__}()"
@@ -231,6 +324,9 @@ class MPC(Controller):
         lambda self: self._core.last_times,
         doc="Wall times (s) of the last step: (linearise + discretise + condense, QP solve).",
     )
+
+    def _applied(self, applied) -> None:
+        self._core.set_applied(applied)
 
     def qp(self, t: float, q, qd) -> _core.QPSnapshot:
         """The condensed QP of a step at ``(t, q, qd)`` without applying it:

@@ -52,6 +52,10 @@ class MissingDependencyError(BrachiationError, ImportError):
     installed; the message names it and how to install it."""
 
 
+class NotResetError(BrachiationError, RuntimeError):
+    """A controller was stepped (or asked for its reference) before ``reset(plan)``."""
+
+
 class TraversalError(SolverError):
     """A ladder traversal stopped at a swing. ``traversal`` is the
     :class:`~brachiation.traversal.Traversal` so far (its plans and runs up to the failure)."""
@@ -67,6 +71,7 @@ __all__ = [
     "FileFormatError",
     "MissingDependencyError",
     "NonFiniteError",
+    "NotResetError",
     "ParameterError",
     "PlanFileError",
     "PlanningError",

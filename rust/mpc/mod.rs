@@ -552,6 +552,19 @@ impl Mpc {
     }
 }
 
+impl Mpc {
+    /// Tells the MPC the torque (n − 1, N·m) the actuators really applied over the last step
+    /// (e.g. clipped by a simulator): the next linearisation is about it (the paper's `u*`),
+    /// saturated to the limit. Errors on a wrong length or non-finite values.
+    pub fn set_applied(&mut self, tau: &[f64]) -> Result<()> {
+        crate::error::check_len("applied", tau, self.robot.nu())?;
+        crate::error::check_finite("applied", tau)?;
+        self.u_prev.copy_from_slice(tau);
+        saturate(&mut self.u_prev, self.robot.torque_limit());
+        Ok(())
+    }
+}
+
 impl Controller for Mpc {
     fn name(&self) -> &'static str {
         "mpc"

@@ -123,8 +123,76 @@ macro_rules! controller_class {
                 self.inner.step(t, &q, &qd, &mut tau).map_err(PyCoreError)?;
                 Ok(to_py1(py, tau))
             }
+
+            /// `step`, and whether it fell back to the saturated reference torque.
+            fn step_with_info<'py>(
+                &mut self,
+                py: Python<'py>,
+                t: f64,
+                q: &Bound<'py, PyAny>,
+                qd: &Bound<'py, PyAny>,
+            ) -> PyResult<(Bound<'py, PyArray1<f64>>, bool)> {
+                let q = measurement(q, "q")?;
+                let qd = measurement(qd, "qd")?;
+                let mut tau = vec![0.0; q.len().saturating_sub(1)];
+                let info = self.inner.step(t, &q, &qd, &mut tau).map_err(PyCoreError)?;
+                Ok((to_py1(py, tau), info.fallback))
+            }
         }
     };
+}
+
+/// A plan's reference at the control rate, evaluated at any time: the samples interpolated
+/// linearly, then the final pose at rest with the grasp-holding torque (the core's
+/// `Reference`, as every controller and the runner see it).
+#[pyclass(name = "ReferenceCore", module = "brachiation._core", frozen)]
+pub struct PyReference {
+    inner: Arc<Reference>,
+}
+
+#[pymethods]
+impl PyReference {
+    #[new]
+    fn new(
+        robot: &PyRobot,
+        t: &Bound<'_, PyAny>,
+        q: &Bound<'_, PyAny>,
+        qd: &Bound<'_, PyAny>,
+        tau: &Bound<'_, PyAny>,
+    ) -> PyResult<Self> {
+        Ok(PyReference {
+            inner: reference(&robot.inner, t, q, qd, tau)?,
+        })
+    }
+    /// Time of the last sample (the swing time T), s.
+    #[getter]
+    fn duration(&self) -> f64 {
+        self.inner.duration()
+    }
+    /// `(q (n,), qd (n,), tau (n−1,), tip (2,))` at `t` s.
+    #[allow(clippy::type_complexity)]
+    fn at<'py>(
+        &self,
+        py: Python<'py>,
+        t: f64,
+    ) -> (
+        Bound<'py, PyArray1<f64>>,
+        Bound<'py, PyArray1<f64>>,
+        Bound<'py, PyArray1<f64>>,
+        Bound<'py, PyArray1<f64>>,
+    ) {
+        let r = &self.inner;
+        let (mut q, mut qd, mut tau) = (vec![0.0; r.n()], vec![0.0; r.n()], vec![0.0; r.n() - 1]);
+        r.state_at(t, &mut q, &mut qd);
+        r.tau_at(t, &mut tau);
+        let tip = r.tip_at(t).to_vec();
+        (
+            to_py1(py, q),
+            to_py1(py, qd),
+            to_py1(py, tau),
+            to_py1(py, tip),
+        )
+    }
 }
 
 /// The `robot` getter of a controller class with a `robot` field.
@@ -404,6 +472,12 @@ impl PyMpc {
     fn last_times(&self) -> (f64, f64) {
         let s = self.inner.stats();
         (s.build_time, s.qp_time)
+    }
+    /// The torque (n−1,) N·m the actuators really applied over the last step: the next
+    /// linearisation is about it.
+    fn set_applied(&mut self, tau: &Bound<'_, PyAny>) -> PyResult<()> {
+        let tau = vec1(tau, "applied", None)?;
+        Ok(self.inner.set_applied(&tau).map_err(PyCoreError)?)
     }
 }
 
@@ -699,5 +773,6 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyPd>()?;
     m.add_class::<PyTvlqr>()?;
     m.add_class::<PyRunResult>()?;
+    m.add_class::<PyReference>()?;
     Ok(())
 }
