@@ -76,6 +76,9 @@ pub struct MjcfOptions {
     /// the joint leaves its range (zero margin), so inside the range the dynamics are unchanged;
     /// `false` leaves every joint unlimited.
     pub joint_limits: bool,
+    /// Bars (x, y) in the grip's frame, m: a site `bar{k}` each and a disabled `connect`
+    /// equality `catch{k}` between the site `tip` and it (see [`Robot::to_mjcf`]).
+    pub bars: Vec<[f64; 2]>,
 }
 
 impl Default for MjcfOptions {
@@ -85,7 +88,19 @@ impl Default for MjcfOptions {
             timestep: 1e-3,
             integrator: MjIntegrator::Rk4,
             joint_limits: true,
+            bars: Vec::new(),
         }
+    }
+}
+
+/// Bars must be finite points.
+fn check_bars(bars: &[[f64; 2]]) -> Result<()> {
+    if bars.iter().flatten().all(|v| v.is_finite()) {
+        Ok(())
+    } else {
+        Err(Error::NonFinite {
+            arg: "bars".to_string(),
+        })
     }
 }
 
@@ -150,8 +165,13 @@ impl Robot {
     /// `SimpleTransmission` (Drake builds its actuators from these). URDF carries no gravity:
     /// set `(0, −9.81, 0)` in the simulator. Capsules are written as a cylinder plus two spheres
     /// (URDF has no capsule primitive), omitted when `link_radius` is 0.
-    pub fn to_urdf(&self, name: Option<&str>) -> Result<String> {
+    ///
+    /// Frames: a fixed link `grip` at the world origin (the bar the robot hangs from) and one
+    /// fixed link `bar{k}` per entry of `bars` ((x, y) in m, the grip's frame), for planners and
+    /// visualisers; the catch itself is a simulator's business (MJCF has the equality).
+    pub fn to_urdf(&self, name: Option<&str>, bars: &[[f64; 2]]) -> Result<String> {
         let name = model_name(self, name)?;
+        check_bars(bars)?;
         let n = self.n();
         let r = self.link_radius();
         let mut s = String::new();
@@ -242,6 +262,24 @@ impl Robot {
         );
         let _ = writeln!(s, "  </joint>");
         let _ = writeln!(s, "  <link name=\"tip\"/>");
+        let frames = std::iter::once(("grip".to_string(), [0.0, 0.0])).chain(
+            bars.iter()
+                .enumerate()
+                .map(|(k, b)| (format!("bar{k}"), *b)),
+        );
+        for (frame, [x, y]) in frames {
+            let _ = writeln!(s, "  <joint name=\"{frame}_joint\" type=\"fixed\">");
+            let _ = writeln!(s, "    <parent link=\"world\"/>");
+            let _ = writeln!(s, "    <child link=\"{frame}\"/>");
+            let _ = writeln!(
+                s,
+                "    <origin xyz=\"{} {} 0\" rpy=\"0 0 0\"/>",
+                num(x),
+                num(y)
+            );
+            let _ = writeln!(s, "  </joint>");
+            let _ = writeln!(s, "  <link name=\"{frame}\"/>");
+        }
         for j in 2..=n {
             let _ = writeln!(s, "  <transmission name=\"transmission{j}\">");
             let _ = writeln!(
@@ -271,8 +309,16 @@ impl Robot {
     /// `n − 1` entries, in joint order), gravity `(0, −9.81, 0)`, contacts disabled (the capsule
     /// geoms, `link_radius`, are visual and for distance queries), and a camera `side` looking
     /// at the x–y plane.
+    ///
+    /// Each bar `k` of `opts.bars` gets a world site `bar{k}` and an equality
+    /// `<connect name="catch{k}" site1="tip" site2="bar{k}" active="false"/>`: a MuJoCo loop
+    /// closes the gripper by switching it on,
+    /// `data.eq_active[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_EQUALITY, "catch0")] = 1`
+    /// (and opens it with 0); the connect pins the two sites' positions (a soft constraint
+    /// with MuJoCo's default `solref`, so the tip sits on the bar within a fraction of a mm).
     pub fn to_mjcf(&self, opts: &MjcfOptions) -> Result<String> {
         let name = model_name(self, opts.name.as_deref())?;
+        check_bars(&opts.bars)?;
         if !(opts.timestep.is_finite() && opts.timestep > 0.0) {
             return Err(Error::param(
                 "timestep",
@@ -318,6 +364,14 @@ impl Robot {
         );
         let site = num(if r > 0.0 { 1.5 * r } else { 0.01 });
         let _ = writeln!(s, "    <site name=\"grip\" pos=\"0 0 0\" size=\"{site}\"/>");
+        for (k, [x, y]) in opts.bars.iter().enumerate() {
+            let _ = writeln!(
+                s,
+                "    <site name=\"bar{k}\" pos=\"{} {} 0\" size=\"{site}\"/>",
+                num(*x),
+                num(*y)
+            );
+        }
         for i in 0..n {
             let j = i + 1;
             let indent = "  ".repeat(i + 2);
@@ -377,6 +431,16 @@ impl Robot {
             );
         }
         let _ = writeln!(s, "  </actuator>");
+        if !opts.bars.is_empty() {
+            let _ = writeln!(s, "  <equality>");
+            for k in 0..opts.bars.len() {
+                let _ = writeln!(
+                    s,
+                    "    <connect name=\"catch{k}\" site1=\"tip\" site2=\"bar{k}\" active=\"false\"/>"
+                );
+            }
+            let _ = writeln!(s, "  </equality>");
+        }
         let _ = writeln!(s, "</mujoco>");
         Ok(s)
     }
@@ -428,7 +492,7 @@ mod tests {
     #[test]
     fn urdf_is_balanced_and_round_trips_parameters() {
         let r = Robot::paper();
-        let u = r.to_urdf(None).unwrap();
+        let u = r.to_urdf(None, &[]).unwrap();
         balanced(&u).unwrap();
         assert!(u.contains("<robot name=\"brachiation_4link\">"));
         let masses: Vec<f64> = attrs(&u, "value")
@@ -500,7 +564,7 @@ mod tests {
     #[test]
     fn zero_radius_omits_geometry() {
         let r = Robot::new(vec![0.3; 2], vec![0.5; 2], vec![0.1; 2], vec![0.01; 2], 0.0).unwrap();
-        let u = r.to_urdf(None).unwrap();
+        let u = r.to_urdf(None, &[]).unwrap();
         balanced(&u).unwrap();
         assert!(!u.contains("<geometry>"));
         let x = r.to_mjcf(&MjcfOptions::default()).unwrap();
@@ -511,9 +575,9 @@ mod tests {
     #[test]
     fn bad_options_name_the_field() {
         let r = Robot::paper();
-        let e = r.to_urdf(Some("a\"b")).unwrap_err();
+        let e = r.to_urdf(Some("a\"b"), &[]).unwrap_err();
         assert!(e.to_string().contains("`name`"), "{e}");
-        let e = r.to_urdf(Some("")).unwrap_err();
+        let e = r.to_urdf(Some(""), &[]).unwrap_err();
         assert!(e.to_string().contains("`name`"), "{e}");
         let e = MjIntegrator::parse("rk45").unwrap_err();
         assert!(e.to_string().contains("`integrator`"), "{e}");
@@ -526,6 +590,6 @@ mod tests {
                 .unwrap_err();
             assert!(e.to_string().contains("`timestep`"), "{e}");
         }
-        assert!(r.to_urdf(Some("my_robot-1.0")).is_ok());
+        assert!(r.to_urdf(Some("my_robot-1.0"), &[]).is_ok());
     }
 }

@@ -245,7 +245,9 @@ class Robot:
 
     # --- model files (rust/python/export.rs) ---
 
-    def to_urdf(self, *, name: str | None = None) -> str:
+    def to_urdf(
+        self, *, name: str | None = None, bars: Sequence[tuple[float, float]] = ...
+    ) -> str:
         """URDF of this robot (Pinocchio ``buildModelFromXML``, Drake, ROS).
 
         Root link ``world`` (the grip), links ``link1…linkN``, revolute joints ``joint1…jointN``
@@ -254,6 +256,8 @@ class Robot:
         torque_limit`` with a ``SimpleTransmission``; limits from ``q_min``, ``q_max`` and
         ``qd_max``. URDF has no gravity: set (0, −9.81, 0) m/s² in the simulator.
         ``name``: model name (default ``brachiation_<n>link``; letters, digits, ``_-.``).
+        ``bars``: (x, y) m in the grip's frame; fixed frames ``grip`` (the origin) and
+        ``bar0…`` are written.
 
         Raises:
             ParameterError: an invalid ``name``.
@@ -266,6 +270,7 @@ class Robot:
         integrator: str = "RK4",
         joint_limits: bool = True,
         name: str | None = None,
+        bars: Sequence[tuple[float, float]] = ...,
     ) -> str:
         """MJCF of this robot (MuJoCo ``MjModel.from_xml_string``).
 
@@ -280,9 +285,14 @@ class Robot:
             joint_limits: write ``q_min``/``q_max`` as joint ranges (MuJoCo limits act only
                 outside them).
             name: model name (default ``brachiation_<n>link``).
+            bars: (x, y) m in the grip's frame: a site ``bar{k}`` each and a disabled
+                ``connect`` equality ``catch{k}`` between the sites ``tip`` and ``bar{k}``;
+                a MuJoCo loop closes the gripper with ``data.eq_active[mujoco.mj_name2id(
+                model, mujoco.mjtObj.mjOBJ_EQUALITY, "catch0")] = 1``.
 
         Raises:
             ParameterError: naming ``timestep``, ``integrator`` or ``name``.
+            NonFiniteError: naming ``bars``.
         """
 
     # --- collision queries (rust/python/collision.rs) ---

@@ -1,0 +1,84 @@
+"""Drives the MPC from a MuJoCo loop and catches the bar with the exported ``connect`` equality.
+
+The model is ``robot.to_mjcf(bars=[bar])``: a site ``bar0`` and a disabled equality ``catch0``
+pinning the site ``tip`` to it. The loop is the one a user of another simulator writes:
+
+- state mapping: ``qpos`` = q (``qpos[0]`` the absolute q1), ``qvel`` = q̇, ``ctrl`` = τ of
+  joints 2…n (gear 1); the tip is read from ``robot.tip(q)`` (MuJoCo's sites are one step stale
+  after ``mj_step`` with the Euler integrator unless ``mj_kinematics`` is called);
+- ``ctrl.reset(plan, t0=data.time)`` so that ``step`` takes the simulator's clock;
+- the gripper closes when :class:`brachiation.Bar`'s criterion holds (tip within
+  ``capture_radius`` and slower than ``capture_speed``): ``data.eq_active[catch0] = 1``;
+- after the catch a joint PD hold about ``ctrl.reference(t)`` (the final pose and its holding
+  torque), the same law as the simulated grasp's (``rust/grasp.rs``).
+
+Run: ``python examples/mujoco_catch.py [--integrator RK4] [--hang 1.0]``; prints and returns
+the catch time, the tip speed at the catch and the largest tip–bar distance while hanging.
+"""
+
+from __future__ import annotations
+
+import argparse
+
+import mujoco
+import numpy as np
+
+import brachiation as br
+
+Q0 = [-2.35, 0.0, -1.55, 0.0]
+BAR = (0.8, 0.0)
+KP, KD = 50.0, 2.0  # hold law, N·m/rad and N·m·s/rad (rust/grasp.rs: Grasp::HOLD_KP, HOLD_KD)
+
+
+def main(argv=None) -> dict:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--integrator", default="RK4", help="MuJoCo integrator (RK4, Euler, ...)")
+    p.add_argument("--hang", type=float, default=1.0, help="time to hang after the plan's T [s]")
+    p.add_argument("--dt", type=float, default=1e-3, help="simulator and control step [s]")
+    a = p.parse_args(argv)
+    robot = br.Robot.paper()
+    plan = br.plan(robot, Q0, BAR)
+    bar = br.Bar(position=BAR)
+    xml = robot.to_mjcf(timestep=a.dt, integrator=a.integrator, bars=[bar.position])
+    model = mujoco.MjModel.from_xml_string(xml)
+    data = mujoco.MjData(model)
+    catch = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_EQUALITY, "catch0")
+    data.qpos[:], data.qvel[:] = plan.q[0], plan.qd[0]
+    t0 = data.time = 5.0  # any clock: the controller is told where the plan starts
+    ctrl = br.MPC(robot)
+    ctrl.reset(plan, t0=t0)
+    lim = robot.torque_limit
+    caught, speed, hanging = None, None, []
+    for _ in range(round((plan.T + a.hang) / a.dt)):
+        q, qd = data.qpos.copy(), data.qvel.copy()
+        tip = robot.tip(q)
+        if caught is None:
+            v = float(np.linalg.norm(robot.tip_velocity(q, qd)))
+            d = float(np.linalg.norm(tip - BAR))
+            if d <= bar.capture_radius and v <= bar.capture_speed:
+                data.eq_active[catch] = 1  # the gripper closes
+                caught, speed = data.time - t0, v
+        else:
+            hanging.append(float(np.linalg.norm(tip - BAR)))
+        if caught is None:
+            tau = ctrl.step(data.time, q, qd)
+        else:
+            q_ref, _, tau_ref, _ = ctrl.reference(data.time)
+            tau = tau_ref + KP * (q_ref - q)[1:] - KD * qd[1:]
+        data.ctrl[:] = np.clip(tau, -lim, lim)
+        mujoco.mj_step(model, data)
+    out = {
+        "caught": caught is not None,
+        "t_s": caught,
+        "speed_m_s": speed,
+        "hanging_s": len(hanging) * a.dt,
+        "max_hanging_tip_error_m": max(hanging, default=float("nan")),
+        "final_tip_error_m": hanging[-1] if hanging else float("nan"),
+        "fallbacks": ctrl.fallbacks,
+    }
+    print(out)
+    return out
+
+
+if __name__ == "__main__":
+    main()
