@@ -168,7 +168,8 @@ impl Robot {
         Ok(suffix_sum(&ws.rhs))
     }
 
-    /// Forward dynamics `q̈ = M⁻¹(Bτ + f_ext − C q̇ − G)` written into `qdd`, allocation-free.
+    /// Forward dynamics `q̈ = M⁻¹(Bτ + f_ext + f_friction(q̇) − C q̇ − G)` written into `qdd`,
+    /// allocation-free (`f_friction`: [`Robot::with_joint_friction`], zero by default).
     ///
     /// `tau` holds the `n − 1` actuated torques (N·m); `f_ext`, if given, is an extra generalised
     /// force on all `n` coordinates (from pushes and contacts).
@@ -207,10 +208,15 @@ impl Robot {
         self.angles(q, Some(qd), ws);
         self.fill_mass_theta(ws);
         self.bias_theta(ws, true);
+        let mut fr = vec![0.0; if self.has_friction { n } else { 0 }];
+        if self.has_friction {
+            self.joint_friction(qd, &mut fr, None);
+        }
+        let fric = |i: usize| if self.has_friction { fr[i] } else { 0.0 };
         for i in 0..n {
-            let u_i = if i == 0 { 0.0 } else { tau[i - 1] } + f_ext.map_or(0.0, |f| f[i]);
+            let u_i = if i == 0 { 0.0 } else { tau[i - 1] } + f_ext.map_or(0.0, |f| f[i]) + fric(i);
             let u_next = if i + 1 < n {
-                tau[i] + f_ext.map_or(0.0, |f| f[i + 1])
+                tau[i] + f_ext.map_or(0.0, |f| f[i + 1]) + fric(i + 1)
             } else {
                 0.0
             };
@@ -252,6 +258,14 @@ impl Robot {
         for i in 0..N {
             m[(i, i)] = h[i * N + i];
             rhs[i] = d[i] - GRAVITY * gc[i] * c[i];
+        }
+        if self.has_friction {
+            // Joint friction, a generalised force in q, mapped to θ-space: S⁻ᵀ f.
+            let mut f = [0.0; N];
+            self.joint_friction(qd, &mut f, None);
+            for i in 0..N {
+                rhs[i] += f[i] - if i + 1 < N { f[i + 1] } else { 0.0 };
+            }
         }
         // Each pair once: sin(θ_j − θ_i) = −sin(θ_i − θ_j).
         for i in 0..N {
@@ -295,7 +309,8 @@ impl Robot {
         Ok(DVector::from_vec(qdd))
     }
 
-    /// Inverse dynamics `M q̈ + C q̇ + G` (n), N·m. Entry 0 is the force the passive joint would
+    /// Inverse dynamics `M q̈ + C q̇ + G − f_friction(q̇)` (n), N·m (the joint friction of
+    /// [`Robot::with_joint_friction`] is overcome too). Entry 0 is the force the passive joint would
     /// need: it is zero exactly when `qdd` is reachable with the actuators alone.
     pub fn inverse_dynamics(&self, q: &[f64], qd: &[f64], qdd: &[f64]) -> Result<DVector<f64>> {
         self.check_q(q)?;
@@ -313,7 +328,15 @@ impl Robot {
             thdd[i] = acc;
         }
         let f_theta = &ws.m * thdd + &ws.rhs;
-        Ok(suffix_sum(&f_theta))
+        let mut f = suffix_sum(&f_theta);
+        if self.has_friction {
+            let mut fr = vec![0.0; n];
+            self.joint_friction(qd, &mut fr, None);
+            for i in 0..n {
+                f[i] -= fr[i];
+            }
+        }
+        Ok(f)
     }
 
     /// Kinetic and potential energy (J); potential is zero at the grip height.
@@ -446,6 +469,18 @@ impl Robot {
             for i in 0..n {
                 for k in (0..n - 1).rev() {
                     d[(i, k)] += d[(i, k + 1)];
+                }
+            }
+        }
+        if self.has_friction {
+            // ∂b/∂q̇ gains −S⁻ᵀ diag(∂f/∂q̇) (friction enters the right-hand side as +S⁻ᵀ f).
+            let mut f = vec![0.0; n];
+            let mut df = vec![0.0; n];
+            self.joint_friction(qd, &mut f, Some(&mut df));
+            for (j, dfj) in df.iter().enumerate() {
+                ws.d_thetad[(j, j)] -= dfj;
+                if j > 0 {
+                    ws.d_thetad[(j - 1, j)] += dfj;
                 }
             }
         }

@@ -202,7 +202,12 @@ impl Robot {
                 num(effort),
                 num(self.qd_max()[i])
             );
-            let _ = writeln!(s, "    <dynamics damping=\"0\" friction=\"0\"/>");
+            let _ = writeln!(
+                s,
+                "    <dynamics damping=\"{}\" friction=\"{}\"/>",
+                num(self.damping()[i]),
+                num(self.friction()[i])
+            );
             let _ = writeln!(s, "  </joint>");
 
             let (l, m, c, iz) = (
@@ -393,7 +398,14 @@ impl Robot {
             } else {
                 "limited=\"false\"".to_string()
             };
-            let _ = writeln!(s, "{indent}  <joint name=\"joint{j}\" {limits}/>");
+            // MuJoCo's `frictionloss` is dry friction as a constraint (it sticks exactly), the
+            // core's Coulomb law is its smooth version `c·tanh(q̇/ε)`: equal while sliding.
+            let _ = writeln!(
+                s,
+                "{indent}  <joint name=\"joint{j}\" {limits} damping=\"{}\" frictionloss=\"{}\"/>",
+                num(self.damping()[i]),
+                num(self.friction()[i])
+            );
             let _ = writeln!(
                 s,
                 "{indent}  <inertial pos=\"{} 0 0\" mass=\"{}\" diaginertia=\"{2} {2} {2}\"/>",

@@ -19,6 +19,10 @@ pub const DEFAULT_Q1_RANGE: (f64, f64) = (-1.5 * std::f64::consts::PI, std::f64:
 pub const DEFAULT_Q_REL_MAX: f64 = 2.8;
 /// Default joint speed bound, rad/s (CONVENTIONS.md: `|qd| ≤ 15`).
 pub const DEFAULT_QD_MAX: f64 = 15.0;
+/// Velocity scale of the smooth Coulomb law `−c·tanh(q̇/ε)`, rad/s: within ±ε the friction
+/// torque ramps through zero (a differentiable model for the planner and the MPC's Jacobians);
+/// at |q̇| ≥ 3ε it is within 0.5 % of `∓c`.
+pub const FRICTION_SMOOTHING: f64 = 0.01;
 
 /// Immutable model of a planar brachiation robot (the "model" of Pinocchio's model/data split;
 /// scratch space lives in [`crate::dynamics::Workspace`]).
@@ -36,6 +40,12 @@ pub struct Robot {
     q_max: Vec<f64>,
     /// Symmetric joint speed bounds `|qd_i| ≤ qd_max[i]`, rad/s (`n`).
     qd_max: Vec<f64>,
+    /// Viscous joint damping `b_i`, N·m·s/rad (`n`; entry 0 the grip's bearing).
+    damping: Vec<f64>,
+    /// Coulomb joint friction `c_i`, N·m (`n`; entry 0 the grip's bearing).
+    friction: Vec<f64>,
+    /// Whether any damping or friction is non-zero (the frictionless paths stay bit-identical).
+    pub(crate) has_friction: bool,
     /// Constant coupling coefficients of the absolute-angle mass matrix:
     /// `M_θ[i][j] = h[i][j]·cos(θ_i − θ_j)`, row-major `n×n`.
     pub(crate) h: Vec<f64>,
@@ -164,9 +174,56 @@ impl Robot {
             q_min,
             q_max,
             qd_max: vec![DEFAULT_QD_MAX; n],
+            damping: vec![0.0; n],
+            friction: vec![0.0; n],
+            has_friction: false,
             h,
             gc,
         })
+    }
+
+    /// The same robot with joint friction: viscous damping `b_i ≥ 0` (N·m·s/rad) and Coulomb
+    /// friction `c_i ≥ 0` (N·m), `n` each (entry 0 acts at the passive grip). Joint `i` feels
+    /// the generalised force `−b_i q̇_i − c_i tanh(q̇_i/ε)`, ε = [`FRICTION_SMOOTHING`].
+    pub fn with_joint_friction(mut self, damping: Vec<f64>, friction: Vec<f64>) -> Result<Self> {
+        let n = self.n();
+        for (name, v) in [("damping", &damping), ("friction", &friction)] {
+            if v.len() != n {
+                return Err(Error::param(
+                    name,
+                    format!("has {} entries but the robot has {n} joints", v.len()),
+                ));
+            }
+            if let Some((i, x)) = v
+                .iter()
+                .enumerate()
+                .find(|(_, x)| !(x.is_finite() && **x >= 0.0))
+            {
+                return Err(Error::param(
+                    name,
+                    format!("entry {i} must be finite and ≥ 0, got {x}"),
+                ));
+            }
+        }
+        self.has_friction = damping.iter().chain(&friction).any(|v| *v != 0.0);
+        self.damping = damping;
+        self.friction = friction;
+        Ok(self)
+    }
+
+    /// Joint friction generalised force `f_i = −b_i q̇_i − c_i tanh(q̇_i/ε)` (n) into `out`, and
+    /// its derivative `∂f_i/∂q̇_i` into `deriv` if given.
+    pub(crate) fn joint_friction(&self, qd: &[f64], out: &mut [f64], deriv: Option<&mut [f64]>) {
+        for i in 0..qd.len() {
+            let th = (qd[i] / FRICTION_SMOOTHING).tanh();
+            out[i] = -self.damping[i] * qd[i] - self.friction[i] * th;
+        }
+        if let Some(d) = deriv {
+            for i in 0..qd.len() {
+                let th = (qd[i] / FRICTION_SMOOTHING).tanh();
+                d[i] = -self.damping[i] - self.friction[i] * (1.0 - th * th) / FRICTION_SMOOTHING;
+            }
+        }
     }
 
     /// The same robot with joint bounds `q_min[i] < q_max[i]` (rad, `n` each, finite) and speed
@@ -277,7 +334,15 @@ impl Robot {
                 q_max[i] = -self.q_min[n - i];
                 qd_max[i] = self.qd_max[n - i];
             }
-            r.with_joint_limits(q_min, q_max, qd_max)
+            // The grip's bearing stays with the grip; the other joints reverse order.
+            let mut damping = self.damping.clone();
+            let mut friction = self.friction.clone();
+            for i in 1..n {
+                damping[i] = self.damping[n - i];
+                friction[i] = self.friction[n - i];
+            }
+            r.with_joint_limits(q_min, q_max, qd_max)?
+                .with_joint_friction(damping, friction)
         })
         .expect("reversing a valid robot gives a valid robot")
     }
@@ -325,6 +390,14 @@ impl Robot {
     /// Joint speed bounds `|qd_i| ≤ qd_max[i]`, rad/s (`n`; default 15).
     pub fn qd_max(&self) -> &[f64] {
         &self.qd_max
+    }
+    /// Viscous joint damping, N·m·s/rad (`n`; default 0).
+    pub fn damping(&self) -> &[f64] {
+        &self.damping
+    }
+    /// Coulomb joint friction, N·m (`n`; default 0).
+    pub fn friction(&self) -> &[f64] {
+        &self.friction
     }
     /// Length of the stretched chain, m: no target farther than this from the grip is reachable.
     pub fn reach(&self) -> f64 {

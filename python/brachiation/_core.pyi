@@ -23,6 +23,7 @@ from numpy.typing import ArrayLike, NDArray
 _F = NDArray[np.float64]
 
 __all__ = [
+    "FRICTION_SMOOTHING",
     "Bar",
     "BodyTrajectory",
     "BrachiationError",
@@ -92,6 +93,8 @@ class Robot:
         q_min: ArrayLike | None = None,
         q_max: ArrayLike | None = None,
         qd_max: ArrayLike | None = None,
+        damping: ArrayLike | None = None,
+        friction: ArrayLike | None = None,
     ) -> Robot:
         """Validating constructor.
 
@@ -109,6 +112,10 @@ class Robot:
             q_max: (n,) upper joint bounds, rad, each > ``q_min`` (default q1 ≤ π/2,
                 q2…qn ≤ 2.8).
             qd_max: (n,) joint speed bounds ``|qd_i| ≤ qd_max[i]``, rad/s, > 0 (default 15).
+            damping: (n,) viscous joint damping ``b_i ≥ 0``, N·m·s/rad (default 0; entry 0
+                at the passive grip): joint i feels ``−b_i·q̇_i``.
+            friction: (n,) Coulomb joint friction ``c_i ≥ 0``, N·m (default 0): joint i
+                feels ``−c_i·tanh(q̇_i/ε)``, ε = ``FRICTION_SMOOTHING`` rad/s.
 
         Raises:
             ParameterError: a non-positive or non-finite entry, a COM outside its link, fewer
@@ -121,7 +128,7 @@ class Robot:
         """Every parameter as floats and lists of floats (JSON-ready); inverse of ``from_dict``.
 
         Keys: ``lengths``, ``masses``, ``coms``, ``inertias``, ``link_radius``,
-        ``torque_limit``, ``q_min``, ``q_max``, ``qd_max``.
+        ``torque_limit``, ``q_min``, ``q_max``, ``qd_max``, ``damping``, ``friction``.
         """
 
     @staticmethod
@@ -187,6 +194,12 @@ class Robot:
     @property
     def qd_max(self) -> _F:
         """(n,) joint speed bounds, rad/s: ``|qd_i| ≤ qd_max[i]``."""
+    @property
+    def damping(self) -> _F:
+        """(n,) viscous joint damping, N·m·s/rad (default 0)."""
+    @property
+    def friction(self) -> _F:
+        """(n,) Coulomb joint friction, N·m (default 0)."""
 
     @property
     def reach(self) -> float:
@@ -245,9 +258,7 @@ class Robot:
 
     # --- model files (rust/python/export.rs) ---
 
-    def to_urdf(
-        self, *, name: str | None = None, bars: Sequence[tuple[float, float]] = ...
-    ) -> str:
+    def to_urdf(self, *, name: str | None = None, bars: Sequence[tuple[float, float]] = ...) -> str:
         """URDF of this robot (Pinocchio ``buildModelFromXML``, Drake, ROS).
 
         Root link ``world`` (the grip), links ``link1…linkN``, revolute joints ``joint1…jointN``
@@ -322,6 +333,9 @@ class Robot:
 
     def __eq__(self, other: object, /) -> bool: ...
     def __reduce__(self) -> tuple[Any, ...]: ...
+
+FRICTION_SMOOTHING: float
+"""Velocity scale ε of the smooth Coulomb law ``−c·tanh(q̇/ε)``, rad/s."""
 
 def simulate(robot: Robot, x0: ArrayLike, tau: ArrayLike, dt: float) -> _F:
     """RK4 rollout with zero-order-hold torques (the GIL is released while it runs).

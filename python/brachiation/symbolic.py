@@ -22,6 +22,7 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
+from brachiation import _core
 from brachiation.errors import ShapeError
 
 GRAVITY = 9.81
@@ -64,6 +65,10 @@ class SymbolicRobot:
             for j in range(i + 1, n):
                 h[i, j] = h[j, i] = L[i] * self.first_moments[j]
         self.coupling = h
+        # Joint friction (default 0): −b q̇ − c tanh(q̇/ε), ε from the core (one place).
+        self.damping = np.asarray(getattr(robot, "damping", np.zeros(n)), dtype=float)
+        self.friction = np.asarray(getattr(robot, "friction", np.zeros(n)), dtype=float)
+        self.has_friction = bool(np.any(self.damping) or np.any(self.friction))
 
     # ----------------------------------------------------------------------------- kinematics
     def absolute_angles(self, q):
@@ -152,8 +157,29 @@ class SymbolicRobot:
         u = ca.vertcat(0, _col(tau, n - 1, "tau"))
         return ca.vertcat(*[u[i] - (u[i + 1] if i + 1 < n else 0) for i in range(n)])
 
+    def joint_friction(self, qd):
+        """Joint friction generalised force ``−b∘q̇ − c∘tanh(q̇/ε)`` (n,), N·m (zero by default;
+        ε = ``_core.FRICTION_SMOOTHING`` rad/s)."""
+        qd = _col(qd, self.n, "qd")
+        eps = _core.FRICTION_SMOOTHING
+        return ca.vertcat(
+            *[
+                -float(self.damping[i]) * qd[i] - float(self.friction[i]) * ca.tanh(qd[i] / eps)
+                for i in range(self.n)
+            ]
+        )
+
+    def _friction_theta(self, qd):
+        """S⁻ᵀ f_friction(q̇), or 0 without friction."""
+        if not self.has_friction:
+            return 0
+        f = self.joint_friction(qd)
+        n = self.n
+        return ca.vertcat(*[f[i] - (f[i + 1] if i + 1 < n else 0) for i in range(n)])
+
     def forward_dynamics(self, q, qd, tau):
-        """q̈ = M⁻¹(Bτ − C q̇ − G) (n,), rad/s², by a symbolic LDLᵀ solve in θ-space.
+        """q̈ = M⁻¹(Bτ + f_friction(q̇) − C q̇ − G) (n,), rad/s², by a symbolic LDLᵀ solve in
+        θ-space.
 
         ``M_θ`` is symmetric positive definite for positive inertias, so the unpivoted LDLᵀ
         factorisation is exact and keeps the expression graph small (O(n³) nodes).
@@ -162,12 +188,13 @@ class SymbolicRobot:
         th = self.absolute_angles(q)
         thd = ca.cumsum(_col(qd, n, "qd"))
         a = self._mass_theta(th)
-        rhs = self._actuation_theta(tau) - self._bias_theta(th, thd)
+        rhs = self._actuation_theta(tau) + self._friction_theta(qd) - self._bias_theta(th, thd)
         thdd = ldl_solve(a, rhs)
         return ca.vertcat(thdd[0], *[thdd[i] - thdd[i - 1] for i in range(1, n)])
 
     def dynamics_residual(self, q, qd, qdd, tau):
-        """``M_θ θ̈ + b_θ − S⁻ᵀBτ`` (n,), N·m: zero iff ``qdd`` is the forward dynamics.
+        """``M_θ θ̈ + b_θ − S⁻ᵀ(Bτ + f_friction)`` (n,), N·m: zero iff ``qdd`` is the forward
+        dynamics.
 
         Equals ``S⁻ᵀ (M q̈ + C q̇ + G − Bτ)`` with ``S⁻ᵀ`` invertible, so it is an implicit form of
         the equations of motion that avoids the symbolic solve (a far smaller expression).
@@ -180,11 +207,14 @@ class SymbolicRobot:
             ca.mtimes(self._mass_theta(th), thdd)
             + self._bias_theta(th, thd)
             - self._actuation_theta(tau)
+            - self._friction_theta(qd)
         )
 
     def inverse_dynamics(self, q, qd, qdd):
-        """M q̈ + C q̇ + G (n,), N·m; entry 0 is zero iff ``qdd`` needs no torque at the grip."""
-        return ca.mtimes(self.mass_matrix(q), _col(qdd, self.n, "qdd")) + self.bias(q, qd)
+        """M q̈ + C q̇ + G − f_friction (n,), N·m; entry 0 is zero iff ``qdd`` needs no torque at
+        the grip."""
+        out = ca.mtimes(self.mass_matrix(q), _col(qdd, self.n, "qdd")) + self.bias(q, qd)
+        return out - self.joint_friction(qd) if self.has_friction else out
 
     def energy(self, q, qd):
         """(kinetic, potential) energy, J; potential zero at the grip height."""

@@ -9,7 +9,7 @@ use super::convert::{mat2, mat_to_py, positive, to_py1, to_py2, vec1, CoreResult
 use crate::model::{Robot, DEFAULT_LINK_RADIUS, DEFAULT_TORQUE_LIMIT};
 
 /// The keys of `Robot.to_dict()`.
-const ROBOT_KEYS: [&str; 9] = [
+const ROBOT_KEYS: [&str; 11] = [
     "lengths",
     "masses",
     "coms",
@@ -19,6 +19,8 @@ const ROBOT_KEYS: [&str; 9] = [
     "q_min",
     "q_max",
     "qd_max",
+    "damping",
+    "friction",
 ];
 
 /// A 1-D parameter array; non-finite entries are reported by the model's own validation,
@@ -61,7 +63,8 @@ impl PyRobot {
     #[new]
     #[pyo3(signature = (
         lengths, masses, coms, inertias, link_radius=DEFAULT_LINK_RADIUS,
-        torque_limit=DEFAULT_TORQUE_LIMIT, q_min=None, q_max=None, qd_max=None
+        torque_limit=DEFAULT_TORQUE_LIMIT, q_min=None, q_max=None, qd_max=None,
+        damping=None, friction=None
     ))]
     #[allow(clippy::too_many_arguments)]
     fn new(
@@ -74,6 +77,8 @@ impl PyRobot {
         q_min: Option<&Bound<'_, PyAny>>,
         q_max: Option<&Bound<'_, PyAny>>,
         qd_max: Option<&Bound<'_, PyAny>>,
+        damping: Option<&Bound<'_, PyAny>>,
+        friction: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<Self> {
         let inner = Robot::with_torque_limit(
             param(lengths, "lengths")?,
@@ -92,8 +97,11 @@ impl PyRobot {
         let q_min = bound(q_min, "q_min", inner.q_min())?;
         let q_max = bound(q_max, "q_max", inner.q_max())?;
         let qd_max = bound(qd_max, "qd_max", inner.qd_max())?;
+        let damping = bound(damping, "damping", inner.damping())?;
+        let friction = bound(friction, "friction", inner.friction())?;
         let inner = inner
             .with_joint_limits(q_min, q_max, qd_max)
+            .and_then(|r| r.with_joint_friction(damping, friction))
             .map_err(PyCoreError)?;
         Ok(PyRobot { inner })
     }
@@ -112,6 +120,8 @@ impl PyRobot {
         d.set_item("q_min", r.q_min().to_vec())?;
         d.set_item("q_max", r.q_max().to_vec())?;
         d.set_item("qd_max", r.qd_max().to_vec())?;
+        d.set_item("damping", r.damping().to_vec())?;
+        d.set_item("friction", r.friction().to_vec())?;
         Ok(d)
     }
 
@@ -153,6 +163,7 @@ impl PyRobot {
             d.get_item("q_max")?,
             d.get_item("qd_max")?,
         );
+        let (damping, friction) = (d.get_item("damping")?, d.get_item("friction")?);
         Self::new(
             &required("lengths")?,
             &required("masses")?,
@@ -163,6 +174,8 @@ impl PyRobot {
             q_min.as_ref(),
             q_max.as_ref(),
             qd_max.as_ref(),
+            damping.as_ref(),
+            friction.as_ref(),
         )
     }
 
@@ -221,6 +234,17 @@ impl PyRobot {
     #[getter]
     fn q_min<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
         to_py1(py, self.inner.q_min().to_vec())
+    }
+    /// Viscous joint damping (n,), N·m·s/rad: joint i feels −b_i·q̇_i (default 0).
+    #[getter]
+    fn damping<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        to_py1(py, self.inner.damping().to_vec())
+    }
+    /// Coulomb joint friction (n,), N·m: joint i feels −c_i·tanh(q̇_i/ε), ε = 0.01 rad/s
+    /// (default 0).
+    #[getter]
+    fn friction<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        to_py1(py, self.inner.friction().to_vec())
     }
     /// Upper joint bounds (n,), rad.
     #[getter]
@@ -408,6 +432,8 @@ impl PyRobot {
             self.inner.q_min().to_vec(),
             self.inner.q_max().to_vec(),
             self.inner.qd_max().to_vec(),
+            self.inner.damping().to_vec(),
+            self.inner.friction().to_vec(),
         )
             .into_pyobject(py)?
             .into_any();
@@ -438,6 +464,7 @@ fn simulate<'py>(
 }
 
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add("FRICTION_SMOOTHING", crate::model::FRICTION_SMOOTHING)?;
     m.add_class::<PyRobot>()?;
     m.add_function(wrap_pyfunction!(simulate, m)?)?;
     Ok(())
