@@ -64,3 +64,15 @@ def test_world_run_round_trips(trav, tmp_path):
 def test_hang_must_be_non_negative():
     with pytest.raises(br.ParameterError, match="`hang`"):
         br.traverse(br.Robot.paper(), bars=BARS[:1], q0=Q0, hang=-1.0)
+
+
+def test_the_player_shows_the_world_run_as_swings_with_changing_grips(trav, tmp_path):
+    from brachiation.player import page_data
+
+    path = trav.run.save(tmp_path / "ladder.npz")
+    doc = page_data(path)
+    assert doc["mode"] == "chain" and len(doc["runs"]) == 3
+    assert [r["origin"] for r in doc["runs"]] == [[0.0, 0.0], [0.8, 0.0], [1.55, 0.05]]
+    chained = page_data(trav, mode="chain")
+    for a, b in zip(doc["runs"], chained["runs"], strict=True):
+        assert a["lengths"] == b["lengths"] and a["origin"] == b["origin"]

@@ -22,6 +22,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 
@@ -227,6 +228,41 @@ def _view(entries: list[_Entry], frames: list[np.ndarray]) -> list[float]:
     return [round(float(v), 4) for v in (lo[0], hi[0], lo[1], hi[1] + 0.04)]
 
 
+def _split_grips(run):
+    """A world-frame traversal run (``meta["grips"]``, see :func:`brachiation.traverse`) as its
+    swings in their grip frames: ``(runs, robots, origins, targets)``; None for other runs."""
+    if isinstance(run, str | os.PathLike):
+        run = Run.load(run)
+    grips = (getattr(run, "meta", None) or {}).get("grips")
+    robot = getattr(run, "robot", None)
+    if not grips or robot is None:
+        return None
+    t = np.asarray(run.t, dtype=float)
+    tol = 1e-9 * max(1.0, float(abs(t[-1])))
+    runs, robots, origins, targets = [], [], [], []
+    bars = [g["origin"] for g in grips[1:]] + [getattr(run, "target", None)]
+    for i, g in enumerate(grips):
+        # The release sample (t0 of a later grip) still holds the previous grip's coordinates.
+        start = (t >= g["t0"] - tol) if i == 0 else (t > g["t0"] + tol)
+        idx = np.flatnonzero(start & (t <= g["t1"] + tol))
+        o = np.asarray(g["origin"], dtype=float)
+        a, b = int(idx[0]), int(idx[-1])
+        runs.append(
+            SimpleNamespace(
+                t=t[a : b + 1],
+                q=run.q[a : b + 1],
+                tau=run.tau[a:b],
+                tip=run.tip[a : b + 1] - o,
+                tip_ref=run.tip_ref[a : b + 1] - o,
+                meta={"label": f"swing {i + 1}"},
+            )
+        )
+        robots.append(robot.reversed() if g["reversed"] else robot)
+        origins.append(o)
+        targets.append(None if bars[i] is None else np.asarray(bars[i], dtype=float) - o)
+    return runs, robots, origins, targets
+
+
 def page_data(
     runs,
     labels: Sequence[str] | None = None,
@@ -256,6 +292,11 @@ def page_data(
         runs = list(runs)
     if not runs:
         raise ParameterError("runs is empty: nothing to replay")
+    if len(runs) == 1 and robots is None and origins is None and targets is None:
+        split = _split_grips(runs[0])
+        if split is not None:  # a traversal's world-frame run: one swing per grip, chained
+            runs, robots, origins, targets = split
+            mode = "chain"
     per_run = {
         "labels": labels,
         "robots": robots,
