@@ -103,3 +103,16 @@ def test_applied_torque_changes_the_linearisation(swing):
     pd = br.PDFeedforward(robot)
     pd.reset(plan)
     np.testing.assert_array_equal(pd.step(t, q, qd), pd.step(t, q, qd, applied=np.zeros(3)))
+
+
+def test_one_control_period_setting(swing):
+    robot, plan = swing
+    ctrl = br.MPC(robot, dt=0.002)
+    assert ctrl.control_period == 0.002
+    ctrl.reset(plan)  # the reference on the controller's own grid
+    run = br.track(robot, plan, controller=ctrl)  # and the loop at the same period
+    assert run.dt == 0.002 and np.allclose(np.diff(run.t), 0.002)
+    assert br.PDFeedforward(robot).control_period == 0.001
+    assert br.TVLQR(robot, plan, dt=0.004).control_period == 0.004
+    # The default is unchanged: 1 ms everywhere.
+    assert br.track(robot, plan, duration=0.01).dt == 0.001

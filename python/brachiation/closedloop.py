@@ -220,7 +220,7 @@ def track(
     robot: Robot,
     plan,
     controller: Controller | None = None,
-    dt: float = 0.001,
+    dt: float | None = None,
     duration: float | None = None,
     plant: Robot | None = None,
     noise=0.0,
@@ -241,8 +241,10 @@ def track(
     - ``controller``: an :class:`~brachiation.control.MPC` (default ``MPC(robot)``),
       :class:`~brachiation.control.TVLQR`, :class:`~brachiation.control.PDFeedforward` or
       :class:`~brachiation.control.OpenLoop`; it is ``reset`` on the plan first.
-    - ``dt``: control period = plant RK4 step, s. The reference is the plan evaluated at the
-      control times (:func:`~brachiation.control.reference_samples`).
+    - ``dt``: control period = plant RK4 step, s (``None``: the controller's
+      ``control_period``, 1 ms by default: one setting for the controller and the loop). The
+      reference is the plan evaluated at the control times
+      (:func:`~brachiation.control.reference_samples`).
     - ``duration``: simulated time, s; ``None`` → the plan's swing time ``T`` (``round(T/dt)``
       steps): the grasp happens at ``T``, so the final tip error is the paper's measure. Beyond
       ``T`` the reference holds the final pose at rest with the grasp-holding torque (see
@@ -287,7 +289,7 @@ def track(
             "`controller` was built for another robot; build it for `robot` and pass the "
             "mismatched model as `plant=`"
         )
-    dt = validate.positive(dt, "dt")
+    dt = controller.control_period if dt is None else validate.positive(dt, "dt")
     plant = robot if plant is None else validate.robot(plant, "plant")
     if plant.n != robot.n:
         raise ParameterError(f"`plant` has {plant.n} links but `robot` has {robot.n}")

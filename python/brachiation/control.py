@@ -125,11 +125,19 @@ class Controller:
     fallbacks = 0
     last_fallback = False
 
+    @property
+    def control_period(self) -> float:
+        """The one control-period setting, s: the reference grid of :meth:`reset` and the
+        default ``dt`` of :func:`brachiation.track` (the MPC's prediction step ``dt``, the
+        TVLQR's ``dt``, else ``DEFAULT_REFERENCE_DT`` = 1 ms)."""
+        return DEFAULT_REFERENCE_DT
+
     def reset(
-        self, plan, dt: float = DEFAULT_REFERENCE_DT, *, t0: float = 0.0, after_end: str = "hold"
+        self, plan, dt: float | None = None, *, t0: float = 0.0, after_end: str = "hold"
     ) -> None:
         """Tracks ``plan`` from now on; its reference is sampled every ``dt`` seconds
-        (:func:`reference_samples`) and interpolated linearly in between.
+        (:func:`reference_samples`; ``None``: :attr:`control_period`) and interpolated
+        linearly in between.
 
         - ``t0``: the time (s, on the caller's clock, e.g. the simulator's) at which the plan
           starts: ``step(t, …)`` and ``reference(t)`` then take that clock's ``t``.
@@ -147,6 +155,7 @@ class Controller:
             raise NonFiniteError(f"`t0` must be finite, got {t0}")
         if after_end not in AFTER_END:
             raise ParameterError(f"`after_end` must be one of {AFTER_END}, got {after_end!r}")
+        dt = self.control_period if dt is None else dt
         arrays = reference_samples(robot, plan, dt)
         self._reset_arrays(robot, *arrays)
         self._ref = _core.ReferenceCore(robot, *arrays)
@@ -310,6 +319,10 @@ class MPC(Controller):
     )
     horizon = property(lambda self: self.settings.horizon, doc="Prediction steps N.")
     dt = property(lambda self: self.settings.dt, doc="Prediction step, s.")
+    control_period = property(
+        lambda self: self.settings.dt,
+        doc="The control period, s: the prediction step ``dt`` (see :class:`Controller`).",
+    )
     blocks = property(lambda self: tuple(self.settings.blocks), doc="Input block lengths (steps).")
     Q = property(lambda self: self.settings.Q, doc="State weight (2n, 2n).")
     W = property(lambda self: self.settings.W, doc="Tip weight (2, 2), 1/m².")
@@ -411,7 +424,13 @@ class TVLQR(Controller):
         )
         settings = _core.TVLQRSettings(**{k: v for k, v in given.items() if v is not None})
         self._core = _core.TvlqrCore(robot, settings)
-        self.reset(plan, dt)
+        self._dt = validate.positive(dt, "dt")
+        self.reset(plan)
+
+    @property
+    def control_period(self) -> float:
+        """The control period, s: the gains' grid ``dt`` (see :class:`Controller`)."""
+        return self._dt
 
     def gain(self, k: int):
         """Gain ``K_k`` ``(n−1, 2n)`` of reference interval ``k``."""
