@@ -69,7 +69,7 @@ def test_no_import_cycle():
 
 # The README's Layout, bottom-up: a module imports only from its own layer or those before it.
 LAYERS = [
-    ["errors", "validate"],
+    ["errors", "validate", "catching"],
     ["io", "symbolic"],
     ["planning"],
     ["control", "replan", "closedloop"],

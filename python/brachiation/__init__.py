@@ -18,7 +18,8 @@ from brachiation._core import (
     Robot,
     simulate,
 )
-from brachiation.closedloop import Catch, Push, Run, track
+from brachiation.catching import Catch
+from brachiation.closedloop import Push, Run, track
 from brachiation.control import MPC, TVLQR, OpenLoop, PDFeedforward
 from brachiation.errors import (
     BrachiationError,
