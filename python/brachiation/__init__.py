@@ -9,6 +9,7 @@ plots live here. SI units everywhere (m, kg, s, rad, N·m, J).
 from importlib.metadata import version as _dist_version
 
 from brachiation._core import (
+    Bar,
     BodyTrajectory,
     ContactEvent,
     ContactModel,
@@ -17,6 +18,7 @@ from brachiation._core import (
     Robot,
     simulate,
 )
+from brachiation.catching import Catch
 from brachiation.closedloop import Push, Run, track
 from brachiation.control import MPC, TVLQR, OpenLoop, PDFeedforward
 from brachiation.errors import (
@@ -25,6 +27,7 @@ from brachiation.errors import (
     FileFormatError,
     MissingDependencyError,
     NonFiniteError,
+    NotResetError,
     ParameterError,
     PlanFileError,
     PlanningError,
@@ -38,13 +41,15 @@ from brachiation.export import replay_in_mujoco
 from brachiation.planning import Plan, Planner, freefall_time, plan
 from brachiation.player import write_html
 from brachiation.replan import MonitorSettings, Replan, Replanner
-from brachiation.traversal import Traversal, ladder
+from brachiation.traversal import Traversal, ladder, traverse
 
 __all__ = [
     "MPC",
     "TVLQR",
+    "Bar",
     "BodyTrajectory",
     "BrachiationError",
+    "Catch",
     "ConfigError",
     "ContactEvent",
     "ContactModel",
@@ -53,6 +58,7 @@ __all__ = [
     "MissingDependencyError",
     "MonitorSettings",
     "NonFiniteError",
+    "NotResetError",
     "Obstacle",
     "OpenLoop",
     "PDFeedforward",
@@ -78,6 +84,7 @@ __all__ = [
     "replay_in_mujoco",
     "simulate",
     "track",
+    "traverse",
     "write_html",
 ]
 # One source of truth: Cargo.toml's version, which maturin writes into the package metadata.

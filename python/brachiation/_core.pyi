@@ -24,12 +24,15 @@ _F = NDArray[np.float64]
 
 __all__ = [
     "DEFAULT_MARGIN",
+    "FRICTION_SMOOTHING",
+    "Bar",
     "BodyTrajectory",
     "BrachiationError",
     "ClosedLoop",
     "ContactEvent",
     "ContactModel",
     "FreeBody",
+    "Grasp",
     "MPCSettings",
     "Monitor",
     "MonitorSettings",
@@ -40,6 +43,7 @@ __all__ = [
     "ParameterError",
     "PdCore",
     "QPSnapshot",
+    "ReferenceCore",
     "Robot",
     "RunResult",
     "ShapeError",
@@ -93,6 +97,8 @@ class Robot:
         q_min: ArrayLike | None = None,
         q_max: ArrayLike | None = None,
         qd_max: ArrayLike | None = None,
+        damping: ArrayLike | None = None,
+        friction: ArrayLike | None = None,
     ) -> Robot:
         """Validating constructor.
 
@@ -110,6 +116,10 @@ class Robot:
             q_max: (n,) upper joint bounds, rad, each > ``q_min`` (default q1 ≤ π/2,
                 q2…qn ≤ 2.8).
             qd_max: (n,) joint speed bounds ``|qd_i| ≤ qd_max[i]``, rad/s, > 0 (default 15).
+            damping: (n,) viscous joint damping ``b_i ≥ 0``, N·m·s/rad (default 0; entry 0
+                at the passive grip): joint i feels ``−b_i·q̇_i``.
+            friction: (n,) Coulomb joint friction ``c_i ≥ 0``, N·m (default 0): joint i
+                feels ``−c_i·tanh(q̇_i/ε)``, ε = ``FRICTION_SMOOTHING`` rad/s.
 
         Raises:
             ParameterError: a non-positive or non-finite entry, a COM outside its link, fewer
@@ -122,7 +132,7 @@ class Robot:
         """Every parameter as floats and lists of floats (JSON-ready); inverse of ``from_dict``.
 
         Keys: ``lengths``, ``masses``, ``coms``, ``inertias``, ``link_radius``,
-        ``torque_limit``, ``q_min``, ``q_max``, ``qd_max``.
+        ``torque_limit``, ``q_min``, ``q_max``, ``qd_max``, ``damping``, ``friction``.
         """
 
     @staticmethod
@@ -188,6 +198,12 @@ class Robot:
     @property
     def qd_max(self) -> _F:
         """(n,) joint speed bounds, rad/s: ``|qd_i| ≤ qd_max[i]``."""
+    @property
+    def damping(self) -> _F:
+        """(n,) viscous joint damping, N·m·s/rad (default 0)."""
+    @property
+    def friction(self) -> _F:
+        """(n,) Coulomb joint friction, N·m (default 0)."""
 
     @property
     def reach(self) -> float:
@@ -246,7 +262,7 @@ class Robot:
 
     # --- model files (rust/python/export.rs) ---
 
-    def to_urdf(self, *, name: str | None = None) -> str:
+    def to_urdf(self, *, name: str | None = None, bars: Sequence[tuple[float, float]] = ...) -> str:
         """URDF of this robot (Pinocchio ``buildModelFromXML``, Drake, ROS).
 
         Root link ``world`` (the grip), links ``link1…linkN``, revolute joints ``joint1…jointN``
@@ -255,6 +271,8 @@ class Robot:
         torque_limit`` with a ``SimpleTransmission``; limits from ``q_min``, ``q_max`` and
         ``qd_max``. URDF has no gravity: set (0, −9.81, 0) m/s² in the simulator.
         ``name``: model name (default ``brachiation_<n>link``; letters, digits, ``_-.``).
+        ``bars``: (x, y) m in the grip's frame; fixed frames ``grip`` (the origin) and
+        ``bar0…`` are written.
 
         Raises:
             ParameterError: an invalid ``name``.
@@ -267,6 +285,7 @@ class Robot:
         integrator: str = "RK4",
         joint_limits: bool = True,
         name: str | None = None,
+        bars: Sequence[tuple[float, float]] = ...,
     ) -> str:
         """MJCF of this robot (MuJoCo ``MjModel.from_xml_string``).
 
@@ -281,9 +300,14 @@ class Robot:
             joint_limits: write ``q_min``/``q_max`` as joint ranges (MuJoCo limits act only
                 outside them).
             name: model name (default ``brachiation_<n>link``).
+            bars: (x, y) m in the grip's frame: a site ``bar{k}`` each and a disabled
+                ``connect`` equality ``catch{k}`` between the sites ``tip`` and ``bar{k}``;
+                a MuJoCo loop closes the gripper with ``data.eq_active[mujoco.mj_name2id(
+                model, mujoco.mjtObj.mjOBJ_EQUALITY, "catch0")] = 1``.
 
         Raises:
             ParameterError: naming ``timestep``, ``integrator`` or ``name``.
+            NonFiniteError: naming ``bars``.
         """
 
     # --- collision queries (rust/python/collision.rs) ---
@@ -318,6 +342,9 @@ class Robot:
 
     def __eq__(self, other: object, /) -> bool: ...
     def __reduce__(self) -> tuple[Any, ...]: ...
+
+FRICTION_SMOOTHING: float
+"""Velocity scale ε of the smooth Coulomb law ``−c·tanh(q̇/ε)``, rad/s."""
 
 def simulate(robot: Robot, x0: ArrayLike, tau: ArrayLike, dt: float) -> _F:
     """RK4 rollout with zero-order-hold torques (the GIL is released while it runs).
@@ -593,6 +620,23 @@ class _ControllerCore:
         measurement falls back to the saturated reference torque (no error); a wrong length
         raises ShapeError naming ``q`` or ``qd``."""
 
+    def step_with_info(self, t: float, q: ArrayLike, qd: ArrayLike) -> tuple[_F, bool]:
+        """``step``, and whether it fell back to the saturated reference torque."""
+
+@final
+class ReferenceCore:
+    """A plan's reference at the control rate, evaluated at any time: the samples interpolated
+    linearly, then the final pose at rest with the grasp-holding torque."""
+
+    def __new__(
+        cls, robot: Robot, t: ArrayLike, q: ArrayLike, qd: ArrayLike, tau: ArrayLike
+    ) -> ReferenceCore: ...
+    @property
+    def duration(self) -> float:
+        """Time of the last sample (the swing time T), s."""
+    def at(self, t: float) -> tuple[_F, _F, _F, _F]:
+        """``(q (n,), qd (n,), tau (n−1,), tip (2,))`` at ``t`` s."""
+
 @final
 class MPCSettings:
     """Every field of the core ``MpcConfig`` (rust/mpc/mod.rs), defaults read from the core:
@@ -737,6 +781,9 @@ class MpcCore(_ControllerCore):
         """Clarabel's status of the last step (``None``: it fell back before solving)."""
     @property
     def last_iterations(self) -> int: ...
+    def set_applied(self, tau: ArrayLike) -> None:
+        """The torque (n−1,) N·m the actuators really applied over the last step: the next
+        linearisation is about it."""
     @property
     def last_times(self) -> tuple[float, float]:
         """Wall times of the last step, s: (linearise + discretise + condense, QP)."""
@@ -938,9 +985,11 @@ class ClosedLoop:
         until: int,
         contact: ContactModel | None = None,
         monitor: Monitor | None = None,
+        grasp: Grasp | None = None,
     ) -> Trigger | str | None:
         """Simulates to step ``until`` (GIL released): ``None`` when there, a ``Trigger`` when
-        the monitor fired, ``"failed"`` when the plant failed."""
+        the monitor fired, ``"failed"`` when the plant failed. ``contact`` and ``grasp`` are
+        the plant hooks (contacts first)."""
     def switch_reference(
         self,
         controller: _Controller,
@@ -992,3 +1041,50 @@ def predict_closed_loop(
     ``qd0``: ``model`` in closed loop with a duplicate of ``controller`` tracking the plan
     ``(t, q, qd, tau)`` whose time 0 is run time ``t_origin`` (no noise, delay, pushes,
     contacts)."""
+
+# --- grasp (rust/python/grasp.rs) ---------------------------------------------------------------
+
+@final
+class Bar:
+    """A bar in the frame of the current grip (m) with the gripper's capture criterion: the tip
+    within ``capture_radius`` (m) and slower than ``capture_speed`` (m/s)."""
+
+    def __new__(
+        cls,
+        position: tuple[float, float],
+        capture_radius: float = ...,
+        capture_speed: float = ...,
+    ) -> Bar: ...
+    @property
+    def position(self) -> tuple[float, float]:
+        """Bar position (x, y), m."""
+    @property
+    def capture_radius(self) -> float:
+        """Largest tip–bar distance at which the gripper closes, m."""
+    @property
+    def capture_speed(self) -> float:
+        """Largest tip speed at which the gripper keeps the bar, m/s."""
+    def __eq__(self, value: object, /) -> bool: ...
+    def __hash__(self) -> int: ...
+
+@final
+class Grasp:
+    """The grasp hook of one run: closes on ``bar`` at the first plant step at or after
+    ``armed_from`` s where the criterion holds, then keeps the tip on it."""
+
+    def __new__(cls, bar: Bar, armed_from: float = 0.0) -> Grasp: ...
+    @property
+    def caught(self) -> bool:
+        """Whether the gripper closed on the bar."""
+    @property
+    def capture(self) -> tuple[float, float, float, float] | None:
+        """``(t s, distance m, speed m/s, energy_lost J)`` of the catch, or None."""
+    @property
+    def closest(self) -> tuple[float, float, float]:
+        """Closest approach before the catch: ``(distance m, t s, speed m/s)``."""
+    @property
+    def max_drift(self) -> float:
+        """Largest tip–bar distance a plant step produced after the catch, m."""
+    @property
+    def reason(self) -> str | None:
+        """Why the gripper did not close, or None after a catch."""

@@ -15,7 +15,8 @@ from pathlib import Path
 import numpy as np
 
 from brachiation import _core, io, validate
-from brachiation._core import BodyTrajectory, ContactEvent, Robot
+from brachiation._core import Bar, BodyTrajectory, ContactEvent, Robot
+from brachiation.catching import Catch
 from brachiation.control import MPC, Controller, reference_samples
 from brachiation.errors import ParameterError, RunFileError
 from brachiation.planning import Plan
@@ -73,6 +74,7 @@ class Run:
       …"`` when the tip is more than ``MISS_TOLERANCE`` = 2 cm from the reference at ``T``);
     - ``contacts``: :class:`~brachiation.ContactEvent` list, ``bodies``: one
       :class:`~brachiation.BodyTrajectory` per free body (empty without bodies);
+    - ``grasp``: the :class:`Catch` of a run tracked with ``grasp=`` (else None);
     - ``robot``, ``target`` (m), ``obstacles``: what the run was simulated with; ``meta``
       free JSON annotations (the player reads ``label`` and a ladder swing's world ``origin``);
     - ``replans``: the :class:`~brachiation.Replan` records of ``track(replan=…)``, in order
@@ -106,6 +108,7 @@ class Run:
     obstacles: list = field(default_factory=list)
     meta: dict = field(default_factory=dict)
     replans: list = field(default_factory=list)
+    grasp: Catch | None = None
 
     def save(self, path) -> Path:
         """Writes the run to ``path`` (``.npz`` of float64 arrays + JSON header): every field
@@ -129,6 +132,7 @@ class Run:
             "contacts": [_contact_to_dict(c) for c in self.contacts],
             "meta": self.meta,
             "replans": [_replan_to_dict(r) for r in self.replans],
+            "grasp": None if self.grasp is None else self.grasp.to_dict(),
             **{k: _plain(getattr(self, k)) for k in _SCALARS},
         }
         return io.write(path, FORMAT, arrays, info)
@@ -180,7 +184,7 @@ def track(
     robot: Robot,
     plan,
     controller: Controller | None = None,
-    dt: float = 0.001,
+    dt: float | None = None,
     duration: float | None = None,
     plant: Robot | None = None,
     noise=0.0,
@@ -192,6 +196,7 @@ def track(
     restitution: float | None = None,
     friction: float | None = None,
     replan: Replanner | None = None,
+    grasp: Bar | None = None,
 ) -> Run:
     """Tracks ``plan`` with ``controller`` in closed loop and returns the :class:`Run`.
 
@@ -200,14 +205,22 @@ def track(
     - ``controller``: an :class:`~brachiation.control.MPC` (default ``MPC(robot)``),
       :class:`~brachiation.control.TVLQR`, :class:`~brachiation.control.PDFeedforward` or
       :class:`~brachiation.control.OpenLoop`; it is ``reset`` on the plan first.
-    - ``dt``: control period = plant RK4 step, s. The reference is the plan evaluated at the
-      control times (:func:`~brachiation.control.reference_samples`).
+    - ``dt``: control period = plant RK4 step, s (``None``: the controller's
+      ``control_period``, 1 ms by default: one setting for the controller and the loop). The
+      reference is the plan evaluated at the control times
+      (:func:`~brachiation.control.reference_samples`).
     - ``duration``: simulated time, s; ``None`` → the plan's swing time ``T`` (``round(T/dt)``
       steps): the grasp happens at ``T``, so the final tip error is the paper's measure. Beyond
       ``T`` the reference holds the final pose at rest with the grasp-holding torque (see
-      ``Run``); the grasp itself is not simulated, and since that pose is no equilibrium of the
-      chain hanging from one bar, the MPC keeps the tip on the bar for about 0.1 s (within
-      0.5 mm on the tracking swing) before the robot falls away.
+      ``Run``). Without ``grasp=`` the catch is not simulated, and since that pose is no
+      equilibrium of the chain hanging from one bar, the MPC keeps the tip on the bar for
+      about 0.1 s (within 0.5 mm on the tracking swing) before the robot falls away.
+    - ``grasp``: a :class:`~brachiation.Bar` (in the plan's frame): the gripper closes on it
+      at the first plant step where the tip is within ``capture_radius`` and slower than
+      ``capture_speed`` (an inelastic impulse pins the tip), after which the chain hangs from
+      the grip and the bar (the tip is a holonomic constraint) to the end of the run;
+      ``Run.grasp`` is the :class:`Catch` (``caught`` False on a miss: nothing closes and
+      the swing goes on). ``rust/grasp.rs`` documents the model and its defaults.
     - ``noise``: Gaussian sensor noise, σ (rad on ``q``, rad/s on ``qd``) or ``(σ_q, σ_qd)``,
       from a PCG stream seeded by ``seed``.
     - ``delay``: the controller sees the measurement from ``delay`` steps earlier.
@@ -240,7 +253,7 @@ def track(
             "`controller` was built for another robot; build it for `robot` and pass the "
             "mismatched model as `plant=`"
         )
-    dt = validate.positive(dt, "dt")
+    dt = controller.control_period if dt is None else validate.positive(dt, "dt")
     plant = robot if plant is None else validate.robot(plant, "plant")
     if plant.n != robot.n:
         raise ParameterError(f"`plant` has {plant.n} links but `robot` has {robot.n}")
@@ -271,11 +284,14 @@ def track(
     )
     if not (contact.body_states() or contact.obstacles):
         contact = None
+    if grasp is not None and not isinstance(grasp, Bar):
+        raise ParameterError(f"`grasp` must be a brachiation.Bar, got {type(grasp).__name__}")
+    hook = None if grasp is None else _core.Grasp(grasp)
     opts = {"noise_q": sq, "noise_qd": sqd, "delay": delay, "pushes": raw, "seed": seed}
     ref = (t, q, qd, tau)
     if replan is None:
         loop = _core.ClosedLoop(plant, controller._core, *ref, dt, steps, **opts)
-        loop.advance(controller._core, steps, contact=contact)
+        loop.advance(controller._core, steps, contact=contact, grasp=hook)
         r = loop.finish()
     else:
         if not isinstance(replan, Replanner):
@@ -285,7 +301,7 @@ def track(
         if replan.robot != robot:
             raise ParameterError("`replan` plans for another robot than `robot`")
         r = _replanning_loop(
-            replan, plan, plant, controller, ref, dt, steps, until_plan_end, opts, contact
+            replan, plan, plant, controller, ref, dt, steps, until_plan_end, opts, contact, hook
         )
         big_t = replan.t_origin + replan.plan.T
     return Run(
@@ -304,10 +320,13 @@ def track(
         target=_target(plan),
         obstacles=list(obstacles),
         replans=[] if replan is None else list(replan.replans),
+        grasp=None if hook is None else Catch._from_hook(hook),
     )
 
 
-def _replanning_loop(rp, plan, plant, controller, ref, dt, steps, until_plan_end, opts, contact):
+def _replanning_loop(
+    rp, plan, plant, controller, ref, dt, steps, until_plan_end, opts, contact, grasp=None
+):
     """The closed loop in pieces (see :mod:`brachiation.replan`): advance until the monitor
     fires, predict the state at the expected latency, re-plan from it, keep tracking the old
     plan until the solve is done, switch; repeat while the re-planner allows."""
@@ -316,7 +335,7 @@ def _replanning_loop(rp, plan, plant, controller, ref, dt, steps, until_plan_end
     end = steps
     while True:
         watch = rp.monitor if rp.can_replan(loop.time) else None
-        ev = loop.advance(controller._core, end, contact=contact, monitor=watch)
+        ev = loop.advance(controller._core, end, contact=contact, monitor=watch, grasp=grasp)
         if ev is None or isinstance(ev, str):  # the end, or the plant failed
             break
         if not rp.can_replan(ev.t):
@@ -341,7 +360,10 @@ def _replanning_loop(rp, plan, plant, controller, ref, dt, steps, until_plan_end
         k_apply = max(k_start, k_trigger + math.ceil(r.solve_time / dt - 1e-9))
         if until_plan_end:
             end = max(end, k_apply)
-        if loop.advance(controller._core, min(k_apply, end), contact=contact) is not None:
+        if (
+            loop.advance(controller._core, min(k_apply, end), contact=contact, grasp=grasp)
+            is not None
+        ):
             break
         if loop.step_index < k_apply:  # the run ended before the plan was ready
             break
@@ -436,6 +458,7 @@ def _from_file(cls, data: dict, m: dict) -> Run:
         obstacles=obstacles,
         meta=m["meta"],
         replans=replans,
+        grasp=None if m.get("grasp") is None else Catch.from_dict(m["grasp"]),
     )
 
 
