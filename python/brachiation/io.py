@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from brachiation._core import Obstacle
-from brachiation.errors import BrachiationError, FileFormatError
+from brachiation.errors import BrachiationError, FileFormatError, ParameterError
 
 HEADER = "info_json"
 """Name of the array holding the JSON header (UTF-8 bytes) in every file."""
@@ -96,7 +96,7 @@ def read(
     try:
         with path.open("rb") as fh, np.load(fh, allow_pickle=False) as z:  # numpy leaks fh
             if not isinstance(z, np.lib.npyio.NpzFile):
-                raise ValueError("a single .npy array, not an .npz archive")
+                raise ParameterError("a single .npy array, not an .npz archive")
             names = [k for k in z.files if k in known or (optional is not None and optional(k))]
             data = {k: z[k] for k in names}
     except (zipfile.BadZipFile, zlib.error, OSError, ValueError, EOFError) as e:

@@ -213,7 +213,7 @@ def _check_settings(out: Path, cells: Path, wanted: dict) -> None:
     try:
         have = json.loads(path.read_text())
         if not isinstance(have, dict):
-            raise ValueError("not a JSON object")
+            raise ParameterError("not a JSON object")
     except (OSError, UnicodeDecodeError, ValueError) as e:
         raise ParameterError(
             f"{path}: unreadable sweep settings ({e}); delete the folder or use another --out"
@@ -236,10 +236,10 @@ def _read_cell(path: Path, say) -> dict | None:
     try:
         row = json.loads(path.read_text())
         if not isinstance(row, dict) or row.get("format") != FORMAT:
-            raise ValueError(f"not a {FORMAT} cell")
+            raise ParameterError(f"not a {FORMAT} cell")
         for k in ("r2", "dT_s", "T_s", "success"):
             if k not in row:
-                raise ValueError(f"no {k!r}")
+                raise ParameterError(f"no {k!r}")
     except (OSError, UnicodeDecodeError, ValueError) as e:
         aside = path.with_name(path.name + ".unreadable")
         os.replace(path, aside)
