@@ -47,7 +47,7 @@ API_GROUPS: dict[str, list[str]] = {
     "Planning": ["plan", "Planner", "Plan", "freefall_time"],
     "Tracking": ["track", "Run", "Push", "MPC", "TVLQR", "PDFeedforward", "OpenLoop"],
     "Re-planning": ["Replanner", "Replan", "MonitorSettings"],
-    "Ladders": ["ladder", "Traversal"],
+    "Catching the bar and ladders": ["Bar", "Catch", "traverse", "ladder", "Traversal"],
     "Replay pages and other simulators": ["write_html", "replay_in_mujoco"],
     "Errors": [
         "BrachiationError",
@@ -60,6 +60,7 @@ API_GROUPS: dict[str, list[str]] = {
         "RunFileError",
         "ConfigError",
         "MissingDependencyError",
+        "NotResetError",
         "SolverError",
         "PlanningError",
         "TraversalError",

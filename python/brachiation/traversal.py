@@ -127,7 +127,7 @@ def traverse(
     controller from ``controller_factory(robot)``, default MPC) for ``T + hang`` s, so the
     chain hangs from both bars for about ``hang`` s after the catch; then the old grip
     releases and the chain is re-rooted at the new bar (``robot.reversed()`` and
-    :func:`regrasp_state`; the tip is pinned, so the state maps exactly) and the next swing
+    ``regrasp_state``; the tip is pinned, so the state maps exactly) and the next swing
     starts from that state. ``capture_radius`` (m) and ``capture_speed`` (m/s) default to
     :class:`~brachiation.Bar`'s.
 
