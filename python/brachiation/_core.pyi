@@ -51,7 +51,6 @@ __all__ = [
     "TVLQRSettings",
     "Trigger",
     "TvlqrCore",
-    "predict_closed_loop",
     "simulate",
 ]
 
@@ -1022,25 +1021,6 @@ class ClosedLoop:
         """Control steps simulated so far."""
     def finish(self) -> RunResult:
         """Ends the run and returns its histories."""
-
-def predict_closed_loop(
-    model: Robot,
-    controller: _Controller,
-    t: ArrayLike,
-    q: ArrayLike,
-    qd: ArrayLike,
-    tau: ArrayLike,
-    t_origin: float,
-    q0: ArrayLike,
-    qd0: ArrayLike,
-    t0: float,
-    dt: float,
-    steps: int,
-) -> tuple[_F, _F]:
-    """The state ``steps`` periods of ``dt`` after run time ``t0`` from the measured ``q0``,
-    ``qd0``: ``model`` in closed loop with a duplicate of ``controller`` tracking the plan
-    ``(t, q, qd, tau)`` whose time 0 is run time ``t_origin`` (no noise, delay, pushes,
-    contacts)."""
 
 # --- grasp (rust/python/grasp.rs) ---------------------------------------------------------------
 

@@ -13,7 +13,7 @@ stale measurement. At the trigger (measurement time ``t_trigger``) the expected 
 (the fixed ``latency``, or the 90th percentile of this re-planner's recent solve times) gives
 the start time ``t_start = t_trigger + ceil(L/dt)·dt``; the state there is predicted by
 simulating the controller's *model* from the measurement, in closed loop with a duplicate of
-the controller tracking the old plan (``_core.predict_closed_loop``) — what the robot will do
+the controller tracking the old plan (``_core.ClosedLoop.predict``) — what the robot will do
 meanwhile, as far as it can know. The new plan's time 0 is ``t_start``.
 
 Honest latency: the plan takes effect at ``t_applied = max(t_start, t_trigger + ceil(S/dt)·dt)``

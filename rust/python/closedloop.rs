@@ -375,37 +375,6 @@ impl PyClosedLoop {
     }
 }
 
-/// Predicts the state `steps` control periods of `dt` after run time `t0` from the measured
-/// `q0`, `qd0` (n,): `model` in closed loop with a duplicate of `controller` tracking the plan
-/// `(t, q, qd, tau)` whose time 0 is run time `t_origin` (no noise, delay, pushes or
-/// contacts). Returns `(q, qd)`.
-#[pyfunction]
-#[allow(clippy::too_many_arguments)]
-fn predict_closed_loop_py<'py>(
-    py: Python<'py>,
-    model: &PyRobot,
-    controller: &Bound<'py, PyAny>,
-    t: &Bound<'py, PyAny>,
-    q: &Bound<'py, PyAny>,
-    qd: &Bound<'py, PyAny>,
-    tau: &Bound<'py, PyAny>,
-    t_origin: f64,
-    q0: &Bound<'py, PyAny>,
-    qd0: &Bound<'py, PyAny>,
-    t0: f64,
-    dt: f64,
-    steps: usize,
-) -> PyResult<Pair<'py>> {
-    let reference = reference(&model.inner, t, q, qd, tau)?;
-    let ahead = Ahead {
-        t_origin,
-        t0,
-        dt,
-        steps,
-    };
-    predict(py, model, controller, &reference, q0, qd0, ahead)
-}
-
 /// When a prediction starts and how far it looks: run times in s, `steps` periods of `dt`.
 struct Ahead {
     t_origin: f64,
@@ -445,7 +414,5 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyTrigger>()?;
     m.add_class::<PyMonitor>()?;
     m.add_class::<PyClosedLoop>()?;
-    let f = wrap_pyfunction!(predict_closed_loop_py, m)?;
-    m.add("predict_closed_loop", f)?;
     Ok(())
 }
