@@ -117,8 +117,9 @@ def test_a_replan_takes_effect_no_earlier_than_its_solve(robot, tip_hit):
     for r in run.replans:
         if r.t_applied is None:
             continue
-        assert r.t_start == pytest.approx(r.t_trigger + LATENCY, abs=dt + 1e-9)
-        assert r.t_applied >= r.t_trigger + r.solve_time - 1e-9
+        wait = r.check_time + LATENCY
+        assert r.t_start == pytest.approx(r.t_trigger + wait, abs=dt + 1e-9)
+        assert r.t_applied >= r.t_trigger + r.check_time + r.solve_time - 1e-9
         assert r.t_applied >= r.t_start - 1e-9
         assert r.overrun == (r.solve_time > LATENCY)
         # The reference switches at t_applied, to the new plan in its own time.
@@ -137,7 +138,7 @@ def test_with_the_real_clock_no_plan_applies_before_its_solve_is_done(robot, pla
     for r in run.replans:
         assert r.solve_time > 0 and not r.overrun  # no fixed latency, nothing to overrun
         if r.t_applied is not None:
-            assert r.t_applied >= r.t_trigger + r.solve_time - 1e-9
+            assert r.t_applied >= r.t_trigger + r.check_time + r.solve_time - 1e-9
             assert r.t_applied >= r.t_start - 1e-9
         elif r.success:
             assert "not applied" in r.status
@@ -168,7 +169,7 @@ def test_replans_round_trip_through_run_files(tip_hit, tmp_path):
     for a, b in zip(run.replans, back.replans, strict=True):
         for k in ("t_detect", "t_trigger", "t_start", "reason", "value", "solve_time"):
             assert getattr(a, k) == getattr(b, k), k
-        for k in ("success", "status", "t_applied", "overrun"):
+        for k in ("success", "status", "t_applied", "overrun", "check_time"):
             assert getattr(a, k) == getattr(b, k), k
         if a.plan is not None:
             for k in ("t", "q", "qd", "tau"):
@@ -241,3 +242,43 @@ def test_the_readme_tip_hit_is_recovered(robot, nominal, replanner):
     assert any(r.t_applied is not None for r in run.replans)
     assert np.linalg.norm(run.tip_error[-1]) < 0.02
     assert np.linalg.norm(robot.tip_velocity(run.q[-1], run.qd[-1])) < 0.1
+
+
+def test_predicts_miss_judges_the_end_state_against_the_bar(robot, nominal, replanner):
+    replanner.reset(nominal)
+    q_end, qd_end, _ = nominal.at(nominal.T)
+    assert not replanner.predicts_miss(np.ravel(q_end), np.ravel(qd_end))
+    # 2 cm short of the bar (along the last link), at rest: a miss.
+    q_short = np.ravel(q_end).copy()
+    q_short[0] += 0.02 / np.linalg.norm(robot.tip(q_short))
+    assert replanner.predicts_miss(q_short, np.zeros(robot.n))
+    # On the bar but moving at ≈ 0.2 m/s: a miss too.
+    assert replanner.predicts_miss(np.ravel(q_end), np.r_[0.2 / 1.2, np.zeros(robot.n - 1)])
+    with pytest.raises(br.ShapeError, match="q_end"):
+        replanner.predicts_miss(np.zeros(2), np.zeros(robot.n))
+
+
+def test_the_outcome_check_skips_replans_the_tracking_does_not_need(robot, planner, nominal):
+    """The "all ×3" stress (30 % heavier links, COMs 10 % farther out, a 3 ms delay, 3× the
+    sensor noise) strays past the 3 cm tip deviation while the MPC still reaches the bar: with
+    the outcome check the plan stays (5 mm at the end); without it the monitor re-plans six
+    times from the same wrong model and ends twice as far off."""
+    heavy = br.Robot(
+        lengths=robot.lengths,
+        masses=np.asarray(robot.masses) * 1.3,
+        coms=np.asarray(robot.coms) * 1.1,
+        inertias=np.asarray(robot.inertias) * 1.3,
+        link_radius=robot.link_radius,
+    )
+    runs = {}
+    for check in (True, False):
+        rp = br.Replanner(planner, TARGET, latency=LATENCY, time_limit=10.0, check_outcome=check)
+        with steady_clock():
+            runs[check] = br.track(
+                robot, nominal, plant=heavy, delay=3, noise=(6e-3, 6e-2), seed=0, replan=rp
+            )
+    assert runs[True].replans == []
+    assert [r.reason for r in runs[False].replans] == ["tip_deviation"] * 6
+    assert all(r.check_time == 0.0 for r in runs[False].replans)
+    err = {c: np.linalg.norm(run.tip_error[-1]) for c, run in runs.items()}
+    assert err[True] < 0.008 < err[False]

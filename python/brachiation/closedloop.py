@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from brachiation import _core, io, validate
+from brachiation import replan as _replan_module
 from brachiation._core import Bar, BodyTrajectory, ContactEvent, Robot
 from brachiation.catching import Catch
 from brachiation.control import MPC, Controller, reference_samples
@@ -342,7 +343,20 @@ def _replanning_loop(
             continue
         q, qd = loop.last_measurement()
         k_trigger = round(ev.t / dt)
-        k_start = k_trigger + max(1, math.ceil(rp.expected_latency() / dt - 1e-9))
+        # A slow divergence (not an impact): would the current plan, tracked on, still reach
+        # the bar? (The model in closed loop with a duplicate of the controller, to the plan's
+        # end.) The prediction's wall time delays the re-plan's start like the solve's own.
+        check = 0.0
+        if rp.check_outcome and ev.reason == "tip_deviation":
+            c0 = _replan_module._clock()
+            k_end = round((rp.t_origin + rp.plan.T) / dt)
+            ahead = max(k_end - k_trigger, 1)
+            qf, qdf = loop.predict(rp.robot, controller._core, q, qd, ev.t, ahead)
+            check = _replan_module._clock() - c0
+            if not rp.predicts_miss(qf, qdf):
+                rp.monitor.reset()
+                continue
+        k_start = k_trigger + max(1, math.ceil((check + rp.expected_latency()) / dt - 1e-9))
         q, qd = loop.predict(rp.robot, controller._core, q, qd, ev.t, k_start - k_trigger)
         r = rp.solve(
             k_start * dt,
@@ -352,12 +366,13 @@ def _replanning_loop(
             t_detect=ev.t_detect,
             reason=ev.reason,
             value=ev.value,
+            check_time=check,
         )
         if not r.success:
             rp.monitor.reset()
             continue
         # Never before the solve is done (its wall time, rounded up to the control period).
-        k_apply = max(k_start, k_trigger + math.ceil(r.solve_time / dt - 1e-9))
+        k_apply = max(k_start, k_trigger + math.ceil((check + r.solve_time) / dt - 1e-9))
         if until_plan_end:
             end = max(end, k_apply)
         if (
@@ -409,6 +424,7 @@ def _contact_to_dict(c) -> dict:
 
 def _replan_to_dict(r: Replan) -> dict:
     d = {k: _plain(getattr(r, k)) for k in _REPLAN}
+    d["check_time"] = float(r.check_time)
     d["plan"] = None if r.plan is None else {"method": r.plan.method, "margin": r.plan.margin}
     return d
 
@@ -428,7 +444,10 @@ def _replan_from_file(i: int, d: dict, data: dict, robot, target, obstacles) -> 
             success=d["success"],
             status=d["status"],
         )
-    return Replan(**{k: d[k] for k in _REPLAN}, plan=plan)
+    # Run files written before the outcome check carry no check_time.
+    return Replan(
+        **{k: d[k] for k in _REPLAN}, check_time=float(d.get("check_time", 0.0)), plan=plan
+    )
 
 
 def _from_file(cls, data: dict, m: dict) -> Run:

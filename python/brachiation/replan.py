@@ -11,12 +11,15 @@ plan (time-shifted and blended into the new start state).
 Where the new plan starts: from a **prediction of the state when it takes effect**, not the
 stale measurement. At the trigger (measurement time ``t_trigger``) the expected latency ``L``
 (the fixed ``latency``, or the 90th percentile of this re-planner's recent solve times) gives
-the start time ``t_start = t_trigger + ceil(L/dt)·dt``; the state there is predicted by
+the start time ``t_start = t_trigger + ceil((C + L)/dt)·dt`` (``C``: the wall time of the
+outcome check that a tip-deviation trigger runs first, see ``check_outcome``; 0 otherwise);
+the state there is predicted by
 simulating the controller's *model* from the measurement, in closed loop with a duplicate of
 the controller tracking the old plan (``_core.ClosedLoop.predict``) — what the robot will do
 meanwhile, as far as it can know. The new plan's time 0 is ``t_start``.
 
-Honest latency: the plan takes effect at ``t_applied = max(t_start, t_trigger + ceil(S/dt)·dt)``
+Honest latency: the plan takes effect at
+``t_applied = max(t_start, t_trigger + ceil((C + S)/dt)·dt)``
 with ``S`` the measured wall time of the solve — never before the solve is done; a solve longer
 than the fixed latency is an ``overrun`` (counted, applied late, tracked from its own time
 ``t_applied − t_start``). Until then the controller keeps tracking the old plan. A re-plan that
@@ -53,8 +56,10 @@ __all__ = ["KNOT_BUCKET", "MonitorSettings", "Replan", "Replanner"]
 
 KNOT_BUCKET = 10
 """Re-plans use knot counts rounded to a multiple of this (NLPs are built once per count)."""
-MAX_REPLANS = 3
-"""Default bound on re-plans per run."""
+MAX_REPLANS = 6
+"""Default bound on re-plans per run: a disc pinched between two links hits several times
+(over the hit map up to five contacts in 150 ms), and a plan finished after a later contact is
+refused (stale), so one hit can need several re-plans."""
 T_MIN = 0.2
 """Shortest re-planned swing, s."""
 T_EXTRA = 0.6
@@ -62,8 +67,11 @@ T_EXTRA = 0.6
 MAX_ITERATIONS = 60
 """IPOPT iterations of one re-plan at most: over the hit map the median re-plan converges in 13
 and 95 % in fewer than 50; one that needs more is rarely worth waiting for."""
-TIME_LIMIT = 0.25
-"""Wall-time limit of one re-plan, s: a later plan would arrive too late to help."""
+TIME_LIMIT = 0.08
+"""Wall-time limit of one re-plan, s. Over the hit map a solve that has not converged in 80 ms
+rarely helps: the robot has left the state it started from, and giving up lets the monitor
+fire again from a fresh measurement (recovered hits over five runs: 21–24 of 24 at 80 ms,
+20–23 at 60 ms, 20–23 at 120 ms and 21–23 at 250 ms)."""
 APPROACH = (0.1, 0.05)
 """Re-planned swings: over their last 0.1 s the tip moves at most at 0.05 m/s (over the hit
 map this halves the tip speed the tracked swing ends with against a 0.05 s window)."""
@@ -76,6 +84,11 @@ LATENCY_GUESS = 0.05
 """Expected solve time before any re-plan was measured, s."""
 _clock = time.perf_counter
 """The wall clock solves are timed with (the tests replace it to make latencies exact)."""
+MISS_ERROR = 0.01
+"""A trigger starts a re-plan only if the model predicts the current plan, tracked on, ends with
+the tip farther than this from the bar (m: half the paper's 2 cm) …"""
+MISS_SPEED = 0.1
+"""… or faster than this (m/s: the hit map's grasping speed)."""
 MIN_REMAINING = 0.05
 """No re-plan is started with less than this left of the current plan (the bar is reached), s."""
 
@@ -92,7 +105,10 @@ class Replan:
       (``None`` if it did not: failed, or the run ended first); ``overrun``: the solve took
       longer than the fixed latency;
     - ``success``, ``status`` (the solver's status or the failed checks), ``plan`` (the verified
-      new plan, or the last iterate when it failed, or ``None``).
+      new plan, or the last iterate when it failed, or ``None``);
+    - ``check_time``: wall time of the outcome prediction that preceded the solve (s; 0 when
+      none ran, see ``Replanner(check_outcome=)``): ``t_start`` and ``t_applied`` count it
+      like the solve time.
     """
 
     t_detect: float
@@ -106,6 +122,7 @@ class Replan:
     plan: Plan | None
     t_applied: float | None = None
     overrun: bool = False
+    check_time: float = 0.0
 
     def applied_at(self, t: float | None) -> Replan:
         """This re-plan with ``t_applied`` set."""
@@ -128,13 +145,19 @@ class Replanner:
         method, dt, approach, torque_headroom: the twin planner's transcription, knot step
             (s), final approach ``(duration s, speed m/s)`` and torque fraction (defaults
             ``"trapezoidal"``, :data:`REPLAN_DT`, :data:`APPROACH`, :data:`TORQUE_HEADROOM`).
-        max_replans: re-plans per run at most (default 3).
+        max_replans: re-plans per run at most (default :data:`MAX_REPLANS`).
         T_min, T_extra: the re-planned swing time is free in
             ``[max(T_min, T_rest/2), max(T_rest, T_min) + T_extra]`` (``T_rest``: what is left of
-            the current plan).
+            the current plan), and never longer than the plan of :meth:`reset` plus ``T_extra``.
         time_limit, max_iterations: wall-time (s) and IPOPT-iteration limits of one re-plan
             (defaults :data:`TIME_LIMIT`, :data:`MAX_ITERATIONS`): a solve that has not
             converged by then fails and the current plan stays.
+        check_outcome: in :func:`~brachiation.track`, a trigger first predicts the current
+            plan's outcome (the controller's model in closed loop with a duplicate of the
+            controller, to the plan's end) and re-plans only if that misses the bar
+            (:meth:`predicts_miss`); the prediction's wall time counts into the latency.
+            Under large model error the tip can stray past the monitor's threshold while the
+            tracking still recovers, and a re-plan from the same wrong model does not help.
     """
 
     def __init__(
@@ -153,6 +176,7 @@ class Replanner:
         dt: float = REPLAN_DT,
         approach=APPROACH,
         torque_headroom: float = TORQUE_HEADROOM,
+        check_outcome: bool = True,
     ):
         if not isinstance(planner, Planner):
             raise ParameterError(
@@ -187,10 +211,12 @@ class Replanner:
         self.T_extra = _positive(T_extra, "T_extra")
         self.time_limit = _positive(time_limit, "time_limit")
         self.max_iterations = _count(max_iterations, "max_iterations", 1)
+        self.check_outcome = bool(check_outcome)
         self.replans: list[Replan] = []
         self._history: list[Replan] = []
         self._plan: Plan | None = None
         self._origin = 0.0
+        self._T_max = math.inf
         self._monitor: Monitor | None = None
 
     # ------------------------------------------------------------------ state of one run
@@ -204,9 +230,11 @@ class Replanner:
         if plan.robot != self.robot:
             raise ParameterError("`plan` was made for another robot than the planner's")
         self._plan, self._origin = plan, float(t0)
+        # Every re-plan of this run stays within the NLPs built here (none is built mid-run).
+        self._T_max = plan.T + self.T_extra
         self.replans = []
         self._monitor = Monitor(self.robot, self.settings)
-        for N in range(KNOT_BUCKET, self._knots(plan.T + self.T_extra) + 1, KNOT_BUCKET):
+        for N in range(KNOT_BUCKET, self._knots(self._T_max) + 1, KNOT_BUCKET):
             self.planner.nlp(N, free_time=True)
         if not self._history:
             q, qd, _ = plan.at(0.5 * plan.T)
@@ -237,6 +265,16 @@ class Replanner:
             return False
         return self._origin + self._plan.T - t >= MIN_REMAINING
 
+    def predicts_miss(self, q_end, qd_end) -> bool:
+        """Whether the predicted end state ``q_end``, ``qd_end`` ``(n,)`` (rad, rad/s) of the
+        current plan misses the bar: the tip farther than :data:`MISS_ERROR` from it or faster
+        than :data:`MISS_SPEED`."""
+        q_end = _vector(q_end, "q_end", self.robot.n)
+        qd_end = _vector(qd_end, "qd_end", self.robot.n)
+        err = float(np.linalg.norm(np.asarray(self.robot.tip(q_end)) - self.target))
+        speed = float(np.linalg.norm(self.robot.tip_velocity(q_end, qd_end)))
+        return err > MISS_ERROR or speed > MISS_SPEED
+
     def _knots(self, T: float) -> int:
         n = max(1, round(T / self.planner.dt / KNOT_BUCKET))
         return n * KNOT_BUCKET
@@ -261,6 +299,7 @@ class Replanner:
         t_detect: float | None = None,
         reason="",
         value=0.0,
+        check_time=0.0,
     ):
         """Re-plans from ``q``, ``qd`` ``(n,)`` (rad, rad/s), the (predicted) state at run time
         ``t`` s, which becomes the new plan's time 0; returns the :class:`Replan` (not yet
@@ -272,7 +311,7 @@ class Replanner:
         t_trigger = t if t_trigger is None else float(t_trigger)
         rest = max(self._origin + self._plan.T - t, 0.0)
         T_lo = max(self.T_min, 0.5 * rest)
-        T_hi = max(rest, self.T_min) + self.T_extra
+        T_hi = min(max(rest, self.T_min) + self.T_extra, max(self._T_max, T_lo))
         # The swing time guess: the rest of the plan, or the passive swing's time from the new
         # start if longer (a hit that took energy out needs longer to reach the bar).
         try:
@@ -312,6 +351,7 @@ class Replanner:
             success=ok,
             status=status,
             plan=new,
+            check_time=float(check_time),
         )
         self.replans.append(r)
         self._history.append(r)

@@ -40,7 +40,7 @@ impl Default for MonitorSettings {
             rate_jump: 0.5,
             tip_deviation: 0.03,
             settle: 0.01,
-            min_interval: 0.1,
+            min_interval: 0.05,
         }
     }
 }

@@ -35,7 +35,11 @@ from brachiation.experiments.executor import run_tasks
 from brachiation.planning.limits import DEFAULT_KNOT_DT
 
 DEFAULT_R2 = (0.2, 0.35, 0.5, 0.65, 0.8)
-MAX_ITER = 250  # per initial guess and solver
+MAX_ITER = 250  # IPOPT iterations per initial guess
+FATROP_MAX_ITER = 100
+"""fatrop iterations per initial guess: over the grid a converging fatrop solve takes 10–100
+(one of 60 took 165, tied by another guess) and a failing one runs to its limit before the
+IPOPT fallback, so a lower limit mostly saves the time of failures."""
 MAX_WALL_TIME = 8.0  # s, per IPOPT attempt
 DEFAULT_DT = (-0.5, -0.25, 0.0, 0.25, 0.5)
 FORMAT = "brachiation.sweep/2"
@@ -82,6 +86,7 @@ def settings(method: str = "paper", dt: float = DEFAULT_KNOT_DT, warm: bool = Tr
         "robot_family": "Robot.paper_with_ratio(r2)",
         "robot_at_r2_0.5": Robot.paper_with_ratio(0.5).to_dict(),
         "max_iter": MAX_ITER,
+        "fatrop_max_iter": FATROP_MAX_ITER,
         "max_wall_time_s": MAX_WALL_TIME,
         "warm_start": bool(warm),
     }
@@ -111,7 +116,7 @@ def solve_chain(
         method=method,
         dt=dt,
         solver_options={
-            "fatrop": {"max_iter": MAX_ITER},
+            "fatrop": {"max_iter": FATROP_MAX_ITER},
             "ipopt": {"max_iter": MAX_ITER, "max_wall_time": MAX_WALL_TIME},
         },
     )
