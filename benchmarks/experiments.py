@@ -1,8 +1,8 @@
-"""The paper's experiments as the README reports them: runs ``demo``, ``avoid``, ``robustness``
-(the elbow and the tip hit point), ``ladder`` and (with ``--sweep``) the 5 × 5 sweep, and writes
-their metrics to ``benchmarks/results/experiments.json`` (and ``sweep.json``), the files the
-README's tables are generated from (``benchmarks/readme_tables.py``); the sweep's heat maps
-and T* figure are copied to ``docs/figures``.
+"""The paper's experiments as the README and the docs report them: runs ``demo``, ``avoid``,
+``robustness`` (the elbow and the tip hit point), ``ladder`` and (with ``--sweep``) the 5 × 5
+sweep, and writes their metrics to ``benchmarks/results/experiments.json`` (and ``sweep.json``),
+the one copy both the README's tables (``benchmarks/readme_tables.py``) and the docs' results
+page are generated from; the sweep's heat maps and T* figure are copied to ``docs/figures``.
 
 Run: ``python benchmarks/experiments.py [--sweep] [--workers 2]``.
 """
@@ -45,7 +45,8 @@ def experiments(out: Path) -> dict:
         "avoid": avoid(default_scenario(), out / "avoid", quiet=True),
         "robustness": robustness(sc, out / "robustness", quiet=True),
         "robustness_tip": robustness(sc, out / "robustness_tip", point=4, quiet=True),
-        "ladder": ladder_experiment(sc.robot, bars, list(sc.q0), out / "ladder", quiet=True),
+        "ladder": ladder_experiment(sc.robot, bars, list(sc.q0), out / "ladder", quiet=True)
+        | {"bars": bars},
     }
 
 

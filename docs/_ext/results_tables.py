@@ -31,7 +31,7 @@ def _mm(x: float) -> str:
 
 
 def tracking(load: Load) -> Table:
-    demo, mpc, plan = load("tracking.json"), load("mpc.json"), load("plan.json")
+    demo, mpc, plan = load("experiments.json")["demo"], load("mpc.json"), load("plan.json")
     p, r = demo["plan"], demo["run"]
     v = mpc["variants"]["default (20×1 ms, blocks 2+6+12, 9 vars)"]
     auto = plan["timings"]["auto"]
@@ -61,11 +61,11 @@ def tracking(load: Load) -> Table:
             f"MPC step {v['step_median_us']:.0f} µs median, {v['step_p99_us']:.0f} µs p99",
         ],
     ]
-    return rows, ["tracking.json", "mpc.json", "plan.json"]
+    return rows, ["experiments.json", "mpc.json", "plan.json"]
 
 
 def avoidance(load: Load) -> Table:
-    d = load("avoidance.json")
+    d = load("experiments.json")["avoid"]
     rows = [
         [
             "",
@@ -87,11 +87,11 @@ def avoidance(load: Load) -> Table:
                 f"{1e3 * m['run_min_clearance_m']:+.1f}",
             ]
         )
-    return rows, ["avoidance.json"]
+    return rows, ["experiments.json"]
 
 
 def robustness(load: Load) -> Table:
-    d = load("robustness.json")
+    d = load("experiments.json")["robustness"]
     rows = [
         [
             "controller",
@@ -111,7 +111,7 @@ def robustness(load: Load) -> Table:
                 f"{c['body_speed_after_m_s']:.2f}",
             ]
         )
-    return rows, ["robustness.json"]
+    return rows, ["experiments.json"]
 
 
 def replan_hitmap(load: Load) -> Table:
@@ -183,7 +183,7 @@ def sweep(load: Load) -> Table:
 
 
 def ladder(load: Load) -> Table:
-    d = load("ladder.json")
+    d = load("experiments.json")["ladder"]
     rows = [["swing", "bar [m]", "T [s]", "final tip error x, y [mm]", "E [J]", "E_abs [J]"]]
     for i, (s, bar) in enumerate(zip(d["swings"], d["bars"], strict=True)):
         ex, ey = s["final_tip_error_m"]
@@ -208,7 +208,7 @@ def ladder(load: Load) -> Table:
             f"{t['energy_abs_J']:.2f}",
         ]
     )
-    return rows, ["ladder.json"]
+    return rows, ["experiments.json"]
 
 
 def speed(load: Load) -> Table:

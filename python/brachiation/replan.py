@@ -67,11 +67,11 @@ T_EXTRA = 0.6
 MAX_ITERATIONS = 60
 """IPOPT iterations of one re-plan at most: over the hit map the median re-plan converges in 13
 and 95 % in fewer than 50; one that needs more is rarely worth waiting for."""
-TIME_LIMIT = 0.08
-"""Wall-time limit of one re-plan, s. Over the hit map a solve that has not converged in 80 ms
-rarely helps: the robot has left the state it started from, and giving up lets the monitor
-fire again from a fresh measurement (recovered hits over five runs: 21–24 of 24 at 80 ms,
-20–23 at 60 ms, 20–23 at 120 ms and 21–23 at 250 ms)."""
+TIME_LIMIT = 0.25
+"""Wall-time limit of one re-plan, s: a later plan would arrive too late to help. (Over five
+hit-map runs each, limits of 80, 120 and 250 ms recovered 21–24, 20–23 and 21–23 of the 24 hits:
+no difference beyond the run-to-run spread; the shorter limits fail more of the benchmark's
+re-plans, 20 of 24 verified at 80 ms against 22 at 250 ms.)"""
 APPROACH = (0.1, 0.05)
 """Re-planned swings: over their last 0.1 s the tip moves at most at 0.05 m/s (over the hit
 map this halves the tip speed the tracked swing ends with against a 0.05 s window)."""
