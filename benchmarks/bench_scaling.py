@@ -11,7 +11,7 @@ link 1 at −2.35 rad, the chain folded by −1.55 rad at its middle joint, targ
 Fits ``time ∝ n^k`` by least squares in log-log and reports k per quantity, and the least n
 whose MPC step median or p99 exceeds the 1 kHz budget (1000 µs). Writes
 ``benchmarks/results/scaling.json`` and ``docs/figures/scaling.png``.
-Run: ``python benchmarks/bench_scaling.py [--n 2 3 4 6 8 12]``; ``--smoke`` runs n = 2, 3 only
+Run: ``python benchmarks/bench_scaling.py [--n 2 3 4 6 8 12]``; ``--smoke`` runs n = 3, 4 only
 and writes nothing.
 """
 
@@ -52,7 +52,15 @@ def measure(n: int) -> dict:
         roll.append((time.perf_counter() - t0) / 2000 * 1e6)
     t0 = time.perf_counter()
     planner = br.Planner(robot)
-    plan = planner.solve(q0, (0.8, 0.0))
+    try:
+        plan = planner.solve(q0, (0.8, 0.0))
+    except br.PlanningError as e:  # recorded, left out of the fits
+        return {
+            "n": n,
+            "rollout_us_per_step": float(min(roll)),
+            "plan_failed": e.status or str(e),
+            "first_plan_s": time.perf_counter() - t0,
+        }
     first = time.perf_counter() - t0
     t0 = time.perf_counter()
     planner.solve(q0, (0.8, 0.0), warm_start=plan)
@@ -105,13 +113,16 @@ def figure(rows, fits, path: Path) -> None:
 def main(argv=None) -> dict:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--n", type=int, nargs="+", default=[2, 3, 4, 6, 8, 12])
-    ap.add_argument("--smoke", action="store_true", help="n = 2, 3 only; write nothing")
+    ap.add_argument("--smoke", action="store_true", help="n = 3, 4 only; write nothing")
     a = ap.parse_args(argv)
-    ns = [2, 3] if a.smoke else a.n
+    ns = [3, 4] if a.smoke else a.n
     rows = []
     for n in ns:
         rows.append(measure(n))
         r = rows[-1]
+        if "plan_failed" in r:
+            print(f"n = {n:2d}: no verified first plan ({r['plan_failed']}): left out of the fits")
+            continue
         print(
             f"n = {n:2d}: rollout {r['rollout_us_per_step']:.2f} µs/step, MPC step "
             f"{r['mpc_step_median_us']:.0f} / {r['mpc_step_p99_us']:.0f} µs, first plan "
@@ -124,14 +135,19 @@ def main(argv=None) -> dict:
         from brachiation.experiments.common import write_json
 
         write_json(ROOT / "benchmarks" / "results" / "scaling.json", result)
-        figure(rows, result["exponents"], ROOT / "docs" / "figures" / "scaling.png")
+        planned = [r for r in rows if "plan_failed" not in r]
+        figure(planned, result["exponents"], ROOT / "docs" / "figures" / "scaling.png")
     return result
 
 
 def summarise(rows: list[dict]) -> dict:
     """Exponents and the 1 kHz budget of the measured ``rows``: the least measured n whose MPC
     step median (and, separately, p99) exceeds 1000 µs, and the n where the fitted median
-    power law reaches it."""
+    power law reaches it. Chains without a verified first plan stay in ``rows`` (with
+    ``plan_failed``) and out of the fits."""
+    everything, rows = rows, [r for r in rows if "plan_failed" not in r]
+    if len(rows) < 2:
+        raise SystemExit(f"fewer than two chains with a plan: {everything}")
     ns = [r["n"] for r in rows]
     fits = {k: exponent(ns, [r[k] for r in rows]) for k in KEYS}
     med = [r["mpc_step_median_us"] for r in rows]
@@ -145,7 +161,7 @@ def summarise(rows: list[dict]) -> dict:
     }
     return {
         "chain": f"{LENGTH} m, {MASS} kg, equal uniform links, q1 = -2.35, middle fold -1.55",
-        "rows": rows,
+        "rows": everything,
         "exponents": fits,
         "budget": budget,
         "machine": {
