@@ -343,9 +343,8 @@ def _replanning_loop(
             continue
         q, qd = loop.last_measurement()
         k_trigger = round(ev.t / dt)
-        # A slow divergence (not an impact): would the current plan, tracked on, still reach
-        # the bar? (The model in closed loop with a duplicate of the controller, to the plan's
-        # end.) The prediction's wall time delays the re-plan's start like the solve's own.
+        # A slow divergence (no impact): does the current plan, tracked on, still reach the bar?
+        # (The prediction's wall time delays the re-plan's start like the solve's own.)
         check = 0.0
         if rp.check_outcome and ev.reason == "tip_deviation":
             c0 = _replan_module._clock()
@@ -444,10 +443,8 @@ def _replan_from_file(i: int, d: dict, data: dict, robot, target, obstacles) -> 
             success=d["success"],
             status=d["status"],
         )
-    # Run files written before the outcome check carry no check_time.
-    return Replan(
-        **{k: d[k] for k in _REPLAN}, check_time=float(d.get("check_time", 0.0)), plan=plan
-    )
+    check = float(d.get("check_time", 0.0))  # none in files from before the outcome check
+    return Replan(**{k: d[k] for k in _REPLAN}, check_time=check, plan=plan)
 
 
 def _from_file(cls, data: dict, m: dict) -> Run:
