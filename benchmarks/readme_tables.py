@@ -69,7 +69,45 @@ def summary() -> str:
 """
 
 
-BLOCKS = {"summary": summary}
+SCALING = {
+    "rollout_us_per_step": ("RK4 rollout", "µs/step", 1.0, 2),
+    "mpc_step_median_us": ("MPC step, median", "µs", 1.0, 0),
+    "mpc_step_p99_us": ("MPC step, p99", "µs", 1.0, 0),
+    "first_plan_s": ("first plan", "s", 1.0, 2),
+    "warm_replan_s": ("warm re-plan", "ms", 1e3, 0),
+}
+
+
+def scaling() -> str:
+    """How the cost grows with the chain (``scaling.json`` of ``benchmarks/bench_scaling.py``)."""
+    d = load("scaling")
+    rows = [r for r in d["rows"] if "plan_failed" not in r]
+    ns = [r["n"] for r in rows]
+    head = " | ".join(f"n = {n}" for n in ns)
+    out = [f"| | grows as | {head} |", "|---|---|" + "---|" * len(ns)]
+    for key, (label, unit, scale, digits) in SCALING.items():
+        cells = " | ".join(f"{scale * r[key]:.{digits}f}" for r in rows)
+        out.append(f"| {label} [{unit}] | n^{d['exponents'][key]:.1f} | {cells} |")
+    b = d["budget"]
+    failed = [r["n"] for r in d["rows"] if "plan_failed" in r]
+    med, p99 = b["median_first_n_over"], b["p99_first_n_over"]
+    over = (
+        f"by the median step from n = {med}"
+        if med
+        else f"by the p99 step from n = {p99}"
+        if p99
+        else f"by neither the median nor the p99 step up to n = {max(ns)}"
+    )
+    note = (
+        f"The 1 kHz budget (1000 µs) is left {over}; the fitted median reaches it at "
+        f"n ≈ {b['median_fit_reaches_budget_at_n']:.0f} (load {d['machine']['load_average'][0]:.1f})."
+    )
+    if failed:
+        note += f" No verified first plan for n = {', '.join(map(str, failed))} (left out)."
+    return "\n".join(out) + "\n\n" + note + "\n"
+
+
+BLOCKS = {"summary": summary, "scaling": scaling}
 
 
 def render(text: str) -> tuple[str, list[str]]:

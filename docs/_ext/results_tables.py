@@ -152,6 +152,29 @@ def replan_speed(load: Load) -> Table:
     return rows, ["replan.json"]
 
 
+def scaling(load: Load) -> Table:
+    d = load("scaling.json")
+    rows_ = [r for r in d["rows"] if "plan_failed" not in r]
+    cols = [
+        ("rollout_us_per_step", "RK4 rollout [µs/step]", 1.0, 2),
+        ("mpc_step_median_us", "MPC step median [µs]", 1.0, 0),
+        ("mpc_step_p99_us", "MPC step p99 [µs]", 1.0, 0),
+        ("first_plan_s", "first plan [s]", 1.0, 2),
+        ("warm_replan_s", "warm re-plan [ms]", 1e3, 0),
+    ]
+    rows = [["", "grows as", *(f"n = {r['n']}" for r in rows_)]]
+    for key, label, scale, digits in cols:
+        cells = [f"{scale * r[key]:.{digits}f}" for r in rows_]
+        rows.append([label, f"n^{d['exponents'][key]:.2f}", *cells])
+    for r in d["rows"]:
+        if "plan_failed" in r:
+            rows.append(
+                [f"n = {r['n']}", "no verified first plan", r["plan_failed"]]
+                + [""] * (len(rows_) - 1)
+            )
+    return rows, ["scaling.json"]
+
+
 MC_SCENARIOS = ("nominal", "mismatch", "noise", "delay", "push", "all", "all ×3")
 
 
@@ -267,4 +290,5 @@ TABLES: dict[str, Callable[[Load], Table]] = {
     "mpc_speed": mpc_speed,
     "replan_hitmap": replan_hitmap,
     "replan_speed": replan_speed,
+    "scaling": scaling,
 }
