@@ -15,7 +15,8 @@ contact (the issue's reference). From each state, timed (wall clock):
 Prints the medians, the p95 and the cold/warm ratios, and writes
 ``benchmarks/results/replan.json``. With ``--hitmap`` it also runs the hit map
 (``brachiation robustness --map``: MPC, MPC + re-planning, TVLQR + re-planning, measured
-latencies) and writes ``benchmarks/results/hitmap.json``.
+latencies) ``--map-runs`` times (3) and writes ``benchmarks/results/hitmap.json``: the cells of the
+first run and the recovered counts of every run.
 Run: ``python benchmarks/bench_replan.py [--quick] [--hitmap]``.
 """
 
@@ -63,6 +64,7 @@ def main() -> None:
     ap.add_argument("--no-cold", action="store_true", help="skip the cold plans")
     ap.add_argument("--hitmap", action="store_true", help="also run the hit map")
     ap.add_argument("--workers", type=int, default=2, help="hit map worker processes")
+    ap.add_argument("--map-runs", type=int, default=3, help="hit map repetitions (3)")
     args = ap.parse_args()
     if args.hitmap:
         import tempfile
@@ -70,8 +72,17 @@ def main() -> None:
         from brachiation.config import load
         from brachiation.experiments.hitmap import hit_map
 
+        # The counts vary from run to run (measured solve times decide where each re-plan
+        # starts and whether it arrives in time): the map is run --map-runs times, the cells
+        # of the first run are stored, and every run's counts.
+        runs = []
         with tempfile.TemporaryDirectory() as tmp:
-            res = hit_map(load(None), tmp, workers=args.workers)
+            for _ in range(args.map_runs):
+                runs.append(hit_map(load(None), tmp, workers=args.workers, quiet=bool(runs)))
+        res = runs[0]
+        res["runs"] = [
+            {c: r["controllers"][c]["recovered"] for c in r["controllers"]} for r in runs
+        ]
         machine = {"cpus": os.cpu_count(), "load_1min": os.getloadavg()[0]}
         HITMAP.write_text(json.dumps({"machine": machine, **res}, indent=1) + "\n")
     robot = br.Robot.paper()

@@ -52,6 +52,8 @@ def summary() -> str:
     ]
     per_step = dyn["rollout_us_per_step"]
     rec = {k: c["recovered"] for k, c in hm["controllers"].items()}
+    spread = [r["MPC + re-planning"] for r in hm.get("runs", [])]
+    spread = f" ({min(spread)}–{max(spread)} over {len(spread)} runs)" if len(spread) > 1 else ""
     pushed = load("avoidance_pushes")
     plain, rows = pushed["mpc"], pushed["mpc_rows"]
     return f"""| | paper | this project |
@@ -61,7 +63,7 @@ def summary() -> str:
 | obstacle: least clearance of the plan, with / without avoidance | clear / hits | {num(clear[0], 1, True)} mm / {num(clear[1], 1, True)} mm |
 | hit by a free 0.4 kg disc: final tip error, MPC / TVLQR | < 20 mm | **{rob["MPC"]["final_tip_error_mm"]:.1f} mm** / {rob["TVLQR"]["final_tip_error_mm"]:.1f} mm |
 | the disc on the tip's path (`--hit-point 4`): MPC / MPC + re-planning | — | {tip["MPC"]["final_tip_error_mm"]:.0f} mm / {tip["MPC + re-planning"]["final_tip_error_mm"]:.1f} mm |
-| hit map, 24 hits recovered: MPC / MPC + re-planning (load {hm["machine"]["load_1min"]:.1f}) | — | {rec["MPC"]} / **{rec["MPC + re-planning"]}** |
+| hit map, 24 hits recovered: MPC / MPC + re-planning (load {hm["machine"]["load_1min"]:.1f}) | — | {rec["MPC"]} / **{rec["MPC + re-planning"]}**{spread} |
 | obstacle scenario, 30 pushed runs touching the disc: MPC / MPC with clearance rows | — | {plain["touches"]} / {rows["touches"]} (step {rows["step_median_us"]:.0f} µs median) |
 | Monte-Carlo, all disturbances at once: MPC success ({mc["trials"]} trials) | — | {100 * mc["summary"]["MPC"]["all"]["success_rate"]:.0f} % |
 | planner: warm re-plan | < 200 ms (SNOPT) | **{1e3 * plan["timings"]["auto"]["replan_warm_s"]:.0f} ms** |

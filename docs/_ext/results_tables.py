@@ -126,6 +126,12 @@ def replan_hitmap(load: Load) -> Table:
         rows.append(
             [name, f"{c['recovered']} of {c['hits']}", f"{c['replans']} ({applied})", solve]
         )
+    for name in d["controllers"]:
+        counts = [r[name] for r in d.get("runs", [])]
+        if len(counts) > 1:
+            rows.append(
+                [f"{name}: over {len(counts)} runs", f"{min(counts)}–{max(counts)}", "", ""]
+            )
     load_1min = d["machine"]["load_1min"]
     rows.append(["measured at 1-minute load", f"{load_1min:.1f}", "", ""])
     return rows, ["hitmap.json"]
