@@ -7,10 +7,11 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use super::collision::PyContactModel;
-use super::control::{reference, run_options, with_controller, PushTuple, PyRunResult};
+use super::control::{reference, with_controller};
 use super::convert::{to_py1, vec1, PyCoreError};
 use super::grasp::PyGrasp;
 use super::robot::PyRobot;
+use super::run::{run_options, PushTuple, PyRunResult};
 use super::ParameterError;
 use crate::control::{predict_closed_loop, ClosedLoop, Monitor, MonitorSettings, Pause, Trigger};
 use crate::plant::{Hooks, PlantHook};

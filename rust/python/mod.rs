@@ -9,7 +9,9 @@ mod convert;
 mod export;
 mod grasp;
 mod robot;
+mod run;
 mod scene;
+mod settings;
 
 use pyo3::prelude::*;
 
