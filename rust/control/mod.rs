@@ -12,6 +12,7 @@
 mod baselines;
 pub mod monitor;
 mod reference;
+mod run;
 pub mod runner;
 mod tvlqr;
 
