@@ -6,7 +6,7 @@ use std::sync::Arc;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use super::collision::PyContactModel;
+use super::contact::PyContactModel;
 use super::control::{reference, with_controller};
 use super::convert::{to_py1, vec1, PyCoreError};
 use super::grasp::PyGrasp;

@@ -4,6 +4,7 @@
 
 mod closedloop;
 mod collision;
+mod contact;
 mod control;
 mod convert;
 mod export;
@@ -30,7 +31,7 @@ fn core_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("DEFAULT_MARGIN", crate::scene::DEFAULT_MARGIN)?;
     robot::register(m)?;
     scene::register(m)?;
-    collision::register(m)?;
+    contact::register(m)?;
     control::register(m)?;
     closedloop::register(m)?;
     grasp::register(m)?;

@@ -3,7 +3,6 @@
 
 use brachiation::{MjIntegrator, MjcfOptions, Robot};
 
-
 /// Minimal well-formedness check of the generated subset of XML: tags balance and nest.
 fn balanced(xml: &str) -> std::result::Result<(), String> {
     let mut stack: Vec<String> = Vec::new();
