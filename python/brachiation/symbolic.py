@@ -1,7 +1,7 @@
 """Symbolic (CasADi) dynamics and kinematics of the planar n-link brachiation robot.
 
 The second implementation of the one dynamics specification (the first is the Rust core,
-``rust/dynamics.rs``); ``tests/test_symbolic.py`` asserts that both agree to 1e-10 at random
+``rust/dynamics/``); ``tests/test_symbolic.py`` asserts that both agree to 1e-10 at random
 states, so the planner can never optimise a model other than the one the simulator runs.
 
 Coordinates as in CONVENTIONS.md: ``q1`` absolute from +x, ``q2…qn`` relative, counter-clockwise
