@@ -23,7 +23,10 @@ MAX_KNOTS = 2000
 raises it)."""
 MAX_WALL_TIME = 60.0
 """Wall-time budget of one :meth:`~brachiation.planning.Planner.solve`, s (all guesses; the
-paper's swing takes ≈ 0.5 s; ``Planner(max_wall_time=…)`` raises it)."""
+paper's swing takes ≈ 0.5 s; ``Planner(max_wall_time=…)`` raises it). IPOPT stops at it; a
+fatrop solve cannot be stopped midway (CasADi's fatrop interface has no time option and does
+not call the iteration callback), so it is bounded by its iteration limit instead, and no
+further guess starts once the budget is spent."""
 
 
 def knot_count(T: float, dt: float, max_knots: int = MAX_KNOTS) -> int:
