@@ -252,8 +252,11 @@ def test_predicts_miss_judges_the_end_state_against_the_bar(robot, nominal, repl
     q_short = np.ravel(q_end).copy()
     q_short[0] += 0.02 / np.linalg.norm(robot.tip(q_short))
     assert replanner.predicts_miss(q_short, np.zeros(robot.n))
-    # On the bar but moving at ≈ 0.2 m/s: a miss too.
-    assert replanner.predicts_miss(np.ravel(q_end), np.r_[0.2 / 1.2, np.zeros(robot.n - 1)])
+    # On the bar but turning about the grip so that the tip moves at 0.2 m/s: a miss too.
+    reach = np.linalg.norm(robot.tip(np.ravel(q_end)))
+    spin = np.r_[0.2 / reach, np.zeros(robot.n - 1)]
+    assert np.linalg.norm(robot.tip_velocity(np.ravel(q_end), spin)) == pytest.approx(0.2)
+    assert replanner.predicts_miss(np.ravel(q_end), spin)
     with pytest.raises(br.ShapeError, match="q_end"):
         replanner.predicts_miss(np.zeros(2), np.zeros(robot.n))
 

@@ -88,7 +88,8 @@ MISS_ERROR = 0.01
 """A trigger starts a re-plan only if the model predicts the current plan, tracked on, ends with
 the tip farther than this from the bar (m: half the paper's 2 cm) …"""
 MISS_SPEED = 0.1
-"""… or faster than this (m/s: the hit map's grasping speed)."""
+"""… or faster than this (m/s: slow enough to close a gripper on the bar; the hit map judges a
+recovery by the same speed)."""
 MIN_REMAINING = 0.05
 """No re-plan is started with less than this left of the current plan (the bar is reached), s."""
 

@@ -4,8 +4,9 @@
 //!
 //! 1. linearise `ẋ = f(x, u)` exactly (analytic [`Robot::linearize_into`]):
 //!    `δẋ = A δx + B δu + f(x*, u*)`;
-//! 2. discretise over the prediction step `h` ([`Discretization`](crate::linear::Discretization): the paper's forward Euler,
-//!    or the exact zero-order hold, the default);
+//! 2. discretise over the prediction step `h`
+//!    ([`Discretization`](crate::linear::Discretization): the paper's forward Euler, or the
+//!    exact zero-order hold, the default);
 //! 3. linearise the tip output `y = fk(q) ≈ tip(q*) + J(q*) δq` (the paper's `C`, `f`);
 //! 4. condense over `N` prediction steps, the torque deviations from the plan blocked into a few
 //!    piecewise-constant blocks, and minimise

@@ -14,14 +14,19 @@ from pathlib import Path
 
 import numpy as np
 
+from brachiation.closedloop import MISS_TOLERANCE
 from brachiation.config import Scenario
 from brachiation.experiments.common import out_dir, write_json
 from brachiation.experiments.executor import run_tasks
+from brachiation.replan import MISS_SPEED
 
 FRACTIONS = (0.25, 0.35, 0.45, 0.55, 0.65, 0.75)
 CONTROLLERS = ("MPC", "MPC + re-planning", "TVLQR + re-planning")
-RECOVERED_ERROR = 0.02  # m, the paper's tolerance
-RECOVERED_SPEED = 0.1  # m/s, slow enough to close a gripper on the bar
+RECOVERED_ERROR = MISS_TOLERANCE
+"""m: the paper's 2 cm, the tolerance a tracked run's status is judged by."""
+RECOVERED_SPEED = MISS_SPEED
+"""m/s: slow enough to close a gripper on the bar; the re-planner's outcome check uses the same
+speed to decide that a plan still reaches the bar."""
 COLUMNS = [
     "controller",
     "point",
