@@ -3,6 +3,7 @@ re-plan takes effect no earlier than its solve, recovers a hit tracking alone ca
 keeps the old plan when it fails, round-trips through run files, and drives another loop."""
 
 import contextlib
+import dataclasses
 import itertools
 import math
 
@@ -290,11 +291,14 @@ def test_the_outcome_check_skips_replans_the_tracking_does_not_need(robot, plann
 def test_a_pinched_disc_needs_more_than_three_replans(robot, nominal, planner):
     """The disc on joint 3's path at 25 % is caught between links 2 and 3 (over 100 contact
     steps): each later contact makes the plan being solved stale, so the hit needs four
-    re-plans. The old budget of three ends at the bar too fast to grasp (0.35 m/s)."""
+    re-plans. The old budget of three ends at the bar too fast to grasp (0.35 m/s). No re-plan
+    builds an NLP: all were built at reset."""
     center = place_body(robot, nominal.resample(0.001), 0.25 * nominal.T, 0.05, 3)
     ends = {}
     for budget in (3, br.replan.MAX_REPLANS):
         rp = br.Replanner(planner, TARGET, latency=LATENCY, time_limit=10.0, max_replans=budget)
+        rp.reset(nominal)
+        built = set(rp.planner._nlps)
         with steady_clock():
             run = br.track(
                 robot,
@@ -302,8 +306,26 @@ def test_a_pinched_disc_needs_more_than_three_replans(robot, nominal, planner):
                 bodies=[br.FreeBody(center=center, radius=0.05, mass=0.4)],
                 replan=rp,
             )
+        # Every re-plan re-solved an NLP built at reset: none was built mid-run.
+        assert set(rp.planner._nlps) == built
         speed = np.linalg.norm(robot.tip_velocity(run.q[-1], run.qd[-1]))
         ends[budget] = (np.linalg.norm(run.tip_error[-1]), speed, len(run.replans))
     assert ends[3][2] == 3 and ends[3][1] > 0.3
     err, speed, count = ends[br.replan.MAX_REPLANS]
     assert count == 4 and err < 1e-3 and speed < 0.01
+
+
+def test_replans_stay_within_the_nlps_built_at_reset(robot, planner, nominal):
+    """A re-plan of a re-planned swing longer than the reset plan would need more knots than
+    reset built (an NLP build mid-run takes ≈ 0.5 s): its swing time is capped at the reset
+    plan's T + T_extra instead."""
+    rp = br.Replanner(planner, TARGET, latency=LATENCY, max_iterations=1)
+    rp.reset(nominal)
+    built = set(rp.planner._nlps)
+    long = dataclasses.replace(nominal, t=nominal.t * (nominal.T + rp.T_extra + 0.2) / nominal.T)
+    first = rp.solve(0.0, nominal.q[0], nominal.qd[0])
+    rp.replans[-1] = dataclasses.replace(first, success=True, plan=long)  # as if it were that
+    rp.adopt(rp.replans[-1], 0.0)
+    r = rp.solve(0.0, nominal.q[0], nominal.qd[0])
+    assert set(rp.planner._nlps) == built
+    assert r.plan is None or r.plan.T <= nominal.T + rp.T_extra + 1e-9

@@ -431,7 +431,9 @@ class Replanner:
         :class:`Replan`, solved here (blocking) from the measured state and, if successful,
         already adopted: reset the controller on ``replan.plan`` and step it with
         ``t − replan.t_start`` from now on (``t_start`` is ``t``: a blocking loop has no
-        latency to predict across)."""
+        latency to predict across). The outcome check (``check_outcome``) needs the controller
+        and its model in closed loop, which this hook does not have: here every trigger
+        re-plans; call :meth:`predicts_miss` on your own prediction to skip one."""
         if not (isinstance(t, int | float) and math.isfinite(t)):
             raise ParameterError(f"`t` must be a finite time in s, got {t!r}")
         ev = self.monitor.update(t, q, qd, applied, self.tip_ref(t))
