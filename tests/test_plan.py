@@ -317,3 +317,33 @@ def test_shorter_chains_plan_too(n):
     assert np.linalg.norm(robot.tip_velocity(p.q[-1], p.qd[-1])) < 1e-6
     if n >= 3:
         assert np.min(robot.self_clearance(p.resample(1e-3).q)) >= -1e-6
+
+
+# ------------------------------------------------------------------------- self-collision
+def test_self_collision_rows_are_lazy_and_stay_once_needed(monkeypatch):
+    # The sweep's (r2 = 0.65, dT = −0.5 s) swing: the second guess's optimum folds the arm
+    # through itself. The first guess is solved without the self-collision rows; once one
+    # attempt needed them, every later solve has them, and they go to IPOPT, not fatrop.
+    from brachiation.config import SWEEP_Q0, SWEEP_TARGET
+    from brachiation.experiments.sweep import t_star
+
+    planner = Planner(br.Robot.paper_with_ratio(0.65))
+    solves = []
+    inner = Planner._solve_once
+
+    def spy(self, nlp, *args, **kwargs):
+        sol, stats, backend = inner(self, nlp, *args, **kwargs)
+        solves.append((nlp.self_collision, backend))
+        return sol, stats, backend
+
+    monkeypatch.setattr(Planner, "_solve_once", spy)
+    plan = planner.solve(SWEEP_Q0, SWEEP_TARGET, T=t_star(0.65) - 0.5)
+    assert plan.success
+    with_rows = [sc for sc, _ in solves]
+    assert with_rows[0] is False and True in with_rows
+    first = with_rows.index(True)
+    assert all(with_rows[first:]), solves
+    assert {b for sc, b in solves if sc} == {"ipopt"}
+    assert planner._backends(self_collision=True) == ("ipopt",)
+    assert planner._backends() == ("fatrop", "ipopt")
+    assert Planner(planner.robot, solver="fatrop")._backends(self_collision=True) == ("fatrop",)

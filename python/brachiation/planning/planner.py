@@ -139,13 +139,17 @@ class Planner:
         self._sym = SymbolicRobot(self.robot)
         self._nlps: dict[tuple[int, bool], Transcription] = {}
 
-    def _backends(self, free_time: bool = False) -> tuple[str, ...]:
+    def _backends(self, free_time: bool = False, self_collision: bool = False) -> tuple[str, ...]:
         """Solvers tried in order: ``"auto"`` is fatrop, then IPOPT if fatrop fails. A free
-        swing time couples every stage (it is not a stage variable): IPOPT only."""
+        swing time couples every stage (it is not a stage variable): IPOPT only. With the
+        self-collision rows ``"auto"`` is IPOPT only too: fatrop converged in 1 of 11 such
+        solves of the 5 × 5 sweep, so trying it first only cost its failures and its build
+        (about a third of the sweep's time)."""
         if free_time:
             return ("ipopt",)
         if self.solver == "auto":
-            return ("fatrop", "ipopt") if self.method == "paper" else ("ipopt",)
+            fatrop_first = self.method == "paper" and not self_collision
+            return ("fatrop", "ipopt") if fatrop_first else ("ipopt",)
         return (self.solver,)
 
     def knots(self, T: float) -> int:
@@ -198,7 +202,7 @@ class Planner:
         }
         if lam is not None:
             args["lam_x0"], args["lam_g0"] = lam
-        for backend in self._backends(nlp.free_time):
+        for backend in self._backends(nlp.free_time, nlp.self_collision):
             solver = nlp.solver(backend, warm=lam is not None)
             nlp.iteration_limit.limit, nlp.iteration_limit.count = limit, 0
             nlp.iteration_limit.deadline = self._deadline
@@ -317,6 +321,7 @@ class Planner:
         attempts.extend(guess_names(guesses, allow_empty=warm_start is not None))
         best, best_bad = None, None
         tried = 0
+        sc_known = False
         for name in attempts:
             if tried and time.perf_counter() > self._deadline:
                 break
@@ -334,8 +339,10 @@ class Planner:
             # a guess that needs more than EXPLORE_ITERATIONS IPOPT iterations is dropped.
             limit = max_iterations if best is None else EXPLORE_ITERATIONS
             plan = self._attempt(
-                name, guess, params, N, T, q0, qd0, target, limit, time_bounds, cost
+                name, guess, params, N, T, q0, qd0, target, limit, time_bounds, cost, sc_known
             )
+            # Once one attempt needed the self-collision rows, the later ones start with them.
+            sc_known = sc_known or bool(plan._solver_state["key"][1])
             if plan.success:
                 # Ties (the same optimum from two guesses) keep the earlier guess.
                 if best is None or plan.cost < best.cost - 1e-9 * abs(best.cost):
@@ -376,6 +383,7 @@ class Planner:
         limit=None,
         time_bounds=None,
         cost="sum",
+        sc_known=False,
     ) -> Plan:
         """One solve from ``guess = (q, qd, tau, lam)``, then the independent check.
 
@@ -384,7 +392,10 @@ class Planner:
         Self-collision rows are added lazily: the NLP without them is solved first; if its
         solution keeps every non-adjacent pair apart at the knots, it is a KKT point of the
         full problem as well (the omitted constraints are inactive, with zero multipliers);
-        only otherwise is the NLP with them solved, from the same guess.
+        only otherwise is the NLP with them solved, from the same guess. ``sc_known``: an
+        earlier attempt of this swing needed them, so this one starts with them (its optimum
+        without them would most likely violate them too, and the NLP without them, often
+        failing from those guesses, cost a sixth of the sweep's time).
 
         Obstacle rows hold at the knots; between two knots the 1 ms interpolant can dip below
         the margin (by ≈ 0.1 mm in the paper's obstacle scenario). Where it does, the rows of
@@ -395,7 +406,7 @@ class Planner:
         """
         q, qd, tau, lam = guess
         full_sc = self._needs_self_collision()
-        with_sc = full_sc and not self.lazy_self_collision
+        with_sc = full_sc and (sc_known or not self.lazy_self_collision)
         free = time_bounds is not None
         nlp = self.nlp(N, self_collision=with_sc, free_time=free, cost=cost)
         lbg = nlp.lbg

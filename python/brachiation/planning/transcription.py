@@ -213,7 +213,20 @@ class Transcription:
             fd = ca.Function("fd", [qs, qds, us], [sym.forward_dynamics(qs, qds, us)])
             acc = [fd(Q[k], QD[k], U[k]) for k in range(N + 1)]
             dyn_rows = [None] * (N + 1)
-        path = self._path_constraints(Q)
+        path_rows, path_lo, path_tags = self._path_rows()
+
+        def add_path(k, qk):
+            # One knot's obstacle and self-collision rows (the start, k = 0, is checked before).
+            if not path_lo:
+                return
+            for j, tag in enumerate(path_tags):
+                if tag is not None:
+                    self.obstacle_row[(k, *tag)] = len(lbg) + j
+            g.append(path_rows(qk))
+            lbg.extend(path_lo)
+            ubg.extend([math.inf] * len(path_lo))
+            eq.extend([False] * len(path_lo))
+
         approach_knots = approach_window(planner.approach, planner.dt)
         self.obstacle_row = {}  # (knot, obstacle, link) → row index in g
         for k in range(N):
@@ -229,19 +242,14 @@ class Transcription:
             if k == 0:
                 add(Q[0] - q0, 0.0, 0.0)
                 add(QD[0] - qd0, 0.0, 0.0)
-            for expr, lo, tag in path[k]:
-                if tag is not None:
-                    self.obstacle_row[tag] = len(lbg)
-                add(expr, lo, math.inf)
+            if k >= 1:
+                add_path(k, Q[k])
             if k >= N - approach_knots:
                 v = sym.tip_velocity(Q[k], QD[k])
                 add(ca.dot(v, v), -math.inf, planner.approach[1] ** 2)
         if dyn_rows[N] is not None:
             add(dyn_rows[N], 0.0, 0.0)
-        for expr, lo, tag in path[N]:
-            if tag is not None:
-                self.obstacle_row[tag] = len(lbg)
-            add(expr, lo, math.inf)
+        add_path(N, Q[N])
         add(sym.tip(Q[N]) - target, 0.0, 0.0)
         add(sym.tip_velocity(Q[N], QD[N]), 0.0, 0.0)
 
@@ -270,7 +278,7 @@ class Transcription:
         self.iteration_limit = IterationLimit(w.numel(), len(lbg), p.numel())
         self._equality = eq
         self._solvers: dict[tuple[str, bool], ca.Function] = {}
-        self.solver(planner._backends(free_time)[0], warm=False)
+        self.solver(planner._backends(free_time, self_collision)[0], warm=False)
         self.build_time = time.perf_counter() - t_build
 
     def solver(self, backend: str, warm: bool) -> ca.Function:
@@ -285,8 +293,9 @@ class Transcription:
             self._solvers[backend, warm] = ca.nlpsol("brachiation_plan", backend, self._nlp, opts)
         return self._solvers[backend, warm]
 
-    def _obstacle_rows(self, qk, k):
-        """(squared distance, its lower bound, tag) of every link to every obstacle at ``qk``."""
+    def _obstacle_rows(self, qk):
+        """(squared distance, its lower bound, tag ``(obstacle, link)``) of every link to every
+        obstacle at ``qk``."""
         planner, sym = self.planner, self.planner._sym
         robot = planner.robot
         pts = sym.joint_positions(qk)
@@ -297,7 +306,7 @@ class Transcription:
             for i in range(robot.n):
                 d2 = segment_point_distance_sq(pts[:, i], pts[:, i + 1], c, sym.lengths[i] ** 2)
                 # Dimensionless (d/r_min)² ≥ 1: rows of order one, whatever the obstacle size.
-                rows.append((d2 / r_min**2, 1.0, (k, o_idx, i)))
+                rows.append((d2 / r_min**2, 1.0, (o_idx, i)))
         return rows
 
     def _self_rows(self, qk):
@@ -325,20 +334,20 @@ class Transcription:
                 rows.extend((t, d_min**2) for t in terms)
         return rows
 
-    def _path_constraints(self, Q):
-        """Per knot k: (expression, lower bound, tag) rows; the start (k = 0) is given and
-        checked beforehand. Obstacle rows are tagged ``(k, obstacle, link)`` so that the solve
-        can tighten single rows (see :meth:`Planner._attempt`)."""
+    def _path_rows(self):
+        """The obstacle and self-collision rows of one knot as an SX Function of its ``q``, with
+        their lower bounds and tags (``(obstacle, link)`` or ``None``). Built once and inlined
+        per knot, so that the per-knot graph is made in CasADi, not in Python (a 4× faster
+        build of the self-collision NLP); obstacle rows are tagged so that the solve can
+        tighten single rows (see :meth:`Planner._attempt`)."""
+        q = ca.SX.sym("q", self.n)
         rows = []
-        for k, qk in enumerate(Q):
-            rk = []
-            if k >= 1:
-                if self.planner.obstacles:
-                    rk += self._obstacle_rows(qk, k)
-                if self.self_collision:
-                    rk += [(e, lo, None) for e, lo in self._self_rows(qk)]
-            rows.append(rk)
-        return rows
+        if self.planner.obstacles:
+            rows += self._obstacle_rows(q)
+        if self.self_collision:
+            rows += [(e, lo, None) for e, lo in self._self_rows(q)]
+        fn = ca.Function("path_rows", [q], [ca.vertcat(*[e for e, _, _ in rows])])
+        return fn, [float(lo) for _, lo, _ in rows], [tag for _, _, tag in rows]
 
     def pack(self, q, qd, tau, T: float | None = None) -> np.ndarray:
         """Decision vector of knot arrays (and of the swing time ``T`` s for free time)."""
