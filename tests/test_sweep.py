@@ -160,3 +160,46 @@ def test_run_tasks_streams_results_on_every_backend(cluster):
         run_tasks(math.sqrt, tasks, workers=0)
     with pytest.raises(ValueError, match="math domain error"):
         run_tasks(math.sqrt, [(-1.0,), (1.0,)], workers=2)
+
+
+def test_run_tasks_runs_a_dependency_graph_on_every_backend(cluster):
+    # Each finished task unblocks its successor (as a sweep cell unblocks the next one out):
+    # two chains 1 → 2 → 4 and 3 → 9 → 81, one graph on every backend, no barrier.
+    from brachiation.experiments.executor import run_tasks
+
+    def then(_i, value):
+        return [(value * value,)] if value < 50 else []
+
+    for kw in ({"workers": 1}, {"workers": 2}, {"scheduler": cluster.scheduler_address}):
+        out = run_tasks(abs, [(1,), (-3,)], then=lambda i, v: then(i, v) if v > 1 else [], **kw)
+        assert out == [1, 3, 9, 81], kw
+        out = run_tasks(abs, [(2,), (3,)], then=then, **kw)
+        assert sorted(out) == [2, 3, 4, 9, 16, 81, 256], kw
+    # With one worker the ready tasks run highest priority first.
+    order = []
+    run_tasks(
+        abs,
+        [(1,), (5,), (3,)],
+        workers=1,
+        priority=lambda t: t[0],
+        on_result=lambda i, v: order.append(v),
+    )
+    assert order == [5, 3, 1]
+
+
+def test_sweep_cells_wait_only_for_their_seed():
+    from brachiation.experiments.sweep import _blocked, _waiting_behind
+
+    dTs = (-0.5, -0.25, 0.0, 0.25, 0.5)
+    stored = {(0.5, d): None for d in dTs}
+    assert not _blocked((0.5, 0.0), dTs, stored, warm=True)  # the anchor starts cold
+    assert _blocked((0.5, 0.25), dTs, stored, warm=True)
+    assert not _blocked((0.5, 0.5), dTs, stored, warm=False)
+    stored[(0.5, 0.0)] = {"success": True}
+    assert not _blocked((0.5, 0.25), dTs, stored, warm=True)
+    assert not _blocked((0.5, -0.25), dTs, stored, warm=True)
+    assert _blocked((0.5, 0.5), dTs, stored, warm=True)
+    assert _waiting_behind(0.0, dTs, warm=True) == list(dTs)
+    assert _waiting_behind(0.25, dTs, warm=True) == [0.25, 0.5]
+    assert _waiting_behind(-0.25, dTs, warm=True) == [-0.5, -0.25]
+    assert _waiting_behind(0.25, dTs, warm=False) == [0.25]

@@ -129,3 +129,45 @@ def decode(path, info: dict, build, error=FileFormatError):
         if isinstance(e, BrachiationError) and not isinstance(e, ValueError):
             raise
         raise error(f"malformed header ({type(e).__name__}: {e})", path=path) from None
+
+
+@contextlib.contextmanager
+def exclusive(path: str | Path, what: str) -> Iterator[Path]:
+    """Holds the lock file ``path`` (it holds the owner's pid) while a ``what`` (e.g. a sweep)
+    writes to its folder: a second one is refused with an error naming the owner; a lock left
+    by a process that no longer exists is taken over. Removed on exit."""
+    path = Path(path)
+    for _ in range(2):
+        try:
+            fd = os.open(path, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
+            break
+        except FileExistsError:
+            try:
+                pid = int(path.read_text().strip() or "0")
+            except (OSError, ValueError):
+                pid = 0
+            if pid > 0 and _alive(pid):
+                raise ParameterError(
+                    f"another {what} (process {pid}) is writing to {path.parent}; wait for it "
+                    f"to finish or use another --out (remove {path} if that process is not a "
+                    f"{what})"
+                ) from None
+            path.unlink(missing_ok=True)  # stale: its owner is gone
+    else:
+        raise ParameterError(f"cannot take the {what} lock {path}")
+    try:
+        os.write(fd, str(os.getpid()).encode())
+        os.close(fd)
+        yield path
+    finally:
+        path.unlink(missing_ok=True)
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True

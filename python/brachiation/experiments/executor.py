@@ -4,8 +4,10 @@ the same code path, results in submission order."""
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
-from concurrent.futures import ProcessPoolExecutor, as_completed
+import heapq
+from collections.abc import Callable, Iterable, Sequence
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor
+from concurrent.futures import wait as wait_local
 
 from brachiation.errors import ParameterError
 from brachiation.validate import count
@@ -18,48 +20,87 @@ def run_tasks(
     workers: int = 2,
     scheduler: str | None = None,
     on_result: Callable[[int, object], None] | None = None,
+    then: Callable[[int, object], Iterable[tuple]] | None = None,
+    priority: Callable[[tuple], float] | None = None,
 ) -> list:
     """``[fn(*t) for t in tasks]``, computed by ``workers`` local processes (``workers=1``: in
     this process, no pool) or by the Dask cluster at ``scheduler`` (e.g.
     ``"tcp://10.0.0.5:8786"``). ``fn`` must be importable by the workers (a module-level
     function). ``on_result(i, result)``, when given, is called in this process as each task
     finishes (in completion order; the sweep stores its cells there, so that an interrupted
-    study keeps what is done). A task that raises re-raises here, with its own message, once."""
+    study keeps what is done). A task that raises re-raises here, with its own message, once.
+
+    ``then(i, result)``, when given, returns the tasks that task ``i`` unblocks (called after
+    ``on_result``); they join the same pool at once, so a study whose tasks depend on others
+    (the sweep's warm-start chains) runs as one dependency graph, without a barrier between
+    rounds. Their results follow the initial tasks' in the returned list, in the order they
+    were added. ``priority(task)`` orders the ready tasks (highest first) when more are ready
+    than workers are free (on a cluster it is Dask's task priority), so that long chains start
+    first and the workers stay busy to the end."""
     workers = count(workers, "workers", 1)
-    tasks = [tuple(t) for t in tasks]
-    results: list = [None] * len(tasks)
+    if scheduler is not None and (not isinstance(scheduler, str) or not scheduler):
+        raise ParameterError(f"`scheduler` must be an address string, got {scheduler!r}")
+    queue: list[tuple[float, int]] = []  # heap of (−priority, index)
+    every: list[tuple] = []
+    results: list = []
+
+    def add(t):
+        t = tuple(t)
+        heapq.heappush(queue, (-float(priority(t)) if priority else 0.0, len(every)))
+        every.append(t)
+        results.append(None)
 
     def done(i, value):
         results[i] = value
         if on_result is not None:
             on_result(i, value)
+        if then is not None:
+            for t in then(i, value):
+                add(t)
 
+    for t in tasks:
+        add(t)
+    if scheduler is None and (workers == 1 or (len(every) <= 1 and then is None)):
+        while queue:
+            i = heapq.heappop(queue)[1]
+            done(i, fn(*every[i]))
+        return results
     if scheduler is not None:
-        if not isinstance(scheduler, str) or not scheduler:
-            raise ParameterError(f"`scheduler` must be an address string, got {scheduler!r}")
         from dask.distributed import Client
-        from dask.distributed import as_completed as dask_completed
+        from dask.distributed import wait as wait_dask
 
         with Client(scheduler) as client:
-            futures = [client.submit(fn, *t, pure=False) for t in tasks]
-            index = {f.key: i for i, f in enumerate(futures)}
-            try:
-                for fut in dask_completed(futures):
-                    done(index[fut.key], fut.result())
-            finally:
-                client.cancel(futures)
+
+            def submit(i, prio):
+                return client.submit(fn, *every[i], pure=False, priority=round(1000 * prio))
+
+            _drain(queue, submit, lambda fs: wait_dask(fs, return_when="FIRST_COMPLETED"), done)
         return results
-    if workers == 1 or len(tasks) <= 1:
-        for i, t in enumerate(tasks):
-            done(i, fn(*t))
-        return results
-    with ProcessPoolExecutor(max_workers=min(workers, len(tasks))) as pool:
-        futures = {pool.submit(fn, *t): i for i, t in enumerate(tasks)}
-        try:
-            for fut in as_completed(futures):
-                done(futures[fut], fut.result())
-        except BaseException:
-            for fut in futures:
-                fut.cancel()
-            raise
+    size = workers if then is not None else min(workers, len(every))
+    with ProcessPoolExecutor(max_workers=size) as pool:
+        _drain(
+            queue,
+            lambda i, _prio: pool.submit(fn, *every[i]),
+            lambda fs: wait_local(fs, return_when=FIRST_COMPLETED),
+            done,
+            limit=size,
+        )
     return results
+
+
+def _drain(queue, submit, wait, done, limit=None) -> None:
+    """Submits ready tasks (at most ``limit`` in flight; ``None``: all) highest priority first,
+    hands each finished one to ``done`` and repeats until nothing is ready or running."""
+    running: dict = {}
+    try:
+        while queue or running:
+            while queue and (limit is None or len(running) < limit):
+                neg, i = heapq.heappop(queue)
+                running[submit(i, -neg)] = i
+            finished, _ = wait(list(running))
+            for fut in finished:
+                done(running.pop(fut), fut.result())
+    except BaseException:
+        for fut in running:
+            fut.cancel()
+        raise

@@ -3,10 +3,11 @@
 Each (r2, dT) cell plans the study scenario (CONVENTIONS.md: start pose with the tip at (−1, 0),
 target (1, 0)) with T = T*(r2) + dT, T* = 2·T_freefall. The cells run on
 :func:`~brachiation.experiments.executor.run_tasks` (a local pool of worker processes by
-default, the Dask cluster at ``scheduler=ADDRESS`` otherwise) in two rounds: first, cold, the
-cell of each r2 nearest dT = 0 (the anchor); then, per r2 and per side of the anchor, a chain
-that warm-starts each cell from its solved neighbour towards the anchor (``warm=False``: every
-cell cold, from all the planner's guesses).
+default, the Dask cluster at ``scheduler=ADDRESS`` otherwise) as one dependency graph: the cell
+of each r2 nearest dT = 0 (the anchor) is solved cold; every other cell is warm-started from its
+solved neighbour towards the anchor and starts as soon as that one is done, the cells with the
+longest chain behind them first (``warm=False``: every cell cold and independent, from all the
+planner's guesses).
 
 Every finished cell is written to ``cells/`` at once (atomically), so an interrupted sweep
 resumes where it stopped and recomputes only what is missing. ``settings.json`` records every
@@ -18,7 +19,6 @@ on the same folder while one runs.
 
 from __future__ import annotations
 
-import contextlib
 import json
 import math
 import os
@@ -164,46 +164,6 @@ def solve_chain(
     return rows
 
 
-@contextlib.contextmanager
-def _lock(out: Path):
-    """Refuses a second sweep on ``out`` while one runs (a lock file holding the owner's pid;
-    a lock left by a process that no longer exists is taken over)."""
-    path = out / LOCK
-    for _ in range(2):
-        try:
-            fd = os.open(path, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
-            break
-        except FileExistsError:
-            try:
-                pid = int(path.read_text().strip() or "0")
-            except (OSError, ValueError):
-                pid = 0
-            if pid > 0 and _alive(pid):
-                raise ParameterError(
-                    f"another sweep (process {pid}) is writing to {out}; wait for it to finish "
-                    f"or use another --out (remove {path} if that process is not a sweep)"
-                ) from None
-            path.unlink(missing_ok=True)  # stale: its owner is gone
-    else:
-        raise ParameterError(f"cannot take the sweep lock {path}")
-    try:
-        os.write(fd, str(os.getpid()).encode())
-        os.close(fd)
-        yield
-    finally:
-        path.unlink(missing_ok=True)
-
-
-def _alive(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:
-        return True
-    return True
-
-
 def _check_settings(out: Path, cells: Path, wanted: dict) -> None:
     """Writes ``settings.json``, or refuses a folder computed with other settings."""
     path = out / "settings.json"
@@ -253,30 +213,38 @@ def _read_cell(path: Path, say) -> dict | None:
     return row
 
 
-def _chains(r2s, dTs, stored) -> tuple[list[tuple], list[tuple]]:
-    """The tasks of the two rounds: the missing anchors (cold), then per r2 and side of the
-    anchor the missing cells in order away from it, seeded by the solved cell before them."""
+def _blocked(cell, dTs, stored, warm) -> bool:
+    """Whether ``cell`` waits for another missing cell: with ``warm``, each cell is seeded by
+    its neighbour towards the anchor (the dT nearest 0), so it waits while one between it and
+    the anchor (included) is not computed."""
+    if not warm:
+        return False
+    r, d = cell
     anchor = min(dTs, key=abs)
-    first, second = [], []
-    for r in r2s:
-        if stored.get((r, anchor)) is None:
-            first.append((r, anchor))
-        for side in (
-            sorted(d for d in dTs if d > anchor),
-            sorted((d for d in dTs if d < anchor), reverse=True),
-        ):
-            missing = [d for d in side if stored.get((r, d)) is None]
-            if missing:
-                second.append((r, tuple(missing)))
-    return first, second
+    return any(
+        stored.get((r, e)) is None for e in dTs if e != d and min(anchor, d) <= e <= max(anchor, d)
+    )
 
 
-def _seed(r, chain, dTs, stored, warm):
-    """The solved cell nearest the chain's first cell on the anchor's side (``None``: cold)."""
+def _waiting_behind(d, dTs, warm) -> list[float]:
+    """The dT values of one r2 whose cells wait for the cell at ``d`` (itself included): its
+    side of the anchor from it outwards (both sides for the anchor); only itself without
+    ``warm``."""
+    anchor = min(dTs, key=abs)
+    if not warm:
+        return [d]
+    if d == anchor:
+        return list(dTs)
+    outward = [e for e in dTs if (e - anchor) * (d - anchor) > 0]
+    return [e for e in outward if abs(e - anchor) >= abs(d - anchor)]
+
+
+def _seed(cell, dTs, stored, warm) -> dict | None:
+    """The solved cell nearest ``cell`` on the anchor's side (``None``: a cold start)."""
     if not warm:
         return None
+    r, d0 = cell
     anchor = min(dTs, key=abs)
-    d0 = chain[0]
     inward = sorted(
         (d for d in dTs if min(anchor, d0) <= d <= max(anchor, d0) and d != d0),
         key=lambda d: abs(d - d0),
@@ -319,14 +287,31 @@ def run_sweep(
     out = out_dir(out)
     cells = out_dir(out / "cells")
     wanted = settings(method, dt, warm)
-    with _lock(out):
+    with io.exclusive(out / LOCK, "sweep"):
         _check_settings(out, cells, wanted)
         stored = {(r, d): _read_cell(cells / cell_name(r, d), say) for r in r2s for d in dTs}
-        first, second = _chains(r2s, dTs, stored)
-        n_cells = len(first) + sum(len(c) for _, c in second)
+        n_cells = sum(row is None for row in stored.values())
         say(f"sweep: {len(r2s)}×{len(dTs)} cells, {n_cells} to compute, results in {out}")
         t0 = time.perf_counter()
         bar = tqdm(total=n_cells, disable=not progress, desc="cells", unit="cell")
+
+        submitted = set()
+
+        def ready() -> list[tuple]:
+            # Missing cells whose seed is computed, as tasks; ``then`` of every finished cell.
+            cells_ready = [
+                (r, d)
+                for r in r2s
+                for d in dTs
+                if stored[(r, d)] is None
+                and (r, d) not in submitted
+                and not _blocked((r, d), dTs, stored, warm)
+            ]
+            submitted.update(cells_ready)
+            return [
+                (r, (d,), method, dt, _seed((r, d), dTs, stored, warm), warm)
+                for r, d in cells_ready
+            ]
 
         def store(_i, rows):
             for row in rows:
@@ -335,15 +320,23 @@ def run_sweep(
                 stored[(row["r2"], row["dT_s"])] = row
                 bar.update(1)
 
+        def downstream(task) -> float:
+            # Seconds of swing left in the chain this cell starts: long chains go first.
+            r, (d,) = task[0], task[1]
+            ts = t_stars[r]
+            return sum(ts + e for e in _waiting_behind(d, dTs, warm))
+
+        t_stars = {r: t_star(r) for r in r2s}
         try:
-            kw = {"workers": workers, "scheduler": scheduler, "on_result": store}
-            if first:
-                run_tasks(solve_chain, [(r, (d,), method, dt, None, warm) for r, d in first], **kw)
-            tasks = [(r, c, method, dt, _seed(r, c, dTs, stored, warm), warm) for r, c in second]
-            # The longest chains first, so that the workers stay busy to the end.
-            tasks.sort(key=lambda t: -len(t[1]))
-            if tasks:
-                run_tasks(solve_chain, tasks, **kw)
+            run_tasks(
+                solve_chain,
+                ready(),
+                workers=workers,
+                scheduler=scheduler,
+                on_result=store,
+                then=lambda _i, _rows: ready(),
+                priority=downstream,
+            )
         finally:
             bar.close()
         wall = time.perf_counter() - t0
