@@ -329,3 +329,20 @@ def test_replans_stay_within_the_nlps_built_at_reset(robot, planner, nominal):
     r = rp.solve(0.0, nominal.q[0], nominal.qd[0])
     assert set(rp.planner._nlps) == built
     assert r.plan is None or r.plan.T <= nominal.T + rp.T_extra + 1e-9
+
+
+def test_the_expected_latency_errs_long(planner, nominal):
+    # The warm-up solve of reset is from the plan's own state, faster than a re-plan after a
+    # hit: the estimate never goes below LATENCY_GUESS, and follows slower measured solves.
+    from brachiation.replan import LATENCY_GUESS
+
+    rp = br.Replanner(planner, TARGET, time_limit=10.0)
+    assert rp.expected_latency() == LATENCY_GUESS
+    with steady_clock():  # every solve timed at SOLVE = 30 ms
+        rp.reset(nominal)
+    assert [r.solve_time for r in rp._history] == [pytest.approx(SOLVE)]
+    assert rp.expected_latency() == LATENCY_GUESS > SOLVE
+    slow = 0.09
+    rp._history = [r.__class__(**{**r.__dict__, "solve_time": slow}) for r in rp._history]
+    assert rp.expected_latency() == pytest.approx(slow)
+    assert br.Replanner(planner, TARGET, latency=0.02).expected_latency() == 0.02

@@ -81,7 +81,11 @@ REPLAN_DT = 0.02
 """Knot step of re-plans, s: twice the paper's, which halves the solve time; the trapezoidal
 rule keeps the replay within a few centimetres of joint angle over a re-planned swing."""
 LATENCY_GUESS = 0.05
-"""Expected solve time before any re-plan was measured, s."""
+"""Expected solve time before any re-plan was measured, and the least one expected after, s:
+the warm-up solve of :meth:`Replanner.reset` (from the plan's own state, 25 ms) is faster than
+a re-plan after a hit (33–80 ms over the hit map), and a first trigger that predicted across the
+warm-up's time started its plan too early: the README's tip hit ended < 2 cm from the bar in 4
+of 8 runs, in 13 of 14 with this floor."""
 _clock = time.perf_counter
 """The wall clock solves are timed with (the tests replace it to make latencies exact)."""
 MISS_ERROR = 0.01
@@ -282,13 +286,13 @@ class Replanner:
 
     # ------------------------------------------------------------------------ one re-plan
     def expected_latency(self) -> float:
-        """The fixed latency, or the 90th percentile of the last 20 solve times
-        (:data:`LATENCY_GUESS` before the first), s: a plan that arrives after its start time
-        was predicted from a state the robot has already left, so the estimate errs long."""
+        """The fixed latency, or the 90th percentile of the last 20 solve times, at least
+        :data:`LATENCY_GUESS`, s: a plan that arrives after its start time was predicted from a
+        state the robot has already left, so the estimate errs long."""
         if self.latency is not None:
             return self.latency
         times = [r.solve_time for r in self._history[-20:]]
-        return float(np.percentile(times, 90)) if times else LATENCY_GUESS
+        return max(float(np.percentile(times, 90)), LATENCY_GUESS) if times else LATENCY_GUESS
 
     def solve(
         self,
