@@ -4,7 +4,7 @@ sweep, and writes their metrics to ``benchmarks/results/experiments.json`` (and 
 the one copy both the README's tables (``benchmarks/readme_tables.py``) and the docs' results
 page are generated from; the sweep's heat maps and T* figure are copied to ``docs/figures``.
 
-Run: ``python benchmarks/experiments.py [--sweep] [--workers 2]``.
+Run: ``python benchmarks/experiments.py [--sweep] [--workers 2] [--sweep-runs 3]``.
 """
 
 from __future__ import annotations
@@ -50,11 +50,19 @@ def experiments(out: Path) -> dict:
     }
 
 
-def sweep(out: Path, workers: int) -> dict:
+def sweep(out: Path, workers: int, runs: int = 3) -> dict:
+    """The sweep ``runs`` times from scratch (its wall time varies from run to run); the
+    results of the last, every run's wall time."""
     from brachiation.experiments.sweep import run_sweep
 
-    rows = run_sweep(out=out / "sweep", workers=workers, progress=False, quiet=True)
+    walls = []
+    for i in range(runs):
+        folder = out / f"sweep{i}"
+        rows = run_sweep(out=folder, workers=workers, progress=False, quiet=True)
+        walls.append(json.loads((folder / "metrics.json").read_text())["wall_time_s"])
+    shutil.copytree(folder, out / "sweep")
     metrics = json.loads((out / "sweep" / "metrics.json").read_text())
+    metrics["wall_times_s"] = walls
     for name in ("heatmap.png", "heatmap_abs.png", "t_star.png"):  # the README's figures
         shutil.copyfile(out / "sweep" / name, ROOT / "docs" / "figures" / name)
     keep = ("r2", "dT_s", "T_star_s", "T_s", "success", "cost", "energy_J", "energy_abs_J")
@@ -67,6 +75,7 @@ def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--sweep", action="store_true", help="also run the 5 × 5 sweep")
     ap.add_argument("--workers", type=int, default=2, help="sweep worker processes (2)")
+    ap.add_argument("--sweep-runs", type=int, default=3, help="sweep repetitions (3)")
     ap.add_argument("--out", type=Path, default=RESULTS, help="results folder")
     a = ap.parse_args(argv)
     with tempfile.TemporaryDirectory() as tmp:
@@ -76,9 +85,11 @@ def main(argv=None) -> None:
         write_json(a.out / "experiments.json", result)
         print(f"wrote {a.out / 'experiments.json'} ({result['wall_time_s']:.0f} s)")
         if a.sweep:
-            s = sweep(Path(tmp), a.workers) | {"machine": machine()}
+            before = machine()  # the load before the sweep, not its own
+            s = sweep(Path(tmp), a.workers, a.sweep_runs) | {"machine": before}
             write_json(a.out / "sweep.json", s)
-            print(f"wrote {a.out / 'sweep.json'} (sweep {s['wall_time_s']:.1f} s)")
+            walls = ", ".join(f"{w:.1f}" for w in s["wall_times_s"])
+            print(f"wrote {a.out / 'sweep.json'} (sweep {walls} s)")
 
 
 if __name__ == "__main__":

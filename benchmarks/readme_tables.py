@@ -54,6 +54,11 @@ def summary() -> str:
     rec = {k: c["recovered"] for k, c in hm["controllers"].items()}
     spread = [r["MPC + re-planning"] for r in hm.get("runs", [])]
     spread = f" ({min(spread)}–{max(spread)} over {len(spread)} runs)" if len(spread) > 1 else ""
+    sw = load("sweep")
+    walls = sw.get("wall_times_s", [sw["wall_time_s"]])
+    walls = (
+        f" ({min(walls):.1f}–{max(walls):.1f} s over {len(walls)} runs)" if len(walls) > 1 else ""
+    )
     pushed = load("avoidance_pushes")
     plain, rows = pushed["mpc"], pushed["mpc_rows"]
     return f"""| | paper | this project |
@@ -66,6 +71,7 @@ def summary() -> str:
 | hit map, 24 hits recovered: MPC / MPC + re-planning (load {hm["machine"]["load_1min"]:.1f}) | — | {rec["MPC"]} / **{rec["MPC + re-planning"]}**{spread} |
 | obstacle scenario, 30 pushed runs touching the disc: MPC / MPC with clearance rows | — | {plain["touches"]} / {rows["touches"]} (step {rows["step_median_us"]:.0f} µs median) |
 | Monte-Carlo, all disturbances at once: MPC success ({mc["trials"]} trials) | — | {100 * mc["summary"]["MPC"]["all"]["success_rate"]:.0f} % |
+| the 5 × 5 energy sweep, warm-started, {sw["workers"]} worker processes: wall time (load {sw["machine"]["load_average"][0]:.1f}) | — | **{sw["wall_time_s"]:.1f} s**{walls} |
 | planner: warm re-plan | < 200 ms (SNOPT) | **{1e3 * plan["timings"]["auto"]["replan_warm_s"]:.0f} ms** |
 | RK4 rollout, µs per step: this / MuJoCo's C rollout | — | {per_step["brachiation simulate (Python binding)"]:.2f} / {per_step["MuJoCo rollout (C loop)"]:.2f} ({dyn["rollout_speedup_vs_mujoco"]:.0f}×) |
 """
