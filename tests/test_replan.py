@@ -345,4 +345,8 @@ def test_the_expected_latency_errs_long(planner, nominal):
     slow = 0.09
     rp._history = [r.__class__(**{**r.__dict__, "solve_time": slow}) for r in rp._history]
     assert rp.expected_latency() == pytest.approx(slow)
+    # A failed solve (here one stopped by a 0.25 s time limit) is never applied: not counted.
+    failed = rp._history[0].__class__(**{**rp._history[0].__dict__, "solve_time": 0.25})
+    rp._history.append(failed.__class__(**{**failed.__dict__, "success": False}))
+    assert rp.expected_latency() == pytest.approx(slow)
     assert br.Replanner(planner, TARGET, latency=0.02).expected_latency() == 0.02

@@ -286,12 +286,14 @@ class Replanner:
 
     # ------------------------------------------------------------------------ one re-plan
     def expected_latency(self) -> float:
-        """The fixed latency, or the 90th percentile of the last 20 solve times, at least
-        :data:`LATENCY_GUESS`, s: a plan that arrives after its start time was predicted from a
-        state the robot has already left, so the estimate errs long."""
+        """The fixed latency, or the 90th percentile of the last 20 verified solves' times, at
+        least :data:`LATENCY_GUESS`, s: a plan that arrives after its start time was predicted
+        from a state the robot has already left, so the estimate errs long. A failed solve is
+        never applied, so its time (often the time limit) says nothing about when plans
+        arrive; counted, it delayed the later starts of a hit-map run."""
         if self.latency is not None:
             return self.latency
-        times = [r.solve_time for r in self._history[-20:]]
+        times = [r.solve_time for r in self._history if r.success][-20:]
         return max(float(np.percentile(times, 90)), LATENCY_GUESS) if times else LATENCY_GUESS
 
     def solve(
