@@ -208,6 +208,12 @@ def sweep(load: Load) -> Table:
             ok = v is not None and not (isinstance(v, float) and math.isnan(v))
             cells.append(f"{v:+.2f} / {va:.2f}" if ok else "infeasible")
         rows.append([f"{r2:.2f}", *cells, f"dT = {ea['best_dT_per_r2_s'][i]:+.2f} s"])
+    walls = d.get("wall_times_s", [d["wall_time_s"]])
+    spread = ""
+    if len(walls) > 1:
+        spread = f" ({min(walls):.1f}–{max(walls):.1f} s over {len(walls)} runs)"
+    wall = f"{d['wall_time_s']:.1f} s with {d['workers']} workers{spread}"
+    rows.append(["wall time", wall, *[""] * (len(rows[0]) - 2)])
     return rows, ["sweep.json"]
 
 
