@@ -18,7 +18,7 @@ mod tvlqr;
 
 pub use baselines::{OpenLoop, PdFeedforward};
 pub use monitor::{Monitor, MonitorSettings, Trigger};
-pub use reference::Reference;
+pub use reference::{Reference, TIP_REST_SPEED};
 pub use runner::{
     predict_closed_loop, run_closed_loop, ClosedLoop, Pause, Push, RunOptions, RunResult,
 };

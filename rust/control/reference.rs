@@ -27,7 +27,12 @@ pub struct Reference {
     tip: Vec<f64>,
     hold_tau: Vec<f64>,
     hold_tip: [f64; 2],
+    tip_rests: bool,
 }
+
+/// Tip speed at the end of a reference (m/s) up to which the tip counts as at rest there (a
+/// verified plan ends at < 1e-6 m/s: the planner's zero final tip velocity).
+pub const TIP_REST_SPEED: f64 = 1e-3;
 
 /// Position of `t` on the grid: the lower index and the interpolation weight of the upper
 /// one, or past the end.
@@ -91,6 +96,12 @@ impl Reference {
             tip[2 * i + 1] = p[1];
         }
         let q_end = &q[(rows - 1) * n..];
+        let qd_end = &qd[(rows - 1) * n..];
+        // `jac` holds the last row's tip Jacobian here.
+        let v_end: Vec<f64> = (0..2)
+            .map(|a| (0..n).map(|c| jac[a * n + c] * qd_end[c]).sum())
+            .collect();
+        let tip_rests = v_end[0].hypot(v_end[1]) <= TIP_REST_SPEED;
         let hold_tau = grasp_hold_torque(robot, q_end)?;
         let hold_tip = [tip[2 * (rows - 1)], tip[2 * (rows - 1) + 1]];
         let mean_dt = t[rows - 1] / (rows - 1) as f64;
@@ -104,6 +115,7 @@ impl Reference {
             tip,
             hold_tau,
             hold_tip,
+            tip_rests,
         })
     }
 
@@ -145,6 +157,11 @@ impl Reference {
     /// End of the swing, `t_M`, s.
     pub fn duration(&self) -> f64 {
         self.t[self.t.len() - 1]
+    }
+    /// Whether the tip is at rest at the end of the swing (speed ≤ [`TIP_REST_SPEED`]): the
+    /// plan ends with the gripper on the bar, so past its end the tip is held there.
+    pub fn tip_rests_at_end(&self) -> bool {
+        self.tip_rests
     }
     /// Torque held after the swing (n − 1), N·m: see the type's documentation.
     pub fn hold_torque(&self) -> &[f64] {

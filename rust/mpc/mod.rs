@@ -26,7 +26,10 @@
 //!   in the distance travelled over the horizon and made the MPC drift by 0.35 rad on an exactly
 //!   feasible reference; with the nonlinear nominal it reproduces such a reference to rounding;
 //! - a shrinking horizon at the end of the swing: prediction steps past the plan's end carry no
-//!   state cost (the plan says nothing there; freezing the final sample made the MPC brake).
+//!   joint-state cost (the plan says nothing there; freezing the final sample made the MPC
+//!   brake), but when the plan ends with the tip at rest on the bar they keep the tip cost,
+//!   which holds the tip there (without it the last few steps of a swing had almost no cost:
+//!   after a hit the tip reached the bar at up to 1 m/s).
 //!
 //! Optionally ([`MpcConfig::obstacles`] non-empty) the QP keeps known obstacle discs clear with
 //! linearised, slack-penalised clearance rows at a few prediction steps (the module
@@ -249,8 +252,10 @@ impl Mpc {
         let mut tip = [0.0; 2];
         tip_and_jacobian(&self.robot, q, &mut tip, &mut self.jac);
         // Shrinking horizon at the end of the swing: while it is on, prediction steps past T get
-        // no state or tip cost (the plan says nothing there: the grasp takes over), and their
-        // reference torque is the last planned one. After T the full horizon tracks the hold.
+        // no joint-state cost (the plan says nothing there: the grasp takes over) and their
+        // reference torque is the last planned one; if the plan ends with the tip at rest (on
+        // the bar), they keep the tip cost, holding the tip there. After T the full horizon
+        // tracks the hold.
         let t_end = r.duration();
         let swinging = t <= t_end + 1e-9 * h;
         let mut active = steps;
@@ -327,6 +332,7 @@ impl Mpc {
             xd: &self.xd,
             yd: &self.yd,
             active,
+            hold_tip: r.tip_rests_at_end(),
             q: &self.cfg.q,
             w: &self.cfg.w,
             r: &self.cfg.r,

@@ -50,6 +50,8 @@ pub(crate) struct Condenser {
     e_next: DVector<f64>,
     qc: DMatrix<f64>,
     cw: DMatrix<f64>,
+    /// `Cᵀ W C`: the tip cost alone (prediction steps past the plan's end).
+    ctc: DMatrix<f64>,
     cmat: DMatrix<f64>,
     lin: DVector<f64>,
     r0: DVector<f64>,
@@ -83,6 +85,9 @@ pub(crate) struct StepData<'a> {
     pub yd: &'a [f64],
     /// Prediction steps (from the first) that carry state and tip costs.
     pub active: usize,
+    /// Whether the steps after `active` still carry the tip cost (the reference's tip rests
+    /// on the bar at its end, see [`crate::control::Reference::tip_rests_at_end`]).
+    pub hold_tip: bool,
     pub q: &'a DMatrix<f64>,
     pub w: &'a DMatrix<f64>,
     pub r: &'a DMatrix<f64>,
@@ -116,6 +121,7 @@ impl Condenser {
             e_next: DVector::zeros(nx),
             qc: DMatrix::zeros(nx, nx),
             cw: DMatrix::zeros(nx, 2),
+            ctc: DMatrix::zeros(nx, nx),
             cmat: DMatrix::zeros(2, nx),
             lin: DVector::zeros(nx),
             r0: DVector::zeros(nx),
@@ -136,8 +142,9 @@ impl Condenser {
         }
         // Qc = Q + Cᵀ W C, and CᵀW for the linear term.
         self.cw.gemm_tr(1.0, &self.cmat, d.w, 0.0);
+        self.ctc.gemm(1.0, &self.cw, &self.cmat, 0.0);
         self.qc.copy_from(d.q);
-        self.qc.gemm(1.0, &self.cw, &self.cmat, 1.0);
+        self.qc += &self.ctc;
         self.h.fill(0.0);
         self.g.fill(0.0);
         // Both buffers: columns of blocks not started yet must read as zero after any swap.
@@ -164,7 +171,9 @@ impl Condenser {
                 *e += c;
             }
             if j < d.active {
-                self.add_state_cost(j, w, d);
+                self.add_state_cost(j, w, d, true);
+            } else if d.hold_tip {
+                self.add_state_cost(j, w, d, false);
             }
             if let Some(slot) = self.capture[j] {
                 self.keep_positions(slot, n, nv);
@@ -197,8 +206,9 @@ impl Condenser {
     }
 
     /// Adds `‖x_j − x_d,j‖²_Q + ‖y_j − y_d,j‖²_W` of prediction step `j` (0-based, the state
-    /// after `j + 1` steps, in `g_next`, `e_next`) on the first `w` columns.
-    fn add_state_cost(&mut self, j: usize, w: usize, d: &StepData<'_>) {
+    /// after `j + 1` steps, in `g_next`, `e_next`) on the first `w` columns; only the tip
+    /// term without `joints`.
+    fn add_state_cost(&mut self, j: usize, w: usize, d: &StepData<'_>, joints: bool) {
         let nx = self.nx;
         let n = nx / 2;
         let nv = self.h.nrows();
@@ -218,14 +228,19 @@ impl Condenser {
             *s = acc;
         }
         // lin = Q r0 + Cᵀ W s0.
-        gemv_n(nx, nx, q, self.r0.as_slice(), self.lin.as_mut_slice());
+        if joints {
+            gemv_n(nx, nx, q, self.r0.as_slice(), self.lin.as_mut_slice());
+        } else {
+            self.lin.fill(0.0);
+        }
         for i in 0..nx {
             self.lin[i] += self.cw[(i, 0)] * s0[0] + self.cw[(i, 1)] * s0[1];
         }
         {
             let gn = &self.g_next.as_slice()[..nx * w];
             let t = &mut self.t.as_mut_slice()[..nx * w];
-            gemm_nn(nx, nx, w, self.qc.as_slice(), gn, 0.0, t, nx);
+            let hess = if joints { &self.qc } else { &self.ctc };
+            gemm_nn(nx, nx, w, hess.as_slice(), gn, 0.0, t, nx);
             gemm_tn_upper_acc(nx, w, gn, t, self.h.as_mut_slice(), nv);
             gemv_t_acc(nx, w, gn, self.lin.as_slice(), self.g.as_mut_slice());
         }

@@ -80,7 +80,8 @@ fn direct_cost(
     d.run(&a, cfg.dt, cfg.discretization);
     let j = robot.tip_jacobian(q).unwrap();
     let tip = robot.tip(q).unwrap();
-    // Shrinking horizon at the end of the swing: no state cost past T, torque held at T's.
+    // Shrinking horizon at the end of the swing: no joint-state cost past T (the tip cost only
+    // if the reference's tip rests at its end), torque held at T's.
     let t_end = r.duration();
     let mut ud = vec![vec![0.0; nu]; steps];
     for (k, row) in ud.iter_mut().enumerate() {
@@ -113,17 +114,20 @@ fn direct_cost(
         let tj = t + (k + 1) as f64 * cfg.dt;
         let eu = DVector::from_column_slice(vk);
         cost += (eu.transpose() * &cfg.r * &eu)[0];
-        if tj > t_end + 1e-12 {
+        let past_end = tj > t_end + 1e-12;
+        if past_end && !r.tip_rests_at_end() {
             continue;
         }
-        r.state_at(tj, &mut xq, &mut xv);
         let xb = &nominal[k];
-        let mut ex = DVector::zeros(nx);
-        for i in 0..n {
-            ex[i] = xb[i] + dx[i] - xq[i];
-            ex[n + i] = xb[n + i] + dx[n + i] - xv[i];
+        if !past_end {
+            r.state_at(tj, &mut xq, &mut xv);
+            let mut ex = DVector::zeros(nx);
+            for i in 0..n {
+                ex[i] = xb[i] + dx[i] - xq[i];
+                ex[n + i] = xb[n + i] + dx[n + i] - xv[i];
+            }
+            cost += (ex.transpose() * &cfg.q * &ex)[0];
         }
-        cost += (ex.transpose() * &cfg.q * &ex)[0];
         let yb = match cfg.prediction {
             Prediction::Linear => tip,
             Prediction::Nonlinear => robot.tip(&xb[..n]).unwrap(),
@@ -151,9 +155,37 @@ fn noise(i: usize) -> f64 {
     ((i as f64 * 12.9898).sin() * 43758.5453).fract() * 2.0 - 1.0
 }
 
+/// The robot hanging still (q1 = −π/2, the rest 0, no torque) for `steps` steps: an
+/// equilibrium, whose tip rests at its end.
+fn rest_reference(robot: &Robot, steps: usize) -> Arc<Reference> {
+    let (n, nu) = (robot.n(), robot.nu());
+    let mut pose = vec![0.0; n];
+    pose[0] = -std::f64::consts::FRAC_PI_2;
+    let q = pose.repeat(steps + 1);
+    let qd = vec![0.0; (steps + 1) * n];
+    let tau = vec![0.0; (steps + 1) * nu];
+    Arc::new(Reference::uniform(robot, DT, q, qd, tau).unwrap())
+}
+
+#[test]
+fn only_a_reference_ending_at_rest_holds_its_tip() {
+    let robot = Robot::paper();
+    assert!(!consistent_reference(&robot, 400).tip_rests_at_end());
+    assert!(rest_reference(&robot, 400).tip_rests_at_end());
+}
+
 #[test]
 fn condensed_qp_equals_the_direct_rollout_cost() {
-    let (robot, r) = paper_reference(400);
+    let robot = Robot::paper();
+    for r in [
+        consistent_reference(&robot, 400),
+        rest_reference(&robot, 400),
+    ] {
+        condensed_matches_direct(&robot, &r);
+    }
+}
+
+fn condensed_matches_direct(robot: &Robot, r: &Arc<Reference>) {
     let nu = robot.nu();
     for blocks in [vec![1, 3, 4], vec![2, 6], vec![8], vec![1; 8], vec![3, 5]] {
         for (disc, pred) in [
@@ -162,14 +194,14 @@ fn condensed_qp_equals_the_direct_rollout_cost() {
             (Discretization::Euler, Prediction::Linear),
             (Discretization::Euler, Prediction::Nonlinear),
         ] {
-            let mut cfg = MpcConfig::paper_defaults(&robot);
+            let mut cfg = MpcConfig::paper_defaults(robot);
             cfg.prediction = pred;
             cfg.horizon = 8;
             cfg.dt = 2e-3;
             cfg.blocks = blocks.clone();
             cfg.discretization = disc;
-            let mut m = Mpc::new(&robot, cfg.clone()).unwrap();
-            m.reset(&r).unwrap();
+            let mut m = Mpc::new(robot, cfg.clone()).unwrap();
+            m.reset(r).unwrap();
             let mut u_star = vec![0.0; nu];
             r.tau_at(0.0, &mut u_star);
             // Snapshots in a row (the second must not see the first's buffers), the last one
@@ -191,16 +223,7 @@ fn condensed_qp_equals_the_direct_rollout_cost() {
                 let nv = blocks.len() * nu;
                 assert_eq!(snap.p.shape(), (nv, nv));
                 let cost = |v: &[f64]| {
-                    direct_cost(
-                        &robot,
-                        &cfg,
-                        &r,
-                        t,
-                        &q,
-                        &qd,
-                        &u_star,
-                        &expand(v, &blocks, nu),
-                    )
+                    direct_cost(robot, &cfg, r, t, &q, &qd, &u_star, &expand(v, &blocks, nu))
                 };
                 let j0 = cost(&vec![0.0; nv]);
                 for trial in 0..4 {
