@@ -343,3 +343,35 @@ def test_the_expected_latency_errs_long(planner, nominal):
     rp._history.append(failed.__class__(**{**failed.__dict__, "success": False}))
     assert rp.expected_latency() == pytest.approx(slow)
     assert br.Replanner(planner, TARGET, latency=0.02).expected_latency() == 0.02
+
+
+def test_a_late_plan_is_refused_only_if_the_robot_is_nearer_the_old_one(replanner, nominal):
+    # The new plan is the nominal swing started 0.2 s late; the one tracked is the nominal.
+    from brachiation.replan import Replan
+
+    replanner.reset(nominal)
+    late = Replan(
+        t_detect=0.2,
+        t_trigger=0.2,
+        t_start=0.2,
+        reason="test",
+        value=0.0,
+        solve_time=0.0,
+        success=True,
+        status="",
+        plan=nominal,
+    )
+    t = 0.6
+    q_at = {s: np.ravel(nominal.at(s)[0]) for s in (t, t - 0.2, t - 0.4)}
+    tip = {s: np.asarray(replanner.robot.tip(q)) for s, q in q_at.items()}
+    apart = np.linalg.norm(tip[t] - tip[t - 0.2])
+    assert apart > replanner.settings.tip_deviation
+    # On the old plan: the late plan is refused, with its distance.
+    assert replanner.stale(late, t, q_at[t]) == pytest.approx(apart)
+    # On the new plan: taken.
+    assert replanner.stale(late, t, q_at[t - 0.2]) is None
+    # Off both, but farther from the old plan (as after a hit): taken.
+    far_old = np.linalg.norm(tip[t - 0.4] - tip[t])
+    far_new = np.linalg.norm(tip[t - 0.4] - tip[t - 0.2])
+    assert far_new > replanner.settings.tip_deviation and far_old > far_new
+    assert replanner.stale(late, t, q_at[t - 0.4]) is None

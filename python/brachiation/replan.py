@@ -25,7 +25,8 @@ than the fixed latency is an ``overrun`` (counted, applied late, tracked from it
 ``t_applied − t_start``). Until then the controller keeps tracking the old plan. A re-plan that
 fails its verification is recorded and the old plan stays; so does one that, when it is
 ready, finds the measured tip farther than the monitor's ``tip_deviation`` from where it
-expects it (a late plan for a state the robot has left: :meth:`Replanner.stale`).
+expects it and nearer to the old plan (a late plan for a state the robot has left:
+:meth:`Replanner.stale`).
 
 How re-plans are solved: with a twin of the given planner (same robot, obstacles, margin and
 weights) that uses the trapezoidal transcription (second order: a short swing planned on
@@ -376,13 +377,23 @@ class Replanner:
 
     def stale(self, r: Replan, t: float, q) -> float | None:
         """How far (m) the measured tip at run time ``t`` s is from where ``r``'s plan has it,
-        if farther than the monitor's ``tip_deviation`` (else ``None``): a plan that became
-        ready after its start (an overrun) may find the robot elsewhere, and tracking a plan
-        the robot is not on is worse than keeping the old one."""
-        q_plan, _, _ = r.plan.at(float(np.clip(t - r.t_start, 0.0, r.plan.T)))
+        if that is farther than the monitor's ``tip_deviation`` *and* farther than from where
+        the plan being tracked has it (else ``None``): a plan that became ready after its start
+        (an overrun) may find the robot elsewhere, and tracking a plan the robot is not on is
+        worse than keeping the old one — unless the robot has left the old one further still,
+        as after a hit (keeping it there turned a 31 mm gap into a 451 mm miss)."""
+        gap = self._tip_gap(r.plan, t - r.t_start, q)
+        if gap <= self.settings.tip_deviation:
+            return None
+        if self._plan is not None and self._tip_gap(self._plan, t - self._origin, q) >= gap:
+            return None
+        return gap
+
+    def _tip_gap(self, plan: Plan, t_local: float, q) -> float:
+        """Distance (m) of the tip at ``q`` from ``plan``'s tip at its time ``t_local`` s."""
+        q_plan, _, _ = plan.at(float(np.clip(t_local, 0.0, plan.T)))
         tip_plan = np.asarray(self.robot.tip(np.ravel(q_plan)))
-        gap = float(np.linalg.norm(np.asarray(self.robot.tip(q)) - tip_plan))
-        return gap if gap > self.settings.tip_deviation else None
+        return float(np.linalg.norm(np.asarray(self.robot.tip(q)) - tip_plan))
 
     def reject(self, r: Replan, reason: str) -> Replan:
         """Records that the verified ``r`` was not applied, and why."""
