@@ -53,7 +53,15 @@ def summary() -> str:
     per_step = dyn["rollout_us_per_step"]
     rec = {k: c["recovered"] for k, c in hm["controllers"].items()}
     spread = [r["MPC + re-planning"] for r in hm.get("runs", [])]
-    spread = f" ({min(spread)}–{max(spread)} over {len(spread)} runs)" if len(spread) > 1 else ""
+    if len(spread) > 1:
+        same = min(spread) == max(spread)
+        spread = (
+            f" (in each of {len(spread)} runs)"
+            if same
+            else f" ({min(spread)}–{max(spread)} over {len(spread)} runs)"
+        )
+    else:
+        spread = ""
     sw = load("sweep")
     walls = sw.get("wall_times_s", [sw["wall_time_s"]])
     walls = (

@@ -129,9 +129,9 @@ def replan_hitmap(load: Load) -> Table:
     for name in d["controllers"]:
         counts = [r[name] for r in d.get("runs", [])]
         if len(counts) > 1:
-            rows.append(
-                [f"{name}: over {len(counts)} runs", f"{min(counts)}–{max(counts)}", "", ""]
-            )
+            lo, hi = min(counts), max(counts)
+            span = f"{lo}" if lo == hi else f"{lo}–{hi}"
+            rows.append([f"{name}: over {len(counts)} runs", span, "", ""])
     load_1min = d["machine"]["load_1min"]
     rows.append(["measured at 1-minute load", f"{load_1min:.1f}", "", ""])
     return rows, ["hitmap.json"]
