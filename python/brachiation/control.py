@@ -254,8 +254,10 @@ class MPC(Controller):
       plan torques (``"linear"``: the paper's affine model all along the horizon, which drifts
       on an exactly feasible plan); see ``rust/mpc/mod.rs``.
 
-    Prediction steps past the end of the plan carry no state cost while the swing is on (a
-    shrinking horizon); after it the reference holds the final pose (``brachiation.Run``).
+    Prediction steps past the end of the plan carry no joint-state cost while the swing is on
+    (a shrinking horizon), but when the plan ends with the tip at rest on the bar (every verified
+    plan) they keep the tip cost, holding the tip there; after the swing the reference holds the
+    final pose (``brachiation.Run``).
 
     Obstacle-aware tracking (off by default; ``rust/mpc/clearance.rs``): with ``obstacles``
     (:class:`~brachiation.Obstacle` discs) the QP also keeps, at the prediction steps
