@@ -254,10 +254,9 @@ class MPC(Controller):
       plan torques (``"linear"``: the paper's affine model all along the horizon, which drifts
       on an exactly feasible plan); see ``rust/mpc/mod.rs``.
 
-    Prediction steps past the end of the plan carry no joint-state cost while the swing is on
-    (a shrinking horizon), but when the plan ends with the tip at rest on the bar (every verified
-    plan) they keep the tip cost, holding the tip there; after the swing the reference holds the
-    final pose (``brachiation.Run``).
+    Prediction steps past the plan's end carry no joint-state cost while the swing is on, but
+    keep the tip cost if the plan ends with the tip at rest (every verified plan), holding it on
+    the bar; after the swing the reference holds the final pose (``brachiation.Run``).
 
     Obstacle-aware tracking (off by default; ``rust/mpc/clearance.rs``): with ``obstacles``
     (:class:`~brachiation.Obstacle` discs) the QP also keeps, at the prediction steps
