@@ -34,26 +34,15 @@ impl Robot {
                 format!("{:?}", b.shape()),
             ));
         }
-        let mut qdd = [0.0; 16];
+        // On the stack for every chain the control path sees; on the heap beyond 16 links.
+        let (mut stack, mut heap) = ([0.0; 16], Vec::new());
         let qdd = if n <= 16 {
-            &mut qdd[..n]
+            &mut stack[..n]
         } else {
-            return self.linearize_alloc(q, qd, tau, ws, a, b);
+            heap.resize(n, 0.0);
+            &mut heap[..]
         };
         self.linearize_with(q, qd, tau, ws, a, b, qdd)
-    }
-
-    fn linearize_alloc(
-        &self,
-        q: &[f64],
-        qd: &[f64],
-        tau: &[f64],
-        ws: &mut Workspace,
-        a: &mut DMatrix<f64>,
-        b: &mut DMatrix<f64>,
-    ) -> Result<()> {
-        let mut qdd = vec![0.0; self.n()];
-        self.linearize_with(q, qd, tau, ws, a, b, &mut qdd)
     }
 
     #[allow(clippy::too_many_arguments)]

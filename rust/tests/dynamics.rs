@@ -55,7 +55,19 @@ fn physical_robot() -> impl Strategy<Value = Robot> {
 
 /// A robot with a random state `(q, qd, tau)`: angles in ±π, rates in ±5 rad/s, torques ±5 N·m.
 fn robot_state() -> impl Strategy<Value = (Robot, Vec<f64>, Vec<f64>, Vec<f64>)> {
-    any_robot().prop_flat_map(|r| {
+    state_of(any_robot())
+}
+
+/// As [`robot_state`], a fifth of the chains with 20 links: past the 16-link stack buffers of
+/// the control path, so the heap fallback is exercised too.
+fn robot_state_with_long_chains() -> impl Strategy<Value = (Robot, Vec<f64>, Vec<f64>, Vec<f64>)> {
+    state_of(prop_oneof![4 => any_robot().boxed(), 1 => robot_n(20).boxed()])
+}
+
+fn state_of(
+    robots: impl Strategy<Value = Robot>,
+) -> impl Strategy<Value = (Robot, Vec<f64>, Vec<f64>, Vec<f64>)> {
+    robots.prop_flat_map(|r| {
         let n = r.n();
         (
             Just(r),
@@ -257,7 +269,7 @@ proptest! {
     }
 
     #[test]
-    fn linearisation_matches_central_differences((r, q, qd, tau) in robot_state()) {
+    fn linearisation_matches_central_differences((r, q, qd, tau) in robot_state_with_long_chains()) {
         let n = r.n();
         let (a, b) = r.linearize(&q, &qd, &tau).unwrap();
         prop_assert_eq!(a.shape(), (2 * n, 2 * n));
