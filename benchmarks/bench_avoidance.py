@@ -41,10 +41,10 @@ def main() -> None:
         "loadavg_after": list(os.getloadavg()),
     }
     write_json(RESULTS, res)
-    for name in ("mpc", "mpc_rows"):
+    for name in ("mpc", "mpc_rows", "mpc_rows_w"):
         d = res[name]
         print(
-            f"{name:9s} touches {d['touches']:2d}/{d['runs']}  step median "
+            f"{name:10s} touches {d['touches']:2d}/{d['runs']}  step median "
             f"{d['step_median_us']:.1f} us  p99 {d['step_p99_us']:.1f} us  fallbacks "
             f"{d['fallbacks']}"
         )

@@ -68,7 +68,8 @@ def summary() -> str:
         f" ({min(walls):.1f}–{max(walls):.1f} s over {len(walls)} runs)" if len(walls) > 1 else ""
     )
     pushed = load("avoidance_pushes")
-    plain, rows = pushed["mpc"], pushed["mpc_rows"]
+    plain, rows, low_w = pushed["mpc"], pushed["mpc_rows"], pushed["mpc_rows_w"]
+    w_label = f"{pushed['tip_weight']:.0e}".replace("e+0", "e")
     return f"""| | paper | this project |
 |---|---|---|
 | tracking: final tip error, MPC at 1 kHz | < 20 mm | **{err:.2f} mm** |
@@ -77,7 +78,7 @@ def summary() -> str:
 | hit by a free 0.4 kg disc: final tip error, MPC / TVLQR | < 20 mm | **{rob["MPC"]["final_tip_error_mm"]:.1f} mm** / {rob["TVLQR"]["final_tip_error_mm"]:.1f} mm |
 | the disc on the tip's path (`--hit-point 4`): MPC / MPC + re-planning | — | {tip["MPC"]["final_tip_error_mm"]:.0f} mm / {tip["MPC + re-planning"]["final_tip_error_mm"]:.1f} mm |
 | hit map, 24 hits recovered: MPC / MPC + re-planning (load {hm["machine"]["load_1min"]:.1f}) | — | {rec["MPC"]} / **{rec["MPC + re-planning"]}**{spread} |
-| obstacle scenario, 30 pushed runs touching the disc: MPC / MPC with clearance rows | — | {plain["touches"]} / {rows["touches"]} (step {rows["step_median_us"]:.0f} µs median) |
+| obstacle scenario, {rows["runs"]} pushed runs touching the disc: MPC / with clearance rows / rows and W = {w_label} | — | {plain["touches"]} / {rows["touches"]} / **{low_w["touches"]}** (step {low_w["step_median_us"]:.0f} µs median) |
 | Monte-Carlo, all disturbances at once: MPC success ({mc["trials"]} trials) | — | {100 * mc["summary"]["MPC"]["all"]["success_rate"]:.0f} % |
 | the 5 × 5 energy sweep, warm-started, {sw["workers"]} worker processes: wall time (load {sw["machine"]["load_average"][0]:.1f}) | — | **{sw["wall_time_s"]:.1f} s**{walls} |
 | planner: warm re-plan | < 200 ms (SNOPT) | **{1e3 * plan["timings"]["auto"]["replan_warm_s"]:.0f} ms** |

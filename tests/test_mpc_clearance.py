@@ -103,16 +103,21 @@ def test_clearance_options_are_checked_by_name(paper):
     assert s.obstacles == [DISC]
 
 
-@pytest.mark.parametrize("seed", [14, 21])
-def test_rows_keep_pushed_runs_off_the_disc(paper, avoid_plan, seed):
-    # Two of the seeded pushes of `push_trials` after which the plain MPC touches the disc.
+def seeded_push(seed: int) -> br.Push:
+    """The push of `push_trials`' run `seed`."""
     rng = np.random.default_rng(seed)
     mag, ang = rng.uniform(10.0, 40.0), rng.uniform(0.0, 2.0 * np.pi)
-    push = br.Push(
+    return br.Push(
         t=float(rng.uniform(0.0, 0.876)),
         link=int(rng.integers(4)),
         force=(float(mag * np.cos(ang)), float(mag * np.sin(ang))),
     )
+
+
+@pytest.mark.parametrize("seed", [14, 21])
+def test_rows_keep_pushed_runs_off_the_disc(paper, avoid_plan, seed):
+    # Two of the seeded pushes of `push_trials` after which the plain MPC touches the disc.
+    push = seeded_push(seed)
     runs = {
         name: br.track(paper, avoid_plan, controller=c, obstacles=[DISC], pushes=[push])
         for name, c in (("plain", br.MPC(paper)), ("rows", br.MPC(paper, obstacles=[DISC])))
@@ -120,6 +125,31 @@ def test_rows_keep_pushed_runs_off_the_disc(paper, avoid_plan, seed):
     assert runs["plain"].contacts
     assert not runs["rows"].contacts
     assert np.linalg.norm(runs["rows"].tip_error[-1]) < 0.02
+
+
+@pytest.mark.parametrize("seed", [1, 19])
+def test_a_lower_tip_weight_keeps_the_configuration_and_the_links_off_the_disc(
+    paper, avoid_plan, seed
+):
+    # Early pushes on link 4: with the default W the tip tracks while the joints drift from the
+    # plan (> 1 rad) and a link reaches the disc; W = 1e5 keeps the configuration on the plan.
+    push = seeded_push(seed)
+    runs = {
+        w: br.track(
+            paper,
+            avoid_plan,
+            controller=br.MPC(paper, obstacles=[DISC], W=w),
+            obstacles=[DISC],
+            pushes=[push],
+        )
+        for w in (None, 1e5)
+    }
+    fine = avoid_plan.resample(0.001)
+    drift = {w: np.abs(r.q[: len(fine.q)] - fine.q[: len(r.q)]).max() for w, r in runs.items()}
+    assert push.link == 3 and push.t < 0.3
+    assert runs[None].contacts and drift[None] > 0.5
+    assert not runs[1e5].contacts and drift[1e5] < 0.3, drift
+    assert np.linalg.norm(runs[1e5].tip_error[-1]) < 2e-3
 
 
 def test_push_trials_reproduce_the_results_file():
@@ -131,7 +161,7 @@ def test_push_trials_reproduce_the_results_file():
     path = Path(__file__).resolve().parents[1] / "benchmarks" / "results" / "avoidance_pushes.json"
     saved = json.loads(path.read_text())
     r = push_trials(runs=8)
-    for key in ("mpc", "mpc_rows"):
+    for key in ("mpc", "mpc_rows", "mpc_rows_w"):
         assert r[key]["touched"] == saved[key]["touched"][:8], key
         np.testing.assert_allclose(
             r[key]["min_clearance_m"], saved[key]["min_clearance_m"][:8], atol=1e-6

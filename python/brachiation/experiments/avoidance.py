@@ -93,8 +93,10 @@ def push_trials(
     force: tuple[float, float] = (10.0, 40.0),
     push_duration: float = 0.01,
     mpc_options: dict | None = None,
+    tip_weight: float = 1e5,
 ) -> dict:
-    """Pushes during the avoidance swing, tracked by the MPC without and with clearance rows.
+    """Pushes during the avoidance swing, tracked by the MPC without and with clearance rows,
+    and with the rows and a lower tip weight.
 
     The paper's avoidance scenario (``q0 = [−2.35, 0, −1.55, 0]``, target (0.5, 0), disc of
     radius 0.1 m at (0.55, −0.2)), planned around the disc by ``Planner(robot,
@@ -103,13 +105,19 @@ def push_trials(
     random link (at its centre of mass), at a uniform time in ``[0, t_closest)`` (``t_closest``:
     the planned closest approach, from the 1 ms resampled plan). The disc is a wall of the plant
     (``track(..., obstacles=[disc])``); a run *touches* when it records any contact event.
-    Both controllers see the same pushes; ``mpc_options`` go to the MPC with rows
-    (``obstacles=[disc]`` is added).
+    Every controller sees the same pushes; ``mpc_options`` go to both MPCs with rows
+    (``obstacles=[disc]`` is added). The third, ``"mpc_rows_w"``, also has ``W = tip_weight``
+    (1/m², default 1e5, a tenth of the MPC's default): clearance belongs to the whole
+    configuration, and the default tip weight lets the configuration drift from the plan while
+    the tip tracks (joint errors of 0.16 rad on the nominal tracking swing, over 1 rad after a
+    push on link 4 early in this swing), toward the disc faster than the 20 ms horizon's rows
+    can turn it back.
 
-    Returns a dict: ``scenario``, ``t_closest_s``, ``plan_min_clearance_m``, per controller
-    (``"mpc"``, ``"mpc_rows"``) ``touches`` (runs with contact), ``min_clearance_m`` (per run,
-    link–disc surface distance, m), ``final_tip_error_m`` (per run, norm), ``fallbacks``,
-    ``step_median_us``, ``step_p99_us`` (controller step wall time over all runs), and
+    Returns a dict: ``scenario``, ``t_closest_s``, ``plan_min_clearance_m``, ``tip_weight``,
+    per controller (``"mpc"``, ``"mpc_rows"``, ``"mpc_rows_w"``) ``touches`` (runs with
+    contact), ``min_clearance_m`` (per run, link–disc surface distance, m),
+    ``final_tip_error_m`` (per run, norm), ``fallbacks``, ``step_median_us``, ``step_p99_us``
+    (controller step wall time over all runs), and
     ``pushes`` (per run: ``t`` s, ``link``, ``force`` N).
     """
     from brachiation.closedloop import Push, track
@@ -138,6 +146,7 @@ def push_trials(
     controllers = {
         "mpc": lambda: MPC(robot),
         "mpc_rows": lambda: MPC(robot, obstacles=[disc], **(mpc_options or {})),
+        "mpc_rows_w": lambda: MPC(robot, obstacles=[disc], W=tip_weight, **(mpc_options or {})),
     }
     out: dict = {
         "scenario": (
@@ -145,6 +154,7 @@ def push_trials(
             "plant wall, plan around it (Planner(obstacles=[disc])), MPC and RK4 plant at 1 kHz"
         ),
         "t_closest_s": t_closest,
+        "tip_weight": tip_weight,
         "plan_min_clearance_m": float(np.min(c_plan)),
         "pushes": [{"t": p.t, "link": p.link, "force": list(p.force)} for p in pushes],
     }
