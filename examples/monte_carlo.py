@@ -15,6 +15,8 @@ T = 2·T_freefall, 10 ms knots); every controller tracks it at 1 kHz on an RK4 p
 
 A trial succeeds when the final tip error is below 2 cm in both x and y (the paper's measure) —
 for "MPC + re-planning" at the end of the last plan (``br.Replanner``, measured latencies).
+The second re-planning row is the same loop with a tenth of the MPC's default tip weight
+(``W = 1e5``), which keeps the joints nearer the plan under pushes and model error.
 Each trial draws from its own generator ``default_rng([seed, trial])`` (plant, push) and uses the
 trial index as the sensor-noise seed, so every number here is reproducible. The same draws are
 used for every controller.
@@ -38,6 +40,7 @@ from pathlib import Path
 import numpy as np
 
 import brachiation as br
+from brachiation.config import LOW_TIP_WEIGHT, LOW_TIP_WEIGHT_ROW
 
 Q0 = np.array([-2.35, 0.0, -1.55, 0.0])
 TARGET = (0.8, 0.0)
@@ -55,6 +58,7 @@ def controllers(robot: br.Robot, plan) -> dict:
     return {
         "MPC": lambda: br.MPC(robot),
         "MPC + re-planning": lambda: br.MPC(robot),
+        LOW_TIP_WEIGHT_ROW: lambda: br.MPC(robot, W=LOW_TIP_WEIGHT),
         "TVLQR": lambda: br.TVLQR(robot, plan),
         "PD + feedforward": lambda: br.PDFeedforward(robot),
         "open loop": lambda: br.OpenLoop(),
@@ -189,13 +193,14 @@ def summarise(rows: list[dict]) -> dict:
 def print_table(summary: dict) -> None:
     print("\nsuccess rate (final tip error < 2 cm in x and y) | median final error, mm")
     head = "".join(f"{s:>17s}" for s in SCENARIOS)
-    print(f"{'controller':18s}{head}")
+    width = max(len(c) for c in summary) + 2
+    print(f"{'controller':{width}s}{head}")
     for ctrl, by in summary.items():
         cells = "".join(
             f"{100 * by[s]['success_rate']:6.0f} % {by[s]['median_error_mm']:7.1f}"
             for s in SCENARIOS
         )
-        print(f"{ctrl:18s}{cells}")
+        print(f"{ctrl:{width}s}{cells}")
 
 
 def main() -> None:

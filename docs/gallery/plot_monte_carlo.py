@@ -58,7 +58,7 @@ names = list(mc.controllers(robot, plan))
 for i, name in enumerate(names):
     for j, scenario in enumerate(scenarios):
         e = 1e3 * errors[name, scenario]
-        x = j + (i - 1.5) * 0.18 + np.zeros_like(e)
+        x = j + (i - (len(names) - 1) / 2) * 0.8 / len(names) + np.zeros_like(e)
         ax.semilogy(
             x, np.maximum(e, 1e-2), "o", ms=3.5, color=f"C{i}", label=name if j == 0 else None
         )

@@ -45,6 +45,13 @@ AVOID_TARGET = (0.5, 0.0)
 AVOID_OBSTACLE = ((0.55, -0.2), 0.1)
 SWEEP_Q0 = (-2.35213, 0.0, -1.57893, 0.0)
 SWEEP_TARGET = (1.0, 0.0)
+LOW_TIP_WEIGHT = 1e5
+"""1/m²: a tenth of the MPC's default tip weight ``W``. The joints stay nearer the plan under
+pushes and model error (obstacle pushes, Monte-Carlo), but the tip reaches the bar less gently
+after a disc hit (hit map): the experiments run it as a row of its own (docs' tracking guide,
+"Near obstacles")."""
+LOW_TIP_WEIGHT_ROW = f"MPC, W = {LOW_TIP_WEIGHT:.0e} + re-planning".replace("e+0", "e")
+"""The name of that row in the hit map and the Monte-Carlo."""
 
 _ROBOT_KEYS = {"r2", "lengths", "masses", "coms", "inertias", "link_radius", "torque_limit"}
 _SCENARIO_KEYS = {"q0", "qd0", "target", "T", "dt", "method", "margin", "obstacles"}

@@ -10,7 +10,7 @@ import numpy as np
 
 from brachiation import plots
 from brachiation._core import Obstacle, Robot
-from brachiation.config import AVOID_OBSTACLE, AVOID_TARGET, PAPER_Q0, Scenario
+from brachiation.config import AVOID_OBSTACLE, AVOID_TARGET, LOW_TIP_WEIGHT, PAPER_Q0, Scenario
 from brachiation.experiments.common import out_dir, plan_metrics, run_metrics, write_json
 from brachiation.experiments.tracking import make_mpc, make_plan
 
@@ -93,7 +93,7 @@ def push_trials(
     force: tuple[float, float] = (10.0, 40.0),
     push_duration: float = 0.01,
     mpc_options: dict | None = None,
-    tip_weight: float = 1e5,
+    tip_weight: float = LOW_TIP_WEIGHT,
 ) -> dict:
     """Pushes during the avoidance swing, tracked by the MPC without and with clearance rows,
     and with the rows and a lower tip weight.
@@ -107,7 +107,8 @@ def push_trials(
     (``track(..., obstacles=[disc])``); a run *touches* when it records any contact event.
     Every controller sees the same pushes; ``mpc_options`` go to both MPCs with rows
     (``obstacles=[disc]`` is added). The third, ``"mpc_rows_w"``, also has ``W = tip_weight``
-    (1/m², default 1e5, a tenth of the MPC's default): clearance belongs to the whole
+    (1/m², default :data:`~brachiation.config.LOW_TIP_WEIGHT` = 1e5, a tenth of the MPC's
+    default): clearance belongs to the whole
     configuration, and the default tip weight lets the configuration drift from the plan while
     the tip tracks (joint errors of 0.16 rad on the nominal tracking swing, over 1 rad after a
     push on link 4 early in this swing), toward the disc faster than the 20 ms horizon's rows

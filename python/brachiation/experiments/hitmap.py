@@ -1,5 +1,6 @@
 """The hit map: a free disc on the planned path of every joint and the tip, hit at every swing
-fraction, tracked by the MPC alone and with in-loop re-planning (MPC and TVLQR).
+fraction, tracked by the MPC alone and with in-loop re-planning (the MPC, the MPC with a tenth
+of its tip weight, :data:`~brachiation.config.LOW_TIP_WEIGHT`, and TVLQR).
 
 A hit is *recovered* when, at the end of the last plan (the run's end: re-planned swings end
 later than the nominal one), the tip is within :data:`RECOVERED_ERROR` of the bar and slower
@@ -15,13 +16,13 @@ from pathlib import Path
 import numpy as np
 
 from brachiation.closedloop import MISS_TOLERANCE
-from brachiation.config import Scenario
+from brachiation.config import LOW_TIP_WEIGHT, LOW_TIP_WEIGHT_ROW, Scenario
 from brachiation.experiments.common import out_dir, write_json
 from brachiation.experiments.executor import run_tasks
 from brachiation.replan import MISS_SPEED
 
 FRACTIONS = (0.25, 0.35, 0.45, 0.55, 0.65, 0.75)
-CONTROLLERS = ("MPC", "MPC + re-planning", "TVLQR + re-planning")
+CONTROLLERS = ("MPC", "MPC + re-planning", LOW_TIP_WEIGHT_ROW, "TVLQR + re-planning")
 RECOVERED_ERROR = MISS_TOLERANCE
 """m: the paper's 2 cm, the tolerance a tracked run's status is judged by."""
 RECOVERED_SPEED = MISS_SPEED
@@ -70,7 +71,12 @@ def hit_cells(
     for point in points:
         for frac in fractions:
             center = place_body(robot, fine, frac * plan.T, radius, point)
-            ctrl = TVLQR(robot, plan) if controller.startswith("TVLQR") else MPC(robot)
+            if controller.startswith("TVLQR"):
+                ctrl = TVLQR(robot, plan)
+            elif controller == LOW_TIP_WEIGHT_ROW:
+                ctrl = MPC(robot, W=LOW_TIP_WEIGHT)
+            else:
+                ctrl = MPC(robot)
             body = FreeBody(center=center, radius=radius, mass=mass)
             run = track(robot, plan, controller=ctrl, bodies=[body], replan=replanner)
             err = float(np.linalg.norm(run.tip_error[-1]))
