@@ -375,3 +375,41 @@ def test_a_late_plan_is_refused_only_if_the_robot_is_nearer_the_old_one(replanne
     far_new = np.linalg.norm(tip[t - 0.4] - tip[t - 0.2])
     assert far_new > replanner.settings.tip_deviation and far_old > far_new
     assert replanner.stale(late, t, q_at[t - 0.4]) is None
+
+
+def test_a_replan_from_an_infeasible_state_stops_when_its_multipliers_diverge(
+    robot, planner, nominal
+):
+    # The tip hit at 75 % of the swing: from the state 20 ms after the contact no swing reaches
+    # the bar (IPOPT reports the problem infeasible after ~270 iterations even with 1.5 s more).
+    from brachiation.replan import MAX_ITERATIONS
+
+    center = place_body(robot, nominal.resample(0.001), 0.75 * nominal.T, 0.05, robot.n)
+    run = br.track(robot, nominal, bodies=[br.FreeBody(center=center, radius=0.05, mass=0.4)])
+    k = round((run.contacts[0].t + 0.02) / run.dt)
+    rp = br.Replanner(planner, TARGET, time_limit=10.0)
+    rp.reset(nominal)
+    stopped = rp.solve(run.t[k], run.q[k], run.qd[k])
+    assert not stopped.success and "multipliers diverging" in stopped.status
+    assert stopped.plan.iterations < MAX_ITERATIONS // 2
+    rp.planner.max_multiplier = None  # the stop off: the solve runs to the cap, and fails
+    capped = rp.solve(run.t[k], run.q[k], run.qd[k])
+    assert not capped.success and "iteration limit" in capped.status
+    assert capped.plan.iterations >= MAX_ITERATIONS
+
+
+def test_the_warm_start_meets_the_rest_of_the_plan_quadratically(replanner, nominal):
+    replanner.reset(nominal)
+    t, T, N = 0.3, 0.8, 40
+    q_plan, qd_plan, _ = nominal.at(t)
+    q, qd = np.ravel(q_plan) + 0.1, np.ravel(qd_plan) - 1.0
+    warm = replanner._shifted(t, q, qd, T, N)
+    s = np.linspace(0.0, 1.0, N + 1)
+    stretch = (nominal.T - t) / T
+    rest_q, rest_qd, _ = nominal.at(t + s * (nominal.T - t))
+    w = ((1.0 - s) ** 2)[:, None]
+    np.testing.assert_allclose(warm.t, s * T, atol=1e-12)
+    np.testing.assert_allclose(warm.q - rest_q, np.broadcast_to(w * 0.1, rest_q.shape), atol=1e-9)
+    np.testing.assert_allclose(
+        warm.qd - stretch * rest_qd, w * (qd - stretch * rest_qd[0]), atol=1e-9
+    )

@@ -78,6 +78,10 @@ APPROACH = (0.1, 0.05)
 map this halves the tip speed the tracked swing ends with against a 0.05 s window)."""
 TORQUE_HEADROOM = 0.8
 """Re-planned swings use at most this fraction of the torque limit."""
+MAX_MULTIPLIER = 1e7
+"""A re-plan stops once a constraint multiplier passes this: over the hit map's post-impact
+states those of converging solves stay below 2e5, and those of the two infeasible ones pass
+1e7 by iteration 24 of the 60 they ran to (then 1e13)."""
 REPLAN_DT = 0.02
 """Knot step of re-plans, s: twice the paper's, which halves the solve time; the trapezoidal
 rule keeps the replay within a few centimetres of joint angle over a re-planned swing."""
@@ -202,6 +206,7 @@ class Replanner:
             approach=approach,
             torque_headroom=torque_headroom,
         )
+        self.planner.max_multiplier = MAX_MULTIPLIER
         self.robot = planner.robot
         self.target = _vector(target, "target", 2)
         if settings is None:
@@ -409,13 +414,16 @@ class Replanner:
 
     def _shifted(self, t_local: float, q, qd, T: float, N: int) -> Plan:
         """The rest of the current plan from ``t_local`` stretched over ``T`` s on ``N`` knots,
-        its start blended (linearly over the swing) into the measured state: the warm start."""
+        its start blended into the measured state with the weight ``(1 − s)²`` over the swing
+        fraction ``s``: the warm start. (Against a linear blend this cut the iterations of the
+        slowest converging re-plans over the hit map's post-impact states from 31–34 to
+        24–28.)"""
         p = self._plan
         s = np.linspace(0.0, 1.0, N + 1)
         rest = max(p.T - t_local, 1e-6)
         tq, tqd, ttau = p.at(np.clip(t_local + s * rest, 0.0, p.T))
         tqd = tqd * (rest / T)
-        w = (1.0 - s)[:, None]
+        w = ((1.0 - s) ** 2)[:, None]
         tq = tq + w * (q - tq[0])
         tqd = tqd + w * (qd - tqd[0])
         if self.planner.method == "paper":

@@ -134,6 +134,8 @@ class Planner:
         self.approach = validate.approach(approach)
         self.torque_headroom = validate.fraction(torque_headroom, "torque_headroom")
         self._deadline: float | None = None  # time.perf_counter() value, set per solve
+        # IPOPT solves stop once a multiplier passes this (None: never); the re-planner sets it.
+        self.max_multiplier: float | None = None
         self.max_knots = validate.count(max_knots, "max_knots", 1)
         self.max_wall_time = validate.positive(max_wall_time, "max_wall_time")
         self._sym = SymbolicRobot(self.robot)
@@ -204,10 +206,11 @@ class Planner:
             args["lam_x0"], args["lam_g0"] = lam
         for backend in self._backends(nlp.free_time, nlp.self_collision):
             solver = nlp.solver(backend, warm=lam is not None)
-            nlp.iteration_limit.limit, nlp.iteration_limit.count = limit, 0
-            nlp.iteration_limit.deadline = self._deadline
+            nlp.iteration_limit.start(limit, self._deadline, self.max_multiplier)
             sol = solver(**args)
             stats = solver.stats()
+            if backend == "ipopt" and nlp.iteration_limit.stopped:
+                stats = {**stats, "return_status": f"stopped: {nlp.iteration_limit.stopped}"}
             if stats.get("success"):
                 break
         return sol, stats, backend

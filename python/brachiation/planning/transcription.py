@@ -112,16 +112,25 @@ def solver_options(planner, backend: str, equality, warm: bool = False) -> dict:
 
 class IterationLimit(ca.Callback):
     """IPOPT iteration callback that stops the solve after ``limit`` iterations (``None``: no
-    limit) or once ``time.perf_counter()`` passes ``deadline`` (s; ``None``: none). Unlike
-    ``max_iter`` both can change between solves of one built solver."""
+    limit), once ``time.perf_counter()`` passes ``deadline`` (s; ``None``: none), or once a
+    constraint multiplier exceeds ``max_multiplier`` in magnitude (``None``: never). Unlike
+    ``max_iter`` all three can change between solves of one built solver; ``stopped`` says why
+    the last solve was stopped (``None``: it was not)."""
 
     def __init__(self, nx: int, ng: int, np_: int):
         ca.Callback.__init__(self)
         self.sizes = {"x": nx, "f": 1, "g": ng, "lam_x": nx, "lam_g": ng, "lam_p": np_}
         self.limit: int | None = None
         self.deadline: float | None = None  # a time.perf_counter() value
+        self.max_multiplier: float | None = None
         self.count = 0
+        self.stopped: str | None = None
         self.construct("brachiation_iteration_limit", {})
+
+    def start(self, limit: int | None, deadline: float | None, max_multiplier: float | None):
+        """Arms the callback for one solve."""
+        self.limit, self.deadline, self.max_multiplier = limit, deadline, max_multiplier
+        self.count, self.stopped = 0, None
 
     def get_n_in(self):
         return ca.nlpsol_n_out()
@@ -140,9 +149,18 @@ class IterationLimit(ca.Callback):
 
     def eval(self, arg):
         self.count += 1
-        over = self.limit is not None and self.count > self.limit
-        late = self.deadline is not None and time.perf_counter() > self.deadline
-        return [1 if over or late else 0]
+        if self.limit is not None and self.count > self.limit:
+            self.stopped = f"iteration limit {self.limit}"
+        elif self.deadline is not None and time.perf_counter() > self.deadline:
+            self.stopped = "time limit"
+        elif self.max_multiplier is not None:
+            lam = float(ca.mmax(ca.fabs(arg[4]))) if self.sizes["lam_g"] else 0.0
+            if lam > self.max_multiplier:
+                self.stopped = (
+                    f"multipliers diverging (|λ| = {lam:.1e} > {self.max_multiplier:.0e}): "
+                    "most likely infeasible from this start"
+                )
+        return [1 if self.stopped else 0]
 
 
 class Transcription:
