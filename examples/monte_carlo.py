@@ -24,7 +24,9 @@ used for every controller.
 Writes ``monte_carlo.json`` and ``monte_carlo.csv`` to ``--out`` (default ``out/monte_carlo``) and
 prints the table. The (controller, scenario) groups run on
 :func:`brachiation.experiments.executor.run_tasks`: ``--workers`` local processes (2), or the
-Dask cluster at ``--scheduler ADDRESS``. Run:
+Dask cluster at ``--scheduler ADDRESS``. Locally the re-planning groups run one at a time after
+the others: their latencies are measured solve times, which a second worker on the same cores
+would lengthen. Run:
 ``python examples/monte_carlo.py [--trials 50] [--seed 0] [--workers 2]``.
 """
 
@@ -165,7 +167,14 @@ def run_all(
     robot, plan, _ = tracking_plan()
     names = list(controllers(robot, plan)) if names is None else list(names)
     tasks = [(name, sc, trials, seed) for name in names for sc in scenarios]
-    groups = run_tasks(run_group, tasks, workers=workers, scheduler=scheduler)
+    # The re-planning rows time their solves on the wall clock: locally they run one at a
+    # time after the others, so that no second worker shares the cores with a solve.
+    timed = [t for t in tasks if t[0].endswith("re-planning")] if scheduler is None else []
+    rest = [t for t in tasks if t not in timed]
+    groups = run_tasks(run_group, rest, workers=workers, scheduler=scheduler)
+    groups += run_tasks(run_group, timed, workers=1) if timed else []
+    order = {t: i for i, t in enumerate(rest + timed)}
+    groups = [groups[order[t]] for t in tasks]
     rows = [row for g in groups for row in g]
     meta = {"T_s": plan.T, "plan_energy_abs_J": plan.energy_abs}
     return rows, meta

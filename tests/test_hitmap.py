@@ -39,3 +39,27 @@ def test_hit_map_writes_what_it_counts(tmp_path):
             r["recovered"] for r in res["cells"] if r["controller"] == name
         )
     assert np.isfinite(replanned["t_end_s"])
+
+
+def test_replanning_with_measured_latencies_runs_alone(tmp_path, monkeypatch):
+    # Its solve times are wall-clock latencies: no second worker may share the cores.
+    from brachiation.experiments import hitmap
+
+    calls = []
+
+    def recording(fn, tasks, workers=1, scheduler=None):
+        calls.append(([t[0] for t in tasks], workers))
+        return [fn(*t) for t in tasks]
+
+    monkeypatch.setattr(hitmap, "run_tasks", recording)
+    res = hit_map(
+        load(None),
+        tmp_path,
+        controllers=("MPC + re-planning", "MPC"),
+        fractions=(0.45,),
+        points=(4,),
+        workers=2,
+        quiet=True,
+    )
+    assert calls == [(["MPC"], 2), (["MPC + re-planning"], 1)]
+    assert [r["controller"] for r in res["cells"]] == ["MPC + re-planning", "MPC"]

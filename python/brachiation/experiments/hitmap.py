@@ -117,7 +117,8 @@ def hit_map(
     """Runs the map (``points``: joint indices 1…n, n = the tip; default all) and writes
     ``hitmap.csv``, ``hitmap.png`` and ``metrics.json`` (recovered counts per controller and
     the re-plan solve times) to ``out``. ``latency`` is the re-planner's (``None``: measured
-    solve times)."""
+    solve times; the re-planning controllers then run one at a time on a local executor).
+    ``workers`` local processes or the Dask cluster at ``scheduler`` run the controllers."""
     from brachiation import plots
     from brachiation.experiments.tracking import make_plan
 
@@ -130,7 +131,19 @@ def hit_map(
         tasks = [
             (c, plan_file, points, tuple(fractions), mass, radius, latency) for c in controllers
         ]
-        results = run_tasks(hit_cells, tasks, workers=workers, scheduler=scheduler)
+        # Re-planning with measured latencies times its solves on the wall clock: locally those
+        # controllers run one at a time after the others, so that no second worker shares the
+        # cores with a solve (two at once recovered 21–23 hits where one alone recovers 22–24).
+        timed = [
+            t
+            for t in tasks
+            if scheduler is None and latency is None and t[0].endswith("re-planning")
+        ]
+        rest = [t for t in tasks if t not in timed]
+        results = run_tasks(hit_cells, rest, workers=workers, scheduler=scheduler)
+        results += run_tasks(hit_cells, timed, workers=1) if timed else []
+        order = {t[0]: i for i, t in enumerate(rest + timed)}
+        results = [results[order[c]] for c in controllers]
     rows = [r for rs in results for r in rs]
     with (out / "hitmap.csv").open("w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=COLUMNS, extrasaction="ignore")
