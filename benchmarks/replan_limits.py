@@ -8,6 +8,11 @@ case the script also records what limits the recovery: the largest planned torqu
 applied re-plans against the torque limit, the re-planned swing time against its bound, and
 the re-plans that failed or came too late.
 
+The outcome depends on the measured solve times (they decide where each re-plan starts and
+whether it arrives in time), so every case runs ``--runs`` times (5), each run with a fresh
+re-planner; the rows of the first run are stored with every run's outcome per case
+(``runs``: final tip error, mm, and recovered).
+
 Writes ``benchmarks/results/replan_limits.json``. Run: ``python benchmarks/replan_limits.py``.
 """
 
@@ -63,21 +68,33 @@ def case(robot, plan, bodies, rp, label) -> dict:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--latency", type=float, default=None, help="fixed latency [s]")
+    ap.add_argument("--runs", type=int, default=5, help="repetitions of every case (5)")
     args = ap.parse_args()
     robot = br.Robot.paper()
     planner = br.Planner(robot)
     plan = planner.solve(Q0, TARGET)
-    rp = br.Replanner(planner, TARGET, latency=args.latency)
     fine = plan.resample(0.001)
-    rows = []
     at45 = place_body(robot, fine, 0.45 * plan.T, 0.05, robot.n)
-    for m in MASSES:
-        body = {"center": at45, "radius": 0.05, "mass": m}
-        rows.append(case(robot, plan, [body], rp, f"{m} kg disc, tip at 45 %"))
+    cases = [
+        (f"{m} kg disc, tip at 45 %", [{"center": at45, "radius": 0.05, "mass": m}]) for m in MASSES
+    ]
     first = place_body(robot, fine, 0.35 * plan.T, 0.05, robot.n)
     second = place_body(robot, fine, 0.60 * plan.T, 0.05, robot.n)
     two = [{"center": c, "radius": 0.05, "mass": 0.4} for c in (first, second)]
-    rows.append(case(robot, plan, two, rp, "two 0.4 kg discs, 35 % and 60 %"))
+    cases.append(("two 0.4 kg discs, 35 % and 60 %", two))
+    runs = []
+    for k in range(args.runs):
+        print(f"run {k + 1} of {args.runs}", flush=True)
+        rp = br.Replanner(planner, TARGET, latency=args.latency)
+        runs.append([case(robot, plan, bodies, rp, label) for label, bodies in cases])
+    rows = runs[0]
+    for i, row in enumerate(rows):
+        row["runs"] = [
+            {"final_error_mm": r[i]["final_error_mm"], "recovered": r[i]["recovered"]} for r in runs
+        ]
+        row["recovered_runs"] = sum(r[i]["recovered"] for r in runs)
+    for row in rows:
+        print(f"{row['case']:>32}: recovered in {row['recovered_runs']} of {args.runs} runs")
     RESULTS.parent.mkdir(parents=True, exist_ok=True)
     RESULTS.write_text(json.dumps({"latency_s": args.latency, "cases": rows}, indent=1) + "\n")
 
