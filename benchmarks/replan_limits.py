@@ -11,7 +11,7 @@ the re-plans that failed or came too late.
 The outcome depends on the measured solve times (they decide where each re-plan starts and
 whether it arrives in time), so every case runs ``--runs`` times (5), each run with a fresh
 re-planner; the rows of the first run are stored with every run's outcome per case
-(``runs``: final tip error, mm, and recovered).
+(``runs``: final tip error, mm, final tip speed, m/s, and recovered).
 
 Writes ``benchmarks/results/replan_limits.json``. Run: ``python benchmarks/replan_limits.py``.
 """
@@ -90,7 +90,7 @@ def main() -> None:
     rows = runs[0]
     for i, row in enumerate(rows):
         row["runs"] = [
-            {"final_error_mm": r[i]["final_error_mm"], "recovered": r[i]["recovered"]} for r in runs
+            {k: r[i][k] for k in ("final_error_mm", "final_speed_m_s", "recovered")} for r in runs
         ]
         row["recovered_runs"] = sum(r[i]["recovered"] for r in runs)
     for row in rows:

@@ -290,9 +290,55 @@ def mpc_speed(load: Load) -> Table:
     return rows, ["mpc.json"]
 
 
+def avoidance_pushes(load: Load) -> Table:
+    d = load("avoidance_pushes.json")
+    w = f"{d['tip_weight']:.0e}".replace("e+0", "e")
+    names = {
+        "mpc": "MPC",
+        "mpc_rows": "MPC with clearance rows",
+        "mpc_rows_w": f"MPC with clearance rows, W = {w}",
+    }
+    rows = [["controller", "runs touching", "least clearance [mm]", "step median / p99 [µs]"]]
+    for key, label in names.items():
+        c = d[key]
+        rows.append(
+            [
+                label,
+                f"{c['touches']} of {c['runs']}",
+                f"{1e3 * min(c['min_clearance_m']):+.2f}",
+                f"{c['step_median_us']:.0f} / {c['step_p99_us']:.0f}",
+            ]
+        )
+    return rows, ["avoidance_pushes.json"]
+
+
+def replan_limits(load: Load) -> Table:
+    d = load("replan_limits.json")
+    rows = [
+        [
+            "case",
+            "MPC alone [mm]",
+            "MPC + re-planning: recovered",
+            "final error [mm] (speed [m/s]) per run",
+        ]
+    ]
+    for c in d["cases"]:
+        runs = c["runs"]
+        rows.append(
+            [
+                c["case"],
+                f"{c['mpc_alone_error_mm']:.0f}",
+                f"{sum(r['recovered'] for r in runs)} of {len(runs)} runs",
+                ", ".join(f"{r['final_error_mm']:.1f} ({r['final_speed_m_s']:.2f})" for r in runs),
+            ]
+        )
+    return rows, ["replan_limits.json"]
+
+
 TABLES: dict[str, Callable[[Load], Table]] = {
     "tracking": tracking,
     "avoidance": avoidance,
+    "avoidance_pushes": avoidance_pushes,
     "robustness": robustness,
     "monte_carlo": monte_carlo,
     "sweep": sweep,
@@ -302,5 +348,6 @@ TABLES: dict[str, Callable[[Load], Table]] = {
     "mpc_speed": mpc_speed,
     "replan_hitmap": replan_hitmap,
     "replan_speed": replan_speed,
+    "replan_limits": replan_limits,
     "scaling": scaling,
 }
