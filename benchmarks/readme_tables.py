@@ -19,6 +19,8 @@ import re
 import sys
 from pathlib import Path
 
+from brachiation.config import LOW_TIP_WEIGHT_ROW
+
 ROOT = Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "benchmarks" / "results"
 README = ROOT / "README.md"
@@ -67,6 +69,20 @@ def summary() -> str:
     walls = (
         f" ({min(walls):.1f}–{max(walls):.1f} s over {len(walls)} runs)" if len(walls) > 1 else ""
     )
+    stress = " / ".join(
+        f"{100 * mc['summary'][c]['all ×3']['success_rate']:.0f} %"
+        for c in ("MPC", "MPC + re-planning", LOW_TIP_WEIGHT_ROW)
+    )
+    runs = mc.get("replan_runs", {})
+    if all(
+        len(runs.get(c, {}).get("all ×3", [])) > 1
+        for c in ("MPC + re-planning", LOW_TIP_WEIGHT_ROW)
+    ):
+        spans = []
+        for c in ("MPC + re-planning", LOW_TIP_WEIGHT_ROW):
+            n = runs[c]["all ×3"]
+            spans.append(f"{min(n)}" if min(n) == max(n) else f"{min(n)}–{max(n)}")
+        stress += f" (successes over {len(n)} runs: {' / '.join(spans)} of {mc['trials']})"
     pushed = load("avoidance_pushes")
     plain, rows, low_w = pushed["mpc"], pushed["mpc_rows"], pushed["mpc_rows_w"]
     w_label = f"{pushed['tip_weight']:.0e}".replace("e+0", "e")
@@ -80,6 +96,7 @@ def summary() -> str:
 | hit map, 24 hits recovered: MPC / MPC + re-planning (load {hm["machine"]["load_1min"]:.1f}) | — | {rec["MPC"]} / **{rec["MPC + re-planning"]}**{spread} |
 | obstacle scenario, {rows["runs"]} pushed runs touching the disc: MPC / with clearance rows / rows and W = {w_label} | — | {plain["touches"]} / {rows["touches"]} / **{low_w["touches"]}** (step {low_w["step_median_us"]:.0f} µs median) |
 | Monte-Carlo, all disturbances at once: MPC success ({mc["trials"]} trials) | — | {100 * mc["summary"]["MPC"]["all"]["success_rate"]:.0f} % |
+| Monte-Carlo "all ×3": MPC / MPC + re-planning / {LOW_TIP_WEIGHT_ROW} | — | {stress} |
 | the 5 × 5 energy sweep, warm-started, {sw["workers"]} worker processes: wall time (load {sw["machine"]["load_average"][0]:.1f}) | — | **{sw["wall_time_s"]:.1f} s**{walls} |
 | planner: warm re-plan | < 200 ms (SNOPT) | **{1e3 * plan["timings"]["auto"]["replan_warm_s"]:.0f} ms** |
 | RK4 rollout, µs per step: this / MuJoCo's C rollout | — | {per_step["brachiation simulate (Python binding)"]:.2f} / {per_step["MuJoCo rollout (C loop)"]:.2f} ({dyn["rollout_speedup_vs_mujoco"]:.0f}×) |

@@ -21,6 +21,10 @@ Each trial draws from its own generator ``default_rng([seed, trial])`` (plant, p
 trial index as the sensor-noise seed, so every number here is reproducible. The same draws are
 used for every controller.
 
+The re-planning rows run ``--replan-runs`` times (3; the counts vary with the measured solve
+times): the table and the CSV are the first run, ``replan_runs`` in the JSON has every run's
+successes per scenario.
+
 Writes ``monte_carlo.json`` and ``monte_carlo.csv`` to ``--out`` (default ``out/monte_carlo``) and
 prints the table. The (controller, scenario) groups run on
 :func:`brachiation.experiments.executor.run_tasks`: ``--workers`` local processes (2), or the
@@ -219,13 +223,31 @@ def main() -> None:
     parser.add_argument("--workers", type=int, default=2, help="local worker processes (2)")
     parser.add_argument("--scheduler", metavar="ADDRESS", help="dask scheduler (tcp://host:port)")
     parser.add_argument("--out", type=Path, default=Path("out/monte_carlo"))
+    parser.add_argument(
+        "--replan-runs", type=int, default=3, help="runs of the re-planning rows (3)"
+    )
     args = parser.parse_args()
     if args.trials < 1:
         parser.error("--trials must be at least 1")
+    if args.replan_runs < 1:
+        parser.error("--replan-runs must be at least 1")
     t0 = time.perf_counter()
     rows, meta = run_all(args.trials, args.seed, workers=args.workers, scheduler=args.scheduler)
     summary = summarise(rows)
     print_table(summary)
+    # The re-planning rows vary from run to run (measured solve times): run them again and
+    # store every run's successes per scenario (the table above is the first run).
+    robot, plan, _ = tracking_plan()
+    timed = [c for c in controllers(robot, plan) if c.endswith("re-planning")]
+    successes = {c: {s: [] for s in SCENARIOS} for c in timed}
+    for k in range(args.replan_runs):
+        again = rows if k == 0 else run_all(args.trials, args.seed, names=timed, workers=1)[0]
+        for c in timed:
+            for s in SCENARIOS:
+                mine = [r for r in again if r["controller"] == c and r["scenario"] == s]
+                successes[c][s].append(sum(r["success"] for r in mine))
+    for c in timed:
+        print(f"{c}, successes in all ×3 over {args.replan_runs} runs: {successes[c]['all ×3']}")
     args.out.mkdir(parents=True, exist_ok=True)
     result = {
         "scenario": "tracking swing q0=[-2.35,0,-1.55,0] → (0.8,0), T=2·T_freefall, 1 kHz",
@@ -241,6 +263,7 @@ def main() -> None:
         "seed": args.seed,
         **meta,
         "summary": summary,
+        "replan_runs": successes,
         "wall_time_s": time.perf_counter() - t0,
     }
     (args.out / "monte_carlo.json").write_text(json.dumps(result, indent=2) + "\n")

@@ -194,6 +194,11 @@ def monte_carlo(load: Load) -> Table:
         ]
         rows.append([ctrl, *cells])
     rows.append(["trials per scenario", "1", *[str(d["trials"])] * (len(MC_SCENARIOS) - 1)])
+    for ctrl, by in d.get("replan_runs", {}).items():
+        counts = [by[s] for s in MC_SCENARIOS]
+        if len(counts[0]) > 1:
+            cells = [f"{min(c)}" if min(c) == max(c) else f"{min(c)}–{max(c)}" for c in counts]
+            rows.append([f"{ctrl}: successes over {len(counts[0])} runs", *cells])
     return rows, ["monte_carlo.json"]
 
 
