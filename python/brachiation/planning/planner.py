@@ -81,6 +81,10 @@ class Planner:
             1), the rest is left to the tracking controller.
         max_knots, max_wall_time: caps of a solve (``limits.MAX_KNOTS``, ``MAX_WALL_TIME``):
             more knots raise ``ParameterError``; past the time, ``PlanningError`` names it.
+
+    The attribute ``max_multiplier`` (``None``) stops an IPOPT solve once a constraint
+    multiplier passes it, as a failed attempt whose status says so; the re-planner sets it
+    (``replan.MAX_MULTIPLIER``) so that a solve from an infeasible start ends early.
     """
 
     def __init__(
