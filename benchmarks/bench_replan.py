@@ -14,9 +14,10 @@ contact (the issue's reference). From each state, timed (wall clock):
 
 Prints the medians, the p95 and the cold/warm ratios, and writes
 ``benchmarks/results/replan.json``. With ``--hitmap`` it also runs the hit map
-(``brachiation robustness --map``: MPC, MPC + re-planning, TVLQR + re-planning, measured
-latencies) ``--map-runs`` times (3) and writes ``benchmarks/results/hitmap.json``: the cells of the
-first run and the recovered counts of every run.
+(``brachiation robustness --map``: MPC, MPC + re-planning, MPC with W = 1e5 + re-planning,
+TVLQR + re-planning, measured latencies, the re-planning rows one at a time) ``--map-runs``
+times (3) and writes ``benchmarks/results/hitmap.json``: the cells of the first run and the
+recovered counts of every run.
 Run: ``python benchmarks/bench_replan.py [--quick] [--hitmap]``.
 """
 
@@ -63,7 +64,9 @@ def main() -> None:
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--no-cold", action="store_true", help="skip the cold plans")
     ap.add_argument("--hitmap", action="store_true", help="also run the hit map")
-    ap.add_argument("--workers", type=int, default=2, help="hit map worker processes")
+    ap.add_argument(
+        "--workers", type=int, default=2, help="hit map worker processes (re-planning rows alone)"
+    )
     ap.add_argument("--map-runs", type=int, default=3, help="hit map repetitions (3)")
     args = ap.parse_args()
     if args.hitmap:

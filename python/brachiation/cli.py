@@ -156,7 +156,8 @@ def build_parser() -> argparse.ArgumentParser:
         "--map",
         action="store_true",
         help="the hit map instead: every joint and the tip × swing fractions 0.25…0.75, for "
-        "MPC, MPC + re-planning and TVLQR + re-planning (hitmap.csv, hitmap.png)",
+        "MPC, MPC + re-planning, MPC with W = 1e5 + re-planning and TVLQR + re-planning "
+        "(hitmap.csv, hitmap.png)",
     )
     p.add_argument(
         "--latency",
@@ -165,7 +166,13 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="S",
         help="fixed re-planning latency [s] (reproducible); default: the measured solve times",
     )
-    p.add_argument("--workers", type=int, default=2, help="--map: local worker processes")
+    p.add_argument(
+        "--workers",
+        type=int,
+        default=2,
+        help="--map: local worker processes (with measured latencies the re-planning rows "
+        "run one at a time after the others)",
+    )
     p.add_argument(
         "--scheduler", default=None, metavar="ADDRESS", help="--map: a Dask scheduler address"
     )
