@@ -413,3 +413,31 @@ def test_the_warm_start_meets_the_rest_of_the_plan_quadratically(replanner, nomi
     np.testing.assert_allclose(
         warm.qd - stretch * rest_qd, w * (qd - stretch * rest_qd[0]), atol=1e-9
     )
+
+
+def test_the_monitor_fires_on_every_hit_that_tracking_alone_loses(robot, nominal):
+    # The hit map's 24 hits tracked by the MPC alone: the monitor, fed what the robot measures
+    # (state, applied torque, reference tip), fires on every hit that ends off the bar
+    # (> 2 cm or > 0.1 m/s); the first trigger of a re-planning run lies on this trajectory.
+    from brachiation._core import Monitor
+    from brachiation.experiments.hitmap import FRACTIONS, RECOVERED_ERROR, RECOVERED_SPEED
+
+    fine = nominal.resample(0.001)
+    lost = fired = 0
+    for point in range(1, robot.n + 1):
+        for frac in FRACTIONS:
+            center = place_body(robot, fine, frac * nominal.T, 0.05, point)
+            disc = br.FreeBody(center=center, radius=0.05, mass=0.4)
+            run = br.track(robot, nominal, bodies=[disc])
+            speed = np.linalg.norm(robot.tip_velocity(run.q[-1], run.qd[-1]))
+            if np.linalg.norm(run.tip_error[-1]) < RECOVERED_ERROR and speed < RECOVERED_SPEED:
+                continue
+            lost += 1
+            monitor = Monitor(robot)
+            events = (
+                monitor.update(run.t[k], run.q[k], run.qd[k], run.tau[k], run.tip_ref[k])
+                for k in range(len(run.tau))
+            )
+            fired += any(e is not None for e in events)
+    assert lost >= 10  # the map's MPC row loses half the hits
+    assert fired == lost
