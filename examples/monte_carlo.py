@@ -166,19 +166,16 @@ def run_all(
 ) -> tuple[list[dict], dict]:
     """Every (controller, scenario) group on ``run_tasks`` (``workers`` local processes or
     the Dask cluster at ``scheduler``); rows in the order of the groups."""
+    from brachiation.experiments.common import timed_by_the_clock
     from brachiation.experiments.executor import run_tasks
 
     robot, plan, _ = tracking_plan()
     names = list(controllers(robot, plan)) if names is None else list(names)
     tasks = [(name, sc, trials, seed) for name in names for sc in scenarios]
-    # The re-planning rows time their solves on the wall clock: locally they run one at a
-    # time after the others, so that no second worker shares the cores with a solve.
-    timed = [t for t in tasks if t[0].endswith("re-planning")] if scheduler is None else []
-    rest = [t for t in tasks if t not in timed]
-    groups = run_tasks(run_group, rest, workers=workers, scheduler=scheduler)
-    groups += run_tasks(run_group, timed, workers=1) if timed else []
-    order = {t: i for i, t in enumerate(rest + timed)}
-    groups = [groups[order[t]] for t in tasks]
+    # The re-planning rows time their solves on the wall clock: they run alone.
+    groups = run_tasks(
+        run_group, tasks, workers=workers, scheduler=scheduler, alone=timed_by_the_clock
+    )
     rows = [row for g in groups for row in g]
     meta = {"T_s": plan.T, "plan_energy_abs_J": plan.energy_abs}
     return rows, meta

@@ -42,24 +42,20 @@ def test_hit_map_writes_what_it_counts(tmp_path):
 
 
 def test_replanning_with_measured_latencies_runs_alone(tmp_path, monkeypatch):
-    # Its solve times are wall-clock latencies: no second worker may share the cores.
+    # Its solve times are wall-clock latencies: the executor runs those rows alone
+    # (`run_tasks(alone=)`, tested with the executor); with a fixed latency nothing is timed.
     from brachiation.experiments import hitmap
 
     calls = []
 
-    def recording(fn, tasks, workers=1, scheduler=None):
-        calls.append(([t[0] for t in tasks], workers))
+    def recording(fn, tasks, workers=1, scheduler=None, alone=None):
+        calls.append(([t[0] for t in tasks], [alone(t) for t in tasks] if alone else None))
         return [fn(*t) for t in tasks]
 
     monkeypatch.setattr(hitmap, "run_tasks", recording)
-    res = hit_map(
-        load(None),
-        tmp_path,
-        controllers=("MPC + re-planning", "MPC"),
-        fractions=(0.45,),
-        points=(4,),
-        workers=2,
-        quiet=True,
-    )
-    assert calls == [(["MPC"], 2), (["MPC + re-planning"], 1)]
+    grid = dict(fractions=(0.45,), points=(4,), workers=2, quiet=True)
+    res = hit_map(load(None), tmp_path, controllers=("MPC + re-planning", "MPC"), **grid)
+    assert calls == [(["MPC + re-planning", "MPC"], [True, False])]
     assert [r["controller"] for r in res["cells"]] == ["MPC + re-planning", "MPC"]
+    hit_map(load(None), tmp_path, controllers=("MPC + re-planning",), latency=0.1, **grid)
+    assert calls[-1] == (["MPC + re-planning"], None)

@@ -187,6 +187,44 @@ def test_run_tasks_runs_a_dependency_graph_on_every_backend(cluster):
     assert order == [5, 3, 1]
 
 
+def _timed(x):
+    """(x, pid, start, end): where and when a task ran (module level: picklable)."""
+    import os
+    import time
+
+    start = time.perf_counter()
+    time.sleep(0.05)
+    return x, os.getpid(), start, time.perf_counter()
+
+
+def test_run_tasks_runs_tasks_marked_alone_one_at_a_time_after_the_rest():
+    # The re-planning rows of the hit map and the Monte-Carlo time their solves on the wall
+    # clock: locally no other task may run beside them.
+    import os
+
+    from brachiation.experiments.executor import run_tasks
+
+    tasks = [("a",), ("alone 1",), ("b",), ("c",), ("alone 2",)]
+    seen = []
+    out = run_tasks(
+        _timed,
+        tasks,
+        workers=2,
+        alone=lambda t: t[0].startswith("alone"),
+        on_result=lambda i, v: seen.append(i),
+    )
+    assert [o[0] for o in out] == [t[0] for t in tasks]  # submission order
+    assert sorted(seen) == list(range(5))
+    shared = [o for o in out if not o[0].startswith("alone")]
+    solo = [o for o in out if o[0].startswith("alone")]
+    assert all(o[1] != os.getpid() for o in shared)  # the pool ran these
+    assert all(o[1] == os.getpid() for o in solo)  # this process, one at a time
+    assert min(o[2] for o in solo) >= max(o[3] for o in shared)
+    assert solo[1][2] >= solo[0][3]
+    with pytest.raises(ParameterError, match="`alone` does not go with `then`"):
+        run_tasks(_timed, tasks, alone=lambda t: True, then=lambda i, v: [])
+
+
 def test_sweep_cells_wait_only_for_their_seed():
     from brachiation.experiments.sweep import _blocked, _waiting_behind
 

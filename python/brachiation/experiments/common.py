@@ -76,3 +76,10 @@ def run_metrics(run) -> dict:
         "fallbacks": int(run.fallbacks),
         "status": str(run.status),
     }
+
+
+def timed_by_the_clock(task: tuple) -> bool:
+    """Whether a study's task for the controller row named by its first item re-plans (the
+    row's name ends in "re-planning"), so that its outcome depends on measured solve times:
+    the hit map and the Monte-Carlo run those tasks alone (``run_tasks(alone=)``)."""
+    return str(task[0]).endswith("re-planning")

@@ -22,6 +22,7 @@ def run_tasks(
     on_result: Callable[[int, object], None] | None = None,
     then: Callable[[int, object], Iterable[tuple]] | None = None,
     priority: Callable[[tuple], float] | None = None,
+    alone: Callable[[tuple], bool] | None = None,
 ) -> list:
     """``[fn(*t) for t in tasks]``, computed by ``workers`` local processes (``workers=1``: in
     this process, no pool) or by the Dask cluster at ``scheduler`` (e.g.
@@ -36,10 +37,19 @@ def run_tasks(
     rounds. Their results follow the initial tasks' in the returned list, in the order they
     were added. ``priority(task)`` orders the ready tasks (highest first) when more are ready
     than workers are free (on a cluster it is Dask's task priority), so that long chains start
-    first and the workers stay busy to the end."""
+    first and the workers stay busy to the end.
+
+    ``alone(task)``, when given, marks the tasks that time themselves on the wall clock (the
+    re-planning rows with measured latencies): locally they run one at a time in this process,
+    after every other task is done, so that no second worker shares the cores with them. On a
+    cluster they run like the rest (each on a worker of its own). Not with ``then``."""
     workers = count(workers, "workers", 1)
     if scheduler is not None and (not isinstance(scheduler, str) or not scheduler):
         raise ParameterError(f"`scheduler` must be an address string, got {scheduler!r}")
+    if alone is not None and scheduler is None:
+        if then is not None:
+            raise ParameterError("`alone` does not go with `then`")
+        return _run_alone_last(fn, [tuple(t) for t in tasks], alone, workers, on_result, priority)
     queue: list[tuple[float, int]] = []  # heap of (−priority, index)
     every: list[tuple] = []
     results: list = []
@@ -85,6 +95,28 @@ def run_tasks(
             done,
             limit=size,
         )
+    return results
+
+
+def _run_alone_last(fn, tasks, alone, workers, on_result, priority) -> list:
+    """:func:`run_tasks` locally, the tasks marked by ``alone`` one at a time after the rest."""
+    solo = [i for i, t in enumerate(tasks) if alone(t)]
+    shared = [i for i in range(len(tasks)) if i not in set(solo)]
+    results: list = [None] * len(tasks)
+
+    def relay(k, value):
+        if on_result is not None:
+            on_result(shared[k], value)
+
+    got = run_tasks(
+        fn, [tasks[i] for i in shared], workers=workers, on_result=relay, priority=priority
+    )
+    for i, value in zip(shared, got, strict=True):
+        results[i] = value
+    for i in solo:
+        results[i] = fn(*tasks[i])
+        if on_result is not None:
+            on_result(i, results[i])
     return results
 
 

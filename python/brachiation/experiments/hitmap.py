@@ -17,7 +17,7 @@ import numpy as np
 
 from brachiation.closedloop import MISS_TOLERANCE
 from brachiation.config import LOW_TIP_WEIGHT, LOW_TIP_WEIGHT_ROW, Scenario
-from brachiation.experiments.common import out_dir, write_json
+from brachiation.experiments.common import out_dir, timed_by_the_clock, write_json
 from brachiation.experiments.executor import run_tasks
 from brachiation.replan import MISS_SPEED
 
@@ -131,19 +131,15 @@ def hit_map(
         tasks = [
             (c, plan_file, points, tuple(fractions), mass, radius, latency) for c in controllers
         ]
-        # Re-planning with measured latencies times its solves on the wall clock: locally those
-        # controllers run one at a time after the others, so that no second worker shares the
-        # cores with a solve (two at once recovered 21–23 hits where one alone recovers 22–24).
-        timed = [
-            t
-            for t in tasks
-            if scheduler is None and latency is None and t[0].endswith("re-planning")
-        ]
-        rest = [t for t in tasks if t not in timed]
-        results = run_tasks(hit_cells, rest, workers=workers, scheduler=scheduler)
-        results += run_tasks(hit_cells, timed, workers=1) if timed else []
-        order = {t[0]: i for i, t in enumerate(rest + timed)}
-        results = [results[order[c]] for c in controllers]
+        # Re-planning with measured latencies times its solves on the wall clock: those rows
+        # run alone (two at once recovered 21–23 hits where one alone recovers 22–24).
+        results = run_tasks(
+            hit_cells,
+            tasks,
+            workers=workers,
+            scheduler=scheduler,
+            alone=timed_by_the_clock if latency is None else None,
+        )
     rows = [r for rs in results for r in rs]
     with (out / "hitmap.csv").open("w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=COLUMNS, extrasaction="ignore")
