@@ -69,20 +69,14 @@ def summary() -> str:
     walls = (
         f" ({min(walls):.1f}–{max(walls):.1f} s over {len(walls)} runs)" if len(walls) > 1 else ""
     )
+    replanning = ("MPC + re-planning", LOW_TIP_WEIGHT_ROW)
     stress = " / ".join(
-        f"{100 * mc['summary'][c]['all ×3']['success_rate']:.0f} %"
-        for c in ("MPC", "MPC + re-planning", LOW_TIP_WEIGHT_ROW)
+        f"{100 * mc['summary'][c]['all ×3']['success_rate']:.0f} %" for c in ("MPC", *replanning)
     )
-    runs = mc.get("replan_runs", {})
-    if all(
-        len(runs.get(c, {}).get("all ×3", [])) > 1
-        for c in ("MPC + re-planning", LOW_TIP_WEIGHT_ROW)
-    ):
-        spans = []
-        for c in ("MPC + re-planning", LOW_TIP_WEIGHT_ROW):
-            n = runs[c]["all ×3"]
-            spans.append(f"{min(n)}" if min(n) == max(n) else f"{min(n)}–{max(n)}")
-        stress += f" (successes over {len(n)} runs: {' / '.join(spans)} of {mc['trials']})"
+    counts = [mc.get("replan_runs", {}).get(c, {}).get("all ×3", []) for c in replanning]
+    if all(len(n) > 1 for n in counts):
+        spans = [f"{min(n)}" if min(n) == max(n) else f"{min(n)}–{max(n)}" for n in counts]
+        stress += f" (successes over {len(counts[0])} runs: {' / '.join(spans)} of {mc['trials']})"
     pushed = load("avoidance_pushes")
     plain, rows, low_w = pushed["mpc"], pushed["mpc_rows"], pushed["mpc_rows_w"]
     w_label = f"{pushed['tip_weight']:.0e}".replace("e+0", "e")

@@ -233,3 +233,23 @@ def test_settings_mirror_the_core_and_name_bad_fields(robot, plan):
     # The closed loop returns typed histories.
     run = br.track(robot, plan, br.OpenLoop(), duration=0.01)
     assert run.q.shape == (11, 4) and run.tau.shape == (10, 3)
+
+
+def test_the_tip_weight_trades_the_tip_for_the_joints(robot):
+    # The tracking guide's "Near obstacles": the default W = 1e6 keeps the tip closest but lets
+    # the joints leave the plan (0.16 rad on the tracking swing); a tenth of it keeps them
+    # within 0.07 rad, the tip within 11 mm instead of 5.9 mm. Both still reach the bar.
+    from brachiation.config import LOW_TIP_WEIGHT, Scenario
+    from brachiation.experiments.tracking import make_plan
+
+    plan = make_plan(Scenario())
+    fine = plan.resample(0.001)
+    drift, tip = {}, {}
+    for w in (None, LOW_TIP_WEIGHT):
+        run = br.track(robot, plan, controller=br.MPC(robot, W=w))
+        k = min(len(run.q), len(fine.q))
+        drift[w] = np.abs(run.q[:k] - fine.q[:k]).max()
+        tip[w] = np.linalg.norm(run.tip_error, axis=1).max()
+        assert np.linalg.norm(run.tip_error[-1]) < 1e-3
+    assert drift[None] > 0.14 and drift[LOW_TIP_WEIGHT] < 0.09, drift
+    assert tip[None] < 0.007 < 0.010 < tip[LOW_TIP_WEIGHT], tip

@@ -227,6 +227,10 @@ def test_bad_arguments_name_themselves(robot, planner, nominal):
         br.MonitorSettings(bogus=1.0)
     with pytest.raises(br.BrachiationError, match="reset"):
         br.Replanner(planner, TARGET).step(0.0, Q0, np.zeros(4), np.zeros(3))
+    with pytest.raises(br.ParameterError, match="max_multiplier"):
+        br.Planner(robot, max_multiplier=-1.0)
+    assert br.Replanner(planner, TARGET).planner.max_multiplier == replan_module.MAX_MULTIPLIER
+    assert planner.max_multiplier is None
 
 
 def test_the_readme_tip_hit_is_recovered(robot, nominal, replanner):

@@ -205,8 +205,8 @@ class Replanner:
             solver="ipopt",
             approach=approach,
             torque_headroom=torque_headroom,
+            max_multiplier=MAX_MULTIPLIER,
         )
-        self.planner.max_multiplier = MAX_MULTIPLIER
         self.robot = planner.robot
         self.target = _vector(target, "target", 2)
         if settings is None:

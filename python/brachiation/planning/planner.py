@@ -81,10 +81,10 @@ class Planner:
             1), the rest is left to the tracking controller.
         max_knots, max_wall_time: caps of a solve (``limits.MAX_KNOTS``, ``MAX_WALL_TIME``):
             more knots raise ``ParameterError``; past the time, ``PlanningError`` names it.
-
-    The attribute ``max_multiplier`` (``None``) stops an IPOPT solve once a constraint
-    multiplier passes it, as a failed attempt whose status says so; the re-planner sets it
-    (``replan.MAX_MULTIPLIER``) so that a solve from an infeasible start ends early.
+        max_multiplier: ``None`` (default), or a magnitude past which a constraint multiplier
+            stops an IPOPT solve, as a failed attempt whose status says so; the re-planner's
+            twin planner uses ``replan.MAX_MULTIPLIER``, so that a solve from an infeasible
+            start ends early.
     """
 
     def __init__(
@@ -108,6 +108,7 @@ class Planner:
         torque_headroom: float = 1.0,
         max_knots: int = limits.MAX_KNOTS,
         max_wall_time: float = limits.MAX_WALL_TIME,
+        max_multiplier: float | None = None,
     ):
         self.robot = validate.robot(robot)
         n = self.robot.n
@@ -138,8 +139,9 @@ class Planner:
         self.approach = validate.approach(approach)
         self.torque_headroom = validate.fraction(torque_headroom, "torque_headroom")
         self._deadline: float | None = None  # time.perf_counter() value, set per solve
-        # IPOPT solves stop once a multiplier passes this (None: never); the re-planner sets it.
-        self.max_multiplier: float | None = None
+        self.max_multiplier = (
+            None if max_multiplier is None else validate.positive(max_multiplier, "max_multiplier")
+        )
         self.max_knots = validate.count(max_knots, "max_knots", 1)
         self.max_wall_time = validate.positive(max_wall_time, "max_wall_time")
         self._sym = SymbolicRobot(self.robot)

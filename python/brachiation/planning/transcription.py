@@ -154,7 +154,8 @@ class IterationLimit(ca.Callback):
         elif self.deadline is not None and time.perf_counter() > self.deadline:
             self.stopped = "time limit"
         elif self.max_multiplier is not None:
-            lam = float(ca.mmax(ca.fabs(arg[4]))) if self.sizes["lam_g"] else 0.0
+            lam_g = arg[ca.nlpsol_out().index("lam_g")]
+            lam = float(ca.mmax(ca.fabs(lam_g))) if self.sizes["lam_g"] else 0.0
             if lam > self.max_multiplier:
                 self.stopped = (
                     f"multipliers diverging (|λ| = {lam:.1e} > {self.max_multiplier:.0e}): "
