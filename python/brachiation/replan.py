@@ -29,13 +29,15 @@ expects it and nearer to the old plan (a late plan for a state the robot has lef
 :meth:`Replanner.stale`).
 
 How re-plans are solved: with a twin of the given planner (same robot, obstacles, margin and
-weights) that uses the trapezoidal transcription (second order: a short swing planned on
-coarse knots still replays within millimetres, where the paper's first-order update drifts),
+weights) that uses the trapezoidal transcription (second order: on coarse knots its plans stay
+near enough to the dynamics for the MPC to track them onto the bar, where the paper's
+first-order update drifts by tenths of a radian),
 a slow final approach of the tip (:data:`APPROACH`, which a tracking controller can follow) and
 torque headroom (:data:`TORQUE_HEADROOM` of the limit, the rest left to tracking).
 
-Speed: the free-time NLPs are built once per knot count (knot counts are rounded to multiples
-of :data:`KNOT_BUCKET`) before the run, so a re-plan is a warm IPOPT solve of a built NLP.
+Speed: the knot count of a re-plan is fixed by the longest swing time it allows (steps of at
+most :data:`REPLAN_DT`, the count a multiple of :data:`KNOT_BUCKET`), and the free-time NLPs are
+built once per count before the run, so a re-plan is a warm IPOPT solve of a built NLP.
 """
 
 from __future__ import annotations
@@ -55,8 +57,8 @@ from brachiation.validate import vector as _vector
 
 __all__ = ["KNOT_BUCKET", "MonitorSettings", "Replan", "Replanner"]
 
-KNOT_BUCKET = 10
-"""Re-plans use knot counts rounded to a multiple of this (NLPs are built once per count)."""
+KNOT_BUCKET = 5
+"""Re-plans use knot counts that are multiples of this (NLPs are built once per count)."""
 MAX_REPLANS = 6
 """Default bound on re-plans per run: a disc pinched between two links hits several times
 (over the hit map up to five contacts in 150 ms), and a plan finished after a later contact is
@@ -80,11 +82,17 @@ TORQUE_HEADROOM = 0.8
 """Re-planned swings use at most this fraction of the torque limit."""
 MAX_MULTIPLIER = 1e7
 """A re-plan stops once a constraint multiplier passes this: over the hit map's post-impact
-states those of converging solves stay below 2e5, and those of the two infeasible ones pass
-1e7 by iteration 24 of the 60 they ran to (then 1e13)."""
-REPLAN_DT = 0.02
-"""Knot step of re-plans, s: twice the paper's, which halves the solve time; the trapezoidal
-rule keeps the replay within a few centimetres of joint angle over a re-planned swing."""
+states those of converging solves stay below 2e5, and those of the infeasible one (the tip hit
+at 65 %) pass 1e7 at iteration 39 of the 60 it ran to."""
+REPLAN_DT = 0.05
+"""Longest knot step of re-plans, s, reached only if the swing takes the longest time allowed:
+the knot count is that of the upper time bound, so the step stays at most this whatever the
+optimal time (a count taken from the time guess left 70 ms steps where the optimum was twice
+the guess, and the README's tip hit ended 73 mm off). Against 20 ms steps counted from the
+guess, over the hit map's post-impact states the median re-plan takes 20 ms instead of 32 and
+the p95 45 instead of 64, and the hit map recovers 23–24 hits instead of 22–24; tracked by the
+MPC from their start states the re-plans end within 1 mm of the bar below 0.04 m/s, though
+their torques replayed open loop drift by up to 0.6 rad over the swing (0.3 rad at 20 ms)."""
 LATENCY_GUESS = 0.05
 """Expected solve time before any re-plan was measured, and the least one expected after, s:
 the warm-up solve of :meth:`Replanner.reset` (from the plan's own state, 25 ms) is faster than
@@ -152,8 +160,8 @@ class Replanner:
             from the Rust core).
         latency: ``None`` (default): a new plan takes effect after its measured solve time;
             a number (s): after exactly that (reproducible), unless the solve overran it.
-        method, dt, approach, torque_headroom: the twin planner's transcription, knot step
-            (s), final approach ``(duration s, speed m/s)`` and torque fraction (defaults
+        method, dt, approach, torque_headroom: the twin planner's transcription, longest
+            knot step (s), final approach ``(duration s, speed m/s)`` and torque fraction (defaults
             ``"trapezoidal"``, :data:`REPLAN_DT`, :data:`APPROACH`, :data:`TORQUE_HEADROOM`).
         max_replans: re-plans per run at most (default :data:`MAX_REPLANS`).
         T_min, T_extra: the re-planned swing time is free in
@@ -287,7 +295,9 @@ class Replanner:
         return err > MISS_ERROR or speed > MISS_SPEED
 
     def _knots(self, T: float) -> int:
-        n = max(1, round(T / self.planner.dt / KNOT_BUCKET))
+        """The knot count (a multiple of :data:`KNOT_BUCKET`) whose step over ``T`` s is at most
+        the twin planner's ``dt``."""
+        n = max(1, math.ceil(T / self.planner.dt / KNOT_BUCKET - 1e-9))
         return n * KNOT_BUCKET
 
     # ------------------------------------------------------------------------ one re-plan
@@ -322,19 +332,23 @@ class Replanner:
         q = _vector(q, "q", self.robot.n)
         qd = _vector(qd, "qd", self.robot.n)
         t_trigger = t if t_trigger is None else float(t_trigger)
+        # The solve time counts everything after the trigger: the time guess and the warm
+        # start are part of the latency, not only IPOPT.
+        start = _clock()
         rest = max(self._origin + self._plan.T - t, 0.0)
         T_lo = max(self.T_min, 0.5 * rest)
         T_hi = min(max(rest, self.T_min) + self.T_extra, max(self._T_max, T_lo))
         # The swing time guess: the rest of the plan, or the passive swing's time from the new
-        # start if longer (a hit that took energy out needs longer to reach the bar).
+        # start if longer (a hit that took energy out needs longer to reach the bar) but within
+        # the bound (searched only that far: a passive swing that never reaches the bar cost up
+        # to 7 ms of a 10 s search).
         try:
-            passive = 2.0 * freefall_time(self.robot, q, self.target)
+            passive = 2.0 * freefall_time(self.robot, q, self.target, t_max=0.5 * T_hi)
         except BrachiationError:
             passive = rest
         T_guess = min(max(rest, passive, T_lo), T_hi)
-        N = self._knots(T_guess)
+        N = self._knots(T_hi)
         warm = self._shifted(t - self._origin, q, qd, T_guess, N)
-        start = _clock()
         try:
             new = self.planner.solve(
                 q,
