@@ -390,16 +390,14 @@ def test_a_replan_from_an_infeasible_state_stops_when_its_multipliers_diverge(
     # iterations even with 1.5 s more).
     from brachiation.replan import MAX_ITERATIONS
 
-    center = place_body(robot, nominal.resample(0.001), 0.65 * nominal.T, 0.05, robot.n)
-    run = br.track(robot, nominal, bodies=[br.FreeBody(center=center, radius=0.05, mass=0.4)])
-    k = round((run.contacts[0].t + 0.02) / run.dt)
+    t, q, qd = post_impact(robot, nominal, 0.65, robot.n)
     rp = br.Replanner(planner, TARGET, time_limit=10.0)
     rp.reset(nominal)
-    stopped = rp.solve(run.t[k], run.q[k], run.qd[k])
+    stopped = rp.solve(t, q, qd)
     assert not stopped.success and "multipliers diverging" in stopped.status
     assert stopped.plan.iterations < 0.7 * MAX_ITERATIONS
     rp.planner.max_multiplier = None  # the stop off: the solve runs to the cap, and fails
-    capped = rp.solve(run.t[k], run.q[k], run.qd[k])
+    capped = rp.solve(t, q, qd)
     assert not capped.success and "iteration limit" in capped.status
     assert capped.plan.iterations >= MAX_ITERATIONS
 
@@ -447,3 +445,43 @@ def test_the_monitor_fires_on_every_hit_that_tracking_alone_loses(robot, nominal
             fired += any(e is not None for e in events)
     assert lost >= 10  # the map's MPC row loses half the hits
     assert fired == lost
+
+
+def post_impact(robot, nominal, fraction, point):
+    """``(t, q, qd)`` 20 ms after the first contact of a 0.4 kg disc on ``point``'s path at
+    ``fraction`` of the swing, tracked by the MPC alone (the re-plan benchmark's states)."""
+    center = place_body(robot, nominal.resample(0.001), fraction * nominal.T, 0.05, point)
+    run = br.track(robot, nominal, bodies=[br.FreeBody(center=center, radius=0.05, mass=0.4)])
+    k = round((run.contacts[0].t + 0.02) / run.dt)
+    return float(run.t[k]), run.q[k], run.qd[k]
+
+
+def test_the_swing_time_guess_lies_halfway_to_the_passive_swing_and_the_optimum_between(
+    robot, planner, nominal
+):
+    """After the tip hit at 45 % the passive swing from the new state takes 1.16 s where 0.56 s
+    are left: the guess is halfway, the optimum lies between the two, and the knots, counted for
+    the upper bound, are at most REPLAN_DT apart."""
+    from brachiation.planning import freefall_time
+    from brachiation.replan import KNOT_BUCKET, REPLAN_DT
+
+    rp = br.Replanner(planner, TARGET, time_limit=10.0)
+    rp.reset(nominal)
+    t, q, qd = post_impact(robot, nominal, 0.45, robot.n)
+    rest = nominal.T - t
+    passive = 2.0 * freefall_time(robot, q, TARGET)
+    assert passive > rest + 0.3
+    T_lo, T_guess, T_hi = rp.swing_time(t, q)
+    assert (T_lo, T_hi) == pytest.approx((0.5 * rest, rest + rp.T_extra))
+    assert T_guess == pytest.approx(0.5 * (rest + passive))
+    r = rp.solve(t, q, qd)
+    assert r.success
+    assert rest < r.plan.T < passive
+    N = r.plan.t.size - 1
+    assert N % KNOT_BUCKET == 0 and T_hi / N <= REPLAN_DT < T_hi / (N - KNOT_BUCKET)
+    assert np.diff(r.plan.t).max() <= REPLAN_DT
+    # Where the passive swing never reaches the bar within the bound, the guess is the rest.
+    t, q, _ = post_impact(robot, nominal, 0.65, robot.n)
+    with pytest.raises(br.BrachiationError):
+        freefall_time(robot, q, TARGET, t_max=0.5 * rp.swing_time(t, q)[2])
+    assert rp.swing_time(t, q)[1] == pytest.approx(nominal.T - t)

@@ -166,7 +166,8 @@ class Replanner:
         max_replans: re-plans per run at most (default :data:`MAX_REPLANS`).
         T_min, T_extra: the re-planned swing time is free in
             ``[max(T_min, T_rest/2), max(T_rest, T_min) + T_extra]`` (``T_rest``: what is left of
-            the current plan), and never longer than the plan of :meth:`reset` plus ``T_extra``.
+            the current plan), and never longer than the plan of :meth:`reset` plus ``T_extra``
+            (see :meth:`swing_time`).
         time_limit, max_iterations: wall-time (s) and IPOPT-iteration limits of one re-plan
             (defaults :data:`TIME_LIMIT`, :data:`MAX_ITERATIONS`): a solve that has not
             converged by then fails and the current plan stays.
@@ -312,6 +313,30 @@ class Replanner:
         times = [r.solve_time for r in self._history if r.success][-20:]
         return max(float(np.percentile(times, 90)), LATENCY_GUESS) if times else LATENCY_GUESS
 
+    def swing_time(self, t: float, q) -> tuple[float, float, float]:
+        """The bounds and the guess ``(T_lo, T_guess, T_hi)`` (s) of the swing time of a re-plan
+        from ``q`` ``(n,)`` rad at run time ``t`` s: free in
+        ``[max(T_min, T_rest/2), max(T_rest, T_min) + T_extra]`` (``T_rest``: what is left of the
+        current plan, never past the plan of :meth:`reset` plus ``T_extra``); the guess is
+        ``T_rest``, or — when the passive swing from ``q`` takes longer (a hit that took energy
+        out) — halfway between the two. Over the hit map's post-impact states with a longer
+        passive swing the optimum lies between them (9 of 9, a median 0.47 of the way), and the
+        passive time as the guess cost the slowest re-plans 31 IPOPT iterations instead of 20.
+        The passive swing is searched only as far as the upper bound (one that never reaches
+        the bar cost up to 7 ms of a 10 s search)."""
+        if self._plan is None:
+            raise BrachiationError("call Replanner.reset(plan) first")
+        q = _vector(q, "q", self.robot.n)
+        rest = max(self._origin + self._plan.T - t, 0.0)
+        T_lo = max(self.T_min, 0.5 * rest)
+        T_hi = min(max(rest, self.T_min) + self.T_extra, max(self._T_max, T_lo))
+        try:
+            passive = 2.0 * freefall_time(self.robot, q, self.target, t_max=0.5 * T_hi)
+        except BrachiationError:
+            passive = rest
+        T_guess = min(max(rest + 0.5 * max(passive - rest, 0.0), T_lo), T_hi)
+        return T_lo, T_guess, T_hi
+
     def solve(
         self,
         t: float,
@@ -335,18 +360,7 @@ class Replanner:
         # The solve time counts everything after the trigger: the time guess and the warm
         # start are part of the latency, not only IPOPT.
         start = _clock()
-        rest = max(self._origin + self._plan.T - t, 0.0)
-        T_lo = max(self.T_min, 0.5 * rest)
-        T_hi = min(max(rest, self.T_min) + self.T_extra, max(self._T_max, T_lo))
-        # The swing time guess: the rest of the plan, or the passive swing's time from the new
-        # start if longer (a hit that took energy out needs longer to reach the bar) but within
-        # the bound (searched only that far: a passive swing that never reaches the bar cost up
-        # to 7 ms of a 10 s search).
-        try:
-            passive = 2.0 * freefall_time(self.robot, q, self.target, t_max=0.5 * T_hi)
-        except BrachiationError:
-            passive = rest
-        T_guess = min(max(rest, passive, T_lo), T_hi)
+        T_lo, T_guess, T_hi = self.swing_time(t, q)
         N = self._knots(T_hi)
         warm = self._shifted(t - self._origin, q, qd, T_guess, N)
         try:
