@@ -12,8 +12,9 @@ contact (the issue's reference). From each state, timed (wall clock):
   a fresh Planner and every initial guess, as a user without a re-planner would do (once per
   state: it takes seconds).
 
-Prints the medians, the p95 and the cold/warm ratios, and writes
-``benchmarks/results/replan.json``. With ``--hitmap`` it also runs the hit map
+All warm solves run first, then the cold plans (a cold plan between two warm solves slowed
+them). Prints the medians, the p95 and the cold/warm ratios, and writes
+``benchmarks/results/replan.json``. With ``--hitmap`` it then runs the hit map
 (``brachiation robustness --map``: MPC, MPC + re-planning, MPC with W = 1e5 + re-planning,
 TVLQR + re-planning, measured latencies, the re-planning rows one at a time) ``--map-runs``
 times (3) and writes ``benchmarks/results/hitmap.json``: the cells of the first run and the
@@ -58,36 +59,30 @@ def post_impact_states(robot, plan, points, fractions):
     return out
 
 
-def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--quick", action="store_true", help="two states, one repeat (smoke run)")
-    ap.add_argument("--repeats", type=int, default=3)
-    ap.add_argument("--no-cold", action="store_true", help="skip the cold plans")
-    ap.add_argument("--hitmap", action="store_true", help="also run the hit map")
-    ap.add_argument(
-        "--workers", type=int, default=2, help="hit map worker processes (re-planning rows alone)"
-    )
-    ap.add_argument("--map-runs", type=int, default=3, help="hit map repetitions (3)")
-    args = ap.parse_args()
-    if args.hitmap:
-        import tempfile
+def hit_maps(args) -> None:
+    """The hit map ``--map-runs`` times; writes ``hitmap.json``."""
+    import tempfile
 
-        from brachiation.config import load
-        from brachiation.experiments.hitmap import hit_map
+    from brachiation.config import load
+    from brachiation.experiments.hitmap import hit_map
 
-        # The counts vary from run to run (measured solve times decide where each re-plan
-        # starts and whether it arrives in time): the map is run --map-runs times, the cells
-        # of the first run are stored, and every run's counts.
-        runs = []
-        with tempfile.TemporaryDirectory() as tmp:
-            for _ in range(args.map_runs):
-                runs.append(hit_map(load(None), tmp, workers=args.workers, quiet=bool(runs)))
-        res = runs[0]
-        res["runs"] = [
-            {c: r["controllers"][c]["recovered"] for c in r["controllers"]} for r in runs
-        ]
-        machine = {"cpus": os.cpu_count(), "load_1min": os.getloadavg()[0]}
-        HITMAP.write_text(json.dumps({"machine": machine, **res}, indent=1) + "\n")
+    # The counts vary from run to run (measured solve times decide where each re-plan starts
+    # and whether it arrives in time): the map is run --map-runs times, the cells of the first
+    # run are stored, and every run's counts.
+    runs = []
+    with tempfile.TemporaryDirectory() as tmp:
+        for _ in range(args.map_runs):
+            runs.append(hit_map(load(None), tmp, workers=args.workers, quiet=bool(runs)))
+    res = runs[0]
+    res["runs"] = [{c: r["controllers"][c]["recovered"] for c in r["controllers"]} for r in runs]
+    machine = {"cpus": os.cpu_count(), "load_1min": os.getloadavg()[0]}
+    HITMAP.write_text(json.dumps({"machine": machine, **res}, indent=1) + "\n")
+
+
+def replan_times(args) -> None:
+    """Warm re-plans (``--repeats`` each, median) from every post-impact state, then the cold
+    plans: all warm solves first, so that no cold plan (a fresh Planner building its NLPs)
+    runs between two of them; writes ``replan.json``."""
     robot = br.Robot.paper()
     planner = br.Planner(robot)
     plan = planner.solve(Q0, TARGET)
@@ -106,27 +101,28 @@ def main() -> None:
             r = rp.solve(t, q, qd)
             warm.append(r.solve_time)
             ok = ok and r.success
-        rest = plan.T - t
-        bounds = (max(rp.T_min, 0.5 * rest), max(rest, rp.T_min) + rp.T_extra)
-        row = {
-            "state": label,
-            "t_s": t,
-            "warm_s": statistics.median(warm),
-            "warm_success": ok,
-            "warm_iterations": int(r.plan.iterations) if r.plan is not None else None,
-        }
-        if not args.no_cold:
+        rows.append(
+            {
+                "state": label,
+                "t_s": t,
+                "warm_s": statistics.median(warm),
+                "warm_success": ok,
+                "warm_iterations": int(r.plan.iterations) if r.plan is not None else None,
+            }
+        )
+        print(f"{label:>20}: warm {rows[-1]['warm_s'] * 1e3:6.1f} ms (ok={ok})", flush=True)
+    if not args.no_cold:
+        for row, (label, t, q, qd) in zip(rows, states, strict=True):
+            lo, _, hi = rp.swing_time(t, q)  # the re-planner's own bounds
             t1 = time.perf_counter()
             try:
-                br.plan(robot, q, TARGET, qd0=qd, T="free", T_bounds=bounds)
+                br.plan(robot, q, TARGET, qd0=qd, T="free", T_bounds=(lo, hi))
                 cold_ok = True
             except br.PlanningError:
                 cold_ok = False
             row.update(cold_s=time.perf_counter() - t1, cold_success=cold_ok)
             row["ratio"] = row["cold_s"] / row["warm_s"]
-        rows.append(row)
-        cold = f", cold {row['cold_s'] * 1e3:8.1f} ms" if "cold_s" in row else ""
-        print(f"{label:>20}: warm {row['warm_s'] * 1e3:6.1f} ms (ok={ok}){cold}", flush=True)
+            print(f"{label:>20}: cold {row['cold_s'] * 1e3:8.1f} ms (ok={cold_ok})", flush=True)
     warm = np.array([r["warm_s"] for r in rows])
     summary = {
         "states": len(rows),
@@ -154,6 +150,24 @@ def main() -> None:
         RESULTS.write_text(
             json.dumps({"machine": machine, "summary": summary, "rows": rows}, indent=1) + "\n"
         )
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--quick", action="store_true", help="two states, one repeat (smoke run)")
+    ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--no-cold", action="store_true", help="skip the cold plans")
+    ap.add_argument("--hitmap", action="store_true", help="also run the hit map (after)")
+    ap.add_argument(
+        "--workers", type=int, default=2, help="hit map worker processes (re-planning rows alone)"
+    )
+    ap.add_argument("--map-runs", type=int, default=3, help="hit map repetitions (3)")
+    args = ap.parse_args()
+    # The re-plan times first: run after the hit map (whose re-planning rows run in this
+    # process) the same solves once read a p95 of 53 ms against 40.
+    replan_times(args)
+    if args.hitmap:
+        hit_maps(args)
 
 
 if __name__ == "__main__":

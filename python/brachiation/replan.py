@@ -89,16 +89,18 @@ REPLAN_DT = 0.05
 the knot count is that of the upper time bound, so the step stays at most this whatever the
 optimal time (a count taken from the time guess left 70 ms steps where the optimum was twice
 the guess, and the README's tip hit ended 73 mm off). Against 20 ms steps counted from the
-guess, over the hit map's post-impact states the median re-plan takes 20 ms instead of 32 and
-the p95 45 instead of 64, and the hit map recovers 23–24 hits instead of 22–24; tracked by the
-MPC from their start states the re-plans end within 1 mm of the bar below 0.04 m/s, though
-their torques replayed open loop drift by up to 0.6 rad over the swing (0.3 rad at 20 ms)."""
+guess, over the hit map's post-impact states the median re-plan takes 21 ms instead of 32 and
+the p95 40 instead of 64 (with the halfway time guess of :meth:`Replanner.swing_time`), and the
+hit map recovers 23 hits in each of 3 runs instead of 22–24. Tracked by the MPC from their start
+states, those re-plans end within 0.3 mm of the bar below 0.02 m/s; their torques replayed open
+loop drift by up to 0.6 rad over the swing (0.3 rad at 20 ms), which the tracking absorbs."""
 LATENCY_GUESS = 0.05
 """Expected solve time before any re-plan was measured, and the least one expected after, s:
-the warm-up solve of :meth:`Replanner.reset` (from the plan's own state, 25 ms) is faster than
-a re-plan after a hit (33–80 ms over the hit map), and a first trigger that predicted across the
-warm-up's time started its plan too early: the README's tip hit ended < 2 cm from the bar in 4
-of 8 runs, in 13 of 14 with this floor."""
+the warm-up solve of :meth:`Replanner.reset` (from the plan's own state, 21–26 ms) is faster
+than the slow re-plans after a hit (up to 50 ms over the hit map's post-impact states), and a
+first trigger that predicted across the warm-up's time started its plan too early: the README's
+tip hit ended < 2 cm from the bar in 4 of 8 runs, in 13 of 14 with this floor (20 ms knots);
+with a floor of 30 ms it ended 465 mm off in 1 of 3 runs, with 50 ms in none of 3."""
 _clock = time.perf_counter
 """The wall clock solves are timed with (the tests replace it to make latencies exact)."""
 MISS_ERROR = 0.01
