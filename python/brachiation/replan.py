@@ -121,9 +121,9 @@ class Replan:
       on (``t_detect`` + its ``settle``); ``t_start``: the new plan's time 0, whose state was
       predicted from that measurement;
     - ``reason`` (``"rate_jump"``/``"tip_deviation"``) and ``value`` (rad/s or m) at detection;
-    - ``solve_time``: wall time of the solve, s; ``t_applied``: when the new plan took effect
-      (``None`` if it did not: failed, or the run ended first); ``overrun``: the solve took
-      longer than the fixed latency;
+    - ``solve_time``: wall time of the re-plan (time guess, warm start, IPOPT, check), s;
+      ``t_applied``: when the new plan took effect (``None`` if it did not: failed, or the run
+      ended first); ``overrun``: the solve took longer than the fixed latency;
     - ``success``, ``status`` (the solver's status or the failed checks), ``plan`` (the verified
       new plan, or the last iterate when it failed, or ``None``);
     - ``check_time``: wall time of the outcome prediction that preceded the solve (s; 0 when
