@@ -482,6 +482,6 @@ def test_the_swing_time_guess_lies_halfway_to_the_passive_swing_and_the_optimum_
     assert np.diff(r.plan.t).max() <= REPLAN_DT
     # Where the passive swing never reaches the bar within the bound, the guess is the rest.
     t, q, _ = post_impact(robot, nominal, 0.65, robot.n)
-    with pytest.raises(br.BrachiationError):
+    with pytest.raises(br.BrachiationError, match="does not reach x_mid"):
         freefall_time(robot, q, TARGET, t_max=0.5 * rp.swing_time(t, q)[2])
     assert rp.swing_time(t, q)[1] == pytest.approx(nominal.T - t)
