@@ -485,3 +485,23 @@ def test_the_swing_time_guess_lies_halfway_to_the_passive_swing_and_the_optimum_
     with pytest.raises(br.BrachiationError, match="does not reach x_mid"):
         freefall_time(robot, q, TARGET, t_max=0.5 * rp.swing_time(t, q)[2])
     assert rp.swing_time(t, q)[1] == pytest.approx(nominal.T - t)
+
+
+@pytest.mark.parametrize(("fraction", "point"), [(0.35, 3), (0.45, 3), (0.45, 4)])
+def test_a_replan_on_coarse_knots_tracks_onto_the_bar(robot, planner, nominal, fraction, point):
+    """The re-plans that drift most when their torques are replayed open loop (0.06–0.09 rad,
+    on knots up to REPLAN_DT apart) are still tracked by the MPC, started on the post-impact
+    state, onto the bar: within 0.3 mm at under 0.02 m/s (asserted: 1 mm, 0.05 m/s)."""
+    from brachiation.replan import REPLAN_DT
+
+    rp = br.Replanner(planner, TARGET, time_limit=10.0)
+    rp.reset(nominal)
+    t, q, qd = post_impact(robot, nominal, fraction, point)
+    r = rp.solve(t, q, qd)
+    assert r.success
+    assert np.diff(r.plan.t).max() <= REPLAN_DT
+    assert r.plan.replay_error > 0.03  # rad: the torques alone do not land on the bar
+    run = br.track(robot, r.plan)
+    np.testing.assert_allclose(run.q[0], q, atol=1e-12)
+    assert np.linalg.norm(run.tip_error[-1]) < 1e-3
+    assert np.linalg.norm(robot.tip_velocity(run.q[-1], run.qd[-1])) < 0.05

@@ -93,7 +93,7 @@ guess, over the hit map's post-impact states the median re-plan takes 21 ms inst
 the p95 40 instead of 64 (with the halfway time guess of :meth:`Replanner.swing_time`), and the
 hit map recovers 23 hits in each of 3 runs instead of 22–24. Tracked by the MPC from their start
 states, those re-plans end within 0.3 mm of the bar below 0.02 m/s; their torques replayed open
-loop drift by up to 0.6 rad over the swing (0.3 rad at 20 ms), which the tracking absorbs."""
+loop drift by up to 0.09 rad over the swing, which the tracking absorbs."""
 LATENCY_GUESS = 0.05
 """Expected solve time before any re-plan was measured, and the least one expected after, s:
 the warm-up solve of :meth:`Replanner.reset` (from the plan's own state, 21–26 ms) is faster
