@@ -35,7 +35,7 @@ from pathlib import Path
 import numpy as np
 
 import brachiation as br
-from brachiation.experiments.robustness import place_body
+from brachiation.experiments.robustness import post_impact_state
 
 Q0 = np.array([-2.35, 0.0, -1.55, 0.0])
 TARGET = (0.8, 0.0)
@@ -46,16 +46,12 @@ HITMAP = Path(__file__).parent / "results" / "hitmap.json"
 
 def post_impact_states(robot, plan, points, fractions):
     """``(label, t, q, qd)`` 20 ms after the first contact of each hit (MPC alone)."""
-    fine = plan.resample(0.001)
     out = []
     for point in points:
         for frac in fractions:
-            c = place_body(robot, fine, frac * plan.T, 0.05, point)
-            run = br.track(robot, plan, bodies=[br.FreeBody(center=c, radius=0.05, mass=0.4)])
-            if not run.contacts:
-                continue
-            k = round((run.contacts[0].t + 0.02) / run.dt)
-            out.append((f"point {point} at {frac:.2f}", float(run.t[k]), run.q[k], run.qd[k]))
+            state = post_impact_state(robot, plan, frac, point)
+            if state is not None:
+                out.append((f"point {point} at {frac:.2f}", *state))
     return out
 
 

@@ -13,7 +13,7 @@ import pytest
 import brachiation as br
 from brachiation import replan as replan_module
 from brachiation.control import reference_samples
-from brachiation.experiments.robustness import place_body
+from brachiation.experiments.robustness import place_body, post_impact_state
 
 Q0 = np.array([-2.35, 0.0, -1.55, 0.0])
 TARGET = (0.8, 0.0)
@@ -448,12 +448,10 @@ def test_the_monitor_fires_on_every_hit_that_tracking_alone_loses(robot, nominal
 
 
 def post_impact(robot, nominal, fraction, point):
-    """``(t, q, qd)`` 20 ms after the first contact of a 0.4 kg disc on ``point``'s path at
-    ``fraction`` of the swing, tracked by the MPC alone (the re-plan benchmark's states)."""
-    center = place_body(robot, nominal.resample(0.001), fraction * nominal.T, 0.05, point)
-    run = br.track(robot, nominal, bodies=[br.FreeBody(center=center, radius=0.05, mass=0.4)])
-    k = round((run.contacts[0].t + 0.02) / run.dt)
-    return float(run.t[k]), run.q[k], run.qd[k]
+    """The re-plan benchmark's state after the hit (see ``post_impact_state``)."""
+    state = post_impact_state(robot, nominal, fraction, point)
+    assert state is not None
+    return state
 
 
 def test_the_swing_time_guess_lies_halfway_to_the_passive_swing_and_the_optimum_between(

@@ -43,6 +43,30 @@ def place_body(
     return float(path[lo, 0]), float(path[lo, 1])
 
 
+def post_impact_state(
+    robot,
+    plan,
+    fraction: float,
+    point: int,
+    *,
+    radius: float = 0.05,
+    mass: float = 0.4,
+    after: float = 0.02,
+):
+    """``(t, q, qd)`` (s, rad, rad/s) ``after`` s past the first contact of a free disc
+    (``radius`` m, ``mass`` kg) placed on joint ``point``'s planned path at ``fraction`` of the
+    swing, ``plan`` tracked by the MPC alone; ``None`` if the disc is never touched. The states
+    a re-planner starts from after a hit (the re-plan benchmark's and the tests')."""
+    from brachiation.closedloop import track
+
+    center = place_body(robot, plan.resample(0.001), fraction * plan.T, radius, point)
+    run = track(robot, plan, bodies=[FreeBody(center=center, radius=radius, mass=mass)])
+    if not run.contacts:
+        return None
+    k = round((run.contacts[0].t + after) / run.dt)
+    return float(run.t[k]), run.q[k], run.qd[k]
+
+
 def robustness(
     sc: Scenario,
     out: str | Path,
