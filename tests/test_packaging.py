@@ -7,14 +7,12 @@ The wheel itself is built from the sdist, audited and installed on a PATH withou
 from __future__ import annotations
 
 import re
-import shutil
 import subprocess
+import sys
 import tarfile
 import tomllib
 from importlib import metadata
 from pathlib import Path
-
-import pytest
 
 import brachiation as br
 
@@ -45,10 +43,10 @@ def expected_sdist() -> set[str]:
     return files
 
 
-@pytest.mark.skipif(shutil.which("maturin") is None, reason="needs maturin (pip install maturin)")
 def test_sdist_holds_what_the_build_needs_and_nothing_else(tmp_path):
+    # maturin is a test extra: the interpreter under test has it, whatever else is on PATH.
     subprocess.run(
-        ["maturin", "sdist", "--out", str(tmp_path)],
+        [sys.executable, "-m", "maturin", "sdist", "--out", str(tmp_path)],
         cwd=ROOT,
         check=True,
         capture_output=True,
@@ -62,3 +60,49 @@ def test_sdist_holds_what_the_build_needs_and_nothing_else(tmp_path):
     assert "python/brachiation/_core.pyi" in names and "python/brachiation/py.typed" in names
     assert sorted(expected - names) == [], "missing from the sdist"
     assert sorted(names - expected) == [], "in the sdist but not needed by the build"
+
+
+def ci_commands() -> list[str]:
+    """The commands of ``.ci/run``: comments and blank lines dropped, continuations joined, and
+    the environment assignments that prefix a command (``VAR=value cmd``) taken off."""
+    text = (ROOT / ".ci" / "run").read_text("utf-8").replace("\\\n", " ")
+    lines = (line.split(" #", 1)[0].strip() for line in text.splitlines())
+    prefix = re.compile(r'^(?:[A-Z_0-9]+=(?:"[^"]*"|(?:(?!\$\()\S)+)\s+)+')
+    return [prefix.sub("", line) for line in lines if line and not line.startswith("#")]
+
+
+def test_ci_runs_every_build_tool_from_the_venv_it_installs_it_into():
+    """A fresh venv has pip only: a tool that .ci/run does not install itself must not be used,
+    and none may be found on PATH (a global maturin once hid exactly that)."""
+    commands = ci_commands()
+    bare = re.compile(r"(^|[;&|(]\s*|\$\(\s*)(maturin|auditwheel|pip3?|ruff|sphinx-build|pytest)\b")
+    assert [c for c in commands if bare.search(c)] == []
+    build = [c for c in commands if c.startswith('"$BUILD_PY"')]
+    installs = [c for c in build if " -m pip install " in c]
+    assert len(installs) == 1
+    install = installs[0]
+    for tool in ("BACKEND", "ziglang", "auditwheel"):
+        assert tool in install, f"{tool} is not installed into the build venv"
+    used = {m for c in build for m in re.findall(r" -m (\w+)", c)}
+    assert used == {"pip", "maturin", "auditwheel"}
+    first_use = min(i for i, c in enumerate(commands) if '"$BUILD_PY" -m maturin' in c)
+    assert commands.index(install) < first_use
+    assert any(c == 'make_venv "$SCRATCH/build"' for c in commands[: commands.index(install)])
+    # The backend is the one pyproject's build-system requires, read from there.
+    assert "build-system" in next(c for c in commands if c.startswith("mapfile -t BACKEND"))
+    assert any(r.startswith("maturin") for r in PYPROJECT["build-system"]["requires"])
+    assert any(
+        r.startswith("maturin") for r in PYPROJECT["project"]["optional-dependencies"]["test"]
+    )
+
+
+def test_ci_never_installs_into_a_system_interpreter():
+    """pip runs only under the run's venv (active or .venv) or a scratch venv made in the run."""
+    commands = ci_commands()
+    pip = [c for c in commands if " -m pip " in c]
+    assert pip
+    run_env = commands.index('export PATH="$RUN_ENV/bin:$PATH" VIRTUAL_ENV=$RUN_ENV')
+    for c in pip:
+        assert c.startswith(('"$BUILD_PY"', '"$USER_ENV/venv/bin/python"')) or (
+            c.startswith("python -m pip") and commands.index(c) > run_env
+        ), c
