@@ -62,13 +62,15 @@ def test_sdist_holds_what_the_build_needs_and_nothing_else(tmp_path):
     assert sorted(names - expected) == [], "in the sdist but not needed by the build"
 
 
-def ci_commands() -> list[str]:
+def ci_commands(env: bool = False) -> list[str]:
     """The commands of ``.ci/run``: comments and blank lines dropped, continuations joined, and
-    the environment assignments that prefix a command (``VAR=value cmd``) taken off."""
+    the environment assignments that prefix a command (``VAR=value cmd``) taken off unless
+    ``env``."""
     text = (ROOT / ".ci" / "run").read_text("utf-8").replace("\\\n", " ")
     lines = (line.split(" #", 1)[0].strip() for line in text.splitlines())
     prefix = re.compile(r'^(?:[A-Z_0-9]+=(?:"[^"]*"|(?:(?!\$\()\S)+)\s+)+')
-    return [prefix.sub("", line) for line in lines if line and not line.startswith("#")]
+    kept = [line for line in lines if line and not line.startswith("#")]
+    return kept if env else [prefix.sub("", line) for line in kept]
 
 
 def test_ci_runs_every_build_tool_from_the_venv_it_installs_it_into():
@@ -88,6 +90,9 @@ def test_ci_runs_every_build_tool_from_the_venv_it_installs_it_into():
     first_use = min(i for i, c in enumerate(commands) if '"$BUILD_PY" -m maturin' in c)
     assert commands.index(install) < first_use
     assert any(c == 'make_venv "$SCRATCH/build"' for c in commands[: commands.index(install)])
+    # maturin's PEP 517 hook runs the `maturin` on PATH: the build venv's must come first.
+    (wheel,) = [c for c in ci_commands(env=True) if '"$BUILD_PY" -m pip wheel' in c]
+    assert wheel.startswith('PATH="$SCRATCH/build/bin:$PATH" ')
     # The backend is the one pyproject's build-system requires, read from there.
     assert "build-system" in next(c for c in commands if c.startswith("mapfile -t BACKEND"))
     assert any(r.startswith("maturin") for r in PYPROJECT["build-system"]["requires"])
