@@ -5,12 +5,22 @@ the same code path, results in submission order."""
 from __future__ import annotations
 
 import heapq
+import os
 from collections.abc import Callable, Iterable, Sequence
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor
 from concurrent.futures import wait as wait_local
 
 from brachiation.errors import ParameterError
 from brachiation.validate import count
+
+# Each local worker is a process with its own CasADi and NumPy (~150 MB): more than this many
+# per CPU only queue on the cores and fill the memory. A Dask cluster sizes itself.
+WORKERS_PER_CPU = 4
+
+
+def max_workers() -> int:
+    """The most local worker processes a pool may start on this machine."""
+    return WORKERS_PER_CPU * (os.cpu_count() or 1)
 
 
 def run_tasks(
@@ -23,6 +33,7 @@ def run_tasks(
     then: Callable[[int, object], Iterable[tuple]] | None = None,
     priority: Callable[[tuple], float] | None = None,
     alone: Callable[[tuple], bool] | None = None,
+    total: int | None = None,
 ) -> list:
     """``[fn(*t) for t in tasks]``, computed by ``workers`` local processes (``workers=1``: in
     this process, no pool) or by the Dask cluster at ``scheduler`` (e.g.
@@ -42,8 +53,20 @@ def run_tasks(
     ``alone(task)``, when given, marks the tasks that time themselves on the wall clock (the
     re-planning rows with measured latencies): locally they run one at a time in this process,
     after every other task is done, so that no second worker shares the cores with them. On a
-    cluster they run like the rest (each on a worker of its own). Not with ``then``."""
+    cluster they run like the rest (each on a worker of its own). Not with ``then``.
+
+    A local pool starts at most as many processes as there are tasks (with ``then``: as
+    ``total``, the tasks of the whole graph, when given); more than ``max_workers()``
+    (``WORKERS_PER_CPU`` per CPU) are refused before any process starts."""
     workers = count(workers, "workers", 1)
+    if scheduler is None and workers > max_workers():
+        raise ParameterError(
+            f"`workers` = {workers} local processes is more than {WORKERS_PER_CPU} per CPU "
+            f"({max_workers()} on this machine's {os.cpu_count() or 1} CPUs); lower it, or give a "
+            "Dask scheduler address to use a cluster"
+        )
+    if total is not None:
+        total = count(total, "total", 0)
     if scheduler is not None and (not isinstance(scheduler, str) or not scheduler):
         raise ParameterError(f"`scheduler` must be an address string, got {scheduler!r}")
     if alone is not None and scheduler is None:
@@ -86,7 +109,8 @@ def run_tasks(
 
             _drain(queue, submit, lambda fs: wait_dask(fs, return_when="FIRST_COMPLETED"), done)
         return results
-    size = workers if then is not None else min(workers, len(every))
+    work = len(every) if then is None else (total if total is not None else workers)
+    size = max(1, min(workers, work))
     with ProcessPoolExecutor(max_workers=size) as pool:
         _drain(
             queue,

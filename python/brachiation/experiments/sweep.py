@@ -336,13 +336,18 @@ def run_sweep(
                 on_result=store,
                 then=lambda _i, _rows: ready(),
                 priority=downstream,
+                total=n_cells,
             )
         finally:
             bar.close()
         wall = time.perf_counter() - t0
         rows = [stored[(r, d)] for r in r2s for d in dTs]
         summary = summarise(rows, r2s, dTs, out)
-        summary |= {"wall_time_s": wall, "cells_computed": n_cells, "workers": workers}
+        summary |= {
+            "wall_time_s": wall,
+            "cells_computed": n_cells,
+            "workers": workers if scheduler is not None else max(1, min(workers, n_cells)),
+        }
         write_json(out / "metrics.json", summary)
     say(f"sweep done in {wall:.1f} s; " + "; ".join(summary["findings"]))
     return rows
