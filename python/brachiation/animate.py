@@ -2,25 +2,41 @@
 
 from __future__ import annotations
 
+import math
 import shutil
 from pathlib import Path
 
 import numpy as np
 
-from brachiation import plots
+from brachiation import io, plots, validate
 from brachiation.closedloop import Run
 from brachiation.errors import ParameterError
 
+# Each frame is drawn and held in memory until the file is written (~0.5 MB in a GIF writer):
+# 3,000 frames are 100 s of swing at 30 fps.
+MAX_FRAMES = 3000
 
-def animate(run_path: str | Path, out: str | Path | None = None, *, fps: int = 30) -> Path:
+
+def animate(
+    run_path: str | Path,
+    out: str | Path | None = None,
+    *,
+    fps: float = 30,
+    max_frames: int = MAX_FRAMES,
+) -> Path:
     """Renders ``run_path`` (a run.npz) to ``out`` (.gif or .mp4) at ``fps`` frames per second
-    of simulated time; obstacles, free bodies, the target bar and the planned tip path drawn."""
+    of simulated time; obstacles, free bodies, the target bar and the planned tip path drawn.
+
+    A run that would take more than ``max_frames`` frames at ``fps`` is refused before any is
+    drawn (lower ``fps``, or raise ``max_frames``). The file is written atomically: a failed
+    write leaves an earlier file of that name intact."""
     import matplotlib.pyplot as plt
     from matplotlib.animation import FFMpegWriter, FuncAnimation, PillowWriter
     from matplotlib.patches import Circle
 
-    if fps <= 0:
-        raise ParameterError(f"fps must be positive, got {fps}")
+    if isinstance(fps, bool) or not isinstance(fps, int | float) or not 0 < fps < math.inf:
+        raise ParameterError(f"fps must be a positive finite number, got {fps!r}")
+    max_frames = validate.count(max_frames, "max_frames", 1)
     run = Run.load(run_path)
     out = Path(out) if out else Path(run_path).with_suffix(".gif")
     if out.suffix not in (".gif", ".mp4"):
@@ -28,6 +44,12 @@ def animate(run_path: str | Path, out: str | Path | None = None, *, fps: int = 3
     if out.suffix == ".mp4" and shutil.which("ffmpeg") is None:
         raise ParameterError("MP4 output needs ffmpeg on the PATH; write a .gif instead")
     t = run.t
+    needed = math.floor((t[-1] - t[0]) * fps) + 2
+    if needed > max_frames:
+        raise ParameterError(
+            f"{t[-1] - t[0]:.3g} s at fps = {fps:g} is {needed} frames, more than max_frames = "
+            f"{max_frames}; lower fps or raise max_frames"
+        )
     frames = np.unique(np.r_[np.searchsorted(t, np.arange(t[0], t[-1], 1.0 / fps)), len(t) - 1])
     robot = run.robot
     pts_all = np.array([robot.joint_positions(q) for q in run.q[frames]])
@@ -67,7 +89,9 @@ def animate(run_path: str | Path, out: str | Path | None = None, *, fps: int = 3
 
     anim = FuncAnimation(fig, draw, frames=len(frames), blit=True)
     writer = PillowWriter(fps=fps) if out.suffix == ".gif" else FFMpegWriter(fps=fps)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    anim.save(out, writer=writer)
-    plt.close(fig)
+    try:
+        with io.atomic(out, suffix=f".tmp{out.suffix}") as tmp:
+            anim.save(tmp, writer=writer)
+    finally:
+        plt.close(fig)
     return out

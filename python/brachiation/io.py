@@ -39,14 +39,15 @@ def obstacles_from_list(rows) -> list[Obstacle]:
 
 
 @contextlib.contextmanager
-def atomic(path: str | Path) -> Iterator[Path]:
+def atomic(path: str | Path, suffix: str = ".tmp") -> Iterator[Path]:
     """A temporary path beside ``path`` to write to; on leaving the block without an error it
     replaces ``path`` in one ``os.replace`` (a write cut off — disk full, ``ulimit -f``, a
     signal — leaves the previous file intact and no partial one). Parent folders are created;
-    the file gets the usual permissions (``0666`` less the umask)."""
+    the file gets the usual permissions (``0666`` less the umask). ``suffix`` ends the
+    temporary name, for writers that pick the format from it (``.tmp.gif``)."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=suffix, dir=path.parent)
     os.close(fd)
     try:
         yield Path(tmp)
