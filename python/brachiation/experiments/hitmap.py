@@ -9,7 +9,6 @@ than :data:`RECOVERED_SPEED` — the bar can be grasped.
 
 from __future__ import annotations
 
-import csv
 import tempfile
 from pathlib import Path
 
@@ -17,7 +16,7 @@ import numpy as np
 
 from brachiation.closedloop import MISS_TOLERANCE
 from brachiation.config import LOW_TIP_WEIGHT, LOW_TIP_WEIGHT_ROW, Scenario
-from brachiation.experiments.common import out_dir, timed_by_the_clock, write_json
+from brachiation.experiments.common import out_dir, timed_by_the_clock, write_csv, write_json
 from brachiation.experiments.executor import run_tasks
 from brachiation.replan import MISS_SPEED
 
@@ -141,10 +140,7 @@ def hit_map(
             alone=timed_by_the_clock if latency is None else None,
         )
     rows = [r for rs in results for r in rs]
-    with (out / "hitmap.csv").open("w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=COLUMNS, extrasaction="ignore")
-        w.writeheader()
-        w.writerows(rows)
+    write_csv(out / "hitmap.csv", rows, COLUMNS)
     summary = {}
     for c in controllers:
         mine = [r for r in rows if r["controller"] == c]

@@ -4,7 +4,6 @@ the robot hits it mid-swing and knocks it away; the MPC and the baselines must s
 
 from __future__ import annotations
 
-import csv
 from pathlib import Path
 
 import numpy as np
@@ -13,7 +12,7 @@ from brachiation import plots
 from brachiation._core import FreeBody, Obstacle
 from brachiation.config import Scenario
 from brachiation.errors import ParameterError
-from brachiation.experiments.common import out_dir, run_metrics, write_json
+from brachiation.experiments.common import out_dir, run_metrics, write_csv, write_json
 from brachiation.experiments.tracking import make_mpc, make_plan
 
 
@@ -139,10 +138,7 @@ def robustness(
             f"{r['final_tip_error_mm']:.1f} mm, max {r['max_tip_error_mm']:.1f} mm, "
             f"disc leaves at {r['body_speed_after_m_s']:.2f} m/s"
         )
-    with (out / "robustness.csv").open("w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=list(rows[0]))
-        w.writeheader()
-        w.writerows(rows)
+    write_csv(out / "robustness.csv", rows, list(rows[0]))
     fig = plots.tip_error_comparison(runs, t_hit=t_hit, title="Hit by a free 0.4 kg disc")
     plots.save(fig, out / "tip_error.png")
     mpc_run = runs["MPC"]

@@ -1,0 +1,166 @@
+"""Inputs that would blow up time or memory are refused before anything large is made, naming
+the limit and how to raise it; writers that could be cut off write atomically."""
+
+from __future__ import annotations
+
+import ast
+import concurrent.futures
+import json
+import math
+import os
+from pathlib import Path
+
+import numpy as np
+import pytest
+from matplotlib import animation
+
+import brachiation as br
+from brachiation import animate
+from brachiation.experiments import executor, sweep
+
+
+@pytest.fixture(scope="module")
+def run_file(tmp_path_factory):
+    robot = br.Robot.paper()
+    plan = br.plan(robot, np.array([-2.35, 0.0, -1.55, 0.0]), target=(0.8, 0.0))
+    run = br.track(robot, plan, controller=br.MPC(robot))
+    return run.save(tmp_path_factory.mktemp("run") / "run.npz"), run.t[-1] - run.t[0]
+
+
+class PoolSizes:
+    """Stands in for ProcessPoolExecutor and records the pool sizes asked for."""
+
+    def __init__(self):
+        self.sizes: list[int] = []
+
+    def __call__(self, max_workers):
+        self.sizes.append(max_workers)
+        return concurrent.futures.ThreadPoolExecutor(max_workers=max_workers)
+
+
+def test_a_pool_is_never_larger_than_the_work(monkeypatch):
+    pools = PoolSizes()
+    monkeypatch.setattr(executor, "ProcessPoolExecutor", pools)
+    assert executor.run_tasks(math.sqrt, [(4.0,), (9.0,)], workers=6) == [2.0, 3.0]
+    # A dependency graph of 3 tasks in all, started from 1: the pool is sized by `total`.
+    out = executor.run_tasks(
+        abs, [(1,)], workers=6, then=lambda i, v: [(-2,), (-3,)] if i == 0 else [], total=3
+    )
+    assert out == [1, 2, 3]
+    assert pools.sizes == [2, 3]
+
+
+def test_more_workers_than_the_machine_takes_are_refused_before_any_process(monkeypatch):
+    def no_pool(**_):
+        raise AssertionError("a pool was started")
+
+    monkeypatch.setattr(executor, "ProcessPoolExecutor", no_pool)
+    limit = executor.max_workers()
+    assert limit == executor.WORKERS_PER_CPU * (os.cpu_count() or 1)
+    with pytest.raises(
+        br.ParameterError,
+        match=rf"`workers` = {limit + 1} .*\({limit} on this machine.s \d+ CPUs\)",
+    ):
+        executor.run_tasks(math.sqrt, [(1.0,)] * 3, workers=limit + 1)
+
+
+def test_a_one_cell_sweep_starts_one_worker(monkeypatch, tmp_path):
+    pools = PoolSizes()
+    monkeypatch.setattr(executor, "ProcessPoolExecutor", pools)
+    rows = sweep.run_sweep(
+        [0.5], [0.0], out=tmp_path, workers=executor.max_workers(), quiet=True, progress=False
+    )
+    assert len(rows) == 1
+    assert pools.sizes == [1]
+    assert json.loads((tmp_path / "metrics.json").read_text())["workers"] == 1
+
+
+def test_animate_refuses_too_many_frames_before_drawing(run_file, monkeypatch):
+    path, span = run_file
+    drawn = []
+    monkeypatch.setattr(animation, "FuncAnimation", lambda *a, **k: drawn.append(1))
+    fps = 1e9
+    with pytest.raises(br.ParameterError, match=r"frames, more than max_frames = 3000; lower fps"):
+        animate.animate(path, fps=fps)
+    # At the limit's edge: just above is refused, naming the count it would have made.
+    fps = (animate.MAX_FRAMES - 2) / span * 1.01
+    with pytest.raises(br.ParameterError, match=r"max_frames = 3000"):
+        animate.animate(path, fps=fps)
+    with pytest.raises(br.ParameterError, match="max_frames = 10"):
+        animate.animate(path, fps=30, max_frames=10)
+    for bad in (math.nan, math.inf, -1.0, 0, True, "30"):
+        with pytest.raises(br.ParameterError, match="fps must be a positive finite number"):
+            animate.animate(path, fps=bad)
+    assert drawn == []
+
+
+def test_a_failed_animation_write_keeps_the_earlier_file(run_file, tmp_path, monkeypatch):
+    path, _ = run_file
+    gif = tmp_path / "a.gif"
+    animate.animate(path, gif, fps=2)
+    before = gif.read_bytes()
+    assert before[:6] in (b"GIF89a", b"GIF87a")
+
+    def cut_off(self):
+        with open(self.outfile, "wb") as f:
+            f.write(b"GIF89a partial")
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(animation.PillowWriter, "finish", cut_off)
+    with pytest.raises(OSError, match="No space"):
+        animate.animate(path, gif, fps=3)
+    assert gif.read_bytes() == before
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a.gif"]
+
+
+def _atomic_names(tree: ast.AST) -> set[str]:
+    """Names bound by ``with io.atomic(...) as NAME`` (or ``atomic(...)``) in ``tree``."""
+    names = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.With):
+            for item in node.items:
+                call = item.context_expr
+                func = call.func if isinstance(call, ast.Call) else None
+                name = getattr(func, "attr", None) or getattr(func, "id", None)
+                if name == "atomic" and isinstance(item.optional_vars, ast.Name):
+                    names.add(item.optional_vars.id)
+    return names
+
+
+def _writes(tree: ast.AST):
+    """(line, target) of every file opened for writing, and every ``.write_text``/
+    ``.write_bytes`` on a path."""
+    for node in ast.walk(tree):
+        if not isinstance(node, ast.Call):
+            continue
+        f = node.func
+        if isinstance(f, ast.Attribute) and f.attr in ("write_text", "write_bytes"):
+            if not (isinstance(f.value, ast.Name) and f.value.id == "io"):
+                yield node.lineno, ast.unparse(f.value)
+            continue
+        is_open = (isinstance(f, ast.Name) and f.id == "open") or (
+            isinstance(f, ast.Attribute) and f.attr == "open"
+        )
+        if not is_open:
+            continue
+        args = [*node.args, *(k.value for k in node.keywords if k.arg == "mode")]
+        modes = [a.value for a in args if isinstance(a, ast.Constant) and isinstance(a.value, str)]
+        if any(set(m) & set("wax+") for m in modes):
+            target = f.value if isinstance(f, ast.Attribute) else node.args[0]
+            yield node.lineno, ast.unparse(target)
+
+
+def test_every_file_the_package_writes_goes_through_an_atomic_replace():
+    """A write cut off (disk full, a signal) must leave the earlier file whole: files are written
+    to an ``io.atomic`` temporary and replaced in one step, never opened in place."""
+    package = Path(br.__file__).parent
+    in_place = []
+    for path in sorted(package.rglob("*.py")):
+        tree = ast.parse(path.read_text("utf-8"))
+        ok = _atomic_names(tree)
+        in_place += [
+            f"{path.relative_to(package)}:{line} {target}"
+            for line, target in _writes(tree)
+            if target not in ok
+        ]
+    assert in_place == []
