@@ -8,6 +8,7 @@ import concurrent.futures
 import json
 import math
 import os
+import time
 from pathlib import Path
 
 import numpy as np
@@ -17,6 +18,7 @@ from matplotlib import animation
 import brachiation as br
 from brachiation import animate
 from brachiation.experiments import executor, sweep
+from brachiation.planning import transcription
 
 
 @pytest.fixture(scope="module")
@@ -164,3 +166,66 @@ def test_every_file_the_package_writes_goes_through_an_atomic_replace():
             if target not in ok
         ]
     assert in_place == []
+
+
+Q0 = np.array([-2.35, 0.0, -1.55, 0.0])
+
+
+def test_discs_out_of_reach_add_no_rows_and_change_no_plan():
+    """200 discs just out of the chain's reach (1.42 m) used to cost ~20 MB and ~0.6 s each."""
+    robot = br.Robot.paper()
+    reach = float(np.sum(robot.lengths))
+    r, margin = 0.05, 0.01
+    ring = reach + r + robot.link_radius + margin + 1e-3
+    angles = np.linspace(0.0, 2.0 * np.pi, 200, endpoint=False)
+    far = [br.Obstacle(center=(ring * np.cos(a), ring * np.sin(a)), radius=r) for a in angles]
+    planner = br.Planner(robot, obstacles=far, margin=margin)
+    bare = br.Planner(robot, margin=margin)
+    N = planner.knots(0.9)
+    assert planner.nlp(N).lbg.size == bare.nlp(N).lbg.size
+    p, p0 = planner.solve(Q0, (0.8, 0.0)), bare.solve(Q0, (0.8, 0.0))
+    assert p.cost == pytest.approx(p0.cost, rel=1e-9)
+    np.testing.assert_allclose(p.q, p0.q, atol=1e-9)
+    # One disc moved 2 mm inward is within the tip link's reach: its rows come back, one per
+    # knot for the last link only (the inner links cannot reach it).
+    near = [
+        *far[:-1],
+        br.Obstacle(center=tuple(np.array(far[-1].center) * (1 - 2e-3 / ring)), radius=r),
+    ]
+    rows = br.Planner(robot, obstacles=near, margin=margin).nlp(N).lbg.size
+    assert rows - bare.nlp(N).lbg.size == N
+
+
+def test_more_discs_in_reach_than_the_limit_are_refused_before_any_nlp():
+    robot = br.Robot.paper()
+    inside = [br.Obstacle(center=(-0.6 + 0.1 * i, 0.45), radius=0.02) for i in range(17)]
+    with pytest.raises(br.ParameterError, match=r"17 obstacles .* max_obstacles = 16.*Planner\("):
+        br.Planner(robot, obstacles=inside)
+    planner = br.Planner(robot, obstacles=inside, max_obstacles=17)
+    assert planner.max_obstacles == 17 and planner._nlps == {}
+    with pytest.raises(br.ParameterError, match="17 obstacles"):
+        br.plan(robot, Q0, (0.8, 0.0), obstacles=inside)
+
+
+def test_ctrl_c_during_an_ipopt_solve_reaches_the_caller(monkeypatch):
+    """A Ctrl-C lands in the first Python code to run, the iteration callback. CasADi used to
+    print it as a WARNING("KeyboardInterruptException") and finish the solve (measured: a
+    SIGINT 0.1 s into a 0.7 s solve returned Solve_Succeeded); a study then exited 0."""
+    robot = br.Robot.paper()
+    planner = br.Planner(robot, solver="ipopt")
+    planner.solve(Q0, (0.8, 0.0))  # builds the NLP, so that the clock is read by IPOPT only
+
+    class Clock:
+        calls = 0
+
+        @classmethod
+        def perf_counter(cls):
+            cls.calls += 1
+            if cls.calls == 3:  # the callback's deadline check, at IPOPT's 2nd iteration
+                raise KeyboardInterrupt
+            return time.perf_counter()
+
+    monkeypatch.setattr(transcription, "time", Clock)
+    with pytest.raises(KeyboardInterrupt):
+        planner.solve(Q0, (0.8, 0.0))
+    assert Clock.calls == 3  # no further guess was started

@@ -29,6 +29,38 @@ not call the iteration callback), so it is bounded by its iteration limit instea
 further guess starts once the budget is spent."""
 
 
+MAX_OBSTACLES = 16
+"""Most discs within reach of the robot that a planner takes. Each adds about ``N·n`` rows, with
+their Jacobian and Hessian terms, to the NLP: in the paper's swing 10 such discs planned in ~4 s
+and 340 MB, 40 in ~38 s and 870 MB (against 0.6 s and 130 MB with none). Discs out of reach add
+no rows and are not counted. ``Planner(max_obstacles=…)`` raises it."""
+
+
+def link_reach(robot: Robot) -> np.ndarray:
+    """``(n,)`` m: how far from the grip each link can reach, whatever ``q`` (``L_1 + … + L_i``)."""
+    return np.cumsum(np.asarray(robot.lengths, dtype=float))
+
+
+def obstacle_gap(robot: Robot, obstacle, margin: float) -> float:
+    """Distance from the grip, m, inside which a link axis would violate ``obstacle``'s clearance
+    (its radius, the link radius and ``margin`` taken off): a link that cannot reach it never
+    touches the disc."""
+    return math.hypot(*obstacle.center) - obstacle.radius - robot.link_radius - margin
+
+
+def check_obstacle_count(robot: Robot, obstacles, margin: float, max_obstacles: int) -> None:
+    """Raises ``ParameterError`` naming the limit when more than ``max_obstacles`` discs lie
+    within the robot's reach (see :data:`MAX_OBSTACLES`)."""
+    reach = float(link_reach(robot)[-1])
+    near = sum(obstacle_gap(robot, o, margin) <= reach for o in obstacles)
+    if near > max_obstacles:
+        raise ParameterError(
+            f"{near} obstacles lie within the robot's reach ({reach:g} m of the grip), more "
+            f"than the limit max_obstacles = {max_obstacles}: each adds rows at every knot to "
+            "the NLP; drop or merge discs, or raise the limit with Planner(max_obstacles=…)"
+        )
+
+
 def knot_count(T: float, dt: float, max_knots: int = MAX_KNOTS) -> int:
     """``N = max(1, round(T/dt))`` for a swing of ``T`` s at knot step ``dt`` s; raises
     ``ParameterError`` naming the limit and how to raise it when ``N > max_knots``."""

@@ -85,6 +85,9 @@ class Planner:
             stops an IPOPT solve, as a failed attempt whose status says so; the re-planner's
             twin planner uses ``replan.MAX_MULTIPLIER``, so that a solve from an infeasible
             start ends early.
+        max_obstacles: most discs within the robot's reach (``limits.MAX_OBSTACLES`` = 16);
+            more raise ``ParameterError``. Discs out of reach add nothing to the NLP and are
+            not counted (the independent check still sees them).
     """
 
     def __init__(
@@ -109,6 +112,7 @@ class Planner:
         max_knots: int = limits.MAX_KNOTS,
         max_wall_time: float = limits.MAX_WALL_TIME,
         max_multiplier: float | None = None,
+        max_obstacles: int = limits.MAX_OBSTACLES,
     ):
         self.robot = validate.robot(robot)
         n = self.robot.n
@@ -143,6 +147,8 @@ class Planner:
             None if max_multiplier is None else validate.positive(max_multiplier, "max_multiplier")
         )
         self.max_knots = validate.count(max_knots, "max_knots", 1)
+        self.max_obstacles = validate.count(max_obstacles, "max_obstacles", 0)
+        limits.check_obstacle_count(self.robot, self.obstacles, self.margin, self.max_obstacles)
         self.max_wall_time = validate.positive(max_wall_time, "max_wall_time")
         self._sym = SymbolicRobot(self.robot)
         self._nlps: dict[tuple[int, bool], Transcription] = {}
@@ -214,6 +220,8 @@ class Planner:
             solver = nlp.solver(backend, warm=lam is not None)
             nlp.iteration_limit.start(limit, self._deadline, self.max_multiplier)
             sol = solver(**args)
+            if nlp.iteration_limit.interrupted:
+                raise KeyboardInterrupt
             stats = solver.stats()
             if backend == "ipopt" and nlp.iteration_limit.stopped:
                 stats = {**stats, "return_status": f"stopped: {nlp.iteration_limit.stopped}"}

@@ -49,7 +49,7 @@ import time
 import casadi as ca
 import numpy as np
 
-from brachiation.planning.limits import fold_sine, state_bounds
+from brachiation.planning.limits import fold_sine, link_reach, obstacle_gap, state_bounds
 from brachiation.planning.verify import (
     CHECK_CLEARANCE,
     CHECK_DT,
@@ -115,7 +115,11 @@ class IterationLimit(ca.Callback):
     limit), once ``time.perf_counter()`` passes ``deadline`` (s; ``None``: none), or once a
     constraint multiplier exceeds ``max_multiplier`` in magnitude (``None``: never). Unlike
     ``max_iter`` all three can change between solves of one built solver; ``stopped`` says why
-    the last solve was stopped (``None``: it was not)."""
+    the last solve was stopped (``None``: it was not).
+
+    A Ctrl-C during an IPOPT solve surfaces as a ``KeyboardInterrupt`` inside this callback
+    (the first Python code to run), where CasADi would print it and count a failed iteration:
+    it is caught here, stops the solve, and sets ``interrupted`` for the caller to re-raise."""
 
     def __init__(self, nx: int, ng: int, np_: int):
         ca.Callback.__init__(self)
@@ -125,12 +129,13 @@ class IterationLimit(ca.Callback):
         self.max_multiplier: float | None = None
         self.count = 0
         self.stopped: str | None = None
+        self.interrupted = False
         self.construct("brachiation_iteration_limit", {})
 
     def start(self, limit: int | None, deadline: float | None, max_multiplier: float | None):
         """Arms the callback for one solve."""
         self.limit, self.deadline, self.max_multiplier = limit, deadline, max_multiplier
-        self.count, self.stopped = 0, None
+        self.count, self.stopped, self.interrupted = 0, None, False
 
     def get_n_in(self):
         return ca.nlpsol_n_out()
@@ -148,6 +153,13 @@ class IterationLimit(ca.Callback):
         return ca.Sparsity.dense(self.sizes[ca.nlpsol_out(i)], 1)
 
     def eval(self, arg):
+        try:
+            return self._check(arg)
+        except KeyboardInterrupt:
+            self.interrupted, self.stopped = True, "interrupted"
+            return [1]
+
+    def _check(self, arg):
         self.count += 1
         if self.limit is not None and self.count > self.limit:
             self.stopped = f"iteration limit {self.limit}"
@@ -314,15 +326,25 @@ class Transcription:
 
     def _obstacle_rows(self, qk):
         """(squared distance, its lower bound, tag ``(obstacle, link)``) of every link to every
-        obstacle at ``qk``."""
+        obstacle at ``qk`` that the link can reach.
+
+        Link ``i`` lies within ``L_1 + … + L_i`` of the grip whatever ``q``: a disc farther than
+        that (less its radius, the link radius and the margin) can never be touched by it, and
+        its rows are left out. They would cost the NLP ~N rows each, with their Jacobian and
+        Hessian terms, for nothing (20 discs out of reach took 17 s and 600 MB to plan against
+        0.6 s and 130 MB without them); the independent check still sees every disc."""
         planner, sym = self.planner, self.planner._sym
         robot = planner.robot
         pts = sym.joint_positions(qk)
+        reach = link_reach(robot)
         rows = []
         for o_idx, o in enumerate(planner.obstacles):
             c = ca.DM(list(o.center))
             r_min = o.radius + robot.link_radius + planner.margin
+            gap = obstacle_gap(robot, o, planner.margin)
             for i in range(robot.n):
+                if gap > reach[i]:
+                    continue
                 d2 = segment_point_distance_sq(pts[:, i], pts[:, i + 1], c, sym.lengths[i] ** 2)
                 # Dimensionless (d/r_min)² ≥ 1: rows of order one, whatever the obstacle size.
                 rows.append((d2 / r_min**2, 1.0, (o_idx, i)))
