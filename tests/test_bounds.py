@@ -18,6 +18,7 @@ from matplotlib import animation
 import brachiation as br
 from brachiation import animate
 from brachiation.experiments import executor, sweep
+from brachiation.planning import planner as planner_module
 from brachiation.planning import transcription
 
 
@@ -229,3 +230,11 @@ def test_ctrl_c_during_an_ipopt_solve_reaches_the_caller(monkeypatch):
     with pytest.raises(KeyboardInterrupt):
         planner.solve(Q0, (0.8, 0.0))
     assert Clock.calls == 3  # no further guess was started
+
+
+def test_a_free_time_solve_refuses_more_knots_than_the_limit_before_building(monkeypatch):
+    planner = br.Planner(br.Robot.paper())
+    monkeypatch.setattr(planner_module, "Transcription", lambda *a: pytest.fail("NLP built"))
+    for knots in (10**6, planner.max_knots + 1):
+        with pytest.raises(br.ParameterError, match=r"`knots` = \d+ is more than .*max_knots="):
+            planner.solve(Q0, (0.8, 0.0), T="free", T_bounds=(0.5, 1.5), knots=knots)

@@ -170,6 +170,16 @@ class Planner:
         """Number of steps N used for swing time ``T`` (s); at most ``max_knots``."""
         return limits.knot_count(validate.positive(T, "T"), self.dt, self.max_knots)
 
+    def _knot_count(self, knots) -> int:
+        """A given step count, at most ``max_knots`` (checked before any NLP is built)."""
+        N = validate.count(knots, "knots", 1)
+        if N > self.max_knots:
+            raise ParameterError(
+                f"`knots` = {N} is more than the limit max_knots = {self.max_knots}: use fewer, "
+                "or raise the limit with Planner(max_knots=…) / plan(..., max_knots=…)"
+            )
+        return N
+
     def nlp(
         self,
         N: int,
@@ -322,7 +332,7 @@ class Planner:
             if T_bounds is not None or T_guess is not None or knots is not None:
                 raise ParameterError("`T_bounds`, `T_guess`, `knots` only go with T='free'")
             q0, qd0, target, T = self._swing(q0, target, T, qd0)
-        N = self.knots(T) if knots is None else validate.count(knots, "knots", 1)
+        N = self.knots(T) if knots is None else self._knot_count(knots)
         params = np.concatenate([q0, qd0, target, [T]])
         attempts = []
         if warm_start is not None:
