@@ -5,9 +5,11 @@ from __future__ import annotations
 
 import ast
 import concurrent.futures
+import csv
 import json
 import math
 import os
+import shutil
 import time
 from pathlib import Path
 
@@ -238,3 +240,66 @@ def test_a_free_time_solve_refuses_more_knots_than_the_limit_before_building(mon
     for knots in (10**6, planner.max_knots + 1):
         with pytest.raises(br.ParameterError, match=r"`knots` = \d+ is more than .*max_knots="):
             planner.solve(Q0, (0.8, 0.0), T="free", T_bounds=(0.5, 1.5), knots=knots)
+
+
+@pytest.fixture(scope="module")
+def small_sweep(tmp_path_factory):
+    """A finished one-r2 sweep (dT = 0, 0.1 s) to damage and resume."""
+    out = tmp_path_factory.mktemp("small") / "sweep"
+    rows = sweep.run_sweep((0.5,), (0.0, 0.1), out, workers=1, progress=False, quiet=True)
+    return out, rows
+
+
+def _resume(copy):
+    return sweep.run_sweep((0.5,), (0.0, 0.1), copy, workers=1, progress=False)
+
+
+def test_a_cell_saved_under_another_cells_name_is_set_aside(small_sweep, tmp_path, capsys):
+    out, rows = small_sweep
+    copy = tmp_path / "copy"
+    shutil.copytree(out, copy)
+    cells = copy / "cells"
+    (cells / sweep.cell_name(0.5, 0.1)).write_bytes(
+        (cells / sweep.cell_name(0.5, 0.0)).read_bytes()
+    )
+    again = _resume(copy)
+    said = capsys.readouterr().out
+    assert "holds the cell r2 = 0.5, dT = 0 (another cell's name)" in said
+    assert [r["dT_s"] for r in again] == [0.0, 0.1]
+    with (copy / "sweep.csv").open() as f:
+        assert [r["dT_s"] for r in csv.DictReader(f)] == ["0.0", "0.1"]
+    assert again[1]["cost"] == pytest.approx(rows[1]["cost"], rel=1e-9)
+
+
+@pytest.mark.parametrize(
+    ("field", "value", "named"),
+    [
+        ("q", "nan", "'q' holds a non-finite value"),
+        ("tau", [[0.0, 0.0, 0.0]], "'tau' has shape (1, 3)"),
+        ("T_s", -1.0, "'T_s' is -1.0, not positive"),
+        ("cost", "abc", "'cost' is 'abc', not a number"),
+        ("success", 1, "'success' must be true or false"),
+    ],
+)
+def test_a_seed_cell_with_bad_content_is_named_set_aside_and_recomputed(
+    small_sweep, tmp_path, capsys, field, value, named
+):
+    """A NaN in the seed cell used to block every later resume, the cell neither named nor set
+    aside."""
+    out, rows = small_sweep
+    copy = tmp_path / "copy"
+    shutil.copytree(out, copy)
+    seed = copy / "cells" / sweep.cell_name(0.5, 0.0)
+    (copy / "cells" / sweep.cell_name(0.5, 0.1)).unlink()
+    row = json.loads(seed.read_text())
+    if value == "nan":
+        row[field][3][1] = math.nan
+    else:
+        row[field] = value
+    seed.write_text(json.dumps(row))
+    again = _resume(copy)
+    said = capsys.readouterr().out
+    assert f"{seed} is unreadable ({named}" in said
+    assert (seed.parent / (seed.name + ".unreadable")).exists()
+    assert json.loads((copy / "metrics.json").read_text())["cells_computed"] == 2
+    assert [r["cost"] for r in again] == pytest.approx([r["cost"] for r in rows], rel=1e-9)

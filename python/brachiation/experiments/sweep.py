@@ -202,15 +202,56 @@ def _read_cell(path: Path, say) -> dict | None:
         row = json.loads(path.read_text())
         if not isinstance(row, dict) or row.get("format") != FORMAT:
             raise ParameterError(f"not a {FORMAT} cell")
-        for k in ("r2", "dT_s", "T_s", "success"):
-            if k not in row:
-                raise ParameterError(f"no {k!r}")
-    except (OSError, UnicodeDecodeError, ValueError) as e:
+        _check_cell(row, path.name)
+    except (OSError, UnicodeDecodeError, ValueError, RecursionError) as e:
         aside = path.with_name(path.name + ".unreadable")
         os.replace(path, aside)
         say(f"sweep: {path} is unreadable ({e}); set aside as {aside.name}, recomputing it")
         return None
     return row
+
+
+def _check_cell(row: dict, name: str) -> None:
+    """Raises ``ParameterError`` naming the first field of a stored cell that is missing, of the
+    wrong type or out of range, or when the cell is another cell's (its r2 and dT name another
+    file). A solved cell's numbers and arrays (its warm start for the next) must be finite."""
+
+    def number(k, finite=True):
+        v = row.get(k)
+        if isinstance(v, bool) or not isinstance(v, int | float):
+            raise ParameterError(f"{k!r} is {v!r}, not a number")
+        if finite and not math.isfinite(v):
+            raise ParameterError(f"{k!r} is {v!r}, not finite")
+        return float(v)
+
+    r2, dT = number("r2"), number("dT_s")
+    if cell_name(r2, dT) != name:
+        raise ParameterError(f"it holds the cell r2 = {r2:g}, dT = {dT:g} (another cell's name)")
+    for k in ("T_star_s", "T_s"):
+        if number(k) <= 0:
+            raise ParameterError(f"{k!r} is {row[k]!r}, not positive")
+    if number("solve_time_s") < 0:
+        raise ParameterError(f"'solve_time_s' is {row['solve_time_s']!r}, negative")
+    if not isinstance(row.get("success"), bool) or not isinstance(row.get("status"), str):
+        raise ParameterError("'success' must be true or false and 'status' a string")
+    if not row["success"]:
+        for k in ("cost", "energy_J", "energy_abs_J", "max_abs_tau_Nm"):
+            number(k, finite=False)
+        return
+    for k in ("cost", "energy_J", "energy_abs_J", "max_abs_tau_Nm"):
+        number(k)
+    n = len(SWEEP_Q0)
+    knots = None
+    for k, cols in (("q", n), ("qd", n), ("tau", n - 1)):
+        try:
+            a = np.asarray(row.get(k), dtype=float)
+        except (TypeError, ValueError):
+            raise ParameterError(f"{k!r} is not an array of numbers") from None
+        if a.ndim != 2 or a.shape[1] != cols or a.shape[0] < 2 or knots not in (None, a.shape[0]):
+            raise ParameterError(f"{k!r} has shape {a.shape}, not (K, {cols}) like the others")
+        if not np.isfinite(a).all():
+            raise ParameterError(f"{k!r} holds a non-finite value")
+        knots = a.shape[0]
 
 
 def _blocked(cell, dTs, stored, warm) -> bool:
