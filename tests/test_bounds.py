@@ -303,3 +303,35 @@ def test_a_seed_cell_with_bad_content_is_named_set_aside_and_recomputed(
     assert (seed.parent / (seed.name + ".unreadable")).exists()
     assert json.loads((copy / "metrics.json").read_text())["cells_computed"] == 2
     assert [r["cost"] for r in again] == pytest.approx([r["cost"] for r in rows], rel=1e-9)
+
+
+def test_a_later_bar_that_cannot_be_planned_keeps_the_swings_done(tmp_path):
+    """``ladder --bars 0.8 0 0.83 0`` caught bar 1, then raised PlanningError without the
+    traversal, and wrote nothing."""
+    from brachiation.experiments.traversal import ladder_experiment
+
+    robot, bars, q0 = br.Robot.paper(), [(0.8, 0.0), (0.83, 0.0)], list(Q0)
+    tr = br.traverse(robot, bars, q0)
+    assert len(tr) == 1 and tr.catches[0].caught and not tr.completed
+    assert tr.reason.startswith("swing 1 to bar 1: no verified plan from the state after catch 1")
+    assert tr.run.t[-1] == pytest.approx(tr.time)
+    with pytest.raises(br.TraversalError, match="swing 1 to bar 1") as e:
+        ladder_experiment(robot, bars, q0, tmp_path, quiet=True)
+    assert len(e.value.traversal) == 1
+    for name in ("ladder.npz", "swing1.npz", "metrics.json", "ladder.png", "ladder.html"):
+        assert (tmp_path / name).stat().st_size > 0, name
+    assert json.loads((tmp_path / "metrics.json").read_text())["total"]["completed"] is False
+
+
+@pytest.mark.parametrize(
+    ("kw", "error", "named"),
+    [
+        ({"bars": "ab"}, br.ShapeError, "`bars` must be a sequence of"),
+        ({"hang": "long"}, br.ParameterError, "`hang` must be a number"),
+        ({"hang": -1.0}, br.ParameterError, "`hang` must be finite and ≥ 0"),
+    ],
+)
+def test_traverse_refuses_bad_arguments_in_the_error_tree(kw, error, named):
+    args = {"robot": br.Robot.paper(), "bars": [(0.8, 0.0)], "q0": list(Q0)} | kw
+    with pytest.raises(error, match=named):
+        br.traverse(**args)

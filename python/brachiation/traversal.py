@@ -15,10 +15,11 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from brachiation import validate
 from brachiation._core import Robot
 from brachiation.errors import (
     NonFiniteError,
-    ParameterError,
+    PlanningError,
     ShapeError,
     TraversalError,
     UnreachableTargetError,
@@ -81,7 +82,12 @@ class Traversal(list):
 
 
 def _bars(bars) -> np.ndarray:
-    b = np.asarray(bars, dtype=float)
+    try:
+        b = np.asarray(bars, dtype=float)
+    except (TypeError, ValueError):
+        raise ShapeError(
+            f"`bars` must be a sequence of (x, y) points in m, got {bars!r:.80}"
+        ) from None
     if b.ndim != 2 or b.shape[1] != 2 or len(b) < 1:
         raise ShapeError(f"`bars` must be a sequence of (x, y) points in m, got shape {b.shape}")
     if not np.all(np.isfinite(b)):
@@ -138,8 +144,11 @@ def traverse(
     (``meta["grips"]``: per swing ``t0``, ``t1`` s, the grip ``origin`` m and ``reversed``,
     whether the chain then hangs by its other end, ``robot.reversed()``); the samples at each
     release are kept once (the state before re-rooting). ``meta["catches"]`` lists the
-    catches. Raises :class:`~brachiation.errors.UnreachableTargetError` naming an unreachable
-    bar before moving.
+    catches. A later swing that cannot be planned from the state its catch left stops the
+    traversal the same way (``reason`` names the swing and the planner's error), the swings so
+    far kept. Raises :class:`~brachiation.errors.UnreachableTargetError` naming an unreachable
+    bar before moving, and the planner's ``PlanningError`` if the first swing cannot be
+    planned.
     """
     from brachiation._core import Bar
     from brachiation.closedloop import track
@@ -153,8 +162,7 @@ def traverse(
     qd = np.zeros_like(q) if qd0 is None else np.asarray(qd0, dtype=float)
     if q.shape != (robot.n,):
         raise ShapeError(f"`q0` must have shape ({robot.n},), got {q.shape}")
-    if not (np.isfinite(hang) and hang >= 0):
-        raise ParameterError(f"`hang` must be finite and ≥ 0 s, got {hang}")
+    hang = validate.nonnegative(hang, "hang")
     crit = {"capture_radius": capture_radius, "capture_speed": capture_speed}
     crit = {k: v for k, v in crit.items() if v is not None}
     origin = np.zeros(2)
@@ -167,7 +175,15 @@ def traverse(
         key = i % 2
         if key not in planners:
             planners[key] = Planner(current, method=method, dt=dt_plan)
-        p = planners[key].solve(q, target, T=None, qd0=qd)
+        try:
+            p = planners[key].solve(q, target, T=None, qd0=qd)
+        except PlanningError as e:
+            if i == 0:
+                raise  # nothing done yet: as plan() would
+            out.reason = (
+                f"swing {i} to bar {i}: no verified plan from the state after catch {i}: {e}"
+            )
+            break
         run = track(
             current,
             p,
