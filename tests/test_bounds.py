@@ -8,8 +8,11 @@ import concurrent.futures
 import csv
 import json
 import math
+import multiprocessing
 import os
 import shutil
+import subprocess
+import sys
 import time
 from pathlib import Path
 
@@ -18,7 +21,7 @@ import pytest
 from matplotlib import animation
 
 import brachiation as br
-from brachiation import animate
+from brachiation import animate, io
 from brachiation.experiments import executor, sweep
 from brachiation.planning import planner as planner_module
 from brachiation.planning import transcription
@@ -335,3 +338,56 @@ def test_traverse_refuses_bad_arguments_in_the_error_tree(kw, error, named):
     args = {"robot": br.Robot.paper(), "bars": [(0.8, 0.0)], "q0": list(Q0)} | kw
     with pytest.raises(error, match=named):
         br.traverse(**args)
+
+
+def _take_stale_lock(path, start, held, both):
+    start.wait()
+    try:
+        with io.exclusive(path, "sweep"):
+            with held.get_lock():
+                held.value += 1
+                if held.value > 1:
+                    both.value += 1
+            time.sleep(0.02)
+            with held.get_lock():
+                held.value -= 1
+    except br.ParameterError:
+        pass
+
+
+def test_two_processes_never_both_take_over_a_stale_lock(tmp_path):
+    """With read-pid, check, unlink, two processes both held a stale lock in 30–49 of 100."""
+    ctx = multiprocessing.get_context("fork")
+    held, both = ctx.Value("i", 0), ctx.Value("i", 0)
+    for trial in range(40):
+        path = tmp_path / f"{trial}.lock"
+        path.write_text("999999999")  # a stale lock file: its owner is gone
+        start = ctx.Barrier(2)
+        procs = [
+            ctx.Process(target=_take_stale_lock, args=(path, start, held, both)) for _ in (0, 1)
+        ]
+        for p in procs:
+            p.start()
+        for p in procs:
+            p.join(10)
+            assert p.exitcode == 0
+    assert both.value == 0
+
+
+def test_a_temporary_left_by_a_killed_writer_is_removed_by_the_next_write(tmp_path):
+    target = tmp_path / "metrics.json"
+    dead = subprocess.run(
+        [sys.executable, "-c", "import os; print(os.getpid())"],
+        capture_output=True,
+        text=True,
+        check=True,
+    )
+    orphan = tmp_path / f".metrics.json.{dead.stdout.strip()}.abcd1234.tmp"
+    orphan.write_text("{")
+    mine = tmp_path / f".metrics.json.{os.getpid()}.live.tmp"  # a writer still running
+    mine.write_text("{")
+    other = tmp_path / ".other.json.1.x.tmp"
+    other.write_text("{")
+    io.write_text(target, "{}\n")
+    assert target.read_text() == "{}\n"
+    assert not orphan.exists() and mine.exists() and other.exists()

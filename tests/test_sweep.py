@@ -109,15 +109,24 @@ def test_two_sweeps_on_one_folder_are_refused(small, tmp_path):
     out, _ = small
     copy = tmp_path / "busy"
     shutil.copytree(out, copy)
-    owner = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(60)"])
+    # The owner holds the lock (the kernel's flock) as a running sweep does.
+    hold = (
+        "import sys, time; from brachiation import io\n"
+        f"with io.exclusive({str(copy / LOCK)!r}, 'sweep'):\n"
+        "    print('held', flush=True); time.sleep(60)"
+    )
+    owner = subprocess.Popen([sys.executable, "-c", hold], stdout=subprocess.PIPE, text=True)
     try:
-        (copy / LOCK).write_text(str(owner.pid))
+        assert owner.stdout.readline().strip() == "held"
         with pytest.raises(ParameterError, match=rf"another sweep \(process {owner.pid}\)"):
             run_sweep((0.5,), (0.0, 0.1), copy, workers=1, progress=False, quiet=True)
     finally:
         owner.kill()
         owner.wait()
-    # A lock whose owner is gone is stale: taken over, and released at the end.
+        owner.stdout.close()
+    # A lock file whose owner is gone (killed: it is still there, with its pid) is stale:
+    # taken over, and released at the end.
+    assert (copy / LOCK).read_text() == str(owner.pid)
     run_sweep((0.5,), (0.0, 0.1), copy, workers=1, progress=False, quiet=True)
     assert not (copy / LOCK).exists() and os.getpid() > 0
 

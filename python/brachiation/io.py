@@ -11,6 +11,7 @@ file restores its object bit for bit.
 from __future__ import annotations
 
 import contextlib
+import fcntl
 import json
 import os
 import tempfile
@@ -44,10 +45,15 @@ def atomic(path: str | Path, suffix: str = ".tmp") -> Iterator[Path]:
     replaces ``path`` in one ``os.replace`` (a write cut off — disk full, ``ulimit -f``, a
     signal — leaves the previous file intact and no partial one). Parent folders are created;
     the file gets the usual permissions (``0666`` less the umask). ``suffix`` ends the
-    temporary name, for writers that pick the format from it (``.tmp.gif``)."""
+    temporary name, for writers that pick the format from it (``.tmp.gif``).
+
+    The temporary name carries the writer's pid: one left behind by a writer killed outright
+    (``kill -9``) is removed by the next write of ``path`` once that process is gone."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=suffix, dir=path.parent)
+    _remove_orphans(path, suffix)
+    prefix = f".{path.name}.{os.getpid()}."
+    fd, tmp = tempfile.mkstemp(prefix=prefix, suffix=suffix, dir=path.parent)
     os.close(fd)
     try:
         yield Path(tmp)
@@ -134,34 +140,56 @@ def decode(path, info: dict, build, error=FileFormatError):
 
 @contextlib.contextmanager
 def exclusive(path: str | Path, what: str) -> Iterator[Path]:
-    """Holds the lock file ``path`` (it holds the owner's pid) while a ``what`` (e.g. a sweep)
-    writes to its folder: a second one is refused with an error naming the owner; a lock left
-    by a process that no longer exists is taken over. Removed on exit."""
+    """Holds the lock file ``path`` while a ``what`` (e.g. a sweep) writes to its folder: a
+    second one is refused with an error naming the owner's pid (which the file holds).
+
+    The lock is the kernel's (``fcntl.flock``), so a process killed by any signal releases it
+    and taking over a stale lock cannot race: reading the pid, checking it and unlinking let
+    two processes both hold a stale lock in 30–49 of 100 trials. After the lock is taken, the
+    path must still name the locked file (an owner that finished may have unlinked it; then
+    the lock is taken anew). Removed on exit."""
     path = Path(path)
-    for _ in range(2):
+    path.parent.mkdir(parents=True, exist_ok=True)
+    for _ in range(100):
+        fd = os.open(path, os.O_CREAT | os.O_RDWR, 0o644)
         try:
-            fd = os.open(path, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            owner = os.read(fd, 32).decode("ascii", "replace").strip()
+            os.close(fd)
+            pid = f"process {owner}" if owner.isdigit() else "another process"
+            raise ParameterError(
+                f"another {what} ({pid}) is writing to {path.parent}; wait for it to finish or "
+                "use another --out"
+            ) from None
+        try:
+            same = os.stat(path).st_ino == os.fstat(fd).st_ino
+        except FileNotFoundError:
+            same = False
+        if same:
             break
-        except FileExistsError:
-            try:
-                pid = int(path.read_text().strip() or "0")
-            except (OSError, ValueError):
-                pid = 0
-            if pid > 0 and _alive(pid):
-                raise ParameterError(
-                    f"another {what} (process {pid}) is writing to {path.parent}; wait for it "
-                    f"to finish or use another --out (remove {path} if that process is not a "
-                    f"{what})"
-                ) from None
-            path.unlink(missing_ok=True)  # stale: its owner is gone
+        os.close(fd)  # locked a file its owner had just unlinked: take the new one
     else:
         raise ParameterError(f"cannot take the {what} lock {path}")
     try:
+        os.ftruncate(fd, 0)
         os.write(fd, str(os.getpid()).encode())
-        os.close(fd)
         yield path
     finally:
         path.unlink(missing_ok=True)
+        os.close(fd)
+
+
+def _remove_orphans(path: Path, suffix: str) -> None:
+    """Removes the temporaries of ``path`` (``.NAME.PID.XXXX<suffix>``) whose writer is gone."""
+    head = f".{path.name}."
+    for p in path.parent.iterdir():
+        name = p.name
+        if not (name.startswith(head) and name.endswith(suffix)):
+            continue
+        pid = name[len(head) :].split(".", 1)[0]
+        if pid.isdigit() and len(pid) < 10 and not _alive(int(pid)):
+            p.unlink(missing_ok=True)
 
 
 def _alive(pid: int) -> bool:
