@@ -10,6 +10,7 @@ import json
 import math
 import multiprocessing
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -391,3 +392,19 @@ def test_a_temporary_left_by_a_killed_writer_is_removed_by_the_next_write(tmp_pa
     io.write_text(target, "{}\n")
     assert target.read_text() == "{}\n"
     assert not orphan.exists() and mine.exists() and other.exists()
+
+
+@pytest.mark.parametrize(
+    ("kw", "named"),
+    [
+        ({"title": "\ud800"}, "`title` is not valid text (surrogates not allowed at 0)"),
+        ({"title": "x" * 201}, "`title` has 201 characters, more than 200"),
+        ({"title": 5}, "`title` must be a string, got int"),
+        ({"labels": ["ok\udfff"]}, "`labels[0]` is not valid text"),
+    ],
+)
+def test_player_refuses_text_it_cannot_write(run_file, tmp_path, kw, named):
+    page = tmp_path / "p.html"
+    with pytest.raises(br.ParameterError, match=re.escape(named)):
+        br.write_html(run_file[0], page, **kw)
+    assert not page.exists()

@@ -307,6 +307,10 @@ def page_data(
     for name, seq in per_run.items():
         if seq is not None and len(seq) != len(runs):
             raise ParameterError(f"{name} has {len(seq)} entries for {len(runs)} runs")
+    if title is not None:
+        title = _text(title, "title")
+    if labels is not None:
+        labels = [_text(x, f"labels[{i}]") for i, x in enumerate(labels)]
     chain = mode == "chain"
     entries = [
         _entry(
@@ -372,6 +376,24 @@ def page_data(
         "ticks": ticks.tolist(),
         "runs": out_runs,
     }
+
+
+MAX_TEXT = 200
+"""Longest title or label of a page, characters."""
+
+
+def _text(x, name: str) -> str:
+    """``x`` as a page text: a string of at most ``MAX_TEXT`` characters that UTF-8 can write
+    (a lone surrogate such as ``"\\ud800"`` cannot)."""
+    if not isinstance(x, str):
+        raise ParameterError(f"`{name}` must be a string, got {type(x).__name__}")
+    if len(x) > MAX_TEXT:
+        raise ParameterError(f"`{name}` has {len(x)} characters, more than {MAX_TEXT}")
+    try:
+        x.encode("utf-8")
+    except UnicodeEncodeError as e:
+        raise ParameterError(f"`{name}` is not valid text ({e.reason} at {e.start})") from None
+    return x
 
 
 def _template() -> str:
