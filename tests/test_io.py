@@ -89,7 +89,7 @@ def test_broken_files(tmp_path, busy_run, plan_and_robot):
     plan_path = plan_and_robot[1].save(tmp_path / "plan.npz")
     with pytest.raises(br.RunFileError, match=r"unknown format 'brachiation\.plan/2'"):
         Run.load(plan_path)
-    with pytest.raises(br.PlanFileError, match=r"unknown format 'brachiation\.run/2'"):
+    with pytest.raises(br.PlanFileError, match=r"unknown format 'brachiation\.run/3'"):
         br.Plan.load(good)
 
 

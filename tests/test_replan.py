@@ -145,16 +145,22 @@ def test_with_the_real_clock_no_plan_applies_before_its_solve_is_done(robot, pla
             assert "not applied" in r.status
 
 
-def test_a_failed_replan_is_recorded_and_the_old_plan_stays(robot, planner, nominal):
+@pytest.fixture(scope="module")
+def failed_run(robot, planner, nominal):
+    """A hit at 35 % whose re-plans (one IPOPT iteration each) fail: the old plan stays."""
     center = place_body(robot, nominal.resample(0.001), 0.35 * nominal.T, 0.05, robot.n)
     rp = br.Replanner(planner, TARGET, latency=LATENCY, max_iterations=1, max_replans=2)
-    run = br.track(
+    return br.track(
         robot,
         nominal,
         bodies=[br.FreeBody(center=center, radius=0.05, mass=0.4)],
         replan=rp,
         duration=nominal.T,
     )
+
+
+def test_a_failed_replan_is_recorded_and_the_old_plan_stays(robot, nominal, failed_run):
+    run = failed_run
     assert len(run.replans) == 2
     assert all(not r.success and r.t_applied is None for r in run.replans)
     assert "did not converge" in run.replans[0].status
@@ -163,19 +169,43 @@ def test_a_failed_replan_is_recorded_and_the_old_plan_stays(robot, planner, nomi
     assert run.t[-1] == pytest.approx(nominal.T, abs=run.dt)
 
 
-def test_replans_round_trip_through_run_files(tip_hit, tmp_path):
-    _, run = tip_hit
-    back = br.Run.load(run.save(tmp_path / "hit.npz"))
-    assert len(back.replans) == len(run.replans)
-    for a, b in zip(run.replans, back.replans, strict=True):
-        for k in ("t_detect", "t_trigger", "t_start", "reason", "value", "solve_time"):
-            assert getattr(a, k) == getattr(b, k), k
-        for k in ("success", "status", "t_applied", "overrun", "check_time"):
-            assert getattr(a, k) == getattr(b, k), k
-        if a.plan is not None:
-            for k in ("t", "q", "qd", "tau"):
-                np.testing.assert_array_equal(getattr(a.plan, k), getattr(b.plan, k))
-            assert b.plan.method == a.plan.method and b.plan.robot == a.plan.robot
+PLAN_NOT_STORED = {"_solver_state"}
+"""Plan fields a file does not keep: the solver's warm-start handles (multipliers and the key
+of a built NLP) mean something only to the process that solved."""
+
+
+def assert_same(a, b, where: str):
+    """Equal value and type: arrays bit for bit, floats exactly (NaN as NaN), plans and re-plans
+    field by field over ``dataclasses.fields`` (a field added later is compared too)."""
+    if isinstance(a, br.Replan | br.Plan):
+        assert type(b) is type(a), where
+        for f in dataclasses.fields(a):
+            if isinstance(a, br.Plan) and f.name in PLAN_NOT_STORED:
+                assert getattr(b, f.name) is None, f"{where}.{f.name}"
+            else:
+                assert_same(getattr(a, f.name), getattr(b, f.name), f"{where}.{f.name}")
+    elif isinstance(a, np.ndarray):
+        assert isinstance(b, np.ndarray) and b.dtype == a.dtype, where
+        np.testing.assert_array_equal(b, a, err_msg=where)
+    elif isinstance(a, list | tuple):
+        assert type(b) is type(a) and len(b) == len(a), where
+        for i, (x, y) in enumerate(zip(a, b, strict=True)):
+            assert_same(x, y, f"{where}[{i}]")
+    elif isinstance(a, float) and math.isnan(a):
+        assert type(b) is float and math.isnan(b), f"{where}: {a!r} != {b!r}"
+    else:
+        assert type(b) is type(a) and b == a, f"{where}: {a!r} != {b!r}"
+
+
+@pytest.mark.parametrize("which", ["recovered", "failed"])
+def test_replans_round_trip_through_run_files_field_by_field(tip_hit, failed_run, which, tmp_path):
+    run = {"recovered": tip_hit[1], "failed": failed_run}[which]
+    plans = [r.plan for r in run.replans if r.plan is not None]
+    # Real re-plans with solver metadata (the fields the /2 run file lost).
+    assert plans and all(math.isfinite(p.cost) and p.iterations > 0 for p in plans)
+    assert any(r.success for r in run.replans) == (which == "recovered")
+    back = br.Run.load(run.save(tmp_path / f"{which}.npz"))
+    assert_same(run.replans, back.replans, "replans")
 
 
 def test_the_step_hook_drives_another_loop(robot, planner, nominal):

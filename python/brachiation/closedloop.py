@@ -7,6 +7,7 @@ step). See ``rust/control/runner.rs`` for the order of operations within a step.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import re
 from dataclasses import dataclass, field
@@ -21,6 +22,7 @@ from brachiation.catching import Catch
 from brachiation.control import MPC, Controller, reference_samples
 from brachiation.errors import ParameterError, RunFileError
 from brachiation.planning import Plan
+from brachiation.planning.trajectory import ARRAYS as PLAN_ARRAYS
 from brachiation.replan import Replan, Replanner
 
 __all__ = ["Push", "Run", "track"]
@@ -121,10 +123,12 @@ class Run:
         for i, b in enumerate(self.bodies):
             for k in ("position", "velocity", "spin"):
                 arrays[f"body{i}_{k}"] = getattr(b, k)
+        replans = []
         for i, r in enumerate(self.replans):
+            replans.append(_replan_to_dict(r))
             if r.plan is not None:
-                for k in _PLAN_ARRAYS:
-                    arrays[f"replan{i}_{k}"] = getattr(r.plan, k)
+                plan_arrays, replans[-1]["plan"] = r.plan.to_arrays()
+                arrays.update({f"replan{i}_{k}": v for k, v in plan_arrays.items()})
         info = {
             "robot": self.robot.to_dict(),
             "target": None if self.target is None else [float(x) for x in self.target],
@@ -132,7 +136,7 @@ class Run:
             "bodies": [{"radius": float(b.radius), "mass": float(b.mass)} for b in self.bodies],
             "contacts": [_contact_to_dict(c) for c in self.contacts],
             "meta": self.meta,
-            "replans": [_replan_to_dict(r) for r in self.replans],
+            "replans": replans,
             "grasp": None if self.grasp is None else self.grasp.to_dict(),
             **{k: _plain(getattr(self, k)) for k in _SCALARS},
         }
@@ -396,16 +400,16 @@ def _replanning_loop(
 MISS_TOLERANCE = 0.02
 """Largest tip distance from the bar at the grasp time ``T`` for a run to be ``"ok"``, m (the
 paper's 2 cm)."""
-FORMAT = "brachiation.run/2"
-"""Tag of run files (``/1`` lacked the reference, contact geometry and body spin)."""
+FORMAT = "brachiation.run/3"
+"""Tag of run files (``/1`` lacked the reference, contact geometry and body spin; ``/2`` kept
+of a re-plan's plan only its arrays, method and margin)."""
 _ARRAYS = ("t", "q", "qd", "tau", "tip", "tip_ref", "q_ref", "qd_ref", "tau_ref", "solve_times")
 _SCALARS = ("energy", "energy_abs", "fallbacks", "status", "controller", "dt", "T", "completed")
-_KNOWN_ARRAY = re.compile(r"body\d+_(position|velocity|spin)|replan\d+_(t|q|qd|tau)")
+_KNOWN_ARRAY = re.compile(rf"body\d+_(position|velocity|spin)|replan\d+_({'|'.join(PLAN_ARRAYS)})")
 """The per-body and per-re-plan arrays of a run file (the only other members read)."""
 _CONTACT = ("t", "link", "body", "obstacle", "other_body", "impulse", "point", "normal", "gap")
-_REPLAN = ("t_detect", "t_trigger", "t_start", "reason", "value", "solve_time", "success")
-_REPLAN += ("status", "t_applied", "overrun")
-_PLAN_ARRAYS = ("t", "q", "qd", "tau")
+_REPLAN = tuple(f.name for f in dataclasses.fields(Replan) if f.name != "plan")
+"""A re-plan's fields in the run file's header (its plan: :meth:`Plan.to_arrays`)."""
 
 
 def _plain(v):
@@ -422,29 +426,16 @@ def _contact_to_dict(c) -> dict:
 
 
 def _replan_to_dict(r: Replan) -> dict:
-    d = {k: _plain(getattr(r, k)) for k in _REPLAN}
-    d["check_time"] = float(r.check_time)
-    d["plan"] = None if r.plan is None else {"method": r.plan.method, "margin": r.plan.margin}
-    return d
+    """The header of ``r`` without its plan (``"plan": None``; :meth:`Run.save` adds it)."""
+    return {**{k: _plain(getattr(r, k)) for k in _REPLAN}, "plan": None}
 
 
-def _replan_from_file(i: int, d: dict, data: dict, robot, target, obstacles) -> Replan:
-    p = d["plan"]
+def _replan_from_file(i: int, d: dict, data: dict) -> Replan:
     plan = None
-    if p is not None:
-        arrays = {k: data[f"replan{i}_{k}"] for k in _PLAN_ARRAYS}
-        plan = Plan(
-            **arrays,
-            robot=robot,
-            target=target,
-            obstacles=obstacles,
-            method=p["method"],
-            margin=p["margin"],
-            success=d["success"],
-            status=d["status"],
-        )
-    check = float(d.get("check_time", 0.0))  # none in files from before the outcome check
-    return Replan(**{k: d[k] for k in _REPLAN}, check_time=check, plan=plan)
+    if d["plan"] is not None:
+        arrays = {k: data[f"replan{i}_{k}"] for k in PLAN_ARRAYS}
+        plan = Plan.from_arrays(arrays, d["plan"])
+    return Replan(**{k: d[k] for k in _REPLAN}, plan=plan)
 
 
 def _from_file(cls, data: dict, m: dict) -> Run:
@@ -460,10 +451,7 @@ def _from_file(cls, data: dict, m: dict) -> Run:
     ]
     robot = Robot.from_dict(m["robot"])
     obstacles = io.obstacles_from_list(m["obstacles"])
-    replans = [
-        _replan_from_file(i, d, data, robot, m["target"], obstacles)
-        for i, d in enumerate(m["replans"])
-    ]
+    replans = [_replan_from_file(i, d, data) for i, d in enumerate(m["replans"])]
     return cls(
         **{k: data[k] for k in _ARRAYS},
         **{k: m[k] for k in _SCALARS},

@@ -20,17 +20,20 @@ METHODS = ("paper", "trapezoidal")
 """Available transcriptions (see :mod:`brachiation.planning.transcription`)."""
 FORMAT = "brachiation.plan/2"
 """Tag of plan files (``/1`` stored the header under another key)."""
-_ARRAYS = ("t", "q", "qd", "tau", "target", "Q1", "R1")
-_META = (
-    "method",
-    "success",
-    "status",
-    "cost",
-    "solve_time",
-    "iterations",
-    "replay_error",
-    "margin",
-)
+ARRAYS = ("t", "q", "qd", "tau", "target", "Q1", "R1")
+"""The arrays of a plan's encoding (:meth:`Plan.to_arrays`), float64."""
+_META = {
+    "method": str,
+    "success": bool,
+    "status": str,
+    "cost": float,
+    "solve_time": float,
+    "iterations": int,
+    "replay_error": float,
+    "margin": float,
+}
+"""The header's scalar fields and their JSON types (a numpy scalar is written as its Python
+value)."""
 
 
 def _hermite(t_knots, y, dy, t):
@@ -221,39 +224,49 @@ class Plan:
         return float(np.abs(x[:, : self.n] - fine.q).max())
 
     # ---------------------------------------------------------------------------------- I/O
+    def to_arrays(self) -> tuple[dict[str, np.ndarray], dict]:
+        """The plan's one encoding, used by plan files (:meth:`save`) and by the re-plans in
+        run files (:meth:`brachiation.Run.save`): ``(arrays, header)``, the arrays of
+        :data:`ARRAYS` as float64 and a JSON-ready header (robot, obstacles, method, solver
+        metadata, margin, failures). :meth:`from_arrays` restores every field but the
+        solver's warm-start state, which only means something to the process that solved."""
+        arrays = {k: np.asarray(getattr(self, k), dtype=float) for k in ARRAYS}
+        header = {
+            "robot": self.robot.to_dict(),
+            "obstacles": io.obstacles_to_list(self.obstacles),
+            "failures": [str(f) for f in self.failures],
+            **{k: cast(getattr(self, k)) for k, cast in _META.items()},
+        }
+        return arrays, header
+
+    @classmethod
+    def from_arrays(cls, arrays: dict, header: dict) -> Plan:
+        """The plan of :meth:`to_arrays`' ``(arrays, header)``; a missing key raises
+        ``KeyError``, a bad value the ``ValueError`` subclass of the field's check."""
+        return cls(
+            robot=Robot.from_dict(header["robot"]),
+            obstacles=tuple(io.obstacles_from_list(header["obstacles"])),
+            failures=tuple(header["failures"]),
+            **{k: header[k] for k in _META},
+            **{k: arrays[k] for k in ARRAYS},
+        )
+
     def save(self, path) -> Path:
         """Writes the plan to ``path`` (``.npz`` appended if missing): arrays exact float64,
-        everything else in the JSON header (robot, target, obstacles, method, solver
-        metadata, margin, failures), so that :meth:`load` restores it field by field."""
+        everything else in the JSON header (:meth:`to_arrays`), so that :meth:`load` restores
+        it field by field. Returns the path."""
         path = Path(path)
         if path.suffix != ".npz":
             path = path.with_name(path.name + ".npz")
-        arrays = {k: getattr(self, k) for k in ("t", "q", "qd", "tau", "target", "Q1", "R1")}
-        info = {
-            "robot": self.robot.to_dict(),
-            "obstacles": io.obstacles_to_list(self.obstacles),
-            "failures": list(self.failures),
-            **{k: getattr(self, k) for k in _META},
-        }
-        return io.write(path, FORMAT, arrays, info)
+        arrays, header = self.to_arrays()
+        return io.write(path, FORMAT, arrays, header)
 
     @classmethod
     def load(cls, path) -> Plan:
         """Reads a plan written by :meth:`save`; raises
         :class:`~brachiation.errors.PlanFileError` naming the file and the problem."""
-        arrays, info = io.read(path, FORMAT, _ARRAYS, PlanFileError)
-        return io.decode(
-            path,
-            info,
-            lambda m: cls(
-                robot=Robot.from_dict(m["robot"]),
-                obstacles=tuple(io.obstacles_from_list(m["obstacles"])),
-                failures=tuple(m["failures"]),
-                **{k: m[k] for k in _META},
-                **{k: arrays[k] for k in _ARRAYS},
-            ),
-            PlanFileError,
-        )
+        arrays, header = io.read(path, FORMAT, ARRAYS, PlanFileError)
+        return io.decode(path, header, lambda h: cls.from_arrays(arrays, h), PlanFileError)
 
     def __repr__(self) -> str:
         return (
@@ -264,4 +277,4 @@ class Plan:
         )
 
 
-__all__ = ["METHODS", "Plan"]
+__all__ = ["ARRAYS", "METHODS", "Plan"]
