@@ -240,6 +240,22 @@ def test_the_step_hook_drives_another_loop(robot, planner, nominal):
     assert np.linalg.norm(tip - TARGET) < 0.02
 
 
+@pytest.mark.parametrize("use", ["monitor", "swing_time", "solve", "tip_ref", "step"])
+def test_a_replanner_used_before_reset_raises_not_reset(planner, use):
+    rp = br.Replanner(planner, TARGET)
+    qd = np.zeros(4)
+    calls = {
+        "monitor": lambda: rp.monitor,
+        "swing_time": lambda: rp.swing_time(0.1, Q0),
+        "solve": lambda: rp.solve(0.1, Q0, qd),
+        "tip_ref": lambda: rp.tip_ref(0.1),
+        "step": lambda: rp.step(0.1, Q0, qd, np.zeros(3)),
+    }
+    with pytest.raises(br.NotResetError, match=r"Replanner\.reset\(plan\)") as e:
+        calls[use]()
+    assert type(e.value) is not br.BrachiationError and isinstance(e.value, RuntimeError)
+
+
 def test_bad_arguments_name_themselves(robot, planner, nominal):
     with pytest.raises(br.ParameterError, match="planner"):
         br.Replanner("planner", TARGET)

@@ -49,7 +49,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from brachiation._core import Monitor, MonitorSettings
-from brachiation.errors import BrachiationError, ParameterError
+from brachiation.errors import BrachiationError, NotResetError, ParameterError
 from brachiation.planning import Plan, Planner, freefall_time
 from brachiation.validate import count as _count
 from brachiation.validate import positive as _positive
@@ -179,6 +179,9 @@ class Replanner:
             (:meth:`predicts_miss`); the prediction's wall time counts into the latency.
             Under large model error the tip can stray past the monitor's threshold while the
             tracking still recovers, and a re-plan from the same wrong model does not help.
+
+    Before :meth:`reset`, :attr:`monitor`, :meth:`swing_time`, :meth:`solve`, :meth:`tip_ref`
+    and :meth:`step` raise :class:`~brachiation.NotResetError`.
     """
 
     def __init__(
@@ -277,7 +280,7 @@ class Replanner:
     def monitor(self) -> Monitor:
         """The run's event monitor (after :meth:`reset`)."""
         if self._monitor is None:
-            raise BrachiationError("call Replanner.reset(plan) before using the monitor")
+            raise NotResetError("call Replanner.reset(plan) before using the monitor")
         return self._monitor
 
     def can_replan(self, t: float) -> bool:
@@ -327,7 +330,7 @@ class Replanner:
         The passive swing is searched only as far as the upper bound (one that never reaches
         the bar cost up to 7 ms of a 10 s search)."""
         if self._plan is None:
-            raise BrachiationError("call Replanner.reset(plan) first")
+            raise NotResetError("call Replanner.reset(plan) first")
         q = _vector(q, "q", self.robot.n)
         rest = max(self._origin + self._plan.T - t, 0.0)
         T_lo = max(self.T_min, 0.5 * rest)
@@ -355,7 +358,7 @@ class Replanner:
         ``t`` s, which becomes the new plan's time 0; returns the :class:`Replan` (not yet
         applied) and records it in :attr:`replans`."""
         if self._plan is None:
-            raise BrachiationError("call Replanner.reset(plan) before re-planning")
+            raise NotResetError("call Replanner.reset(plan) before re-planning")
         q = _vector(q, "q", self.robot.n)
         qd = _vector(qd, "qd", self.robot.n)
         t_trigger = t if t_trigger is None else float(t_trigger)
@@ -475,7 +478,7 @@ class Replanner:
         """The current plan's tip at run time ``t`` s (its final tip after it ends), m."""
         p = self._plan
         if p is None:
-            raise BrachiationError("call Replanner.reset(plan) first")
+            raise NotResetError("call Replanner.reset(plan) first")
         q, _, _ = p.at(float(np.clip(t - self._origin, 0.0, p.T)))
         return np.asarray(self.robot.tip(np.ravel(q)))
 
