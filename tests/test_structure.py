@@ -51,7 +51,7 @@ def test_every_module_imports():
 def test_no_import_cycle():
     modules = _modules()
     graph = {m: _imports(m, p, modules) for m, p in modules.items()}
-    assert graph["brachiation.player"] >= {"brachiation.closedloop"}  # the walk sees edges
+    assert graph["brachiation.player"] >= {"brachiation.runs"}  # the walk sees edges
     state: dict[str, int] = {}
 
     def visit(m, stack):
@@ -72,7 +72,7 @@ LAYERS = [
     ["errors", "validate", "catching"],
     ["io", "symbolic"],
     ["planning"],
-    ["control", "replan", "closedloop"],
+    ["control", "replan", "runs", "closedloop"],
     ["traversal", "export", "config"],
     ["plots", "player", "animate"],
     ["experiments", "cli", "__main__"],
@@ -106,3 +106,11 @@ def test_files_stay_short_or_say_why():
         if len(lines) > 500:
             head = "\n".join(lines[:15]).lower()
             assert "500 lines" in head, f"{name} has {len(lines)} lines and no reason at its top"
+
+
+def test_the_paths_from_before_the_closedloop_split_still_import():
+    from brachiation import closedloop, replan, runs
+
+    assert br.Run is runs.Run is closedloop.Run and br.Push is closedloop.Push
+    assert br.track is closedloop.track and br.Replanner is replan.Replanner
+    assert closedloop.MISS_TOLERANCE == runs.MISS_TOLERANCE and closedloop.FORMAT == runs.FORMAT

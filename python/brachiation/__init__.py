@@ -1,9 +1,9 @@
 """brachiation: plan and track energy-optimal swings of underactuated brachiation robots.
 
-The pipeline reads model → planning → control → closedloop → experiments → plots/player → cli.
-The dynamics, simulation, collision queries and the MPC run in the compiled Rust core
-(``brachiation._core``); the collocation planner (CasADi + IPOPT), the experiments and the
-plots live here. SI units everywhere (m, kg, s, rad, N·m, J).
+The pipeline reads model → planning → control, replan → runs, closedloop → experiments →
+plots/player → cli. The dynamics, simulation, collision queries and the MPC run in the compiled
+Rust core (``brachiation._core``); the collocation planner (CasADi + IPOPT), the experiments and
+the plots live here. SI units everywhere (m, kg, s, rad, N·m, J).
 """
 
 from importlib.metadata import version as _dist_version
@@ -19,7 +19,7 @@ from brachiation._core import (
     simulate,
 )
 from brachiation.catching import Catch
-from brachiation.closedloop import Push, Run, track
+from brachiation.closedloop import Push, track
 from brachiation.control import MPC, TVLQR, OpenLoop, PDFeedforward
 from brachiation.errors import (
     BrachiationError,
@@ -41,6 +41,7 @@ from brachiation.export import replay_in_mujoco
 from brachiation.planning import Plan, Planner, freefall_time, plan
 from brachiation.player import write_html
 from brachiation.replan import MonitorSettings, Replan, Replanner
+from brachiation.runs import Run
 from brachiation.traversal import Traversal, ladder, traverse
 
 __all__ = [

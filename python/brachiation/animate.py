@@ -8,8 +8,8 @@ from pathlib import Path
 import numpy as np
 
 from brachiation import plots
-from brachiation.closedloop import Run
 from brachiation.errors import ParameterError
+from brachiation.runs import Run
 
 
 def animate(run_path: str | Path, out: str | Path | None = None, *, fps: int = 30) -> Path:

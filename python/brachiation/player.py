@@ -27,8 +27,8 @@ from types import SimpleNamespace
 import numpy as np
 
 from brachiation import io, validate
-from brachiation.closedloop import Run
 from brachiation.errors import ParameterError
+from brachiation.runs import Run
 
 MODES = ("overlay", "chain")
 DEFAULT_MAX_FRAMES = 2000

@@ -1,3 +1,5 @@
+# Over 500 lines on purpose: the re-planner and the loop that runs it inside track() are one
+# concern, and the docstrings of its defaults hold the measurements that chose them.
 """Re-planning inside the closed loop: recover from hits that tracking alone cannot absorb.
 
 A :class:`Replanner` watches what a real robot has — the measured state, the torque it
@@ -48,7 +50,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from brachiation import _core
 from brachiation._core import Monitor, MonitorSettings
+from brachiation.control import reference_samples
 from brachiation.errors import BrachiationError, NotResetError, ParameterError
 from brachiation.planning import Plan, Planner, freefall_time
 from brachiation.validate import count as _count
@@ -499,3 +503,75 @@ class Replanner:
             return None
         r = self.solve(ev.t, q, qd, t_detect=ev.t_detect, reason=ev.reason, value=ev.value)
         return self.adopt(r, t) if r.success else r
+
+
+def replanning_loop(
+    rp, plan, plant, controller, ref, dt, steps, until_plan_end, opts, contact, grasp=None
+):
+    """The closed loop of :func:`brachiation.track` with ``replan=rp``, in pieces (see this
+    module's documentation): advance until the monitor fires, predict the state at the expected
+    latency, re-plan from it, keep tracking the old plan until the solve is done, switch;
+    repeat while the re-planner allows. ``ref`` is the first plan's ``(t, q, qd, tau)`` at the
+    control times, ``opts`` the loop's noise, delay, pushes and seed, ``steps`` the run's
+    length (extended to the last plan's end if ``until_plan_end``); ``contact`` and ``grasp``
+    the plant hooks or ``None``. Returns the core's run result (``ClosedLoop.finish``)."""
+    rp.reset(plan)
+    loop = _core.ClosedLoop(plant, controller._core, *ref, dt, steps, **opts)
+    end = steps
+    while True:
+        watch = rp.monitor if rp.can_replan(loop.time) else None
+        ev = loop.advance(controller._core, end, contact=contact, monitor=watch, grasp=grasp)
+        if ev is None or isinstance(ev, str):  # the end, or the plant failed
+            break
+        if not rp.can_replan(ev.t):
+            continue
+        q, qd = loop.last_measurement()
+        k_trigger = round(ev.t / dt)
+        # A slow divergence (no impact): does the current plan, tracked on, still reach the bar?
+        # (The prediction's wall time delays the re-plan's start like the solve's own.)
+        check = 0.0
+        if rp.check_outcome and ev.reason == "tip_deviation":
+            c0 = _clock()
+            k_end = round((rp.t_origin + rp.plan.T) / dt)
+            ahead = max(k_end - k_trigger, 1)
+            qf, qdf = loop.predict(rp.robot, controller._core, q, qd, ev.t, ahead)
+            check = _clock() - c0
+            if not rp.predicts_miss(qf, qdf):
+                rp.monitor.reset()
+                continue
+        k_start = k_trigger + max(1, math.ceil((check + rp.expected_latency()) / dt - 1e-9))
+        q, qd = loop.predict(rp.robot, controller._core, q, qd, ev.t, k_start - k_trigger)
+        r = rp.solve(
+            k_start * dt,
+            q,
+            qd,
+            t_trigger=ev.t,
+            t_detect=ev.t_detect,
+            reason=ev.reason,
+            value=ev.value,
+            check_time=check,
+        )
+        if not r.success:
+            rp.monitor.reset()
+            continue
+        # Never before the solve is done (its wall time, rounded up to the control period).
+        k_apply = max(k_start, k_trigger + math.ceil((check + r.solve_time) / dt - 1e-9))
+        if until_plan_end:
+            end = max(end, k_apply)
+        if (
+            loop.advance(controller._core, min(k_apply, end), contact=contact, grasp=grasp)
+            is not None
+        ):
+            break
+        if loop.step_index < k_apply:  # the run ended before the plan was ready
+            break
+        gap = rp.stale(r, k_apply * dt, loop.last_measurement()[0])
+        if gap is not None:
+            rp.reject(r, f"when ready the tip was {1e3 * gap:.0f} mm from the plan's")
+            continue
+        rt, rq, rqd, rtau = reference_samples(rp.robot, r.plan, dt)
+        loop.switch_reference(controller._core, rt, rq, rqd, rtau, k_start * dt)
+        rp.adopt(r, k_apply * dt)
+        if until_plan_end:
+            end = max(k_apply, k_start + round(r.plan.T / dt))
+    return loop.finish()

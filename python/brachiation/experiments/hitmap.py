@@ -15,11 +15,11 @@ from pathlib import Path
 
 import numpy as np
 
-from brachiation.closedloop import MISS_TOLERANCE
 from brachiation.config import LOW_TIP_WEIGHT, LOW_TIP_WEIGHT_ROW, Scenario
 from brachiation.experiments.common import out_dir, timed_by_the_clock, write_json
 from brachiation.experiments.executor import run_tasks
 from brachiation.replan import MISS_SPEED
+from brachiation.runs import MISS_TOLERANCE
 
 FRACTIONS = (0.25, 0.35, 0.45, 0.55, 0.65, 0.75)
 CONTROLLERS = ("MPC", "MPC + re-planning", LOW_TIP_WEIGHT_ROW, "TVLQR + re-planning")
