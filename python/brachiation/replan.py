@@ -527,8 +527,9 @@ def replanning_loop(
             continue
         q, qd = loop.last_measurement()
         k_trigger = round(ev.t / dt)
-        # A slow divergence (no impact): does the current plan, tracked on, still reach the bar?
-        # (The prediction's wall time delays the re-plan's start like the solve's own.)
+        # A slow divergence (not an impact): would the current plan, tracked on, still reach
+        # the bar? (The model in closed loop with a duplicate of the controller, to the plan's
+        # end.) The prediction's wall time delays the re-plan's start like the solve's own.
         check = 0.0
         if rp.check_outcome and ev.reason == "tip_deviation":
             c0 = _clock()
