@@ -1,10 +1,14 @@
 """The package's shape: every module imports, no import cycle between its modules (a small AST
 walk over python/brachiation, function-level imports included), no module named like a public
-function, no Python file over 500 lines without a comment at its top saying why."""
+function, no Python file over 500 lines without a comment at its top saying why, no
+function-local import without a ``# local:`` comment saying why (an optional or heavy
+dependency, or a cycle)."""
 
 import ast
 import importlib
 from pathlib import Path
+
+import pytest
 
 import brachiation as br
 
@@ -114,3 +118,55 @@ def test_the_paths_from_before_the_closedloop_split_still_import():
     assert br.Run is runs.Run is closedloop.Run and br.Push is closedloop.Push
     assert br.track is closedloop.track and br.Replanner is replan.Replanner
     assert closedloop.MISS_TOLERANCE == runs.MISS_TOLERANCE and closedloop.FORMAT == runs.FORMAT
+
+
+LOCAL_IMPORTS_PENDING = {"brachiation.cli"}
+"""Modules whose function-local imports are not yet hoisted or explained (cli.py belongs to
+another change; see issue 25): their case is a strict xfail, so fixing one fails until it is
+taken off this list."""
+
+
+def _unexplained_local_imports(path: Path) -> list[str]:
+    """Imports inside function bodies with no ``# local:`` comment on their line or the line
+    above (consecutive imports share the comment of the first)."""
+    lines = path.read_text().splitlines()
+    found = []
+    for fn in ast.walk(ast.parse("\n".join(lines))):
+        if not isinstance(fn, ast.FunctionDef | ast.AsyncFunctionDef):
+            continue
+        imports = [n for n in ast.walk(fn) if isinstance(n, ast.Import | ast.ImportFrom)]
+        ends = {n.end_lineno: n.lineno for n in imports}
+        for node in imports:
+            first = node.lineno
+            while first - 1 in ends:  # the start of a block of consecutive imports
+                first = ends[first - 1]
+            said = [lines[node.lineno - 1], *lines[max(first - 2, 0) : first]]
+            if not any("# local:" in text for text in said):
+                found.append(f"{path.name}:{node.lineno}: {ast.unparse(node)}")
+    return found
+
+
+@pytest.mark.parametrize(
+    "name",
+    [
+        pytest.param(
+            m,
+            marks=pytest.mark.xfail(strict=True, reason="cli.py is hoisted in another change"),
+        )
+        if m in LOCAL_IMPORTS_PENDING
+        else m
+        for m in _modules()
+    ],
+)
+def test_function_local_imports_say_why(name):
+    assert _unexplained_local_imports(_modules()[name]) == []
+
+
+def test_the_local_import_check_sees_a_bare_one_and_its_excuse(tmp_path):
+    src = tmp_path / "m.py"
+    src.write_text(
+        "import os\n\n\ndef f():\n    import json\n    from a import b\n\n\n"
+        "def g():\n    # local: cycle with m2\n    import json\n    from a import b\n"
+        "    import c  # local: optional\n"
+    )
+    assert _unexplained_local_imports(src) == ["m.py:5: import json", "m.py:6: from a import b"]

@@ -5,7 +5,10 @@ from __future__ import annotations
 import shutil
 from pathlib import Path
 
+import matplotlib.pyplot as plt
 import numpy as np
+from matplotlib.animation import FFMpegWriter, FuncAnimation, PillowWriter
+from matplotlib.patches import Circle
 
 from brachiation import plots
 from brachiation.errors import ParameterError
@@ -15,10 +18,6 @@ from brachiation.runs import Run
 def animate(run_path: str | Path, out: str | Path | None = None, *, fps: int = 30) -> Path:
     """Renders ``run_path`` (a run.npz) to ``out`` (.gif or .mp4) at ``fps`` frames per second
     of simulated time; obstacles, free bodies, the target bar and the planned tip path drawn."""
-    import matplotlib.pyplot as plt
-    from matplotlib.animation import FFMpegWriter, FuncAnimation, PillowWriter
-    from matplotlib.patches import Circle
-
     if fps <= 0:
         raise ParameterError(f"fps must be positive, got {fps}")
     run = Run.load(run_path)

@@ -78,7 +78,7 @@ def replay_in_mujoco(
     limits) and MuJoCo part ways by design.
     """
     try:
-        import mujoco
+        import mujoco  # local: optional (the test and bench extras), only this function needs it
     except ImportError as e:  # pragma: no cover - depends on the environment
         raise MissingDependencyError(
             "replay_in_mujoco needs the `mujoco` package (pip install mujoco)"

@@ -14,6 +14,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
+from matplotlib.colors import LogNorm
 from matplotlib.patches import Circle
 
 from brachiation import io
@@ -264,8 +265,6 @@ def freefall_vs_ratio(r2: np.ndarray, t_star: np.ndarray, *, title=None):
 def hit_map(rows: Sequence[dict], controllers: Sequence[str], points, fractions):
     """One panel per controller: final tip error (mm, log colour scale) of the hit at each
     (point, swing fraction); recovered cells are marked ✓."""
-    from matplotlib.colors import LogNorm
-
     with plt.rc_context(STYLE):
         fig, axes = plt.subplots(
             1, len(controllers), figsize=(3.3 * len(controllers), 3.0), squeeze=False

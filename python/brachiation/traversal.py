@@ -15,7 +15,9 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from brachiation._core import Robot
+from brachiation._core import Bar, Robot
+from brachiation.closedloop import track
+from brachiation.control import MPC
 from brachiation.errors import (
     NonFiniteError,
     ParameterError,
@@ -23,7 +25,9 @@ from brachiation.errors import (
     TraversalError,
     UnreachableTargetError,
 )
+from brachiation.planning import Planner
 from brachiation.planning.limits import DEFAULT_KNOT_DT
+from brachiation.runs import Run
 
 
 def regrasp_state(q: np.ndarray, qd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -141,11 +145,6 @@ def traverse(
     catches. Raises :class:`~brachiation.errors.UnreachableTargetError` naming an unreachable
     bar before moving.
     """
-    from brachiation._core import Bar
-    from brachiation.closedloop import track
-    from brachiation.control import MPC
-    from brachiation.planning import Planner
-
     b = _bars(bars)
     check_reachable(robot, b)
     factory = controller_factory or (lambda r: MPC(r))
@@ -198,8 +197,6 @@ def traverse(
 
 def _world_run(tr: Traversal):
     """The swings of ``tr`` as one Run on one clock (see :func:`traverse`)."""
-    from brachiation.closedloop import Run
-
     t0 = 0.0
     parts: dict[str, list] = {k: [] for k in _CAT}
     grips = []

@@ -10,9 +10,12 @@ import numpy as np
 
 from brachiation import plots
 from brachiation._core import Obstacle, Robot
+from brachiation.closedloop import Push, track
 from brachiation.config import AVOID_OBSTACLE, AVOID_TARGET, LOW_TIP_WEIGHT, PAPER_Q0, Scenario
+from brachiation.control import MPC
 from brachiation.experiments.common import out_dir, plan_metrics, run_metrics, write_json
 from brachiation.experiments.tracking import make_mpc, make_plan
+from brachiation.planning import Planner
 
 
 def default_scenario(sc: Scenario | None = None) -> Scenario:
@@ -25,8 +28,6 @@ def default_scenario(sc: Scenario | None = None) -> Scenario:
 
 
 def avoid(sc: Scenario, out: str | Path, *, quiet: bool = False) -> dict:
-    from brachiation.closedloop import track
-
     out = out_dir(out)
     say = (lambda *a: None) if quiet else print
     obstacles = list(sc.obstacles)
@@ -121,10 +122,6 @@ def push_trials(
     (controller step wall time over all runs), and
     ``pushes`` (per run: ``t`` s, ``link``, ``force`` N).
     """
-    from brachiation.closedloop import Push, track
-    from brachiation.control import MPC
-    from brachiation.planning import Planner
-
     robot = robot or Robot.paper()
     disc = Obstacle(center=AVOID_OBSTACLE[0], radius=AVOID_OBSTACLE[1])
     plan = Planner(robot, obstacles=[disc]).solve(list(PAPER_Q0), AVOID_TARGET)

@@ -76,6 +76,7 @@ def run_tasks(
             done(i, fn(*every[i]))
         return results
     if scheduler is not None:
+        # local: dask.distributed takes about 1 s to import and only a cluster run needs it
         from dask.distributed import Client
         from dask.distributed import wait as wait_dask
 

@@ -15,10 +15,17 @@ from pathlib import Path
 
 import numpy as np
 
+from brachiation import plots
+from brachiation._core import FreeBody
+from brachiation.closedloop import track
 from brachiation.config import LOW_TIP_WEIGHT, LOW_TIP_WEIGHT_ROW, Scenario
+from brachiation.control import MPC, TVLQR
 from brachiation.experiments.common import out_dir, timed_by_the_clock, write_json
 from brachiation.experiments.executor import run_tasks
-from brachiation.replan import MISS_SPEED
+from brachiation.experiments.robustness import place_body
+from brachiation.experiments.tracking import make_plan
+from brachiation.planning import Plan, Planner
+from brachiation.replan import MISS_SPEED, Replanner
 from brachiation.runs import MISS_TOLERANCE
 
 FRACTIONS = (0.25, 0.35, 0.45, 0.55, 0.65, 0.75)
@@ -53,13 +60,6 @@ def hit_cells(
 ) -> list[dict]:
     """Every (point, fraction) hit of one controller (runs on a worker: one Planner and one
     Replanner, their NLPs built once, serve all the cells)."""
-    from brachiation._core import FreeBody
-    from brachiation.closedloop import track
-    from brachiation.control import MPC, TVLQR
-    from brachiation.experiments.robustness import place_body
-    from brachiation.planning import Plan, Planner
-    from brachiation.replan import Replanner
-
     plan = Plan.load(plan_file)
     robot = plan.robot
     fine = plan.resample(0.001)
@@ -119,9 +119,6 @@ def hit_map(
     the re-plan solve times) to ``out``. ``latency`` is the re-planner's (``None``: measured
     solve times; the re-planning controllers then run one at a time on a local executor).
     ``workers`` local processes or the Dask cluster at ``scheduler`` run the controllers."""
-    from brachiation import plots
-    from brachiation.experiments.tracking import make_plan
-
     out = out_dir(out)
     say = (lambda *a: None) if quiet else print
     plan = make_plan(sc)

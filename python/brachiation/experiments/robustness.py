@@ -11,10 +11,14 @@ import numpy as np
 
 from brachiation import plots
 from brachiation._core import FreeBody, Obstacle
+from brachiation.closedloop import track
 from brachiation.config import Scenario
+from brachiation.control import TVLQR, OpenLoop, PDFeedforward
 from brachiation.errors import ParameterError
 from brachiation.experiments.common import out_dir, run_metrics, write_json
 from brachiation.experiments.tracking import make_mpc, make_plan
+from brachiation.planning import Planner
+from brachiation.replan import Replanner
 
 
 def place_body(
@@ -57,8 +61,6 @@ def post_impact_state(
     (``radius`` m, ``mass`` kg) placed on joint ``point``'s planned path at ``fraction`` of the
     swing, ``plan`` tracked by the MPC alone; ``None`` if the disc is never touched. The states
     a re-planner starts from after a hit (the re-plan benchmark's and the tests')."""
-    from brachiation.closedloop import track
-
     center = place_body(robot, plan.resample(0.001), fraction * plan.T, radius, point)
     run = track(robot, plan, bodies=[FreeBody(center=center, radius=radius, mass=mass)])
     if not run.contacts:
@@ -84,11 +86,6 @@ def robustness(
     "MPC + re-planning" re-plans inside the loop (:class:`~brachiation.Replanner`, its
     ``latency``: ``None`` for the measured solve times); its final error is taken at the end of
     the last plan."""
-    from brachiation.closedloop import track
-    from brachiation.control import TVLQR, OpenLoop, PDFeedforward
-    from brachiation.planning import Planner
-    from brachiation.replan import Replanner
-
     out = out_dir(out)
     say = (lambda *a: None) if quiet else print
     p = make_plan(sc)

@@ -25,13 +25,17 @@ import os
 import time
 from pathlib import Path
 
+import matplotlib.pyplot as plt
 import numpy as np
+from tqdm import tqdm
 
 from brachiation import io, plots, validate
+from brachiation._core import Robot
 from brachiation.config import SWEEP_Q0, SWEEP_TARGET
-from brachiation.errors import ParameterError
+from brachiation.errors import ParameterError, PlanningError
 from brachiation.experiments.common import out_dir, write_csv, write_json
 from brachiation.experiments.executor import run_tasks
+from brachiation.planning import Plan, Planner, freefall_time
 from brachiation.planning.limits import DEFAULT_KNOT_DT
 
 DEFAULT_R2 = (0.2, 0.35, 0.5, 0.65, 0.8)
@@ -67,16 +71,11 @@ def cell_name(r2: float, dT: float) -> str:
 
 def t_star(r2: float) -> float:
     """T* = 2·T_freefall (s) of the study scenario for ratio ``r2``."""
-    from brachiation._core import Robot
-    from brachiation.planning import freefall_time
-
     return 2.0 * freefall_time(Robot.paper_with_ratio(r2), list(SWEEP_Q0), list(SWEEP_TARGET))
 
 
 def settings(method: str = "paper", dt: float = DEFAULT_KNOT_DT, warm: bool = True) -> dict:
     """Every input that changes a cell's result (the resume key of a sweep folder)."""
-    from brachiation._core import Robot
-
     return {
         "format": FORMAT,
         "method": method,
@@ -105,10 +104,6 @@ def solve_chain(
     ``q``, ``qd``, ``tau``, or ``None``: the first from the guesses alone) and then explores the
     planner's standard guesses too, keeping the best (``Planner.solve(explore=True)``): never
     worse than a cold solve from those guesses. Returns the cell rows."""
-    from brachiation._core import Robot
-    from brachiation.errors import PlanningError
-    from brachiation.planning import Plan, Planner
-
     robot = Robot.paper_with_ratio(r2)
     ts = t_star(r2)
     planner = Planner(
@@ -274,8 +269,6 @@ def run_sweep(
     figures to ``out``. Bad arguments (r2 outside (0, 1), a non-finite or repeated dT,
     ``workers`` < 1, another ``method``/``dt`` than the folder's) raise ``ParameterError``
     before any work."""
-    from tqdm import tqdm
-
     workers = validate.count(workers, "workers", 1)
     method = validate.choice(method, "method", ("paper", "trapezoidal"))
     dt = validate.positive(dt, "dt")
@@ -438,12 +431,8 @@ def conclusions(r2s, dTs, energy: np.ndarray) -> dict:
 
 
 def _stick_examples(rows, r2s, dTs, out: Path) -> None:
-    from brachiation._core import Robot
-
     col0 = dTs[int(np.argmin(np.abs(np.array(dTs))))]
     picks = [r2s[0], r2s[-1]] if len(r2s) > 1 else [r2s[0]]
-    import matplotlib.pyplot as plt
-
     fig, axes = plt.subplots(1, len(picks), figsize=(6.0 * len(picks), 4.0), layout="constrained")
     axes = np.atleast_1d(axes)
     for ax, r in zip(axes, picks, strict=True):

@@ -5,17 +5,17 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
-from brachiation import plots
+from brachiation import planning, plots
+from brachiation.closedloop import track
 from brachiation.config import Scenario
+from brachiation.control import MPC
 from brachiation.experiments.common import out_dir, plan_metrics, run_metrics, write_json
 
 
 def make_plan(sc: Scenario, *, obstacles=None):
     """Plans the scenario's swing (``obstacles=None``: the scenario's own)."""
-    from brachiation.planning import plan
-
     obstacles = sc.obstacles if obstacles is None else obstacles
-    return plan(
+    return planning.plan(
         sc.robot,
         list(sc.q0),
         list(sc.target),
@@ -29,15 +29,11 @@ def make_plan(sc: Scenario, *, obstacles=None):
 
 
 def make_mpc(sc: Scenario):
-    from brachiation.control import MPC
-
     return MPC(sc.robot, horizon=sc.mpc_horizon, dt=sc.mpc_dt)
 
 
 def demo(sc: Scenario, out: str | Path, *, quiet: bool = False) -> dict:
     """Plan, track with the MPC at 1 kHz, print and write metrics, arrays and figures."""
-    from brachiation.closedloop import track
-
     out = out_dir(out)
     say = (lambda *a: None) if quiet else print
     t0 = time.perf_counter()

@@ -8,7 +8,10 @@ from pathlib import Path
 import numpy as np
 
 from brachiation import plots
+from brachiation.errors import TraversalError
 from brachiation.experiments.common import out_dir, run_metrics, write_json
+from brachiation.player import write_html
+from brachiation.traversal import traverse
 
 
 def world_stick(traversal, *, title="Ladder traversal"):
@@ -41,10 +44,6 @@ def ladder_experiment(robot, bars, q0, out: str | Path, *, quiet: bool = False) 
     ``meta["grips"]``), per-swing runs (with their world origin), metrics with every catch,
     a world-frame stick figure and a chained replay page. Raises
     :class:`~brachiation.errors.TraversalError` at a miss (after writing what was done)."""
-    from brachiation.errors import TraversalError
-    from brachiation.player import write_html
-    from brachiation.traversal import traverse
-
     out = out_dir(out)
     say = (lambda *a: None) if quiet else print
     tr = traverse(robot, bars, q0)
