@@ -87,7 +87,7 @@ def test_a_one_cell_sweep_starts_one_worker(monkeypatch, tmp_path):
 def test_animate_refuses_too_many_frames_before_drawing(run_file, monkeypatch):
     path, span = run_file
     drawn = []
-    monkeypatch.setattr(animation, "FuncAnimation", lambda *a, **k: drawn.append(1))
+    monkeypatch.setattr(animate, "FuncAnimation", lambda *a, **k: drawn.append(1))
     fps = 1e9
     with pytest.raises(br.ParameterError, match=r"frames, more than max_frames = 3000; lower fps"):
         animate.animate(path, fps=fps)

@@ -6,11 +6,14 @@ import math
 import shutil
 from pathlib import Path
 
+import matplotlib.pyplot as plt
 import numpy as np
+from matplotlib.animation import FFMpegWriter, FuncAnimation, PillowWriter
+from matplotlib.patches import Circle
 
 from brachiation import io, plots, validate
-from brachiation.closedloop import Run
 from brachiation.errors import ParameterError
+from brachiation.runs import Run
 
 # Each frame is drawn and held in memory until the file is written (~0.5 MB in a GIF writer):
 # 3,000 frames are 100 s of swing at 30 fps.
@@ -30,10 +33,6 @@ def animate(
     A run that would take more than ``max_frames`` frames at ``fps`` is refused before any is
     drawn (lower ``fps``, or raise ``max_frames``). The file is written atomically: a failed
     write leaves an earlier file of that name intact."""
-    import matplotlib.pyplot as plt
-    from matplotlib.animation import FFMpegWriter, FuncAnimation, PillowWriter
-    from matplotlib.patches import Circle
-
     if isinstance(fps, bool) or not isinstance(fps, int | float) or not 0 < fps < math.inf:
         raise ParameterError(f"fps must be a positive finite number, got {fps!r}")
     max_frames = validate.count(max_frames, "max_frames", 1)
