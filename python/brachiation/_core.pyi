@@ -80,9 +80,34 @@ class SolverError(BrachiationError, RuntimeError):
 class Robot:
     """A planar chain of n ≥ 2 rigid links hanging from a passive grip joint (SI units).
 
-    Link ``i`` runs from joint ``i`` to joint ``i+1``; its centre of mass lies on that segment at
-    ``coms[i]`` (m) from joint ``i``; ``inertias[i]`` is the planar moment of inertia about that
-    centre of mass (kg·m²). Immutable, hashable by identity only, picklable.
+    Link ``i`` runs from joint ``i`` to joint ``i+1``; its centre of mass lies on that segment
+    at ``coms[i]`` (m) from joint ``i``; ``inertias[i]`` is the planar moment of inertia about
+    that centre of mass (kg·m²). Immutable, compared by value (``==``), unhashable, picklable.
+
+    Args:
+        lengths: (n,) link lengths, m, > 0.
+        masses: (n,) link masses, kg, > 0.
+        coms: (n,) COM distances from the proximal joint, m, within ``[0, lengths[i]]``.
+        inertias: (n,) planar inertias about the COM, kg·m², > 0.
+        link_radius: capsule radius of every link, m, ≥ 0 (default 0.02, the core's
+            ``DEFAULT_LINK_RADIUS``).
+        torque_limit: symmetric actuator limit ``|tau_i| ≤ torque_limit``, N·m, > 0
+            (default 5, the core's ``DEFAULT_TORQUE_LIMIT``).
+        q_min: (n,) lower joint bounds, rad, finite (default, CONVENTIONS.md: q1 ≥ −3π/2,
+            q2…qn ≥ −2.8).
+        q_max: (n,) upper joint bounds, rad, each > ``q_min[i]`` (default q1 ≤ π/2,
+            q2…qn ≤ 2.8).
+        qd_max: (n,) joint speed bounds ``|qd_i| ≤ qd_max[i]``, rad/s, > 0 (default 15).
+        damping: (n,) viscous joint damping ``b_i ≥ 0``, N·m·s/rad (default 0): joint i
+            feels the generalised force ``−b_i·q̇_i``; entry 0 is the grip's bearing.
+        friction: (n,) Coulomb joint friction ``c_i ≥ 0``, N·m (default 0): joint i feels
+            ``−c_i·tanh(q̇_i/ε)``, ε = ``FRICTION_SMOOTHING`` rad/s; entry 0 is the grip's.
+
+    Raises:
+        ParameterError: a non-positive or non-finite entry, a COM outside its link, fewer
+            than two links, arrays of different lengths, or ``q_max ≤ q_min`` (the message
+            names the field).
+        ShapeError: an argument that is not a 1-D numeric array.
     """
 
     def __new__(
@@ -98,35 +123,7 @@ class Robot:
         qd_max: ArrayLike | None = None,
         damping: ArrayLike | None = None,
         friction: ArrayLike | None = None,
-    ) -> Robot:
-        """Validating constructor.
-
-        Args:
-            lengths: (n,) link lengths, m, > 0.
-            masses: (n,) link masses, kg, > 0.
-            coms: (n,) COM distances from the proximal joint, m, within ``[0, lengths[i]]``.
-            inertias: (n,) planar inertias about the COM, kg·m², > 0.
-            link_radius: capsule radius of every link, m, ≥ 0 (default: the core's
-                ``DEFAULT_LINK_RADIUS``, 0.02).
-            torque_limit: symmetric actuator limit ``|tau_i| ≤ torque_limit``, N·m, > 0
-                (default: the core's ``DEFAULT_TORQUE_LIMIT``, 5).
-            q_min: (n,) lower joint bounds, rad (default CONVENTIONS.md: q1 ≥ −3π/2,
-                q2…qn ≥ −2.8).
-            q_max: (n,) upper joint bounds, rad, each > ``q_min`` (default q1 ≤ π/2,
-                q2…qn ≤ 2.8).
-            qd_max: (n,) joint speed bounds ``|qd_i| ≤ qd_max[i]``, rad/s, > 0 (default 15).
-            damping: (n,) viscous joint damping ``b_i ≥ 0``, N·m·s/rad (default 0; entry 0
-                at the passive grip): joint i feels ``−b_i·q̇_i``.
-            friction: (n,) Coulomb joint friction ``c_i ≥ 0``, N·m (default 0): joint i
-                feels ``−c_i·tanh(q̇_i/ε)``, ε = ``FRICTION_SMOOTHING`` rad/s.
-
-        Raises:
-            ParameterError: a non-positive or non-finite entry, a COM outside its link, fewer
-                than two links, arrays of different lengths, or ``q_max ≤ q_min`` (the message
-                names the field).
-            ShapeError: an argument that is not a 1-D numeric array.
-        """
-
+    ) -> Robot: ...
     def to_dict(self) -> dict[str, Any]:
         """Every parameter as floats and lists of floats (JSON-ready); inverse of ``from_dict``.
 
@@ -140,19 +137,19 @@ class Robot:
 
         ``lengths``, ``masses``, ``coms``, ``inertias`` are required, the others default as in
         the constructor. Raises ``ParameterError`` naming a missing or unknown key, a non-dict
-        ``d``, or an invalid value.
+        ``d``, a non-string key, or an invalid value.
         """
 
     @staticmethod
     def paper() -> Robot:
-        """The paper's four-link robot (Table I; inertia I_yy about the COM), link radius 2 cm."""
+        """The paper's four-link robot (Table I; inertia I_yy about the COM), radius 2 cm."""
 
     @staticmethod
     def paper_with_ratio(r2: float) -> Robot:
         """The arm-length study robot for ``r2 = L1/(L1+L2)`` in (0, 1), each arm 0.71 m.
 
-        Mass ∝ length, COM fraction constant, inertia ∝ m·L²; ``r2 = 0.5`` is Table I.
-        Raises ``ParameterError`` naming ``r2`` outside (0, 1).
+        ``L4 = L1``, ``L3 = L2``; mass ∝ length, COM fraction constant, inertia ∝ m·L²;
+        ``r2 = 0.5`` is Table I. Raises ``ParameterError`` naming ``r2`` outside (0, 1).
         """
 
     def reversed(self) -> Robot:
@@ -184,7 +181,7 @@ class Robot:
 
     @property
     def torque_limit(self) -> float:
-        """Symmetric actuator limit, N·m."""
+        """Symmetric actuator limit ``|tau_i| ≤ torque_limit``, N·m."""
 
     @property
     def q_min(self) -> _F:
@@ -199,35 +196,47 @@ class Robot:
         """(n,) joint speed bounds, rad/s: ``|qd_i| ≤ qd_max[i]``."""
     @property
     def damping(self) -> _F:
-        """(n,) viscous joint damping, N·m·s/rad (default 0)."""
+        """(n,) viscous joint damping b, N·m·s/rad (default 0).
+
+        Joint i feels the generalised force ``−b_i·q̇_i``; entry 0 is the grip's bearing.
+        """
     @property
     def friction(self) -> _F:
-        """(n,) Coulomb joint friction, N·m (default 0)."""
+        """(n,) Coulomb joint friction c, N·m (default 0).
+
+        Joint i feels ``−c_i·tanh(q̇_i/ε)``, ε = ``FRICTION_SMOOTHING`` rad/s; entry 0 is the
+        grip's bearing.
+        """
 
     @property
     def reach(self) -> float:
-        """Length of the stretched chain Σ lengths, m."""
+        """Length of the stretched chain Σ lengths, m: no farther target is reachable."""
 
     def mass_matrix(self, q: ArrayLike) -> _F:
         """Mass matrix M(q), (n, n), kg·m², symmetric positive definite. ``q``: (n,) rad."""
 
     def bias(self, q: ArrayLike, qd: ArrayLike) -> _F:
-        """C(q, qd)·qd + G(q), (n,), N·m. ``q``: (n,) rad, ``qd``: (n,) rad/s."""
+        """C(q, qd)·qd + G(q), (n,), N·m (joint friction not included).
+
+        ``q``: (n,) rad, ``qd``: (n,) rad/s.
+        """
 
     def gravity(self, q: ArrayLike) -> _F:
         """Gravity generalised force G(q) = ∂V/∂q, (n,), N·m. ``q``: (n,) rad."""
 
     def forward_dynamics(self, q: ArrayLike, qd: ArrayLike, tau: ArrayLike) -> _F:
-        """Joint accelerations qdd = M⁻¹([0, tau] − C·qd − G), (n,), rad/s².
+        """Joint accelerations qdd = M⁻¹([0, tau] + f_friction(qd) − C·qd − G), (n,), rad/s².
 
-        ``q``: (n,) rad, ``qd``: (n,) rad/s, ``tau``: (n − 1,) N·m on joints 2…n.
+        ``q``: (n,) rad, ``qd``: (n,) rad/s, ``tau``: (n − 1,) N·m on joints 2…n;
+        ``f_friction`` is the joint friction of ``damping`` and ``friction`` (zero by default).
         """
 
     def inverse_dynamics(self, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike) -> _F:
-        """Generalised forces M·qdd + C·qd + G, (n,), N·m.
+        """Generalised forces M·qdd + C·qd + G − f_friction(qd), (n,), N·m.
 
         Entry 0 is the torque the passive grip joint would need: zero exactly when ``qdd``
-        (n,) rad/s² is reachable with the actuators alone; entries 1… are the joint torques.
+        (n,) rad/s² is reachable with the actuators alone; entries 1… are the joint torques
+        (the joint friction is overcome too).
         """
 
     def joint_positions(self, q: ArrayLike) -> _F:
@@ -249,13 +258,14 @@ class Robot:
         """Exact continuous-time Jacobians of xdot = f(x, u) at (q, qd, tau).
 
         Returns ``(A, B)``: ``A = ∂f/∂x`` (2n, 2n) and ``B = ∂f/∂u`` (2n, n − 1), with
-        ``x = [q, qd]`` and ``u = tau``; analytic, not finite differences.
+        ``x = [q, qd]`` and ``u = tau``; analytic (joint friction included), not finite
+        differences.
         """
 
     def generalized_force(self, q: ArrayLike, link: int, s: float, force: ArrayLike) -> _F:
-        """Generalised force (n,), N·m, of a planar force ``force`` (2,) N applied at ``s`` m
-        along link ``link`` (0-based) from its proximal joint: ``J_pointᵀ·force``.
+        """Generalised force (n,), N·m, of a planar force ``force`` (2,) N at ``s`` m along a link.
 
+        ``link`` is 0-based, ``s`` is measured from its proximal joint: ``J_pointᵀ·force``.
         Raises ``ParameterError`` naming ``link`` if ``link ≥ n``.
         """
 
@@ -268,13 +278,17 @@ class Robot:
         about z, a massless ``tip`` link; inertias about each COM (planar moment on ``izz``,
         ``ixx = iyy = izz``); joint 1 ``effort="0"`` (passive), joints 2…n ``effort =
         torque_limit`` with a ``SimpleTransmission``; limits from ``q_min``, ``q_max`` and
-        ``qd_max``. URDF has no gravity: set (0, −9.81, 0) m/s² in the simulator.
-        ``name``: model name (default ``brachiation_<n>link``; letters, digits, ``_-.``).
-        ``bars``: (x, y) m in the grip's frame; fixed frames ``grip`` (the origin) and
-        ``bar0…`` are written.
+        ``qd_max``, ``<dynamics>`` from ``damping`` and ``friction``. URDF has no gravity: set
+        (0, −9.81, 0) m/s² in the simulator.
+
+        Args:
+            name: model name (default ``brachiation_<n>link``; letters, digits, ``_-.``).
+            bars: (x, y) m in the grip's frame; fixed frames ``grip`` (the origin) and
+                ``bar0…`` are written.
 
         Raises:
             ParameterError: an invalid ``name``.
+            NonFiniteError: naming ``bars``.
         """
 
     def to_mjcf(
@@ -290,8 +304,9 @@ class Robot:
 
         Hinge joints ``joint1…jointN`` about z, gravity (0, −9.81, 0) m/s², motors
         ``motor2…motorN`` (gear 1, ctrlrange ±torque_limit) on joints 2…n only, so ``data.ctrl``
-        is ``tau`` (n − 1,); no damping, armature or friction; contacts disabled; sites ``grip``
-        and ``tip``; camera ``side``.
+        is ``tau`` (n − 1,); each joint's ``damping`` and ``frictionloss`` from the robot's
+        ``damping`` and ``friction`` (MuJoCo's dry friction, the smooth law's limit); no
+        armature; contacts disabled; sites ``grip`` and ``tip``; camera ``side``.
 
         Args:
             timestep: integration step, s, > 0.
@@ -319,24 +334,27 @@ class Robot:
     def clearance(self, q: ArrayLike, obstacles: Sequence[Obstacle]) -> Any:
         """Smallest signed distance between any link capsule and any obstacle disc, m.
 
-        ``q`` (n,) → float; ``q`` (K, n) → (K,) array. ``+inf`` for no obstacles. Computed with
-        parry's signed capsule–ball contact query.
+        ``q`` (n,) → float; ``q`` (K, n) → (K,) array (one call, GIL released). Negative when a
+        link overlaps a disc; ``+inf`` for no obstacles. Computed with parry's signed
+        capsule–ball contact query.
         """
 
     def distances(self, q: ArrayLike, obstacles: Sequence[Obstacle]) -> _F:
         """Signed link–obstacle distances, m: ``q`` (n,) → (n, m); ``q`` (K, n) → (K, n, m)."""
 
     def distances_jacobian(self, q: ArrayLike, obstacles: Sequence[Obstacle]) -> _F:
-        """Gradients of :meth:`distances` in ``q`` at one ``q`` (n,): (n, m, n), m/rad, entry
-        ``[i, k, j] = ∂d(link i, obstacle k)/∂q_j`` (the unit vector from the disc's centre to the
-        closest axis point, times that point's Jacobian)."""
+        """Gradients of :meth:`distances` in ``q`` at one ``q`` (n,): (n, m, n), m/rad.
+
+        Entry ``[i, k, j] = ∂d(link i, obstacle k)/∂q_j`` (the unit vector from the disc's
+        centre to the closest axis point, times that point's Jacobian).
+        """
 
     def self_clearance(self, q: ArrayLike) -> Any:
         """Smallest signed distance between non-adjacent link capsules, m.
 
-        The axes' segment–segment distance minus ``2·link_radius`` (CONVENTIONS.md): the capsules'
-        surface distance when apart, ``−2·link_radius`` when the axes cross. ``q`` (n,) → float;
-        (K, n) → (K,). A two-link robot has no non-adjacent pair: ``+inf``.
+        The axes' segment–segment distance minus ``2·link_radius`` (CONVENTIONS.md): the
+        capsules' surface distance when apart, ``−2·link_radius`` when the axes cross. ``q``
+        (n,) → float; (K, n) → (K,). A two-link robot has no non-adjacent pair: ``+inf``.
         """
 
     def __eq__(self, other: object, /) -> bool: ...
@@ -362,7 +380,11 @@ def simulate(robot: Robot, x0: ArrayLike, tau: ArrayLike, dt: float) -> _F:
 
 @final
 class Obstacle:
-    """A fixed disc in the swing plane: ``center`` (x, y) m in the grip frame, ``radius`` m > 0."""
+    """A fixed disc in the swing plane: ``center`` (x, y) m in the grip frame, ``radius`` m > 0.
+
+    Immutable, compared by value, picklable. Raises ``ParameterError`` naming a non-positive
+    ``radius``, ``NonFiniteError`` or ``ShapeError`` naming ``center``.
+    """
 
     def __new__(cls, center: ArrayLike, radius: float) -> Obstacle: ...
     @property
@@ -381,7 +403,8 @@ class FreeBody:
     """A free rigid disc the robot can knock away (the paper's robustness experiment).
 
     ``center`` (x, y) m, ``radius`` m > 0, ``mass`` kg > 0, ``velocity`` (vx, vy) m/s;
-    ``gravity=False`` keeps it floating.
+    ``gravity=False`` keeps it floating. Immutable, picklable; a ``ContactModel`` moves a
+    copy.
     """
 
     def __new__(
@@ -422,7 +445,13 @@ class ContactEvent:
 
     The first participant is the robot ``link`` if the robot is involved, else ``body``; the
     second is ``body`` (hit by the robot), ``other_body`` or ``obstacle``. ``impulse`` is what
-    the first exerts on the second; the first receives its negative.
+    the first exerts on the second; the first receives its negative. Immutable, compared by
+    value.
+
+    The constructor takes every field, as the properties give them back (e.g. read from a
+    saved run). Exactly one pair is set: ``link``–``body``, ``link``–``obstacle``,
+    ``body``–``obstacle`` or ``body``–``other_body``; else ``ParameterError`` naming ``link``.
+    ``impulse``, ``point``, ``normal``: (2,) N·s, m, unit; ``t`` s and ``gap`` m finite.
     """
 
     def __new__(
@@ -436,14 +465,7 @@ class ContactEvent:
         point: ArrayLike,
         normal: ArrayLike,
         gap: float,
-    ) -> ContactEvent:
-        """Every field, as the properties give them back (e.g. read from a saved run).
-
-        Exactly one pair is set: ``link``–``body``, ``link``–``obstacle``, ``body``–``obstacle``
-        or ``body``–``other_body``; else ``ParameterError`` naming ``link``. ``impulse``,
-        ``point``, ``normal``: (2,) N·s, m, unit; ``t`` s and ``gap`` m finite.
-        """
-
+    ) -> ContactEvent: ...
     def __eq__(self, other: object, /) -> bool: ...
     @property
     def t(self) -> float:
@@ -483,17 +505,17 @@ class ContactEvent:
 
 @final
 class BodyTrajectory:
-    """History of one free disc, one row per recorded instant (initial state, then each step)."""
+    """History of one free disc, one row per recorded instant (initial state, then each step).
+
+    ``len()`` is the number of samples S. The constructor takes every field, as the
+    properties give them back (e.g. read from a saved run): ``position``, ``velocity``
+    (S, 2) m, m/s; ``spin`` (S,) rad/s; ``radius`` m and ``mass`` kg > 0. Raises
+    ``ShapeError`` or ``ParameterError`` naming the argument.
+    """
 
     def __new__(
         cls, position: ArrayLike, velocity: ArrayLike, spin: ArrayLike, radius: float, mass: float
-    ) -> BodyTrajectory:
-        """Every field, as the properties give them back (e.g. read from a saved run).
-
-        ``position``, ``velocity``: (S, 2) m, m/s; ``spin``: (S,) rad/s; ``radius`` m and
-        ``mass`` kg > 0. Raises ``ShapeError`` or ``ParameterError`` naming the argument.
-        """
-
+    ) -> BodyTrajectory: ...
     @property
     def position(self) -> _F:
         """(S, 2) centre, m."""
@@ -521,13 +543,31 @@ class ContactModel:
     """Free discs and fixed walls around a robot, advanced and resolved once per plant step.
 
     Impacts are velocity-level impulses (not a spring–damper): Newton restitution ``e`` on the
-    normal velocity, Coulomb friction ``μ`` bounding the tangential impulse, effective mass from
-    the contact Jacobian and the mass matrix (``1/(nᵀJM⁻¹Jᵀn + 1/m)`` for a frictionless hit);
-    equal and opposite impulses, so momentum is exchanged exactly; friction is reduced on an
-    impact where it would create energy. Detection (parry) is speculative: a pair closing its
-    gap within the next step is resolved now, so nothing tunnels at 1 kHz. Walls have infinite
-    mass; free discs are uniform (inertia m r²/2) and collide with the robot, walls and each
-    other; the chain's self-contact is not modelled.
+    normal velocity, Coulomb friction ``μ`` bounding the tangential impulse, effective mass
+    from the contact Jacobian and the mass matrix (``1/(nᵀJM⁻¹Jᵀn + 1/m)`` for a frictionless
+    hit); equal and opposite impulses, so momentum is exchanged exactly; friction is reduced
+    on an impact where it would create energy. Detection (parry) is speculative: a pair
+    closing its gap within the next step is resolved now, so nothing tunnels at 1 kHz. Walls
+    have infinite mass; free discs are uniform (inertia m r²/2) and collide with the robot,
+    walls and each other; the chain's self-contact is not modelled.
+
+    Args:
+        robot: the (plant) robot.
+        bodies: free discs (``FreeBody``), copied.
+        obstacles: fixed walls (``Obstacle``).
+        restitution: e ∈ [0, 1] (default 0.5).
+        friction: μ ≥ 0 (default 0.3).
+        restitution_threshold: approach speed, m/s, below which impacts are plastic
+            (default 0.01).
+        slop: tolerated overlap, m (default 1e-4).
+        recovery: fraction ∈ [0, 1] of a deeper overlap removed per step, by moving
+            positions, never velocities (default 0.2).
+        t0: time of the initial state, s.
+
+    The defaults are the core's ``ContactParams::default()``.
+
+    Raises:
+        ParameterError: a bad entry of ``bodies``/``obstacles`` or parameter, named.
     """
 
     def __new__(
@@ -541,33 +581,22 @@ class ContactModel:
         slop: float = ...,
         recovery: float = ...,
         t0: float = 0.0,
-    ) -> ContactModel:
-        """Defaults (``...``) are the core's ``ContactParams::default()``: e = 0.5, μ = 0.3,
-        threshold 0.01 m/s, slop 0.1 mm, recovery 0.2.
-
-        Args:
-            robot: the (plant) robot.
-            bodies: free discs; obstacles: fixed walls.
-            restitution: e ∈ [0, 1]; friction: μ ≥ 0.
-            restitution_threshold: approach speed, m/s, below which impacts are plastic.
-            slop: tolerated overlap, m; recovery: fraction ∈ [0, 1] of a deeper overlap removed
-                per step (by moving positions, never velocities).
-            t0: time of the initial state, s.
-
-        Raises:
-            ParameterError: a bad entry of ``bodies``/``obstacles`` or parameter, named.
-        """
-
+    ) -> ContactModel: ...
     def step(self, t: float, x: ArrayLike) -> _F:
-        """The robot was integrated to ``t`` (s) with state ``x`` (2n,); the bodies follow to
-        ``t``, impacts are resolved. Returns the new state (2n,)."""
+        """One plant step: the robot was integrated to ``t`` (s) with state ``x`` (2n,).
+
+        The bodies follow to ``t`` (later than the previous step, else ``ParameterError``
+        naming ``t``), impacts are resolved. Returns the new state (2n,).
+        """
 
     def resolve(self, x: ArrayLike, h: float) -> _F:
         """Resolves the impacts now (bodies not moved), looking ``h`` s ahead; new state (2n,)."""
 
     def rollout(self, x0: ArrayLike, tau: ArrayLike, dt: float) -> _F:
-        """Open-loop RK4 with contacts: ``x0`` (2n,), ``tau`` (K, n − 1) N·m held per step of
-        ``dt`` s → states (K + 1, 2n). GIL released."""
+        """Open-loop RK4 with contacts: ``x0`` (2n,), ``tau`` (K, n − 1) N·m held per step.
+
+        Steps of ``dt`` s → states (K + 1, 2n). GIL released.
+        """
 
     def kinetic_energy(self, x: ArrayLike) -> float:
         """Kinetic energy of the robot at ``x`` (2n,) plus the free bodies (spin included), J."""
@@ -578,25 +607,25 @@ class ContactModel:
 
     @property
     def contacts(self) -> list[ContactEvent]:
-        """Every impact so far, in time order."""
+        """Every impact so far, in time order (``ContactEvent``)."""
 
     @property
     def bodies(self) -> list[BodyTrajectory]:
-        """Histories of the free bodies."""
+        """Histories of the free bodies (``BodyTrajectory``), one per body."""
 
     def trajectories(self, length: int | None = None) -> list[BodyTrajectory]:
-        """Histories truncated to their first ``length`` samples."""
+        """Histories truncated to their first ``length`` samples (``None``: all)."""
 
     @property
     def spins(self) -> list[float]:
-        """Current angular velocity of each free body, rad/s."""
+        """Current angular velocity of each free body, rad/s (counter-clockwise)."""
 
     @property
     def obstacles(self) -> list[Obstacle]:
-        """The walls."""
+        """The walls (``Obstacle``)."""
 
     def body_states(self) -> list[FreeBody]:
-        """Current state of each free body (spin not included)."""
+        """Current state of each free body as a ``FreeBody`` (spin not included)."""
 
 # --- control (rust/python/control.rs) -----------------------------------------------------------
 # The Rust cores of the controllers and the closed loop. The public faces are
@@ -855,13 +884,13 @@ class RunResult:
         """(K+1,) times, s."""
     @property
     def q(self) -> _F:
-        """(K+1, n) joint angles, rad."""
+        """(K+1, n) plant joint angles, rad."""
     @property
     def qd(self) -> _F:
-        """(K+1, n) joint rates, rad/s."""
+        """(K+1, n) plant joint rates, rad/s."""
     @property
     def tau(self) -> _F:
-        """(K, n−1) applied torques, N·m."""
+        """(K, n−1) applied torques, N·m; row k held over step k."""
     @property
     def tip(self) -> _F:
         """(K+1, 2) tip positions, m."""
@@ -885,13 +914,13 @@ class RunResult:
         """Control period, s."""
     @property
     def steps(self) -> int:
-        """Steps simulated, K."""
+        """Steps simulated, K (fewer than requested if the run stopped early)."""
     @property
     def energy(self) -> float:
-        """Signed actuator work, J."""
+        """Signed actuator work ``Σ_k τ_k·(q_{k+1} − q_k)`` over the actuated joints, J."""
     @property
     def energy_abs(self) -> float:
-        """Absolute actuator work, J."""
+        """Absolute actuator work ``Σ_k Σ_i |τ_k,i·(q_{k+1,i+1} − q_{k,i+1})|``, J."""
     @property
     def status(self) -> str:
         """``"ok"`` or what went wrong (early stop, fallback count)."""
@@ -900,7 +929,7 @@ class RunResult:
         """Steps that fell back to the saturated reference torque."""
     @property
     def failure(self) -> str | None:
-        """Why the run stopped early, if it did."""
+        """Why the run stopped early (plant integration failed or diverged), or None."""
 
 _Controller = MpcCore | TvlqrCore | PdCore | OpenLoopCore
 
@@ -1027,7 +1056,13 @@ class ClosedLoop:
 @final
 class Bar:
     """A bar in the frame of the current grip (m) with the gripper's capture criterion: the tip
-    within ``capture_radius`` (m) and slower than ``capture_speed`` (m/s)."""
+    within ``capture_radius`` (m) and slower than ``capture_speed`` (m/s).
+
+    Defaults: 0.02 m (the paper's 2 cm final-position tolerance) and 0.2 m/s, the core's
+    ``Bar::CAPTURE_RADIUS`` and ``Bar::CAPTURE_SPEED``. Immutable, compared by value,
+    hashable. Raises ``NonFiniteError`` naming ``position`` or ``ParameterError`` naming a
+    non-positive radius or speed.
+    """
 
     def __new__(
         cls,
@@ -1050,7 +1085,11 @@ class Bar:
 @final
 class Grasp:
     """The grasp hook of one run: closes on ``bar`` at the first plant step at or after
-    ``armed_from`` s where the criterion holds, then keeps the tip on it."""
+    ``armed_from`` s where the criterion holds, then keeps the tip on it.
+
+    Pass it to ``ClosedLoop.advance``; read the outcome back after the run. Raises
+    ``NonFiniteError`` naming ``armed_from``.
+    """
 
     def __new__(cls, bar: Bar, armed_from: float = 0.0) -> Grasp: ...
     @property
@@ -1061,10 +1100,12 @@ class Grasp:
         """``(t s, distance m, speed m/s, energy_lost J)`` of the catch, or None."""
     @property
     def closest(self) -> tuple[float, float, float]:
-        """Closest approach before the catch: ``(distance m, t s, speed m/s)``."""
+        """Closest approach before the catch (the whole run on a miss): ``(distance m, t s,
+        speed m/s)``; the distance is inf if the gripper was never armed.
+        """
     @property
     def max_drift(self) -> float:
-        """Largest tip–bar distance a plant step produced after the catch, m."""
+        """Largest tip–bar distance after the catch (a plant step's, before the projection), m."""
     @property
     def reason(self) -> str | None:
         """Why the gripper did not close, or None after a catch."""

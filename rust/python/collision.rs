@@ -96,10 +96,11 @@ fn type_name(obj: &Bound<'_, PyAny>) -> String {
 
 #[pymethods]
 impl PyRobot {
-    /// Smallest signed distance (m) between any link capsule and any obstacle disc.
+    /// Smallest signed distance between any link capsule and any obstacle disc, m.
     ///
-    /// `q: (n,)` → float; `q: (K, n)` → `(K,)`. Negative when a link overlaps a disc;
-    /// `+inf` for an empty `obstacles`.
+    /// ``q`` (n,) → float; ``q`` (K, n) → (K,) array (one call, GIL released). Negative when a
+    /// link overlaps a disc; ``+inf`` for no obstacles. Computed with parry's signed
+    /// capsule–ball contact query.
     fn clearance<'py>(
         &self,
         py: Python<'py>,
@@ -122,8 +123,10 @@ impl PyRobot {
         }
     }
 
-    /// Gradients of the signed link–obstacle distances in `q` (m/rad) at one `q: (n,)`:
-    /// `(n, m, n)`, entry `[i, k, j]` = ∂d(link i, obstacle k)/∂q_j.
+    /// Gradients of :meth:`distances` in ``q`` at one ``q`` (n,): (n, m, n), m/rad.
+    ///
+    /// Entry ``[i, k, j] = ∂d(link i, obstacle k)/∂q_j`` (the unit vector from the disc's
+    /// centre to the closest axis point, times that point's Jacobian).
     fn distances_jacobian<'py>(
         &self,
         py: Python<'py>,
@@ -140,7 +143,7 @@ impl PyRobot {
             .into_pyarray(py))
     }
 
-    /// Signed link–obstacle distances (m): `q: (n,)` → `(n, m)`; `q: (K, n)` → `(K, n, m)`.
+    /// Signed link–obstacle distances, m: ``q`` (n,) → (n, m); ``q`` (K, n) → (K, n, m).
     fn distances<'py>(
         &self,
         py: Python<'py>,
@@ -168,8 +171,11 @@ impl PyRobot {
         }
     }
 
-    /// Smallest signed distance (m) between non-adjacent link capsules (axes' distance minus
-    /// `2·link_radius`). `q: (n,)` → float; `(K, n)` → `(K,)`. `+inf` for n = 2 (no such pair).
+    /// Smallest signed distance between non-adjacent link capsules, m.
+    ///
+    /// The axes' segment–segment distance minus ``2·link_radius`` (CONVENTIONS.md): the
+    /// capsules' surface distance when apart, ``−2·link_radius`` when the axes cross. ``q``
+    /// (n,) → float; (K, n) → (K,). A two-link robot has no non-adjacent pair: ``+inf``.
     fn self_clearance<'py>(
         &self,
         py: Python<'py>,

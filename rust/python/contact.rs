@@ -16,12 +16,17 @@ pub(crate) fn body_list(obj: &Bound<'_, PyAny>, arg: &str) -> PyResult<Vec<FreeB
     class_list(obj, arg, "FreeBody", |b: &PyFreeBody| b.inner)
 }
 
-/// One impact: time `t` (s); the robot `link` (0-based) or `None`; the free `body` or `None`;
-/// the wall `obstacle` or `None`; `other_body` for body–body contacts. `impulse` (2,) N·s is
-/// what the first participant (the link if any, else `body`) exerts on the second (`body` when
-/// the robot hit a body, else `obstacle` / `other_body`); the first receives its negative, at
-/// `point` (2,) m. `normal` (2,) points from the first to the second; `gap` (m) is the signed
-/// distance when the impact was resolved (at most one step's travel).
+/// One resolved impact (impulse model: Newton restitution, Coulomb friction).
+///
+/// The first participant is the robot ``link`` if the robot is involved, else ``body``; the
+/// second is ``body`` (hit by the robot), ``other_body`` or ``obstacle``. ``impulse`` is what
+/// the first exerts on the second; the first receives its negative. Immutable, compared by
+/// value.
+///
+/// The constructor takes every field, as the properties give them back (e.g. read from a
+/// saved run). Exactly one pair is set: ``link``–``body``, ``link``–``obstacle``,
+/// ``body``–``obstacle`` or ``body``–``other_body``; else ``ParameterError`` naming ``link``.
+/// ``impulse``, ``point``, ``normal``: (2,) N·s, m, unit; ``t`` s and ``gap`` m finite.
 #[pyclass(name = "ContactEvent", module = "brachiation._core", frozen)]
 #[derive(Clone)]
 pub struct PyContactEvent {
@@ -30,8 +35,7 @@ pub struct PyContactEvent {
 
 #[pymethods]
 impl PyContactEvent {
-    /// Every field, as the getters give them back (e.g. from a saved run). Exactly one of the
-    /// pairs link–body, link–obstacle, body–obstacle, body–other_body is set.
+    // The constructor is documented on the class: PyO3 drops the doc of `#[new]`.
     #[new]
     #[pyo3(signature = (t, link, body, obstacle, other_body, impulse, point, normal, gap))]
     #[allow(clippy::too_many_arguments)]
@@ -74,38 +78,47 @@ impl PyContactEvent {
     fn __eq__(&self, other: &Self) -> bool {
         self.inner == other.inner
     }
+    /// Time of the impact, s (a plant-step boundary, at most one step before touching).
     #[getter]
     fn t(&self) -> f64 {
         self.inner.t
     }
+    /// Robot link (0-based: 0 hangs from the grip), or None for body–wall/body–body.
     #[getter]
     fn link(&self) -> Option<usize> {
         self.inner.link()
     }
+    /// Free body index (the first one for body–body contacts), or None for robot–wall.
     #[getter]
     fn body(&self) -> Option<usize> {
         self.inner.body()
     }
+    /// Wall index, or None.
     #[getter]
     fn obstacle(&self) -> Option<usize> {
         self.inner.obstacle()
     }
+    /// Second free body of a body–body contact, or None.
     #[getter]
     fn other_body(&self) -> Option<usize> {
         self.inner.other_body()
     }
+    /// (2,) impulse on the second participant, world frame, N·s.
     #[getter]
     fn impulse<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
         to_py1(py, self.inner.impulse.to_vec())
     }
+    /// (2,) point of application, m.
     #[getter]
     fn point<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
         to_py1(py, self.inner.point.to_vec())
     }
+    /// (2,) unit normal from the first participant toward the second.
     #[getter]
     fn normal<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
         to_py1(py, self.inner.normal.to_vec())
     }
+    /// Signed surface distance when resolved, m (≤ one step's travel; < 0 if overlapping).
     #[getter]
     fn gap(&self) -> f64 {
         self.inner.gap
@@ -128,8 +141,12 @@ impl PyContactEvent {
     }
 }
 
-/// History of one free disc: `position`, `velocity` (S, 2) in m and m/s, `spin` (S,) rad/s,
-/// one row per recorded instant (the initial state, then one per step); `radius` m, `mass` kg.
+/// History of one free disc, one row per recorded instant (initial state, then each step).
+///
+/// ``len()`` is the number of samples S. The constructor takes every field, as the
+/// properties give them back (e.g. read from a saved run): ``position``, ``velocity``
+/// (S, 2) m, m/s; ``spin`` (S,) rad/s; ``radius`` m and ``mass`` kg > 0. Raises
+/// ``ShapeError`` or ``ParameterError`` naming the argument.
 #[pyclass(name = "BodyTrajectory", module = "brachiation._core", frozen)]
 pub struct PyBodyTrajectory {
     position: Py<PyArray2<f64>>,
@@ -164,8 +181,7 @@ impl PyBodyTrajectory {
 
 #[pymethods]
 impl PyBodyTrajectory {
-    /// Every field, as the getters give them back (e.g. from a saved run): `position`,
-    /// `velocity` (S, 2) m and m/s, `spin` (S,) rad/s, `radius` m > 0, `mass` kg > 0.
+    // The constructor is documented on the class: PyO3 drops the doc of `#[new]`.
     #[new]
     fn new(
         py: Python<'_>,
@@ -182,22 +198,27 @@ impl PyBodyTrajectory {
         let mass = positive("mass", mass)?;
         Ok(Self::from_rows(py, s, p, v, w, radius, mass))
     }
+    /// (S, 2) centre, m.
     #[getter]
     fn position(&self, py: Python<'_>) -> Py<PyArray2<f64>> {
         self.position.clone_ref(py)
     }
+    /// (S, 2) velocity of the centre, m/s.
     #[getter]
     fn velocity(&self, py: Python<'_>) -> Py<PyArray2<f64>> {
         self.velocity.clone_ref(py)
     }
+    /// (S,) angular velocity, rad/s (counter-clockwise; only friction changes it).
     #[getter]
     fn spin(&self, py: Python<'_>) -> Py<PyArray1<f64>> {
         self.spin.clone_ref(py)
     }
+    /// Radius, m.
     #[getter]
     fn radius(&self) -> f64 {
         self.radius
     }
+    /// Mass, kg.
     #[getter]
     fn mass(&self) -> f64 {
         self.mass
@@ -213,13 +234,34 @@ impl PyBodyTrajectory {
     }
 }
 
-/// Free discs and fixed walls around a robot, with impact resolution (see the Rust docs of
-/// `brachiation::contact`: speculative impulses, Newton restitution, Coulomb friction).
+/// Free discs and fixed walls around a robot, advanced and resolved once per plant step.
 ///
-/// `bodies`: sequence of `FreeBody`; `obstacles`: sequence of `Obstacle` (walls, infinite
-/// mass); `restitution` e ∈ [0, 1]; `friction` μ ≥ 0; `restitution_threshold` m/s (slower
-/// impacts are plastic); `slop` m (tolerated overlap); `recovery` ∈ [0, 1] (fraction of a
-/// deeper overlap removed per step); `t0` s, the time of the initial state.
+/// Impacts are velocity-level impulses (not a spring–damper): Newton restitution ``e`` on the
+/// normal velocity, Coulomb friction ``μ`` bounding the tangential impulse, effective mass
+/// from the contact Jacobian and the mass matrix (``1/(nᵀJM⁻¹Jᵀn + 1/m)`` for a frictionless
+/// hit); equal and opposite impulses, so momentum is exchanged exactly; friction is reduced
+/// on an impact where it would create energy. Detection (parry) is speculative: a pair
+/// closing its gap within the next step is resolved now, so nothing tunnels at 1 kHz. Walls
+/// have infinite mass; free discs are uniform (inertia m r²/2) and collide with the robot,
+/// walls and each other; the chain's self-contact is not modelled.
+///
+/// Args:
+///     robot: the (plant) robot.
+///     bodies: free discs (``FreeBody``), copied.
+///     obstacles: fixed walls (``Obstacle``).
+///     restitution: e ∈ [0, 1] (default 0.5).
+///     friction: μ ≥ 0 (default 0.3).
+///     restitution_threshold: approach speed, m/s, below which impacts are plastic
+///         (default 0.01).
+///     slop: tolerated overlap, m (default 1e-4).
+///     recovery: fraction ∈ [0, 1] of a deeper overlap removed per step, by moving
+///         positions, never velocities (default 0.2).
+///     t0: time of the initial state, s.
+///
+/// The defaults are the core's ``ContactParams::default()``.
+///
+/// Raises:
+///     ParameterError: a bad entry of ``bodies``/``obstacles`` or parameter, named.
 #[pyclass(name = "ContactModel", module = "brachiation._core")]
 pub struct PyContactModel {
     pub inner: ContactModel,
@@ -273,8 +315,10 @@ impl PyContactModel {
         Ok(PyContactModel { inner })
     }
 
-    /// One plant step: the robot is at `x = [q, qd]` (2n,) at time `t` (s, later than the last
-    /// step); the bodies follow to `t`, impacts are resolved. Returns the new state (2n,).
+    /// One plant step: the robot was integrated to ``t`` (s) with state ``x`` (2n,).
+    ///
+    /// The bodies follow to ``t`` (later than the previous step, else ``ParameterError``
+    /// naming ``t``), impacts are resolved. Returns the new state (2n,).
     fn step<'py>(
         &mut self,
         py: Python<'py>,
@@ -287,8 +331,7 @@ impl PyContactModel {
         Ok(to_py1(py, x))
     }
 
-    /// Resolves the impacts at the current time without moving the bodies, looking `h` s ahead
-    /// (the step length). Returns the new state (2n,).
+    /// Resolves the impacts now (bodies not moved), looking ``h`` s ahead; new state (2n,).
     fn resolve<'py>(
         &mut self,
         py: Python<'py>,
@@ -301,8 +344,9 @@ impl PyContactModel {
         Ok(to_py1(py, x))
     }
 
-    /// Open-loop RK4 rollout with contacts from `x0` (2n,) under torques `tau` (K, n−1) held
-    /// over steps of `dt` s: states (K+1, 2n). GIL released.
+    /// Open-loop RK4 with contacts: ``x0`` (2n,), ``tau`` (K, n − 1) N·m held per step.
+    ///
+    /// Steps of ``dt`` s → states (K + 1, 2n). GIL released.
     fn rollout<'py>(
         &mut self,
         py: Python<'py>,
@@ -323,7 +367,7 @@ impl PyContactModel {
         Ok(to_py2(py, rows, 2 * n, states))
     }
 
-    /// Kinetic energy (J) of the robot at `x` (2n,) plus the free bodies now.
+    /// Kinetic energy of the robot at ``x`` (2n,) plus the free bodies (spin included), J.
     fn kinetic_energy(&self, x: &Bound<'_, PyAny>) -> PyResult<f64> {
         let x = self.state(x, "x")?;
         Ok(self.inner.kinetic_energy(&x).map_err(PyCoreError)?)
@@ -335,7 +379,7 @@ impl PyContactModel {
         self.inner.time()
     }
 
-    /// Every impact so far, in time order: list of `ContactEvent`.
+    /// Every impact so far, in time order (``ContactEvent``).
     #[getter]
     fn contacts(&self) -> Vec<PyContactEvent> {
         self.inner
@@ -345,13 +389,13 @@ impl PyContactModel {
             .collect()
     }
 
-    /// Histories of the free bodies: list of `BodyTrajectory`, one per body.
+    /// Histories of the free bodies (``BodyTrajectory``), one per body.
     #[getter]
     fn bodies(&self, py: Python<'_>) -> PyResult<Vec<PyBodyTrajectory>> {
         self.trajectories(py, None)
     }
 
-    /// The histories truncated to their first `length` samples (`None`: all).
+    /// Histories truncated to their first ``length`` samples (``None``: all).
     #[pyo3(signature = (length=None))]
     fn trajectories(
         &self,
@@ -373,13 +417,13 @@ impl PyContactModel {
         Ok(out)
     }
 
-    /// Current spin of each free body, rad/s (counter-clockwise; changed only by friction).
+    /// Current angular velocity of each free body, rad/s (counter-clockwise).
     #[getter]
     fn spins(&self) -> Vec<f64> {
         self.inner.bodies().iter().map(|b| b.omega).collect()
     }
 
-    /// The walls: list of `Obstacle`.
+    /// The walls (``Obstacle``).
     #[getter]
     fn obstacles(&self) -> Vec<PyObstacle> {
         self.inner
@@ -389,7 +433,7 @@ impl PyContactModel {
             .collect()
     }
 
-    /// Current state of each free body as a `FreeBody` (spin not included).
+    /// Current state of each free body as a ``FreeBody`` (spin not included).
     fn body_states(&self) -> PyResult<Vec<PyFreeBody>> {
         self.inner
             .bodies()

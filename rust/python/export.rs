@@ -8,23 +8,51 @@ use crate::export::{MjIntegrator, MjcfOptions};
 
 #[pymethods]
 impl PyRobot {
-    /// URDF of this robot as a string: revolute joints about z, inertias about the COM,
-    /// joint 1 passive (effort 0), joints 2..n with effort = torque_limit and a transmission.
-    /// URDF has no gravity: set (0, -9.81, 0) m/s² in the simulator. Fixed frames `grip` (the
-    /// origin) and `bar0…` at `bars` ((x, y) m, the grip's frame).
+    /// URDF of this robot (Pinocchio ``buildModelFromXML``, Drake, ROS).
+    ///
+    /// Root link ``world`` (the grip), links ``link1…linkN``, revolute joints ``joint1…jointN``
+    /// about z, a massless ``tip`` link; inertias about each COM (planar moment on ``izz``,
+    /// ``ixx = iyy = izz``); joint 1 ``effort="0"`` (passive), joints 2…n ``effort =
+    /// torque_limit`` with a ``SimpleTransmission``; limits from ``q_min``, ``q_max`` and
+    /// ``qd_max``, ``<dynamics>`` from ``damping`` and ``friction``. URDF has no gravity: set
+    /// (0, −9.81, 0) m/s² in the simulator.
+    ///
+    /// Args:
+    ///     name: model name (default ``brachiation_<n>link``; letters, digits, ``_-.``).
+    ///     bars: (x, y) m in the grip's frame; fixed frames ``grip`` (the origin) and
+    ///         ``bar0…`` are written.
+    ///
+    /// Raises:
+    ///     ParameterError: an invalid ``name``.
+    ///     NonFiniteError: naming ``bars``.
     #[pyo3(signature = (*, name=None, bars=Vec::new()))]
     fn to_urdf(&self, name: Option<&str>, bars: Vec<(f64, f64)>) -> CoreResult<String> {
         let bars: Vec<[f64; 2]> = bars.into_iter().map(|(x, y)| [x, y]).collect();
         Ok(self.inner.to_urdf(name, &bars)?)
     }
 
-    /// MJCF of this robot as a string: hinge joints about z, gravity (0, -9.81, 0) m/s²,
-    /// motors (gear 1, ctrlrange ±torque_limit) on joints 2..n only, contacts disabled.
-    /// `timestep` in s; `integrator` is one of "Euler", "RK4", "implicit", "implicitfast";
-    /// `joint_limits` writes the joint ranges (inactive inside the range). `bars` ((x, y) m,
-    /// the grip's frame): a site `bar{k}` each and a disabled `connect` equality `catch{k}`
-    /// tip↔bar; switch it on at a catch with `data.eq_active[mujoco.mj_name2id(model,
-    /// mujoco.mjtObj.mjOBJ_EQUALITY, "catch0")] = 1`.
+    /// MJCF of this robot (MuJoCo ``MjModel.from_xml_string``).
+    ///
+    /// Hinge joints ``joint1…jointN`` about z, gravity (0, −9.81, 0) m/s², motors
+    /// ``motor2…motorN`` (gear 1, ctrlrange ±torque_limit) on joints 2…n only, so ``data.ctrl``
+    /// is ``tau`` (n − 1,); each joint's ``damping`` and ``frictionloss`` from the robot's
+    /// ``damping`` and ``friction`` (MuJoCo's dry friction, the smooth law's limit); no
+    /// armature; contacts disabled; sites ``grip`` and ``tip``; camera ``side``.
+    ///
+    /// Args:
+    ///     timestep: integration step, s, > 0.
+    ///     integrator: ``"Euler"``, ``"RK4"``, ``"implicit"`` or ``"implicitfast"``.
+    ///     joint_limits: write ``q_min``/``q_max`` as joint ranges (MuJoCo limits act only
+    ///         outside them).
+    ///     name: model name (default ``brachiation_<n>link``).
+    ///     bars: (x, y) m in the grip's frame: a site ``bar{k}`` each and a disabled
+    ///         ``connect`` equality ``catch{k}`` between the sites ``tip`` and ``bar{k}``;
+    ///         a MuJoCo loop closes the gripper with ``data.eq_active[mujoco.mj_name2id(
+    ///         model, mujoco.mjtObj.mjOBJ_EQUALITY, "catch0")] = 1``.
+    ///
+    /// Raises:
+    ///     ParameterError: naming ``timestep``, ``integrator`` or ``name``.
+    ///     NonFiniteError: naming ``bars``.
     #[pyo3(signature = (*, timestep=1e-3, integrator="RK4", joint_limits=true, name=None,
                         bars=Vec::new()))]
     fn to_mjcf(

@@ -7,7 +7,12 @@ use super::convert::PyCoreError;
 use crate::grasp::{Bar, Grasp};
 
 /// A bar in the frame of the current grip (m) with the gripper's capture criterion: the tip
-/// within `capture_radius` (m) and slower than `capture_speed` (m/s).
+/// within ``capture_radius`` (m) and slower than ``capture_speed`` (m/s).
+///
+/// Defaults: 0.02 m (the paper's 2 cm final-position tolerance) and 0.2 m/s, the core's
+/// ``Bar::CAPTURE_RADIUS`` and ``Bar::CAPTURE_SPEED``. Immutable, compared by value,
+/// hashable. Raises ``NonFiniteError`` naming ``position`` or ``ParameterError`` naming a
+/// non-positive radius or speed.
 #[pyclass(name = "Bar", module = "brachiation._core", frozen)]
 #[derive(Clone)]
 pub struct PyBar {
@@ -67,8 +72,11 @@ impl PyBar {
     }
 }
 
-/// The grasp hook of one run: closes on `bar` at the first plant step at or after
-/// `armed_from` s where the criterion holds, then keeps the tip on it.
+/// The grasp hook of one run: closes on ``bar`` at the first plant step at or after
+/// ``armed_from`` s where the criterion holds, then keeps the tip on it.
+///
+/// Pass it to ``ClosedLoop.advance``; read the outcome back after the run. Raises
+/// ``NonFiniteError`` naming ``armed_from``.
 #[pyclass(name = "Grasp", module = "brachiation._core")]
 pub struct PyGrasp {
     pub inner: Grasp,
@@ -87,20 +95,20 @@ impl PyGrasp {
     fn caught(&self) -> bool {
         self.inner.capture().is_some()
     }
-    /// `(t s, distance m, speed m/s, energy_lost J)` of the catch, or None.
+    /// ``(t s, distance m, speed m/s, energy_lost J)`` of the catch, or None.
     #[getter]
     fn capture(&self) -> Option<(f64, f64, f64, f64)> {
         self.inner
             .capture()
             .map(|c| (c.t, c.distance, c.speed, c.energy_lost))
     }
-    /// Closest approach before the catch (the whole run on a miss): `(distance m, t s,
-    /// speed m/s)`; the distance is inf if the gripper was never armed.
+    /// Closest approach before the catch (the whole run on a miss): ``(distance m, t s,
+    /// speed m/s)``; the distance is inf if the gripper was never armed.
     #[getter]
     fn closest(&self) -> (f64, f64, f64) {
         self.inner.closest()
     }
-    /// Largest tip–bar distance a plant step produced after the catch, before the projection, m.
+    /// Largest tip–bar distance after the catch (a plant step's, before the projection), m.
     #[getter]
     fn max_drift(&self) -> f64 {
         self.inner.max_drift()

@@ -1,6 +1,14 @@
 //! The binding layer, and nothing else: converts arrays and errors, wraps core types as
 //! `PyX` exported as `X`. Every entry point returns `PyResult`; panics are caught by PyO3 and
 //! surface as `PanicException`, but the core returns `Err` for every bad input so none occur.
+//!
+//! Docstrings: the `///` comments of every `#[pyclass]` (with its constructor's arguments, as
+//! PyO3 drops the doc of `#[new]`), `#[pymethods]` method, getter and `#[pyfunction]` are the
+//! Python `__doc__`, and the one source of the stub's docstrings: `.ci/sync_stub_docs.py`
+//! copies them into `python/brachiation/_core.pyi` (`--check` lists drift). Write them as the
+//! API pages read them: reStructuredText (``code`` in double backticks), Google-style `Args:`
+//! sections, SI units and shapes such as `(n,)`, text lines of at most 86 characters (the
+//! stub indents them by up to 14). PyO3 adds the signature (`__text_signature__`) itself.
 
 mod closedloop;
 mod collision;
@@ -18,7 +26,7 @@ use pyo3::prelude::*;
 
 pub use convert::{BrachiationError, NonFiniteError, ParameterError, ShapeError, SolverError};
 
-/// The compiled core of `brachiation` (dynamics, simulation, collision, MPC).
+/// The compiled core of ``brachiation`` (dynamics, simulation, collision, MPC).
 #[pymodule]
 #[pyo3(name = "_core")]
 fn core_module(m: &Bound<'_, PyModule>) -> PyResult<()> {

@@ -39,7 +39,36 @@ fn param(o: &Bound<'_, PyAny>, name: &str) -> PyResult<Vec<f64>> {
 /// Two matrices returned together, e.g. `(A, B)`.
 type Pair<'py> = (Bound<'py, PyArray2<f64>>, Bound<'py, PyArray2<f64>>);
 
-/// A planar chain of n ≥ 2 links hanging from a passive grip joint (SI units).
+/// A planar chain of n ≥ 2 rigid links hanging from a passive grip joint (SI units).
+///
+/// Link ``i`` runs from joint ``i`` to joint ``i+1``; its centre of mass lies on that segment
+/// at ``coms[i]`` (m) from joint ``i``; ``inertias[i]`` is the planar moment of inertia about
+/// that centre of mass (kg·m²). Immutable, compared by value (``==``), unhashable, picklable.
+///
+/// Args:
+///     lengths: (n,) link lengths, m, > 0.
+///     masses: (n,) link masses, kg, > 0.
+///     coms: (n,) COM distances from the proximal joint, m, within ``[0, lengths[i]]``.
+///     inertias: (n,) planar inertias about the COM, kg·m², > 0.
+///     link_radius: capsule radius of every link, m, ≥ 0 (default 0.02, the core's
+///         ``DEFAULT_LINK_RADIUS``).
+///     torque_limit: symmetric actuator limit ``|tau_i| ≤ torque_limit``, N·m, > 0
+///         (default 5, the core's ``DEFAULT_TORQUE_LIMIT``).
+///     q_min: (n,) lower joint bounds, rad, finite (default, CONVENTIONS.md: q1 ≥ −3π/2,
+///         q2…qn ≥ −2.8).
+///     q_max: (n,) upper joint bounds, rad, each > ``q_min[i]`` (default q1 ≤ π/2,
+///         q2…qn ≤ 2.8).
+///     qd_max: (n,) joint speed bounds ``|qd_i| ≤ qd_max[i]``, rad/s, > 0 (default 15).
+///     damping: (n,) viscous joint damping ``b_i ≥ 0``, N·m·s/rad (default 0): joint i
+///         feels the generalised force ``−b_i·q̇_i``; entry 0 is the grip's bearing.
+///     friction: (n,) Coulomb joint friction ``c_i ≥ 0``, N·m (default 0): joint i feels
+///         ``−c_i·tanh(q̇_i/ε)``, ε = ``FRICTION_SMOOTHING`` rad/s; entry 0 is the grip's.
+///
+/// Raises:
+///     ParameterError: a non-positive or non-finite entry, a COM outside its link, fewer
+///         than two links, arrays of different lengths, or ``q_max ≤ q_min`` (the message
+///         names the field).
+///     ShapeError: an argument that is not a 1-D numeric array.
 #[pyclass(name = "Robot", module = "brachiation._core", frozen)]
 #[derive(Clone)]
 pub struct PyRobot {
@@ -106,8 +135,10 @@ impl PyRobot {
         Ok(PyRobot { inner })
     }
 
-    /// Every parameter as a plain dict of floats and lists of floats (JSON-ready); the inverse
-    /// of `from_dict`.
+    /// Every parameter as floats and lists of floats (JSON-ready); inverse of ``from_dict``.
+    ///
+    /// Keys: ``lengths``, ``masses``, ``coms``, ``inertias``, ``link_radius``,
+    /// ``torque_limit``, ``q_min``, ``q_max``, ``qd_max``, ``damping``, ``friction``.
     fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let r = &self.inner;
         let d = PyDict::new(py);
@@ -125,8 +156,11 @@ impl PyRobot {
         Ok(d)
     }
 
-    /// The robot a `to_dict` dict describes. `lengths`, `masses`, `coms`, `inertias` are
-    /// required; the other keys default as in the constructor; an unknown key is an error.
+    /// The robot a ``to_dict`` dict describes; keys as the constructor's arguments.
+    ///
+    /// ``lengths``, ``masses``, ``coms``, ``inertias`` are required, the others default as in
+    /// the constructor. Raises ``ParameterError`` naming a missing or unknown key, a non-dict
+    /// ``d``, a non-string key, or an invalid value.
     #[staticmethod]
     fn from_dict(d: &Bound<'_, PyAny>) -> PyResult<Self> {
         let d = d
@@ -179,7 +213,7 @@ impl PyRobot {
         )
     }
 
-    /// The paper's robot (Table I, inertia about the COM).
+    /// The paper's four-link robot (Table I; inertia I_yy about the COM), radius 2 cm.
     #[staticmethod]
     fn paper() -> Self {
         PyRobot {
@@ -187,7 +221,10 @@ impl PyRobot {
         }
     }
 
-    /// The paper's arm-length study robot for `r2 = L1/(L1+L2)` (each arm 0.71 m).
+    /// The arm-length study robot for ``r2 = L1/(L1+L2)`` in (0, 1), each arm 0.71 m.
+    ///
+    /// ``L4 = L1``, ``L3 = L2``; mass ∝ length, COM fraction constant, inertia ∝ m·L²;
+    /// ``r2 = 0.5`` is Table I. Raises ``ParameterError`` naming ``r2`` outside (0, 1).
     #[staticmethod]
     fn paper_with_ratio(r2: f64) -> CoreResult<Self> {
         Ok(PyRobot {
@@ -195,72 +232,85 @@ impl PyRobot {
         })
     }
 
-    /// The same chain re-rooted at the other end (link order reversed).
+    /// The same chain re-rooted at its other end (link order reversed, COMs re-measured).
     fn reversed(&self) -> Self {
         PyRobot {
             inner: self.inner.reversed(),
         }
     }
 
+    /// Number of links (= joints); the state has 2n entries, ``tau`` n − 1.
     #[getter]
     fn n(&self) -> usize {
         self.inner.n()
     }
+    /// (n,) link lengths, m.
     #[getter]
     fn lengths<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
         to_py1(py, self.inner.lengths().to_vec())
     }
+    /// (n,) link masses, kg.
     #[getter]
     fn masses<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
         to_py1(py, self.inner.masses().to_vec())
     }
+    /// (n,) COM distances from the proximal joint, m.
     #[getter]
     fn coms<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
         to_py1(py, self.inner.coms().to_vec())
     }
+    /// (n,) planar inertias about the COM, kg·m².
     #[getter]
     fn inertias<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
         to_py1(py, self.inner.inertias().to_vec())
     }
+    /// Capsule radius of every link, m.
     #[getter]
     fn link_radius(&self) -> f64 {
         self.inner.link_radius()
     }
+    /// Symmetric actuator limit ``|tau_i| ≤ torque_limit``, N·m.
     #[getter]
     fn torque_limit(&self) -> f64 {
         self.inner.torque_limit()
     }
-    /// Lower joint bounds (n,), rad.
+    /// (n,) lower joint bounds, rad.
     #[getter]
     fn q_min<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
         to_py1(py, self.inner.q_min().to_vec())
     }
-    /// Viscous joint damping (n,), N·m·s/rad: joint i feels −b_i·q̇_i (default 0).
+    /// (n,) viscous joint damping b, N·m·s/rad (default 0).
+    ///
+    /// Joint i feels the generalised force ``−b_i·q̇_i``; entry 0 is the grip's bearing.
     #[getter]
     fn damping<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
         to_py1(py, self.inner.damping().to_vec())
     }
-    /// Coulomb joint friction (n,), N·m: joint i feels −c_i·tanh(q̇_i/ε), ε = 0.01 rad/s
-    /// (default 0).
+    /// (n,) Coulomb joint friction c, N·m (default 0).
+    ///
+    /// Joint i feels ``−c_i·tanh(q̇_i/ε)``, ε = ``FRICTION_SMOOTHING`` rad/s; entry 0 is the
+    /// grip's bearing.
     #[getter]
     fn friction<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
         to_py1(py, self.inner.friction().to_vec())
     }
-    /// Upper joint bounds (n,), rad.
+    /// (n,) upper joint bounds, rad.
     #[getter]
     fn q_max<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
         to_py1(py, self.inner.q_max().to_vec())
     }
-    /// Joint speed bounds (n,), rad/s: ``|qd_i| ≤ qd_max[i]``.
+    /// (n,) joint speed bounds, rad/s: ``|qd_i| ≤ qd_max[i]``.
     #[getter]
     fn qd_max<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
         to_py1(py, self.inner.qd_max().to_vec())
     }
+    /// Length of the stretched chain Σ lengths, m: no farther target is reachable.
     #[getter]
     fn reach(&self) -> f64 {
         self.inner.reach()
     }
 
+    /// Mass matrix M(q), (n, n), kg·m², symmetric positive definite. ``q``: (n,) rad.
     fn mass_matrix<'py>(
         &self,
         py: Python<'py>,
@@ -270,6 +320,9 @@ impl PyRobot {
         Ok(mat_to_py(py, &m))
     }
 
+    /// C(q, qd)·qd + G(q), (n,), N·m (joint friction not included).
+    ///
+    /// ``q``: (n,) rad, ``qd``: (n,) rad/s.
     fn bias<'py>(
         &self,
         py: Python<'py>,
@@ -283,6 +336,7 @@ impl PyRobot {
         Ok(to_py1(py, b.as_slice().to_vec()))
     }
 
+    /// Gravity generalised force G(q) = ∂V/∂q, (n,), N·m. ``q``: (n,) rad.
     fn gravity<'py>(
         &self,
         py: Python<'py>,
@@ -292,6 +346,10 @@ impl PyRobot {
         Ok(to_py1(py, g.as_slice().to_vec()))
     }
 
+    /// Joint accelerations qdd = M⁻¹([0, tau] + f_friction(qd) − C·qd − G), (n,), rad/s².
+    ///
+    /// ``q``: (n,) rad, ``qd``: (n,) rad/s, ``tau``: (n − 1,) N·m on joints 2…n;
+    /// ``f_friction`` is the joint friction of ``damping`` and ``friction`` (zero by default).
     fn forward_dynamics<'py>(
         &self,
         py: Python<'py>,
@@ -306,6 +364,11 @@ impl PyRobot {
         Ok(to_py1(py, a.as_slice().to_vec()))
     }
 
+    /// Generalised forces M·qdd + C·qd + G − f_friction(qd), (n,), N·m.
+    ///
+    /// Entry 0 is the torque the passive grip joint would need: zero exactly when ``qdd``
+    /// (n,) rad/s² is reachable with the actuators alone; entries 1… are the joint torques
+    /// (the joint friction is overcome too).
     fn inverse_dynamics<'py>(
         &self,
         py: Python<'py>,
@@ -321,6 +384,7 @@ impl PyRobot {
         Ok(to_py1(py, f.as_slice().to_vec()))
     }
 
+    /// Positions of grip, joints 2…n and tip, (n + 1, 2), m. ``q``: (n,) rad.
     fn joint_positions<'py>(
         &self,
         py: Python<'py>,
@@ -334,6 +398,7 @@ impl PyRobot {
         Ok(to_py2(py, rows, 2, pts.into_iter().flatten().collect()))
     }
 
+    /// Tip (swinging gripper) position (x, y), (2,), m. ``q``: (n,) rad.
     fn tip<'py>(
         &self,
         py: Python<'py>,
@@ -343,6 +408,7 @@ impl PyRobot {
         Ok(to_py1(py, t.to_vec()))
     }
 
+    /// Tip Jacobian ∂tip/∂q, (2, n), m/rad. ``q``: (n,) rad.
     fn tip_jacobian<'py>(
         &self,
         py: Python<'py>,
@@ -352,6 +418,7 @@ impl PyRobot {
         Ok(mat_to_py(py, &j))
     }
 
+    /// Tip velocity J(q)·qd, (2,), m/s. ``q``: (n,) rad, ``qd``: (n,) rad/s.
     fn tip_velocity<'py>(
         &self,
         py: Python<'py>,
@@ -365,6 +432,7 @@ impl PyRobot {
         Ok(to_py1(py, v.to_vec()))
     }
 
+    /// (kinetic, potential) energy, J; the potential is zero at the grip height.
     fn energy(&self, q: &Bound<'_, PyAny>, qd: &Bound<'_, PyAny>) -> PyResult<(f64, f64)> {
         Ok(self
             .inner
@@ -372,6 +440,11 @@ impl PyRobot {
             .map_err(PyCoreError)?)
     }
 
+    /// Exact continuous-time Jacobians of xdot = f(x, u) at (q, qd, tau).
+    ///
+    /// Returns ``(A, B)``: ``A = ∂f/∂x`` (2n, 2n) and ``B = ∂f/∂u`` (2n, n − 1), with
+    /// ``x = [q, qd]`` and ``u = tau``; analytic (joint friction included), not finite
+    /// differences.
     fn linearize<'py>(
         &self,
         py: Python<'py>,
@@ -386,7 +459,10 @@ impl PyRobot {
         Ok((mat_to_py(py, &a), mat_to_py(py, &b)))
     }
 
-    /// Generalised force (n,) of a planar force `force` (N) at `s` metres along `link` (0-based).
+    /// Generalised force (n,), N·m, of a planar force ``force`` (2,) N at ``s`` m along a link.
+    ///
+    /// ``link`` is 0-based, ``s`` is measured from its proximal joint: ``J_pointᵀ·force``.
+    /// Raises ``ParameterError`` naming ``link`` if ``link ≥ n``.
     fn generalized_force<'py>(
         &self,
         py: Python<'py>,
@@ -441,7 +517,16 @@ impl PyRobot {
     }
 }
 
-/// RK4 rollout with zero-order-hold torques: states `(K+1, 2n)` for `tau` `(K, n−1)`.
+/// RK4 rollout with zero-order-hold torques (the GIL is released while it runs).
+///
+/// Args:
+///     robot: the model.
+///     x0: (2n,) initial state [q, qd], rad and rad/s.
+///     tau: (K, n − 1) torques, N·m; row k is held constant over step k.
+///     dt: step, s, > 0.
+///
+/// Returns:
+///     (K + 1, 2n) states, row 0 is ``x0``.
 #[pyfunction]
 #[pyo3(signature = (robot, x0, tau, dt))]
 fn simulate<'py>(

@@ -7,7 +7,7 @@ use pyo3::prelude::*;
 use super::convert::{to_py1, to_py2, PyCoreError};
 use crate::control::{Push, RunOptions, RunResult};
 
-/// Histories of one closed-loop run (the core `RunResult`): `K` steps, `n` links.
+/// Histories of one closed-loop run (the core ``RunResult``), ``K`` steps of ``dt``.
 #[pyclass(name = "RunResult", module = "brachiation._core", frozen)]
 pub struct PyRunResult {
     pub(super) inner: RunResult,
@@ -32,9 +32,9 @@ macro_rules! history_getters {
 }
 
 history_getters! {
-    q: |r: &RunResult| r.n, "(K+1, n) joint angles, rad.";
-    qd: |r: &RunResult| r.n, "(K+1, n) joint rates, rad/s.";
-    tau: |r: &RunResult| r.n - 1, "(K, n−1) applied torques, N·m.";
+    q: |r: &RunResult| r.n, "(K+1, n) plant joint angles, rad.";
+    qd: |r: &RunResult| r.n, "(K+1, n) plant joint rates, rad/s.";
+    tau: |r: &RunResult| r.n - 1, "(K, n−1) applied torques, N·m; row k held over step k.";
     tip: |_: &RunResult| 2, "(K+1, 2) tip positions, m.";
     tip_ref: |_: &RunResult| 2, "(K+1, 2) reference tip, m.";
     q_ref: |r: &RunResult| r.n, "(K+1, n) reference angles, rad.";
@@ -49,34 +49,42 @@ impl PyRunResult {
     fn t<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
         to_py1(py, self.inner.t.clone())
     }
+    /// (K,) wall time of each controller step, s.
     #[getter]
     fn solve_times<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
         to_py1(py, self.inner.solve_times.clone())
     }
+    /// Control period, s.
     #[getter]
     fn dt(&self) -> f64 {
         self.inner.dt
     }
+    /// Steps simulated, K (fewer than requested if the run stopped early).
     #[getter]
     fn steps(&self) -> usize {
         self.inner.steps()
     }
+    /// Signed actuator work ``Σ_k τ_k·(q_{k+1} − q_k)`` over the actuated joints, J.
     #[getter]
     fn energy(&self) -> f64 {
         self.inner.energy()
     }
+    /// Absolute actuator work ``Σ_k Σ_i |τ_k,i·(q_{k+1,i+1} − q_{k,i+1})|``, J.
     #[getter]
     fn energy_abs(&self) -> f64 {
         self.inner.energy_abs()
     }
+    /// ``"ok"`` or what went wrong (early stop, fallback count).
     #[getter]
     fn status(&self) -> String {
         self.inner.status()
     }
+    /// Steps that fell back to the saturated reference torque.
     #[getter]
     fn fallbacks(&self) -> usize {
         self.inner.fallbacks
     }
+    /// Why the run stopped early (plant integration failed or diverged), or None.
     #[getter]
     fn failure(&self) -> Option<String> {
         self.inner.failure.clone()

@@ -10,7 +10,10 @@ fn point(obj: &Bound<'_, PyAny>, arg: &str) -> PyResult<[f64; 2]> {
     Ok([v[0], v[1]])
 }
 
-/// A fixed disc obstacle: `center` (x, y) in m, `radius` in m.
+/// A fixed disc in the swing plane: ``center`` (x, y) m in the grip frame, ``radius`` m > 0.
+///
+/// Immutable, compared by value, picklable. Raises ``ParameterError`` naming a non-positive
+/// ``radius``, ``NonFiniteError`` or ``ShapeError`` naming ``center``.
 #[pyclass(name = "Obstacle", module = "brachiation._core", frozen)]
 #[derive(Clone)]
 pub struct PyObstacle {
@@ -27,10 +30,12 @@ impl PyObstacle {
             inner: Obstacle::new(c, radius).map_err(PyCoreError)?,
         })
     }
+    /// Centre (x, y), m.
     #[getter]
     fn center(&self) -> (f64, f64) {
         (self.inner.center[0], self.inner.center[1])
     }
+    /// Radius, m.
     #[getter]
     fn radius(&self) -> f64 {
         self.inner.radius
@@ -53,7 +58,11 @@ impl PyObstacle {
     }
 }
 
-/// A free rigid disc (mass in kg, radius in m, velocity in m/s) the robot can knock away.
+/// A free rigid disc the robot can knock away (the paper's robustness experiment).
+///
+/// ``center`` (x, y) m, ``radius`` m > 0, ``mass`` kg > 0, ``velocity`` (vx, vy) m/s;
+/// ``gravity=False`` keeps it floating. Immutable, picklable; a ``ContactModel`` moves a
+/// copy.
 #[pyclass(name = "FreeBody", module = "brachiation._core", frozen)]
 #[derive(Clone)]
 pub struct PyFreeBody {
@@ -77,22 +86,27 @@ impl PyFreeBody {
                 .map_err(PyCoreError)?,
         })
     }
+    /// Centre (x, y), m.
     #[getter]
     fn center(&self) -> (f64, f64) {
         (self.inner.center[0], self.inner.center[1])
     }
+    /// Linear velocity (vx, vy), m/s.
     #[getter]
     fn velocity(&self) -> (f64, f64) {
         (self.inner.velocity[0], self.inner.velocity[1])
     }
+    /// Radius, m.
     #[getter]
     fn radius(&self) -> f64 {
         self.inner.radius
     }
+    /// Mass, kg.
     #[getter]
     fn mass(&self) -> f64 {
         self.inner.mass
     }
+    /// Whether gravity acts on it.
     #[getter]
     fn gravity(&self) -> bool {
         self.inner.gravity
