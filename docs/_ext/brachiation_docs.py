@@ -4,9 +4,10 @@
   grouped as ``API_GROUPS`` says (a public name missing from the groups is a build error), so the
   reference cannot fall behind the package and survives modules being moved: every page and every
   cross-reference uses the public ``brachiation.NAME``.
-- Objects of the compiled core (``brachiation._core``) carry short runtime docstrings and no
-  annotations; their signatures and docstrings come from the hand-written stubs ``_core.pyi``
-  (the same text type checkers read), parsed with :mod:`ast`.
+- Objects of the compiled core (``brachiation._core``) carry no annotations; their signatures
+  come from the hand-written stubs ``_core.pyi`` (what type checkers read), parsed with
+  :mod:`ast`, and so do their docstrings, which are copies of the runtime ones (the Rust doc
+  comments, copied by ``.ci/sync_stub_docs.py``).
 - A reference written against a module path (``brachiation.plan.Plan``) resolves to the public
   name when there is one.
 - ``.. results-table:: NAME`` renders a table from ``benchmarks/results/*.json`` at build time
@@ -192,8 +193,7 @@ def process_docstring(app, what, name, obj, options, lines):
 
 
 def skip_member(app, what, name, obj, skip, options):
-    """Members of core classes: exactly those the stubs document (they carry no runtime
-    docstring of their own, so autodoc would drop them); never dunders."""
+    """Members of core classes: exactly those the stubs declare; never dunders."""
     qual = getattr(obj, "__qualname__", None)
     owner = getattr(obj, "__objclass__", None)
     if owner is not None and getattr(owner, "__module__", None) == "brachiation._core":
