@@ -273,8 +273,11 @@ def rewrite(source: str, entries_: list[Entry]) -> str:
 
 def ruff_format(path: Path) -> None:
     """``ruff format`` the stub, with the project's settings (pyproject.toml)."""
+    config = ROOT / "pyproject.toml"  # also for a copy of the stub outside the repository
     subprocess.run(
-        [sys.executable, "-m", "ruff", "format", "--quiet", str(path)], check=True, cwd=ROOT
+        [sys.executable, "-m", "ruff", "format", "--quiet", "--config", str(config), str(path)],
+        check=True,
+        cwd=ROOT,
     )
 
 
@@ -291,9 +294,10 @@ def main(argv: list[str] | None = None) -> int:
     if args.check:
         for line in drifted:
             print(line)
+        count = sum(not line.startswith(" ") for line in drifted)
         if drifted:
             print(
-                f"{len(drifted)} docstrings of {args.stub.name} differ from {MODULE}'s: "
+                f"{count} docstrings of {args.stub.name} differ from {MODULE}'s: "
                 "run `python .ci/sync_stub_docs.py`",
                 file=sys.stderr,
             )

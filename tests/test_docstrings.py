@@ -181,7 +181,16 @@ def test_the_script_rewrites_only_docstrings(tmp_path):
     assert "A wrong text" not in rewritten and "Another text" not in rewritten
     assert _without_docstrings(ast.parse(rewritten)) == _without_docstrings(ast.parse(original))
     fmt = subprocess.run(
-        [sys.executable, "-m", "ruff", "format", "--check", str(stub)],
+        [
+            sys.executable,
+            "-m",
+            "ruff",
+            "format",
+            "--check",
+            "--config",
+            "pyproject.toml",
+            str(stub),
+        ],
         capture_output=True,
         text=True,
         cwd=ROOT,
