@@ -17,8 +17,10 @@ from brachiation.experiments.sweep import LOCK, cell_name, run_sweep, t_star
 def cluster():
     from dask.distributed import LocalCluster
 
+    # The dashboard on a free port: None means distributed's default 8787, and when another
+    # process holds that, its "Port 8787 is already in use" warning is an error here.
     with LocalCluster(
-        n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None
+        n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0"
     ) as c:
         yield c
 
