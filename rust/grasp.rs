@@ -453,4 +453,93 @@ mod tests {
         let v = r.tip_velocity(&x[..4], &x[4..]).unwrap();
         assert!(v[0].hypot(v[1]) < 1e-12);
     }
+
+    /// Tip Jacobian (2×n) by a five-point central difference of `Robot::tip` (error ~1e-12):
+    /// independent of the kinematics' own Jacobian and of this module.
+    fn fd_jacobian(r: &Robot, q: &[f64]) -> DMatrix<f64> {
+        let n = q.len();
+        let h = 1e-3;
+        DMatrix::from_fn(2, n, |row, k| {
+            let at = |s: f64| {
+                let mut qs = q.to_vec();
+                qs[k] += s * h;
+                r.tip(&qs).unwrap()[row]
+            };
+            (at(-2.0) - 8.0 * at(-1.0) + 8.0 * at(1.0) - at(2.0)) / (12.0 * h)
+        })
+    }
+
+    /// The impulsive projection `q̇ − M⁻¹Jᵀ(JM⁻¹Jᵀ)⁻¹J q̇` (written out again, from M and the
+    /// finite-difference J), and its `M⁻¹Jᵀ(JM⁻¹Jᵀ)⁻¹` map.
+    fn reference_map(r: &Robot, q: &[f64]) -> (DMatrix<f64>, DMatrix<f64>, DMatrix<f64>) {
+        let m = r.mass_matrix(q).unwrap();
+        let j = fd_jacobian(r, q);
+        let minv = m.clone().try_inverse().unwrap();
+        let a = &j * &minv * j.transpose();
+        let k = &minv * j.transpose() * a.try_inverse().unwrap();
+        (m, j, k)
+    }
+
+    /// A catch 15 mm off the bar at 0.15 m/s tip speed (inside the criterion, far enough from
+    /// the bar that the jaws' re-centring moves `q`): the post-catch `q̇` and the energy lost
+    /// equal the paper's impulse at the measured `q`, then the Gauss–Newton centring and the
+    /// same impulse at the centred `q`, computed here from `M` and a finite-difference `J`
+    /// only. A sign error in the impulse (`q̇ + KJq̇`) moves `q̇⁺` by 1e-4 rad/s here; with
+    /// the bar at the tip the later projection hides it.
+    #[test]
+    fn an_off_centre_catch_matches_the_impulse_formula() {
+        let r = Robot::paper();
+        let n = 4;
+        let q0 = [-2.0, 0.5, -1.2, 0.4];
+        let dir = DVector::from_column_slice(&[0.1, -0.05, 0.08, 0.02]);
+        let v_dir = fd_jacobian(&r, &q0) * &dir;
+        let qd0 = &dir * (0.15 / v_dir.norm());
+        let tip = r.tip(&q0).unwrap();
+        let bar = Bar::new([tip[0] + 0.012, tip[1] - 0.009], None, None).unwrap();
+        let mut g = Grasp::new(bar, 0.0).unwrap();
+        let mut x = [q0.as_slice(), qd0.as_slice()].concat();
+        g.after_step(&r, 0.0, &mut x).unwrap();
+        let c = *g.capture().expect("caught at 15 mm, 0.15 m/s");
+        assert!((c.distance - 0.015).abs() < 1e-12 && (c.speed - 0.15).abs() < 1e-9);
+
+        // The impulse at the measured configuration.
+        let ke = |m: &DMatrix<f64>, v: &DVector<f64>| 0.5 * v.dot(&(m * v));
+        let (m0, j0, k0) = reference_map(&r, &q0);
+        let qd1 = &qd0 - &k0 * (&j0 * &qd0);
+        let mut lost = ke(&m0, &qd0) - ke(&m0, &qd1);
+        // The jaws centre the bar: Gauss–Newton in the M metric, then the impulse again.
+        let mut q = DVector::from_column_slice(&q0);
+        for _ in 0..8 {
+            let p = r.tip(q.as_slice()).unwrap();
+            let e = DVector::from_column_slice(&[p[0] - bar.position[0], p[1] - bar.position[1]]);
+            if e.norm() < 1e-13 {
+                break;
+            }
+            let (_, _, k) = reference_map(&r, q.as_slice());
+            q -= k * e;
+        }
+        let (m1, j1, k1) = reference_map(&r, q.as_slice());
+        let qd2 = &qd1 - &k1 * (&j1 * &qd1);
+        lost += ke(&m1, &qd1) - ke(&m1, &qd2);
+
+        for i in 0..n {
+            assert!((x[i] - q[i]).abs() < 1e-9, "q[{i}]: {} vs {}", x[i], q[i]);
+            assert!(
+                (x[n + i] - qd2[i]).abs() < 1e-9,
+                "qd[{i}]: {} vs {}",
+                x[n + i],
+                qd2[i]
+            );
+        }
+        assert!(
+            (c.energy_lost - lost).abs() < 1e-9,
+            "energy lost {} vs {lost}",
+            c.energy_lost
+        );
+        // The tip is on the bar and at rest, and the catch took energy out.
+        let p = r.tip(&x[..n]).unwrap();
+        assert!((p[0] - bar.position[0]).hypot(p[1] - bar.position[1]) < 1e-12);
+        assert!((fd_jacobian(&r, &x[..n]) * DVector::from_column_slice(&x[n..])).norm() < 1e-9);
+        assert!(lost > 1e-4, "{lost}");
+    }
 }
