@@ -266,4 +266,66 @@ mod tests {
         x[0] = f64::NAN;
         assert!(m.update(0.0, &x, &[0.0; 3], [0.0; 2]).unwrap().is_none());
     }
+
+    /// The chain at rest hanging straight down (no rate error) with the reference tip offset by
+    /// `gap` m along `dir`: the first trigger within 0.2 s at 1 kHz, if any.
+    fn tip_trigger(gap: f64, dir: [f64; 2]) -> (Option<Trigger>, f64) {
+        let robot = Robot::paper();
+        let mut m = Monitor::new(&robot, MonitorSettings::default()).unwrap();
+        let x = [
+            -std::f64::consts::FRAC_PI_2,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+        ];
+        let tip = robot.tip(&x[..4]).unwrap();
+        let norm = dir[0].hypot(dir[1]);
+        let tip_ref = [tip[0] + gap * dir[0] / norm, tip[1] + gap * dir[1] / norm];
+        for k in 0..200 {
+            if let Some(tr) = m.update(k as f64 * 1e-3, &x, &[0.0; 3], tip_ref).unwrap() {
+                return (Some(tr), m.last_signals().1);
+            }
+            assert!(m.last_signals().0 < 1e-9, "{:?}", m.last_signals());
+        }
+        (None, m.last_signals().1)
+    }
+
+    /// The tip trigger fires (after `settle`, reason `tip_deviation`, value the gap) when the
+    /// measured tip is more than `tip_deviation` = 3 cm from the reference, in any direction,
+    /// and never at 2.9 cm; the deviation it reports is the distance itself, whichever side
+    /// the reference lies on (a sign error in `tip − tip_ref` or in the comparison fails here).
+    #[test]
+    fn the_tip_trigger_fires_beyond_its_threshold_and_only_there() {
+        let thr = MonitorSettings::default().tip_deviation;
+        for dir in [
+            [1.0, 0.0],
+            [-1.0, 0.0],
+            [0.0, 1.0],
+            [0.0, -1.0],
+            [0.6, -0.8],
+        ] {
+            let (quiet, dev) = tip_trigger(thr - 1e-3, dir);
+            assert!(quiet.is_none(), "{dir:?}: fired at {dev} m");
+            assert!(
+                (dev - (thr - 1e-3)).abs() < 1e-12,
+                "{dir:?}: deviation {dev}"
+            );
+            let (fired, dev) = tip_trigger(thr + 1e-3, dir);
+            let tr = fired.unwrap_or_else(|| panic!("{dir:?}: silent at {dev} m"));
+            assert_eq!(tr.reason, "tip_deviation");
+            assert!(
+                (tr.value - (thr + 1e-3)).abs() < 1e-12,
+                "{dir:?}: {}",
+                tr.value
+            );
+            assert!(
+                tr.t_detect.abs() < 1e-12 && (tr.t - 0.01).abs() < 1e-9,
+                "{tr:?}"
+            );
+        }
+    }
 }
