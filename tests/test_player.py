@@ -266,21 +266,31 @@ def test_play_pause_and_speed(browser, runs, tmp_path):
     assert browser.execute_script("return window.brachiationPlayer.speed()") == pytest.approx(0.1)
     browser.execute_script("window.brachiationPlayer.setSpeed(2)")
     assert browser.find_element("id", "speedval").text == "2.00×"
+    # The page's clock is performance.now(): replaced by one the test advances, so that the
+    # simulated time reached does not depend on how busy the machine is.
+    browser.execute_script("window.fakeNow = 1000; performance.now = () => window.fakeNow;")
     button = browser.find_element("id", "play")
+    set_tick(browser, 0)
     button.click()
-    time.sleep(0.5)
     assert browser.execute_script("return window.brachiationPlayer.isPlaying()")
+    browser.execute_script("window.fakeNow += 500")  # 0.5 s of wall time at 2×
     button.click()
-    t = state(browser)["t"]
-    assert 0.9 < t <= 3.0  # at least 1 s of simulated time after 0.5 s of wall time at 2×
-    time.sleep(0.2)
-    assert state(browser)["t"] == t  # paused
+    t, i = state(browser)["t"], state(browser)["tick"]
+    browser.execute_script("window.fakeNow += 2000")
+    assert state(browser)["t"] == t  # paused: the clock moves, the frame does not
     assert "Play" in button.text
+    # It stopped on the last frame at or before 1 s of simulated time.
+    set_tick(browser, i + 1)
+    assert t <= 1.0 + 1e-9 < state(browser)["t"]
     # playing into the end stops on the final frame
     n = browser.execute_script("return window.brachiationPlayer.nTicks")
     set_tick(browser, n - 10)
     button.click()
-    time.sleep(0.5)
+    browser.execute_script("window.fakeNow += 60000")
+    for _ in range(100):  # the next animation frame sees the end
+        if not browser.execute_script("return window.brachiationPlayer.isPlaying()"):
+            break
+        time.sleep(0.02)
     assert not browser.execute_script("return window.brachiationPlayer.isPlaying()")
     assert state(browser)["tick"] == n - 1
 
