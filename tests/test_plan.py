@@ -106,7 +106,18 @@ def test_tracking_plan_obeys_the_rust_dynamics(robot, tracking):
 
 def test_energy_is_the_actuator_work(robot, tracking):
     p = tracking
-    work = (p.tau[:-1] * np.diff(p.q[:, 1:], axis=0)).sum()
+    # The torques are those the transcription's accelerations need: the inverse dynamics at
+    # each knot with qdd_k = (qd[k+1] − qd[k])/h (the paper's rows) gives tau[k] on the
+    # actuated joints and no force on the passive grip. Wrong torques (a scale, a sign, a
+    # column out of order) fail here, and the work below is theirs.
+    h = np.diff(p.t)[:, None]
+    qdd = np.diff(p.qd, axis=0) / h
+    needed = np.array(
+        [robot.inverse_dynamics(a, b, c) for a, b, c in zip(p.q[:-1], p.qd[:-1], qdd, strict=True)]
+    )
+    np.testing.assert_allclose(needed[:, 1:], p.tau[:-1], rtol=0, atol=1e-9)
+    np.testing.assert_allclose(needed[:, 0], 0.0, rtol=0, atol=1e-9)
+    work = (needed[:, 1:] * np.diff(p.q[:, 1:], axis=0)).sum()
     assert p.energy == pytest.approx(work, abs=1e-12)
     assert p.energy_abs == pytest.approx(np.abs(p.tau[:-1] * np.diff(p.q[:, 1:], axis=0)).sum())
     fine = p.resample(1e-3)
