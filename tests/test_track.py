@@ -34,9 +34,12 @@ def test_tracking_scenario_meets_the_acceptance(robot, swing, mpc_run):
     assert run.status == "ok" and run.fallbacks == 0
     # The run covers the swing: round(T / dt) steps of 1 ms.
     assert run.tau.shape == (round(swing.T / 0.001), 3)
+    # Measured: 0.073 mm from the reference tip at the end (-0.0734, -0.0021 mm), and from the
+    # target; 0.5 mm leaves a margin of 7 and still refuses a tracking that is off by a
+    # fraction of the 2 cm capture radius.
     ex, ey = run.tip_error[-1]
-    assert abs(ex) <= 5e-3 and abs(ey) <= 5e-3, run.tip_error[-1]
-    np.testing.assert_allclose(run.tip[-1], TARGET, atol=5e-3)
+    assert np.hypot(ex, ey) <= 5e-4, run.tip_error[-1]
+    assert np.linalg.norm(run.tip[-1] - np.asarray(TARGET)) <= 5e-4, run.tip[-1]
     assert np.abs(run.tau).max() <= robot.torque_limit
     # Energy next to the plan's (both are actuator work over the same swing).
     scale = swing.energy_abs
