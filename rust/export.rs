@@ -4,8 +4,10 @@
 //! world origin, every joint is a revolute joint about `z`, joint 1's frame is the world frame
 //! (so `q1` is absolute from `+x`), link `i`'s frame sits at joint `i` with the link along its
 //! local `+x`, and its COM at `(com_i, 0, 0)`. Joint 1 is passive; joints `2…n` carry motors
-//! limited to `±torque_limit`. No damping, friction or armature, so a simulator loading these
-//! files integrates the same equations of motion as [`crate::dynamics`].
+//! limited to `±torque_limit`. Each joint carries the robot's viscous damping and Coulomb
+//! friction (URDF `<dynamics damping friction>`, MJCF `damping` and `frictionloss`) and no
+//! armature, so a simulator loading these files integrates the same equations of motion as
+//! [`crate::dynamics`].
 //!
 //! Out-of-plane inertia: the table gives only the planar moment (about `z`). The two other
 //! diagonal entries never enter the dynamics of a chain whose joints all turn about `z`; they are

@@ -53,7 +53,8 @@ class MissingDependencyError(BrachiationError, ImportError):
 
 
 class NotResetError(BrachiationError, RuntimeError):
-    """A controller was stepped (or asked for its reference) before ``reset(plan)``."""
+    """A controller or a :class:`~brachiation.Replanner` was used (stepped, asked for its
+    reference, its monitor or a re-plan) before ``reset(plan)``."""
 
 
 class TraversalError(SolverError):
