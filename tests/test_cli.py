@@ -64,7 +64,7 @@ def test_config_round_trip(tmp_path):
     )
     sc = load(f)
     assert sc.robot.lengths[0] == pytest.approx(0.35 * 0.71)
-    assert sc.target == (0.7, 0.05) and sc.T == 1.2 and sc.mpc_horizon == 10
+    assert sc.target == (0.7, 0.05) and sc.T == 1.2 and sc.mpc.horizon == 10
     assert sc.obstacles[0].radius == 0.1
     assert load(None) == Scenario()
     with pytest.raises(ConfigError, match="r2 cannot be combined"):

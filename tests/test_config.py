@@ -7,9 +7,14 @@ from brachiation import config
 
 CASES = [
     ("robot = 5", r"`robot` must be a table"),
-    ('[mpc]\nhorizon = "abc"', r"mpc\.horizon must be an integer, got 'abc'"),
-    ("[mpc]\nhorizon = 2.7", r"mpc\.horizon must be an integer, got 2\.7"),
-    ("[mpc]\nhorizon = 0", r"mpc\.horizon must be ≥ 1"),
+    ('[mpc]\nhorizon = "abc"', r"\[mpc\]: `horizon` must be a non-negative integer, got 'abc'"),
+    ("[mpc]\nhorizon = 2.7", r"\[mpc\]: `horizon` must be a non-negative integer, got 2\.7"),
+    ("[mpc]\nhorizon = 0", r"\[mpc\]: invalid parameter `horizon`: must be at least 1 step"),
+    ('[mpc]\nprediction = "quadratic"', r"\[mpc\]: invalid parameter `prediction`"),
+    ("[tvlqr]\nterminal_scale = -1", r"\[tvlqr\]: invalid parameter `terminal_scale`"),
+    ("[monitor]\nsettle = -1", r"\[monitor\]: invalid parameter `settle`"),
+    ("[mpc]\nhorizn = 5", r"\[mpc\]: unknown key\(s\) \['horizn'\]; valid keys: horizon, dt,"),
+    ("[monitor]\nbogus = 1", r"\[monitor\]: unknown key.*valid keys: rate_jump, tip_deviation"),
     ("[scenario]\nmargin = -5", r"scenario\.margin must be ≥ 0\.0, got -5"),
     ('[scenario]\nmargin = "wide"', r"scenario\.margin must be a finite number"),
     ("[scenario]\nmargin = nan", r"scenario\.margin must be a finite number"),

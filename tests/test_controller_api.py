@@ -116,3 +116,36 @@ def test_one_control_period_setting(swing):
     assert br.TVLQR(robot, plan, dt=0.004).control_period == 0.004
     # The default is unchanged: 1 ms everywhere.
     assert br.track(robot, plan, duration=0.01).dt == 0.001
+
+
+@pytest.mark.parametrize("kind", ["mpc", "tvlqr", "pd", "open_loop"])
+def test_track_leaves_the_controller_in_the_state_of_its_run(swing, kind):
+    """The Rust controller holds the state and the Python object reads it: after `track` the
+    controller has the run's plan and counted the run's control updates."""
+    robot, plan = swing
+    ctrl = {
+        "mpc": lambda: br.MPC(robot),
+        "tvlqr": lambda: br.TVLQR(robot, plan),
+        "pd": lambda: br.PDFeedforward(robot),
+        "open_loop": br.OpenLoop,
+    }[kind]()
+    ctrl.reset(plan, t0=5.0)
+    ctrl.step(5.0, plan.q[0], plan.qd[0])
+    run = br.track(robot, plan, controller=ctrl, duration=0.3)
+    assert ctrl.steps == run.tau.shape[0] == 300
+    assert ctrl.fallbacks == run.fallbacks == 0 and not ctrl.last_fallback
+    assert ctrl.T == pytest.approx(plan.T, abs=1e-12)
+    # the run's clock: the plan starts at 0, as in the run
+    np.testing.assert_allclose(ctrl.reference(0.0)[0], plan.q[0], atol=1e-12)
+    before = ctrl.steps
+    ctrl.step(0.3, run.q[-1], run.qd[-1])
+    assert ctrl.steps == before + 1
+
+
+def test_stepping_by_hand_and_the_passive_end_are_counted_by_the_core(swing):
+    robot, plan = swing
+    ctrl = br.MPC(robot)
+    ctrl.reset(plan, after_end="passive")
+    ctrl.step(0.0, plan.q[0], plan.qd[0])
+    np.testing.assert_array_equal(ctrl.step(plan.T + 0.5, plan.q[-1], plan.qd[-1]), 0.0)
+    assert ctrl.steps == ctrl._core.steps == 2 and ctrl.T == ctrl._core.T

@@ -60,6 +60,7 @@ API_GROUPS: dict[str, list[str]] = {
         "RunFileError",
         "ConfigError",
         "MissingDependencyError",
+        "StateError",
         "NotResetError",
         "SolverError",
         "PlanningError",

@@ -34,6 +34,7 @@ from brachiation.errors import (
     RunFileError,
     ShapeError,
     SolverError,
+    StateError,
     TraversalError,
     UnreachableTargetError,
 )
@@ -75,6 +76,7 @@ __all__ = [
     "RunFileError",
     "ShapeError",
     "SolverError",
+    "StateError",
     "Traversal",
     "TraversalError",
     "UnreachableTargetError",

@@ -38,6 +38,7 @@ __all__ = [
     "MonitorSettings",
     "MpcCore",
     "NonFiniteError",
+    "NotResetError",
     "Obstacle",
     "OpenLoopCore",
     "ParameterError",
@@ -48,6 +49,7 @@ __all__ = [
     "RunResult",
     "ShapeError",
     "SolverError",
+    "StateError",
     "TVLQRSettings",
     "Trigger",
     "TvlqrCore",
@@ -73,6 +75,13 @@ class ParameterError(BrachiationError, ValueError):
 
 class SolverError(BrachiationError, RuntimeError):
     """A numerical solver failed; the message carries its status."""
+
+class StateError(BrachiationError, RuntimeError):
+    """An object was called in a state that does not allow the call (e.g. a finished
+    ClosedLoop)."""
+
+class NotResetError(StateError):
+    """A controller was stepped (or asked for its reference) before ``reset(plan)``."""
 
 # --- robot and simulation (rust/python/robot.rs) -----------------------------------------------
 
@@ -606,21 +615,53 @@ class ContactModel:
 # strictly increasing, ``q``, ``qd (M+1, n)``, ``tau (M+1, n−1)``.
 
 class _ControllerCore:
-    """``reset``/``step`` shared by the four controller cores (one macro in control.rs)."""
+    """``reset``/``step`` and the step counts shared by the four controller cores (one macro in
+    control.rs). The core keeps the counts whoever drives it: ``step``, ``ClosedLoop``
+    (``brachiation.track``) and the re-planner, which counts across its re-plans."""
 
     def reset(
-        self, robot: Robot, t: ArrayLike, q: ArrayLike, qd: ArrayLike, tau: ArrayLike
+        self,
+        robot: Robot,
+        t: ArrayLike,
+        q: ArrayLike,
+        qd: ArrayLike,
+        tau: ArrayLike,
+        t0: float = 0.0,
     ) -> None:
-        """Sets the reference (see the section comment; ``robot``: the chain the arrays belong
-        to), GIL released; raises ParameterError for a plan of another number of links."""
+        """Sets the reference from plan arrays at the control rate (``robot``: the chain they
+        belong to), GIL released; ``t0``: the caller's clock time (s) of the plan's start.
+        Clears the step counts."""
 
     def step(self, t: float, q: ArrayLike, qd: ArrayLike) -> _F:
-        """Torque (n−1,) N·m from time ``t`` s for the measured ``q``, ``qd`` (n,). NaN in the
-        measurement falls back to the saturated reference torque (no error); a wrong length
-        raises ShapeError naming ``q`` or ``qd``."""
+        """Torque (n−1,) N·m for the measured state ``q``, ``qd`` (n,) at time ``t`` s (the
+        plan's time)."""
 
     def step_with_info(self, t: float, q: ArrayLike, qd: ArrayLike) -> tuple[_F, bool]:
         """``step``, and whether it fell back to the saturated reference torque."""
+
+    def count_passive_step(self) -> None:
+        """Counts a step whose torque the caller chose itself (zero torque past the plan's end
+        with ``after_end="passive"``): not a fallback."""
+
+    @property
+    def steps(self) -> int:
+        """Control updates since the last reset (every caller's: ``step``, ``track``, the
+        re-planner's loop, which keeps counting across its re-plans)."""
+    @property
+    def fallbacks(self) -> int:
+        """Steps since the last reset whose torque fell back to the saturated reference."""
+    @property
+    def last_fallback(self) -> bool:
+        """Whether the last step fell back."""
+    @property
+    def reference(self) -> ReferenceCore | None:
+        """The reference tracked since the last reset (``None`` before any)."""
+    @property
+    def t0(self) -> float:
+        """The caller's clock time (s) of the reference's start."""
+    @property
+    def T(self) -> float:
+        """The reference's swing time, s; ``NotResetError`` before any reset."""
 
 @final
 class ReferenceCore:
@@ -636,72 +677,103 @@ class ReferenceCore:
     def at(self, t: float) -> tuple[_F, _F, _F, _F]:
         """``(q (n,), qd (n,), tau (n−1,), tip (2,))`` at ``t`` s."""
 
+_Weight = float | ArrayLike
+"""A cost weight: a scalar (``s·I``), a vector (its diagonal) or a square matrix."""
+
 @final
 class MPCSettings:
-    """Every field of the core ``MpcConfig`` (rust/mpc/mod.rs), defaults read from the core:
-    ``horizon=20`` steps of ``dt=0.001`` s, ``blocks=None`` (the core's blocking of the
-    horizon: ``(2, 6, 12)`` for 20, ~10/30/60 % in general), ``Q``, ``W``, ``R`` ``None`` (the
-    core's defaults for the robot: ``diag(10·I, I)``, ``1e6·I₂``, ``1e-2·I``),
-    ``discretization`` ``"exact"`` | ``"euler"``, ``prediction`` ``"nonlinear"`` |
-    ``"linear"``, ``linearize_about`` ``"applied"`` | ``"reference"``, Clarabel's ``tol`` and
-    ``max_iter`` (1e-7, 50). Checked against the robot by ``MpcCore``.
+    """Every option of the MPC, frozen: a wrapper of the core's ``MpcConfig``, which owns the
+    defaults and checks every value when the settings are made (the weights' sizes when the
+    controller is built). ``blocks``, ``Q``, ``W``, ``R``, ``clearance_steps`` left ``None``
+    take the core's default for the robot (the blocks and clearance steps: their defaults for
+    ``horizon``). A weight is a scalar (``s·I``), a vector (the diagonal) or a square matrix.
     """
+
+    FIELDS: tuple[tuple[str, str], ...]
+    """``(name, kind)`` of every field, in the constructor's order: what the config's ``[mpc]``
+    table and the ``--mpc-*`` flags accept (kinds: ``int``, ``float``, ``str``, ``ints``,
+    ``weight``, ``obstacles``)."""
 
     def __new__(
         cls,
         horizon: int = ...,
         dt: float = ...,
         blocks: Sequence[int] | None = None,
-        Q: ArrayLike | None = None,
-        W: ArrayLike | None = None,
-        R: ArrayLike | None = None,
+        Q: _Weight | None = None,
+        W: _Weight | None = None,
+        R: _Weight | None = None,
         discretization: str = ...,
         prediction: str = ...,
         linearize_about: str = ...,
         tol: float = ...,
         max_iter: int = ...,
-        obstacles: Sequence[Obstacle] | None = None,
+        obstacles: Sequence[Obstacle] = ...,
         clearance_margin: float = ...,
         slack_weight: float = ...,
         clearance_steps: Sequence[int] | None = None,
         activation_distance: float = ...,
         max_clearance_rows: int = ...,
-    ) -> MPCSettings:
-        """Raises ParameterError naming a bad string; ShapeError for a non-square weight."""
+    ) -> MPCSettings: ...
+    def to_dict(self) -> dict[str, Any]:
+        """Every field as a dict, as the constructor takes it back:
+        ``MPCSettings(**s.to_dict())``."""
     @property
-    def horizon(self) -> int: ...
+    def horizon(self) -> int:
+        """Prediction steps ``N``."""
     @property
-    def dt(self) -> float: ...
+    def dt(self) -> float:
+        """Prediction step, s."""
     @property
-    def blocks(self) -> list[int] | None: ...
+    def blocks(self) -> list[int] | None:
+        """Input block lengths in prediction steps, summing to ``horizon`` (``None``: the
+        core's blocking of the horizon)."""
     @property
-    def Q(self) -> _F | None: ...
+    def Q(self) -> float | _F | None:
+        """State weight on ``[q − q_d, q̇ − q̇_d]`` (2n, 2n) as given (``None``:
+        ``diag(10·I_n, 1·I_n)``)."""
     @property
-    def W(self) -> _F | None: ...
+    def W(self) -> float | _F | None:
+        """Tip weight (2, 2), 1/m², as given (``None``: ``1e6·I₂``)."""
     @property
-    def R(self) -> _F | None: ...
+    def R(self) -> float | _F | None:
+        """Input weight (n−1, n−1) on ``τ − τ_plan``, 1/(N·m)², as given (``None``:
+        ``1e-2·I``)."""
     @property
-    def discretization(self) -> str: ...
+    def discretization(self) -> str:
+        """Discretisation of the prediction model: ``"exact"`` (zero-order hold) or
+        ``"euler"``."""
     @property
-    def prediction(self) -> str: ...
+    def prediction(self) -> str:
+        """Nominal trajectory of the prediction: ``"nonlinear"`` (RK4) or ``"linear"`` (the
+        paper's)."""
     @property
-    def linearize_about(self) -> str: ...
+    def linearize_about(self) -> str:
+        """Linearisation torque: ``"applied"`` (the last applied one) or ``"reference"``."""
     @property
-    def tol(self) -> float: ...
+    def tol(self) -> float:
+        """Clarabel's gap and feasibility tolerance, in (0, 1)."""
     @property
-    def max_iter(self) -> int: ...
+    def max_iter(self) -> int:
+        """Clarabel's iteration cap; beyond it the step falls back."""
     @property
-    def obstacles(self) -> list[Obstacle]: ...
+    def obstacles(self) -> list[Obstacle]:
+        """Obstacle discs the QP's clearance rows keep clear (empty: the plain QP)."""
     @property
-    def clearance_margin(self) -> float: ...
+    def clearance_margin(self) -> float:
+        """Clearance kept beyond touching, m."""
     @property
-    def slack_weight(self) -> float: ...
+    def slack_weight(self) -> float:
+        """Cost per metre of clearance violation."""
     @property
-    def clearance_steps(self) -> list[int] | None: ...
+    def clearance_steps(self) -> list[int] | None:
+        """Prediction steps (1-based) carrying clearance rows (``None``: the ends of the
+        horizon's quarters)."""
     @property
-    def activation_distance(self) -> float: ...
+    def activation_distance(self) -> float:
+        """A link–disc pair gets a row only if its nominal clearance is below this, m."""
     @property
-    def max_clearance_rows(self) -> int: ...
+    def max_clearance_rows(self) -> int:
+        """Clearance rows in the QP (fixed, so its dimensions never change)."""
 
 @final
 class QPSnapshot:
@@ -733,7 +805,8 @@ class QPSnapshot:
     def status(self) -> str:
         """Clarabel's status, e.g. ``"Solved"``."""
     @property
-    def iterations(self) -> int: ...
+    def iterations(self) -> int:
+        """Clarabel's interior-point iterations."""
     @property
     def clearance_pairs(self) -> list[tuple[int, int, int]]:
         """``(step, link, obstacle)`` of each clearance row in use (step 1-based)."""
@@ -774,12 +847,14 @@ class MpcCore(_ControllerCore):
     def n_variables(self) -> int:
         """QP variables, ``len(blocks)·(n−1)``."""
     @property
-    def robot(self) -> Robot: ...
+    def robot(self) -> Robot:
+        """The model robot the controller was built for."""
     @property
     def last_status(self) -> str | None:
         """Clarabel's status of the last step (``None``: it fell back before solving)."""
     @property
-    def last_iterations(self) -> int: ...
+    def last_iterations(self) -> int:
+        """Clarabel's iterations at the last step."""
     def set_applied(self, tau: ArrayLike) -> None:
         """The torque (n−1,) N·m the actuators really applied over the last step: the next
         linearisation is about it."""
@@ -800,40 +875,56 @@ class PdCore(_ControllerCore):
     def __new__(cls, robot: Robot, kp: ArrayLike, kd: ArrayLike) -> PdCore:
         """``kp`` N·m/rad, ``kd`` N·m·s/rad: (1,) or (n−1,), finite and ≥ 0."""
     @property
-    def kp(self) -> _F: ...
+    def kp(self) -> _F:
+        """Proportional gains (n−1,), N·m/rad."""
     @property
-    def kd(self) -> _F: ...
+    def kd(self) -> _F:
+        """Derivative gains (n−1,), N·m·s/rad."""
     @property
-    def robot(self) -> Robot: ...
+    def robot(self) -> Robot:
+        """The model robot the controller was built for."""
 
 @final
 class TVLQRSettings:
-    """Every field of the core ``TvlqrConfig`` (rust/control/tvlqr.rs), defaults read from the
-    core: weights ``None`` → ``Q=diag(10·I, I)``, ``R=1e-2·I`` (positive definite), ``W=1e5·I``
-    on the tip, ``Qf=None`` → ``terminal_scale·(Q + CᵀWC)`` at the end, ``terminal_scale=100``,
-    ``discretization="exact"``."""
+    """Every option of the TVLQR, frozen: a wrapper of the core's ``TvlqrConfig``, which owns
+    the defaults and the validation. Weights left ``None`` take the core's default for the
+    robot (``Qf = None``: ``terminal_scale`` stage weights); a weight is a scalar, a vector
+    (the diagonal) or a square matrix."""
+
+    FIELDS: tuple[tuple[str, str], ...]
+    """``(name, kind)`` of every field, in the constructor's order (see
+    ``MPCSettings.FIELDS``)."""
 
     def __new__(
         cls,
-        Q: ArrayLike | None = None,
-        R: ArrayLike | None = None,
-        W: ArrayLike | None = None,
-        Qf: ArrayLike | None = None,
+        Q: _Weight | None = None,
+        R: _Weight | None = None,
+        W: _Weight | None = None,
+        Qf: _Weight | None = None,
         terminal_scale: float = ...,
         discretization: str = ...,
     ) -> TVLQRSettings: ...
+    def to_dict(self) -> dict[str, Any]:
+        """Every field as a dict, as the constructor takes it back."""
     @property
-    def Q(self) -> _F | None: ...
+    def Q(self) -> float | _F | None:
+        """State weight per grid step (2n, 2n) as given (``None``: ``diag(10·I, I)``)."""
     @property
-    def R(self) -> _F | None: ...
+    def R(self) -> float | _F | None:
+        """Input weight per grid step (n−1, n−1), positive definite (``None``: ``1e-2·I``)."""
     @property
-    def W(self) -> _F | None: ...
+    def W(self) -> float | _F | None:
+        """Tip weight (2, 2), 1/m² (``None``: ``1e5·I₂``)."""
     @property
-    def Qf(self) -> _F | None: ...
+    def Qf(self) -> float | _F | None:
+        """Terminal weight (2n, 2n) (``None``: ``terminal_scale`` stage weights at the plan's
+        end)."""
     @property
-    def terminal_scale(self) -> float: ...
+    def terminal_scale(self) -> float:
+        """Multiplier of the default terminal weight."""
     @property
-    def discretization(self) -> str: ...
+    def discretization(self) -> str:
+        """Discretisation of each grid step: ``"exact"`` or ``"euler"``."""
 
 @final
 class TvlqrCore(_ControllerCore):
@@ -841,10 +932,15 @@ class TvlqrCore(_ControllerCore):
 
     def __new__(cls, robot: Robot, settings: TVLQRSettings | None = None) -> TvlqrCore:
         """``settings=None``: ``TVLQRSettings()``."""
+    @property
+    def settings(self) -> TVLQRSettings:
+        """The settings in effect, weights resolved for the robot (``Qf`` stays ``None`` when
+        unset)."""
     def gain(self, k: int) -> _F:
         """Gain ``K_k`` (n−1, 2n) of reference interval ``k``."""
     @property
-    def robot(self) -> Robot: ...
+    def robot(self) -> Robot:
+        """The model robot the controller was built for."""
 
 @final
 class RunResult:
@@ -906,19 +1002,35 @@ _Controller = MpcCore | TvlqrCore | PdCore | OpenLoopCore
 
 @final
 class MonitorSettings:
-    """Thresholds of the measurement-only event monitor (SI units); the defaults are the core's
-    ``MonitorSettings::default()``. Keyword arguments only; unknown or negative ones raise
-    ``ParameterError``."""
+    """Thresholds of the measurement-only event monitor (see ``rust/control/monitor.rs``),
+    frozen: a wrapper of the core's ``MonitorSettings``, which owns the defaults and the
+    validation."""
 
-    rate_jump: float
-    """Largest joint-rate prediction error tolerated, rad/s."""
-    tip_deviation: float
-    """Largest tip deviation from the reference tolerated, m."""
-    settle: float
-    """Delay between the first threshold crossing and firing, s."""
-    min_interval: float
-    """Quiet time after firing, s."""
-    def __new__(cls, **kwargs: float) -> MonitorSettings: ...
+    FIELDS: tuple[tuple[str, str], ...]
+    """``(name, kind)`` of every field, in the constructor's order (see
+    ``MPCSettings.FIELDS``)."""
+
+    def __new__(
+        cls,
+        rate_jump: float = ...,
+        tip_deviation: float = ...,
+        settle: float = ...,
+        min_interval: float = ...,
+    ) -> MonitorSettings: ...
+    def to_dict(self) -> dict[str, Any]:
+        """Every field as a dict, as the constructor takes it back."""
+    @property
+    def rate_jump(self) -> float:
+        """Largest joint-rate prediction error tolerated, rad/s."""
+    @property
+    def tip_deviation(self) -> float:
+        """Largest tip deviation from the reference tolerated, m."""
+    @property
+    def settle(self) -> float:
+        """Delay between the first threshold crossing and firing, s."""
+    @property
+    def min_interval(self) -> float:
+        """Quiet time after firing, s."""
 
 @final
 class Trigger:
@@ -1020,7 +1132,8 @@ class ClosedLoop:
     def step_index(self) -> int:
         """Control steps simulated so far."""
     def finish(self) -> RunResult:
-        """Ends the run and returns its histories."""
+        """Ends the run: its histories (as ``run_closed_loop`` returns them). Every call after
+        it (a second ``finish`` included) raises ``StateError``."""
 
 # --- grasp (rust/python/grasp.rs) ---------------------------------------------------------------
 

@@ -4,17 +4,20 @@ Exit status: 0 done; 2 bad input (a one-line ``brachiation: error: …`` on stde
 value or config key, a missing, damaged or foreign file); 3 a solver failure (the solver's
 status named); 4 ``track`` ran but the swing missed the bar (the tip more than 2 cm from it at
 the grasp time, or the run stopped early: the run's status is printed and the run is still
-written); 130 interrupted. Never a traceback.
+written); 130 interrupted. Bad input and solver failures never print a traceback; anything
+else is a bug: exit 1, its traceback, then a ``brachiation: internal error`` line.
 """
 
 from __future__ import annotations
 
 import argparse
 import sys
+import traceback
 
-from brachiation.config import Scenario, load, robot_from_table
+from brachiation.config import SETTINGS_TABLES, Scenario, load, robot_from_table, settings_from
 from brachiation.errors import ConfigError
 
+EXIT_INTERNAL = 1
 EXIT_BAD_INPUT = 2
 EXIT_SOLVER = 3
 EXIT_MISSED = 4
@@ -60,8 +63,63 @@ def _scenario_args(p: argparse.ArgumentParser, *, target_default: str = "(0.8, 0
         metavar=("X", "Y", "R"),
         help="fixed disc obstacle [m] (repeatable)",
     )
-    g.add_argument("--horizon", type=int, metavar="N", help="MPC prediction steps")
-    g.add_argument("--mpc-dt", type=float, metavar="S", help="MPC prediction step [s]")
+    _settings_args(p)
+
+
+#: argparse options of each kind of settings field (``MPCSettings.FIELDS``' kinds).
+_FLAG_KINDS = {
+    "int": dict(type=int, metavar="N"),
+    "float": dict(type=float, metavar="X"),
+    "str": dict(type=str, metavar="NAME"),
+    "ints": dict(type=int, nargs="+", metavar="N"),
+    "weight": dict(type=float, nargs="+", metavar="W"),
+    "obstacles": dict(type=float, nargs=3, action="append", metavar=("X", "Y", "R")),
+}
+#: Short spellings kept from before the flags were generated.
+_FLAG_ALIASES = {("mpc", "horizon"): "--horizon"}
+
+
+def settings_flag(table: str, name: str) -> str:
+    """The flag of field ``name`` of settings table ``table``: ``--mpc-clearance-margin``."""
+    return f"--{table}-{name.replace('_', '-')}"
+
+
+def _settings_args(p: argparse.ArgumentParser) -> None:
+    """One flag per field of every settings class, generated from its ``FIELDS`` (help: the
+    field's docstring), so that a new field of the core gets its flag."""
+    for table, cls in SETTINGS_TABLES.items():
+        g = p.add_argument_group(
+            f"{cls.__name__} (flags override [{table}] of --config; weights: one number "
+            "for w·I or the diagonal)"
+        )
+        for name, kind in cls.FIELDS:
+            doc = (getattr(cls, name).__doc__ or name).strip().split("\n\n")[0]
+            flags = [settings_flag(table, name)]
+            if (table, name) in _FLAG_ALIASES:
+                flags.append(_FLAG_ALIASES[table, name])
+            g.add_argument(
+                *flags,
+                dest=f"{table}__{name}",
+                help=" ".join(doc.split()).replace("%", "%%"),
+                **_FLAG_KINDS[kind],
+            )
+
+
+def _settings_from_args(a: argparse.Namespace, sc: Scenario) -> dict:
+    """The settings of ``sc`` with the explicit ``--mpc-*``, ``--tvlqr-*``, ``--monitor-*``
+    flags on top (a weight given as one number is ``w·I``)."""
+    out = {}
+    for table, cls in SETTINGS_TABLES.items():
+        given = {}
+        for name, kind in cls.FIELDS:
+            v = getattr(a, f"{table}__{name}", None)
+            if v is None:
+                continue
+            given[name] = v[0] if kind == "weight" and len(v) == 1 else v
+        if given:
+            where = f"--{table}-* flags"
+            out[table] = settings_from(table, given, getattr(sc, table), where=where)
+    return out
 
 
 def scenario_from_args(a: argparse.Namespace, base: Scenario | None = None) -> Scenario:
@@ -97,8 +155,7 @@ def scenario_from_args(a: argparse.Namespace, base: Scenario | None = None) -> S
         dt=a.dt,
         method=a.method,
         obstacles=obstacles,
-        mpc_horizon=a.horizon,
-        mpc_dt=a.mpc_dt,
+        **_settings_from_args(a, sc),
     )
 
 
@@ -270,7 +327,7 @@ def _cmd_track(a, sc):
     robot = p.robot if a.plan else sc.robot
     ctrl = {
         "mpc": lambda: make_mpc(sc.with_(robot=robot)),
-        "tvlqr": lambda: TVLQR(robot, p),
+        "tvlqr": lambda: TVLQR(robot, p, settings=sc.tvlqr),
         "pd": lambda: PDFeedforward(robot),
         "open-loop": OpenLoop,
     }[a.controller]()
@@ -389,13 +446,22 @@ def run(argv: list[str] | None = None) -> int:
             msg = f"{msg} (solver status: {status})"
         print(f"brachiation: error: {msg}", file=sys.stderr)
         return EXIT_SOLVER
-    except (ValueError, BrachiationError, FileNotFoundError, OSError) as e:
+    except (BrachiationError, OSError) as e:
+        # Bad input, or a path the system refuses (unwritable --out, a full disk).
         msg = str(e).splitlines()[0] if str(e) else type(e).__name__
         print(f"brachiation: error: {msg}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except KeyboardInterrupt:
         print("brachiation: interrupted (finished sweep cells are kept)", file=sys.stderr)
         return 130
+    except Exception as e:  # a bug: every error a user can cause is a BrachiationError
+        traceback.print_exc()
+        print(
+            f"brachiation: internal error ({type(e).__name__}; a bug: please report the "
+            "traceback above)",
+            file=sys.stderr,
+        )
+        return EXIT_INTERNAL
     return 0
 
 

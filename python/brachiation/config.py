@@ -1,6 +1,6 @@
 """Scenarios and robots from TOML files or flags, with the paper's values as defaults.
 
-A config file has up to three tables (every key optional)::
+A config file has up to six tables (every key optional)::
 
     [robot]          # either r2 = 0.5 (the paper's arm-length family) or explicit arrays
     lengths = [0.355, 0.355, 0.355, 0.355]     # m
@@ -20,9 +20,21 @@ A config file has up to three tables (every key optional)::
     margin = 0.01                   # m, obstacle clearance margin
     obstacles = [[0.55, -0.2, 0.1]] # [x, y, radius] in m
 
-    [mpc]
+    [mpc]                           # any field of brachiation.MPCSettings (MPCSettings.FIELDS)
     horizon = 20                    # prediction steps
     dt = 0.001                      # s, prediction step
+    W = 1e5                         # a weight: a number (times I), a list (the diagonal) or rows
+    obstacles = [[0.55, -0.2, 0.1]] # [x, y, radius] in m: discs the QP keeps clear
+
+    [tvlqr]                         # any field of brachiation.TVLQRSettings
+    terminal_scale = 100
+
+    [monitor]                       # any field of brachiation.MonitorSettings (re-planning)
+    rate_jump = 0.5                 # rad/s
+
+The ``[mpc]``, ``[tvlqr]`` and ``[monitor]`` tables take exactly the fields of the core's
+settings classes (their ``FIELDS``); the core checks the values, and an unknown key is refused
+with the list of valid ones.
 """
 
 from __future__ import annotations
@@ -34,8 +46,8 @@ from pathlib import Path
 
 import numpy as np
 
-from brachiation._core import Obstacle, Robot
-from brachiation.errors import ConfigError
+from brachiation._core import MonitorSettings, MPCSettings, Obstacle, Robot, TVLQRSettings
+from brachiation.errors import BrachiationError, ConfigError
 from brachiation.planning.limits import DEFAULT_KNOT_DT, DEFAULT_MARGIN
 from brachiation.planning.trajectory import METHODS
 
@@ -55,7 +67,8 @@ LOW_TIP_WEIGHT_ROW = f"MPC, W = {LOW_TIP_WEIGHT:.0e} + re-planning".replace("e+0
 
 _ROBOT_KEYS = {"r2", "lengths", "masses", "coms", "inertias", "link_radius", "torque_limit"}
 _SCENARIO_KEYS = {"q0", "qd0", "target", "T", "dt", "method", "margin", "obstacles"}
-_MPC_KEYS = {"horizon", "dt"}
+#: The settings tables: their name in the file (and the flags' prefix) → the core's class.
+SETTINGS_TABLES = {"mpc": MPCSettings, "tvlqr": TVLQRSettings, "monitor": MonitorSettings}
 
 
 @dataclass(frozen=True)
@@ -71,8 +84,9 @@ class Scenario:
     method: str = "paper"
     margin: float = DEFAULT_MARGIN
     obstacles: tuple[Obstacle, ...] = ()
-    mpc_horizon: int | None = None
-    mpc_dt: float | None = None
+    mpc: MPCSettings = field(default_factory=MPCSettings)
+    tvlqr: TVLQRSettings = field(default_factory=TVLQRSettings)
+    monitor: MonitorSettings = field(default_factory=MonitorSettings)
 
     def with_(self, **kw) -> Scenario:
         return replace(self, **{k: v for k, v in kw.items() if v is not None})
@@ -134,13 +148,38 @@ def _number(name: str, v, *, minimum: float | None = None, positive: bool = Fals
     return v
 
 
-def _integer(name: str, v, minimum: int) -> int:
-    """``v`` if it is an integer ``≥ minimum`` (``2.7``, ``"abc"`` and ``true`` refused)."""
-    if isinstance(v, bool) or not isinstance(v, int):
-        raise ConfigError(f"{name} must be an integer, got {v!r}")
-    if v < minimum:
-        raise ConfigError(f"{name} must be ≥ {minimum}, got {v!r}")
-    return v
+def settings_value(kind: str, value):
+    """A value of a settings field of ``kind`` (see ``MPCSettings.FIELDS``) as a file or a flag
+    spells it, turned into what the core's constructor takes: ``obstacles`` from
+    ``[[x, y, radius], …]`` (m); every other kind as it is (the core converts and checks)."""
+    if kind != "obstacles" or not isinstance(value, list | tuple):
+        return value
+    out = []
+    for o in value:
+        if isinstance(o, Obstacle):
+            out.append(o)
+            continue
+        x, y, r = _floats("obstacles[]", o, 3)
+        out.append(Obstacle(center=(x, y), radius=r))
+    return out
+
+
+def settings_from(name: str, values: dict, base=None, where: str | None = None):
+    """The settings of table ``name`` (``"mpc"``, ``"tvlqr"``, ``"monitor"``): ``base`` (default:
+    the core's defaults) with ``values`` on top. Raises :class:`ConfigError` naming an unknown
+    key (and listing the valid ones) or, with the core's message, a value the core refuses;
+    ``where`` names the source in the message (default ``[name]``)."""
+    where = f"[{name}]" if where is None else where
+    cls = SETTINGS_TABLES[name]
+    kinds = dict(cls.FIELDS)
+    unknown = sorted(set(values) - set(kinds))
+    if unknown:
+        raise ConfigError(f"{where}: unknown key(s) {unknown}; valid keys: {', '.join(kinds)}")
+    try:
+        given = {k: settings_value(kinds[k], v) for k, v in values.items()}
+        return cls(**{**(cls() if base is None else base).to_dict(), **given})
+    except BrachiationError as e:
+        raise ConfigError(f"{where}: {e}") from None
 
 
 def _table(data: dict, name: str, path) -> dict:
@@ -165,7 +204,10 @@ def load(path: str | Path | None, base: Scenario | None = None) -> Scenario:
     except OSError as e:
         raise ConfigError(f"cannot read the config file ({e.strerror})", path=path) from None
     if not raw.strip():
-        raise ConfigError("empty config file (expected [robot], [scenario] or [mpc])", path=path)
+        raise ConfigError(
+            "empty config file (expected [robot], [scenario], [mpc], [tvlqr] or [monitor])",
+            path=path,
+        )
     try:
         data = tomllib.loads(raw.decode("utf-8"))
     except UnicodeDecodeError as e:
@@ -185,9 +227,10 @@ def load(path: str | Path | None, base: Scenario | None = None) -> Scenario:
 
 
 def _scenario(data: dict, base: Scenario) -> Scenario:
-    unknown = set(data) - {"robot", "scenario", "mpc"}
+    tables = ["robot", "scenario", *SETTINGS_TABLES]
+    unknown = set(data) - set(tables)
     if unknown:
-        raise ConfigError(f"unknown table(s) {sorted(unknown)}; allowed robot, scenario, mpc")
+        raise ConfigError(f"unknown table(s) {sorted(unknown)}; allowed {', '.join(tables)}")
     robot = robot_from_table(_table(data, "robot", None)) if "robot" in data else base.robot
     s = _table(data, "scenario", None)
     bad = set(s) - _SCENARIO_KEYS
@@ -195,10 +238,11 @@ def _scenario(data: dict, base: Scenario) -> Scenario:
         raise ConfigError(
             f"[scenario]: unknown key(s) {sorted(bad)}; allowed {sorted(_SCENARIO_KEYS)}"
         )
-    m = _table(data, "mpc", None)
-    bad = set(m) - _MPC_KEYS
-    if bad:
-        raise ConfigError(f"[mpc]: unknown key(s) {sorted(bad)}; allowed {sorted(_MPC_KEYS)}")
+    settings = {
+        name: settings_from(name, _table(data, name, None), getattr(base, name))
+        for name in SETTINGS_TABLES
+        if name in data
+    }
     n = robot.n
     q0 = _floats("scenario.q0", s["q0"], n) if "q0" in s else base.q0
     if len(q0) != n:
@@ -235,8 +279,5 @@ def _scenario(data: dict, base: Scenario) -> Scenario:
         if "margin" in s
         else base.margin,
         obstacles=tuple(obstacles),
-        mpc_horizon=_integer("mpc.horizon", m["horizon"], 1)
-        if "horizon" in m
-        else base.mpc_horizon,
-        mpc_dt=_number("mpc.dt", m["dt"], positive=True) if "dt" in m else base.mpc_dt,
+        **settings,
     )

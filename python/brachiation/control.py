@@ -18,8 +18,11 @@ in ``mj_kinematics`` inside the step, so right after ``mj_step`` with the Euler 
 they are one step stale: call ``mujoco.mj_kinematics`` or read the tip from
 ``robot.tip(q)``.
 
-The law itself runs in the Rust core; this module validates arguments, documents the defaults
-and turns a plan into the reference the core tracks (:func:`reference_samples`).
+The law itself runs in the Rust core, and so does its state: the settings (the core's
+``MPCSettings`` / ``TVLQRSettings`` own the fields, defaults and checks) and what the controller
+did since its last reset (``steps``, ``fallbacks``, the plan and its ``T``), whoever drove it
+(``step`` or :func:`brachiation.track`). This module documents the defaults, turns a plan into
+the reference the core tracks (:func:`reference_samples`) and reads the rest from the core.
 """
 
 from __future__ import annotations
@@ -111,19 +114,27 @@ def _last_torque(tau: np.ndarray) -> np.ndarray:
 class Controller:
     """Base of the tracking controllers: ``reset(plan)`` then ``step(t, q, qd)``.
 
-    Counters since the last reset: ``steps``, ``fallbacks`` (steps whose torque fell back to
-    the saturated reference: a failed QP or a non-finite measurement) and ``last_fallback``.
+    Counters since the last reset, kept by the Rust controller whoever drives it (``step``,
+    :func:`brachiation.track`, the re-planner, which counts across its re-plans): ``steps``,
+    ``fallbacks`` (steps whose torque fell back to the saturated reference: a failed QP or a
+    non-finite measurement) and ``last_fallback``.
     """
 
     name = "controller"
     _core: object
     robot: Robot | None = None
-    _ref = None
-    _t0 = 0.0
     after_end = "hold"
-    steps = 0
-    fallbacks = 0
-    last_fallback = False
+
+    steps = property(lambda self: self._core.steps, doc="Control updates since the last reset.")
+    fallbacks = property(
+        lambda self: self._core.fallbacks,
+        doc="Steps since the last reset whose torque fell back to the saturated reference.",
+    )
+    last_fallback = property(
+        lambda self: self._core.last_fallback, doc="Whether the last step fell back."
+    )
+    _ref = property(lambda self: self._core.reference)
+    _t0 = property(lambda self: self._core.t0)
 
     @property
     def control_period(self) -> float:
@@ -156,14 +167,8 @@ class Controller:
         if after_end not in AFTER_END:
             raise ParameterError(f"`after_end` must be one of {AFTER_END}, got {after_end!r}")
         dt = self.control_period if dt is None else dt
-        arrays = reference_samples(robot, plan, dt)
-        self._reset_arrays(robot, *arrays)
-        self._ref = _core.ReferenceCore(robot, *arrays)
-        self._t0, self.after_end = t0, after_end
-        self.steps, self.fallbacks, self.last_fallback = 0, 0, False
-
-    def _reset_arrays(self, robot, t, q, qd, tau) -> None:
-        self._core.reset(robot, t, q, qd, tau)
+        self._core.reset(robot, *reference_samples(robot, plan, dt), t0)
+        self.after_end = after_end
 
     def _local(self, t, what: str) -> float:
         if self._ref is None:
@@ -179,9 +184,7 @@ class Controller:
     @property
     def T(self) -> float:
         """The plan's swing time, s (raises :class:`NotResetError` before a reset)."""
-        if self._ref is None:
-            raise NotResetError("`T` before `reset(plan)`: the controller has no plan")
-        return self._ref.duration
+        return self._core.T
 
     def finished(self, t: float) -> bool:
         """Whether ``t`` (s, the caller's clock) is at or past the plan's end ``t0 + T``."""
@@ -211,14 +214,9 @@ class Controller:
                     f"`t` = {t} s is past the plan's end {self._t0 + self.T} s "
                     '(reset with after_end="hold" or "passive" to keep stepping)'
                 )
-            self.steps += 1
-            self.last_fallback = False
+            self._core.count_passive_step()
             return np.zeros(len(self._ref.at(0.0)[2]))
-        tau, fallback = self._core.step_with_info(tl, q, qd)
-        self.steps += 1
-        self.fallbacks += int(fallback)
-        self.last_fallback = bool(fallback)
-        return tau
+        return self._core.step(tl, q, qd)
 
     def _applied(self, applied) -> None:
         """Stateless laws do not use the applied torque."""
@@ -271,10 +269,11 @@ class MPC(Controller):
     at most ``max_clearance_rows`` (default 8, the closest); the QP always has that many rows
     and one slack, so its dimensions never change. Without obstacles the QP is exactly the
     plain one.
-    Weights follow :func:`brachiation.validate.weight`: a scalar (times identity), a vector
-    (diagonal) or a full matrix, symmetric positive semidefinite (``None``: the default).
-    Unset options keep the core's defaults (``brachiation._core.MPCSettings``); a new
-    ``horizon`` without ``blocks`` gets the core's blocking of it:
+    A weight is a scalar (times identity), a vector (diagonal) or a full matrix, symmetric
+    positive semidefinite (``None``: the default). Unset options keep the core's defaults
+    (``brachiation._core.MPCSettings``, which owns and checks every option; ``settings=`` an
+    ``MPCSettings`` to start from, the other arguments override it); a new ``horizon`` without
+    ``blocks`` gets the core's blocking of it:
 
     >>> from brachiation import MPC, Robot
     >>> MPC(Robot.paper(), horizon=10).blocks
@@ -300,49 +299,17 @@ class MPC(Controller):
         linearize_about: str | None = None,
         tol: float | None = None,
         max_iter: int | None = None,
-        obstacles=(),
+        obstacles=None,
         clearance_margin: float | None = None,
         slack_weight: float | None = None,
         clearance_steps=None,
         activation_distance: float | None = None,
         max_clearance_rows: int | None = None,
+        settings: _core.MPCSettings | None = None,
     ):
         self.robot = validate.robot(robot)
-        n = robot.n
-        # Unset options keep the core's defaults (`MPCSettings`); the core validates the rest.
-        given = dict(discretization=discretization, prediction=prediction)
-        given.update(linearize_about=linearize_about, tol=tol, max_iter=max_iter)
-        if horizon is not None:
-            given["horizon"] = validate.count(horizon, "horizon", 1)
-        if dt is not None:
-            given["dt"] = validate.positive(dt, "dt")
-        if blocks is not None:
-            try:
-                given["blocks"] = [validate.count(b, "blocks", 1) for b in blocks]
-            except TypeError:
-                raise ParameterError(
-                    f"`blocks` must be a sequence of integers, got {blocks!r}"
-                ) from None
-        if tol is not None:
-            given["tol"] = validate.positive(tol, "tol")
-        if max_iter is not None:
-            given["max_iter"] = validate.count(max_iter, "max_iter", 1)
-        given.update(
-            Q=validate.weight(Q, "Q", 2 * n),
-            W=validate.weight(W, "W", 2),
-            R=validate.weight(R, "R", n - 1),
-        )
-        given.update(_clearance_options(obstacles, clearance_steps, max_clearance_rows))
-        if clearance_margin is not None:
-            given["clearance_margin"] = validate.nonnegative(clearance_margin, "clearance_margin")
-        if slack_weight is not None:
-            given["slack_weight"] = validate.positive(slack_weight, "slack_weight")
-        if activation_distance is not None:
-            given["activation_distance"] = validate.positive(
-                activation_distance, "activation_distance"
-            )
-        settings = _core.MPCSettings(**{k: v for k, v in given.items() if v is not None})
-        self._core = _core.MpcCore(robot, settings)
+        given = {k: v for k, v in locals().items() if k in _MPC_FIELDS and v is not None}
+        self._core = _core.MpcCore(robot, _settings(_core.MPCSettings, settings, given))
 
     settings = property(
         lambda self: self._core.settings, doc="Every option in effect (``MPCSettings``)."
@@ -389,33 +356,20 @@ class MPC(Controller):
         )
 
 
-def _clearance_options(obstacles, clearance_steps, max_clearance_rows) -> dict:
-    """The MPC's obstacle list, clearance steps and row count, type-checked (the core checks
-    the values)."""
-    given: dict = {}
-    try:
-        obs = list(obstacles)
-    except TypeError:
+_MPC_FIELDS = frozenset(name for name, _ in _core.MPCSettings.FIELDS)
+_TVLQR_FIELDS = frozenset(name for name, _ in _core.TVLQRSettings.FIELDS)
+
+
+def _settings(cls, base, given: dict):
+    """``cls(**given)`` on top of the settings ``base`` (``None``: the core's defaults): the
+    core converts and checks every value."""
+    if base is None:
+        return cls(**given)
+    if not isinstance(base, cls):
         raise ParameterError(
-            f"`obstacles` must be a sequence of brachiation.Obstacle, got {obstacles!r}"
-        ) from None
-    for o in obs:
-        if not isinstance(o, _core.Obstacle):
-            raise ParameterError(f"`obstacles` must hold brachiation.Obstacle objects, got {o!r}")
-    if obs:
-        given["obstacles"] = obs
-    if clearance_steps is not None:
-        try:
-            given["clearance_steps"] = [
-                validate.count(k, "clearance_steps", 1) for k in clearance_steps
-            ]
-        except TypeError:
-            raise ParameterError(
-                f"`clearance_steps` must be a sequence of integers, got {clearance_steps!r}"
-            ) from None
-    if max_clearance_rows is not None:
-        given["max_clearance_rows"] = validate.count(max_clearance_rows, "max_clearance_rows", 1)
-    return given
+            f"`settings` must be a brachiation.{cls.__name__}, got {type(base).__name__}"
+        )
+    return cls(**{**base.to_dict(), **given})
 
 
 class OpenLoop(Controller):
@@ -457,6 +411,7 @@ class TVLQR(Controller):
     diag(10·I, I)``, ``W = 1e5·I₂`` on the tip through ``C = [J_tip, 0]`` (a tenth of the
     MPC's: larger Riccati gains amplify sensor noise), ``R = 1e-2·I``,
     terminal weight ``Qf`` (default ``terminal_scale = 100`` stage weights at the end).
+    ``settings=``: a ``TVLQRSettings`` to start from (the other arguments override it).
     ``reset(plan)`` recomputes the gains for a new plan.
     """
 
@@ -474,19 +429,11 @@ class TVLQR(Controller):
         terminal_scale: float | None = None,
         discretization: str | None = None,
         dt: float = DEFAULT_REFERENCE_DT,
+        settings: _core.TVLQRSettings | None = None,
     ):
         self.robot = validate.robot(robot)
-        n = robot.n
-        given = dict(
-            Q=validate.weight(Q, "Q", 2 * n),
-            R=validate.weight(R, "R", n - 1),
-            W=validate.weight(W, "W", 2),
-            Qf=validate.weight(Qf, "Qf", 2 * n),
-            terminal_scale=None if terminal_scale is None else float(terminal_scale),
-            discretization=discretization,
-        )
-        settings = _core.TVLQRSettings(**{k: v for k, v in given.items() if v is not None})
-        self._core = _core.TvlqrCore(robot, settings)
+        given = {k: v for k, v in locals().items() if k in _TVLQR_FIELDS and v is not None}
+        self._core = _core.TvlqrCore(robot, _settings(_core.TVLQRSettings, settings, given))
         self._dt = validate.positive(dt, "dt")
         self.reset(plan)
 
@@ -494,6 +441,10 @@ class TVLQR(Controller):
     def control_period(self) -> float:
         """The control period, s: the gains' grid ``dt`` (see :class:`Controller`)."""
         return self._dt
+
+    settings = property(
+        lambda self: self._core.settings, doc="Every option in effect (``TVLQRSettings``)."
+    )
 
     def gain(self, k: int):
         """Gain ``K_k`` ``(n−1, 2n)`` of reference interval ``k``."""

@@ -4,9 +4,11 @@
 from brachiation._core import (
     BrachiationError,
     NonFiniteError,
+    NotResetError,
     ParameterError,
     ShapeError,
     SolverError,
+    StateError,
 )
 
 
@@ -52,10 +54,6 @@ class MissingDependencyError(BrachiationError, ImportError):
     installed; the message names it and how to install it."""
 
 
-class NotResetError(BrachiationError, RuntimeError):
-    """A controller was stepped (or asked for its reference) before ``reset(plan)``."""
-
-
 class TraversalError(SolverError):
     """A ladder traversal stopped at a swing. ``traversal`` is the
     :class:`~brachiation.traversal.Traversal` so far (its plans and runs up to the failure)."""
@@ -78,6 +76,7 @@ __all__ = [
     "RunFileError",
     "ShapeError",
     "SolverError",
+    "StateError",
     "TraversalError",
     "UnreachableTargetError",
 ]

@@ -50,7 +50,7 @@ fn mpc(c: &mut Criterion) {
     ] {
         let mut cfg = MpcConfig::paper_defaults(&robot);
         if let Some(b) = blocks {
-            cfg.blocks = b;
+            cfg.blocks = Some(b);
         }
         let mut m = Mpc::new(&robot, cfg).unwrap();
         m.reset(&r).unwrap();

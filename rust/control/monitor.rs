@@ -19,9 +19,11 @@ use crate::integrate::Rk4;
 use crate::kinematics::tip_and_jacobian;
 use crate::model::Robot;
 
-/// Thresholds of the [`Monitor`] (SI units). The defaults are chosen from the figures in the
-/// module documentation: silent on the nominal swing, sensor noise of σ = 2 mrad / 20 mrad/s and
-/// ±10 % mass mismatch; firing on every impact that tracking alone cannot absorb.
+/// Thresholds of the [`Monitor`] (SI units): the one owner of them (the Python
+/// `MonitorSettings` wraps this, the config's `[monitor]` table and the `--monitor-*` flags
+/// fill it). The defaults are chosen from the figures in the module documentation: silent on
+/// the nominal swing, sensor noise of σ = 2 mrad / 20 mrad/s and ±10 % mass mismatch; firing
+/// on every impact that tracking alone cannot absorb.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct MonitorSettings {
     /// Largest joint-rate prediction error tolerated, rad/s.
@@ -37,15 +39,24 @@ pub struct MonitorSettings {
 impl Default for MonitorSettings {
     fn default() -> Self {
         MonitorSettings {
-            rate_jump: 0.5,
-            tip_deviation: 0.03,
-            settle: 0.01,
-            min_interval: 0.05,
+            rate_jump: Self::RATE_JUMP,
+            tip_deviation: Self::TIP_DEVIATION,
+            settle: Self::SETTLE,
+            min_interval: Self::MIN_INTERVAL,
         }
     }
 }
 
 impl MonitorSettings {
+    /// Default largest joint-rate prediction error, rad/s.
+    pub const RATE_JUMP: f64 = 0.5;
+    /// Default largest tip deviation, m.
+    pub const TIP_DEVIATION: f64 = 0.03;
+    /// Default delay between arming and firing, s.
+    pub const SETTLE: f64 = 0.01;
+    /// Default quiet time after firing, s.
+    pub const MIN_INTERVAL: f64 = 0.05;
+
     /// Rejects non-finite or negative thresholds, naming the field.
     pub fn validate(&self) -> Result<()> {
         for (name, v) in [
@@ -61,11 +72,16 @@ impl MonitorSettings {
                 ));
             }
         }
-        if self.rate_jump == 0.0 || self.tip_deviation == 0.0 {
-            return Err(Error::param(
-                "rate_jump",
-                "thresholds must be positive (0 would fire on every step)",
-            ));
+        for (name, v) in [
+            ("rate_jump", self.rate_jump),
+            ("tip_deviation", self.tip_deviation),
+        ] {
+            if v == 0.0 {
+                return Err(Error::param(
+                    name,
+                    "must be positive (0 would fire on every step)",
+                ));
+            }
         }
         Ok(())
     }

@@ -16,7 +16,7 @@
 
 use std::sync::Arc;
 
-use nalgebra::{DMatrix, DVector};
+use nalgebra::DMatrix;
 
 use crate::control::{
     check_reference, check_step_args, check_weight, no_reference, saturate, Controller, Reference,
@@ -27,59 +27,132 @@ use crate::error::{Error, Result};
 use crate::kinematics::tip_and_jacobian;
 use crate::linear::{Discretization, Discretizer};
 use crate::model::Robot;
+use crate::mpc::config::{check_weight_values, default_state_weight, resolve_weight};
+use crate::mpc::Weight;
 
-/// TVLQR weights. [`TvlqrConfig::defaults`] gives the documented defaults.
+/// TVLQR settings: the one owner of them (the Python `TVLQRSettings` wraps this, the
+/// config's `[tvlqr]` table and the `--tvlqr-*` flags fill it). [`TvlqrConfig::default`] is
+/// robot-independent: weights left `None` take their defaults for the robot when the
+/// controller is built.
 #[derive(Debug, Clone, PartialEq)]
 pub struct TvlqrConfig {
-    /// State weight per grid step (2n×2n, PSD).
-    pub q: DMatrix<f64>,
-    /// Input weight per grid step ((n−1)×(n−1), positive definite).
-    pub r: DMatrix<f64>,
-    /// Tip weight (2×2, PSD), added as `C_kᵀ W C_k`.
-    pub w: DMatrix<f64>,
+    /// State weight per grid step (2n×2n, PSD; `None`: `diag(10·I, I)`).
+    pub q: Option<Weight>,
+    /// Input weight per grid step ((n−1)×(n−1), positive definite; `None`: `1e-2·I`).
+    pub r: Option<Weight>,
+    /// Tip weight (2×2, PSD), added as `C_kᵀ W C_k` (`None`: `1e5·I₂`).
+    pub w: Option<Weight>,
     /// Terminal weight (2n×2n, PSD); `None`: `Q + C_Mᵀ W C_M` times `terminal_scale`.
-    pub qf: Option<DMatrix<f64>>,
+    pub qf: Option<Weight>,
     /// Multiplier of the default terminal weight.
     pub terminal_scale: f64,
     /// Discretisation of each grid step.
     pub discretization: Discretization,
 }
 
-impl TvlqrConfig {
-    /// Default multiplier of the terminal weight.
-    pub const TERMINAL_SCALE: f64 = 100.0;
-
+impl Default for TvlqrConfig {
     /// `Q = diag(10·I, I)`, `W = 1e5·I` (a tenth of the MPC's: with `1e6` the Riccati gains
     /// grow large enough to destabilise under noise), `R = 1e-2·I`, and a terminal weight
     /// of 100 stage weights, exact discretisation.
-    pub fn defaults(robot: &Robot) -> Self {
-        let n = robot.n();
-        let mut qd = vec![10.0; n];
-        qd.extend(std::iter::repeat(1.0).take(n));
+    fn default() -> Self {
         TvlqrConfig {
-            q: DMatrix::from_diagonal(&DVector::from_vec(qd)),
-            r: DMatrix::from_diagonal_element(n - 1, n - 1, 1e-2),
-            w: DMatrix::from_diagonal_element(2, 2, 1e5),
+            q: None,
+            r: None,
+            w: None,
             qf: None,
             terminal_scale: Self::TERMINAL_SCALE,
             discretization: Discretization::default(),
         }
     }
+}
 
-    /// Checks shapes and definiteness, naming the offending weight.
-    pub fn validate(&self, robot: &Robot) -> Result<()> {
-        let n = robot.n();
-        check_weight("Q", &self.q, 2 * n, false)?;
-        check_weight("R", &self.r, n - 1, true)?;
-        check_weight("W", &self.w, 2, false)?;
-        if let Some(qf) = &self.qf {
-            check_weight("Qf", qf, 2 * n, false)?;
+/// The weights of a [`TvlqrConfig`] as matrices for one robot.
+#[derive(Debug, Clone)]
+struct Weights {
+    q: DMatrix<f64>,
+    r: DMatrix<f64>,
+    w: DMatrix<f64>,
+    qf: Option<DMatrix<f64>>,
+}
+
+impl TvlqrConfig {
+    /// Default multiplier of the terminal weight.
+    pub const TERMINAL_SCALE: f64 = 100.0;
+    /// Default tip weight, 1/m².
+    pub const TIP_WEIGHT: f64 = 1e5;
+    /// Default input weight, 1/(N·m)².
+    pub const INPUT_WEIGHT: f64 = 1e-2;
+
+    /// The defaults ([`TvlqrConfig::default`]) with the weights resolved for `robot`.
+    pub fn defaults(robot: &Robot) -> Self {
+        TvlqrConfig {
+            q: Some(Weight::Matrix(default_state_weight(robot.n()))),
+            r: Some(Weight::Scalar(Self::INPUT_WEIGHT)),
+            w: Some(Weight::Scalar(Self::TIP_WEIGHT)),
+            ..TvlqrConfig::default()
+        }
+    }
+
+    fn weights(&self, robot: &Robot) -> Result<Weights> {
+        let (n, nu) = (robot.n(), robot.nu());
+        Ok(Weights {
+            q: resolve_weight(&self.q, "Q", 2 * n, || default_state_weight(n))?,
+            r: resolve_weight(&self.r, "R", nu, || {
+                DMatrix::from_diagonal_element(nu, nu, Self::INPUT_WEIGHT)
+            })?,
+            w: resolve_weight(&self.w, "W", 2, || {
+                DMatrix::from_diagonal_element(2, 2, Self::TIP_WEIGHT)
+            })?,
+            qf: self
+                .qf
+                .as_ref()
+                .map(|w| w.matrix("Qf", 2 * n))
+                .transpose()?,
+        })
+    }
+
+    /// Every weight as a matrix for `robot` (`qf` stays `None` when unset: its default
+    /// depends on the reference's last pose).
+    pub fn resolved(&self, robot: &Robot) -> Result<Self> {
+        let w = self.weights(robot)?;
+        Ok(TvlqrConfig {
+            q: Some(Weight::Matrix(w.q)),
+            r: Some(Weight::Matrix(w.r)),
+            w: Some(Weight::Matrix(w.w)),
+            qf: w.qf.map(Weight::Matrix),
+            ..self.clone()
+        })
+    }
+
+    /// Checks the fields that do not depend on the robot, naming the offending one.
+    pub fn validate_settings(&self) -> Result<()> {
+        for (name, w) in [
+            ("Q", &self.q),
+            ("R", &self.r),
+            ("W", &self.w),
+            ("Qf", &self.qf),
+        ] {
+            check_weight_values(name, w)?;
         }
         if !(self.terminal_scale.is_finite() && self.terminal_scale >= 0.0) {
             return Err(Error::param(
                 "terminal_scale",
                 format!("must be finite and ≥ 0, got {}", self.terminal_scale),
             ));
+        }
+        Ok(())
+    }
+
+    /// Checks shapes and definiteness, naming the offending weight.
+    pub fn validate(&self, robot: &Robot) -> Result<()> {
+        self.validate_settings()?;
+        let n = robot.n();
+        let w = self.weights(robot)?;
+        check_weight("Q", &w.q, 2 * n, false)?;
+        check_weight("R", &w.r, n - 1, true)?;
+        check_weight("W", &w.w, 2, false)?;
+        if let Some(qf) = &w.qf {
+            check_weight("Qf", qf, 2 * n, false)?;
         }
         Ok(())
     }
@@ -90,6 +163,7 @@ impl TvlqrConfig {
 pub struct Tvlqr {
     robot: Robot,
     cfg: TvlqrConfig,
+    weights: Weights,
     reference: Option<Arc<Reference>>,
     /// `M` gains, each (n−1)×2n, row-major.
     gains: Vec<f64>,
@@ -102,11 +176,17 @@ impl Tvlqr {
         cfg.validate(robot)?;
         Ok(Tvlqr {
             robot: robot.clone(),
-            cfg,
+            weights: cfg.weights(robot)?,
+            cfg: cfg.resolved(robot)?,
             reference: None,
             gains: Vec::new(),
             x_ref: vec![0.0; 2 * robot.n()],
         })
+    }
+
+    /// The settings in use, weights resolved.
+    pub fn config(&self) -> &TvlqrConfig {
+        &self.cfg
     }
 
     /// Gain `K_k` ((n−1)×2n, row-major) of grid interval `k`.
@@ -124,7 +204,7 @@ impl Tvlqr {
             c[(0, k)] = jac[k];
             c[(1, k)] = jac[n + k];
         }
-        *out = c.transpose() * &self.cfg.w * c;
+        *out = c.transpose() * &self.weights.w * c;
     }
 
     fn riccati(&mut self, r: &Reference) -> Result<()> {
@@ -138,11 +218,11 @@ impl Tvlqr {
         let mut jac = vec![0.0; 2 * n];
         let mut cwc = DMatrix::zeros(nx, nx);
         let q_end = &r.q()[m * n..(m + 1) * n];
-        let mut p = match &self.cfg.qf {
+        let mut p = match &self.weights.qf {
             Some(qf) => qf.clone(),
             None => {
                 self.tip_weight(q_end, &mut jac, &mut cwc);
-                (&self.cfg.q + &cwc) * self.cfg.terminal_scale
+                (&self.weights.q + &cwc) * self.cfg.terminal_scale
             }
         };
         self.gains = vec![0.0; m * nu * nx];
@@ -157,7 +237,7 @@ impl Tvlqr {
             let phi = &disc.phi;
             let bd = &disc.gamma * &b;
             let pb = &p * &bd;
-            let s = &self.cfg.r + bd.transpose() * &pb;
+            let s = &self.weights.r + bd.transpose() * &pb;
             let rhs = pb.transpose() * phi;
             let chol = s.cholesky().ok_or_else(|| Error::Solver {
                 status: format!("TVLQR: R + BᵀPB not positive definite at step {k}"),
@@ -165,7 +245,7 @@ impl Tvlqr {
             let gain = chol.solve(&rhs);
             self.tip_weight(qk, &mut jac, &mut cwc);
             let closed = phi - &bd * &gain;
-            let mut p_new = &self.cfg.q + &cwc + phi.transpose() * &p * closed;
+            let mut p_new = &self.weights.q + &cwc + phi.transpose() * &p * closed;
             p_new = (&p_new + p_new.transpose()) * 0.5;
             if !p_new.iter().all(|x| x.is_finite()) {
                 return Err(Error::Solver {

@@ -76,7 +76,62 @@ impl LinearizeAbout {
     }
 }
 
-/// MPC parameters. [`MpcConfig::paper_defaults`] gives the documented defaults.
+/// A cost weight as given, robot-independent: resolved against its size (`2n`, `2`, `n − 1`)
+/// when a controller is built, and only then checked (symmetric, PSD, finite).
+#[derive(Debug, Clone, PartialEq)]
+pub enum Weight {
+    /// `s·I`.
+    Scalar(f64),
+    /// `diag(d)`.
+    Diagonal(Vec<f64>),
+    /// The full matrix.
+    Matrix(DMatrix<f64>),
+}
+
+impl Weight {
+    /// The `size × size` matrix, or a shape error naming `name`.
+    pub fn matrix(&self, name: &str, size: usize) -> Result<DMatrix<f64>> {
+        let expected = format!("a scalar, ({size},) or ({size}, {size})");
+        match self {
+            Weight::Scalar(s) => Ok(DMatrix::from_diagonal_element(size, size, *s)),
+            Weight::Diagonal(d) if d.len() == size => {
+                Ok(DMatrix::from_diagonal(&DVector::from_column_slice(d)))
+            }
+            Weight::Diagonal(d) => Err(Error::shape(name, expected, format!("({},)", d.len()))),
+            Weight::Matrix(m) if m.shape() == (size, size) => Ok(m.clone()),
+            Weight::Matrix(m) => Err(Error::shape(
+                name,
+                expected,
+                format!("({}, {})", m.nrows(), m.ncols()),
+            )),
+        }
+    }
+}
+
+/// `w` resolved to a `size × size` matrix, `default` when unset.
+pub(crate) fn resolve_weight(
+    w: &Option<Weight>,
+    name: &str,
+    size: usize,
+    default: impl FnOnce() -> DMatrix<f64>,
+) -> Result<DMatrix<f64>> {
+    match w {
+        Some(w) => w.matrix(name, size),
+        None => Ok(default()),
+    }
+}
+
+/// The default state weight `diag(10·I_n, 1·I_n)` of the MPC and the TVLQR.
+pub(crate) fn default_state_weight(n: usize) -> DMatrix<f64> {
+    let mut qd = vec![10.0; n];
+    qd.extend(std::iter::repeat(1.0).take(n));
+    DMatrix::from_diagonal(&DVector::from_vec(qd))
+}
+
+/// MPC parameters: the one owner of every MPC setting (the Python `MPCSettings` wraps this,
+/// the config's `[mpc]` table and the `--mpc-*` flags fill it). [`MpcConfig::default`] is
+/// robot-independent: the fields left `None` take their defaults for the robot (weights) or
+/// the horizon (blocks, clearance steps) when the controller is built.
 #[derive(Debug, Clone, PartialEq)]
 pub struct MpcConfig {
     /// Prediction steps `N` (≥ 1).
@@ -84,14 +139,14 @@ pub struct MpcConfig {
     /// Prediction step `h`, s.
     pub dt: f64,
     /// Input blocks: lengths in prediction steps, summing to `horizon`; the QP has
-    /// `blocks.len()·(n−1)` variables.
-    pub blocks: Vec<usize>,
-    /// State weight `Q` (2n×2n, PSD) on `x − x_d`.
-    pub q: DMatrix<f64>,
-    /// Tip weight `W` (2×2, PSD) on `y − y_d`, 1/m².
-    pub w: DMatrix<f64>,
-    /// Input weight `R` ((n−1)×(n−1), PSD) on `u − u_d`, 1/(N·m)².
-    pub r: DMatrix<f64>,
+    /// `blocks.len()·(n−1)` variables (`None`: [`default_blocks`] of the horizon).
+    pub blocks: Option<Vec<usize>>,
+    /// State weight `Q` (2n×2n, PSD) on `x − x_d` (`None`: `diag(10·I_n, 1·I_n)`).
+    pub q: Option<Weight>,
+    /// Tip weight `W` (2×2, PSD) on `y − y_d`, 1/m² (`None`: `1e6·I₂`).
+    pub w: Option<Weight>,
+    /// Input weight `R` ((n−1)×(n−1), PSD) on `u − u_d`, 1/(N·m)² (`None`: `1e-2·I`).
+    pub r: Option<Weight>,
     /// Discretisation of the prediction model.
     pub discretization: Discretization,
     /// Nominal trajectory of the prediction.
@@ -107,8 +162,9 @@ pub struct MpcConfig {
     /// Cost per metre of clearance violation: linear (an exact penalty) on the slack shared by
     /// the rows, in the tracking cost's units per metre.
     pub slack_weight: f64,
-    /// Prediction steps (1-based, increasing, within the horizon) that carry clearance rows.
-    pub clearance_steps: Vec<usize>,
+    /// Prediction steps (1-based, increasing, within the horizon) that carry clearance rows
+    /// (`None`: [`default_clearance_steps`] of the horizon).
+    pub clearance_steps: Option<Vec<usize>>,
     /// A link–disc pair gets a row at a step only if its nominal clearance there (margin
     /// included) is below this, m.
     pub activation_distance: f64,
@@ -117,11 +173,41 @@ pub struct MpcConfig {
     pub max_clearance_rows: usize,
 }
 
+impl Default for MpcConfig {
+    /// The documented defaults (README, "MPC defaults"): `N = 20` steps of `h = 1 ms` (a 20 ms
+    /// look-ahead), inputs in blocks of 2 + 6 + 12 steps (9 QP variables for 4 links),
+    /// `Q = diag(10·I_n, 1·I_n)`, `W = 1e6·I₂`, `R = 1e-2·I`, exact discretisation.
+    fn default() -> Self {
+        MpcConfig {
+            horizon: Self::HORIZON,
+            dt: Self::DT,
+            blocks: None,
+            q: None,
+            w: None,
+            r: None,
+            discretization: Discretization::default(),
+            prediction: Prediction::default(),
+            linearize_about: LinearizeAbout::default(),
+            qp: QpSettings::default(),
+            obstacles: Vec::new(),
+            clearance_margin: Self::CLEARANCE_MARGIN,
+            slack_weight: Self::SLACK_WEIGHT,
+            clearance_steps: None,
+            activation_distance: Self::ACTIVATION_DISTANCE,
+            max_clearance_rows: Self::MAX_CLEARANCE_ROWS,
+        }
+    }
+}
+
 impl MpcConfig {
     /// Default prediction steps.
     pub const HORIZON: usize = 20;
     /// Default prediction step, s.
     pub const DT: f64 = 0.001;
+    /// Default tip weight, 1/m².
+    pub const TIP_WEIGHT: f64 = 1e6;
+    /// Default input weight, 1/(N·m)².
+    pub const INPUT_WEIGHT: f64 = 1e-2;
     /// Default clearance margin, m: the planner's.
     pub const CLEARANCE_MARGIN: f64 = DEFAULT_MARGIN;
     /// Default cost per metre of clearance violation.
@@ -131,40 +217,67 @@ impl MpcConfig {
     /// Default number of clearance rows.
     pub const MAX_CLEARANCE_ROWS: usize = 8;
 
-    /// Defaults for `robot` (README, "MPC defaults"): `N = 20` steps of `h = 1 ms` (a 20 ms
-    /// look-ahead), inputs in blocks of 2 + 6 + 12 steps (9 QP variables for 4 links),
-    /// `Q = diag(10·I_n, 1·I_n)`, `W = 1e6·I₂`, `R = 1e-2·I`, exact discretisation.
+    /// The defaults ([`MpcConfig::default`]) with the weights resolved for `robot` (the
+    /// blocks and clearance steps stay `None`: the defaults of whatever horizon is set).
     pub fn paper_defaults(robot: &Robot) -> Self {
+        let d = MpcConfig::default();
         let n = robot.n();
-        let mut qd = vec![10.0; n];
-        qd.extend(std::iter::repeat(1.0).take(n));
         MpcConfig {
-            horizon: Self::HORIZON,
-            dt: Self::DT,
-            blocks: default_blocks(Self::HORIZON),
-            q: DMatrix::from_diagonal(&DVector::from_vec(qd)),
-            w: DMatrix::from_diagonal_element(2, 2, 1e6),
-            r: DMatrix::from_diagonal_element(n - 1, n - 1, 1e-2),
-            discretization: Discretization::default(),
-            prediction: Prediction::default(),
-            linearize_about: LinearizeAbout::default(),
-            qp: QpSettings::default(),
-            obstacles: Vec::new(),
-            clearance_margin: Self::CLEARANCE_MARGIN,
-            slack_weight: Self::SLACK_WEIGHT,
-            clearance_steps: default_clearance_steps(Self::HORIZON),
-            activation_distance: Self::ACTIVATION_DISTANCE,
-            max_clearance_rows: Self::MAX_CLEARANCE_ROWS,
+            q: Some(Weight::Matrix(default_state_weight(n))),
+            w: Some(Weight::Scalar(Self::TIP_WEIGHT)),
+            r: Some(Weight::Scalar(Self::INPUT_WEIGHT)),
+            ..d
         }
     }
 
-    /// Sets the horizon to `horizon` steps, and the input blocks and clearance steps to their
-    /// defaults for it ([`default_blocks`], [`default_clearance_steps`]): a new horizon
-    /// invalidates both.
+    /// Sets the horizon to `horizon` steps, and the input blocks and clearance steps back to
+    /// their defaults for it: a new horizon invalidates both.
     pub fn set_horizon(&mut self, horizon: usize) {
         self.horizon = horizon;
-        self.blocks = default_blocks(horizon);
-        self.clearance_steps = default_clearance_steps(horizon);
+        self.blocks = None;
+        self.clearance_steps = None;
+    }
+
+    /// The input blocks: as given, else [`default_blocks`] of the horizon.
+    pub fn blocks(&self) -> Vec<usize> {
+        self.blocks
+            .clone()
+            .unwrap_or_else(|| default_blocks(self.horizon))
+    }
+
+    /// The clearance steps: as given, else [`default_clearance_steps`] of the horizon.
+    pub fn clearance_steps(&self) -> Vec<usize> {
+        self.clearance_steps
+            .clone()
+            .unwrap_or_else(|| default_clearance_steps(self.horizon))
+    }
+
+    /// `(Q, W, R)` as matrices for `robot` (defaults for unset ones); shape errors name them.
+    pub fn weights(&self, robot: &Robot) -> Result<(DMatrix<f64>, DMatrix<f64>, DMatrix<f64>)> {
+        let n = robot.n();
+        Ok((
+            resolve_weight(&self.q, "Q", 2 * n, || default_state_weight(n))?,
+            resolve_weight(&self.w, "W", 2, || {
+                DMatrix::from_diagonal_element(2, 2, Self::TIP_WEIGHT)
+            })?,
+            resolve_weight(&self.r, "R", n - 1, || {
+                DMatrix::from_diagonal_element(n - 1, n - 1, Self::INPUT_WEIGHT)
+            })?,
+        ))
+    }
+
+    /// Every `None` replaced by its default for `robot` and the horizon, weights as matrices:
+    /// the configuration a controller reports.
+    pub fn resolved(&self, robot: &Robot) -> Result<Self> {
+        let (q, w, r) = self.weights(robot)?;
+        Ok(MpcConfig {
+            blocks: Some(self.blocks()),
+            clearance_steps: Some(self.clearance_steps()),
+            q: Some(Weight::Matrix(q)),
+            w: Some(Weight::Matrix(w)),
+            r: Some(Weight::Matrix(r)),
+            ..self.clone()
+        })
     }
 
     /// Clearance rows of the QP: `max_clearance_rows` with obstacles, else none.
@@ -176,9 +289,20 @@ impl MpcConfig {
         }
     }
 
-    /// Checks every field against `robot`, naming the offending one.
+    /// Checks every field against `robot` ([`MpcConfig::validate_settings`], then the
+    /// weights' sizes and definiteness), naming the offending one.
     pub fn validate(&self, robot: &Robot) -> Result<()> {
+        self.validate_settings()?;
         let n = robot.n();
+        let (q, w, r) = self.weights(robot)?;
+        check_weight("Q", &q, 2 * n, false)?;
+        check_weight("W", &w, 2, false)?;
+        check_weight("R", &r, n - 1, false)
+    }
+
+    /// Checks every field that does not depend on the robot, naming the offending one: what
+    /// the settings object checks when it is made, before any robot is known.
+    pub fn validate_settings(&self) -> Result<()> {
         if self.horizon == 0 {
             return Err(Error::param("horizon", "must be at least 1 step"));
         }
@@ -197,13 +321,14 @@ impl MpcConfig {
                 format!("must be finite and positive, got {}", self.dt),
             ));
         }
-        if self.blocks.is_empty() || self.blocks.contains(&0) {
+        let blocks = self.blocks();
+        if blocks.is_empty() || blocks.contains(&0) {
             return Err(Error::param(
                 "blocks",
                 "needs at least one block, each at least 1 step long",
             ));
         }
-        let total: usize = self.blocks.iter().sum();
+        let total: usize = blocks.iter().sum();
         if total != self.horizon {
             return Err(Error::param(
                 "blocks",
@@ -213,9 +338,9 @@ impl MpcConfig {
                 ),
             ));
         }
-        check_weight("Q", &self.q, 2 * n, false)?;
-        check_weight("W", &self.w, 2, false)?;
-        check_weight("R", &self.r, n - 1, false)?;
+        for (name, w) in [("Q", &self.q), ("W", &self.w), ("R", &self.r)] {
+            check_weight_values(name, w)?;
+        }
         if !(self.qp.tol.is_finite() && self.qp.tol > 0.0 && self.qp.tol < 1.0) {
             return Err(Error::param(
                 "tol",
@@ -251,9 +376,9 @@ impl MpcConfig {
                 ),
             ));
         }
-        // The steps matter only with rows (a horizon set by hand keeps working without them).
-        let s = &self.clearance_steps;
-        if !self.obstacles.is_empty()
+        // The default steps matter only with rows; steps given are always checked.
+        let s = &self.clearance_steps();
+        if (!self.obstacles.is_empty() || self.clearance_steps.is_some())
             && (s.is_empty()
                 || s[0] == 0
                 || s.windows(2).any(|w| w[0] >= w[1])
@@ -274,6 +399,24 @@ impl MpcConfig {
             ));
         }
         Ok(())
+    }
+}
+
+/// A weight's entries, before its size is known: finite (a NaN weight is refused by the
+/// settings object, not only by the controller).
+pub(crate) fn check_weight_values(name: &str, w: &Option<Weight>) -> Result<()> {
+    let finite = match w {
+        None => true,
+        Some(Weight::Scalar(s)) => s.is_finite(),
+        Some(Weight::Diagonal(d)) => d.iter().all(|x| x.is_finite()),
+        Some(Weight::Matrix(m)) => m.iter().all(|x| x.is_finite()),
+    };
+    if finite {
+        Ok(())
+    } else {
+        Err(Error::NonFinite {
+            arg: name.to_string(),
+        })
     }
 }
 

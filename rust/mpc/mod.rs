@@ -36,11 +36,13 @@
 //! `clearance`); without obstacles the QP is exactly the one above.
 
 mod clearance;
-mod config;
+pub(crate) mod config;
 mod qp;
 
 pub use clearance::ClearanceRow;
-pub use config::{default_blocks, default_clearance_steps, LinearizeAbout, MpcConfig, Prediction};
+pub use config::{
+    default_blocks, default_clearance_steps, LinearizeAbout, MpcConfig, Prediction, Weight,
+};
 pub use qp::{QpInfo, QpSettings};
 
 use std::sync::Arc;
@@ -114,7 +116,12 @@ pub struct QpSnapshot {
 #[derive(Debug)]
 pub struct Mpc {
     robot: Robot,
+    /// The configuration, every field resolved ([`MpcConfig::resolved`]).
     cfg: MpcConfig,
+    /// `Q`, `W`, `R` as matrices (resolved once, read at every step).
+    weights: (DMatrix<f64>, DMatrix<f64>, DMatrix<f64>),
+    /// Number of input blocks.
+    n_blocks: usize,
     reference: Option<Arc<Reference>>,
     ws: Workspace,
     a: DMatrix<f64>,
@@ -150,13 +157,16 @@ impl Mpc {
     /// Validates `cfg` and allocates every buffer and the Clarabel solver once.
     pub fn new(robot: &Robot, cfg: MpcConfig) -> Result<Self> {
         cfg.validate(robot)?;
+        let cfg = cfg.resolved(robot)?;
         let (n, nu) = (robot.n(), robot.nu());
         let nx = 2 * n;
         let nsteps = cfg.horizon;
-        let nv = cfg.blocks.len() * nu;
+        let blocks = cfg.blocks();
+        let nv = blocks.len() * nu;
         let rows = cfg.clearance_rows();
         let qp = ClarabelQp::new(nv, rows, cfg.slack_weight, robot.torque_limit(), &cfg.qp)?;
-        let keep: &[usize] = if rows > 0 { &cfg.clearance_steps } else { &[] };
+        let steps = cfg.clearance_steps();
+        let keep: &[usize] = if rows > 0 { &steps } else { &[] };
         let clearance = Clearance::new(
             robot,
             &cfg.obstacles,
@@ -188,8 +198,7 @@ impl Mpc {
             ud: vec![0.0; nsteps * nu],
             u_star: vec![0.0; nu],
             u_prev: vec![0.0; nu],
-            block_of: cfg
-                .blocks
+            block_of: blocks
                 .iter()
                 .enumerate()
                 .flat_map(|(b, &len)| std::iter::repeat(b).take(len))
@@ -197,7 +206,9 @@ impl Mpc {
             lb: vec![0.0; nv],
             ub: vec![0.0; nv],
             disc: Discretizer::new(nx),
-            cond: Condenser::new(nx, nu, &cfg.blocks, keep),
+            cond: Condenser::new(nx, nu, &blocks, keep),
+            weights: cfg.weights(robot)?,
+            n_blocks: blocks.len(),
             clearance,
             qp,
             reference: None,
@@ -206,7 +217,7 @@ impl Mpc {
         })
     }
 
-    /// The configuration in use.
+    /// The configuration in use, every field resolved.
     pub fn config(&self) -> &MpcConfig {
         &self.cfg
     }
@@ -220,7 +231,7 @@ impl Mpc {
     }
     /// Number of QP variables, `blocks·(n−1)`.
     pub fn n_variables(&self) -> usize {
-        self.cfg.blocks.len() * self.robot.nu()
+        self.n_blocks * self.robot.nu()
     }
 
     /// Linearises, discretises and condenses at `(t, q, qd)`; `false` if the model cannot be
@@ -333,9 +344,9 @@ impl Mpc {
             yd: &self.yd,
             active,
             hold_tip: r.tip_rests_at_end(),
-            q: &self.cfg.q,
-            w: &self.cfg.w,
-            r: &self.cfg.r,
+            q: &self.weights.0,
+            w: &self.weights.1,
+            r: &self.weights.2,
         });
         if self.clearance.rows() > 0
             && self

@@ -4,94 +4,17 @@
 use std::sync::Arc;
 
 use pyo3::prelude::*;
-use pyo3::types::PyDict;
 
 use super::contact::PyContactModel;
-use super::control::{reference, with_controller};
-use super::convert::{to_py1, vec1, PyCoreError};
+use super::control::{reference, with_controller, ResetMode};
+use super::convert::{to_py1, vec1, CoreResult, PyCoreError};
 use super::grasp::PyGrasp;
 use super::robot::PyRobot;
 use super::run::{run_options, PushTuple, PyRunResult};
-use super::ParameterError;
-use crate::control::{predict_closed_loop, ClosedLoop, Monitor, MonitorSettings, Pause, Trigger};
+use super::settings::PyMonitorSettings;
+use super::StateError;
+use crate::control::{predict_closed_loop, ClosedLoop, Monitor, Pause, Trigger};
 use crate::plant::{Hooks, PlantHook};
-
-/// Thresholds of the measurement-only event monitor (see `rust/control/monitor.rs`); the
-/// defaults are the core's `MonitorSettings::default()`.
-#[pyclass(
-    name = "MonitorSettings",
-    module = "brachiation._core",
-    get_all,
-    set_all
-)]
-#[derive(Clone)]
-pub struct PyMonitorSettings {
-    /// Largest joint-rate prediction error tolerated, rad/s.
-    pub rate_jump: f64,
-    /// Largest tip deviation from the reference tolerated, m.
-    pub tip_deviation: f64,
-    /// Delay between the first threshold crossing and firing, s.
-    pub settle: f64,
-    /// Quiet time after firing, s.
-    pub min_interval: f64,
-}
-
-impl From<PyMonitorSettings> for MonitorSettings {
-    fn from(s: PyMonitorSettings) -> Self {
-        MonitorSettings {
-            rate_jump: s.rate_jump,
-            tip_deviation: s.tip_deviation,
-            settle: s.settle,
-            min_interval: s.min_interval,
-        }
-    }
-}
-
-#[pymethods]
-impl PyMonitorSettings {
-    #[new]
-    #[pyo3(signature = (**kwargs))]
-    fn new(kwargs: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
-        let d = MonitorSettings::default();
-        let mut s = PyMonitorSettings {
-            rate_jump: d.rate_jump,
-            tip_deviation: d.tip_deviation,
-            settle: d.settle,
-            min_interval: d.min_interval,
-        };
-        if let Some(kw) = kwargs {
-            for (k, v) in kw.iter() {
-                let key: String = k.extract()?;
-                let val: f64 = v.extract().map_err(|_| {
-                    ParameterError::new_err(format!("`{key}` must be a number (SI units)"))
-                })?;
-                match key.as_str() {
-                    "rate_jump" => s.rate_jump = val,
-                    "tip_deviation" => s.tip_deviation = val,
-                    "settle" => s.settle = val,
-                    "min_interval" => s.min_interval = val,
-                    _ => {
-                        return Err(ParameterError::new_err(format!(
-                            "unknown monitor setting `{key}` (rate_jump, tip_deviation, \
-                             settle, min_interval)"
-                        )))
-                    }
-                }
-            }
-        }
-        MonitorSettings::from(s.clone())
-            .validate()
-            .map_err(PyCoreError)?;
-        Ok(s)
-    }
-
-    fn __repr__(&self) -> String {
-        format!(
-            "MonitorSettings(rate_jump={}, tip_deviation={}, settle={}, min_interval={})",
-            self.rate_jump, self.tip_deviation, self.settle, self.min_interval
-        )
-    }
-}
 
 /// Why the monitor fired: run time `t` of the measurement it fired on, `t_detect` of the first
 /// threshold crossing, `reason` (`"rate_jump"` or `"tip_deviation"`) and the signal `value`
@@ -99,9 +22,13 @@ impl PyMonitorSettings {
 #[pyclass(name = "Trigger", module = "brachiation._core", get_all, frozen)]
 #[derive(Clone)]
 pub struct PyTrigger {
+    /// Time of the measurement it fired on, s.
     pub t: f64,
+    /// First threshold crossing, s.
     pub t_detect: f64,
+    /// `"rate_jump"` or `"tip_deviation"`.
     pub reason: String,
+    /// The signal at detection, rad/s or m.
     pub value: f64,
 }
 
@@ -138,11 +65,9 @@ impl PyMonitor {
     #[new]
     #[pyo3(signature = (robot, settings=None))]
     fn new(robot: &PyRobot, settings: Option<PyRef<'_, PyMonitorSettings>>) -> PyResult<Self> {
-        let s = settings
-            .map(|s| MonitorSettings::from(s.clone()))
-            .unwrap_or_default();
+        let s = settings.map(|s| s.inner).unwrap_or_default();
         Ok(PyMonitor {
-            inner: Monitor::new(&robot.inner, s).map_err(PyCoreError)?,
+            inner: Monitor::new(&robot.inner, s).map_err(PyCoreError::from)?,
         })
     }
 
@@ -165,7 +90,7 @@ impl PyMonitor {
         Ok(self
             .inner
             .update(t, &x, &a, [tr[0], tr[1]])
-            .map_err(PyCoreError)?
+            .map_err(PyCoreError::from)?
             .map(PyTrigger::from))
     }
 
@@ -183,12 +108,8 @@ impl PyMonitor {
     /// The thresholds in use.
     #[getter]
     fn settings(&self) -> PyMonitorSettings {
-        let s = self.inner.settings();
         PyMonitorSettings {
-            rate_jump: s.rate_jump,
-            tip_deviation: s.tip_deviation,
-            settle: s.settle,
-            min_interval: s.min_interval,
+            inner: self.inner.settings(),
         }
     }
 }
@@ -219,11 +140,13 @@ pub struct PyClosedLoop {
     n: usize,
 }
 
+fn finished() -> PyErr {
+    StateError::new_err("this ClosedLoop has already finished: `finish()` ended it")
+}
+
 impl PyClosedLoop {
     fn get(&mut self) -> PyResult<&mut ClosedLoop> {
-        self.inner.as_mut().ok_or_else(|| {
-            pyo3::exceptions::PyRuntimeError::new_err("this ClosedLoop has already finished")
-        })
+        self.inner.as_mut().ok_or_else(finished)
     }
 }
 
@@ -252,10 +175,11 @@ impl PyClosedLoop {
         let robot = plant.inner.clone();
         let reference = reference(&robot, t, q, qd, tau)?;
         let opts = run_options(&robot, dt, steps, (noise_q, noise_qd), delay, pushes, seed)?;
-        let run = with_controller(py, controller, |c| {
+        let fresh = ResetMode::Fresh { t0: 0.0 };
+        let run = with_controller(py, controller, fresh, |c| {
             ClosedLoop::new(&robot, &reference, c, &opts)
         })?
-        .map_err(PyCoreError)?;
+        .map_err(PyCoreError::from)?;
         Ok(PyClosedLoop {
             inner: Some(run),
             n: robot.n(),
@@ -287,12 +211,12 @@ impl PyClosedLoop {
         }
         let mut monitor = monitor.map(|m| m.try_borrow_mut()).transpose()?;
         let mon = monitor.as_deref_mut().map(|m| &mut m.inner);
-        let pause = with_controller(py, controller, |c| {
+        let pause = with_controller(py, controller, ResetMode::Fresh { t0: 0.0 }, |c| {
             let mut all = Hooks(hooks);
             let hook = (!all.0.is_empty()).then_some(&mut all as &mut dyn PlantHook);
             run.advance(c, hook, until, mon)
         })?
-        .map_err(PyCoreError)?;
+        .map_err(PyCoreError::from)?;
         Ok(match pause {
             Pause::Reached => py.None(),
             Pause::Failed => "failed".into_pyobject(py)?.into_any().unbind(),
@@ -312,12 +236,15 @@ impl PyClosedLoop {
         qd: &Bound<'py, PyAny>,
         tau: &Bound<'py, PyAny>,
         t_origin: f64,
-    ) -> PyResult<()> {
+    ) -> CoreResult<()> {
         let run = self.get()?;
         let reference = reference(run.result_robot(), t, q, qd, tau)?;
         let r = Arc::clone(&reference);
-        with_controller(py, controller, |c| run.switch_reference(&r, t_origin, c))?
-            .map_err(PyCoreError)?;
+        // A re-plan continues the run: the controller's step counts carry on.
+        let mode = ResetMode::Continue { t0: t_origin };
+        with_controller(py, controller, mode, |c| {
+            run.switch_reference(&r, t_origin, c)
+        })??;
         Ok(())
     }
 
@@ -365,11 +292,10 @@ impl PyClosedLoop {
         Ok(self.get()?.step_index())
     }
 
-    /// Ends the run: its histories (as `run_closed_loop` returns them).
+    /// Ends the run: its histories (as `run_closed_loop` returns them). Every call after it
+    /// (a second `finish` included) raises `StateError`.
     fn finish(&mut self) -> PyResult<PyRunResult> {
-        let run = self.inner.take().ok_or_else(|| {
-            pyo3::exceptions::PyRuntimeError::new_err("this ClosedLoop has already finished")
-        })?;
+        let run = self.inner.take().ok_or_else(finished)?;
         Ok(PyRunResult {
             inner: run.finish(),
         })
@@ -398,10 +324,10 @@ fn predict<'py>(
     let n = model.n();
     let mut x0 = vec1(q0, "q", Some(n))?;
     x0.extend(vec1(qd0, "qd", Some(n))?);
-    let x = with_controller(py, controller, |c| {
+    let x = with_controller(py, controller, ResetMode::Fresh { t0: 0.0 }, |c| {
         predict_closed_loop(&model, c, reference, a.t_origin, &x0, a.t0, a.dt, a.steps)
     })?
-    .map_err(PyCoreError)?;
+    .map_err(PyCoreError::from)?;
     Ok((to_py1(py, x[..n].to_vec()), to_py1(py, x[n..].to_vec())))
 }
 

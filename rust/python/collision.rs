@@ -111,12 +111,12 @@ impl PyRobot {
         match configs(q, "q", r.n())? {
             Configs::One(q) => r
                 .clearance(&q, &obs)
-                .map_err(PyCoreError)?
+                .map_err(PyCoreError::from)?
                 .into_bound_py_any(py),
             Configs::Many(_, qs) => {
                 let c = py
                     .detach(|| r.clearance_batch(&qs, &obs))
-                    .map_err(PyCoreError)?;
+                    .map_err(PyCoreError::from)?;
                 Ok(to_py1(py, c).into_any())
             }
         }
@@ -134,7 +134,7 @@ impl PyRobot {
         let r = &self.inner;
         let (n, m) = (r.n(), obs.len());
         let q = vec1(q, "q", Some(n))?;
-        let d = r.distances_jacobian(&q, &obs).map_err(PyCoreError)?;
+        let d = r.distances_jacobian(&q, &obs).map_err(PyCoreError::from)?;
         Ok(Array3::from_shape_vec((n, m, n), d)
             .expect("n·m·n gradients")
             .into_pyarray(py))
@@ -152,14 +152,14 @@ impl PyRobot {
         let (n, m) = (r.n(), obs.len());
         match configs(q, "q", n)? {
             Configs::One(q) => {
-                let d = r.distances(&q, &obs).map_err(PyCoreError)?;
+                let d = r.distances(&q, &obs).map_err(PyCoreError::from)?;
                 let a: Bound<'py, PyArray2<f64>> = to_py2(py, n, m, d);
                 Ok(a.into_any())
             }
             Configs::Many(k, qs) => {
                 let d = py
                     .detach(|| r.distances_batch(&qs, &obs))
-                    .map_err(PyCoreError)?;
+                    .map_err(PyCoreError::from)?;
                 let a: Bound<'py, PyArray3<f64>> = Array3::from_shape_vec((k, n, m), d)
                     .expect("K·n·m distances")
                     .into_pyarray(py);
@@ -179,12 +179,12 @@ impl PyRobot {
         match configs(q, "q", r.n())? {
             Configs::One(q) => r
                 .self_clearance(&q)
-                .map_err(PyCoreError)?
+                .map_err(PyCoreError::from)?
                 .into_bound_py_any(py),
             Configs::Many(_, qs) => {
                 let c = py
                     .detach(|| r.self_clearance_batch(&qs))
-                    .map_err(PyCoreError)?;
+                    .map_err(PyCoreError::from)?;
                 let a: Bound<'py, PyArray1<f64>> = to_py1(py, c);
                 Ok(a.into_any())
             }

@@ -46,8 +46,8 @@ impl PyContactEvent {
         normal: &Bound<'_, PyAny>,
         gap: f64,
     ) -> PyResult<Self> {
-        let (first, second) =
-            ContactEvent::participants(link, body, obstacle, other_body).map_err(PyCoreError)?;
+        let (first, second) = ContactEvent::participants(link, body, obstacle, other_body)
+            .map_err(PyCoreError::from)?;
         let pair = |o: &Bound<'_, PyAny>, arg: &str| -> PyResult<[f64; 2]> {
             let v = vec1(o, arg, Some(2))?;
             Ok([v[0], v[1]])
@@ -269,7 +269,7 @@ impl PyContactModel {
             recovery,
         };
         let inner = ContactModel::new(&robot.inner, &bodies, &obstacles, params, t0)
-            .map_err(PyCoreError)?;
+            .map_err(PyCoreError::from)?;
         Ok(PyContactModel { inner })
     }
 
@@ -283,7 +283,9 @@ impl PyContactModel {
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
         let mut x = self.state(x, "x")?;
         let robot = self.inner.robot().clone();
-        self.inner.step(&robot, t, &mut x).map_err(PyCoreError)?;
+        self.inner
+            .step(&robot, t, &mut x)
+            .map_err(PyCoreError::from)?;
         Ok(to_py1(py, x))
     }
 
@@ -297,7 +299,7 @@ impl PyContactModel {
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
         let mut x = self.state(x, "x")?;
         let h = positive("h", h)?;
-        self.inner.resolve(&mut x, h).map_err(PyCoreError)?;
+        self.inner.resolve(&mut x, h).map_err(PyCoreError::from)?;
         Ok(to_py1(py, x))
     }
 
@@ -318,7 +320,7 @@ impl PyContactModel {
         let model = &mut self.inner;
         let states = py
             .detach(|| crate::integrate::rollout(&robot, &x0, &tau, dt, Some(model)))
-            .map_err(PyCoreError)?;
+            .map_err(PyCoreError::from)?;
         let rows = states.len() / (2 * n);
         Ok(to_py2(py, rows, 2 * n, states))
     }
@@ -326,7 +328,7 @@ impl PyContactModel {
     /// Kinetic energy (J) of the robot at `x` (2n,) plus the free bodies now.
     fn kinetic_energy(&self, x: &Bound<'_, PyAny>) -> PyResult<f64> {
         let x = self.state(x, "x")?;
-        Ok(self.inner.kinetic_energy(&x).map_err(PyCoreError)?)
+        Ok(self.inner.kinetic_energy(&x).map_err(PyCoreError::from)?)
     }
 
     /// Time of the bodies' current state, s.
@@ -397,7 +399,7 @@ impl PyContactModel {
             .map(|b| {
                 FreeBody::new(b.center, b.radius, b.mass, b.velocity, b.gravity)
                     .map(|inner| PyFreeBody { inner })
-                    .map_err(|e| PyCoreError(e).into())
+                    .map_err(|e| PyCoreError::from(e).into())
             })
             .collect()
     }

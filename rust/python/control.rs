@@ -9,14 +9,15 @@ use std::sync::Arc;
 use numpy::{PyArray1, PyArray2};
 use pyo3::prelude::*;
 
-use super::convert::{mat2, to_py1, to_py2, vec1, PyCoreError};
+use super::convert::{mat2, to_py1, to_py2, vec1, CoreResult, PyCoreError};
 use super::robot::PyRobot;
 use super::run::PyRunResult;
 use super::settings::{PyMpcSettings, PyQpSnapshot, PyTvlqrSettings};
-use super::ParameterError;
-use crate::control::{Controller, OpenLoop, PdFeedforward, Reference, Tvlqr, TvlqrConfig};
+use super::{NotResetError, ParameterError};
+use crate::control::{Controller, OpenLoop, PdFeedforward, Reference, StepInfo, Tvlqr};
+use crate::error::Result as CoreRes;
 use crate::model::Robot;
-use crate::mpc::Mpc;
+use crate::mpc::{Mpc, MpcConfig};
 
 /// Builds a reference for `robot` from plan arrays `t (M+1,)`, `q`, `qd (M+1, n)`,
 /// `tau (M+1, n−1)`.
@@ -33,7 +34,7 @@ pub(super) fn reference(
     let (_, qd) = mat2(qd, "plan.qd", rows, robot.n())?;
     let (_, tau) = mat2(tau, "plan.tau", rows, robot.nu())?;
     Ok(Arc::new(
-        Reference::new(robot, t, q, qd, tau).map_err(PyCoreError)?,
+        Reference::new(robot, t, q, qd, tau).map_err(PyCoreError::from)?,
     ))
 }
 
@@ -51,14 +52,93 @@ fn measurement(obj: &Bound<'_, PyAny>, arg: &str) -> PyResult<Vec<f64>> {
     }
 }
 
-/// `reset` and `step` of a controller class whose field `inner` is the core controller:
-/// written once for all four.
+/// What a controller did since its last reset: its reference, the caller's clock time of the
+/// reference's start, and its step counts. Kept by the binding beside each core controller and
+/// updated on every path that drives it (Python's `step`, `track`'s closed loop, the
+/// re-planner's), so the Python object only reads it.
+#[derive(Default)]
+pub(super) struct Tally {
+    reference: Option<Arc<Reference>>,
+    t0: f64,
+    steps: usize,
+    fallbacks: usize,
+    last_fallback: bool,
+}
+
+/// What a reset does to the [`Tally`].
+#[derive(Clone, Copy)]
+pub(super) enum ResetMode {
+    /// A new plan: counts from zero, its time 0 at `t0` on the caller's clock.
+    Fresh {
+        /// s.
+        t0: f64,
+    },
+    /// The same run continues on a new plan (a re-plan): counts kept, its time 0 at `t0` s.
+    Continue {
+        /// s.
+        t0: f64,
+    },
+}
+
+/// A core controller with its tally: forwards every call and counts.
+struct Counted<'a> {
+    inner: &'a mut dyn Controller,
+    tally: &'a mut Tally,
+    mode: ResetMode,
+}
+
+impl Controller for Counted<'_> {
+    fn name(&self) -> &'static str {
+        self.inner.name()
+    }
+    fn reset(&mut self, reference: &Arc<Reference>) -> CoreRes<()> {
+        self.inner.reset(reference)?;
+        let t = &mut *self.tally;
+        match self.mode {
+            ResetMode::Fresh { t0 } => {
+                *t = Tally {
+                    t0,
+                    ..Tally::default()
+                }
+            }
+            ResetMode::Continue { t0 } => t.t0 = t0,
+        }
+        t.reference = Some(Arc::clone(reference));
+        Ok(())
+    }
+    fn step(&mut self, t: f64, q: &[f64], qd: &[f64], tau: &mut [f64]) -> CoreRes<StepInfo> {
+        let info = self.inner.step(t, q, qd, tau)?;
+        self.tally.steps += 1;
+        self.tally.fallbacks += usize::from(info.fallback);
+        self.tally.last_fallback = info.fallback;
+        Ok(info)
+    }
+    fn duplicate(&self) -> CoreRes<Box<dyn Controller>> {
+        self.inner.duplicate()
+    }
+}
+
+/// `reset`, `step` and the tally's getters of a controller class whose fields `inner` and
+/// `tally` are the core controller and its [`Tally`]: written once for all four.
 macro_rules! controller_class {
     ($class:ty) => {
+        impl $class {
+            fn counted(&mut self, mode: ResetMode) -> Counted<'_> {
+                Counted {
+                    inner: &mut self.inner,
+                    tally: &mut self.tally,
+                    mode,
+                }
+            }
+        }
+
         #[pymethods]
         impl $class {
             /// Sets the reference from plan arrays at the control rate (`robot`: the chain
-            /// they belong to), GIL released.
+            /// they belong to), GIL released; `t0`: the caller's clock time (s) of the plan's
+            /// start. Clears the step counts.
+            #[pyo3(signature = (robot, t, q, qd, tau, t0=0.0))]
+            #[allow(clippy::too_many_arguments)]
             fn reset(
                 &mut self,
                 py: Python<'_>,
@@ -67,27 +147,23 @@ macro_rules! controller_class {
                 q: &Bound<'_, PyAny>,
                 qd: &Bound<'_, PyAny>,
                 tau: &Bound<'_, PyAny>,
-            ) -> PyResult<()> {
+                t0: f64,
+            ) -> CoreResult<()> {
                 let r = reference(&robot.inner, t, q, qd, tau)?;
-                let inner = &mut self.inner;
-                Ok(py.detach(|| inner.reset(&r)).map_err(PyCoreError)?)
+                let mut c = self.counted(ResetMode::Fresh { t0 });
+                Ok(py.detach(|| c.reset(&r))?)
             }
 
-            /// Torque (n−1,) N·m for the measured state `q`, `qd` (n,) at time `t` s.
+            /// Torque (n−1,) N·m for the measured state `q`, `qd` (n,) at time `t` s (the
+            /// plan's time).
             fn step<'py>(
                 &mut self,
                 py: Python<'py>,
                 t: f64,
                 q: &Bound<'py, PyAny>,
                 qd: &Bound<'py, PyAny>,
-            ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-                // Non-finite states are the controller's business (it falls back), and so
-                // are the lengths (named in its error).
-                let q = measurement(q, "q")?;
-                let qd = measurement(qd, "qd")?;
-                let mut tau = vec![0.0; q.len().saturating_sub(1)];
-                self.inner.step(t, &q, &qd, &mut tau).map_err(PyCoreError)?;
-                Ok(to_py1(py, tau))
+            ) -> CoreResult<Bound<'py, PyArray1<f64>>> {
+                Ok(self.step_with_info(py, t, q, qd)?.0)
             }
 
             /// `step`, and whether it fell back to the saturated reference torque.
@@ -97,12 +173,71 @@ macro_rules! controller_class {
                 t: f64,
                 q: &Bound<'py, PyAny>,
                 qd: &Bound<'py, PyAny>,
-            ) -> PyResult<(Bound<'py, PyArray1<f64>>, bool)> {
+            ) -> CoreResult<(Bound<'py, PyArray1<f64>>, bool)> {
+                // Non-finite states are the controller's business (it falls back), and so
+                // are the lengths (named in its error).
                 let q = measurement(q, "q")?;
                 let qd = measurement(qd, "qd")?;
                 let mut tau = vec![0.0; q.len().saturating_sub(1)];
-                let info = self.inner.step(t, &q, &qd, &mut tau).map_err(PyCoreError)?;
+                let info = self
+                    .counted(ResetMode::Fresh { t0: 0.0 })
+                    .step(t, &q, &qd, &mut tau)?;
                 Ok((to_py1(py, tau), info.fallback))
+            }
+
+            /// Counts a step whose torque the caller chose itself (zero torque past the
+            /// plan's end with `after_end="passive"`): not a fallback.
+            fn count_passive_step(&mut self) {
+                self.tally.steps += 1;
+                self.tally.last_fallback = false;
+            }
+
+            /// Control updates since the last reset (every caller's: `step`, `track`, the
+            /// re-planner's loop, which keeps counting across its re-plans).
+            #[getter]
+            fn steps(&self) -> usize {
+                self.tally.steps
+            }
+
+            /// Steps since the last reset whose torque fell back to the saturated reference.
+            #[getter]
+            fn fallbacks(&self) -> usize {
+                self.tally.fallbacks
+            }
+
+            /// Whether the last step fell back.
+            #[getter]
+            fn last_fallback(&self) -> bool {
+                self.tally.last_fallback
+            }
+
+            /// The reference tracked since the last reset (`None` before any).
+            #[getter]
+            fn reference(&self) -> Option<PyReference> {
+                self.tally.reference.as_ref().map(|r| PyReference {
+                    inner: Arc::clone(r),
+                })
+            }
+
+            /// The caller's clock time (s) of the reference's start.
+            #[getter]
+            fn t0(&self) -> f64 {
+                self.tally.t0
+            }
+
+            /// The reference's swing time, s; `NotResetError` before any reset.
+            #[getter]
+            #[allow(non_snake_case)]
+            fn T(&self) -> PyResult<f64> {
+                self.tally
+                    .reference
+                    .as_ref()
+                    .map(|r| r.duration())
+                    .ok_or_else(|| {
+                        NotResetError::new_err(
+                            "`T` before `reset(plan)`: the controller has no plan",
+                        )
+                    })
             }
         }
     };
@@ -166,6 +301,7 @@ macro_rules! robot_getter {
     ($class:ty) => {
         #[pymethods]
         impl $class {
+            /// The model robot the controller was built for.
             #[getter]
             fn robot(&self) -> PyRobot {
                 PyRobot {
@@ -180,6 +316,7 @@ macro_rules! robot_getter {
 #[pyclass(name = "MpcCore", module = "brachiation._core")]
 pub struct PyMpc {
     inner: Mpc,
+    tally: Tally,
     robot: Robot,
 }
 
@@ -190,11 +327,12 @@ robot_getter!(PyMpc);
 impl PyMpc {
     #[new]
     #[pyo3(signature = (robot, settings=None))]
-    fn new(robot: &PyRobot, settings: Option<PyRef<'_, PyMpcSettings>>) -> PyResult<Self> {
+    fn new(robot: &PyRobot, settings: Option<PyRef<'_, PyMpcSettings>>) -> CoreResult<Self> {
         let r = &robot.inner;
-        let settings = settings.map(|s| s.clone()).unwrap_or_default();
+        let cfg = settings.map_or_else(MpcConfig::default, |s| s.inner.clone());
         Ok(PyMpc {
-            inner: Mpc::new(r, settings.config(r)).map_err(PyCoreError)?,
+            inner: Mpc::new(r, cfg)?,
+            tally: Tally::default(),
             robot: r.clone(),
         })
     }
@@ -209,33 +347,21 @@ impl PyMpc {
         let n = self.robot.n();
         let q = vec1(q, "q", Some(n))?;
         let qd = vec1(qd, "qd", Some(n))?;
-        let inner = self.inner.qp_snapshot(t, &q, &qd).map_err(PyCoreError)?;
+        let inner = self
+            .inner
+            .qp_snapshot(t, &q, &qd)
+            .map_err(PyCoreError::from)?;
         Ok(PyQpSnapshot { inner })
     }
 
     /// The settings in effect, every field resolved (blocks and weights included).
     #[getter]
     fn settings(&self) -> PyMpcSettings {
-        let c = self.inner.config();
         PyMpcSettings {
-            horizon: c.horizon,
-            dt: c.dt,
-            blocks: Some(c.blocks.clone()),
-            q: Some(c.q.clone()),
-            w: Some(c.w.clone()),
-            r: Some(c.r.clone()),
-            discretization: c.discretization,
-            prediction: c.prediction,
-            linearize_about: c.linearize_about,
-            qp: c.qp,
-            obstacles: c.obstacles.clone(),
-            clearance_margin: c.clearance_margin,
-            slack_weight: c.slack_weight,
-            clearance_steps: Some(c.clearance_steps.clone()),
-            activation_distance: c.activation_distance,
-            max_clearance_rows: c.max_clearance_rows,
+            inner: self.inner.config().clone(),
         }
     }
+    /// QP variables: `len(blocks)·(n−1)`.
     #[getter]
     fn n_variables(&self) -> usize {
         self.inner.n_variables()
@@ -245,6 +371,7 @@ impl PyMpc {
     fn last_status(&self) -> Option<String> {
         self.inner.stats().status.map(|s| format!("{s:?}"))
     }
+    /// Clarabel's iterations at the last step.
     #[getter]
     fn last_iterations(&self) -> u32 {
         self.inner.stats().iterations
@@ -259,7 +386,7 @@ impl PyMpc {
     /// linearisation is about it.
     fn set_applied(&mut self, tau: &Bound<'_, PyAny>) -> PyResult<()> {
         let tau = vec1(tau, "applied", None)?;
-        Ok(self.inner.set_applied(&tau).map_err(PyCoreError)?)
+        Ok(self.inner.set_applied(&tau).map_err(PyCoreError::from)?)
     }
 }
 
@@ -269,6 +396,7 @@ impl PyMpc {
 #[pyclass(name = "OpenLoopCore", module = "brachiation._core")]
 pub struct PyOpenLoop {
     inner: OpenLoop,
+    tally: Tally,
 }
 
 controller_class!(PyOpenLoop);
@@ -279,6 +407,7 @@ impl PyOpenLoop {
     fn new() -> Self {
         PyOpenLoop {
             inner: OpenLoop::new(),
+            tally: Tally::default(),
         }
     }
 }
@@ -287,6 +416,7 @@ impl PyOpenLoop {
 #[pyclass(name = "PdCore", module = "brachiation._core")]
 pub struct PyPd {
     inner: PdFeedforward,
+    tally: Tally,
     robot: Robot,
 }
 
@@ -300,14 +430,17 @@ impl PyPd {
         let kp = vec1(kp, "kp", None)?;
         let kd = vec1(kd, "kd", None)?;
         Ok(PyPd {
-            inner: PdFeedforward::new(&robot.inner, &kp, &kd).map_err(PyCoreError)?,
+            inner: PdFeedforward::new(&robot.inner, &kp, &kd).map_err(PyCoreError::from)?,
+            tally: Tally::default(),
             robot: robot.inner.clone(),
         })
     }
+    /// Proportional gains (n−1,), N·m/rad.
     #[getter]
     fn kp<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
         to_py1(py, self.inner.kp().to_vec())
     }
+    /// Derivative gains (n−1,), N·m·s/rad.
     #[getter]
     fn kd<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
         to_py1(py, self.inner.kd().to_vec())
@@ -318,6 +451,7 @@ impl PyPd {
 #[pyclass(name = "TvlqrCore", module = "brachiation._core")]
 pub struct PyTvlqr {
     inner: Tvlqr,
+    tally: Tally,
     robot: Robot,
 }
 
@@ -328,21 +462,21 @@ robot_getter!(PyTvlqr);
 impl PyTvlqr {
     #[new]
     #[pyo3(signature = (robot, settings=None))]
-    fn new(robot: &PyRobot, settings: Option<PyRef<'_, PyTvlqrSettings>>) -> PyResult<Self> {
+    fn new(robot: &PyRobot, settings: Option<PyRef<'_, PyTvlqrSettings>>) -> CoreResult<Self> {
         let r = &robot.inner;
-        let mut cfg = TvlqrConfig::defaults(r);
-        if let Some(s) = settings.map(|s| s.clone()) {
-            cfg.q = s.q.unwrap_or(cfg.q);
-            cfg.r = s.r.unwrap_or(cfg.r);
-            cfg.w = s.w.unwrap_or(cfg.w);
-            cfg.qf = s.qf;
-            cfg.terminal_scale = s.terminal_scale;
-            cfg.discretization = s.discretization;
-        }
+        let cfg = settings.map(|s| s.inner.clone()).unwrap_or_default();
         Ok(PyTvlqr {
-            inner: Tvlqr::new(r, cfg).map_err(PyCoreError)?,
+            inner: Tvlqr::new(r, cfg)?,
+            tally: Tally::default(),
             robot: r.clone(),
         })
+    }
+    /// The settings in effect, weights resolved for the robot (`Qf` stays `None` when unset).
+    #[getter]
+    fn settings(&self) -> PyTvlqrSettings {
+        PyTvlqrSettings {
+            inner: self.inner.config().clone(),
+        }
     }
     /// Gain K_k ((n−1), 2n) of grid interval k.
     fn gain<'py>(&self, py: Python<'py>, k: usize) -> PyResult<Bound<'py, PyArray2<f64>>> {
@@ -358,8 +492,14 @@ impl PyTvlqr {
 
 // --- closed loop -------------------------------------------------------------------------------
 
-/// Runs `f` on the Rust controller inside any of the core controller classes, GIL released.
-pub(super) fn with_controller<F, T>(py: Python<'_>, ctrl: &Bound<'_, PyAny>, f: F) -> PyResult<T>
+/// Runs `f` on the Rust controller inside any of the core controller classes, GIL released,
+/// counting its steps in the controller's [`Tally`] (`mode`: what a reset in `f` does to it).
+pub(super) fn with_controller<F, T>(
+    py: Python<'_>,
+    ctrl: &Bound<'_, PyAny>,
+    mode: ResetMode,
+    f: F,
+) -> PyResult<T>
 where
     F: FnOnce(&mut dyn Controller) -> T + Send,
     T: Send,
@@ -368,8 +508,8 @@ where
         ($t:ty) => {
             if let Ok(c) = ctrl.cast::<$t>() {
                 let mut c = c.try_borrow_mut()?;
-                let inner: &mut dyn Controller = &mut c.inner;
-                return Ok(py.detach(move || f(inner)));
+                let mut counted = c.counted(mode);
+                return Ok(py.detach(move || f(&mut counted)));
             }
         };
     }

@@ -26,14 +26,23 @@ class ParameterError(BrachiationError, ValueError):
 
 class SolverError(BrachiationError, RuntimeError):
     'A numerical solver failed; the message carries its status.'
+
+class StateError(BrachiationError, RuntimeError):
+    'An object was called in a state that does not allow the call (e.g. a finished ClosedLoop).'
+
+class NotResetError(StateError):
+    'A controller was stepped (or asked for its reference) before ``reset(plan)``.'
 ";
 
-const NAMES: [&str; 5] = [
+/// The classes above, in the order of the handles below.
+pub const NAMES: [&str; 7] = [
     "BrachiationError",
     "ShapeError",
     "NonFiniteError",
     "ParameterError",
     "SolverError",
+    "StateError",
+    "NotResetError",
 ];
 
 static TYPES: PyOnceLock<Vec<Py<PyType>>> = PyOnceLock::new();
@@ -88,20 +97,39 @@ exception!(ShapeError, 1);
 exception!(NonFiniteError, 2);
 exception!(ParameterError, 3);
 exception!(SolverError, 4);
+exception!(StateError, 5);
+exception!(NotResetError, 6);
 
-/// Wrapper so that `?` converts core errors at the boundary.
-pub struct PyCoreError(pub Error);
+/// The binding's error, as polars' `PyPolarsErr`: a core error, or an error Python already
+/// raised (a conversion, a callback), so that binding code converts both with one `?` and
+/// every core error reaches Python as its `BrachiationError` subclass, never a bare builtin.
+pub enum PyCoreError {
+    /// An error of the Rust core.
+    Core(Error),
+    /// An exception already set by Python or by the binding (kept as it is).
+    Python(PyErr),
+}
 
 impl From<Error> for PyCoreError {
     fn from(e: Error) -> Self {
-        PyCoreError(e)
+        PyCoreError::Core(e)
+    }
+}
+
+impl From<PyErr> for PyCoreError {
+    fn from(e: PyErr) -> Self {
+        PyCoreError::Python(e)
     }
 }
 
 impl From<PyCoreError> for PyErr {
     fn from(e: PyCoreError) -> PyErr {
-        let msg = e.0.to_string();
-        match e.0 {
+        let e = match e {
+            PyCoreError::Python(e) => return e,
+            PyCoreError::Core(e) => e,
+        };
+        let msg = e.to_string();
+        match e {
             Error::Shape { .. } => ShapeError::new_err(msg),
             Error::NonFinite { .. } => NonFiniteError::new_err(msg),
             Error::InvalidParameter { .. } => ParameterError::new_err(msg),
@@ -193,17 +221,6 @@ pub fn mat2(
     let v: Vec<f64> = arr.readonly().as_array().iter().copied().collect();
     check_finite(arg, &v)?;
     Ok((shape[0], v))
-}
-
-/// A finite square 2-D array (any size), row-major into a matrix.
-pub fn square(obj: &Bound<'_, PyAny>, arg: &str) -> PyResult<nalgebra::DMatrix<f64>> {
-    let k = as_f64_array(obj, arg)?
-        .shape()
-        .first()
-        .copied()
-        .unwrap_or(0);
-    let (_, v) = mat2(obj, arg, Some(k), k)?;
-    Ok(nalgebra::DMatrix::from_row_slice(k, k, &v))
 }
 
 /// A finite positive scalar, or a `ParameterError` naming it.

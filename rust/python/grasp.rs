@@ -26,7 +26,7 @@ impl PyBar {
             Some(capture_radius),
             Some(capture_speed),
         )
-        .map_err(PyCoreError)?;
+        .map_err(PyCoreError::from)?;
         Ok(PyBar { inner })
     }
     /// Bar position (x, y), m.
@@ -79,7 +79,7 @@ impl PyGrasp {
     #[new]
     #[pyo3(signature = (bar, armed_from=0.0))]
     fn new(bar: &PyBar, armed_from: f64) -> PyResult<Self> {
-        let inner = Grasp::new(bar.inner, armed_from).map_err(PyCoreError)?;
+        let inner = Grasp::new(bar.inner, armed_from).map_err(PyCoreError::from)?;
         Ok(PyGrasp { inner })
     }
     /// Whether the gripper closed on the bar.

@@ -16,7 +16,10 @@ mod settings;
 
 use pyo3::prelude::*;
 
-pub use convert::{BrachiationError, NonFiniteError, ParameterError, ShapeError, SolverError};
+pub use convert::{
+    BrachiationError, NonFiniteError, NotResetError, ParameterError, ShapeError, SolverError,
+    StateError,
+};
 
 /// The compiled core of `brachiation` (dynamics, simulation, collision, MPC).
 #[pymodule]
@@ -28,6 +31,8 @@ fn core_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("NonFiniteError", NonFiniteError::type_object(py))?;
     m.add("ParameterError", ParameterError::type_object(py))?;
     m.add("SolverError", SolverError::type_object(py))?;
+    m.add("StateError", StateError::type_object(py))?;
+    m.add("NotResetError", NotResetError::type_object(py))?;
     m.add("DEFAULT_MARGIN", crate::scene::DEFAULT_MARGIN)?;
     robot::register(m)?;
     scene::register(m)?;

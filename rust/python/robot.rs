@@ -88,7 +88,7 @@ impl PyRobot {
             link_radius,
             torque_limit,
         )
-        .map_err(PyCoreError)?;
+        .map_err(PyCoreError::from)?;
         // Unset bounds keep the robot's defaults (CONVENTIONS.md, `brachiation::model`).
         let bound = |o: Option<&Bound<'_, PyAny>>, name: &str, default: &[f64]| match o {
             Some(o) => param(o, name),
@@ -102,7 +102,7 @@ impl PyRobot {
         let inner = inner
             .with_joint_limits(q_min, q_max, qd_max)
             .and_then(|r| r.with_joint_friction(damping, friction))
-            .map_err(PyCoreError)?;
+            .map_err(PyCoreError::from)?;
         Ok(PyRobot { inner })
     }
 
@@ -266,7 +266,10 @@ impl PyRobot {
         py: Python<'py>,
         q: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        let m = self.inner.mass_matrix(&self.q(q)?).map_err(PyCoreError)?;
+        let m = self
+            .inner
+            .mass_matrix(&self.q(q)?)
+            .map_err(PyCoreError::from)?;
         Ok(mat_to_py(py, &m))
     }
 
@@ -279,7 +282,7 @@ impl PyRobot {
         let b = self
             .inner
             .bias(&self.q(q)?, &self.qd(qd)?)
-            .map_err(PyCoreError)?;
+            .map_err(PyCoreError::from)?;
         Ok(to_py1(py, b.as_slice().to_vec()))
     }
 
@@ -288,7 +291,7 @@ impl PyRobot {
         py: Python<'py>,
         q: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        let g = self.inner.gravity(&self.q(q)?).map_err(PyCoreError)?;
+        let g = self.inner.gravity(&self.q(q)?).map_err(PyCoreError::from)?;
         Ok(to_py1(py, g.as_slice().to_vec()))
     }
 
@@ -302,7 +305,7 @@ impl PyRobot {
         let a = self
             .inner
             .forward_dynamics(&self.q(q)?, &self.qd(qd)?, &self.tau(tau)?)
-            .map_err(PyCoreError)?;
+            .map_err(PyCoreError::from)?;
         Ok(to_py1(py, a.as_slice().to_vec()))
     }
 
@@ -317,7 +320,7 @@ impl PyRobot {
         let f = self
             .inner
             .inverse_dynamics(&self.q(q)?, &self.qd(qd)?, &qdd)
-            .map_err(PyCoreError)?;
+            .map_err(PyCoreError::from)?;
         Ok(to_py1(py, f.as_slice().to_vec()))
     }
 
@@ -329,7 +332,7 @@ impl PyRobot {
         let pts = self
             .inner
             .joint_positions(&self.q(q)?)
-            .map_err(PyCoreError)?;
+            .map_err(PyCoreError::from)?;
         let rows = pts.len();
         Ok(to_py2(py, rows, 2, pts.into_iter().flatten().collect()))
     }
@@ -339,7 +342,7 @@ impl PyRobot {
         py: Python<'py>,
         q: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        let t = self.inner.tip(&self.q(q)?).map_err(PyCoreError)?;
+        let t = self.inner.tip(&self.q(q)?).map_err(PyCoreError::from)?;
         Ok(to_py1(py, t.to_vec()))
     }
 
@@ -348,7 +351,10 @@ impl PyRobot {
         py: Python<'py>,
         q: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        let j = self.inner.tip_jacobian(&self.q(q)?).map_err(PyCoreError)?;
+        let j = self
+            .inner
+            .tip_jacobian(&self.q(q)?)
+            .map_err(PyCoreError::from)?;
         Ok(mat_to_py(py, &j))
     }
 
@@ -361,7 +367,7 @@ impl PyRobot {
         let v = self
             .inner
             .tip_velocity(&self.q(q)?, &self.qd(qd)?)
-            .map_err(PyCoreError)?;
+            .map_err(PyCoreError::from)?;
         Ok(to_py1(py, v.to_vec()))
     }
 
@@ -369,7 +375,7 @@ impl PyRobot {
         Ok(self
             .inner
             .energy(&self.q(q)?, &self.qd(qd)?)
-            .map_err(PyCoreError)?)
+            .map_err(PyCoreError::from)?)
     }
 
     fn linearize<'py>(
@@ -382,7 +388,7 @@ impl PyRobot {
         let (a, b) = self
             .inner
             .linearize(&self.q(q)?, &self.qd(qd)?, &self.tau(tau)?)
-            .map_err(PyCoreError)?;
+            .map_err(PyCoreError::from)?;
         Ok((mat_to_py(py, &a), mat_to_py(py, &b)))
     }
 
@@ -399,7 +405,7 @@ impl PyRobot {
         let g = self
             .inner
             .generalized_force(&self.q(q)?, link, s, [f[0], f[1]])
-            .map_err(PyCoreError)?;
+            .map_err(PyCoreError::from)?;
         Ok(to_py1(py, g.as_slice().to_vec()))
     }
 
@@ -458,7 +464,7 @@ fn simulate<'py>(
     let r = robot.inner.clone();
     let states = py
         .detach(move || crate::integrate::rollout(&r, &x0, &tau, dt, None))
-        .map_err(PyCoreError)?;
+        .map_err(PyCoreError::from)?;
     let rows = states.len() / (2 * n);
     Ok(to_py2(py, rows, 2 * n, states))
 }

@@ -108,7 +108,7 @@ pub(super) fn run_options(
         .into_iter()
         .map(|(t, link, fx, fy, dur, s)| Push::new(robot, t, link, [fx, fy], dur, s))
         .collect::<crate::error::Result<Vec<_>>>()
-        .map_err(PyCoreError)?;
+        .map_err(PyCoreError::from)?;
     Ok(RunOptions {
         dt,
         steps,

@@ -24,7 +24,7 @@ impl PyObstacle {
     fn new(center: &Bound<'_, PyAny>, radius: f64) -> PyResult<Self> {
         let c = point(center, "center")?;
         Ok(PyObstacle {
-            inner: Obstacle::new(c, radius).map_err(PyCoreError)?,
+            inner: Obstacle::new(c, radius).map_err(PyCoreError::from)?,
         })
     }
     #[getter]
@@ -74,7 +74,7 @@ impl PyFreeBody {
         let c = point(center, "center")?;
         Ok(PyFreeBody {
             inner: FreeBody::new(c, radius, mass, [velocity.0, velocity.1], gravity)
-                .map_err(PyCoreError)?,
+                .map_err(PyCoreError::from)?,
         })
     }
     #[getter]

@@ -11,7 +11,7 @@ use brachiation::control::{
     TvlqrConfig,
 };
 use brachiation::linear::{Discretization, Discretizer};
-use brachiation::mpc::{LinearizeAbout, Mpc, MpcConfig, Prediction};
+use brachiation::mpc::{LinearizeAbout, Mpc, MpcConfig, Prediction, Weight};
 use brachiation::{rollout, Error, Robot};
 use nalgebra::{DMatrix, DVector};
 
@@ -68,6 +68,7 @@ fn direct_cost(
 ) -> f64 {
     let (n, nu) = (robot.n(), robot.nu());
     let nx = 2 * n;
+    let weights = cfg.weights(robot).unwrap();
     let steps = dev.len();
     let (a, b) = robot.linearize(q, qd, u_star).unwrap();
     let qdd = robot.forward_dynamics(q, qd, u_star).unwrap();
@@ -113,7 +114,7 @@ fn direct_cost(
         }
         let tj = t + (k + 1) as f64 * cfg.dt;
         let eu = DVector::from_column_slice(vk);
-        cost += (eu.transpose() * &cfg.r * &eu)[0];
+        cost += (eu.transpose() * &weights.2 * &eu)[0];
         let past_end = tj > t_end + 1e-12;
         if past_end && !r.tip_rests_at_end() {
             continue;
@@ -126,7 +127,7 @@ fn direct_cost(
                 ex[i] = xb[i] + dx[i] - xq[i];
                 ex[n + i] = xb[n + i] + dx[n + i] - xv[i];
             }
-            cost += (ex.transpose() * &cfg.q * &ex)[0];
+            cost += (ex.transpose() * &weights.0 * &ex)[0];
         }
         let yb = match cfg.prediction {
             Prediction::Linear => tip,
@@ -135,7 +136,7 @@ fn direct_cost(
         let yd = r.tip_at(tj);
         let jy = &j * dx.rows(0, n).into_owned();
         let ey = DVector::from_vec(vec![yb[0] + jy[0] - yd[0], yb[1] + jy[1] - yd[1]]);
-        cost += (ey.transpose() * &cfg.w * &ey)[0];
+        cost += (ey.transpose() * &weights.1 * &ey)[0];
     }
     cost
 }
@@ -198,7 +199,7 @@ fn condensed_matches_direct(robot: &Robot, r: &Arc<Reference>) {
             cfg.prediction = pred;
             cfg.horizon = 8;
             cfg.dt = 2e-3;
-            cfg.blocks = blocks.clone();
+            cfg.blocks = Some(blocks.clone());
             cfg.discretization = disc;
             let mut m = Mpc::new(robot, cfg.clone()).unwrap();
             m.reset(r).unwrap();
@@ -525,14 +526,22 @@ fn bad_arguments_are_errors_not_panics() {
         ("horizon", |c| c.horizon = 0),
         ("horizon", |c| {
             c.horizon = 1 << 40;
-            c.blocks = vec![1 << 40];
+            c.blocks = Some(vec![1 << 40]);
         }),
-        ("blocks", |c| c.blocks = vec![5, 5]),
-        ("blocks", |c| c.blocks = vec![0, 20]),
+        ("blocks", |c| c.blocks = Some(vec![5, 5])),
+        ("blocks", |c| c.blocks = Some(vec![0, 20])),
         ("dt", |c| c.dt = -1e-3),
-        ("Q", |c| c.q[(3, 3)] = -1.0),
+        ("Q", |c| {
+            let mut q = DMatrix::identity(8, 8);
+            q[(3, 3)] = -1.0;
+            c.q = Some(Weight::Matrix(q));
+        }),
         ("W", |c| {
-            c.w = DMatrix::from_row_slice(2, 2, &[1.0, 2.0, 0.0, 1.0]);
+            c.w = Some(Weight::Matrix(DMatrix::from_row_slice(
+                2,
+                2,
+                &[1.0, 2.0, 0.0, 1.0],
+            )));
         }),
     ];
     for (field, edit) in cases {
@@ -544,16 +553,16 @@ fn bad_arguments_are_errors_not_panics() {
     // A new horizon re-blocks in the core, so the defaults stay valid.
     let mut c = base.clone();
     c.set_horizon(7);
-    assert_eq!(c.blocks.iter().sum::<usize>(), 7);
+    assert_eq!(c.blocks().iter().sum::<usize>(), 7);
     assert!(Mpc::new(&robot, c).is_ok());
     let mut c = base.clone();
-    c.r = DMatrix::identity(2, 2);
+    c.r = Some(Weight::Matrix(DMatrix::identity(2, 2)));
     assert!(matches!(Mpc::new(&robot, c), Err(Error::Shape { .. })));
     let mut c = base.clone();
-    c.q[(0, 0)] = f64::NAN;
+    c.q = Some(Weight::Scalar(f64::NAN));
     assert!(matches!(Mpc::new(&robot, c), Err(Error::NonFinite { .. })));
     let mut t = TvlqrConfig::defaults(&robot);
-    t.r = DMatrix::zeros(3, 3);
+    t.r = Some(Weight::Matrix(DMatrix::zeros(3, 3)));
     assert!(Tvlqr::new(&robot, t).unwrap_err().to_string().contains('R'));
     assert!(PdFeedforward::new(&robot, &[1.0, 2.0], &[1.0]).is_err());
     assert!(PdFeedforward::new(&robot, &[-1.0], &[1.0]).is_err());

@@ -65,7 +65,7 @@ fn without_obstacles_the_qp_and_the_runs_are_the_plain_ones() {
     let mut other = plain.clone();
     other.clearance_margin = 0.05;
     other.slack_weight = 3.0;
-    other.clearance_steps = vec![1, 2, 3];
+    other.clearance_steps = Some(vec![1, 2, 3]);
     other.activation_distance = 1.0;
     other.max_clearance_rows = 17;
     let opts = {
@@ -148,7 +148,7 @@ fn rows_keep_the_predicted_clearance() {
     );
     // …and on the model's own rollout of the QP's torques (linearisation error only), while
     // the plain MPC's torques run into the margin.
-    let blocks = &cfg.blocks;
+    let blocks = &cfg.blocks();
     let clearance_after = |v: &[f64]| {
         let mut tau = Vec::new();
         for (b, &len) in blocks.iter().enumerate() {
@@ -187,18 +187,21 @@ fn clearance_settings_are_checked_by_name() {
             "activation_distance",
             Box::new(|c| c.activation_distance = 0.0),
         ),
-        ("clearance_steps", Box::new(|c| c.clearance_steps = vec![])),
         (
             "clearance_steps",
-            Box::new(|c| c.clearance_steps = vec![0, 5]),
+            Box::new(|c| c.clearance_steps = Some(vec![])),
         ),
         (
             "clearance_steps",
-            Box::new(|c| c.clearance_steps = vec![5, 5]),
+            Box::new(|c| c.clearance_steps = Some(vec![0, 5])),
         ),
         (
             "clearance_steps",
-            Box::new(|c| c.clearance_steps = vec![10, 21]),
+            Box::new(|c| c.clearance_steps = Some(vec![5, 5])),
+        ),
+        (
+            "clearance_steps",
+            Box::new(|c| c.clearance_steps = Some(vec![10, 21])),
         ),
         ("max_clearance_rows", Box::new(|c| c.max_clearance_rows = 0)),
         (
@@ -226,7 +229,7 @@ fn clearance_settings_are_checked_by_name() {
     // A new horizon resets the clearance steps to its default.
     let mut cfg = base;
     cfg.set_horizon(8);
-    assert_eq!(cfg.clearance_steps, vec![2, 4, 6, 8]);
+    assert_eq!(cfg.clearance_steps(), vec![2, 4, 6, 8]);
     cfg.obstacles = vec![disc];
     assert!(Mpc::new(&robot, cfg).is_ok());
 }

@@ -98,12 +98,15 @@ def robustness(
     center = place_body(sc.robot, fine, t_hit, radius, point)
     say(f"free disc ({mass} kg, r = {radius} m) placed at ({center[0]:.3f}, {center[1]:.3f}) m")
     replanner = Replanner(
-        Planner(sc.robot, obstacles=sc.obstacles, margin=sc.margin), sc.target, latency=latency
+        Planner(sc.robot, obstacles=sc.obstacles, margin=sc.margin),
+        sc.target,
+        latency=latency,
+        settings=sc.monitor,
     )
     controllers = {
         "MPC": make_mpc(sc),
         "MPC + re-planning": make_mpc(sc),
-        "TVLQR": TVLQR(sc.robot, p),
+        "TVLQR": TVLQR(sc.robot, p, settings=sc.tvlqr),
         "PD + feedforward": PDFeedforward(sc.robot),
         "open loop": OpenLoop(),
     }

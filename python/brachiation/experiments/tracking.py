@@ -31,7 +31,7 @@ def make_plan(sc: Scenario, *, obstacles=None):
 def make_mpc(sc: Scenario):
     from brachiation.control import MPC
 
-    return MPC(sc.robot, horizon=sc.mpc_horizon, dt=sc.mpc_dt)
+    return MPC(sc.robot, settings=sc.mpc)
 
 
 def demo(sc: Scenario, out: str | Path, *, quiet: bool = False) -> dict:
