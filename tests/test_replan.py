@@ -223,7 +223,7 @@ def test_bad_arguments_name_themselves(robot, planner, nominal):
         br.track(robot, nominal, replan=5)
     with pytest.raises(br.ParameterError, match="rate_jump"):
         br.MonitorSettings(rate_jump=-1.0)
-    with pytest.raises(br.ParameterError, match="bogus"):
+    with pytest.raises(TypeError, match="bogus"):  # typed and frozen, like MPCSettings
         br.MonitorSettings(bogus=1.0)
     with pytest.raises(br.BrachiationError, match="reset"):
         br.Replanner(planner, TARGET).step(0.0, Q0, np.zeros(4), np.zeros(3))

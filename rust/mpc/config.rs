@@ -444,3 +444,81 @@ pub fn default_blocks(n: usize) -> Vec<usize> {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_defaults_need_no_robot_and_resolve_for_any() {
+        let d = MpcConfig::default();
+        d.validate_settings().unwrap();
+        assert_eq!(d.blocks(), vec![2, 6, 12]);
+        assert_eq!(d.clearance_steps(), vec![5, 10, 15, 20]);
+        for n in [2, 4, 6] {
+            let robot = Robot::new(
+                vec![0.3; n],
+                vec![0.5; n],
+                vec![0.15; n],
+                vec![0.01; n],
+                0.02,
+            )
+            .unwrap();
+            let r = d.resolved(&robot).unwrap();
+            let (q, w, rr) = r.weights(&robot).unwrap();
+            assert_eq!((q.nrows(), w.nrows(), rr.nrows()), (2 * n, 2, n - 1));
+            assert_eq!(q[(0, 0)], 10.0);
+            assert_eq!(q[(2 * n - 1, 2 * n - 1)], 1.0);
+            assert_eq!(w[(1, 1)], MpcConfig::TIP_WEIGHT);
+            assert_eq!(r.blocks, Some(vec![2, 6, 12]));
+            r.validate(&robot).unwrap();
+        }
+    }
+
+    #[test]
+    fn a_weight_is_a_scalar_a_diagonal_or_a_matrix_of_its_size() {
+        let m = Weight::Scalar(3.0).matrix("W", 2).unwrap();
+        assert_eq!(m, DMatrix::from_diagonal_element(2, 2, 3.0));
+        let m = Weight::Diagonal(vec![1.0, 2.0]).matrix("W", 2).unwrap();
+        assert_eq!(
+            m,
+            DMatrix::from_diagonal(&DVector::from_vec(vec![1.0, 2.0]))
+        );
+        let full = DMatrix::from_row_slice(2, 2, &[2.0, 1.0, 1.0, 2.0]);
+        assert_eq!(Weight::Matrix(full.clone()).matrix("W", 2).unwrap(), full);
+        for w in [
+            Weight::Diagonal(vec![1.0; 3]),
+            Weight::Matrix(DMatrix::zeros(3, 3)),
+        ] {
+            let e = w.matrix("W", 2).unwrap_err();
+            assert!(matches!(&e, Error::Shape { arg, .. } if arg == "W"), "{e}");
+        }
+    }
+
+    #[test]
+    fn every_robot_free_field_is_checked_without_a_robot_naming_it() {
+        type Edit = fn(&mut MpcConfig);
+        let cases: [(&str, Edit); 12] = [
+            ("horizon", |c| c.horizon = 0),
+            ("dt", |c| c.dt = f64::NAN),
+            ("blocks", |c| c.blocks = Some(vec![5, 5])),
+            ("Q", |c| c.q = Some(Weight::Scalar(f64::INFINITY))),
+            ("W", |c| c.w = Some(Weight::Diagonal(vec![f64::NAN, 1.0]))),
+            ("R", |c| {
+                c.r = Some(Weight::Matrix(DMatrix::from_element(1, 1, f64::NAN)))
+            }),
+            ("tol", |c| c.qp.tol = 1.0),
+            ("max_iter", |c| c.qp.max_iter = 0),
+            ("clearance_margin", |c| c.clearance_margin = -1.0),
+            ("slack_weight", |c| c.slack_weight = 0.0),
+            ("clearance_steps", |c| c.clearance_steps = Some(vec![3, 2])),
+            ("max_clearance_rows", |c| c.max_clearance_rows = 0),
+        ];
+        for (field, edit) in cases {
+            let mut c = MpcConfig::default();
+            edit(&mut c);
+            let e = c.validate_settings().unwrap_err().to_string();
+            assert!(e.contains(&format!("`{field}`")), "{field}: {e}");
+        }
+    }
+}

@@ -361,7 +361,7 @@ impl PyMpc {
             inner: self.inner.config().clone(),
         }
     }
-    /// QP variables: `len(blocks)·(n−1)`.
+    /// QP variables, `len(blocks)·(n−1)`.
     #[getter]
     fn n_variables(&self) -> usize {
         self.inner.n_variables()
