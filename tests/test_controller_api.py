@@ -149,3 +149,24 @@ def test_stepping_by_hand_and_the_passive_end_are_counted_by_the_core(swing):
     ctrl.step(0.0, plan.q[0], plan.qd[0])
     np.testing.assert_array_equal(ctrl.step(plan.T + 0.5, plan.q[-1], plan.qd[-1]), 0.0)
     assert ctrl.steps == ctrl._core.steps == 2 and ctrl.T == ctrl._core.T
+
+
+def test_a_replan_switch_keeps_counting_and_moves_the_plan_start(exact_plan):
+    """`ClosedLoop.switch_reference` (the re-planner's) continues the run: the controller keeps
+    its count and its plan starts at the switch time, while a new loop starts afresh."""
+    robot = br.Robot.paper()
+    ctrl = br.MPC(robot)
+    ref = (exact_plan.t, exact_plan.q, exact_plan.qd, exact_plan.tau)
+    loop = br._core.ClosedLoop(robot, ctrl._core, *ref, 1e-3, 30)
+    loop.advance(ctrl._core, 10)
+    assert (ctrl.steps, ctrl._t0) == (10, 0.0)
+    k = 10
+    tail = [a[k:] for a in ref]
+    tail[0] = tail[0] - tail[0][0]
+    loop.switch_reference(ctrl._core, *tail, k * 1e-3)
+    loop.advance(ctrl._core, 30)
+    assert ctrl.steps == 30 and ctrl._t0 == pytest.approx(0.01)
+    assert ctrl.T == pytest.approx(exact_plan.t[-1] - 0.01)
+    np.testing.assert_allclose(ctrl.reference(0.01)[0], exact_plan.q[k], atol=1e-12)
+    br._core.ClosedLoop(robot, ctrl._core, *ref, 1e-3, 30)
+    assert ctrl.steps == 0 and ctrl._t0 == 0.0

@@ -6,6 +6,7 @@ Every test enumerates the fields from ``FIELDS``, so a field added to the core w
 here fails them."""
 
 import inspect
+import pickle
 
 import numpy as np
 import pytest
@@ -170,6 +171,8 @@ def test_fields_are_the_constructor_and_the_getters(table):
         assert getattr(cls, name).__doc__, f"{cls.__name__}.{name} has no docstring"
         assert name in s.to_dict()
     assert cls(**s.to_dict()) == s
+    given = cls(**{n: config.settings_value(k, NON_DEFAULT[table][n]) for n, k in cls.FIELDS})
+    assert pickle.loads(pickle.dumps(given)) == given != s
     with pytest.raises(AttributeError):  # frozen
         setattr(s, _names(cls)[0], 1)
 

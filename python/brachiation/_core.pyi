@@ -714,6 +714,8 @@ class MPCSettings:
         activation_distance: float = ...,
         max_clearance_rows: int = ...,
     ) -> MPCSettings: ...
+    def __getnewargs_ex__(self) -> tuple[tuple[()], dict[str, Any]]:
+        """Pickling: the constructor's keywords (``to_dict``)."""
     def to_dict(self) -> dict[str, Any]:
         """Every field as a dict, as the constructor takes it back:
         ``MPCSettings(**s.to_dict())``."""
@@ -904,6 +906,8 @@ class TVLQRSettings:
         terminal_scale: float = ...,
         discretization: str = ...,
     ) -> TVLQRSettings: ...
+    def __getnewargs_ex__(self) -> tuple[tuple[()], dict[str, Any]]:
+        """Pickling: the constructor's keywords (``to_dict``)."""
     def to_dict(self) -> dict[str, Any]:
         """Every field as a dict, as the constructor takes it back."""
     @property
@@ -1017,6 +1021,8 @@ class MonitorSettings:
         settle: float = ...,
         min_interval: float = ...,
     ) -> MonitorSettings: ...
+    def __getnewargs_ex__(self) -> tuple[tuple[()], dict[str, Any]]:
+        """Pickling: the constructor's keywords (``to_dict``)."""
     def to_dict(self) -> dict[str, Any]:
         """Every field as a dict, as the constructor takes it back."""
     @property

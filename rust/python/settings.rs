@@ -298,6 +298,15 @@ impl PyMpcSettings {
     fn to_dict<'py>(slf: &Bound<'py, Self>) -> PyResult<Bound<'py, PyDict>> {
         fields_dict(slf.as_any(), &MPC_FIELDS)
     }
+    /// Pickling: the constructor's keywords (`to_dict`).
+    fn __getnewargs_ex__<'py>(
+        slf: &Bound<'py, Self>,
+    ) -> PyResult<(Bound<'py, PyTuple>, Bound<'py, PyDict>)> {
+        Ok((
+            PyTuple::empty(slf.py()),
+            fields_dict(slf.as_any(), &MPC_FIELDS)?,
+        ))
+    }
     /// Prediction steps `N`.
     #[getter]
     fn horizon(&self) -> usize {
@@ -536,6 +545,15 @@ impl PyTvlqrSettings {
     fn to_dict<'py>(slf: &Bound<'py, Self>) -> PyResult<Bound<'py, PyDict>> {
         fields_dict(slf.as_any(), &TVLQR_FIELDS)
     }
+    /// Pickling: the constructor's keywords (`to_dict`).
+    fn __getnewargs_ex__<'py>(
+        slf: &Bound<'py, Self>,
+    ) -> PyResult<(Bound<'py, PyTuple>, Bound<'py, PyDict>)> {
+        Ok((
+            PyTuple::empty(slf.py()),
+            fields_dict(slf.as_any(), &TVLQR_FIELDS)?,
+        ))
+    }
     /// State weight per grid step (2n, 2n) as given (`None`: `diag(10·I, I)`).
     #[getter]
     #[allow(non_snake_case)]
@@ -623,6 +641,15 @@ impl PyMonitorSettings {
     /// Every field as a dict, as the constructor takes it back.
     fn to_dict<'py>(slf: &Bound<'py, Self>) -> PyResult<Bound<'py, PyDict>> {
         fields_dict(slf.as_any(), &MONITOR_FIELDS)
+    }
+    /// Pickling: the constructor's keywords (`to_dict`).
+    fn __getnewargs_ex__<'py>(
+        slf: &Bound<'py, Self>,
+    ) -> PyResult<(Bound<'py, PyTuple>, Bound<'py, PyDict>)> {
+        Ok((
+            PyTuple::empty(slf.py()),
+            fields_dict(slf.as_any(), &MONITOR_FIELDS)?,
+        ))
     }
     /// Largest joint-rate prediction error tolerated, rad/s.
     #[getter]
