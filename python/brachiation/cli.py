@@ -92,8 +92,11 @@ def _settings_args(p: argparse.ArgumentParser) -> None:
             f"{cls.__name__} (flags override [{table}] of --config; weights: one number "
             "for w·I or the diagonal)"
         )
+        defaults = cls().to_dict()
         for name, kind in cls.FIELDS:
             doc = (getattr(cls, name).__doc__ or name).strip().split("\n\n")[0]
+            if defaults[name] is not None and kind not in ("weight", "obstacles"):
+                doc = f"{doc.rstrip('.')} (default {defaults[name]})."
             flags = [settings_flag(table, name)]
             if (table, name) in _FLAG_ALIASES:
                 flags.append(_FLAG_ALIASES[table, name])
