@@ -4,9 +4,11 @@
 from brachiation._core import (
     BrachiationError,
     NonFiniteError,
+    NotResetError,
     ParameterError,
     ShapeError,
     SolverError,
+    StateError,
 )
 
 
@@ -52,11 +54,6 @@ class MissingDependencyError(BrachiationError, ImportError):
     installed; the message names it and how to install it."""
 
 
-class NotResetError(BrachiationError, RuntimeError):
-    """A controller or a :class:`~brachiation.Replanner` was used (stepped, asked for its
-    reference, its monitor or a re-plan) before ``reset(plan)``."""
-
-
 class TraversalError(SolverError):
     """A ladder traversal stopped at a swing. ``traversal`` is the
     :class:`~brachiation.traversal.Traversal` so far (its plans and runs up to the failure)."""
@@ -79,6 +76,7 @@ __all__ = [
     "RunFileError",
     "ShapeError",
     "SolverError",
+    "StateError",
     "TraversalError",
     "UnreachableTargetError",
 ]

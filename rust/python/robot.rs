@@ -117,7 +117,7 @@ impl PyRobot {
             link_radius,
             torque_limit,
         )
-        .map_err(PyCoreError)?;
+        .map_err(PyCoreError::from)?;
         // Unset bounds keep the robot's defaults (CONVENTIONS.md, `brachiation::model`).
         let bound = |o: Option<&Bound<'_, PyAny>>, name: &str, default: &[f64]| match o {
             Some(o) => param(o, name),
@@ -131,7 +131,7 @@ impl PyRobot {
         let inner = inner
             .with_joint_limits(q_min, q_max, qd_max)
             .and_then(|r| r.with_joint_friction(damping, friction))
-            .map_err(PyCoreError)?;
+            .map_err(PyCoreError::from)?;
         Ok(PyRobot { inner })
     }
 
@@ -316,7 +316,10 @@ impl PyRobot {
         py: Python<'py>,
         q: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        let m = self.inner.mass_matrix(&self.q(q)?).map_err(PyCoreError)?;
+        let m = self
+            .inner
+            .mass_matrix(&self.q(q)?)
+            .map_err(PyCoreError::from)?;
         Ok(mat_to_py(py, &m))
     }
 
@@ -332,7 +335,7 @@ impl PyRobot {
         let b = self
             .inner
             .bias(&self.q(q)?, &self.qd(qd)?)
-            .map_err(PyCoreError)?;
+            .map_err(PyCoreError::from)?;
         Ok(to_py1(py, b.as_slice().to_vec()))
     }
 
@@ -342,7 +345,7 @@ impl PyRobot {
         py: Python<'py>,
         q: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        let g = self.inner.gravity(&self.q(q)?).map_err(PyCoreError)?;
+        let g = self.inner.gravity(&self.q(q)?).map_err(PyCoreError::from)?;
         Ok(to_py1(py, g.as_slice().to_vec()))
     }
 
@@ -360,7 +363,7 @@ impl PyRobot {
         let a = self
             .inner
             .forward_dynamics(&self.q(q)?, &self.qd(qd)?, &self.tau(tau)?)
-            .map_err(PyCoreError)?;
+            .map_err(PyCoreError::from)?;
         Ok(to_py1(py, a.as_slice().to_vec()))
     }
 
@@ -380,7 +383,7 @@ impl PyRobot {
         let f = self
             .inner
             .inverse_dynamics(&self.q(q)?, &self.qd(qd)?, &qdd)
-            .map_err(PyCoreError)?;
+            .map_err(PyCoreError::from)?;
         Ok(to_py1(py, f.as_slice().to_vec()))
     }
 
@@ -393,7 +396,7 @@ impl PyRobot {
         let pts = self
             .inner
             .joint_positions(&self.q(q)?)
-            .map_err(PyCoreError)?;
+            .map_err(PyCoreError::from)?;
         let rows = pts.len();
         Ok(to_py2(py, rows, 2, pts.into_iter().flatten().collect()))
     }
@@ -404,7 +407,7 @@ impl PyRobot {
         py: Python<'py>,
         q: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        let t = self.inner.tip(&self.q(q)?).map_err(PyCoreError)?;
+        let t = self.inner.tip(&self.q(q)?).map_err(PyCoreError::from)?;
         Ok(to_py1(py, t.to_vec()))
     }
 
@@ -414,7 +417,10 @@ impl PyRobot {
         py: Python<'py>,
         q: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        let j = self.inner.tip_jacobian(&self.q(q)?).map_err(PyCoreError)?;
+        let j = self
+            .inner
+            .tip_jacobian(&self.q(q)?)
+            .map_err(PyCoreError::from)?;
         Ok(mat_to_py(py, &j))
     }
 
@@ -428,7 +434,7 @@ impl PyRobot {
         let v = self
             .inner
             .tip_velocity(&self.q(q)?, &self.qd(qd)?)
-            .map_err(PyCoreError)?;
+            .map_err(PyCoreError::from)?;
         Ok(to_py1(py, v.to_vec()))
     }
 
@@ -437,7 +443,7 @@ impl PyRobot {
         Ok(self
             .inner
             .energy(&self.q(q)?, &self.qd(qd)?)
-            .map_err(PyCoreError)?)
+            .map_err(PyCoreError::from)?)
     }
 
     /// Exact continuous-time Jacobians of xdot = f(x, u) at (q, qd, tau).
@@ -455,7 +461,7 @@ impl PyRobot {
         let (a, b) = self
             .inner
             .linearize(&self.q(q)?, &self.qd(qd)?, &self.tau(tau)?)
-            .map_err(PyCoreError)?;
+            .map_err(PyCoreError::from)?;
         Ok((mat_to_py(py, &a), mat_to_py(py, &b)))
     }
 
@@ -475,7 +481,7 @@ impl PyRobot {
         let g = self
             .inner
             .generalized_force(&self.q(q)?, link, s, [f[0], f[1]])
-            .map_err(PyCoreError)?;
+            .map_err(PyCoreError::from)?;
         Ok(to_py1(py, g.as_slice().to_vec()))
     }
 
@@ -543,7 +549,7 @@ fn simulate<'py>(
     let r = robot.inner.clone();
     let states = py
         .detach(move || crate::integrate::rollout(&r, &x0, &tau, dt, None))
-        .map_err(PyCoreError)?;
+        .map_err(PyCoreError::from)?;
     let rows = states.len() / (2 * n);
     Ok(to_py2(py, rows, 2 * n, states))
 }

@@ -29,7 +29,7 @@ def make_plan(sc: Scenario, *, obstacles=None):
 
 
 def make_mpc(sc: Scenario):
-    return MPC(sc.robot, horizon=sc.mpc_horizon, dt=sc.mpc_dt)
+    return MPC(sc.robot, settings=sc.mpc)
 
 
 def demo(sc: Scenario, out: str | Path, *, quiet: bool = False) -> dict:
