@@ -120,10 +120,9 @@ def test_the_paths_from_before_the_closedloop_split_still_import():
     assert closedloop.MISS_TOLERANCE == runs.MISS_TOLERANCE and closedloop.FORMAT == runs.FORMAT
 
 
-LOCAL_IMPORTS_PENDING = {"brachiation.cli"}
-"""Modules whose function-local imports are not yet hoisted or explained (cli.py belongs to
-another change; see issue 25): their case is a strict xfail, so fixing one fails until it is
-taken off this list."""
+LOCAL_IMPORTS_PENDING: set[str] = set()
+"""Modules whose function-local imports are not yet hoisted or explained: their case is a
+strict xfail, so fixing one fails until it is taken off this list (none left)."""
 
 
 def _unexplained_local_imports(path: Path) -> list[str]:

@@ -14,8 +14,15 @@ import argparse
 import sys
 import traceback
 
+from brachiation._core import Obstacle
+from brachiation.closedloop import track
 from brachiation.config import SETTINGS_TABLES, Scenario, load, robot_from_table, settings_from
-from brachiation.errors import ConfigError
+from brachiation.control import TVLQR, OpenLoop, PDFeedforward
+from brachiation.errors import BrachiationError, ConfigError, PlanningError, SolverError
+from brachiation.experiments.common import out_dir, plan_metrics, run_metrics, write_json
+from brachiation.export import export
+from brachiation.planning import Plan
+from brachiation.player import cli as player_cli
 
 EXIT_INTERNAL = 1
 EXIT_BAD_INPUT = 2
@@ -128,7 +135,6 @@ def _settings_from_args(a: argparse.Namespace, sc: Scenario) -> dict:
 def scenario_from_args(a: argparse.Namespace, base: Scenario | None = None) -> Scenario:
     """The scenario ``base`` (default: the paper's tracking scenario) with ``--config`` on top,
     overridden by explicit flags: an explicit value always wins, even one equal to a default."""
-    from brachiation._core import Obstacle
 
     sc = load(getattr(a, "config", None), base)
     table = {}
@@ -295,8 +301,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _cmd_plan(a, sc):
+    # local: plots and the experiments import matplotlib (+0.7 s at every CLI start)
     from brachiation import plots
-    from brachiation.experiments.common import out_dir, plan_metrics, write_json
     from brachiation.experiments.tracking import make_plan
 
     out = out_dir(a.out)
@@ -318,12 +324,9 @@ def _cmd_plan(a, sc):
 
 
 def _cmd_track(a, sc):
+    # local: plots and the experiments import matplotlib (+0.7 s at every CLI start)
     from brachiation import plots
-    from brachiation.closedloop import track
-    from brachiation.control import TVLQR, OpenLoop, PDFeedforward
-    from brachiation.experiments.common import out_dir, run_metrics, write_json
     from brachiation.experiments.tracking import make_mpc, make_plan
-    from brachiation.planning import Plan
 
     out = out_dir(a.out)
     p = Plan.load(a.plan) if a.plan else make_plan(sc)
@@ -353,6 +356,7 @@ def _cmd_track(a, sc):
 
 
 def _cmd_animate(a):
+    # local: plots and the experiments import matplotlib (+0.7 s at every CLI start)
     from brachiation.animate import animate
 
     path = animate(a.run, a.out, fps=a.fps)
@@ -360,7 +364,6 @@ def _cmd_animate(a):
 
 
 def _cmd_export(a, sc):
-    from brachiation.export import export
 
     export(sc.robot, a.format, a.out)
     print(f"wrote {a.out}")
@@ -369,10 +372,10 @@ def _cmd_export(a, sc):
 def run(argv: list[str] | None = None) -> int:
     ap = build_parser()
     a = ap.parse_args(argv)
-    from brachiation.errors import BrachiationError, PlanningError, SolverError
 
     try:
         if a.command == "sweep":
+            # local: plots and the experiments import matplotlib (+0.7 s at every CLI start)
             from brachiation.experiments.sweep import run_sweep
 
             run_sweep(
@@ -390,17 +393,17 @@ def run(argv: list[str] | None = None) -> int:
             _cmd_animate(a)
             return 0
         if a.command == "player":
-            from brachiation.player import cli as player_cli
-
             player_cli(a)
             return 0
         if a.command == "avoid":
+            # local: plots and the experiments import matplotlib (+0.7 s at every CLI start)
             from brachiation.experiments.avoidance import avoid, default_scenario
 
             avoid(scenario_from_args(a, default_scenario()), a.out)
             return 0
         sc = scenario_from_args(a)
         if a.command == "demo":
+            # local: plots and the experiments import matplotlib (+0.7 s at every CLI start)
             from brachiation.experiments.tracking import demo
 
             demo(sc, a.out)
@@ -409,9 +412,11 @@ def run(argv: list[str] | None = None) -> int:
         elif a.command == "track":
             return _cmd_track(a, sc)
         elif a.command == "robustness":
+            # local: plots and the experiments import matplotlib (+0.7 s at every CLI start)
             from brachiation.experiments.robustness import robustness
 
             if a.map:
+                # local: plots and the experiments import matplotlib (+0.7 s at every CLI start)
                 from brachiation.experiments.hitmap import hit_map
 
                 hit_map(
@@ -434,6 +439,7 @@ def run(argv: list[str] | None = None) -> int:
                     latency=a.latency,
                 )
         elif a.command == "ladder":
+            # local: plots and the experiments import matplotlib (+0.7 s at every CLI start)
             from brachiation.experiments.traversal import ladder_experiment
 
             if len(a.bars) % 2:
