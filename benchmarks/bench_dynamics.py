@@ -18,8 +18,11 @@ Pinocchio model is built programmatically. The criterion numbers come from
 ``cargo bench --bench hot_paths`` run by this script (``--no-criterion`` reuses the last run's
 ``target/criterion`` estimates if present).
 
-Writes ``benchmarks/results/dynamics.json``. Run: ``python benchmarks/bench_dynamics.py``
-(``--quick`` for fewer repeats).
+Writes ``benchmarks/results/dynamics.json`` with its provenance (``provenance.stamp``: the
+digest of the Rust sources the timed extension is built from, and the load before and after;
+``tests/test_readme_numbers.py`` fails when the digest is not the tree's). Run:
+``python benchmarks/bench_dynamics.py`` after ``maturin develop --release`` or a wheel
+install of the same tree (``--quick`` for fewer repeats).
 """
 
 from __future__ import annotations
@@ -38,6 +41,7 @@ import numpy as np
 import pinocchio as pin
 
 import brachiation as br
+from provenance import load, stamp
 
 ROOT = Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "benchmarks" / "results" / "dynamics.json"
@@ -225,6 +229,7 @@ def main() -> None:
             raise SystemExit(f"{key} disagrees with brachiation by {err:.2e} > 1e-9")
 
     crit = criterion_estimates(run=not args.no_criterion)
+    load_before = load()
 
     # (table, method, fn, calls per block, units per call): µs per unit. The methods are timed in
     # interleaved rounds, so that load from other processes hits all of them alike.
@@ -327,6 +332,12 @@ def main() -> None:
     )
     print(f"\nrollout: brachiation simulate is {speedup:.1f}× faster than MuJoCo's RK4 rollout")
 
+    provenance = stamp(load_before)
+    if not provenance["quiet"]:
+        print(
+            f"warning: load {provenance['load_before']} → {provenance['load_after']}: another "
+            "process shared the cores; re-run on a quiet machine"
+        )
     RESULTS.parent.mkdir(parents=True, exist_ok=True)
     result = {
         "scenario": "paper robot, q0=[-2.35,0,-1.55,0] at rest, unforced, RK4, dt=1 ms, 2000 steps",
@@ -346,6 +357,7 @@ def main() -> None:
             "numpy": np.__version__,
         },
         "repeats": rep,
+        "provenance": provenance,
     }
     tmp = RESULTS.with_suffix(".json.tmp")
     tmp.write_text(json.dumps(result, indent=2, ensure_ascii=False) + "\n")

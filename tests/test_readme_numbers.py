@@ -40,6 +40,32 @@ def test_readme_blocks_agree_with_the_results_files():
         assert old[m["name"]] == m["body"], f"README block {m['name']!r} differs from the JSON"
 
 
+def test_the_dynamics_timings_are_of_this_tree_on_a_quiet_machine():
+    """The binding timings beside MuJoCo's and Pinocchio's are of the code in this tree: the
+    stored digest of the sources the extension is built from must be the tree's (a file timed
+    on a build before the conversion fast path once said 3.4 µs for a 1.4 µs call)."""
+    provenance = _module(ROOT / "benchmarks" / "provenance.py", "provenance")
+    stamp = _results("dynamics")["provenance"]
+    assert stamp["source_digest"] == provenance.source_digest(), (
+        "benchmarks/results/dynamics.json timed another build of the core: re-run "
+        "`python benchmarks/bench_dynamics.py` and `python benchmarks/readme_tables.py`"
+    )
+    assert stamp["quiet"], f"timed under load {stamp['load_before']} → {stamp['load_after']}"
+
+
+def test_the_source_digest_sees_every_rust_edit(tmp_path):
+    provenance = _module(ROOT / "benchmarks" / "provenance.py", "provenance")
+    (tmp_path / "rust").mkdir()
+    for name in ("Cargo.toml", "Cargo.lock"):
+        (tmp_path / name).write_text(name)
+    (tmp_path / "rust" / "lib.rs").write_text("fn f() {}\n")
+    before = provenance.source_digest(tmp_path)
+    (tmp_path / "rust" / "lib.rs").write_text("fn f() { }\n")
+    assert provenance.source_digest(tmp_path) != before
+    (tmp_path / "rust" / "lib.rs").write_text("fn f() {}\n")
+    assert provenance.source_digest(tmp_path) == before
+
+
 def test_a_changed_result_changes_the_readme(monkeypatch):
     tables = _module(ROOT / "benchmarks" / "readme_tables.py", "readme_tables")
     real = tables.load
