@@ -408,3 +408,44 @@ def test_player_refuses_text_it_cannot_write(run_file, tmp_path, kw, named):
     with pytest.raises(br.ParameterError, match=re.escape(named)):
         br.write_html(run_file[0], page, **kw)
     assert not page.exists()
+
+
+@pytest.fixture(scope="module")
+def paper_plan():
+    return br.plan(br.Robot.paper(), Q0, target=(0.8, 0.0))
+
+
+@pytest.mark.parametrize(
+    ("kw", "named"),
+    [
+        ({"T_extra": 20.0}, r"up to T \+ T_extra = 21.\d+ s: 425 knots .* max_knots = 100"),
+        ({"T_extra": 1e6}, r"more than the limit max_knots = 100 .*Replanner\(max_knots=…\)"),
+        ({"dt": 1e-4}, r"knots at dt = 0.0001 s, more than the limit max_knots = 100"),
+        ({"T_min": 1e6}, r"`T_min` = 1e\+06 s is not shorter than the longest re-plan"),
+    ],
+)
+def test_a_replanner_refuses_nlps_past_its_knot_limit_before_building(paper_plan, kw, named):
+    """``T_extra=20`` took 96 s and 2.5 GB in reset; 1e6, ``T_min=1e6`` or ``dt=1e-4`` never
+    returned."""
+    rp = br.Replanner(br.Planner(paper_plan.robot), (0.8, 0.0), **kw)
+    with pytest.raises(br.ParameterError, match=named):
+        rp.reset(paper_plan)
+    assert rp.planner._nlps == {} and rp.plan is None
+
+
+def test_a_replanner_takes_only_finite_times_and_its_own_replans(paper_plan):
+    rp = br.Replanner(br.Planner(paper_plan.robot), (0.8, 0.0), max_knots=40)
+    with pytest.raises(br.ParameterError, match="`t0` must be finite"):
+        rp.reset(paper_plan, t0=math.nan)
+    rp.reset(paper_plan)
+    q, qd, _ = paper_plan.at(0.3)
+    with pytest.raises(br.ParameterError, match="`t` must be finite"):
+        rp.solve(math.nan, np.ravel(q), np.ravel(qd))
+    r = rp.solve(0.3, np.ravel(q), np.ravel(qd))
+    other = br.Replanner(br.Planner(paper_plan.robot), (0.8, 0.0), max_knots=40)
+    other.reset(paper_plan)
+    with pytest.raises(br.ParameterError, match="not a re-plan of this Replanner"):
+        other.adopt(r, 0.35)
+    with pytest.raises(br.ParameterError, match="`t_applied` must be finite"):
+        rp.adopt(r, math.inf)
+    assert rp.adopt(r, 0.35).t_applied == 0.35

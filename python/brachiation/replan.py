@@ -56,6 +56,7 @@ from brachiation.control import reference_samples
 from brachiation.errors import BrachiationError, NotResetError, ParameterError
 from brachiation.planning import Plan, Planner, freefall_time
 from brachiation.validate import count as _count
+from brachiation.validate import finite as _finite
 from brachiation.validate import positive as _positive
 from brachiation.validate import vector as _vector
 
@@ -82,6 +83,11 @@ re-plans, 20 of 24 verified at 80 ms against 22 at 250 ms.)"""
 APPROACH = (0.1, 0.05)
 """Re-planned swings: over their last 0.1 s the tip moves at most at 0.05 m/s (over the hit
 map this halves the tip speed the tracked swing ends with against a 0.05 s window)."""
+MAX_KNOTS = 100
+"""Most knots of the longest re-plan NLP (5 s at :data:`REPLAN_DT`; the paper's swing needs
+35). :meth:`Replanner.reset` builds one NLP per multiple of :data:`KNOT_BUCKET` up to it, so
+their total grows with its square: ``T_extra = 20`` s asked for 84 NLPs, 96 s and 2.5 GB.
+``Replanner(max_knots=…)`` raises it."""
 TORQUE_HEADROOM = 0.8
 """Re-planned swings use at most this fraction of the torque limit."""
 MAX_MULTIPLIER = 1e7
@@ -183,6 +189,8 @@ class Replanner:
             (:meth:`predicts_miss`); the prediction's wall time counts into the latency.
             Under large model error the tip can stray past the monitor's threshold while the
             tracking still recovers, and a re-plan from the same wrong model does not help.
+        max_knots: knots of the longest re-plan NLP at most (default :data:`MAX_KNOTS`);
+            :meth:`reset` refuses a plan whose ``T + T_extra`` needs more, before building any.
 
     Before :meth:`reset`, :attr:`monitor`, :meth:`swing_time`, :meth:`solve`, :meth:`tip_ref`
     and :meth:`step` raise :class:`~brachiation.NotResetError`.
@@ -205,6 +213,7 @@ class Replanner:
         approach=APPROACH,
         torque_headroom: float = TORQUE_HEADROOM,
         check_outcome: bool = True,
+        max_knots: int = MAX_KNOTS,
     ):
         if not isinstance(planner, Planner):
             raise ParameterError(
@@ -224,7 +233,9 @@ class Replanner:
             approach=approach,
             torque_headroom=torque_headroom,
             max_multiplier=MAX_MULTIPLIER,
+            max_obstacles=planner.max_obstacles,
         )
+        self.max_knots = _count(max_knots, "max_knots", KNOT_BUCKET)
         self.robot = planner.robot
         self.target = _vector(target, "target", 2)
         if settings is None:
@@ -258,9 +269,24 @@ class Replanner:
             raise ParameterError(f"`plan` must be a brachiation.Plan, got {type(plan).__name__}")
         if plan.robot != self.robot:
             raise ParameterError("`plan` was made for another robot than the planner's")
-        self._plan, self._origin = plan, float(t0)
+        t0 = _finite(t0, "t0")
+        T_max = plan.T + self.T_extra
+        if self.T_min >= T_max:
+            raise ParameterError(
+                f"`T_min` = {self.T_min:g} s is not shorter than the longest re-plan, the plan's "
+                f"T + T_extra = {T_max:g} s: lower T_min or raise T_extra"
+            )
+        N = self._knots(T_max)
+        if N > self.max_knots:
+            raise ParameterError(
+                f"re-plans of this swing may last up to T + T_extra = {T_max:g} s: {N} knots at "
+                f"dt = {self.planner.dt:g} s, more than the limit max_knots = {self.max_knots} "
+                "(one NLP is built per 5 knots up to it): lower T_extra, raise dt, or raise "
+                "the limit with Replanner(max_knots=…)"
+            )
+        self._plan, self._origin = plan, t0
         # Every re-plan of this run stays within the NLPs built here (none is built mid-run).
-        self._T_max = plan.T + self.T_extra
+        self._T_max = T_max
         self.replans = []
         self._monitor = Monitor(self.robot, self.settings)
         for N in range(KNOT_BUCKET, self._knots(self._T_max) + 1, KNOT_BUCKET):
@@ -363,6 +389,7 @@ class Replanner:
         applied) and records it in :attr:`replans`."""
         if self._plan is None:
             raise NotResetError("call Replanner.reset(plan) before re-planning")
+        t = _finite(t, "t")
         q = _vector(q, "q", self.robot.n)
         qd = _vector(qd, "qd", self.robot.n)
         t_trigger = t if t_trigger is None else float(t_trigger)
@@ -409,6 +436,11 @@ class Replanner:
 
     def adopt(self, r: Replan, t_applied: float) -> Replan:
         """Marks ``r`` applied at run time ``t_applied`` s: it becomes the current plan."""
+        if not any(r is mine for mine in self.replans):
+            raise ParameterError(
+                "`r` is not a re-plan of this Replanner's current run (adopt what solve returned)"
+            )
+        t_applied = _finite(t_applied, "t_applied")
         done = Replan(**{**r.__dict__, "t_applied": float(t_applied), "overrun": self._overran(r)})
         self.replans[self.replans.index(r)] = done
         if r.success:

@@ -54,6 +54,19 @@ def vector(x, name: str, size: int) -> np.ndarray:
     return a.copy()
 
 
+def finite(x, name: str) -> float:
+    """``x`` as a finite float (a time, a coordinate)."""
+    if isinstance(x, bool):
+        raise ParameterError(f"`{name}` must be a number, got {x!r}")
+    try:
+        v = float(x)
+    except (TypeError, ValueError):
+        raise ParameterError(f"`{name}` must be a number, got {x!r}") from None
+    if not math.isfinite(v):
+        raise ParameterError(f"`{name}` must be finite, got {x!r}")
+    return v
+
+
 def nonnegative(x, name: str) -> float:
     """``x`` as a finite float ≥ 0."""
     try:
