@@ -14,7 +14,8 @@ documented in the class's docstring) removed.
 
 A member that has no runtime docstring keeps its stub text and is listed (in both modes): its
 doc comment is missing in Rust. Module-level constants (``DEFAULT_MARGIN``) cannot carry a
-runtime docstring and keep the stub's; so does the stub's module docstring. A stub-only class
+runtime docstring and keep the stub's, as do class constants (``MPCSettings.FIELDS``, a
+tuple: its ``__doc__`` is ``tuple``'s); so does the stub's module docstring. A stub-only class
 (``_ControllerCore``) takes its members' texts from the first runtime class deriving from it.
 """
 
@@ -65,6 +66,17 @@ def runtime_doc(obj: object) -> str | None:
     if not isinstance(doc, str) or not doc.strip():
         return None
     return inspect.cleandoc(doc)
+
+
+def _is_constant(obj: object) -> bool:
+    """Whether ``obj`` is a plain value (a class constant), which carries no docstring of its
+    own: not a class, not callable, not a descriptor (a property, a method)."""
+    return (
+        obj is not None
+        and not inspect.isclass(obj)
+        and not callable(obj)
+        and not hasattr(type(obj), "__get__")
+    )
 
 
 def _docstring_expr(body: list[ast.stmt]) -> ast.Expr | None:
@@ -139,15 +151,13 @@ def entries(tree: ast.Module, core: object) -> list[Entry]:
                 elif isinstance(m, ast.AnnAssign) and isinstance(m.target, ast.Name):
                     name = m.target.id
                     obj = _member(runtime_cls, name) if runtime_cls is not None else None
-                    out.append(
-                        Entry(
-                            f"{node.name}.{name}",
-                            m,
-                            _attr_doc(node.body, i),
-                            runtime_doc(obj),
-                            None,
-                        )
-                    )
+                    doc = _attr_doc(node.body, i)
+                    if _is_constant(obj):
+                        # its `__doc__` is its type's: the stub's text is the only one
+                        text = None if doc is None else inspect.cleandoc(doc.value.value)  # type: ignore[attr-defined]
+                    else:
+                        text = runtime_doc(obj)
+                    out.append(Entry(f"{node.name}.{name}", m, doc, text, None))
     return out
 
 

@@ -215,3 +215,16 @@ def test_a_written_docstring_reads_back_as_its_text(text, indent):
     tree = ast.parse(src)
     fn = tree.body[0] if indent == "    " else tree.body[0].body[0]  # type: ignore[attr-defined]
     assert ast.get_docstring(fn) == text
+
+
+def test_a_class_constant_keeps_the_stub_text():
+    """``MPCSettings.FIELDS`` is a tuple, whose ``__doc__`` is ``tuple``'s: the stub's text is
+    its only one, kept as it is (not replaced by ``tuple``'s, not listed as drift)."""
+    found = {e.qualname: e for e in sync.entries(ast.parse(sync.STUB.read_text("utf-8")), core)}
+    for name in ["MPCSettings.FIELDS", "TVLQRSettings.FIELDS", "MonitorSettings.FIELDS"]:
+        e = found[name]
+        assert e.stub is not None and "(name, kind)" in e.stub, name
+        assert e.runtime == e.stub, name
+    assert found["MPCSettings.horizon"].runtime == inspect.cleandoc(
+        core.MPCSettings.horizon.__doc__
+    )

@@ -62,7 +62,7 @@ DEFAULT_MARGIN: float
 # --- errors (rust/python/convert.rs) -----------------------------------------------------------
 
 class BrachiationError(Exception):
-    """Base class of the library's own errors that are neither bad input nor solver failures."""
+    """Base class of every error raised by brachiation."""
 
 class ShapeError(BrachiationError, ValueError):
     """An array argument has the wrong shape or length (or is not numeric)."""
@@ -71,17 +71,22 @@ class NonFiniteError(BrachiationError, ValueError):
     """An array argument contains NaN or inf (or the state made the mass matrix singular)."""
 
 class ParameterError(BrachiationError, ValueError):
-    """A model or controller parameter is non-physical (non-positive, non-finite, out of range)."""
+    """A model or controller parameter is non-physical (non-positive, non-finite, out of
+    range) or of the wrong type.
+    """
 
 class SolverError(BrachiationError, RuntimeError):
     """A numerical solver failed; the message carries its status."""
 
 class StateError(BrachiationError, RuntimeError):
     """An object was called in a state that does not allow the call (e.g. a finished
-    ClosedLoop)."""
+    ``ClosedLoop``).
+    """
 
 class NotResetError(StateError):
-    """A controller was stepped (or asked for its reference) before ``reset(plan)``."""
+    """A controller or a ``Replanner`` was used before ``reset(plan)``: stepped, or asked
+    for its reference, its monitor or a re-plan.
+    """
 
 # --- robot and simulation (rust/python/robot.rs) -----------------------------------------------
 
@@ -694,8 +699,10 @@ class _ControllerCore:
 
 @final
 class ReferenceCore:
-    """A plan's reference at the control rate, evaluated at any time: the samples interpolated
-    linearly, then the final pose at rest with the grasp-holding torque."""
+    """A plan's reference at the control rate, evaluated at any time: the samples
+    interpolated linearly, then the final pose at rest with the grasp-holding torque (the
+    core's ``Reference``, as every controller and the runner see it).
+    """
 
     def __new__(
         cls, robot: Robot, t: ArrayLike, q: ArrayLike, qd: ArrayLike, tau: ArrayLike
@@ -712,10 +719,17 @@ _Weight = float | ArrayLike
 @final
 class MPCSettings:
     """Every option of the MPC, frozen: a wrapper of the core's ``MpcConfig``, which owns the
-    defaults and checks every value when the settings are made (the weights' sizes when the
-    controller is built). ``blocks``, ``Q``, ``W``, ``R``, ``clearance_steps`` left ``None``
-    take the core's default for the robot (the blocks and clearance steps: their defaults for
-    ``horizon``). A weight is a scalar (``s·I``), a vector (the diagonal) or a square matrix.
+    defaults and checks every value when the settings are made (the weights' sizes when
+    the controller is built). ``blocks``, ``Q``, ``W``, ``R``, ``clearance_steps`` left
+    ``None`` take the core's default for the robot (the blocks and clearance steps: their
+    defaults for ``horizon``). A weight is a scalar (``s·I``), a vector (the diagonal) or
+    a square matrix.
+
+    Raises:
+        ParameterError: a value out of range or of the wrong type, naming its field (an
+            unknown ``discretization``, ``prediction`` or ``linearize_about`` string too).
+        ShapeError: a weight that is not a number, a vector or a matrix of numbers.
+        NonFiniteError: a weight holding NaN or inf.
     """
 
     FIELDS: tuple[tuple[str, str], ...]
@@ -756,23 +770,23 @@ class MPCSettings:
         """Prediction step, s."""
     @property
     def blocks(self) -> list[int] | None:
-        """Input block lengths in prediction steps, summing to ``horizon`` (``None``: the
-        core's blocking of the horizon)."""
+        """Input block lengths in prediction steps, summing to ``horizon`` (``None``: the core's
+        blocking of the horizon).
+        """
     @property
     def Q(self) -> float | _F | None:
-        """State weight on ``[q − q_d, q̇ − q̇_d]`` (2n, 2n) as given (``None``:
-        ``diag(10·I_n, 1·I_n)``)."""
+        """State weight on ``[q − q_d, q̇ − q̇_d]`` (2n, 2n) as given
+        (``None``: ``diag(10·I_n, 1·I_n)``).
+        """
     @property
     def W(self) -> float | _F | None:
         """Tip weight (2, 2), 1/m², as given (``None``: ``1e6·I₂``)."""
     @property
     def R(self) -> float | _F | None:
-        """Input weight (n−1, n−1) on ``τ − τ_plan``, 1/(N·m)², as given (``None``:
-        ``1e-2·I``)."""
+        """Input weight (n−1, n−1) on ``τ − τ_plan``, 1/(N·m)², as given (``None``: ``1e-2·I``)."""
     @property
     def discretization(self) -> str:
-        """Discretisation of the prediction model: ``"exact"`` (zero-order hold) or
-        ``"euler"``."""
+        """Discretisation of the prediction model: ``"exact"`` (zero-order hold) or ``"euler"``."""
     @property
     def prediction(self) -> str:
         """Nominal trajectory of the prediction: ``"nonlinear"`` (RK4) or ``"linear"`` (the
@@ -808,8 +822,10 @@ class MPCSettings:
 
 @final
 class QPSnapshot:
-    """The condensed QP of one MPC step, not applied: ``min ½vᵀPv + qᵀv, lb ≤ v ≤ ub`` (v: per
-    block, the torque deviation from the plan) and Clarabel's solution."""
+    """The condensed QP of one MPC step, not applied, and Clarabel's solution:
+    ``min ½ vᵀ P v + qᵀ v``, ``lb ≤ v ≤ ub`` (``v``: per block, the torque deviations from
+    the plan, N·m).
+    """
 
     @property
     def P(self) -> _F:
@@ -840,34 +856,43 @@ class QPSnapshot:
         """Clarabel's interior-point iterations."""
     @property
     def clearance_pairs(self) -> list[tuple[int, int, int]]:
-        """``(step, link, obstacle)`` of each clearance row in use (step 1-based)."""
+        """``(step, link, obstacle)`` of each clearance row in use, R tuples (step 1-based)."""
     @property
     def clearance_A(self) -> _F:
-        """(R, nv) row coefficients: predicted clearance ``clearance_b + clearance_A @ x``, m."""
+        """(R, nv) coefficients of the clearance rows: the predicted clearance is
+        ``clearance_b + clearance_A @ v``, m.
+        """
     @property
     def clearance_b(self) -> _F:
-        """(R,) predicted clearances at ``x = 0``, margin included, m."""
+        """(R,) predicted clearances at ``v = 0``, margin included, m."""
     @property
     def clearance_nominal(self) -> _F:
-        """(R,) clearances at the rows' nominal configurations, margin included, m."""
+        """(R,) clearances ``c(q̄_k)`` of the rows at their nominal configurations, margin
+        included, m.
+        """
     @property
     def slack(self) -> float:
-        """The slack ≥ 0 shared by the rows, m (``clearance_b + clearance_A @ x ≥ −slack``)."""
+        """The clearance slack ≥ 0 shared by the rows in Clarabel's solution, m
+        (``clearance_b + clearance_A @ v ≥ −slack``).
+        """
 
 @final
 class MpcCore(_ControllerCore):
-    """The linear MPC (rust/mpc): linearise at the measured state, discretise, condense over the
-    horizon with blocked torque deviations from the plan, solve the box-constrained QP with
-    Clarabel, apply the first input."""
+    """The linear MPC (``rust/mpc``): linearise at the measured state, discretise, condense
+    over the horizon with blocked torque deviations from the plan, solve the box-constrained
+    QP with Clarabel, apply the first input. Use ``brachiation.MPC``, which documents the
+    defaults.
 
-    def __new__(cls, robot: Robot, settings: MPCSettings | None = None) -> MpcCore:
-        """``settings=None``: ``MPCSettings()``.
+    Args:
+        robot: the model robot the controller predicts with.
+        settings: every option (``None``: ``MPCSettings()``).
 
-        Raises:
-            ParameterError: zero horizon, blocks not summing to it, weights not symmetric PSD;
-                ShapeError: weights of the wrong size for ``robot``.
-        """
+    Raises:
+        ShapeError: a weight of the wrong size for ``robot``.
+        ParameterError: a weight that is not symmetric positive semidefinite.
+    """
 
+    def __new__(cls, robot: Robot, settings: MPCSettings | None = None) -> MpcCore: ...
     def qp(self, t: float, q: ArrayLike, qd: ArrayLike) -> QPSnapshot:
         """The condensed QP at (t, q, qd) and Clarabel's solution, without applying it."""
 
@@ -891,20 +916,30 @@ class MpcCore(_ControllerCore):
         linearisation is about it."""
     @property
     def last_times(self) -> tuple[float, float]:
-        """Wall times of the last step, s: (linearise + discretise + condense, QP)."""
+        """Wall times of the last step, s: (linearise + discretise + condense, QP solve)."""
 
 @final
 class OpenLoopCore(_ControllerCore):
-    """Replays the reference torques."""
+    """Open-loop replay of the reference torques, whatever the state (Rust core)."""
 
     def __new__(cls) -> OpenLoopCore: ...
 
 @final
 class PdCore(_ControllerCore):
-    """PD on the actuated joints plus the reference torque, saturated."""
+    """PD on the actuated joints plus the planned torque, saturated (Rust core); the passive
+    joint gets no feedback.
 
-    def __new__(cls, robot: Robot, kp: ArrayLike, kd: ArrayLike) -> PdCore:
-        """``kp`` N·m/rad, ``kd`` N·m·s/rad: (1,) or (n−1,), finite and ≥ 0."""
+    Args:
+        robot: the model robot.
+        kp: proportional gains (1,) (one for every actuated joint) or (n−1,), N·m/rad.
+        kd: derivative gains (1,) or (n−1,), N·m·s/rad.
+
+    Raises:
+        ShapeError: gains of another length.
+        ParameterError: a gain that is negative or not finite.
+    """
+
+    def __new__(cls, robot: Robot, kp: ArrayLike, kd: ArrayLike) -> PdCore: ...
     @property
     def kp(self) -> _F:
         """Proportional gains (n−1,), N·m/rad."""
@@ -919,8 +954,15 @@ class PdCore(_ControllerCore):
 class TVLQRSettings:
     """Every option of the TVLQR, frozen: a wrapper of the core's ``TvlqrConfig``, which owns
     the defaults and the validation. Weights left ``None`` take the core's default for the
-    robot (``Qf = None``: ``terminal_scale`` stage weights); a weight is a scalar, a vector
-    (the diagonal) or a square matrix."""
+    robot (``Qf = None``: ``terminal_scale`` stage weights); a weight is a scalar, a
+    vector (the diagonal) or a square matrix.
+
+    Raises:
+        ParameterError: a negative ``terminal_scale``, an unknown ``discretization``, or a
+            value of the wrong type, naming its field.
+        ShapeError: a weight that is not a number, a vector or a matrix of numbers.
+        NonFiniteError: a weight holding NaN or inf.
+    """
 
     FIELDS: tuple[tuple[str, str], ...]
     """``(name, kind)`` of every field, in the constructor's order (see
@@ -961,16 +1003,28 @@ class TVLQRSettings:
 
 @final
 class TvlqrCore(_ControllerCore):
-    """Time-varying LQR along the reference (discrete Riccati pass at ``reset``)."""
+    """Time-varying LQR along the reference (Rust core): a discrete Riccati pass at ``reset``
+    gives one gain per grid interval.
 
-    def __new__(cls, robot: Robot, settings: TVLQRSettings | None = None) -> TvlqrCore:
-        """``settings=None``: ``TVLQRSettings()``."""
+    Args:
+        robot: the model robot.
+        settings: every option (``None``: ``TVLQRSettings()``).
+
+    Raises:
+        ShapeError: a weight of the wrong size for ``robot``.
+        ParameterError: ``R`` not symmetric positive definite, or ``Q``, ``W``, ``Qf`` not
+            symmetric positive semidefinite.
+    """
+
+    def __new__(cls, robot: Robot, settings: TVLQRSettings | None = None) -> TvlqrCore: ...
     @property
     def settings(self) -> TVLQRSettings:
         """The settings in effect, weights resolved for the robot (``Qf`` stays ``None`` when
         unset)."""
     def gain(self, k: int) -> _F:
-        """Gain ``K_k`` (n−1, 2n) of reference interval ``k``."""
+        """Gain ``K_k`` (n−1, 2n) of grid interval ``k`` of the reference; ``ParameterError``
+        past the grid or before ``reset``.
+        """
     @property
     def robot(self) -> Robot:
         """The model robot the controller was built for."""
@@ -1037,7 +1091,11 @@ _Controller = MpcCore | TvlqrCore | PdCore | OpenLoopCore
 class MonitorSettings:
     """Thresholds of the measurement-only event monitor (see ``rust/control/monitor.rs``),
     frozen: a wrapper of the core's ``MonitorSettings``, which owns the defaults and the
-    validation."""
+    validation.
+
+    Raises:
+        ParameterError: a threshold or time that is negative, not finite or not a number.
+    """
 
     FIELDS: tuple[tuple[str, str], ...]
     """``(name, kind)`` of every field, in the constructor's order (see
@@ -1069,7 +1127,10 @@ class MonitorSettings:
 
 @final
 class Trigger:
-    """Why the monitor fired (run time in s)."""
+    """Why the monitor fired: run time ``t`` of the measurement it fired on, ``t_detect`` of
+    the first threshold crossing, ``reason`` (``"rate_jump"`` or ``"tip_deviation"``) and
+    the signal ``value`` (rad/s or m).
+    """
 
     @property
     def t(self) -> float:
@@ -1087,14 +1148,23 @@ class Trigger:
 @final
 class Monitor:
     """The measurement-only event monitor: the model's one-step prediction against the
-    measured rates, and the tip's deviation from the reference."""
+    measured rates, and the tip's deviation from the reference. Call
+    ``update(t, q, qd, applied, tip_ref)`` per control step on a real robot or another
+    simulator; ``ClosedLoop.advance`` calls it inside the loop.
+
+    Args:
+        robot: the model robot that predicts the rates.
+        settings: the thresholds (``None``: ``MonitorSettings()``).
+    """
 
     def __new__(cls, robot: Robot, settings: MonitorSettings | None = None) -> Monitor: ...
     def update(
         self, t: float, q: ArrayLike, qd: ArrayLike, applied: ArrayLike, tip_ref: ArrayLike
     ) -> Trigger | None:
-        """Feeds one measurement (``q``, ``qd`` (n,) at ``t`` s), the torque ``applied``
-        (n−1,) N·m from ``t`` on and the reference tip (2,) m; a ``Trigger`` when it fires."""
+        """Feeds one measurement (``q``, ``qd`` (n,) rad, rad/s at ``t`` s), the torque
+        ``applied`` (n−1,) N·m from ``t`` on, and the reference tip (2,) m at ``t``; returns a
+        ``Trigger`` when the monitor fires, else ``None``.
+        """
     def reset(self) -> None:
         """Forgets the previous measurement and any armed event."""
     @property
@@ -1106,8 +1176,10 @@ class Monitor:
 
 @final
 class ClosedLoop:
-    """The closed loop in pieces: ``advance`` to a step or an event, ``switch_reference``,
-    ``predict``, ``finish``."""
+    """The closed loop in pieces (``rust/control/runner.rs``): ``advance`` until a step or an
+    event, ``switch_reference`` to a new plan, ``predict`` from a measurement, ``finish``
+    for the histories (as ``run_closed_loop`` returns them).
+    """
 
     def __new__(
         cls,
@@ -1133,9 +1205,10 @@ class ClosedLoop:
         monitor: Monitor | None = None,
         grasp: Grasp | None = None,
     ) -> Trigger | str | None:
-        """Simulates to step ``until`` (GIL released): ``None`` when there, a ``Trigger`` when
-        the monitor fired, ``"failed"`` when the plant failed. ``contact`` and ``grasp`` are
-        the plant hooks (contacts first)."""
+        """Simulates up to step ``until`` (GIL released); returns ``None`` when it got there, a
+        ``Trigger`` when ``monitor`` fired, or the string ``"failed"`` when the plant failed.
+        ``contact`` and ``grasp`` are the plant hooks (contacts first).
+        """
     def switch_reference(
         self,
         controller: _Controller,
@@ -1146,7 +1219,8 @@ class ClosedLoop:
         t_origin: float,
     ) -> None:
         """Tracks the plan ``(t, q, qd, tau)`` from the next step on; its time 0 is run time
-        ``t_origin`` s (≤ now)."""
+        ``t_origin`` s (≤ now). The controller is reset on it (its step counts carry on).
+        """
     def predict(
         self,
         model: Robot,
@@ -1156,10 +1230,13 @@ class ClosedLoop:
         t0: float,
         steps: int,
     ) -> tuple[_F, _F]:
-        """The state ``steps`` periods after ``t0`` from the measured ``q``, ``qd``: ``model``
-        in closed loop with a duplicate of ``controller`` on the current reference."""
+        """Predicts the state ``steps`` control periods after run time ``t0`` from the measured
+        ``q``, ``qd`` (n,): the robot ``model`` in closed loop with a duplicate of
+        ``controller`` tracking the current reference (the core's ``predict_closed_loop``).
+        Returns ``(q, qd)``.
+        """
     def last_measurement(self) -> tuple[_F, _F]:
-        """The measurement the controller saw at the last step, ``(q, qd)``."""
+        """The measurement the controller saw at the last step: ``(q, qd)`` (n,) each."""
     @property
     def time(self) -> float:
         """Run time now, s."""
@@ -1167,8 +1244,9 @@ class ClosedLoop:
     def step_index(self) -> int:
         """Control steps simulated so far."""
     def finish(self) -> RunResult:
-        """Ends the run: its histories (as ``run_closed_loop`` returns them). Every call after
-        it (a second ``finish`` included) raises ``StateError``."""
+        """Ends the run: its histories (as ``run_closed_loop`` returns them). Every call after it
+        (a second ``finish`` included) raises ``StateError``.
+        """
 
 # --- grasp (rust/python/grasp.rs) ---------------------------------------------------------------
 

@@ -16,9 +16,9 @@ use super::StateError;
 use crate::control::{predict_closed_loop, ClosedLoop, Monitor, Pause, Trigger};
 use crate::plant::{Hooks, PlantHook};
 
-/// Why the monitor fired: run time `t` of the measurement it fired on, `t_detect` of the first
-/// threshold crossing, `reason` (`"rate_jump"` or `"tip_deviation"`) and the signal `value`
-/// (rad/s or m).
+/// Why the monitor fired: run time ``t`` of the measurement it fired on, ``t_detect`` of
+/// the first threshold crossing, ``reason`` (``"rate_jump"`` or ``"tip_deviation"``) and
+/// the signal ``value`` (rad/s or m).
 #[pyclass(name = "Trigger", module = "brachiation._core", get_all, frozen)]
 #[derive(Clone)]
 pub struct PyTrigger {
@@ -26,7 +26,7 @@ pub struct PyTrigger {
     pub t: f64,
     /// First threshold crossing, s.
     pub t_detect: f64,
-    /// `"rate_jump"` or `"tip_deviation"`.
+    /// ``"rate_jump"`` or ``"tip_deviation"``.
     pub reason: String,
     /// The signal at detection, rad/s or m.
     pub value: f64,
@@ -53,8 +53,14 @@ impl PyTrigger {
     }
 }
 
-/// The measurement-only event monitor: `update(t, q, qd, applied, tip_ref)` per control step
-/// on a real robot or another simulator; `ClosedLoop.advance` calls it inside the loop.
+/// The measurement-only event monitor: the model's one-step prediction against the
+/// measured rates, and the tip's deviation from the reference. Call
+/// ``update(t, q, qd, applied, tip_ref)`` per control step on a real robot or another
+/// simulator; ``ClosedLoop.advance`` calls it inside the loop.
+///
+/// Args:
+///     robot: the model robot that predicts the rates.
+///     settings: the thresholds (``None``: ``MonitorSettings()``).
 #[pyclass(name = "Monitor", module = "brachiation._core")]
 pub struct PyMonitor {
     pub inner: Monitor,
@@ -71,9 +77,9 @@ impl PyMonitor {
         })
     }
 
-    /// Feeds one measurement (`q`, `qd` (n,) rad, rad/s at `t` s), the torque `applied`
-    /// (n−1,) N·m from `t` on, and the reference tip (2,) m at `t`; returns a `Trigger` when
-    /// the monitor fires, else `None`.
+    /// Feeds one measurement (``q``, ``qd`` (n,) rad, rad/s at ``t`` s), the torque
+    /// ``applied`` (n−1,) N·m from ``t`` on, and the reference tip (2,) m at ``t``; returns a
+    /// ``Trigger`` when the monitor fires, else ``None``.
     fn update(
         &mut self,
         t: f64,
@@ -99,7 +105,7 @@ impl PyMonitor {
         self.inner.reset();
     }
 
-    /// `(prediction error rad/s, tip deviation m)` of the last update.
+    /// ``(prediction error rad/s, tip deviation m)`` of the last update.
     #[getter]
     fn last_signals(&self) -> (f64, f64) {
         self.inner.last_signals()
@@ -131,9 +137,9 @@ fn nan_ok(obj: &Bound<'_, PyAny>, arg: &str, n: usize) -> PyResult<Vec<f64>> {
     Ok(v)
 }
 
-/// The closed loop in pieces (`rust/control/runner.rs`): `advance` until a step or an event,
-/// `switch_reference` to a new plan, `finish` for the histories (the dict of
-/// `run_closed_loop`).
+/// The closed loop in pieces (``rust/control/runner.rs``): ``advance`` until a step or an
+/// event, ``switch_reference`` to a new plan, ``predict`` from a measurement, ``finish``
+/// for the histories (as ``run_closed_loop`` returns them).
 #[pyclass(name = "ClosedLoop", module = "brachiation._core")]
 pub struct PyClosedLoop {
     inner: Option<ClosedLoop>,
@@ -186,8 +192,9 @@ impl PyClosedLoop {
         })
     }
 
-    /// Simulates up to step `until` (GIL released); returns `None` when it got there, a
-    /// `Trigger` when `monitor` fired, or the string `"failed"` when the plant failed.
+    /// Simulates up to step ``until`` (GIL released); returns ``None`` when it got there, a
+    /// ``Trigger`` when ``monitor`` fired, or the string ``"failed"`` when the plant failed.
+    /// ``contact`` and ``grasp`` are the plant hooks (contacts first).
     #[pyo3(signature = (controller, until, contact=None, monitor=None, grasp=None))]
     fn advance<'py>(
         &mut self,
@@ -224,8 +231,8 @@ impl PyClosedLoop {
         })
     }
 
-    /// Tracks the plan `(t, q, qd, tau)` from the next step on; its time 0 is run time
-    /// `t_origin` s (≤ now). The controller is reset on it.
+    /// Tracks the plan ``(t, q, qd, tau)`` from the next step on; its time 0 is run time
+    /// ``t_origin`` s (≤ now). The controller is reset on it (its step counts carry on).
     #[allow(clippy::too_many_arguments)]
     fn switch_reference<'py>(
         &mut self,
@@ -248,9 +255,10 @@ impl PyClosedLoop {
         Ok(())
     }
 
-    /// Predicts the state `steps` control periods after run time `t0` from the measured `q`,
-    /// `qd` (n,): the controller's `model` in closed loop with a duplicate of `controller`
-    /// tracking the current reference (see `predict_closed_loop`). Returns `(q, qd)`.
+    /// Predicts the state ``steps`` control periods after run time ``t0`` from the measured
+    /// ``q``, ``qd`` (n,): the robot ``model`` in closed loop with a duplicate of
+    /// ``controller`` tracking the current reference (the core's ``predict_closed_loop``).
+    /// Returns ``(q, qd)``.
     #[allow(clippy::too_many_arguments)]
     fn predict<'py>(
         &mut self,
@@ -273,7 +281,7 @@ impl PyClosedLoop {
         predict(py, model, controller, &reference, q, qd, ahead)
     }
 
-    /// The measurement the controller saw at the last step: `(q, qd)` (n,) each.
+    /// The measurement the controller saw at the last step: ``(q, qd)`` (n,) each.
     fn last_measurement<'py>(&mut self, py: Python<'py>) -> PyResult<Pair<'py>> {
         let n = self.n;
         let m = self.get()?.last_measurement().to_vec();
@@ -292,8 +300,8 @@ impl PyClosedLoop {
         Ok(self.get()?.step_index())
     }
 
-    /// Ends the run: its histories (as `run_closed_loop` returns them). Every call after it
-    /// (a second `finish` included) raises `StateError`.
+    /// Ends the run: its histories (as ``run_closed_loop`` returns them). Every call after it
+    /// (a second ``finish`` included) raises ``StateError``.
     fn finish(&mut self) -> PyResult<PyRunResult> {
         let run = self.inner.take().ok_or_else(finished)?;
         Ok(PyRunResult {

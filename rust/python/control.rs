@@ -134,9 +134,9 @@ macro_rules! controller_class {
 
         #[pymethods]
         impl $class {
-            /// Sets the reference from plan arrays at the control rate (`robot`: the chain
-            /// they belong to), GIL released; `t0`: the caller's clock time (s) of the plan's
-            /// start. Clears the step counts.
+            /// Sets the reference from plan arrays at the control rate (``robot``: the chain they
+            /// belong to), GIL released; ``t0``: the caller's clock time (s) of the plan's start.
+            /// Clears the step counts.
             #[pyo3(signature = (robot, t, q, qd, tau, t0=0.0))]
             #[allow(clippy::too_many_arguments)]
             fn reset(
@@ -154,7 +154,7 @@ macro_rules! controller_class {
                 Ok(py.detach(|| c.reset(&r))?)
             }
 
-            /// Torque (n−1,) N·m for the measured state `q`, `qd` (n,) at time `t` s (the
+            /// Torque (n−1,) N·m for the measured state ``q``, ``qd`` (n,) at time ``t`` s (the
             /// plan's time).
             fn step<'py>(
                 &mut self,
@@ -166,7 +166,7 @@ macro_rules! controller_class {
                 Ok(self.step_with_info(py, t, q, qd)?.0)
             }
 
-            /// `step`, and whether it fell back to the saturated reference torque.
+            /// ``step``, and whether it fell back to the saturated reference torque.
             fn step_with_info<'py>(
                 &mut self,
                 py: Python<'py>,
@@ -185,14 +185,14 @@ macro_rules! controller_class {
                 Ok((to_py1(py, tau), info.fallback))
             }
 
-            /// Counts a step whose torque the caller chose itself (zero torque past the
-            /// plan's end with `after_end="passive"`): not a fallback.
+            /// Counts a step whose torque the caller chose itself (zero torque past the plan's end
+            /// with ``after_end="passive"``): not a fallback.
             fn count_passive_step(&mut self) {
                 self.tally.steps += 1;
                 self.tally.last_fallback = false;
             }
 
-            /// Control updates since the last reset (every caller's: `step`, `track`, the
+            /// Control updates since the last reset (every caller's: ``step``, ``track``, the
             /// re-planner's loop, which keeps counting across its re-plans).
             #[getter]
             fn steps(&self) -> usize {
@@ -211,7 +211,7 @@ macro_rules! controller_class {
                 self.tally.last_fallback
             }
 
-            /// The reference tracked since the last reset (`None` before any).
+            /// The reference tracked since the last reset (``None`` before any).
             #[getter]
             fn reference(&self) -> Option<PyReference> {
                 self.tally.reference.as_ref().map(|r| PyReference {
@@ -225,7 +225,7 @@ macro_rules! controller_class {
                 self.tally.t0
             }
 
-            /// The reference's swing time, s; `NotResetError` before any reset.
+            /// The reference's swing time, s; ``NotResetError`` before any reset.
             #[getter]
             #[allow(non_snake_case)]
             fn T(&self) -> PyResult<f64> {
@@ -243,9 +243,9 @@ macro_rules! controller_class {
     };
 }
 
-/// A plan's reference at the control rate, evaluated at any time: the samples interpolated
-/// linearly, then the final pose at rest with the grasp-holding torque (the core's
-/// `Reference`, as every controller and the runner see it).
+/// A plan's reference at the control rate, evaluated at any time: the samples
+/// interpolated linearly, then the final pose at rest with the grasp-holding torque (the
+/// core's ``Reference``, as every controller and the runner see it).
 #[pyclass(name = "ReferenceCore", module = "brachiation._core", frozen)]
 pub struct PyReference {
     inner: Arc<Reference>,
@@ -270,7 +270,7 @@ impl PyReference {
     fn duration(&self) -> f64 {
         self.inner.duration()
     }
-    /// `(q (n,), qd (n,), tau (n−1,), tip (2,))` at `t` s.
+    /// ``(q (n,), qd (n,), tau (n−1,), tip (2,))`` at ``t`` s.
     #[allow(clippy::type_complexity)]
     fn at<'py>(
         &self,
@@ -312,7 +312,18 @@ macro_rules! robot_getter {
     };
 }
 
-/// The linear MPC (Rust core). Use `brachiation.MPC`, which documents the defaults.
+/// The linear MPC (``rust/mpc``): linearise at the measured state, discretise, condense
+/// over the horizon with blocked torque deviations from the plan, solve the box-constrained
+/// QP with Clarabel, apply the first input. Use ``brachiation.MPC``, which documents the
+/// defaults.
+///
+/// Args:
+///     robot: the model robot the controller predicts with.
+///     settings: every option (``None``: ``MPCSettings()``).
+///
+/// Raises:
+///     ShapeError: a weight of the wrong size for ``robot``.
+///     ParameterError: a weight that is not symmetric positive semidefinite.
 #[pyclass(name = "MpcCore", module = "brachiation._core")]
 pub struct PyMpc {
     inner: Mpc,
@@ -361,12 +372,12 @@ impl PyMpc {
             inner: self.inner.config().clone(),
         }
     }
-    /// QP variables, `len(blocks)·(n−1)`.
+    /// QP variables, ``len(blocks)·(n−1)``.
     #[getter]
     fn n_variables(&self) -> usize {
         self.inner.n_variables()
     }
-    /// Clarabel's status of the last step (`None` if it fell back before solving).
+    /// Clarabel's status of the last step (``None``: it fell back before solving).
     #[getter]
     fn last_status(&self) -> Option<String> {
         self.inner.stats().status.map(|s| format!("{s:?}"))
@@ -376,7 +387,7 @@ impl PyMpc {
     fn last_iterations(&self) -> u32 {
         self.inner.stats().iterations
     }
-    /// Wall times (s) of the last step: (linearise + discretise + condense, QP solve).
+    /// Wall times of the last step, s: (linearise + discretise + condense, QP solve).
     #[getter]
     fn last_times(&self) -> (f64, f64) {
         let s = self.inner.stats();
@@ -392,7 +403,7 @@ impl PyMpc {
 
 // --- baselines ---------------------------------------------------------------------------------
 
-/// Open-loop replay of the planned torques (Rust core).
+/// Open-loop replay of the reference torques, whatever the state (Rust core).
 #[pyclass(name = "OpenLoopCore", module = "brachiation._core")]
 pub struct PyOpenLoop {
     inner: OpenLoop,
@@ -412,7 +423,17 @@ impl PyOpenLoop {
     }
 }
 
-/// PD on the actuated joints plus the planned torque (Rust core).
+/// PD on the actuated joints plus the planned torque, saturated (Rust core); the passive
+/// joint gets no feedback.
+///
+/// Args:
+///     robot: the model robot.
+///     kp: proportional gains (1,) (one for every actuated joint) or (n−1,), N·m/rad.
+///     kd: derivative gains (1,) or (n−1,), N·m·s/rad.
+///
+/// Raises:
+///     ShapeError: gains of another length.
+///     ParameterError: a gain that is negative or not finite.
 #[pyclass(name = "PdCore", module = "brachiation._core")]
 pub struct PyPd {
     inner: PdFeedforward,
@@ -447,7 +468,17 @@ impl PyPd {
     }
 }
 
-/// Time-varying LQR along the plan (Rust core).
+/// Time-varying LQR along the reference (Rust core): a discrete Riccati pass at ``reset``
+/// gives one gain per grid interval.
+///
+/// Args:
+///     robot: the model robot.
+///     settings: every option (``None``: ``TVLQRSettings()``).
+///
+/// Raises:
+///     ShapeError: a weight of the wrong size for ``robot``.
+///     ParameterError: ``R`` not symmetric positive definite, or ``Q``, ``W``, ``Qf`` not
+///         symmetric positive semidefinite.
 #[pyclass(name = "TvlqrCore", module = "brachiation._core")]
 pub struct PyTvlqr {
     inner: Tvlqr,
@@ -471,14 +502,16 @@ impl PyTvlqr {
             robot: r.clone(),
         })
     }
-    /// The settings in effect, weights resolved for the robot (`Qf` stays `None` when unset).
+    /// The settings in effect, weights resolved for the robot (``Qf`` stays ``None`` when
+    /// unset).
     #[getter]
     fn settings(&self) -> PyTvlqrSettings {
         PyTvlqrSettings {
             inner: self.inner.config().clone(),
         }
     }
-    /// Gain K_k ((n−1), 2n) of grid interval k.
+    /// Gain ``K_k`` (n−1, 2n) of grid interval ``k`` of the reference; ``ParameterError``
+    /// past the grid or before ``reset``.
     fn gain<'py>(&self, py: Python<'py>, k: usize) -> PyResult<Bound<'py, PyArray2<f64>>> {
         let (n, nu) = (self.robot.n(), self.robot.nu());
         let g = self.inner.gain(k).ok_or_else(|| {

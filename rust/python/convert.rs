@@ -16,22 +16,25 @@ class BrachiationError(Exception):
     'Base class of every error raised by brachiation.'
 
 class ShapeError(BrachiationError, ValueError):
-    'An array argument has the wrong shape or length.'
+    'An array argument has the wrong shape or length (or is not numeric).'
 
 class NonFiniteError(BrachiationError, ValueError):
-    'An array argument contains NaN or inf.'
+    'An array argument contains NaN or inf (or the state made the mass matrix singular).'
 
 class ParameterError(BrachiationError, ValueError):
-    'A model or controller parameter is non-physical.'
+    '''A model or controller parameter is non-physical (non-positive, non-finite, out of
+    range) or of the wrong type.'''
 
 class SolverError(BrachiationError, RuntimeError):
     'A numerical solver failed; the message carries its status.'
 
 class StateError(BrachiationError, RuntimeError):
-    'An object was called in a state that does not allow the call (e.g. a finished ClosedLoop).'
+    '''An object was called in a state that does not allow the call (e.g. a finished
+    ``ClosedLoop``).'''
 
 class NotResetError(StateError):
-    'A controller or a Replanner was used (stepped, asked for its reference, its monitor or a re-plan) before ``reset(plan)``.'
+    '''A controller or a ``Replanner`` was used before ``reset(plan)``: stepped, or asked
+    for its reference, its monitor or a re-plan.'''
 ";
 
 /// The classes above, in the order of the handles below.

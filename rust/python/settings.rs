@@ -217,11 +217,18 @@ const MPC_FIELDS: [(&str, &str); 17] = [
 
 // --- MPC ---------------------------------------------------------------------------------------
 
-/// Every option of the MPC, frozen: a wrapper of the core's `MpcConfig`, which owns the
-/// defaults and checks every value when the settings are made (the weights' sizes when the
-/// controller is built). `blocks`, `Q`, `W`, `R`, `clearance_steps` left `None` take the
-/// core's default for the robot (the blocks and clearance steps: their defaults for
-/// `horizon`). A weight is a scalar (`s·I`), a vector (the diagonal) or a square matrix.
+/// Every option of the MPC, frozen: a wrapper of the core's ``MpcConfig``, which owns the
+/// defaults and checks every value when the settings are made (the weights' sizes when
+/// the controller is built). ``blocks``, ``Q``, ``W``, ``R``, ``clearance_steps`` left
+/// ``None`` take the core's default for the robot (the blocks and clearance steps: their
+/// defaults for ``horizon``). A weight is a scalar (``s·I``), a vector (the diagonal) or
+/// a square matrix.
+///
+/// Raises:
+///     ParameterError: a value out of range or of the wrong type, naming its field (an
+///         unknown ``discretization``, ``prediction`` or ``linearize_about`` string too).
+///     ShapeError: a weight that is not a number, a vector or a matrix of numbers.
+///     NonFiniteError: a weight holding NaN or inf.
 #[pyclass(name = "MPCSettings", module = "brachiation._core", frozen, eq)]
 #[derive(Clone, PartialEq)]
 pub struct PyMpcSettings {
@@ -286,15 +293,14 @@ impl PyMpcSettings {
         inner.validate_settings()?;
         Ok(PyMpcSettings { inner })
     }
-    /// `(name, kind)` of every field, in the constructor's order: what the config's `[mpc]`
-    /// table and the `--mpc-*` flags accept (kinds: `int`, `float`, `str`, `ints`, `weight`,
-    /// `obstacles`).
+    // The stub alone documents `FIELDS` (a tuple carries no docstring of its own).
     #[classattr]
     #[allow(non_snake_case)]
     fn FIELDS(py: Python<'_>) -> PyResult<Bound<'_, PyTuple>> {
         fields_tuple(py, &MPC_FIELDS)
     }
-    /// Every field as a dict, as the constructor takes it back: `MPCSettings(**s.to_dict())`.
+    /// Every field as a dict, as the constructor takes it back:
+    /// ``MPCSettings(**s.to_dict())``.
     fn to_dict<'py>(slf: &Bound<'py, Self>) -> PyResult<Bound<'py, PyDict>> {
         fields_dict(slf.as_any(), &MPC_FIELDS)
     }
@@ -307,7 +313,7 @@ impl PyMpcSettings {
             fields_dict(slf.as_any(), &MPC_FIELDS)?,
         ))
     }
-    /// Prediction steps `N`.
+    /// Prediction steps ``N``.
     #[getter]
     fn horizon(&self) -> usize {
         self.inner.horizon
@@ -317,41 +323,43 @@ impl PyMpcSettings {
     fn dt(&self) -> f64 {
         self.inner.dt
     }
-    /// Input block lengths in prediction steps, summing to `horizon` (`None`: the core's
+    /// Input block lengths in prediction steps, summing to ``horizon`` (``None``: the core's
     /// blocking of the horizon).
     #[getter]
     fn blocks(&self) -> Option<Vec<usize>> {
         self.inner.blocks.clone()
     }
-    /// State weight on `[q − q_d, q̇ − q̇_d]` (2n, 2n) as given (`None`: `diag(10·I_n, 1·I_n)`).
+    /// State weight on ``[q − q_d, q̇ − q̇_d]`` (2n, 2n) as given
+    /// (``None``: ``diag(10·I_n, 1·I_n)``).
     #[getter]
     #[allow(non_snake_case)]
     fn Q(&self, py: Python<'_>) -> PyResult<Py<PyAny>> {
         weight_to_py(py, &self.inner.q)
     }
-    /// Tip weight (2, 2), 1/m², as given (`None`: `1e6·I₂`).
+    /// Tip weight (2, 2), 1/m², as given (``None``: ``1e6·I₂``).
     #[getter]
     #[allow(non_snake_case)]
     fn W(&self, py: Python<'_>) -> PyResult<Py<PyAny>> {
         weight_to_py(py, &self.inner.w)
     }
-    /// Input weight (n−1, n−1) on `τ − τ_plan`, 1/(N·m)², as given (`None`: `1e-2·I`).
+    /// Input weight (n−1, n−1) on ``τ − τ_plan``, 1/(N·m)², as given (``None``: ``1e-2·I``).
     #[getter]
     #[allow(non_snake_case)]
     fn R(&self, py: Python<'_>) -> PyResult<Py<PyAny>> {
         weight_to_py(py, &self.inner.r)
     }
-    /// Discretisation of the prediction model: `"exact"` (zero-order hold) or `"euler"`.
+    /// Discretisation of the prediction model: ``"exact"`` (zero-order hold) or ``"euler"``.
     #[getter]
     fn discretization(&self) -> &'static str {
         self.inner.discretization.as_str()
     }
-    /// Nominal trajectory of the prediction: `"nonlinear"` (RK4) or `"linear"` (the paper's).
+    /// Nominal trajectory of the prediction: ``"nonlinear"`` (RK4) or ``"linear"`` (the
+    /// paper's).
     #[getter]
     fn prediction(&self) -> &'static str {
         self.inner.prediction.as_str()
     }
-    /// Linearisation torque: `"applied"` (the last applied one) or `"reference"`.
+    /// Linearisation torque: ``"applied"`` (the last applied one) or ``"reference"``.
     #[getter]
     fn linearize_about(&self) -> &'static str {
         self.inner.linearize_about.as_str()
@@ -385,8 +393,8 @@ impl PyMpcSettings {
     fn slack_weight(&self) -> f64 {
         self.inner.slack_weight
     }
-    /// Prediction steps (1-based) carrying clearance rows (`None`: the ends of the horizon's
-    /// quarters).
+    /// Prediction steps (1-based) carrying clearance rows (``None``: the ends of the
+    /// horizon's quarters).
     #[getter]
     fn clearance_steps(&self) -> Option<Vec<usize>> {
         self.inner.clearance_steps.clone()
@@ -406,8 +414,9 @@ impl PyMpcSettings {
     }
 }
 
-/// The condensed QP of one MPC step and Clarabel's solution: `min ½ vᵀ P v + qᵀ v`,
-/// `lb ≤ v ≤ ub`.
+/// The condensed QP of one MPC step, not applied, and Clarabel's solution:
+/// ``min ½ vᵀ P v + qᵀ v``, ``lb ≤ v ≤ ub`` (``v``: per block, the torque deviations from
+/// the plan, N·m).
 #[pyclass(name = "QPSnapshot", module = "brachiation._core", frozen)]
 pub struct PyQpSnapshot {
     pub(super) inner: crate::mpc::QpSnapshot,
@@ -421,7 +430,7 @@ impl PyQpSnapshot {
     fn P<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
         mat_to_py(py, &self.inner.p)
     }
-    /// Clarabel's status, e.g. `"Solved"`.
+    /// Clarabel's status, e.g. ``"Solved"``.
     #[getter]
     fn status(&self) -> String {
         format!("{:?}", self.inner.info.status)
@@ -431,13 +440,14 @@ impl PyQpSnapshot {
     fn iterations(&self) -> u32 {
         self.inner.info.iterations
     }
-    /// (R, 3) int: `(step, link, obstacle)` of each clearance row in use (step 1-based).
+    /// ``(step, link, obstacle)`` of each clearance row in use, R tuples (step 1-based).
     #[getter]
     fn clearance_pairs(&self) -> Vec<(usize, usize, usize)> {
         let c = &self.inner.clearance;
         c.iter().map(|r| (r.step, r.link, r.obstacle)).collect()
     }
-    /// (R, nv) coefficients of the clearance rows: predicted clearance = `clearance_b + A v`, m.
+    /// (R, nv) coefficients of the clearance rows: the predicted clearance is
+    /// ``clearance_b + clearance_A @ v``, m.
     #[getter]
     #[allow(non_snake_case)]
     fn clearance_A<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
@@ -446,17 +456,19 @@ impl PyQpSnapshot {
         let flat: Vec<f64> = c.iter().flat_map(|r| r.a.iter().copied()).collect();
         to_py2(py, c.len(), nv, flat)
     }
-    /// (R,) predicted clearances at `v = 0`, margin included, m.
+    /// (R,) predicted clearances at ``v = 0``, margin included, m.
     #[getter]
     fn clearance_b<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
         to_py1(py, self.inner.clearance.iter().map(|r| r.b).collect())
     }
-    /// (R,) nominal clearances `c(q̄_k)` of the rows, margin included, m.
+    /// (R,) clearances ``c(q̄_k)`` of the rows at their nominal configurations, margin
+    /// included, m.
     #[getter]
     fn clearance_nominal<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
         to_py1(py, self.inner.clearance.iter().map(|r| r.nominal).collect())
     }
-    /// The clearance slack ≥ 0 shared by the rows in Clarabel's solution, m.
+    /// The clearance slack ≥ 0 shared by the rows in Clarabel's solution, m
+    /// (``clearance_b + clearance_A @ v ≥ −slack``).
     #[getter]
     fn slack(&self) -> f64 {
         self.inner.slack
@@ -484,8 +496,8 @@ snapshot_getters! {
     lb: "(nv,) lower bounds.";
     ub: "(nv,) upper bounds.";
     x: "(nv,) Clarabel's solution.";
-    z_upper: "(nv,) duals ≥ 0 of `v ≤ ub`.";
-    z_lower: "(nv,) duals ≥ 0 of `v ≥ lb`.";
+    z_upper: "(nv,) duals ≥ 0 of ``v ≤ ub``.";
+    z_lower: "(nv,) duals ≥ 0 of ``v ≥ lb``.";
 }
 
 // --- TVLQR -------------------------------------------------------------------------------------
@@ -499,10 +511,16 @@ const TVLQR_FIELDS: [(&str, &str); 6] = [
     ("discretization", "str"),
 ];
 
-/// Every option of the TVLQR, frozen: a wrapper of the core's `TvlqrConfig`, which owns the
-/// defaults and the validation. Weights left `None` take the core's default for the robot
-/// (`Qf = None`: `terminal_scale` stage weights); a weight is a scalar, a vector (the
-/// diagonal) or a square matrix.
+/// Every option of the TVLQR, frozen: a wrapper of the core's ``TvlqrConfig``, which owns
+/// the defaults and the validation. Weights left ``None`` take the core's default for the
+/// robot (``Qf = None``: ``terminal_scale`` stage weights); a weight is a scalar, a
+/// vector (the diagonal) or a square matrix.
+///
+/// Raises:
+///     ParameterError: a negative ``terminal_scale``, an unknown ``discretization``, or a
+///         value of the wrong type, naming its field.
+///     ShapeError: a weight that is not a number, a vector or a matrix of numbers.
+///     NonFiniteError: a weight holding NaN or inf.
 #[pyclass(name = "TVLQRSettings", module = "brachiation._core", frozen, eq)]
 #[derive(Clone, PartialEq)]
 pub struct PyTvlqrSettings {
@@ -535,7 +553,7 @@ impl PyTvlqrSettings {
         inner.validate_settings()?;
         Ok(PyTvlqrSettings { inner })
     }
-    /// `(name, kind)` of every field, in the constructor's order (see `MPCSettings.FIELDS`).
+    // The stub alone documents `FIELDS` (a tuple carries no docstring of its own).
     #[classattr]
     #[allow(non_snake_case)]
     fn FIELDS(py: Python<'_>) -> PyResult<Bound<'_, PyTuple>> {
@@ -554,25 +572,26 @@ impl PyTvlqrSettings {
             fields_dict(slf.as_any(), &TVLQR_FIELDS)?,
         ))
     }
-    /// State weight per grid step (2n, 2n) as given (`None`: `diag(10·I, I)`).
+    /// State weight per grid step (2n, 2n) as given (``None``: ``diag(10·I, I)``).
     #[getter]
     #[allow(non_snake_case)]
     fn Q(&self, py: Python<'_>) -> PyResult<Py<PyAny>> {
         weight_to_py(py, &self.inner.q)
     }
-    /// Input weight per grid step (n−1, n−1), positive definite (`None`: `1e-2·I`).
+    /// Input weight per grid step (n−1, n−1), positive definite (``None``: ``1e-2·I``).
     #[getter]
     #[allow(non_snake_case)]
     fn R(&self, py: Python<'_>) -> PyResult<Py<PyAny>> {
         weight_to_py(py, &self.inner.r)
     }
-    /// Tip weight (2, 2), 1/m² (`None`: `1e5·I₂`).
+    /// Tip weight (2, 2), 1/m² (``None``: ``1e5·I₂``).
     #[getter]
     #[allow(non_snake_case)]
     fn W(&self, py: Python<'_>) -> PyResult<Py<PyAny>> {
         weight_to_py(py, &self.inner.w)
     }
-    /// Terminal weight (2n, 2n) (`None`: `terminal_scale` stage weights at the plan's end).
+    /// Terminal weight (2n, 2n) (``None``: ``terminal_scale`` stage weights at the plan's
+    /// end).
     #[getter]
     #[allow(non_snake_case)]
     fn Qf(&self, py: Python<'_>) -> PyResult<Py<PyAny>> {
@@ -583,7 +602,7 @@ impl PyTvlqrSettings {
     fn terminal_scale(&self) -> f64 {
         self.inner.terminal_scale
     }
-    /// Discretisation of each grid step: `"exact"` or `"euler"`.
+    /// Discretisation of each grid step: ``"exact"`` or ``"euler"``.
     #[getter]
     fn discretization(&self) -> &'static str {
         self.inner.discretization.as_str()
@@ -602,8 +621,12 @@ const MONITOR_FIELDS: [(&str, &str); 4] = [
     ("min_interval", "float"),
 ];
 
-/// Thresholds of the measurement-only event monitor (see `rust/control/monitor.rs`), frozen:
-/// a wrapper of the core's `MonitorSettings`, which owns the defaults and the validation.
+/// Thresholds of the measurement-only event monitor (see ``rust/control/monitor.rs``),
+/// frozen: a wrapper of the core's ``MonitorSettings``, which owns the defaults and the
+/// validation.
+///
+/// Raises:
+///     ParameterError: a threshold or time that is negative, not finite or not a number.
 #[pyclass(name = "MonitorSettings", module = "brachiation._core", frozen, eq)]
 #[derive(Clone, PartialEq)]
 pub struct PyMonitorSettings {
@@ -632,7 +655,7 @@ impl PyMonitorSettings {
         inner.validate()?;
         Ok(PyMonitorSettings { inner })
     }
-    /// `(name, kind)` of every field, in the constructor's order (see `MPCSettings.FIELDS`).
+    // The stub alone documents `FIELDS` (a tuple carries no docstring of its own).
     #[classattr]
     #[allow(non_snake_case)]
     fn FIELDS(py: Python<'_>) -> PyResult<Bound<'_, PyTuple>> {
