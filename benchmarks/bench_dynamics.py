@@ -41,7 +41,7 @@ import numpy as np
 import pinocchio as pin
 
 import brachiation as br
-from provenance import load, stamp
+from provenance import load, speed_probe, stamp
 
 ROOT = Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "benchmarks" / "results" / "dynamics.json"
@@ -229,7 +229,7 @@ def main() -> None:
             raise SystemExit(f"{key} disagrees with brachiation by {err:.2e} > 1e-9")
 
     crit = criterion_estimates(run=not args.no_criterion)
-    load_before = load()
+    load_before, probe_before = load(), speed_probe()
 
     # (table, method, fn, calls per block, units per call): µs per unit. The methods are timed in
     # interleaved rounds, so that load from other processes hits all of them alike.
@@ -332,7 +332,7 @@ def main() -> None:
     )
     print(f"\nrollout: brachiation simulate is {speedup:.1f}× faster than MuJoCo's RK4 rollout")
 
-    provenance = stamp(load_before)
+    provenance = stamp(load_before, probe_before)
     if not provenance["quiet"]:
         print(
             f"warning: load {provenance['load_before']} → {provenance['load_after']}: another "

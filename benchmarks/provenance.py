@@ -11,6 +11,8 @@ from __future__ import annotations
 
 import hashlib
 import os
+import statistics
+import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -34,15 +36,29 @@ def load() -> list[float]:
     return [round(x, 2) for x in os.getloadavg()]
 
 
-def stamp(load_before: list[float]) -> dict:
-    """The provenance block of a results file: the source digest, the load before and after
-    the timings, and a warning when another process shared the cores."""
+def speed_probe() -> float:
+    """ms of a fixed pure-Python loop (median of 7): the host's speed at the time of a run.
+    A VM's speed wanders (on this machine kind the same binary's timings doubled for minutes
+    with an idle load average), so results are comparable across runs only relative to it."""
+    times = []
+    for _ in range(7):
+        t0 = time.perf_counter()
+        sum(i * i for i in range(200_000))
+        times.append(time.perf_counter() - t0)
+    return round(1e3 * statistics.median(times), 2)
+
+
+def stamp(load_before: list[float], probe_before: float) -> dict:
+    """The provenance block of a results file: the source digest, the load and the
+    :func:`speed_probe` before and after the timings, and whether they ran on a quiet machine:
+    the 1-minute load (which counts this process, ~1) at most 1.5 before and after, i.e. other
+    processes took at most half a core."""
     after = load()
-    cpus = os.cpu_count() or 1
-    busy = max(load_before[0], after[0]) > 0.5 * cpus
+    busy = max(load_before[0], after[0]) > 1.5
     return {
         "source_digest": source_digest(),
         "load_before": load_before,
         "load_after": after,
         "quiet": not busy,
+        "speed_probe_ms": [probe_before, speed_probe()],
     }
