@@ -760,8 +760,9 @@ class MPCSettings:
     def __getnewargs_ex__(self) -> tuple[tuple[()], dict[str, Any]]:
         """Pickling: the constructor's keywords (``to_dict``)."""
     def to_dict(self) -> dict[str, Any]:
-        """Every field as a dict, as the constructor takes it back:
-        ``MPCSettings(**s.to_dict())``."""
+        """Every field as a dict, as the constructor takes it back
+        (``Settings(**s.to_dict())``).
+        """
     @property
     def horizon(self) -> int:
         """Prediction steps ``N``."""
@@ -980,7 +981,9 @@ class TVLQRSettings:
     def __getnewargs_ex__(self) -> tuple[tuple[()], dict[str, Any]]:
         """Pickling: the constructor's keywords (``to_dict``)."""
     def to_dict(self) -> dict[str, Any]:
-        """Every field as a dict, as the constructor takes it back."""
+        """Every field as a dict, as the constructor takes it back
+        (``Settings(**s.to_dict())``).
+        """
     @property
     def Q(self) -> float | _F | None:
         """State weight per grid step (2n, 2n) as given (``None``: ``diag(10·I, I)``)."""
@@ -1111,7 +1114,9 @@ class MonitorSettings:
     def __getnewargs_ex__(self) -> tuple[tuple[()], dict[str, Any]]:
         """Pickling: the constructor's keywords (``to_dict``)."""
     def to_dict(self) -> dict[str, Any]:
-        """Every field as a dict, as the constructor takes it back."""
+        """Every field as a dict, as the constructor takes it back
+        (``Settings(**s.to_dict())``).
+        """
     @property
     def rate_jump(self) -> float:
         """Largest joint-rate prediction error tolerated, rad/s."""

@@ -192,6 +192,38 @@ fn fields_repr(slf: &Bound<'_, PyAny>, class: &str, fields: &[(&str, &str)]) -> 
     Ok(format!("{class}({})", parts.join(", ")))
 }
 
+/// What every settings class has besides its fields: ``FIELDS``, ``to_dict``, pickling by
+/// the constructor's keywords, and a repr that reads as a constructor call.
+macro_rules! settings_protocol {
+    ($class:ty, $name:literal, $fields:expr) => {
+        #[pymethods]
+        impl $class {
+            // The stub alone documents `FIELDS` (a tuple carries no docstring of its own).
+            #[classattr]
+            #[allow(non_snake_case)]
+            fn FIELDS(py: Python<'_>) -> PyResult<Bound<'_, PyTuple>> {
+                fields_tuple(py, &$fields)
+            }
+            /// Every field as a dict, as the constructor takes it back
+            /// (``Settings(**s.to_dict())``).
+            fn to_dict<'py>(slf: &Bound<'py, Self>) -> PyResult<Bound<'py, PyDict>> {
+                fields_dict(slf.as_any(), &$fields)
+            }
+            fn __getnewargs_ex__<'py>(
+                slf: &Bound<'py, Self>,
+            ) -> PyResult<(Bound<'py, PyTuple>, Bound<'py, PyDict>)> {
+                Ok((
+                    PyTuple::empty(slf.py()),
+                    fields_dict(slf.as_any(), &$fields)?,
+                ))
+            }
+            fn __repr__(slf: &Bound<'_, Self>) -> PyResult<String> {
+                fields_repr(slf.as_any(), $name, &$fields)
+            }
+        }
+    };
+}
+
 /// The kinds of `FIELDS`: how a config file or a flag spells a value.
 /// `int`, `float`, `str`: one value; `ints`: a list of integers; `weight`: a number (`s·I`), a
 /// list (the diagonal) or a list of rows; `obstacles`: a list of `[x, y, radius]` (m).
@@ -293,26 +325,6 @@ impl PyMpcSettings {
         inner.validate_settings()?;
         Ok(PyMpcSettings { inner })
     }
-    // The stub alone documents `FIELDS` (a tuple carries no docstring of its own).
-    #[classattr]
-    #[allow(non_snake_case)]
-    fn FIELDS(py: Python<'_>) -> PyResult<Bound<'_, PyTuple>> {
-        fields_tuple(py, &MPC_FIELDS)
-    }
-    /// Every field as a dict, as the constructor takes it back:
-    /// ``MPCSettings(**s.to_dict())``.
-    fn to_dict<'py>(slf: &Bound<'py, Self>) -> PyResult<Bound<'py, PyDict>> {
-        fields_dict(slf.as_any(), &MPC_FIELDS)
-    }
-    /// Pickling: the constructor's keywords (`to_dict`).
-    fn __getnewargs_ex__<'py>(
-        slf: &Bound<'py, Self>,
-    ) -> PyResult<(Bound<'py, PyTuple>, Bound<'py, PyDict>)> {
-        Ok((
-            PyTuple::empty(slf.py()),
-            fields_dict(slf.as_any(), &MPC_FIELDS)?,
-        ))
-    }
     /// Prediction steps ``N``.
     #[getter]
     fn horizon(&self) -> usize {
@@ -408,9 +420,6 @@ impl PyMpcSettings {
     #[getter]
     fn max_clearance_rows(&self) -> usize {
         self.inner.max_clearance_rows
-    }
-    fn __repr__(slf: &Bound<'_, Self>) -> PyResult<String> {
-        fields_repr(slf.as_any(), "MPCSettings", &MPC_FIELDS)
     }
 }
 
@@ -553,25 +562,6 @@ impl PyTvlqrSettings {
         inner.validate_settings()?;
         Ok(PyTvlqrSettings { inner })
     }
-    // The stub alone documents `FIELDS` (a tuple carries no docstring of its own).
-    #[classattr]
-    #[allow(non_snake_case)]
-    fn FIELDS(py: Python<'_>) -> PyResult<Bound<'_, PyTuple>> {
-        fields_tuple(py, &TVLQR_FIELDS)
-    }
-    /// Every field as a dict, as the constructor takes it back.
-    fn to_dict<'py>(slf: &Bound<'py, Self>) -> PyResult<Bound<'py, PyDict>> {
-        fields_dict(slf.as_any(), &TVLQR_FIELDS)
-    }
-    /// Pickling: the constructor's keywords (`to_dict`).
-    fn __getnewargs_ex__<'py>(
-        slf: &Bound<'py, Self>,
-    ) -> PyResult<(Bound<'py, PyTuple>, Bound<'py, PyDict>)> {
-        Ok((
-            PyTuple::empty(slf.py()),
-            fields_dict(slf.as_any(), &TVLQR_FIELDS)?,
-        ))
-    }
     /// State weight per grid step (2n, 2n) as given (``None``: ``diag(10·I, I)``).
     #[getter]
     #[allow(non_snake_case)]
@@ -606,9 +596,6 @@ impl PyTvlqrSettings {
     #[getter]
     fn discretization(&self) -> &'static str {
         self.inner.discretization.as_str()
-    }
-    fn __repr__(slf: &Bound<'_, Self>) -> PyResult<String> {
-        fields_repr(slf.as_any(), "TVLQRSettings", &TVLQR_FIELDS)
     }
 }
 
@@ -655,25 +642,6 @@ impl PyMonitorSettings {
         inner.validate()?;
         Ok(PyMonitorSettings { inner })
     }
-    // The stub alone documents `FIELDS` (a tuple carries no docstring of its own).
-    #[classattr]
-    #[allow(non_snake_case)]
-    fn FIELDS(py: Python<'_>) -> PyResult<Bound<'_, PyTuple>> {
-        fields_tuple(py, &MONITOR_FIELDS)
-    }
-    /// Every field as a dict, as the constructor takes it back.
-    fn to_dict<'py>(slf: &Bound<'py, Self>) -> PyResult<Bound<'py, PyDict>> {
-        fields_dict(slf.as_any(), &MONITOR_FIELDS)
-    }
-    /// Pickling: the constructor's keywords (`to_dict`).
-    fn __getnewargs_ex__<'py>(
-        slf: &Bound<'py, Self>,
-    ) -> PyResult<(Bound<'py, PyTuple>, Bound<'py, PyDict>)> {
-        Ok((
-            PyTuple::empty(slf.py()),
-            fields_dict(slf.as_any(), &MONITOR_FIELDS)?,
-        ))
-    }
     /// Largest joint-rate prediction error tolerated, rad/s.
     #[getter]
     fn rate_jump(&self) -> f64 {
@@ -694,7 +662,10 @@ impl PyMonitorSettings {
     fn min_interval(&self) -> f64 {
         self.inner.min_interval
     }
-    fn __repr__(slf: &Bound<'_, Self>) -> PyResult<String> {
-        fields_repr(slf.as_any(), "MonitorSettings", &MONITOR_FIELDS)
-    }
 }
+
+settings_protocol!(PyMpcSettings, "MPCSettings", MPC_FIELDS);
+
+settings_protocol!(PyTvlqrSettings, "TVLQRSettings", TVLQR_FIELDS);
+
+settings_protocol!(PyMonitorSettings, "MonitorSettings", MONITOR_FIELDS);
