@@ -449,3 +449,21 @@ def test_a_replanner_takes_only_finite_times_and_its_own_replans(paper_plan):
     with pytest.raises(br.ParameterError, match="`t_applied` must be finite"):
         rp.adopt(r, math.inf)
     assert rp.adopt(r, 0.35).t_applied == 0.35
+
+
+def test_a_run_is_judged_by_what_it_was_asked_to_do(paper_plan):
+    """Three runs that missed and said "ok": a catch at another bar (620 mm off at 4.1 m/s), a
+    re-planner aimed at another bar (283 mm), and a control period longer than the swing,
+    judged at its first sample instead of at T (1.35 m)."""
+    robot, plan = paper_plan.robot, paper_plan
+    good = br.track(robot, plan, grasp=br.Bar(position=(0.8, 0.0)), duration=plan.T + 0.2)
+    assert good.status == "ok" and good.grasp.caught
+    far = br.track(robot, plan, grasp=br.Bar(position=(0.5, 0.0)), duration=plan.T + 0.5)
+    assert not far.grasp.caught
+    assert far.status.startswith("missed the bar: the gripper did not close (")
+    rp = br.Replanner(br.Planner(robot), target=(0.5, 0.0))
+    other = br.track(robot, plan, replan=rp, duration=plan.T + 0.1)
+    assert other.status.startswith("missed the bar: the tip is "), other.status
+    coarse = br.track(robot, plan, controller=br.PDFeedforward(robot), dt=10.0)
+    assert coarse.status.startswith("missed the bar: the tip is "), coarse.status
+    assert "at t = 10.000 s" in coarse.status

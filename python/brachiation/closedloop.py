@@ -181,12 +181,14 @@ def track(
             replan, plan, plant, controller, ref, dt, steps, until_plan_end, opts, contact, hook
         )
         big_t = replan.t_origin + replan.plan.T
+    catch = None if hook is None else Catch._from_hook(hook)
+    bar = replan.target if replan is not None else None if grasp is None else grasp.position
     return Run(
         **{k: getattr(r, k) for k in runs.ARRAYS},
         energy=r.energy,
         energy_abs=r.energy_abs,
         fallbacks=r.fallbacks,
-        status=run_status(r.status, r, big_t, dt),
+        status=run_status(r.status, r, big_t, dt, bar=bar, catch=catch),
         controller=controller.name,
         dt=dt,
         T=big_t,
@@ -197,7 +199,7 @@ def track(
         target=_target(plan),
         obstacles=list(obstacles),
         replans=[] if replan is None else list(replan.replans),
-        grasp=None if hook is None else Catch._from_hook(hook),
+        grasp=catch,
     )
 
 

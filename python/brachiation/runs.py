@@ -6,6 +6,7 @@ plan is stored in the plan's own encoding, :meth:`brachiation.Plan.to_arrays`)."
 from __future__ import annotations
 
 import dataclasses
+import math
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -152,21 +153,29 @@ class Run:
         )
 
 
-def run_status(core: str, r, big_t: float, dt: float) -> str:
+def run_status(core: str, r, big_t: float, dt: float, *, bar=None, catch=None) -> str:
     """The core's status ``core``, with the miss added: a run that reaches the grasp time
-    ``big_t`` s with the tip farther than :data:`MISS_TOLERANCE` from the reference (the bar)
-    is not ``"ok"``. ``r`` is the core's run result (its ``t``, ``tip``, ``tip_ref``), ``dt``
-    its control period, s."""
-    k = round(big_t / dt)
+    ``big_t`` s with the tip farther than :data:`MISS_TOLERANCE` from the bar is not ``"ok"``.
+    The run is judged at its first sample at or after ``big_t`` (with a control period longer
+    than the swing, that is the run's end, not its start). The bar is ``bar`` ``(2,)`` m when
+    the run was given one (a re-planner's target), else the reference's end; a ``catch``
+    (:class:`~brachiation.Catch`) that did not close is a miss whatever the tracking did.
+    ``r`` is the core's run result (its ``t``, ``tip``, ``tip_ref``), ``dt`` its control period,
+    s."""
+    k = math.ceil(big_t / dt - 1e-9)
     if k >= len(r.t):
         return core  # stopped (or asked to stop) before the grasp: nothing to judge
-    err = float(np.linalg.norm(np.asarray(r.tip[k]) - np.asarray(r.tip_ref[k])))
-    if err <= MISS_TOLERANCE:
+    goal = np.asarray(r.tip_ref[k]) if bar is None else np.asarray(bar, dtype=float)
+    err = float(np.linalg.norm(np.asarray(r.tip[k]) - goal))
+    if catch is not None and not catch.caught:
+        missed = f"missed the bar: the gripper did not close ({catch.reason})"
+    elif err > MISS_TOLERANCE:
+        missed = (
+            f"missed the bar: the tip is {1e3 * err:.1f} mm from it at t = {r.t[k]:.3f} s "
+            f"(T = {big_t:.3f} s, tolerance {1e3 * MISS_TOLERANCE:.0f} mm)"
+        )
+    else:
         return core
-    missed = (
-        f"missed the bar: the tip is {1e3 * err:.1f} mm from it at T = {big_t:.3f} s "
-        f"(tolerance {1e3 * MISS_TOLERANCE:.0f} mm)"
-    )
     return missed if core == "ok" else f"{core}; {missed}"
 
 
