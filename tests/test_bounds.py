@@ -467,3 +467,24 @@ def test_a_run_is_judged_by_what_it_was_asked_to_do(paper_plan):
     coarse = br.track(robot, plan, controller=br.PDFeedforward(robot), dt=10.0)
     assert coarse.status.startswith("missed the bar: the tip is "), coarse.status
     assert "at t = 10.000 s" in coarse.status
+
+
+def test_time_grids_are_refused_before_allocation_and_any_step_is_judged(paper_plan):
+    """``track(dt=1e-9)`` and ``plan.resample(1e-9)`` allocated ~100 GB; ``MPC(dt=1e10)`` and
+    ``track(dt=1e10)`` ended in an IndexError on a one-sample reference."""
+    robot, plan = paper_plan.robot, paper_plan
+    limit = r"1.05\d* s at a step of 1e-09 s is 1.05e\+09 samples, more than the limit of 1,000,000"
+    for make in (
+        lambda: br.track(robot, plan, dt=1e-9),
+        lambda: br.track(robot, plan, controller=br.MPC(robot, dt=1e-9)),
+        lambda: br.MPC(robot, dt=1e-9).reset(plan),
+        lambda: plan.resample(1e-9),
+    ):
+        with pytest.raises(br.ParameterError, match=limit):
+            make()
+    with pytest.raises(br.ParameterError, match=r"`duration` / `dt`: 2000 s at a step of 0.001"):
+        br.track(robot, plan, dt=1e-3, duration=2000.0)
+    for controller in (br.MPC(robot, dt=1e10), br.PDFeedforward(robot)):
+        run = br.track(robot, plan, controller=controller, dt=1e10)
+        assert run.t.tolist() == [0.0, 1e10]
+        assert "missed the bar" in run.status or "fell back" in run.status, run.status

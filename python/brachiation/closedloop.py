@@ -134,15 +134,14 @@ def track(
     plant = robot if plant is None else validate.robot(plant, "plant")
     if plant.n != robot.n:
         raise ParameterError(f"`plant` has {plant.n} links but `robot` has {robot.n}")
+    until_plan_end = duration is None
+    if duration is not None:
+        duration = validate.positive(duration, "duration")
+        validate.sample_count(duration, dt, "`duration` / `dt`")  # before any reference
     t, q, qd, tau = reference_samples(robot, plan, dt)
     big_t = float(t[-1])
-    until_plan_end = duration is None
-    duration = big_t if duration is None else validate.positive(duration, "duration")
+    duration = big_t if duration is None else duration
     steps = max(1, round(duration / dt))
-    if steps > 10_000_000:
-        raise ParameterError(
-            f"`duration` / `dt` = {steps} control steps exceed the limit of 10 000 000"
-        )
     sq, sqd = validate.noise(noise)
     delay = validate.count(delay, "delay", 0)
     seed = validate.seed(seed)

@@ -79,12 +79,13 @@ def reference_samples(robot: Robot, plan, dt: float = DEFAULT_REFERENCE_DT):
     t0 = t[0]
     tt = t - t0
     big_t = tt[-1]
+    validate.sample_count(big_t, dt, "the reference grid")
     steps = np.diff(tt)
     if np.all(np.abs(steps - dt) <= 1e-9 * dt):
         return tt.copy(), q.copy(), qd.copy(), _last_torque(tau.copy())
     k = int(np.floor(big_t / dt + 1e-9))
     times = np.arange(k + 1) * dt
-    if big_t - times[-1] > 1e-9 * dt:
+    if k == 0 or big_t - times[-1] > 1e-9 * dt:  # k = 0: a step longer than the swing
         times = np.append(times, big_t)
     else:
         times[-1] = big_t

@@ -162,14 +162,14 @@ def run_status(core: str, r, big_t: float, dt: float, *, bar=None, catch=None) -
     (:class:`~brachiation.Catch`) that did not close is a miss whatever the tracking did.
     ``r`` is the core's run result (its ``t``, ``tip``, ``tip_ref``), ``dt`` its control period,
     s."""
-    k = math.ceil(big_t / dt - 1e-9)
+    k = math.ceil(big_t / dt * (1.0 - 1e-9))
     if k >= len(r.t):
         return core  # stopped (or asked to stop) before the grasp: nothing to judge
     goal = np.asarray(r.tip_ref[k]) if bar is None else np.asarray(bar, dtype=float)
     err = float(np.linalg.norm(np.asarray(r.tip[k]) - goal))
     if catch is not None and not catch.caught:
         missed = f"missed the bar: the gripper did not close ({catch.reason})"
-    elif err > MISS_TOLERANCE:
+    elif not err <= MISS_TOLERANCE:  # NaN too: a state that blew up missed the bar
         missed = (
             f"missed the bar: the tip is {1e3 * err:.1f} mm from it at t = {r.t[k]:.3f} s "
             f"(T = {big_t:.3f} s, tolerance {1e3 * MISS_TOLERANCE:.0f} mm)"

@@ -67,6 +67,24 @@ def finite(x, name: str) -> float:
     return v
 
 
+MAX_SAMPLES = 1_000_000
+"""Most samples of a time grid the package builds (a reference, a resampled plan, a run's
+steps): 1000 s at 1 kHz, ~100 MB of arrays for the paper's robot; a larger grid is refused
+before it is allocated."""
+
+
+def sample_count(span: float, dt: float, what: str) -> int:
+    """The samples of a grid of step ``dt`` s over ``span`` s (both ends), refused with a
+    ``ParameterError`` naming ``what`` and the limit when more than :data:`MAX_SAMPLES`."""
+    n = math.floor(span / dt + 1e-9) + 2 if math.isfinite(span / dt) else math.inf
+    if n > MAX_SAMPLES:
+        raise ParameterError(
+            f"{what}: {span:g} s at a step of {dt:g} s is {n:.3g} samples, more than the limit "
+            f"of {MAX_SAMPLES:,} (validate.MAX_SAMPLES): use a larger step or a shorter span"
+        )
+    return int(n)
+
+
 def nonnegative(x, name: str) -> float:
     """``x`` as a finite float ≥ 0."""
     try:

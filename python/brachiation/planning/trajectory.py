@@ -198,6 +198,7 @@ class Plan:
         come from :meth:`at`. Solver metadata (status, cost, …) is carried over.
         """
         dt = validate.positive(dt, "dt")
+        validate.sample_count(self.T, dt, "plan.resample")
         m = max(1, round(self.dt / dt))
         frac = np.arange(m) / m
         t = (self.t[:-1, None] + frac[None, :] * np.diff(self.t)[:, None]).ravel()
