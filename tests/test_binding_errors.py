@@ -80,7 +80,7 @@ def test_python_errors_inside_the_binding_keep_their_typed_class(exact_plan):
         _core.ClosedLoop(
             robot, object(), exact_plan.t, exact_plan.q, exact_plan.qd, exact_plan.tau, 1e-3, 10
         )
-    with pytest.raises(errors.NotResetError):
+    with pytest.raises(errors.NotResetError, match=r"`T` before `reset\(plan\)`"):
         _ = _core.MpcCore(robot).T
     with pytest.raises(br.ShapeError, match=r"plan\.q"):
         _core.MpcCore(robot).reset(

@@ -233,8 +233,10 @@ def test_ctrl_c_during_an_ipopt_solve_reaches_the_caller(monkeypatch):
             return time.perf_counter()
 
     monkeypatch.setattr(transcription, "time", Clock)
-    with pytest.raises(KeyboardInterrupt):
+    # The planner's own bare re-raise after the solve, not one escaping from elsewhere.
+    with pytest.raises(KeyboardInterrupt, match=r"^$") as e:
         planner.solve(Q0, (0.8, 0.0))
+    assert e.traceback[-1].name == "_solve_once"
     assert Clock.calls == 3  # no further guess was started
 
 

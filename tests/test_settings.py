@@ -173,8 +173,9 @@ def test_fields_are_the_constructor_and_the_getters(table):
     assert cls(**s.to_dict()) == s
     given = cls(**{n: config.settings_value(k, NON_DEFAULT[table][n]) for n, k in cls.FIELDS})
     assert pickle.loads(pickle.dumps(given)) == given != s
-    with pytest.raises(AttributeError):  # frozen
-        setattr(s, _names(cls)[0], 1)
+    first = _names(cls)[0]
+    with pytest.raises(AttributeError, match=f"attribute '{first}' .* is not writable"):
+        setattr(s, first, 1)  # frozen
 
 
 def test_the_python_controllers_take_exactly_the_core_fields():

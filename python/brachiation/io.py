@@ -181,7 +181,8 @@ def exclusive(path: str | Path, what: str) -> Iterator[Path]:
 
 
 def _remove_orphans(path: Path, suffix: str) -> None:
-    """Removes the temporaries of ``path`` (``.NAME.PID.XXXX<suffix>``) whose writer is gone."""
+    """Removes the temporaries of ``path`` (named ``.NAME.PID.<random><suffix>`` by
+    :func:`atomic`) whose writer process is gone."""
     head = f".{path.name}."
     for p in path.parent.iterdir():
         name = p.name
