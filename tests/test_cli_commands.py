@@ -33,8 +33,9 @@ def test_demo_writes_plan_run_and_figures(demo_out):
 
 def test_demo_reproduces_the_readme_numbers(demo_out):
     # benchmarks/results/experiments.json is what the README's tracking table is made from
-    # (README: MPC final tip error −0.01, −0.11 mm; plan E −0.075 J, E_abs 2.207 J; run E
-    # 0.267 J, E_abs 1.867 J). The run is deterministic; the tolerances are for rounding.
+    # (README: MPC final tip error 0.07 mm; plan E −0.075 J, E_abs 2.207 J; the demo run
+    # measured E 0.248 J, E_abs 1.860 J). The run is deterministic; the tolerances are for
+    # rounding.
     from pathlib import Path
 
     root = Path(__file__).resolve().parents[1]
