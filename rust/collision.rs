@@ -119,9 +119,9 @@ impl Robot {
         out.clear();
         let (mut x, mut y, mut th) = (0.0, 0.0, 0.0);
         out.push([0.0, 0.0]);
-        for (qi, l) in q.iter().zip(self.lengths()) {
+        for (i, (qi, l)) in q.iter().zip(self.lengths()).enumerate() {
             th += qi;
-            let (s, c) = th.sin_cos();
+            let (s, c) = self.bone_angle(i, th).sin_cos();
             x += l * c;
             y += l * s;
             out.push([x, y]);

@@ -1,12 +1,16 @@
 //! Model files of the robot for other simulators: URDF (Pinocchio, Drake, ROS) and MJCF (MuJoCo).
 //!
-//! Both describe exactly the chain of [`Robot`] (see `shared/CONVENTIONS.md`): the grip is the
-//! world origin, every joint is a revolute joint about `z`, joint 1's frame is the world frame
-//! (so `q1` is absolute from `+x`), link `i`'s frame sits at joint `i` with the link along its
-//! local `+x`, and its COM at `(com_i, 0, 0)`. Joint 1 is passive; joints `2…n` carry motors
-//! limited to `±torque_limit`. Each joint carries the robot's viscous damping and Coulomb
-//! friction (URDF `<dynamics damping friction>`, MJCF `damping` and `frictionloss`) and no
-//! armature, so a simulator loading these files integrates the same equations of motion as
+//! Both describe exactly the chain of [`Robot`] (see `shared/CONVENTIONS.md`): the plane is the
+//! world's x–y plane with the grip at the origin, every joint is a revolute joint about `z`,
+//! and joint `i` sits at its placement `(x, y)` in link `i−1`'s frame, turned by its fixed angle
+//! `α` (URDF `rpy="0 0 α"`, MJCF `euler="0 0 α"`), so the file's joint angles are the robot's.
+//! Link `i`'s COM is at `(cx, cy, 0)` in its frame; the tip is a massless link (URDF) or a site
+//! (MJCF) at the tip offset. The actuated joints carry motors limited to their torque limits,
+//! the passive ones none. Each joint carries the robot's viscous damping and Coulomb friction
+//! (URDF `<dynamics damping friction>`, MJCF `damping` and `frictionloss`) and its rotor
+//! armature (MJCF `armature`; URDF has none: an actuated joint's is written as Drake's
+//! `<drake:rotor_inertia>` with `<drake:gear_ratio value="1"/>`, a passive joint's cannot be
+//! written), so a simulator loading these files integrates the same equations of motion as
 //! [`crate::dynamics`].
 //!
 //! Out-of-plane inertia: the table gives only the planar moment (about `z`). The two other
@@ -21,7 +25,7 @@
 use std::fmt::Write;
 
 use crate::error::{Error, Result};
-use crate::model::{Robot, GRAVITY};
+use crate::model::Robot;
 
 /// MuJoCo's integrators, spelled as `<option integrator=…>` expects.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -144,18 +148,47 @@ fn header_comment(robot: &Robot) -> String {
         ),
         "Planar chain in the x-y plane (x toward the target bar, y up), every joint".to_string(),
         format!(
-            "revolute about z, gravity (0, -{}, 0) m/s^2. joint1 at the grip (world origin)",
-            num(GRAVITY)
+            "revolute about z, gravity (0, -{}, 0) m/s^2, joint1 at the grip (world origin).",
+            num(robot.g())
         ),
         format!(
-            "is passive; joint2..joint{} are actuated, |tau| <= {} N m. Inertias are about",
-            robot.n(),
-            num(robot.torque_limit())
+            "Actuated: {}; the others are passive. Inertias are about",
+            actuated_list(robot)
         ),
         "each link's COM; the planar moment is izz; ixx = iyy = izz are placeholders".to_string(),
         "that do not enter planar dynamics.".to_string(),
     ]
     .join("\n     ")
+}
+
+/// `joint2 (|tau| <= 5 N m), joint3 (…)`: the motors and their limits.
+fn actuated_list(robot: &Robot) -> String {
+    robot
+        .actuated_joints()
+        .iter()
+        .zip(robot.torque_limits())
+        .map(|(j, t)| format!("joint{} (|tau| <= {} N m)", j + 1, num(*t)))
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+/// Torque limit of joint `i`, 0 when it is passive.
+fn effort(robot: &Robot, i: usize) -> f64 {
+    robot
+        .actuated_joints()
+        .iter()
+        .position(|&j| j == i)
+        .map_or(0.0, |k| robot.torque_limits()[k])
+}
+
+/// The end of link `i`'s bone in its frame: the next joint or the tip.
+fn bone_end(robot: &Robot, i: usize) -> [f64; 2] {
+    if i + 1 < robot.n() {
+        let p = robot.placements()[i + 1];
+        [p[0], p[1]]
+    } else {
+        robot.tip_offset()
+    }
 }
 
 impl Robot {
@@ -180,21 +213,31 @@ impl Robot {
         // `write!` into a String cannot fail.
         let _ = writeln!(s, "<?xml version=\"1.0\"?>");
         let _ = writeln!(s, "<!-- {} -->", header_comment(self));
-        let _ = writeln!(s, "<robot name=\"{name}\">");
+        let _ = writeln!(
+            s,
+            "<robot name=\"{name}\" xmlns:drake=\"http://drake.mit.edu\">"
+        );
         let _ = writeln!(s, "  <link name=\"world\"/>");
         for i in 0..n {
-            let (parent, offset) = if i == 0 {
-                ("world".to_string(), 0.0)
+            let parent = if i == 0 {
+                "world".to_string()
             } else {
-                (format!("link{i}"), self.lengths()[i - 1])
+                format!("link{i}")
             };
+            let [px, py, alpha] = self.placements()[i];
             let (lo, hi) = (self.q_min()[i], self.q_max()[i]);
-            let effort = if i == 0 { 0.0 } else { self.torque_limit() };
+            let effort = effort(self, i);
             let j = i + 1;
             let _ = writeln!(s, "  <joint name=\"joint{j}\" type=\"revolute\">");
             let _ = writeln!(s, "    <parent link=\"{parent}\"/>");
             let _ = writeln!(s, "    <child link=\"link{j}\"/>");
-            let _ = writeln!(s, "    <origin xyz=\"{} 0 0\" rpy=\"0 0 0\"/>", num(offset));
+            let _ = writeln!(
+                s,
+                "    <origin xyz=\"{} {} 0\" rpy=\"0 0 {}\"/>",
+                num(px),
+                num(py),
+                num(alpha)
+            );
             let _ = writeln!(s, "    <axis xyz=\"0 0 1\"/>");
             let _ = writeln!(
                 s,
@@ -220,7 +263,12 @@ impl Robot {
             );
             let _ = writeln!(s, "  <link name=\"link{j}\">");
             let _ = writeln!(s, "    <inertial>");
-            let _ = writeln!(s, "      <origin xyz=\"{} 0 0\" rpy=\"0 0 0\"/>", num(c));
+            let _ = writeln!(
+                s,
+                "      <origin xyz=\"{} {} 0\" rpy=\"0 0 0\"/>",
+                num(c[0]),
+                num(c[1])
+            );
             let _ = writeln!(s, "      <mass value=\"{}\"/>", num(m));
             let _ = writeln!(
                 s,
@@ -228,15 +276,18 @@ impl Robot {
                 num(iz)
             );
             let _ = writeln!(s, "    </inertial>");
+            let end = bone_end(self, i);
             if r > 0.0 {
                 for tag in ["visual", "collision"] {
-                    // Cylinder axis is local z: pitch by π/2 lays it along the link's +x.
+                    // Cylinder axis is local z: pitch by π/2 lays it along +x, yaw along the bone.
                     let _ = writeln!(s, "    <{tag}>");
                     let _ = writeln!(
                         s,
-                        "      <origin xyz=\"{} 0 0\" rpy=\"0 {} 0\"/>",
-                        num(0.5 * l),
-                        num(std::f64::consts::FRAC_PI_2)
+                        "      <origin xyz=\"{} {} 0\" rpy=\"0 {} {}\"/>",
+                        num(0.5 * end[0]),
+                        num(0.5 * end[1]),
+                        num(std::f64::consts::FRAC_PI_2),
+                        num(end[1].atan2(end[0]))
                     );
                     let _ = writeln!(
                         s,
@@ -245,9 +296,14 @@ impl Robot {
                         num(l)
                     );
                     let _ = writeln!(s, "    </{tag}>");
-                    for x in [0.0, l] {
+                    for [x, y] in [[0.0, 0.0], end] {
                         let _ = writeln!(s, "    <{tag}>");
-                        let _ = writeln!(s, "      <origin xyz=\"{} 0 0\" rpy=\"0 0 0\"/>", num(x));
+                        let _ = writeln!(
+                            s,
+                            "      <origin xyz=\"{} {} 0\" rpy=\"0 0 0\"/>",
+                            num(x),
+                            num(y)
+                        );
                         let _ = writeln!(
                             s,
                             "      <geometry><sphere radius=\"{}\"/></geometry>",
@@ -262,10 +318,12 @@ impl Robot {
         let _ = writeln!(s, "  <joint name=\"tip_joint\" type=\"fixed\">");
         let _ = writeln!(s, "    <parent link=\"link{n}\"/>");
         let _ = writeln!(s, "    <child link=\"tip\"/>");
+        let [tx, ty] = self.tip_offset();
         let _ = writeln!(
             s,
-            "    <origin xyz=\"{} 0 0\" rpy=\"0 0 0\"/>",
-            num(self.lengths()[n - 1])
+            "    <origin xyz=\"{} {} 0\" rpy=\"0 0 0\"/>",
+            num(tx),
+            num(ty)
         );
         let _ = writeln!(s, "  </joint>");
         let _ = writeln!(s, "  <link name=\"tip\"/>");
@@ -287,7 +345,8 @@ impl Robot {
             let _ = writeln!(s, "  </joint>");
             let _ = writeln!(s, "  <link name=\"{frame}\"/>");
         }
-        for j in 2..=n {
+        for &i in self.actuated_joints() {
+            let j = i + 1;
             let _ = writeln!(s, "  <transmission name=\"transmission{j}\">");
             let _ = writeln!(
                 s,
@@ -301,6 +360,14 @@ impl Robot {
             let _ = writeln!(s, "    </joint>");
             let _ = writeln!(s, "    <actuator name=\"motor{j}\">");
             let _ = writeln!(s, "      <mechanicalReduction>1</mechanicalReduction>");
+            if self.armature()[i] != 0.0 {
+                let _ = writeln!(
+                    s,
+                    "      <drake:rotor_inertia value=\"{}\"/>",
+                    num(self.armature()[i])
+                );
+                let _ = writeln!(s, "      <drake:gear_ratio value=\"1\"/>");
+            }
             let _ = writeln!(s, "    </actuator>");
             let _ = writeln!(s, "  </transmission>");
         }
@@ -347,7 +414,7 @@ impl Robot {
             "  <option timestep=\"{}\" integrator=\"{}\" gravity=\"0 {} 0\">",
             num(opts.timestep),
             opts.integrator.as_str(),
-            num(-GRAVITY)
+            num(-self.g())
         );
         let _ = writeln!(s, "    <flag contact=\"disable\"/>");
         let _ = writeln!(s, "  </option>");
@@ -382,17 +449,15 @@ impl Robot {
         for i in 0..n {
             let j = i + 1;
             let indent = "  ".repeat(i + 2);
-            let offset = if i == 0 { 0.0 } else { self.lengths()[i - 1] };
-            let (l, m, c, iz) = (
-                self.lengths()[i],
-                self.masses()[i],
-                self.coms()[i],
-                self.inertias()[i],
-            );
+            let [px, py, alpha] = self.placements()[i];
+            let (m, c, iz) = (self.masses()[i], self.coms()[i], self.inertias()[i]);
+            let end = bone_end(self, i);
             let _ = writeln!(
                 s,
-                "{indent}<body name=\"link{j}\" pos=\"{} 0 0\">",
-                num(offset)
+                "{indent}<body name=\"link{j}\" pos=\"{} {} 0\" euler=\"0 0 {}\">",
+                num(px),
+                num(py),
+                num(alpha)
             );
             let limits = if opts.joint_limits {
                 let (lo, hi) = (self.q_min()[i], self.q_max()[i]);
@@ -404,30 +469,37 @@ impl Robot {
             // core's Coulomb law is its smooth version `c·tanh(q̇/ε)`: equal while sliding.
             let _ = writeln!(
                 s,
-                "{indent}  <joint name=\"joint{j}\" {limits} damping=\"{}\" frictionloss=\"{}\"/>",
+                "{indent}  <joint name=\"joint{j}\" {limits} damping=\"{}\" frictionloss=\"{}\" \
+                 armature=\"{}\"/>",
                 num(self.damping()[i]),
-                num(self.friction()[i])
+                num(self.friction()[i]),
+                num(self.armature()[i])
             );
             let _ = writeln!(
                 s,
-                "{indent}  <inertial pos=\"{} 0 0\" mass=\"{}\" diaginertia=\"{2} {2} {2}\"/>",
-                num(c),
+                "{indent}  <inertial pos=\"{} {} 0\" mass=\"{}\" diaginertia=\"{3} {3} {3}\"/>",
+                num(c[0]),
+                num(c[1]),
                 num(m),
                 num(iz)
             );
-            if r > 0.0 {
+            // A zero-length bone has no capsule axis: MuJoCo rejects a degenerate `fromto`.
+            if r > 0.0 && end != [0.0, 0.0] {
                 let _ = writeln!(
                     s,
-                    "{indent}  <geom name=\"link{j}\" fromto=\"0 0 0 {} 0 0\" size=\"{}\"/>",
-                    num(l),
+                    "{indent}  <geom name=\"link{j}\" fromto=\"0 0 0 {} {} 0\" size=\"{}\"/>",
+                    num(end[0]),
+                    num(end[1]),
                     num(r)
                 );
             }
             if i == n - 1 {
+                let [tx, ty] = self.tip_offset();
                 let _ = writeln!(
                     s,
-                    "{indent}  <site name=\"tip\" pos=\"{} 0 0\" size=\"{site}\"/>",
-                    num(l)
+                    "{indent}  <site name=\"tip\" pos=\"{} {} 0\" size=\"{site}\"/>",
+                    num(tx),
+                    num(ty)
                 );
             }
         }
@@ -436,8 +508,8 @@ impl Robot {
         }
         let _ = writeln!(s, "  </worldbody>");
         let _ = writeln!(s, "  <actuator>");
-        let lim = num(self.torque_limit());
-        for j in 2..=n {
+        for (&i, &t) in self.actuated_joints().iter().zip(self.torque_limits()) {
+            let (j, lim) = (i + 1, num(t));
             let _ = writeln!(
                 s,
                 "    <motor name=\"motor{j}\" joint=\"joint{j}\" gear=\"1\" \

@@ -247,22 +247,25 @@ impl Grasp {
         let mut jac = vec![0.0; 2 * n];
         self.residual(plant, q, &mut jac);
         let mut rhs = DVector::from_column_slice(f) - plant.bias(q, qd)?;
-        for (i, u) in tau.iter().enumerate() {
-            rhs[i + 1] += u;
+        let mut u = vec![0.0; n];
+        plant.add_actuation(tau, &mut u);
+        for (r, ui) in rhs.iter_mut().zip(&u) {
+            *r += ui;
         }
         let chol = plant
             .mass_matrix(q)?
             .cholesky()
             .ok_or(Error::SingularMassMatrix)?;
         let a_free = chol.solve(&rhs);
-        // J̇q̇ = −Σ_i L_i θ̇_i² (cos θ_i, sin θ_i), θ = S q.
+        // J̇q̇ = −Σ_i L_i θ̇_i² (cos ψ_i, sin ψ_i), ψ_i the bone angles.
         let (mut th, mut thd) = (0.0, 0.0);
         let mut acc = Vector2::zeros();
         for i in 0..n {
             th += q[i];
             thd += qd[i];
             let l = plant.lengths()[i];
-            acc -= l * thd * thd * Vector2::new(th.cos(), th.sin());
+            let psi = plant.bone_angle(i, th);
+            acc -= l * thd * thd * Vector2::new(psi.cos(), psi.sin());
         }
         for r in 0..2 {
             acc[r] += (0..n).map(|i| jac[r * n + i] * a_free[i]).sum::<f64>();
@@ -366,9 +369,9 @@ impl PlantHook for Grasp {
             return false;
         }
         let n = plant.n();
-        for i in 0..n - 1 {
-            tau[i] = tau_ref[i] + Self::HOLD_KP * (q_ref[i + 1] - x_meas[i + 1])
-                - Self::HOLD_KD * x_meas[n + i + 1];
+        for (i, &j) in plant.actuated_joints().iter().enumerate() {
+            tau[i] =
+                tau_ref[i] + Self::HOLD_KP * (q_ref[j] - x_meas[j]) - Self::HOLD_KD * x_meas[n + j];
         }
         true
     }

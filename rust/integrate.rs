@@ -1,6 +1,6 @@
 //! Classical RK4 with zero-order-hold torques: one step, and whole rollouts in one call.
 
-use crate::dynamics::{arr, theta_input, Workspace};
+use crate::dynamics::{arr, Workspace};
 use crate::error::{check_finite, check_len, Error, Result};
 use crate::model::Robot;
 use crate::plant::PlantHook;
@@ -106,7 +106,7 @@ fn step_fixed<const N: usize>(
     f_ext: Option<&[f64]>,
     dt: f64,
 ) -> Result<()> {
-    let d = theta_input::<N>(tau, f_ext);
+    let d = robot.theta_input::<N>(tau, f_ext);
     let (xq, xv) = x.split_at_mut(N);
     let (q, v): (&[f64; N], &[f64; N]) = (arr(xq)?, arr(xv)?);
     let (q, v) = (*q, *v);

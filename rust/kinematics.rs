@@ -15,10 +15,11 @@ impl Robot {
         let mut pts = Vec::with_capacity(self.n() + 1);
         let (mut x, mut y, mut th) = (0.0, 0.0, 0.0);
         pts.push([0.0, 0.0]);
-        for (qi, l) in q.iter().zip(self.lengths()) {
+        for (i, (qi, l)) in q.iter().zip(self.lengths()).enumerate() {
             th += qi;
-            x += l * th.cos();
-            y += l * th.sin();
+            let a = self.bone_angle(i, th);
+            x += l * a.cos();
+            y += l * a.sin();
             pts.push([x, y]);
         }
         Ok(pts)
@@ -41,8 +42,9 @@ impl Robot {
         for j in 0..=link {
             th += q[j];
             let a = if j == link { s } else { self.lengths()[j] };
-            jt[(0, j)] = -a * th.sin();
-            jt[(1, j)] = a * th.cos();
+            let psi = self.bone_angle(j, th);
+            jt[(0, j)] = -a * psi.sin();
+            jt[(1, j)] = a * psi.cos();
         }
         // J_q = J_θ S: suffix sums along columns.
         for j in (0..n - 1).rev() {
@@ -86,7 +88,7 @@ pub(crate) fn tip_and_jacobian(robot: &Robot, q: &[f64], tip: &mut [f64; 2], jac
     let (mut th, mut x, mut y) = (0.0, 0.0, 0.0);
     for i in 0..n {
         th += q[i];
-        let (s, c) = th.sin_cos();
+        let (s, c) = robot.bone_angle(i, th).sin_cos();
         let l = robot.lengths()[i];
         x += l * c;
         y += l * s;
@@ -127,7 +129,7 @@ pub(crate) fn add_point_force(
     for j in 0..=link {
         th += q[j];
         let a = if j == link { s } else { robot.lengths()[j] };
-        let (sn, cs) = th.sin_cos();
+        let (sn, cs) = robot.bone_angle(j, th).sin_cos();
         ft[j] = a * (-sn * f[0] + cs * f[1]);
     }
     for k in (0..=link).rev() {

@@ -1,20 +1,25 @@
-"""Symbolic (CasADi) dynamics and kinematics of the planar n-link brachiation robot.
+"""Symbolic (CasADi) dynamics and kinematics of a general planar brachiation robot.
 
 The second implementation of the one dynamics specification (the first is the Rust core,
 ``rust/dynamics/``); ``tests/test_symbolic.py`` asserts that both agree to 1e-10 at random
 states, so the planner can never optimise a model other than the one the simulator runs.
 
-Coordinates as in CONVENTIONS.md: ``q1`` absolute from +x, ``q2…qn`` relative, counter-clockwise
-positive. Internally the absolute link angles ``θ = S q`` (``S`` lower-triangular ones) are used,
-in which the Lagrangian of a planar chain is compact:
+Coordinates as in CONVENTIONS.md: joint angles relative, counter-clockwise positive; link ``i``'s
+frame has the absolute angle ``Σ_{k≤i} (α_k + q_k)`` (``α`` the fixed placement angles; zero for
+the paper's rods, where ``q1`` is then absolute from +x). Link ``i``'s *bone* ``b_i`` runs from
+its joint to the next joint (the last link's to the tip), and its first moment is
+``G_i = m_i c_i + (Σ_{k>i} m_k) b_i`` (vectors in the link frame). With the bone and moment
+angles ``ψ_i = Σ_{k≤i} q_k + o_i`` and ``χ_i = Σ_{k≤i} q_k + o'_i`` (constant offsets), the
+Lagrangian of the chain is compact:
 
-    M_θ[i][j] = h_ij cos(θ_i − θ_j),
-    h_ii = m_i c_i² + I_i + L_i² Σ_{k>i} m_k,      h_ij = L_i (m_j c_j + L_j Σ_{k>j} m_k)  (i < j),
-    b_θ,i = Σ_{j≠i} h_ij sin(θ_i − θ_j) θ̇_j² + g (m_i c_i + L_i Σ_{k>i} m_k) cos θ_i,
+    M_θ[i][j] = h_ij cos(ψ_i − χ_j)  (i < j),   h_ii = m_i|c_i|² + I_i + |b_i|² Σ_{k>i} m_k,
+    h_ij = |b_i| |G_j|,   b_θ,i = Σ_{j≠i} h_ij sin φ_ij θ̇_j² + g |G_i| cos χ_i,
 
-and the paper's quantities follow from ``M = Sᵀ M_θ S``, ``C q̇ + G = Sᵀ b_θ``, ``Bτ`` mapped by
-``S⁻ᵀ``. Every function accepts CasADi ``SX``/``MX``/``DM`` or plain numbers; vectors are
-column vectors of length n (``q``, ``qd``, ``qdd``) or n−1 (``tau``); points are 2-vectors (m).
+with ``φ_ij = ψ_i − χ_j`` for ``i < j`` and ``χ_i − ψ_j`` for ``i > j``, the armature added as
+``S⁻ᵀ diag(a) S⁻¹`` (tridiagonal), and ``M = Sᵀ M_θ S``, ``C q̇ + G = Sᵀ b_θ``, ``Bτ`` mapped by
+``S⁻ᵀ`` (``S`` lower-triangular ones). Every function accepts CasADi ``SX``/``MX``/``DM`` or plain
+numbers; vectors are column vectors of length n (``q``, ``qd``, ``qdd``) or n_actuated
+(``tau``); points are 2-vectors (m).
 """
 
 from __future__ import annotations
@@ -24,10 +29,6 @@ import numpy as np
 
 from brachiation import _core
 from brachiation.errors import ShapeError
-
-GRAVITY = 9.81
-"""Standard gravity along −y, m/s² (the same constant as the Rust core)."""
-
 
 def _col(x, length: int, name: str):
     """A CasADi column of `length` entries from a symbol, DM, list or ndarray."""
@@ -44,27 +45,41 @@ def _col(x, length: int, name: str):
 class SymbolicRobot:
     """CasADi mirror of a :class:`brachiation.Robot` (same parameters, same equations).
 
-    Built from the robot's public parameters only (lengths, masses, COMs, planar inertias about
-    the COM), so it shares no code with the Rust core.
+    Built from the robot's public parameters only (placements, tip offset, masses, COMs,
+    planar inertias about the COM, armature, actuated joints, gravity), so it shares no code
+    with the Rust core.
     """
 
     def __init__(self, robot):
         self.robot = robot
-        self.n = int(robot.n)
-        self.lengths = np.asarray(robot.lengths, dtype=float)
-        self.masses = np.asarray(robot.masses, dtype=float)
-        self.coms = np.asarray(robot.coms, dtype=float)
-        self.inertias = np.asarray(robot.inertias, dtype=float)
-        n, L, m, c, inertia = self.n, self.lengths, self.masses, self.coms, self.inertias
+        self.n = n = int(robot.n)
+        placements = np.asarray(robot.placements, dtype=float).reshape(n, 3)
+        tip = np.asarray(robot.tip_offset, dtype=float).reshape(2)
+        self.masses = m = np.asarray(robot.masses, dtype=float)
+        coms = np.asarray(robot.coms, dtype=float).reshape(n, 2)
+        self.inertias = inertia = np.asarray(robot.inertias, dtype=float)
+        armature = np.asarray(robot.armature, dtype=float)
+        self.g = float(robot.g)
+        self.actuated = np.flatnonzero(np.asarray(robot.actuated, dtype=bool))
+        self.n_actuated = self.actuated.size
+        bones = np.vstack([placements[1:, :2], tip[None, :]])
         distal = np.array([m[i + 1 :].sum() for i in range(n)])
-        # First moment about joint i of link i and everything hanging beyond it, kg·m.
-        self.first_moments = m * c + L * distal
+        moments = m[:, None] * coms + distal[:, None] * bones
+        #: Bone lengths |b_i| (m) and first-moment magnitudes |G_i| (kg·m).
+        self.lengths = np.hypot(bones[:, 0], bones[:, 1])
+        self.first_moments = np.hypot(moments[:, 0], moments[:, 1])
+        frame = np.cumsum(placements[:, 2])
+        self.bone_offsets = frame + np.arctan2(bones[:, 1], bones[:, 0])
+        self.moment_offsets = frame + np.arctan2(moments[:, 1], moments[:, 0])
         h = np.empty((n, n))
         for i in range(n):
-            h[i, i] = m[i] * c[i] ** 2 + inertia[i] + L[i] ** 2 * distal[i]
+            h[i, i] = m[i] * coms[i] @ coms[i] + inertia[i] + bones[i] @ bones[i] * distal[i]
+            h[i, i] += armature[i] + (armature[i + 1] if i + 1 < n else 0.0)
             for j in range(i + 1, n):
-                h[i, j] = h[j, i] = L[i] * self.first_moments[j]
+                h[i, j] = h[j, i] = self.lengths[i] * self.first_moments[j]
         self.coupling = h
+        #: Armature's constant off-diagonal of M_θ: M_θ[i][i+1] += −armature[i+1].
+        self.armature_coupling = -armature[1:]
         # Joint friction (default 0): −b q̇ − c tanh(q̇/ε), ε from the core (one place).
         self.damping = np.asarray(getattr(robot, "damping", np.zeros(n)), dtype=float)
         self.friction = np.asarray(getattr(robot, "friction", np.zeros(n)), dtype=float)
@@ -72,18 +87,26 @@ class SymbolicRobot:
 
     # ----------------------------------------------------------------------------- kinematics
     def absolute_angles(self, q):
-        """θ = S q (n,): absolute angle of every link from +x, rad."""
+        """``Σ_{k≤i} q_k`` (n,): the running joint-angle sums, rad (the link frames' absolute
+        angles up to the constant placement angles)."""
         q = _col(q, self.n, "q")
         return ca.cumsum(q)
 
+    def bone_angles(self, q):
+        """ψ (n,): the absolute angle of every bone (joint → next joint or tip), rad."""
+        return self.absolute_angles(q) + ca.DM(self.bone_offsets)
+
+    def _moment_angles(self, q):
+        return self.absolute_angles(q) + ca.DM(self.moment_offsets)
+
     def joint_positions(self, q):
         """Points ``[grip, joint 2, …, tip]`` as a 2×(n+1) matrix, m."""
-        th = self.absolute_angles(q)
+        psi = self.bone_angles(q)
         pts = [ca.DM.zeros(2, 1)]
         x = y = 0
         for i in range(self.n):
-            x = x + self.lengths[i] * ca.cos(th[i])
-            y = y + self.lengths[i] * ca.sin(th[i])
+            x = x + self.lengths[i] * ca.cos(psi[i])
+            y = y + self.lengths[i] * ca.sin(psi[i])
             pts.append(ca.vertcat(x, y))
         return ca.horzcat(*pts)
 
@@ -92,10 +115,10 @@ class SymbolicRobot:
         return self.joint_positions(q)[:, self.n]
 
     def tip_jacobian(self, q):
-        """∂tip/∂q (2×n), m/rad, closed form: column j sums the links j…n."""
-        th = self.absolute_angles(q)
-        jx = [-self.lengths[i] * ca.sin(th[i]) for i in range(self.n)]
-        jy = [self.lengths[i] * ca.cos(th[i]) for i in range(self.n)]
+        """∂tip/∂q (2×n), m/rad, closed form: column j sums the bones j…n."""
+        psi = self.bone_angles(q)
+        jx = [-self.lengths[i] * ca.sin(psi[i]) for i in range(self.n)]
+        jy = [self.lengths[i] * ca.cos(psi[i]) for i in range(self.n)]
         cols = []
         for j in range(self.n):
             cols.append(ca.vertcat(sum(jx[j:]), sum(jy[j:])))
@@ -106,25 +129,36 @@ class SymbolicRobot:
         return ca.mtimes(self.tip_jacobian(q), _col(qd, self.n, "qd"))
 
     # ------------------------------------------------------------------------------- dynamics
-    def _mass_theta(self, th):
+    def _phase(self, psi, chi, i, j):
+        """φ_ij: ψ_i − χ_j for i < j, χ_i − ψ_j for i > j (so φ_ji = −φ_ij)."""
+        return psi[i] - chi[j] if i < j else chi[i] - psi[j]
+
+    def _mass_theta(self, q):
         n, h = self.n, self.coupling
+        psi, chi = self.bone_angles(q), self._moment_angles(q)
         rows = []
         for i in range(n):
-            rows.append(
-                ca.horzcat(
-                    *[h[i, i] if i == j else h[i, j] * ca.cos(th[i] - th[j]) for j in range(n)]
-                )
-            )
+            row = []
+            for j in range(n):
+                if i == j:
+                    row.append(h[i, i])
+                    continue
+                v = h[i, j] * ca.cos(self._phase(psi, chi, min(i, j), max(i, j)))
+                if abs(i - j) == 1:
+                    v = v + self.armature_coupling[min(i, j)]
+                row.append(v)
+            rows.append(ca.horzcat(*row))
         return ca.vertcat(*rows)
 
-    def _bias_theta(self, th, thd):
+    def _bias_theta(self, q, thd):
         n, h = self.n, self.coupling
+        psi, chi = self.bone_angles(q), self._moment_angles(q)
         out = []
         for i in range(n):
-            b = GRAVITY * self.first_moments[i] * ca.cos(th[i])
+            b = self.g * self.first_moments[i] * ca.cos(chi[i])
             for j in range(n):
                 if j != i:
-                    b = b + h[i, j] * ca.sin(th[i] - th[j]) * thd[j] ** 2
+                    b = b + h[i, j] * ca.sin(self._phase(psi, chi, i, j)) * thd[j] ** 2
             out.append(b)
         return ca.vertcat(*out)
 
@@ -136,25 +170,30 @@ class SymbolicRobot:
 
     def mass_matrix(self, q):
         """M(q) (n×n) in the paper's coordinates, kg·m²."""
-        th = self.absolute_angles(q)
         s = np.tril(np.ones((self.n, self.n)))
-        return ca.mtimes(ca.mtimes(s.T, self._mass_theta(th)), s)
+        return ca.mtimes(ca.mtimes(s.T, self._mass_theta(q)), s)
 
     def bias(self, q, qd):
         """C(q, q̇) q̇ + G(q) (n,), N·m."""
-        th = self.absolute_angles(q)
         thd = ca.cumsum(_col(qd, self.n, "qd"))
-        return self._suffix_sum(self._bias_theta(th, thd))
+        return self._suffix_sum(self._bias_theta(q, thd))
 
     def gravity(self, q):
         """G(q) = ∂V/∂q (n,), N·m."""
-        th = self.absolute_angles(q)
-        return self._suffix_sum(self._bias_theta(th, ca.DM.zeros(self.n, 1)))
+        return self._suffix_sum(self._bias_theta(q, ca.DM.zeros(self.n, 1)))
+
+    def actuation(self, tau):
+        """Bτ (n,): the actuated torques (n_actuated,) spread over the joints, N·m."""
+        tau = _col(tau, self.n_actuated, "tau")
+        u = [0] * self.n
+        for k, j in enumerate(self.actuated):
+            u[int(j)] = tau[k]
+        return u
 
     def _actuation_theta(self, tau):
         """S⁻ᵀ B τ: the actuated torques as θ-space forces, (S⁻ᵀu)_i = u_i − u_{i+1}."""
         n = self.n
-        u = ca.vertcat(0, _col(tau, n - 1, "tau"))
+        u = self.actuation(tau)
         return ca.vertcat(*[u[i] - (u[i + 1] if i + 1 < n else 0) for i in range(n)])
 
     def joint_friction(self, qd):
@@ -185,10 +224,9 @@ class SymbolicRobot:
         factorisation is exact and keeps the expression graph small (O(n³) nodes).
         """
         n = self.n
-        th = self.absolute_angles(q)
         thd = ca.cumsum(_col(qd, n, "qd"))
-        a = self._mass_theta(th)
-        rhs = self._actuation_theta(tau) + self._friction_theta(qd) - self._bias_theta(th, thd)
+        a = self._mass_theta(q)
+        rhs = self._actuation_theta(tau) + self._friction_theta(qd) - self._bias_theta(q, thd)
         thdd = ldl_solve(a, rhs)
         return ca.vertcat(thdd[0], *[thdd[i] - thdd[i - 1] for i in range(1, n)])
 
@@ -200,12 +238,11 @@ class SymbolicRobot:
         the equations of motion that avoids the symbolic solve (a far smaller expression).
         """
         n = self.n
-        th = self.absolute_angles(q)
         thd = ca.cumsum(_col(qd, n, "qd"))
         thdd = ca.cumsum(_col(qdd, n, "qdd"))
         return (
-            ca.mtimes(self._mass_theta(th), thdd)
-            + self._bias_theta(th, thd)
+            ca.mtimes(self._mass_theta(q), thdd)
+            + self._bias_theta(q, thd)
             - self._actuation_theta(tau)
             - self._friction_theta(qd)
         )
@@ -218,10 +255,10 @@ class SymbolicRobot:
 
     def energy(self, q, qd):
         """(kinetic, potential) energy, J; potential zero at the grip height."""
-        th = self.absolute_angles(q)
         thd = ca.cumsum(_col(qd, self.n, "qd"))
-        kin = 0.5 * ca.mtimes(ca.mtimes(thd.T, self._mass_theta(th)), thd)
-        pot = sum(GRAVITY * self.first_moments[i] * ca.sin(th[i]) for i in range(self.n))
+        kin = 0.5 * ca.mtimes(ca.mtimes(thd.T, self._mass_theta(q)), thd)
+        chi = self._moment_angles(q)
+        pot = sum(self.g * self.first_moments[i] * ca.sin(chi[i]) for i in range(self.n))
         return kin, pot
 
     # ------------------------------------------------------------------------------ functions
@@ -231,7 +268,7 @@ class SymbolicRobot:
         q = ca.SX.sym("q", n)
         qd = ca.SX.sym("qd", n)
         qdd = ca.SX.sym("qdd", n)
-        tau = ca.SX.sym("tau", n - 1)
+        tau = ca.SX.sym("tau", self.n_actuated)
         kin, pot = self.energy(q, qd)
         return {
             "mass_matrix": ca.Function("mass_matrix", [q], [self.mass_matrix(q)]),

@@ -36,7 +36,7 @@ impl Controller for OpenLoop {
     }
     fn step(&mut self, t: f64, q: &[f64], qd: &[f64], tau: &mut [f64]) -> Result<StepInfo> {
         let r = self.reference.as_ref().ok_or_else(no_reference)?;
-        check_step_args(r.n(), q, qd, tau)?;
+        check_step_args((r.n(), r.nu()), q, qd, tau)?;
         r.tau_at(t, tau);
         Ok(StepInfo::default())
     }
@@ -114,19 +114,17 @@ impl Controller for PdFeedforward {
     }
     fn step(&mut self, t: f64, q: &[f64], qd: &[f64], tau: &mut [f64]) -> Result<StepInfo> {
         let r = self.reference.as_ref().ok_or_else(no_reference)?;
-        check_step_args(self.robot.n(), q, qd, tau)?;
+        check_step_args((self.robot.n(), self.robot.nu()), q, qd, tau)?;
         r.tau_at(t, tau);
-        let limit = self.robot.torque_limit();
         if !(q.iter().chain(qd).all(|x| x.is_finite())) {
-            saturate(tau, limit);
+            saturate(tau, self.robot.torque_limits());
             return Ok(StepInfo { fallback: true });
         }
         r.state_at(t, &mut self.q_ref, &mut self.qd_ref);
-        for i in 0..self.robot.nu() {
-            tau[i] += self.kp[i] * (self.q_ref[i + 1] - q[i + 1])
-                + self.kd[i] * (self.qd_ref[i + 1] - qd[i + 1]);
+        for (i, &j) in self.robot.actuated_joints().iter().enumerate() {
+            tau[i] += self.kp[i] * (self.q_ref[j] - q[j]) + self.kd[i] * (self.qd_ref[j] - qd[j]);
         }
-        saturate(tau, limit);
+        saturate(tau, self.robot.torque_limits());
         Ok(StepInfo::default())
     }
     fn duplicate(&self) -> Result<Box<dyn Controller>> {

@@ -53,17 +53,22 @@ pub trait Controller: Send {
 }
 
 /// Clamps every entry to `±limit`.
-pub(crate) fn saturate(tau: &mut [f64], limit: f64) {
-    for u in tau {
-        *u = u.clamp(-limit, limit);
+pub(crate) fn saturate(tau: &mut [f64], limits: &[f64]) {
+    for (u, l) in tau.iter_mut().zip(limits) {
+        *u = u.clamp(-l, *l);
     }
 }
 
 /// Shape checks shared by every controller's `step`.
-pub(crate) fn check_step_args(n: usize, q: &[f64], qd: &[f64], tau: &[f64]) -> Result<()> {
+pub(crate) fn check_step_args(
+    (n, nu): (usize, usize),
+    q: &[f64],
+    qd: &[f64],
+    tau: &[f64],
+) -> Result<()> {
     check_len("q", q, n)?;
     check_len("qd", qd, n)?;
-    check_len("tau", tau, n - 1)
+    check_len("tau", tau, nu)
 }
 
 /// The error of a controller stepped before `reset`.

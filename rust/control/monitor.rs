@@ -165,7 +165,7 @@ impl Monitor {
     ) -> Result<Option<Trigger>> {
         let n = self.model.n();
         check_len("x", x, 2 * n)?;
-        check_len("applied", applied, n - 1)?;
+        check_len("applied", applied, self.model.nu())?;
         if !t.is_finite() {
             return Err(Error::NonFinite {
                 arg: "t".to_string(),

@@ -19,6 +19,7 @@ use nalgebra::{DMatrix, DVector};
 #[derive(Debug, Clone, PartialEq)]
 pub struct Reference {
     n: usize,
+    nu: usize,
     t: Vec<f64>,
     mean_dt: f64,
     q: Vec<f64>,
@@ -107,6 +108,7 @@ impl Reference {
         let mean_dt = t[rows - 1] / (rows - 1) as f64;
         Ok(Reference {
             n,
+            nu,
             t,
             mean_dt,
             q,
@@ -141,6 +143,10 @@ impl Reference {
     /// Number of links of the robot it was built for.
     pub fn n(&self) -> usize {
         self.n
+    }
+    /// Torque columns (the robot's actuated joints).
+    pub fn nu(&self) -> usize {
+        self.nu
     }
     /// Sample times `(M+1)`, s.
     pub fn times(&self) -> &[f64] {
@@ -249,7 +255,7 @@ impl Reference {
     /// Reference torque at time `t` into `tau` (n − 1).
     pub fn tau_at(&self, t: f64, tau: &mut [f64]) {
         match self.locate(t) {
-            Where::At(i, w) => Self::lerp(&self.tau, self.n - 1, i, w, tau),
+            Where::At(i, w) => Self::lerp(&self.tau, self.nu, i, w, tau),
             Where::Hold => tau.copy_from_slice(&self.hold_tau),
         }
     }

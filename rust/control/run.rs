@@ -56,7 +56,7 @@ impl Push {
             });
         }
         let len = robot.lengths()[link];
-        let s = s.unwrap_or(robot.coms()[link]);
+        let s = s.unwrap_or(robot.com_along_bone(link));
         if !(s.is_finite() && (0.0..=len).contains(&s)) {
             return Err(Error::param(
                 "push.s",
@@ -166,6 +166,9 @@ impl RunOptions {
 pub struct RunResult {
     /// Links.
     pub n: usize,
+    /// The actuated joints, chain order (`nu`): torque column `k` drives joint
+    /// `actuated[k]`.
+    pub actuated: Vec<usize>,
     /// Step, s.
     pub dt: f64,
     /// Times `(K+1)`, s.
@@ -214,12 +217,11 @@ impl RunResult {
     }
 
     fn work(&self, abs: bool) -> f64 {
-        let (n, nu) = (self.n, self.n - 1);
+        let (n, nu) = (self.n, self.actuated.len());
         let mut e = 0.0;
         for k in 0..self.steps() {
-            for i in 0..nu {
-                let w =
-                    self.tau[k * nu + i] * (self.q[(k + 1) * n + i + 1] - self.q[k * n + i + 1]);
+            for (i, &j) in self.actuated.iter().enumerate() {
+                let w = self.tau[k * nu + i] * (self.q[(k + 1) * n + j] - self.q[k * n + j]);
                 e += if abs { w.abs() } else { w };
             }
         }

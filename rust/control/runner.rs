@@ -81,7 +81,7 @@ pub fn predict_closed_loop(
     let mut x = x0.to_vec();
     let mut tau = vec![0.0; model.nu()];
     let mut rk4 = Rk4::new(model);
-    let limit = model.torque_limit();
+    let limit = model.torque_limits();
     for k in 0..steps {
         let t = t0 + k as f64 * dt;
         let info = c.step(t - t_origin, &x[..n], &x[n..], &mut tau)?;
@@ -170,6 +170,7 @@ impl ClosedLoop {
         }
         let res = RunResult {
             n,
+            actuated: plant.actuated_joints().to_vec(),
             dt: opts.dt,
             t: Vec::with_capacity(k_max + 1),
             q: Vec::with_capacity((k_max + 1) * n),
@@ -323,7 +324,6 @@ impl ClosedLoop {
         let (n, nu) = (self.plant.n(), self.plant.nu());
         let dt = self.opts.dt;
         let slots = self.opts.delay + 1;
-        let limit = self.plant.torque_limit();
         while self.k < until {
             let k = self.k;
             let t = k as f64 * dt;
@@ -367,7 +367,7 @@ impl ClosedLoop {
             if fallback {
                 self.res.fallbacks += 1;
             }
-            saturate(&mut self.tau, limit);
+            saturate(&mut self.tau, self.plant.torque_limits());
             // The torque applied from this step on, filed under the measurement's slot so the
             // monitor pairs each measurement with the torque that followed it.
             self.applied[slot * nu..(slot + 1) * nu].copy_from_slice(&self.tau);

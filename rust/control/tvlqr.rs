@@ -149,7 +149,7 @@ impl TvlqrConfig {
         let n = robot.n();
         let w = self.weights(robot)?;
         check_weight("Q", &w.q, 2 * n, false)?;
-        check_weight("R", &w.r, n - 1, true)?;
+        check_weight("R", &w.r, robot.nu(), true)?;
         check_weight("W", &w.w, 2, false)?;
         if let Some(qf) = &w.qf {
             check_weight("Qf", qf, 2 * n, false)?;
@@ -278,13 +278,12 @@ impl Controller for Tvlqr {
 
     fn step(&mut self, t: f64, q: &[f64], qd: &[f64], tau: &mut [f64]) -> Result<StepInfo> {
         let r = self.reference.as_ref().ok_or_else(no_reference)?;
-        check_step_args(self.robot.n(), q, qd, tau)?;
+        check_step_args((self.robot.n(), self.robot.nu()), q, qd, tau)?;
         let (n, nu) = (self.robot.n(), self.robot.nu());
         let nx = 2 * n;
         r.tau_at(t, tau);
-        let limit = self.robot.torque_limit();
         if !(q.iter().chain(qd).all(|x| x.is_finite())) {
-            saturate(tau, limit);
+            saturate(tau, self.robot.torque_limits());
             return Ok(StepInfo { fallback: true });
         }
         let (xq, xv) = self.x_ref.split_at_mut(n);
@@ -299,7 +298,7 @@ impl Controller for Tvlqr {
             }
             tau[i] -= acc;
         }
-        saturate(tau, limit);
+        saturate(tau, self.robot.torque_limits());
         Ok(StepInfo::default())
     }
 

@@ -4,11 +4,11 @@ use nalgebra::{Cholesky, DMatrix, Dyn};
 
 use super::Workspace;
 use crate::error::{Error, Result};
-use crate::model::{Robot, GRAVITY};
+use crate::model::Robot;
 
 impl Robot {
     /// Exact continuous-time Jacobians of `ẋ = f(x, u)`: `A = ∂f/∂x` (2n×2n), `B = ∂f/∂u`
-    /// (2n×(n−1)), analytic (differentiating the closed form), written into `a` and `b`.
+    /// (2n×nu, one column per actuated joint), analytic (differentiating the closed form), written into `a` and `b`.
     pub fn linearize_into(
         &self,
         q: &[f64],
@@ -27,10 +27,10 @@ impl Robot {
                 format!("{:?}", a.shape()),
             ));
         }
-        if b.shape() != (2 * n, n - 1) {
+        if b.shape() != (2 * n, self.nu()) {
             return Err(Error::shape(
                 "B",
-                format!("({}, {})", 2 * n, n - 1),
+                format!("({}, {})", 2 * n, self.nu()),
                 format!("{:?}", b.shape()),
             ));
         }
@@ -76,15 +76,14 @@ impl Robot {
         }
         // D_θ = ∂(M_θ θ̈ + b_θ)/∂θ with θ̈ held, D_θ̇ = ∂b_θ/∂θ̇.
         for i in 0..n {
-            let mut diag = -GRAVITY * self.gc[i] * ws.sin[i];
+            let mut diag = -self.g() * self.gc[i] * ws.sin_m[i];
             for (k, &thdd_k) in thdd.iter().enumerate() {
                 if k == i {
                     ws.d_thetad[(i, k)] = 0.0;
                     continue;
                 }
                 let hik = self.h[i * n + k];
-                let s_ik = ws.sin[i] * ws.cos[k] - ws.cos[i] * ws.sin[k];
-                let c_ik = ws.cos[i] * ws.cos[k] + ws.sin[i] * ws.sin[k];
+                let (s_ik, c_ik) = ws.pair(i, k);
                 let w2 = ws.thetad[k] * ws.thetad[k];
                 ws.d_theta[(i, k)] = hik * (s_ik * thdd_k - c_ik * w2);
                 diag += hik * (-s_ik * thdd_k + c_ik * w2);
@@ -112,11 +111,13 @@ impl Robot {
                 }
             }
         }
-        // B columns before factorising: S⁻ᵀ e_{j} = e_j − e_{j−1}.
+        // B columns before factorising: S⁻ᵀ e_j = e_j − e_{j−1} for actuated joint j.
         ws.bmat.fill(0.0);
-        for m in 0..n - 1 {
-            ws.bmat[(m + 1, m)] = 1.0;
-            ws.bmat[(m, m)] = -1.0;
+        for (m, &j) in self.actuated_joints().iter().enumerate() {
+            ws.bmat[(j, m)] = 1.0;
+            if j > 0 {
+                ws.bmat[(j - 1, m)] = -1.0;
+            }
         }
         self.fill_mass_theta(ws);
         let m = std::mem::replace(&mut ws.m, DMatrix::zeros(0, 0));
@@ -143,7 +144,7 @@ impl Robot {
                 a[(n + i, k)] = -(ws.d_theta[(i, k)] - prev(&ws.d_theta));
                 a[(n + i, n + k)] = -(ws.d_thetad[(i, k)] - prev(&ws.d_thetad));
             }
-            for m in 0..n - 1 {
+            for m in 0..self.nu() {
                 let prev = if i == 0 { 0.0 } else { ws.bmat[(i - 1, m)] };
                 b[(n + i, m)] = ws.bmat[(i, m)] - prev;
             }
@@ -161,7 +162,7 @@ impl Robot {
         let n = self.n();
         let mut ws = Workspace::new(self);
         let mut a = DMatrix::zeros(2 * n, 2 * n);
-        let mut b = DMatrix::zeros(2 * n, n - 1);
+        let mut b = DMatrix::zeros(2 * n, self.nu());
         self.linearize_into(q, qd, tau, &mut ws, &mut a, &mut b)?;
         Ok((a, b))
     }

@@ -11,7 +11,7 @@
 use nalgebra::{Cholesky, DMatrix, DVector, Dyn, SMatrix, SVector};
 
 use crate::error::{check_len, Error, Result};
-use crate::model::{Robot, GRAVITY};
+use crate::model::Robot;
 
 mod linearize;
 
@@ -22,8 +22,12 @@ pub(crate) const MAX_FIXED: usize = 8;
 #[derive(Debug, Clone)]
 pub struct Workspace {
     n: usize,
+    /// Bone angles' cosines and sines (ψ).
     cos: Vec<f64>,
     sin: Vec<f64>,
+    /// First-moment angles' cosines and sines (χ; equal to the bone's for axial robots).
+    cos_m: Vec<f64>,
+    sin_m: Vec<f64>,
     thetad: Vec<f64>,
     /// Absolute-angle mass matrix, overwritten by each evaluation.
     m: DMatrix<f64>,
@@ -41,12 +45,33 @@ impl Workspace {
             n,
             cos: vec![0.0; n],
             sin: vec![0.0; n],
+            cos_m: vec![0.0; n],
+            sin_m: vec![0.0; n],
             thetad: vec![0.0; n],
             m: DMatrix::zeros(n, n),
             rhs: DVector::zeros(n),
             d_theta: DMatrix::zeros(n, n),
             d_thetad: DMatrix::zeros(n, n),
-            bmat: DMatrix::zeros(n, n - 1),
+            bmat: DMatrix::zeros(n, robot.nu()),
+        }
+    }
+}
+
+impl Workspace {
+    /// `(sin φ_ij, cos φ_ij)` of the phase between links `i ≠ j`: `ψ_i − χ_j` for `i < j`, and
+    /// `χ_i − ψ_j` for `i > j`, so that `φ_ji = −φ_ij` (needs `angles` first).
+    #[inline]
+    fn pair(&self, i: usize, j: usize) -> (f64, f64) {
+        if i < j {
+            (
+                self.sin[i] * self.cos_m[j] - self.cos[i] * self.sin_m[j],
+                self.cos[i] * self.cos_m[j] + self.sin[i] * self.sin_m[j],
+            )
+        } else {
+            (
+                self.sin_m[i] * self.cos[j] - self.cos_m[i] * self.sin[j],
+                self.cos_m[i] * self.cos[j] + self.sin_m[i] * self.sin[j],
+            )
         }
     }
 }
@@ -64,16 +89,22 @@ impl Robot {
         }
     }
 
-    /// Absolute angles' sines/cosines and absolute rates into the workspace.
+    /// Bone and first-moment angles' sines/cosines and absolute rates into the workspace.
     #[inline]
     fn angles(&self, q: &[f64], qd: Option<&[f64]>, ws: &mut Workspace) {
         let mut th = 0.0;
         let mut thd = 0.0;
         for i in 0..self.n() {
             th += q[i];
-            let (s, c) = th.sin_cos();
+            let (s, c) = (th + self.bone_offset[i]).sin_cos();
             ws.sin[i] = s;
             ws.cos[i] = c;
+            if self.axial {
+                ws.sin_m[i] = s;
+                ws.cos_m[i] = c;
+            } else {
+                (ws.sin_m[i], ws.cos_m[i]) = (th + self.moment_offset[i]).sin_cos();
+            }
             if let Some(qd) = qd {
                 thd += qd[i];
                 ws.thetad[i] = thd;
@@ -88,7 +119,11 @@ impl Robot {
         for i in 0..n {
             ws.m[(i, i)] = self.h[i * n + i];
             for j in i + 1..n {
-                let v = self.h[i * n + j] * (ws.cos[i] * ws.cos[j] + ws.sin[i] * ws.sin[j]);
+                let (_, c) = ws.pair(i, j);
+                let mut v = self.h[i * n + j] * c;
+                if j == i + 1 && self.has_armature {
+                    v += self.arm_off[i];
+                }
                 ws.m[(i, j)] = v;
                 ws.m[(j, i)] = v;
             }
@@ -100,11 +135,11 @@ impl Robot {
     fn bias_theta(&self, ws: &mut Workspace, with_velocity: bool) {
         let n = self.n();
         for i in 0..n {
-            let mut b = GRAVITY * self.gc[i] * ws.cos[i];
+            let mut b = self.g() * self.gc[i] * ws.cos_m[i];
             if with_velocity {
                 for j in 0..n {
                     if j != i {
-                        let s_ij = ws.sin[i] * ws.cos[j] - ws.cos[i] * ws.sin[j];
+                        let (s_ij, _) = ws.pair(i, j);
                         b += self.h[i * n + j] * s_ij * ws.thetad[j] * ws.thetad[j];
                     }
                 }
@@ -174,7 +209,7 @@ impl Robot {
     /// Forward dynamics `q̈ = M⁻¹(Bτ + f_ext + f_friction(q̇) − C q̇ − G)` written into `qdd`,
     /// allocation-free (`f_friction`: [`Robot::with_joint_friction`], zero by default).
     ///
-    /// `tau` holds the `n − 1` actuated torques (N·m); `f_ext`, if given, is an extra generalised
+    /// `tau` holds the `nu` actuated torques in chain order (N·m); `f_ext`, if given, is an extra generalised
     /// force on all `n` coordinates (from pushes and contacts).
     pub fn forward_dynamics_into(
         &self,
@@ -199,7 +234,7 @@ impl Robot {
             ($($k:literal)*) => {
                 match n {
                     $($k => {
-                        let d = theta_input::<$k>(tau, f_ext);
+                        let d = self.theta_input::<$k>(tau, f_ext);
                         return self.fd_fixed::<$k>(arr(q)?, arr(qd)?, &d, arr_mut(qdd)?);
                     })*
                     _ => {}
@@ -215,15 +250,14 @@ impl Robot {
         if self.has_friction {
             self.joint_friction(qd, &mut fr, None);
         }
-        let fric = |i: usize| if self.has_friction { fr[i] } else { 0.0 };
+        let mut u = vec![0.0; n];
+        self.add_actuation(tau, &mut u);
         for i in 0..n {
-            let u_i = if i == 0 { 0.0 } else { tau[i - 1] } + f_ext.map_or(0.0, |f| f[i]) + fric(i);
-            let u_next = if i + 1 < n {
-                tau[i] + f_ext.map_or(0.0, |f| f[i + 1]) + fric(i + 1)
-            } else {
-                0.0
-            };
-            ws.rhs[i] = u_i - u_next - ws.rhs[i];
+            u[i] += f_ext.map_or(0.0, |f| f[i]) + if self.has_friction { fr[i] } else { 0.0 };
+        }
+        for i in 0..n {
+            let u_next = if i + 1 < n { u[i + 1] } else { 0.0 };
+            ws.rhs[i] = u[i] - u_next - ws.rhs[i];
         }
         self.solve_theta(ws)?;
         // q̈ = S⁻¹ θ̈: first differences.
@@ -247,20 +281,36 @@ impl Robot {
     ) -> Result<()> {
         let h = &self.h[..N * N];
         let gc = &self.gc[..N];
+        let g = self.g();
         let (mut s, mut c, mut w2) = ([0.0; N], [0.0; N], [0.0; N]);
+        let (mut sm, mut cm) = ([0.0; N], [0.0; N]);
         let (mut th, mut thd) = (0.0, 0.0);
         for i in 0..N {
             th += q[i];
             thd += qd[i];
-            (s[i], c[i]) = th.sin_cos();
+            (s[i], c[i]) = (th + self.bone_offset[i]).sin_cos();
             w2[i] = thd * thd;
+        }
+        if self.axial {
+            (sm, cm) = (s, c);
+        } else {
+            let mut th = 0.0;
+            for i in 0..N {
+                th += q[i];
+                (sm[i], cm[i]) = (th + self.moment_offset[i]).sin_cos();
+            }
         }
         // Only the lower triangle: that is all the factorisation reads.
         let mut m = SMatrix::<f64, N, N>::zeros();
         let mut rhs = SVector::<f64, N>::zeros();
         for i in 0..N {
             m[(i, i)] = h[i * N + i];
-            rhs[i] = d[i] - GRAVITY * gc[i] * c[i];
+            rhs[i] = d[i] - g * gc[i] * cm[i];
+        }
+        if self.has_armature {
+            for i in 0..N - 1 {
+                m[(i + 1, i)] = self.arm_off[i];
+            }
         }
         if self.has_friction {
             // Joint friction, a generalised force in q, mapped to θ-space: S⁻ᵀ f.
@@ -270,12 +320,12 @@ impl Robot {
                 rhs[i] += f[i] - if i + 1 < N { f[i + 1] } else { 0.0 };
             }
         }
-        // Each pair once: sin(θ_j − θ_i) = −sin(θ_i − θ_j).
+        // Each pair once, phase φ_ij = ψ_i − χ_j (i < j), and sin φ_ji = −sin φ_ij.
         for i in 0..N {
             for j in i + 1..N {
                 let hij = h[i * N + j];
-                m[(j, i)] = hij * (c[i] * c[j] + s[i] * s[j]);
-                let hs = hij * (s[i] * c[j] - c[i] * s[j]);
+                m[(j, i)] += hij * (c[i] * cm[j] + s[i] * sm[j]);
+                let hs = hij * (s[i] * cm[j] - c[i] * sm[j]);
                 rhs[i] -= hs * w2[j];
                 rhs[j] += hs * w2[i];
             }
@@ -366,7 +416,7 @@ impl Robot {
             for j in 0..n {
                 kin += 0.5 * ws.thetad[i] * ws.m[(i, j)] * ws.thetad[j];
             }
-            pot += GRAVITY * self.gc[i] * ws.sin[i];
+            pot += self.g() * self.gc[i] * ws.sin_m[i];
         }
         (kin, pot)
     }
@@ -433,11 +483,23 @@ pub(crate) fn ldlt_solve<const N: usize>(
     Some(())
 }
 
-/// `S⁻ᵀ(Bτ + f_ext)` for the fixed-size path; lengths were checked by the caller.
+impl Robot {
+    /// `S⁻ᵀ(Bτ + f_ext)` for the fixed-size path; lengths were checked by the caller.
+    #[inline]
+    pub(crate) fn theta_input<const N: usize>(
+        &self,
+        tau: &[f64],
+        f_ext: Option<&[f64]>,
+    ) -> [f64; N] {
+        let mut u = [0.0; N];
+        self.add_actuation(tau, &mut u);
+        theta_of(u, f_ext)
+    }
+}
+
+/// `S⁻ᵀ(u + f_ext)`.
 #[inline]
-pub(crate) fn theta_input<const N: usize>(tau: &[f64], f_ext: Option<&[f64]>) -> [f64; N] {
-    let mut u = [0.0; N];
-    u[1..].copy_from_slice(&tau[..N - 1]);
+fn theta_of<const N: usize>(mut u: [f64; N], f_ext: Option<&[f64]>) -> [f64; N] {
     if let Some(f) = f_ext {
         for (ui, fi) in u.iter_mut().zip(f) {
             *ui += fi;

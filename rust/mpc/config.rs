@@ -260,8 +260,8 @@ impl MpcConfig {
             resolve_weight(&self.w, "W", 2, || {
                 DMatrix::from_diagonal_element(2, 2, Self::TIP_WEIGHT)
             })?,
-            resolve_weight(&self.r, "R", n - 1, || {
-                DMatrix::from_diagonal_element(n - 1, n - 1, Self::INPUT_WEIGHT)
+            resolve_weight(&self.r, "R", robot.nu(), || {
+                DMatrix::from_diagonal_element(robot.nu(), robot.nu(), Self::INPUT_WEIGHT)
             })?,
         ))
     }
@@ -297,7 +297,7 @@ impl MpcConfig {
         let (q, w, r) = self.weights(robot)?;
         check_weight("Q", &q, 2 * n, false)?;
         check_weight("W", &w, 2, false)?;
-        check_weight("R", &r, n - 1, false)
+        check_weight("R", &r, robot.nu(), false)
     }
 
     /// Checks every field that does not depend on the robot, naming the offending one: what

@@ -164,7 +164,7 @@ impl Mpc {
         let blocks = cfg.blocks();
         let nv = blocks.len() * nu;
         let rows = cfg.clearance_rows();
-        let qp = ClarabelQp::new(nv, rows, cfg.slack_weight, robot.torque_limit(), &cfg.qp)?;
+        let qp = ClarabelQp::new(nv, rows, cfg.slack_weight, robot.torque_limits(), &cfg.qp)?;
         let steps = cfg.clearance_steps();
         let keep: &[usize] = if rows > 0 { &steps } else { &[] };
         let clearance = Clearance::new(
@@ -358,13 +358,13 @@ impl Mpc {
         }
         // Per-block bounds on v so that |u_d,j + v_b| ≤ τ_max at every step of the block (if the
         // plan itself exceeds the limit within a block, the closest feasible point).
-        let lim = self.robot.torque_limit();
         self.lb.fill(f64::NEG_INFINITY);
         self.ub.fill(f64::INFINITY);
         for (j, &b) in self.block_of.iter().enumerate() {
             for k in 0..nu {
                 let u = self.ud[j * nu + k];
                 let i = b * nu + k;
+                let lim = self.robot.torque_limits()[k];
                 self.lb[i] = self.lb[i].max(-lim - u);
                 self.ub[i] = self.ub[i].min(lim - u);
             }
@@ -428,7 +428,7 @@ impl Mpc {
         crate::error::check_len("applied", tau, self.robot.nu())?;
         crate::error::check_finite("applied", tau)?;
         self.u_prev.copy_from_slice(tau);
-        saturate(&mut self.u_prev, self.robot.torque_limit());
+        saturate(&mut self.u_prev, self.robot.torque_limits());
         Ok(())
     }
 }
@@ -441,7 +441,7 @@ impl Controller for Mpc {
     fn reset(&mut self, reference: &Arc<Reference>) -> Result<()> {
         check_reference(&self.robot, reference)?;
         reference.tau_at(0.0, &mut self.u_prev);
-        saturate(&mut self.u_prev, self.robot.torque_limit());
+        saturate(&mut self.u_prev, self.robot.torque_limits());
         self.reference = Some(reference.clone());
         self.stats = MpcStats::EMPTY;
         Ok(())
@@ -449,8 +449,7 @@ impl Controller for Mpc {
 
     fn step(&mut self, t: f64, q: &[f64], qd: &[f64], tau: &mut [f64]) -> Result<StepInfo> {
         let r = self.reference.clone().ok_or_else(no_reference)?;
-        check_step_args(self.robot.n(), q, qd, tau)?;
-        let limit = self.robot.torque_limit();
+        check_step_args((self.robot.n(), self.robot.nu()), q, qd, tau)?;
         let start = Instant::now();
         let mut ok = self.build(t, q, qd)?;
         self.stats = MpcStats {
@@ -474,7 +473,7 @@ impl Controller for Mpc {
         if !ok {
             r.tau_at(t, tau);
         }
-        saturate(tau, limit);
+        saturate(tau, self.robot.torque_limits());
         self.u_prev.copy_from_slice(tau);
         Ok(StepInfo { fallback: !ok })
     }

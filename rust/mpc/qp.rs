@@ -341,7 +341,7 @@ impl ClarabelQp {
         nv: usize,
         rows: usize,
         slack_weight: f64,
-        limit: f64,
+        limits: &[f64],
         settings: &QpSettings,
     ) -> Result<Self> {
         // Dense upper triangle of the v block, column by column; the slack column is empty.
@@ -389,7 +389,10 @@ impl ClarabelQp {
         }
         let m = 2 * nv + rows + ns;
         let a = CscMatrix::new(m, nx, acol, arow, aval.clone());
-        let mut b = vec![limit; 2 * nv];
+        // Variable j is input j mod nu of its block.
+        let mut b: Vec<f64> = (0..2 * nv)
+            .map(|j| limits[(j % nv) % limits.len()])
+            .collect();
         b.extend(std::iter::repeat(1.0).take(rows));
         b.extend(std::iter::repeat(0.0).take(ns));
         let cones = [SupportedConeT::NonnegativeConeT(m)];

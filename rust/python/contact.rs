@@ -346,7 +346,7 @@ impl PyContactModel {
         Ok(to_py1(py, x))
     }
 
-    /// Open-loop RK4 with contacts: ``x0`` (2n,), ``tau`` (K, n − 1) N·m held per step.
+    /// Open-loop RK4 with contacts: ``x0`` (2n,), ``tau`` (K, n_actuated) N·m held per step.
     ///
     /// Steps of ``dt`` s → states (K + 1, 2n). GIL released.
     fn rollout<'py>(
@@ -358,7 +358,7 @@ impl PyContactModel {
     ) -> PyResult<Bound<'py, PyArray2<f64>>> {
         let n = self.inner.robot().n();
         let x0 = self.state(x0, "x0")?;
-        let (_k, tau) = mat2(tau, "tau", None, n - 1)?;
+        let (_k, tau) = mat2(tau, "tau", None, self.inner.robot().nu())?;
         let dt = positive("dt", dt)?;
         let robot = self.inner.robot().clone();
         let model = &mut self.inner;

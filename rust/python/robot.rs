@@ -6,14 +6,18 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use super::convert::{mat2, mat_to_py, positive, to_py1, to_py2, vec1, CoreResult, PyCoreError};
-use crate::model::{Robot, DEFAULT_LINK_RADIUS, DEFAULT_TORQUE_LIMIT};
+use crate::model::{Link, Robot, DEFAULT_LINK_RADIUS, DEFAULT_TORQUE_LIMIT, GRAVITY};
 
-/// The keys of `Robot.to_dict()`.
-const ROBOT_KEYS: [&str; 11] = [
+/// The keys `Robot.from_dict` accepts (`to_dict` writes all but `lengths`).
+const ROBOT_KEYS: [&str; 17] = [
     "lengths",
+    "placements",
+    "tip_offset",
     "masses",
     "coms",
     "inertias",
+    "armature",
+    "actuated",
     "link_radius",
     "torque_limit",
     "q_min",
@@ -21,6 +25,8 @@ const ROBOT_KEYS: [&str; 11] = [
     "qd_max",
     "damping",
     "friction",
+    "g",
+    "n",
 ];
 
 /// A 1-D parameter array; non-finite entries are reported by the model's own validation,
@@ -36,24 +42,55 @@ fn param(o: &Bound<'_, PyAny>, name: &str) -> PyResult<Vec<f64>> {
     }
 }
 
+/// A `(rows, cols)` parameter array, row-major, non-finite entries as in [`param`].
+fn param2(o: &Bound<'_, PyAny>, name: &str, rows: usize, cols: usize) -> PyResult<Vec<f64>> {
+    match mat2(o, name, Some(rows), cols) {
+        Err(e) if super::NonFiniteError::matches(o.py(), &e) => {
+            Err(super::ParameterError::new_err(format!(
+                "invalid parameter `{name}`: contains a non-finite value"
+            )))
+        }
+        other => other.map(|(_, v)| v),
+    }
+}
+
+/// `(n,)` of a 1-D parameter, or a `ParameterError` naming both fields.
+fn same_n(name: &str, v: &[f64], n: usize) -> PyResult<()> {
+    if v.len() == n {
+        Ok(())
+    } else {
+        Err(super::ParameterError::new_err(format!(
+            "invalid parameter `{name}`: has {} entries but the robot has {n} links",
+            v.len()
+        )))
+    }
+}
+
 /// Two matrices returned together, e.g. `(A, B)`.
 type Pair<'py> = (Bound<'py, PyArray2<f64>>, Bound<'py, PyArray2<f64>>);
 
-/// A planar chain of n ≥ 2 rigid links hanging from a passive grip joint (SI units).
+/// A planar chain of n ≥ 2 rigid links hanging from a grip joint (SI units).
 ///
-/// Link ``i`` runs from joint ``i`` to joint ``i+1``; its centre of mass lies on that segment
-/// at ``coms[i]`` (m) from joint ``i``; ``inertias[i]`` is the planar moment of inertia about
-/// that centre of mass (kg·m²). Immutable, compared by value (``==``), unhashable, picklable.
+/// Two ways to describe it. **Rods** (the paper's): ``lengths`` and COM distances — link ``i``
+/// runs from joint ``i`` to joint ``i+1`` along its frame's +x, its COM at ``coms[i]`` (m) from
+/// joint ``i``. **General chain**: ``placements`` and ``tip_offset`` — joint ``i`` sits at
+/// ``placements[i] = (x, y, α)`` in link ``i−1``'s frame (m, m, rad; row 0 in the plane, with
+/// x = y = 0: the grip is the origin), link ``i``'s frame is that placement turned by ``q_i``, and
+/// the tip (the swinging gripper) is ``tip_offset`` in the last link's frame. Either way the
+/// absolute angle of link ``i``'s frame is ``Σ_{k≤i} (α_k + q_k)``, gravity acts along −y, and
+/// ``inertias[i]`` is the planar moment about the COM (kg·m²). Immutable, compared by value
+/// (``==``), unhashable, picklable.
 ///
 /// Args:
-///     lengths: (n,) link lengths, m, > 0.
+///     lengths: (n,) link lengths, m, > 0 (rods; not with ``placements``).
 ///     masses: (n,) link masses, kg, > 0.
-///     coms: (n,) COM distances from the proximal joint, m, within ``[0, lengths[i]]``.
+///     coms: (n,) COM distances along each link frame's x, m, within ``[0, lengths[i]]``
+///         for rods; or (n, 2) COMs ``(x, y)`` in the link frames, m.
 ///     inertias: (n,) planar inertias about the COM, kg·m², > 0.
 ///     link_radius: capsule radius of every link, m, ≥ 0 (default 0.02, the core's
-///         ``DEFAULT_LINK_RADIUS``).
-///     torque_limit: symmetric actuator limit ``|tau_i| ≤ torque_limit``, N·m, > 0
-///         (default 5, the core's ``DEFAULT_TORQUE_LIMIT``).
+///         ``DEFAULT_LINK_RADIUS``). Capsules run from joint to joint, the last to the tip.
+///     torque_limit: symmetric actuator limit, N·m, > 0: one value for every motor, or
+///         (n_actuated,) in chain order (default 5, the core's ``DEFAULT_TORQUE_LIMIT``).
 ///     q_min: (n,) lower joint bounds, rad, finite (default, CONVENTIONS.md: q1 ≥ −3π/2,
 ///         q2…qn ≥ −2.8).
 ///     q_max: (n,) upper joint bounds, rad, each > ``q_min[i]`` (default q1 ≤ π/2,
@@ -63,12 +100,21 @@ type Pair<'py> = (Bound<'py, PyArray2<f64>>, Bound<'py, PyArray2<f64>>);
 ///         feels the generalised force ``−b_i·q̇_i``; entry 0 is the grip's bearing.
 ///     friction: (n,) Coulomb joint friction ``c_i ≥ 0``, N·m (default 0): joint i feels
 ///         ``−c_i·tanh(q̇_i/ε)``, ε = ``FRICTION_SMOOTHING`` rad/s; entry 0 is the grip's.
+///     placements: (n, 3) joint placements ``(x, y, α)`` in the parent frames (general chain).
+///     tip_offset: (2,) the tip in the last link's frame, m (general chain; rods: the end of
+///         the last link).
+///     armature: (n,) rotor inertia reflected to each joint, kg·m², ≥ 0 (default 0); adds to
+///         the mass matrix's diagonal.
+///     actuated: (n,) bools, which joints have a motor (default: all but joint 1, the grip).
+///         Torque arrays hold the actuated joints in chain order, (n_actuated,).
+///     g: gravity along −y of the plane, m/s², ≥ 0 (default 9.81).
 ///
 /// Raises:
-///     ParameterError: a non-positive or non-finite entry, a COM outside its link, fewer
-///         than two links, arrays of different lengths, or ``q_max ≤ q_min`` (the message
-///         names the field).
-///     ShapeError: an argument that is not a 1-D numeric array.
+///     ParameterError: a non-positive or non-finite entry, a COM outside its rod, fewer than
+///         two links, arrays of different lengths, ``q_max ≤ q_min``, both or neither of
+///         ``lengths`` and ``placements``, a grip placed off the origin, or no actuated joint
+///         (the message names the field).
+///     ShapeError: an argument that is not a numeric array of the documented shape.
 #[pyclass(name = "Robot", module = "brachiation._core", frozen)]
 #[derive(Clone)]
 pub struct PyRobot {
@@ -91,33 +137,196 @@ impl PyRobot {
 impl PyRobot {
     #[new]
     #[pyo3(signature = (
-        lengths, masses, coms, inertias, link_radius=DEFAULT_LINK_RADIUS,
-        torque_limit=DEFAULT_TORQUE_LIMIT, q_min=None, q_max=None, qd_max=None,
-        damping=None, friction=None
+        lengths=None, masses=None, coms=None, inertias=None, link_radius=DEFAULT_LINK_RADIUS,
+        torque_limit=None, q_min=None, q_max=None, qd_max=None, damping=None, friction=None,
+        *, placements=None, tip_offset=None, armature=None, actuated=None, g=GRAVITY
     ))]
     #[allow(clippy::too_many_arguments)]
     fn new(
-        lengths: &Bound<'_, PyAny>,
-        masses: &Bound<'_, PyAny>,
-        coms: &Bound<'_, PyAny>,
-        inertias: &Bound<'_, PyAny>,
+        lengths: Option<&Bound<'_, PyAny>>,
+        masses: Option<&Bound<'_, PyAny>>,
+        coms: Option<&Bound<'_, PyAny>>,
+        inertias: Option<&Bound<'_, PyAny>>,
         link_radius: f64,
-        torque_limit: f64,
+        torque_limit: Option<&Bound<'_, PyAny>>,
         q_min: Option<&Bound<'_, PyAny>>,
         q_max: Option<&Bound<'_, PyAny>>,
         qd_max: Option<&Bound<'_, PyAny>>,
         damping: Option<&Bound<'_, PyAny>>,
         friction: Option<&Bound<'_, PyAny>>,
+        placements: Option<&Bound<'_, PyAny>>,
+        tip_offset: Option<&Bound<'_, PyAny>>,
+        armature: Option<&Bound<'_, PyAny>>,
+        actuated: Option<&Bound<'_, PyAny>>,
+        g: f64,
     ) -> PyResult<Self> {
-        let inner = Robot::with_torque_limit(
-            param(lengths, "lengths")?,
-            param(masses, "masses")?,
-            param(coms, "coms")?,
-            param(inertias, "inertias")?,
-            link_radius,
-            torque_limit,
-        )
-        .map_err(PyCoreError::from)?;
+        fn need<'py>(o: Option<&Bound<'py, PyAny>>, name: &str) -> PyResult<Bound<'py, PyAny>> {
+            o.cloned().ok_or_else(|| {
+                super::ParameterError::new_err(format!("invalid parameter `{name}`: required"))
+            })
+        }
+        let masses = param(&need(masses, "masses")?, "masses")?;
+        let inertias = param(&need(inertias, "inertias")?, "inertias")?;
+        let coms_obj = need(coms, "coms")?;
+        let n = masses.len();
+        let coms_2d = coms_obj
+            .getattr("ndim")
+            .ok()
+            .and_then(|d| d.extract::<usize>().ok())
+            .map_or_else(
+                || {
+                    // Lists: nested means (n, 2).
+                    coms_obj
+                        .get_item(0)
+                        .ok()
+                        .is_some_and(|x| x.len().is_ok() || x.cast::<pyo3::types::PyList>().is_ok())
+                },
+                |d| d == 2,
+            );
+        // One limit for every motor, or one per actuated joint.
+        let limits: Option<Vec<f64>> = match torque_limit {
+            None => None,
+            Some(t) => Some(match t.extract::<f64>() {
+                Ok(x) => vec![x],
+                Err(_) => param(t, "torque_limit")?,
+            }),
+        };
+        let rods = placements.is_none() && tip_offset.is_none() && !coms_2d;
+        let rods = rods
+            && armature.is_none()
+            && actuated.is_none()
+            && g == GRAVITY
+            && limits.as_ref().map_or(true, |l| l.len() == 1);
+        let inner = if rods {
+            let lengths = param(&need(lengths, "lengths")?, "lengths")?;
+            Robot::with_torque_limit(
+                lengths,
+                masses,
+                param(&coms_obj, "coms")?,
+                inertias,
+                link_radius,
+                limits.map_or(DEFAULT_TORQUE_LIMIT, |l| l[0]),
+            )
+            .map_err(PyCoreError::from)?
+        } else {
+            if n < 2 {
+                return Err(super::ParameterError::new_err(format!(
+                    "invalid parameter `masses`: a brachiation robot needs at least 2 links, got {n}"
+                )));
+            }
+            same_n("inertias", &inertias, n)?;
+            let coms: Vec<[f64; 2]> = if coms_2d {
+                param2(&coms_obj, "coms", n, 2)?
+                    .chunks(2)
+                    .map(|c| [c[0], c[1]])
+                    .collect()
+            } else {
+                let c = param(&coms_obj, "coms")?;
+                same_n("coms", &c, n)?;
+                c.iter().map(|&x| [x, 0.0]).collect()
+            };
+            let (pl, tip): (Vec<[f64; 3]>, [f64; 2]) =
+                match (lengths, placements) {
+                    (Some(_), Some(_)) => return Err(super::ParameterError::new_err(
+                        "invalid parameter `placements`: give `lengths` (rods) or `placements` \
+                         (a general chain), not both",
+                    )),
+                    (None, None) => return Err(super::ParameterError::new_err(
+                        "invalid parameter `placements`: give `lengths` (rods) or `placements` \
+                         and `tip_offset` (a general chain)",
+                    )),
+                    (Some(l), None) => {
+                        let l = param(l, "lengths")?;
+                        same_n("lengths", &l, n)?;
+                        if let Some((i, x)) = l.iter().enumerate().find(|(_, x)| **x <= 0.0) {
+                            return Err(super::ParameterError::new_err(format!(
+                                "invalid parameter `lengths`: entry {i} must be positive, got {x}"
+                            )));
+                        }
+                        if tip_offset.is_some() {
+                            return Err(super::ParameterError::new_err(
+                            "invalid parameter `tip_offset`: rods end at their last joint; use \
+                             `placements` for a tip elsewhere",
+                        ));
+                        }
+                        let pl = (0..n)
+                            .map(|i| [if i == 0 { 0.0 } else { l[i - 1] }, 0.0, 0.0])
+                            .collect();
+                        (pl, [l[n - 1], 0.0])
+                    }
+                    (None, Some(p)) => {
+                        let pl = param2(p, "placements", n, 3)?
+                            .chunks(3)
+                            .map(|c| [c[0], c[1], c[2]])
+                            .collect();
+                        let t =
+                            match tip_offset {
+                                Some(t) => vec1(t, "tip_offset", Some(2))?,
+                                None => return Err(super::ParameterError::new_err(
+                                    "invalid parameter `tip_offset`: required with `placements` \
+                                 (the gripper point in the last link's frame, m)",
+                                )),
+                            };
+                        (pl, [t[0], t[1]])
+                    }
+                };
+            let act: Vec<bool> = match actuated {
+                None => (0..n).map(|i| i > 0).collect(),
+                Some(a) => {
+                    let v: Vec<bool> = a.extract().map_err(|_| {
+                        super::ShapeError::new_err(format!(
+                            "`actuated` must be a sequence of {n} bools"
+                        ))
+                    })?;
+                    if v.len() != n {
+                        return Err(super::ShapeError::new_err(format!(
+                            "`actuated` has the wrong shape: expected ({n},), got ({},)",
+                            v.len()
+                        )));
+                    }
+                    v
+                }
+            };
+            let nu = act.iter().filter(|a| **a).count();
+            let lim = match limits {
+                None => vec![DEFAULT_TORQUE_LIMIT; nu],
+                Some(l) if l.len() == 1 => vec![l[0]; nu],
+                Some(l) if l.len() == nu => l,
+                Some(l) => {
+                    return Err(super::ShapeError::new_err(format!(
+                        "`torque_limit` has the wrong shape: expected one value or \
+                         ({nu},) (one per actuated joint), got ({},)",
+                        l.len()
+                    )))
+                }
+            };
+            let arm = match armature {
+                None => vec![0.0; n],
+                Some(a) => {
+                    let a = param(a, "armature")?;
+                    same_n("armature", &a, n)?;
+                    a
+                }
+            };
+            let mut k = 0;
+            let links = (0..n)
+                .map(|i| {
+                    let mut link =
+                        Link::rod(i, 0.0, masses[i], 0.0, inertias[i], DEFAULT_TORQUE_LIMIT);
+                    link.joint_xy = [pl[i][0], pl[i][1]];
+                    link.joint_angle = pl[i][2];
+                    link.com = coms[i];
+                    link.armature = arm[i];
+                    link.actuated = act[i];
+                    if act[i] {
+                        link.torque_limit = lim[k];
+                        k += 1;
+                    }
+                    link
+                })
+                .collect();
+            Robot::from_links(links, tip, link_radius, g).map_err(PyCoreError::from)?
+        };
         // Unset bounds keep the robot's defaults (CONVENTIONS.md, `brachiation::model`).
         let bound = |o: Option<&Bound<'_, PyAny>>, name: &str, default: &[f64]| match o {
             Some(o) => param(o, name),
@@ -137,30 +346,47 @@ impl PyRobot {
 
     /// Every parameter as floats and lists of floats (JSON-ready); inverse of ``from_dict``.
     ///
-    /// Keys: ``lengths``, ``masses``, ``coms``, ``inertias``, ``link_radius``,
-    /// ``torque_limit``, ``q_min``, ``q_max``, ``qd_max``, ``damping``, ``friction``.
+    /// Keys (the general chain's, always): ``n``, ``placements``, ``tip_offset``,
+    /// ``masses``, ``coms`` ((n, 2) lists), ``inertias``, ``armature``, ``actuated``,
+    /// ``link_radius``, ``torque_limit`` ((n_actuated,) list), ``q_min``, ``q_max``,
+    /// ``qd_max``, ``damping``, ``friction``, ``g``.
     fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let r = &self.inner;
         let d = PyDict::new(py);
-        d.set_item("lengths", r.lengths().to_vec())?;
+        d.set_item("n", r.n())?;
+        d.set_item(
+            "placements",
+            r.placements()
+                .iter()
+                .map(|p| p.to_vec())
+                .collect::<Vec<_>>(),
+        )?;
+        d.set_item("tip_offset", r.tip_offset().to_vec())?;
         d.set_item("masses", r.masses().to_vec())?;
-        d.set_item("coms", r.coms().to_vec())?;
+        d.set_item(
+            "coms",
+            r.coms().iter().map(|c| c.to_vec()).collect::<Vec<_>>(),
+        )?;
         d.set_item("inertias", r.inertias().to_vec())?;
+        d.set_item("armature", r.armature().to_vec())?;
+        d.set_item("actuated", r.actuated().to_vec())?;
         d.set_item("link_radius", r.link_radius())?;
-        d.set_item("torque_limit", r.torque_limit())?;
+        d.set_item("torque_limit", r.torque_limits().to_vec())?;
         d.set_item("q_min", r.q_min().to_vec())?;
         d.set_item("q_max", r.q_max().to_vec())?;
         d.set_item("qd_max", r.qd_max().to_vec())?;
         d.set_item("damping", r.damping().to_vec())?;
         d.set_item("friction", r.friction().to_vec())?;
+        d.set_item("g", r.g())?;
         Ok(d)
     }
 
     /// The robot a ``to_dict`` dict describes; keys as the constructor's arguments.
     ///
-    /// ``lengths``, ``masses``, ``coms``, ``inertias`` are required, the others default as in
-    /// the constructor. Raises ``ParameterError`` naming a missing or unknown key, a non-dict
-    /// ``d``, a non-string key, or an invalid value.
+    /// ``masses``, ``coms``, ``inertias`` and either ``lengths`` (rods) or ``placements`` and
+    /// ``tip_offset`` are required, the others default as in the constructor (``n``, if
+    /// present, must match). Raises ``ParameterError`` naming a missing or unknown key, a
+    /// non-dict ``d``, a non-string key, or an invalid value.
     #[staticmethod]
     fn from_dict(d: &Bound<'_, PyAny>) -> PyResult<Self> {
         let d = d
@@ -192,25 +418,42 @@ impl PyRobot {
                 None => Ok(default),
             }
         };
-        let (q_min, q_max, qd_max) = (
-            d.get_item("q_min")?,
-            d.get_item("q_max")?,
-            d.get_item("qd_max")?,
-        );
-        let (damping, friction) = (d.get_item("damping")?, d.get_item("friction")?);
-        Self::new(
-            &required("lengths")?,
-            &required("masses")?,
-            &required("coms")?,
-            &required("inertias")?,
+        if d.get_item("lengths")?.is_none() && d.get_item("placements")?.is_none() {
+            return Err(super::ParameterError::new_err(
+                "robot dict `d` lacks the key `lengths` (rods) or `placements` (a general chain)",
+            ));
+        }
+        let get = |k: &str| d.get_item(k);
+        let robot = Self::new(
+            get("lengths")?.as_ref(),
+            Some(&required("masses")?),
+            Some(&required("coms")?),
+            Some(&required("inertias")?),
             scalar("link_radius", DEFAULT_LINK_RADIUS)?,
-            scalar("torque_limit", DEFAULT_TORQUE_LIMIT)?,
-            q_min.as_ref(),
-            q_max.as_ref(),
-            qd_max.as_ref(),
-            damping.as_ref(),
-            friction.as_ref(),
-        )
+            get("torque_limit")?.as_ref(),
+            get("q_min")?.as_ref(),
+            get("q_max")?.as_ref(),
+            get("qd_max")?.as_ref(),
+            get("damping")?.as_ref(),
+            get("friction")?.as_ref(),
+            get("placements")?.as_ref(),
+            get("tip_offset")?.as_ref(),
+            get("armature")?.as_ref(),
+            get("actuated")?.as_ref(),
+            scalar("g", GRAVITY)?,
+        )?;
+        if let Some(nv) = get("n")? {
+            let n: usize = nv.extract().map_err(|_| {
+                super::ParameterError::new_err("robot dict entry `n` is not an integer")
+            })?;
+            if n != robot.inner.n() {
+                return Err(super::ParameterError::new_err(format!(
+                    "robot dict entry `n` = {n} does not match its {} links",
+                    robot.inner.n()
+                )));
+            }
+        }
+        Ok(robot)
     }
 
     /// The paper's four-link robot (Table I; inertia I_yy about the COM), radius 2 cm.
@@ -239,40 +482,78 @@ impl PyRobot {
         }
     }
 
-    /// Number of links (= joints); the state has 2n entries, ``tau`` n − 1.
+    /// Number of links (= joints); the state has 2n entries, ``tau`` n_actuated.
     #[getter]
     fn n(&self) -> usize {
         self.inner.n()
     }
-    /// (n,) link lengths, m.
+    /// Number of actuated joints: the length of every torque array.
+    #[getter]
+    fn n_actuated(&self) -> usize {
+        self.inner.nu()
+    }
+    /// (n,) bools: which joints have a motor (torque arrays hold these, in chain order).
+    #[getter]
+    fn actuated(&self) -> Vec<bool> {
+        self.inner.actuated().to_vec()
+    }
+    /// (n,) bone lengths, m: joint i to joint i+1, the last link's to the tip (the capsules).
     #[getter]
     fn lengths<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
         to_py1(py, self.inner.lengths().to_vec())
+    }
+    /// (n, 3) joint placements ``(x, y, α)`` in the parent frames, m, m, rad.
+    #[getter]
+    fn placements<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+        let v: Vec<f64> = self.inner.placements().iter().flatten().copied().collect();
+        to_py2(py, self.inner.n(), 3, v)
+    }
+    /// (2,) the tip (the swinging gripper) in the last link's frame, m.
+    #[getter]
+    fn tip_offset<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        to_py1(py, self.inner.tip_offset().to_vec())
     }
     /// (n,) link masses, kg.
     #[getter]
     fn masses<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
         to_py1(py, self.inner.masses().to_vec())
     }
-    /// (n,) COM distances from the proximal joint, m.
+    /// (n, 2) COMs in the link frames, m (a rod's: ``(distance from joint i, 0)``).
     #[getter]
-    fn coms<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        to_py1(py, self.inner.coms().to_vec())
+    fn coms<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+        let v: Vec<f64> = self.inner.coms().iter().flatten().copied().collect();
+        to_py2(py, self.inner.n(), 2, v)
     }
     /// (n,) planar inertias about the COM, kg·m².
     #[getter]
     fn inertias<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
         to_py1(py, self.inner.inertias().to_vec())
     }
+    /// (n,) rotor armature per joint, kg·m².
+    #[getter]
+    fn armature<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        to_py1(py, self.inner.armature().to_vec())
+    }
     /// Capsule radius of every link, m.
     #[getter]
     fn link_radius(&self) -> f64 {
         self.inner.link_radius()
     }
-    /// Symmetric actuator limit ``|tau_i| ≤ torque_limit``, N·m.
+    /// (n_actuated,) symmetric actuator limits ``|tau_k| ≤ torque_limit[k]``, N·m.
     #[getter]
-    fn torque_limit(&self) -> f64 {
-        self.inner.torque_limit()
+    fn torque_limit<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        to_py1(py, self.inner.torque_limits().to_vec())
+    }
+    /// Gravity along −y of the plane, m/s².
+    #[getter]
+    fn g(&self) -> f64 {
+        self.inner.g()
+    }
+    /// Whether this is a paper-style rod chain (joints on unrotated x axes, COMs on the
+    /// links, tip at the last joint's link end, joint 1 alone passive, one torque limit).
+    #[getter]
+    fn is_rod_chain(&self) -> bool {
+        self.inner.is_rod_chain()
     }
     /// (n,) lower joint bounds, rad.
     #[getter]
@@ -351,7 +632,7 @@ impl PyRobot {
 
     /// Joint accelerations qdd = M⁻¹([0, tau] + f_friction(qd) − C·qd − G), (n,), rad/s².
     ///
-    /// ``q``: (n,) rad, ``qd``: (n,) rad/s, ``tau``: (n − 1,) N·m on joints 2…n;
+    /// ``q``: (n,) rad, ``qd``: (n,) rad/s, ``tau``: (n_actuated,) N·m on the actuated joints;
     /// ``f_friction`` is the joint friction of ``damping`` and ``friction`` (zero by default).
     fn forward_dynamics<'py>(
         &self,
@@ -448,7 +729,7 @@ impl PyRobot {
 
     /// Exact continuous-time Jacobians of xdot = f(x, u) at (q, qd, tau).
     ///
-    /// Returns ``(A, B)``: ``A = ∂f/∂x`` (2n, 2n) and ``B = ∂f/∂u`` (2n, n − 1), with
+    /// Returns ``(A, B)``: ``A = ∂f/∂x`` (2n, 2n) and ``B = ∂f/∂u`` (2n, n_actuated), with
     /// ``x = [q, qd]`` and ``u = tau``; analytic (joint friction included), not finite
     /// differences.
     fn linearize<'py>(
@@ -486,16 +767,33 @@ impl PyRobot {
     }
 
     fn __repr__(&self) -> String {
-        format!(
-            "Robot(n={}, lengths={:?}, masses={:?}, coms={:?}, inertias={:?}, link_radius={}, torque_limit={})",
-            self.inner.n(),
-            self.inner.lengths(),
-            self.inner.masses(),
-            self.inner.coms(),
-            self.inner.inertias(),
-            self.inner.link_radius(),
-            self.inner.torque_limit()
-        )
+        let r = &self.inner;
+        if r.is_rod_chain() {
+            let coms: Vec<f64> = r.coms().iter().map(|c| c[0]).collect();
+            format!(
+                "Robot(n={}, lengths={:?}, masses={:?}, coms={:?}, inertias={:?}, link_radius={}, torque_limit={})",
+                r.n(),
+                r.lengths(),
+                r.masses(),
+                coms,
+                r.inertias(),
+                r.link_radius(),
+                r.torque_limits()[0]
+            )
+        } else {
+            format!(
+                "Robot(n={}, placements={:?}, tip_offset={:?}, masses={:?}, coms={:?}, inertias={:?}, actuated={:?}, link_radius={}, torque_limit={:?})",
+                r.n(),
+                r.placements(),
+                r.tip_offset(),
+                r.masses(),
+                r.coms(),
+                r.inertias(),
+                r.actuated(),
+                r.link_radius(),
+                r.torque_limits()
+            )
+        }
     }
 
     fn __eq__(&self, other: &Self) -> bool {
@@ -503,23 +801,9 @@ impl PyRobot {
     }
 
     fn __reduce__<'py>(&self, py: Python<'py>) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyAny>)> {
-        let cls = py.get_type::<PyRobot>().into_any();
-        let args = (
-            self.inner.lengths().to_vec(),
-            self.inner.masses().to_vec(),
-            self.inner.coms().to_vec(),
-            self.inner.inertias().to_vec(),
-            self.inner.link_radius(),
-            self.inner.torque_limit(),
-            self.inner.q_min().to_vec(),
-            self.inner.q_max().to_vec(),
-            self.inner.qd_max().to_vec(),
-            self.inner.damping().to_vec(),
-            self.inner.friction().to_vec(),
-        )
-            .into_pyobject(py)?
-            .into_any();
-        Ok((cls, args))
+        let from_dict = py.get_type::<PyRobot>().getattr("from_dict")?;
+        let args = (self.to_dict(py)?,).into_pyobject(py)?.into_any();
+        Ok((from_dict, args))
     }
 }
 
@@ -528,7 +812,7 @@ impl PyRobot {
 /// Args:
 ///     robot: the model.
 ///     x0: (2n,) initial state [q, qd], rad and rad/s.
-///     tau: (K, n − 1) torques, N·m; row k is held constant over step k.
+///     tau: (K, n_actuated) torques, N·m; row k is held constant over step k.
 ///     dt: step, s, > 0.
 ///
 /// Returns:

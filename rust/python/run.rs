@@ -34,12 +34,12 @@ macro_rules! history_getters {
 history_getters! {
     q: |r: &RunResult| r.n, "(K+1, n) plant joint angles, rad.";
     qd: |r: &RunResult| r.n, "(K+1, n) plant joint rates, rad/s.";
-    tau: |r: &RunResult| r.n - 1, "(K, n−1) applied torques, N·m; row k held over step k.";
+    tau: |r: &RunResult| r.actuated.len(), "(K, n−1) applied torques, N·m; row k held over step k.";
     tip: |_: &RunResult| 2, "(K+1, 2) tip positions, m.";
     tip_ref: |_: &RunResult| 2, "(K+1, 2) reference tip, m.";
     q_ref: |r: &RunResult| r.n, "(K+1, n) reference angles, rad.";
     qd_ref: |r: &RunResult| r.n, "(K+1, n) reference rates, rad/s.";
-    tau_ref: |r: &RunResult| r.n - 1, "(K, n−1) reference torques, N·m.";
+    tau_ref: |r: &RunResult| r.actuated.len(), "(K, n−1) reference torques, N·m.";
 }
 
 #[pymethods]

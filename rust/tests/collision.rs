@@ -167,7 +167,7 @@ mod contact {
         let mut l = 0.0;
         for i in 0..r.n() {
             let (s, c) = th[i].sin_cos();
-            let com = r.coms()[i];
+            let com = r.coms()[i][0];
             let (cx, cy) = (px + com * c, py + com * s);
             let (cvx, cvy) = (vx - com * s * w[i], vy + com * c * w[i]);
             l += r.masses()[i] * (cx * cvy - cy * cvx) + r.inertias()[i] * w[i];

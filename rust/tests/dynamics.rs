@@ -113,7 +113,7 @@ fn reference_mass_and_potential(r: &Robot, q: &[f64]) -> (DMatrix<f64>, f64) {
         let mut jth = DMatrix::zeros(2, n);
         let mut y = 0.0;
         for j in 0..=i {
-            let a = if j == i { c[i] } else { l[j] };
+            let a = if j == i { c[i][0] } else { l[j] };
             jth[(0, j)] = -a * th[j].sin();
             jth[(1, j)] = a * th[j].cos();
             y += a * th[j].sin();
@@ -439,7 +439,7 @@ proptest! {
         // the motion stays a swing that 1 ms steps resolve.
         let scale = 20.0
             * (0..r.n())
-                .map(|i| r.inertias()[i] + r.masses()[i] * r.coms()[i].powi(2))
+                .map(|i| r.inertias()[i] + r.masses()[i] * r.coms()[i][0].powi(2))
                 .fold(f64::INFINITY, f64::min);
         let amp: Vec<f64> = amp.iter().map(|a| a * scale).collect();
         let tau = sine_torques(r.nu(), 500, 1e-3, &amp, &w);
@@ -524,7 +524,7 @@ fn reversed_robot_is_the_same_body() {
     let m = rev.mass_matrix(&q).unwrap();
     assert!(max_abs(&(&m - &m_ref)) < 1e-12);
     for (c, l) in rev.coms().iter().zip(rev.lengths()) {
-        assert!(*c >= 0.0 && c <= l);
+        assert!(c[0] >= 0.0 && c[0] <= *l && c[1] == 0.0);
     }
 }
 

@@ -47,7 +47,7 @@ fn urdf_is_balanced_and_round_trips_parameters() {
     let r = Robot::paper();
     let u = r.to_urdf(None, &[]).unwrap();
     balanced(&u).unwrap();
-    assert!(u.contains("<robot name=\"brachiation_4link\">"));
+    assert!(u.contains("<robot name=\"brachiation_4link\""));
     let masses: Vec<f64> = attrs(&u, "value")
         .iter()
         .map(|v| v.parse().unwrap())

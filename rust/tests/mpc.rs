@@ -251,7 +251,7 @@ fn qp_solution_satisfies_kkt_with_active_bounds() {
     let mut m = Mpc::new(&robot, MpcConfig::paper_defaults(&robot)).unwrap();
     m.reset(&r).unwrap();
     let n = robot.n();
-    let lim = robot.torque_limit();
+    let lim = robot.torque_limits()[0];
     let mut active_seen = 0;
     for (case, off) in [0.0, 0.05, 0.3].into_iter().enumerate() {
         let i = 200;
@@ -361,7 +361,7 @@ fn runs_are_physically_consistent() {
     let plant = Robot::new(
         robot.lengths().to_vec(),
         robot.masses().iter().map(|m| m * 1.08).collect(),
-        robot.coms().iter().map(|c| c * 0.95).collect(),
+        robot.coms().iter().map(|c| c[0] * 0.95).collect(),
         robot.inertias().to_vec(),
         0.02,
     )
@@ -394,7 +394,7 @@ fn runs_are_physically_consistent() {
         res.energy()
     );
     assert!(res.energy_abs() >= res.energy().abs());
-    assert!(res.tau.iter().all(|u| u.abs() <= plant.torque_limit()));
+    assert!(res.tau.iter().all(|u| u.abs() <= plant.torque_limits()[0]));
 }
 
 #[test]
@@ -422,7 +422,7 @@ fn a_push_delivers_its_impulse() {
             .generalized_force(
                 &hit.q[k0 * n..(k0 + 1) * n],
                 link,
-                robot.coms()[link],
+                robot.coms()[link][0],
                 [f[0] * d, f[1] * d],
             )
             .unwrap();
