@@ -116,6 +116,9 @@ pub struct Robot {
     link_radius: f64,
     /// Gravity along −y of the plane, m/s².
     g: f64,
+    /// Where the plane sits in a 3-D world (a model file's): origin (the grip), x and y axes
+    /// (orthonormal), m. Default: the world's x–y plane.
+    plane: [[f64; 3]; 3],
     /// Lower joint bounds, rad (`n`).
     q_min: Vec<f64>,
     /// Upper joint bounds, rad (`n`).
@@ -362,6 +365,7 @@ impl Robot {
             tip_offset,
             link_radius,
             g,
+            plane: [[0.0; 3], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]],
             q_min: q_min.clone(),
             q_max: q_max.clone(),
             qd_max: qd_max.clone(),
@@ -380,6 +384,56 @@ impl Robot {
         robot
             .with_joint_limits(q_min, q_max, qd_max)?
             .with_joint_friction(damping, friction)
+    }
+
+    /// The same robot placed in a 3-D world: the plane's origin (the grip) and its x and y
+    /// axes in world coordinates (m). The axes are normalised; they must be finite, non-zero
+    /// and perpendicular (within 1e-9). Only [`Robot::plane_point`] and
+    /// [`Robot::world_point`] read it: the dynamics live in the plane.
+    pub fn with_plane(mut self, origin: [f64; 3], x_axis: [f64; 3], y_axis: [f64; 3]) -> Result<Self> {
+        let flat: Vec<f64> = origin.iter().chain(&x_axis).chain(&y_axis).copied().collect();
+        check_finite_field("plane", &flat)?;
+        let norm = |v: [f64; 3]| (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+        let (nx, ny) = (norm(x_axis), norm(y_axis));
+        if nx == 0.0 || ny == 0.0 {
+            return Err(Error::param("plane", "the plane's axes must be non-zero"));
+        }
+        let ex = x_axis.map(|c| c / nx);
+        let ey = y_axis.map(|c| c / ny);
+        let dot = ex[0] * ey[0] + ex[1] * ey[1] + ex[2] * ey[2];
+        if dot.abs() > 1e-9 {
+            return Err(Error::param(
+                "plane",
+                format!("the plane's axes must be perpendicular, their cosine is {dot}"),
+            ));
+        }
+        self.plane = [origin, ex, ey];
+        Ok(self)
+    }
+
+    /// The plane's origin and x, y axes in the world, m.
+    pub fn plane(&self) -> [[f64; 3]; 3] {
+        self.plane
+    }
+
+    /// A world point (m) in the plane's coordinates: its orthogonal projection, m.
+    pub fn plane_point(&self, p: [f64; 3]) -> [f64; 2] {
+        let [o, ex, ey] = self.plane;
+        let d = [p[0] - o[0], p[1] - o[1], p[2] - o[2]];
+        [
+            d[0] * ex[0] + d[1] * ex[1] + d[2] * ex[2],
+            d[0] * ey[0] + d[1] * ey[1] + d[2] * ey[2],
+        ]
+    }
+
+    /// A point of the plane (m) in world coordinates, m.
+    pub fn world_point(&self, xy: [f64; 2]) -> [f64; 3] {
+        let [o, ex, ey] = self.plane;
+        [
+            o[0] + xy[0] * ex[0] + xy[1] * ey[0],
+            o[1] + xy[0] * ex[1] + xy[1] * ey[1],
+            o[2] + xy[0] * ex[2] + xy[1] * ey[2],
+        ]
     }
 
     /// The robot's links, as [`Robot::from_links`] takes them.
@@ -649,8 +703,12 @@ impl Robot {
             })
             .collect();
         let tip = flip([0.0, 0.0], self.distal(0));
-        Self::from_links(links, tip, self.link_radius, self.g)
-            .expect("reversing a valid robot gives a valid robot")
+        let mut r = Self::from_links(links, tip, self.link_radius, self.g)
+            .expect("reversing a valid robot gives a valid robot");
+        // The same plane; its origin is the grip, so it stays where the old one was (a
+        // traversal's swings are each in the frame of their own grip).
+        r.plane = self.plane;
+        r
     }
 
     /// Number of links (= joints); the state has `2n` entries.

@@ -175,7 +175,13 @@ impl ContactModel {
         let a = self.joints[l];
         let b = self.joints[l + 1];
         let len = self.robot.lengths()[l];
-        let e = [(b[0] - a[0]) / len, (b[1] - a[1]) / len];
+        // A zero-length bone (a joint on the next joint, or a tip on the last joint) is a
+        // sphere: every point is an offset from the joint.
+        let e = if len > 0.0 {
+            [(b[0] - a[0]) / len, (b[1] - a[1]) / len]
+        } else {
+            [0.0, 0.0]
+        };
         let s = dot([p[0] - a[0], p[1] - a[1]], e).clamp(0.0, len);
         let mut j = self.robot.point_jacobian(q, l, s)?;
         let off = [p[0] - a[0] - s * e[0], p[1] - a[1] - s * e[1]];

@@ -9,7 +9,8 @@ use super::convert::{mat2, mat_to_py, positive, to_py1, to_py2, vec1, CoreResult
 use crate::model::{Link, Robot, DEFAULT_LINK_RADIUS, DEFAULT_TORQUE_LIMIT, GRAVITY};
 
 /// The keys `Robot.from_dict` accepts (`to_dict` writes all but `lengths`).
-const ROBOT_KEYS: [&str; 17] = [
+const ROBOT_KEYS: [&str; 18] = [
+    "plane",
     "lengths",
     "placements",
     "tip_offset",
@@ -108,6 +109,9 @@ type Pair<'py> = (Bound<'py, PyArray2<f64>>, Bound<'py, PyArray2<f64>>);
 ///     actuated: (n,) bools, which joints have a motor (default: all but joint 1, the grip).
 ///         Torque arrays hold the actuated joints in chain order, (n_actuated,).
 ///     g: gravity along −y of the plane, m/s², ≥ 0 (default 9.81).
+///     plane: (3, 3) where the plane sits in a 3-D world (a model file's): rows origin (the
+///         grip), x axis, y axis, m (default: the world's x–y plane). Only ``plane_point`` and
+///         ``world_point`` use it.
 ///
 /// Raises:
 ///     ParameterError: a non-positive or non-finite entry, a COM outside its rod, fewer than
@@ -139,7 +143,8 @@ impl PyRobot {
     #[pyo3(signature = (
         lengths=None, masses=None, coms=None, inertias=None, link_radius=DEFAULT_LINK_RADIUS,
         torque_limit=None, q_min=None, q_max=None, qd_max=None, damping=None, friction=None,
-        *, placements=None, tip_offset=None, armature=None, actuated=None, g=GRAVITY
+        *, placements=None, tip_offset=None, armature=None, actuated=None, g=GRAVITY,
+        plane=None
     ))]
     #[allow(clippy::too_many_arguments)]
     fn new(
@@ -159,6 +164,7 @@ impl PyRobot {
         armature: Option<&Bound<'_, PyAny>>,
         actuated: Option<&Bound<'_, PyAny>>,
         g: f64,
+        plane: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<Self> {
         fn need<'py>(o: Option<&Bound<'py, PyAny>>, name: &str) -> PyResult<Bound<'py, PyAny>> {
             o.cloned().ok_or_else(|| {
@@ -337,10 +343,17 @@ impl PyRobot {
         let qd_max = bound(qd_max, "qd_max", inner.qd_max())?;
         let damping = bound(damping, "damping", inner.damping())?;
         let friction = bound(friction, "friction", inner.friction())?;
-        let inner = inner
+        let mut inner = inner
             .with_joint_limits(q_min, q_max, qd_max)
             .and_then(|r| r.with_joint_friction(damping, friction))
             .map_err(PyCoreError::from)?;
+        if let Some(p) = plane {
+            let v = param2(p, "plane", 3, 3)?;
+            let row = |k: usize| [v[3 * k], v[3 * k + 1], v[3 * k + 2]];
+            inner = inner
+                .with_plane(row(0), row(1), row(2))
+                .map_err(PyCoreError::from)?;
+        }
         Ok(PyRobot { inner })
     }
 
@@ -378,6 +391,10 @@ impl PyRobot {
         d.set_item("damping", r.damping().to_vec())?;
         d.set_item("friction", r.friction().to_vec())?;
         d.set_item("g", r.g())?;
+        d.set_item(
+            "plane",
+            r.plane().iter().map(|p| p.to_vec()).collect::<Vec<_>>(),
+        )?;
         Ok(d)
     }
 
@@ -441,6 +458,7 @@ impl PyRobot {
             get("armature")?.as_ref(),
             get("actuated")?.as_ref(),
             scalar("g", GRAVITY)?,
+            get("plane")?.as_ref(),
         )?;
         if let Some(nv) = get("n")? {
             let n: usize = nv.extract().map_err(|_| {
@@ -548,6 +566,31 @@ impl PyRobot {
     #[getter]
     fn g(&self) -> f64 {
         self.inner.g()
+    }
+    /// (3, 3) the plane in the 3-D world: rows origin (the grip), x axis, y axis, m.
+    #[getter]
+    fn plane<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+        let v: Vec<f64> = self.inner.plane().iter().flatten().copied().collect();
+        to_py2(py, 3, 3, v)
+    }
+    /// A point ``p`` (3,) of the 3-D world (a model file's frame), m, in the robot's plane:
+    /// its orthogonal projection (2,), m. Use it to place a bar given in the file's world.
+    fn plane_point<'py>(
+        &self,
+        py: Python<'py>,
+        p: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let p = vec1(p, "p", Some(3))?;
+        Ok(to_py1(py, self.inner.plane_point([p[0], p[1], p[2]]).to_vec()))
+    }
+    /// A point ``xy`` (2,) of the robot's plane, m, in the 3-D world (3,), m.
+    fn world_point<'py>(
+        &self,
+        py: Python<'py>,
+        xy: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let v = vec1(xy, "xy", Some(2))?;
+        Ok(to_py1(py, self.inner.world_point([v[0], v[1]]).to_vec()))
     }
     /// Whether this is a paper-style rod chain (joints on unrotated x axes, COMs on the
     /// links, tip at the last joint's link end, joint 1 alone passive, one torque limit).
