@@ -9,10 +9,11 @@ pinning the site ``tip`` to it. The loop is the one a user of another simulator 
 - ``ctrl.reset(plan, t0=data.time)`` so that ``step`` takes the simulator's clock;
 - the gripper closes when :class:`brachiation.Bar`'s criterion holds (tip within
   ``capture_radius`` and slower than ``capture_speed``): ``data.eq_active[catch0] = 1``;
-- after the catch a joint PD hold about ``ctrl.reference(t)`` (the final pose and its holding
-  torque), the same law as the simulated grasp's (``rust/grasp.rs``).
+- after the catch ``ctrl.hold()``: from then on ``ctrl.step`` returns the hold after a catch
+  (a joint PD about the final pose with its holding torque), the law ``br.track(grasp=)``
+  applies (``rust/grasp.rs``), instead of tracking on and pushing the tip against the bar.
 
-Run: ``python examples/mujoco_catch.py [--integrator RK4] [--hang 1.0]``; prints and returns
+Run: ``python examples/mujoco_catch.py [--integrator RK4] [--hang 1.0] [--no-hold]``; prints and returns
 the catch time, the tip speed at the catch and the largest tip–bar distance while hanging.
 """
 
@@ -27,7 +28,6 @@ import brachiation as br
 
 Q0 = [-2.35, 0.0, -1.55, 0.0]
 BAR = (0.8, 0.0)
-KP, KD = 50.0, 2.0  # hold law, N·m/rad and N·m·s/rad (rust/grasp.rs: Grasp::HOLD_KP, HOLD_KD)
 
 
 def main(argv=None) -> dict:
@@ -35,6 +35,9 @@ def main(argv=None) -> dict:
     p.add_argument("--integrator", default="RK4", help="MuJoCo integrator (RK4, Euler, ...)")
     p.add_argument("--hang", type=float, default=1.0, help="time to hang after the plan's T [s]")
     p.add_argument("--dt", type=float, default=1e-3, help="simulator and control step [s]")
+    p.add_argument(
+        "--no-hold", action="store_true", help="keep tracking after the catch (to compare)"
+    )
     a = p.parse_args(argv)
     robot = br.Robot.paper()
     plan = br.plan(robot, Q0, BAR)
@@ -48,7 +51,7 @@ def main(argv=None) -> dict:
     ctrl = br.MPC(robot)
     ctrl.reset(plan, t0=t0)
     lim = robot.torque_limit
-    caught, speed, hanging = None, None, []
+    caught, speed, hanging, saturated = None, None, [], 0
     for _ in range(round((plan.T + a.hang) / a.dt)):
         q, qd = data.qpos.copy(), data.qvel.copy()
         tip = robot.tip(q)
@@ -58,13 +61,13 @@ def main(argv=None) -> dict:
             if d <= bar.capture_radius and v <= bar.capture_speed:
                 data.eq_active[catch] = 1  # the gripper closes
                 caught, speed = data.time - t0, v
+                if not a.no_hold:
+                    ctrl.hold()
         else:
             hanging.append(float(np.linalg.norm(tip - BAR)))
-        if caught is None:
-            tau = ctrl.step(data.time, q, qd)
-        else:
-            q_ref, _, tau_ref, _ = ctrl.reference(data.time)
-            tau = tau_ref + KP * (q_ref - q)[1:] - KD * qd[1:]
+        tau = ctrl.step(data.time, q, qd)
+        if caught is not None:
+            saturated += int(np.any(np.abs(tau) >= lim - 1e-9))
         data.ctrl[:] = np.clip(tau, -lim, lim)
         mujoco.mj_step(model, data)
     out = {
@@ -75,6 +78,7 @@ def main(argv=None) -> dict:
         "max_hanging_tip_error_m": max(hanging, default=float("nan")),
         "final_tip_error_m": hanging[-1] if hanging else float("nan"),
         "fallbacks": ctrl.fallbacks,
+        "saturated_hanging_steps": saturated,
     }
     print(out)
     return out

@@ -106,6 +106,24 @@ pub struct Grasp {
     t: f64,
 }
 
+/// The hold after a catch: a joint PD about the pose `q_ref` with the holding torque `tau_ref`
+/// as feedforward on the actuated joints (`actuated`, chain order),
+/// `τ_k = τ_ref,k + K_p (q_ref − q)_j − K_d q̇_j`, `j = actuated[k]`, gains [`Grasp::HOLD_KP`] and
+/// [`Grasp::HOLD_KD`]; unsaturated. One law for the closed loop's gripper and for a controller
+/// asked to hold from another simulator.
+pub fn hold_law(
+    actuated: &[usize],
+    q: &[f64],
+    qd: &[f64],
+    q_ref: &[f64],
+    tau_ref: &[f64],
+    tau: &mut [f64],
+) {
+    for (k, &j) in actuated.iter().enumerate() {
+        tau[k] = tau_ref[k] + Grasp::HOLD_KP * (q_ref[j] - q[j]) - Grasp::HOLD_KD * qd[j];
+    }
+}
+
 impl Grasp {
     /// Hold-law stiffness, N·m/rad (5 N·m, the paper's torque limit, at 0.1 rad).
     pub const HOLD_KP: f64 = 50.0;
@@ -369,10 +387,14 @@ impl PlantHook for Grasp {
             return false;
         }
         let n = plant.n();
-        for (i, &j) in plant.actuated_joints().iter().enumerate() {
-            tau[i] =
-                tau_ref[i] + Self::HOLD_KP * (q_ref[j] - x_meas[j]) - Self::HOLD_KD * x_meas[n + j];
-        }
+        hold_law(
+            plant.actuated_joints(),
+            &x_meas[..n],
+            &x_meas[n..],
+            q_ref,
+            tau_ref,
+            tau,
+        );
         true
     }
 

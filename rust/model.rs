@@ -390,8 +390,18 @@ impl Robot {
     /// axes in world coordinates (m). The axes are normalised; they must be finite, non-zero
     /// and perpendicular (within 1e-9). Only [`Robot::plane_point`] and
     /// [`Robot::world_point`] read it: the dynamics live in the plane.
-    pub fn with_plane(mut self, origin: [f64; 3], x_axis: [f64; 3], y_axis: [f64; 3]) -> Result<Self> {
-        let flat: Vec<f64> = origin.iter().chain(&x_axis).chain(&y_axis).copied().collect();
+    pub fn with_plane(
+        mut self,
+        origin: [f64; 3],
+        x_axis: [f64; 3],
+        y_axis: [f64; 3],
+    ) -> Result<Self> {
+        let flat: Vec<f64> = origin
+            .iter()
+            .chain(&x_axis)
+            .chain(&y_axis)
+            .copied()
+            .collect();
         check_finite_field("plane", &flat)?;
         let norm = |v: [f64; 3]| (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
         let (nx, ny) = (norm(x_axis), norm(y_axis));

@@ -744,6 +744,14 @@ class _ControllerCore:
     def step_with_info(self, t: float, q: ArrayLike, qd: ArrayLike) -> tuple[_F, bool]:
         """``step``, and whether it fell back to the saturated reference torque."""
 
+    def hold_step(self, t: float, q: ArrayLike, qd: ArrayLike) -> _F:
+        """The hold after a catch (torque (n_actuated,) N·m for the measured ``q``, ``qd``
+        (n,) at the plan's time ``t`` s): a joint PD about the reference at ``t`` (past
+        the end: the final pose with the grasp-holding torque) with its torque as
+        feedforward, saturated — the law ``track(grasp=)`` applies once the gripper has
+        closed. Counted as a step; ``NotResetError`` before any reset.
+        """
+
     def count_passive_step(self) -> None:
         """Counts a step whose torque the caller chose itself (zero torque past the plan's end
         with ``after_end="passive"``): not a fallback."""

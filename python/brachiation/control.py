@@ -170,6 +170,25 @@ class Controller:
         dt = self.control_period if dt is None else dt
         self._core.reset(robot, *reference_samples(robot, plan, dt), t0)
         self.after_end = after_end
+        self.holding = False
+
+    holding = False
+    """Whether :meth:`hold` switched the controller to the hold after a catch."""
+
+    def hold(self, on: bool = True) -> None:
+        """Switches :meth:`step` to the hold after a catch (``on=False`` back to tracking).
+
+        Call it when the gripper closes on the bar in your own simulator (e.g. when a MuJoCo
+        loop switches the ``catch`` connect equality of :meth:`Robot.to_mjcf` on): from then
+        on ``step`` returns the law :func:`brachiation.track` applies with ``grasp=`` once it
+        has caught — a joint PD about the reference pose with the reference torque as
+        feedforward (past ``T``: the final pose with the grasp-holding torque), saturated —
+        instead of the swing controller, whose model (the chain hanging from one bar) no longer
+        holds. :meth:`reset` ends the hold.
+        """
+        if self._ref is None:
+            raise NotResetError("`hold` before `reset(plan)`: the controller has no plan")
+        self.holding = bool(on)
 
     def _local(self, t, what: str) -> float:
         if self._ref is None:
@@ -209,6 +228,8 @@ class Controller:
         tl = self._local(t, "`step`")
         if applied is not None:
             self._applied(applied)
+        if self.holding:
+            return self._core.hold_step(max(tl, 0.0), q, qd)
         if tl > self.T and self.after_end != "hold":
             if self.after_end == "raise":
                 raise ParameterError(

@@ -20,6 +20,9 @@ use nalgebra::{DMatrix, DVector};
 pub struct Reference {
     n: usize,
     nu: usize,
+    /// The robot's actuated joints and their torque limits (for the hold).
+    actuated: Vec<usize>,
+    limits: Vec<f64>,
     t: Vec<f64>,
     mean_dt: f64,
     q: Vec<f64>,
@@ -109,6 +112,8 @@ impl Reference {
         Ok(Reference {
             n,
             nu,
+            actuated: robot.actuated_joints().to_vec(),
+            limits: robot.torque_limits().to_vec(),
             t,
             mean_dt,
             q,
@@ -147,6 +152,24 @@ impl Reference {
     /// Torque columns (the robot's actuated joints).
     pub fn nu(&self) -> usize {
         self.nu
+    }
+    /// The hold after a catch ([`crate::grasp::hold_law`]) about the reference at `t` (s; past
+    /// the end its final pose with the holding torque), saturated: what `br.track(grasp=)`
+    /// applies once the gripper has closed, for a controller driven from another simulator.
+    /// Checked lengths.
+    pub fn hold(&self, t: f64, q: &[f64], qd: &[f64], tau: &mut [f64]) -> Result<()> {
+        crate::error::check_len("q", q, self.n)?;
+        crate::error::check_len("qd", qd, self.n)?;
+        crate::error::check_len("tau", tau, self.nu)?;
+        check_finite("q", q)?;
+        check_finite("qd", qd)?;
+        let (mut q_ref, mut qd_ref) = (vec![0.0; self.n], vec![0.0; self.n]);
+        let mut tau_ref = vec![0.0; self.nu];
+        self.state_at(t, &mut q_ref, &mut qd_ref);
+        self.tau_at(t, &mut tau_ref);
+        crate::grasp::hold_law(&self.actuated, q, qd, &q_ref, &tau_ref, tau);
+        crate::control::saturate(tau, &self.limits);
+        Ok(())
     }
     /// Sample times `(M+1)`, s.
     pub fn times(&self) -> &[f64] {
@@ -276,13 +299,14 @@ impl Reference {
 /// Least-norm torque holding `q` at rest with the tip grasping a bar: the static balance
 /// `G(q) = B τ + Jᵀ λ` (λ the grasp force, N) has a one-parameter family of solutions for
 /// n = 4; the one with the smallest ‖τ‖ solves the KKT system
-/// `[[B Bᵀ, Jᵀ], [J, 0]] [μ; λ] = [G; 0]`, `τ = Bᵀ μ` (least squares if degenerate).
+/// `[[B Bᵀ, Jᵀ], [J, 0]] [μ; λ] = [G; 0]`, `τ = Bᵀ μ` (least squares if degenerate; `B Bᵀ` is
+/// the diagonal of ones on the actuated joints).
 fn grasp_hold_torque(robot: &Robot, q: &[f64]) -> Result<Vec<f64>> {
     let n = robot.n();
     let g = robot.gravity(q)?;
     let j = robot.tip_jacobian(q)?;
     let mut k = DMatrix::zeros(n + 2, n + 2);
-    for i in 1..n {
+    for &i in robot.actuated_joints() {
         k[(i, i)] = 1.0;
     }
     for r in 0..2 {
@@ -299,7 +323,7 @@ fn grasp_hold_torque(robot: &Robot, q: &[f64]) -> Result<Vec<f64>> {
         .map_err(|e| Error::Solver {
             status: format!("hold torque: {e}"),
         })?;
-    Ok((1..n).map(|i| sol[i]).collect())
+    Ok(robot.actuated_joints().iter().map(|&i| sol[i]).collect())
 }
 
 #[cfg(test)]

@@ -178,11 +178,42 @@ macro_rules! controller_class {
                 // are the lengths (named in its error).
                 let q = measurement(q, "q")?;
                 let qd = measurement(qd, "qd")?;
-                let mut tau = vec![0.0; q.len().saturating_sub(1)];
+                let nu = self
+                    .tally
+                    .reference
+                    .as_ref()
+                    .map_or(q.len().saturating_sub(1), |r| r.nu());
+                let mut tau = vec![0.0; nu];
                 let info = self
                     .counted(ResetMode::Fresh { t0: 0.0 })
                     .step(t, &q, &qd, &mut tau)?;
                 Ok((to_py1(py, tau), info.fallback))
+            }
+
+            /// The hold after a catch (torque (n_actuated,) N·m for the measured ``q``, ``qd``
+            /// (n,) at the plan's time ``t`` s): a joint PD about the reference at ``t`` (past
+            /// the end: the final pose with the grasp-holding torque) with its torque as
+            /// feedforward, saturated — the law ``track(grasp=)`` applies once the gripper has
+            /// closed. Counted as a step; ``NotResetError`` before any reset.
+            fn hold_step<'py>(
+                &mut self,
+                py: Python<'py>,
+                t: f64,
+                q: &Bound<'py, PyAny>,
+                qd: &Bound<'py, PyAny>,
+            ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+                let r = self.tally.reference.clone().ok_or_else(|| {
+                    super::NotResetError::new_err(
+                        "`hold` before `reset(plan)`: the controller has no plan",
+                    )
+                })?;
+                let q = vec1(q, "q", Some(r.n()))?;
+                let qd = vec1(qd, "qd", Some(r.n()))?;
+                let mut tau = vec![0.0; r.nu()];
+                r.hold(t, &q, &qd, &mut tau).map_err(PyCoreError::from)?;
+                self.tally.steps += 1;
+                self.tally.last_fallback = false;
+                Ok(to_py1(py, tau))
             }
 
             /// Counts a step whose torque the caller chose itself (zero torque past the plan's end

@@ -581,7 +581,10 @@ impl PyRobot {
         p: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
         let p = vec1(p, "p", Some(3))?;
-        Ok(to_py1(py, self.inner.plane_point([p[0], p[1], p[2]]).to_vec()))
+        Ok(to_py1(
+            py,
+            self.inner.plane_point([p[0], p[1], p[2]]).to_vec(),
+        ))
     }
     /// A point ``xy`` (2,) of the robot's plane, m, in the 3-D world (3,), m.
     fn world_point<'py>(
