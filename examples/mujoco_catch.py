@@ -13,8 +13,9 @@ pinning the site ``tip`` to it. The loop is the one a user of another simulator 
   (a joint PD about the final pose with its holding torque), the law ``br.track(grasp=)``
   applies (``rust/grasp.rs``), instead of tracking on and pushing the tip against the bar.
 
-Run: ``python examples/mujoco_catch.py [--integrator RK4] [--hang 1.0] [--no-hold]``; prints and returns
-the catch time, the tip speed at the catch and the largest tip–bar distance while hanging.
+Run: ``python examples/mujoco_catch.py [--integrator RK4] [--hang 1.0] [--no-hold]``; prints
+and returns the catch time, the tip speed at the catch and the largest tip–bar distance while
+hanging.
 """
 
 from __future__ import annotations

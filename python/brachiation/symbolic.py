@@ -30,6 +30,7 @@ import numpy as np
 from brachiation import _core
 from brachiation.errors import ShapeError
 
+
 def _col(x, length: int, name: str):
     """A CasADi column of `length` entries from a symbol, DM, list or ndarray."""
     if isinstance(x, (ca.SX, ca.MX, ca.DM)):
