@@ -360,11 +360,13 @@ class Robot:
         """URDF of this robot (Pinocchio ``buildModelFromXML``, Drake, ROS).
 
         Root link ``world`` (the grip), links ``link1…linkN``, revolute joints ``joint1…jointN``
-        about z, a massless ``tip`` link; inertias about each COM (planar moment on ``izz``,
-        ``ixx = iyy = izz``); joint 1 ``effort="0"`` (passive), joints 2…n ``effort =
-        torque_limit`` with a ``SimpleTransmission``; limits from ``q_min``, ``q_max`` and
-        ``qd_max``, ``<dynamics>`` from ``damping`` and ``friction``. URDF has no gravity: set
-        (0, −9.81, 0) m/s² in the simulator.
+        about z at the robot's placements (``xyz="x y 0" rpy="0 0 α"``), a massless ``tip`` link
+        at ``tip_offset``; inertias about each COM (planar moment on ``izz``, ``ixx = iyy =
+        izz``); passive joints ``effort="0"``, actuated ones ``effort`` = their torque limit with
+        a ``SimpleTransmission`` (and Drake's ``<drake:rotor_inertia>`` for their armature; URDF
+        cannot carry a passive joint's); limits from ``q_min``, ``q_max`` and ``qd_max``,
+        ``<dynamics>`` from ``damping`` and ``friction``. URDF has no gravity: set (0, −g, 0)
+        m/s² in the simulator.
 
         Args:
             name: model name (default ``brachiation_<n>link``; letters, digits, ``_-.``).
@@ -387,11 +389,13 @@ class Robot:
     ) -> str:
         """MJCF of this robot (MuJoCo ``MjModel.from_xml_string``).
 
-        Hinge joints ``joint1…jointN`` about z, gravity (0, −9.81, 0) m/s², motors
-        ``motor2…motorN`` (gear 1, ctrlrange ±torque_limit) on joints 2…n only, so ``data.ctrl``
-        is ``tau`` (n − 1,); each joint's ``damping`` and ``frictionloss`` from the robot's
-        ``damping`` and ``friction`` (MuJoCo's dry friction, the smooth law's limit); no
-        armature; contacts disabled; sites ``grip`` and ``tip``; camera ``side``.
+        Bodies at the robot's placements (``pos="x y 0" euler="0 0 α"``) with hinge joints
+        ``joint1…jointN`` about z, gravity (0, −g, 0) m/s², one motor ``motor<j>`` (gear 1,
+        ctrlrange ± its torque limit) per actuated joint ``j``, so ``data.ctrl`` is ``tau``
+        (n_actuated,); each joint's ``damping``, ``frictionloss`` and ``armature`` from the
+        robot's ``damping``, ``friction`` (MuJoCo's dry friction, the smooth law's limit) and
+        ``armature``; contacts disabled; sites ``grip`` and ``tip`` (at ``tip_offset``); camera
+        ``side``.
 
         Args:
             timestep: integration step, s, > 0.
