@@ -25,9 +25,11 @@ def tip_state(lengths: np.ndarray, q: np.ndarray, qd: np.ndarray):
     return pos, vel
 
 
-def freefall_time(robot, q0, target, *, t_max: float = FREEFALL_T_MAX) -> float:
-    """Time (s) the passive robot, released from rest at ``q0``, needs to bring its tip to
-    ``x_mid = (x_tip(q0) + x_target)/2`` (CONVENTIONS.md: the swing time is ``2·T_freefall``).
+def freefall_time(robot, q0, target, *, qd0=None, t_max: float = FREEFALL_T_MAX) -> float:
+    """Time (s) the passive robot, released at ``q0`` with the joint speeds ``qd0`` (rad/s,
+    ``(n,)``; ``None``: from rest), needs to bring its tip to
+    ``x_mid = (x_tip(q0) + x_target)/2`` (CONVENTIONS.md: the swing time is ``2·T_freefall``;
+    a start already moving toward the bar gets there sooner, one moving away later).
 
     Every joint is passive (``τ = 0``). The Rust RK4 runs at 1 ms; the crossing is located
     inside the bracketing step by the root of the cubic Hermite interpolant of ``x_tip`` built
@@ -40,6 +42,7 @@ def freefall_time(robot, q0, target, *, t_max: float = FREEFALL_T_MAX) -> float:
     q0 = validate.vector(q0, "q0", n)
     target = validate.vector(target, "target", 2)
     t_max = validate.positive(t_max, "t_max")
+    qd0 = np.zeros(n) if qd0 is None else validate.vector(qd0, "qd0", n)
     lengths = np.asarray(robot.lengths)
     x0 = float(robot.tip(q0)[0])
     x_mid = 0.5 * (x0 + target[0])
@@ -50,7 +53,7 @@ def freefall_time(robot, q0, target, *, t_max: float = FREEFALL_T_MAX) -> float:
         )
     dt = FREEFALL_DT
     chunk = 250
-    state = np.concatenate([q0, np.zeros(n)])
+    state = np.concatenate([q0, qd0])
     t0 = 0.0
     zeros = np.zeros((chunk, n - 1))
     while t0 < t_max:

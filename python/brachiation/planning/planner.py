@@ -45,6 +45,12 @@ EXPLORE_ITERATIONS = 150
 """IPOPT iteration budget of the guesses tried after a first verified plan (they can only
 improve on it; in the obstacle scenario the worse optima take 90–500 iterations)."""
 MAX_TIGHTENING = 6  # rounds of obstacle-row tightening against inter-knot dips
+DEFAULT_TIME_RANGE = (0.5, 4.0)
+"""With ``T=None``, the bounds of the free-time retry as multiples of the default swing time
+``2·freefall_time``: a robot whose motors cannot bring the tip to the bar in that time (the
+2-link brachiators: 0.314 m links, 3 N·m) often can in a longer or a shorter swing."""
+SATURATED = 0.99
+"""Fraction of the torque limit from which a knot's torque counts as saturated (diagnosis)."""
 
 
 class Planner:
@@ -302,8 +308,55 @@ class Planner:
         solving when the target is farther than ``robot.reach``, inside the chain's inner
         unreachable disc, or inside an obstacle inflated by link radius and margin; other bad
         arguments raise ``ValueError`` subclasses naming them. ``T=None`` uses
-        ``2·freefall_time(robot, q0, target)`` (released from rest, whatever ``qd0``).
+        ``2·freefall_time(robot, q0, target, qd0=qd0)`` (the passive robot released with
+        ``qd0``); if no verified plan exists for that time, the swing time is freed within
+        ``DEFAULT_TIME_RANGE`` times it (IPOPT) before a :class:`PlanningError` says what
+        limits the swing (torque, the time bounds or the reach).
         """
+        args = dict(
+            warm_start=warm_start,
+            qd0=qd0,
+            T_bounds=T_bounds,
+            cost=cost,
+            T_guess=T_guess,
+            knots=knots,
+            guesses=guesses,
+            time_limit=time_limit,
+            max_iterations=max_iterations,
+            explore=explore,
+        )
+        if T is not None:
+            return self._solve(q0, target, T, **args)
+        try:
+            return self._solve(q0, target, None, **args)
+        except PlanningError as fixed:
+            if fixed.status == "wall-time limit" or self.solver == "fatrop" or fixed.plan is None:
+                raise
+            t0 = float(fixed.plan.T)
+            bounds = (DEFAULT_TIME_RANGE[0] * t0, DEFAULT_TIME_RANGE[1] * t0)
+            try:
+                return self._solve(q0, target, "free", **{**args, "T_bounds": bounds})
+            except PlanningError as free:
+                raise _diagnosis(self.robot, target, t0, bounds, fixed, free) from free
+
+    def _solve(
+        self,
+        q0,
+        target,
+        T,
+        *,
+        warm_start,
+        qd0,
+        T_bounds,
+        cost,
+        T_guess,
+        knots,
+        guesses,
+        time_limit,
+        max_iterations,
+        explore,
+    ) -> Plan:
+        """:meth:`solve` for one swing time (``T`` s, ``None`` or ``"free"``), no retry."""
         t_start = time.perf_counter()
         deadline = t_start + self.max_wall_time
         if time_limit is not None:
@@ -515,6 +568,39 @@ class Planner:
             dt=self.dt,
             torque_headroom=self.torque_headroom,
         )
+
+
+def _diagnosis(robot, target, t0, bounds, fixed: PlanningError, free: PlanningError):
+    """The error of a default-time swing that neither ``T = 2·freefall_time`` nor a free time
+    within ``bounds`` could plan: what limits it, measured on the free-time attempt."""
+    p = free.plan if free.plan is not None else fixed.plan
+    limits_hit = []
+    tau = np.asarray(p.tau, dtype=float)
+    lim = np.asarray(robot.torque_limit, dtype=float)
+    if tau.size:
+        saturated = float(np.mean(np.any(np.abs(tau[:-1]) >= SATURATED * lim, axis=1)))
+        if saturated >= 0.2:
+            limits_hit.append(
+                f"torque: the motors saturate on {100 * saturated:.0f} % of the best attempt's "
+                f"knots (limit {np.array2string(lim, precision=3)} N·m)"
+            )
+    if abs(p.T - bounds[1]) <= 1e-3 * bounds[1] or abs(p.T - bounds[0]) <= 1e-3 * bounds[0]:
+        limits_hit.append(f"time bound: the swing time ends at its bound {p.T:.3f} s")
+    distance = float(np.hypot(*np.asarray(target, dtype=float)))
+    if distance >= 0.95 * robot.reach:
+        limits_hit.append(
+            f"reach: the bar is {distance:.3f} m from the grip, "
+            f"{100 * distance / robot.reach:.0f} % of the stretched chain's {robot.reach:.3f} m"
+        )
+    what = "; ".join(limits_hit) if limits_hit else "no single limit is active (a local optimum?)"
+    return PlanningError(
+        f"no verified swing with T = 2·freefall_time = {t0:.3f} s (status {fixed.status}) nor "
+        f"with a free swing time in [{bounds[0]:.3f}, {bounds[1]:.3f}] s (status "
+        f"{free.status}). Limiting: {what}. Pass T, T='free' with wider T_bounds, a higher "
+        "torque limit, or plan a back swing first.",
+        status=free.status,
+        plan=p,
+    )
 
 
 def plan(

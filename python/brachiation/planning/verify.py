@@ -188,7 +188,7 @@ def check_swing(robot: Robot, obstacles, margin: float, self_collision: bool, q0
         if s0 < 0:
             raise ParameterError(f"`q0` is in self-collision (clearance {s0:.4f} m)")
     if T is None:
-        T = 2.0 * freefall_time(robot, q0, target)
+        T = 2.0 * freefall_time(robot, q0, target, qd0=qd0)
     else:
         T = validate.positive(T, "T")
     return q0, qd0, target, T

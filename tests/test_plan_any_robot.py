@@ -1,0 +1,64 @@
+"""``br.plan`` with default arguments on robots other than the paper's: the 2-link
+brachiators that cannot reach the next bar in 2·T_freefall, a start already moving, and the
+error that says what limits a swing that cannot be planned."""
+
+import numpy as np
+import pytest
+
+import brachiation as br
+from brachiation.planning import freefall_time
+from brachiation.planning.planner import DEFAULT_TIME_RANGE
+
+L = 0.314
+SPACING = 0.34
+
+
+def two_link(torque_limit=3.0):
+    """0.314 m links, 1.04 / 0.63 kg, one elbow motor: a common research brachiator."""
+    return br.Robot(
+        lengths=[L, L],
+        masses=[1.04, 0.63],
+        coms=[0.157, 0.157],
+        inertias=[1.04 * L**2 / 12, 0.63 * L**2 / 12],
+        torque_limit=torque_limit,
+    )
+
+
+def on_two_bars():
+    """Both hooks on bars 0.34 m apart (the tip on the bar behind)."""
+    y = np.sqrt(L**2 - (SPACING / 2) ** 2)
+    q1 = np.arctan2(-y, -SPACING / 2)
+    q2 = np.arctan2(y, -SPACING / 2) - q1
+    return np.array([q1, (q2 + np.pi) % (2 * np.pi) - np.pi])
+
+
+def test_the_two_link_robot_plans_with_default_arguments():
+    robot, q0 = two_link(), on_two_bars()
+    np.testing.assert_allclose(robot.tip(q0), [-SPACING, 0.0], atol=1e-12)
+    t_default = 2 * freefall_time(robot, q0, (SPACING, 0.0))
+    with pytest.raises(br.PlanningError):  # the paper's rule alone finds no swing
+        br.plan(robot, q0, (SPACING, 0.0), T=t_default)
+    plan = br.plan(robot, q0, (SPACING, 0.0))
+    assert plan.success
+    lo, hi = DEFAULT_TIME_RANGE
+    assert lo * t_default <= plan.T <= hi * t_default
+    assert np.linalg.norm(robot.tip(plan.q[-1]) - [SPACING, 0.0]) < 1e-6
+    assert np.abs(plan.tau).max() <= 3.0 + 1e-9
+
+
+def test_a_swing_the_motors_cannot_make_names_the_torque_limit():
+    robot, q0 = two_link(torque_limit=0.2), on_two_bars()
+    with pytest.raises(br.PlanningError, match="Limiting: torque") as e:
+        br.plan(robot, q0, (SPACING, 0.0))
+    assert "free swing time in" in str(e.value)
+
+
+def test_the_default_swing_time_counts_the_start_speed():
+    robot = br.Robot.paper()
+    q0 = [-2.35, 0.0, -1.55, 0.0]
+    rest = freefall_time(robot, q0, (0.8, 0.0))
+    toward = freefall_time(robot, q0, (0.8, 0.0), qd0=[1.0, 0.0, 0.0, 0.0])
+    away = freefall_time(robot, q0, (0.8, 0.0), qd0=[-1.0, 0.0, 0.0, 0.0])
+    assert toward < rest < away
+    plan = br.plan(robot, q0, (0.8, 0.0), qd0=[1.0, 0.0, 0.0, 0.0])
+    assert plan.T == pytest.approx(2 * toward, rel=0.02)
