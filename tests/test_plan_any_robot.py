@@ -62,3 +62,16 @@ def test_the_default_swing_time_counts_the_start_speed():
     assert toward < rest < away
     plan = br.plan(robot, q0, (0.8, 0.0), qd0=[1.0, 0.0, 0.0, 0.0])
     assert plan.T == pytest.approx(2 * toward, rel=0.02)
+
+
+def test_a_robot_hanging_at_rest_plans_to_the_bar_and_a_back_swing_chains_onto_it():
+    robot = two_link()
+    hang = np.array([-np.pi / 2, 0.0])
+    with pytest.raises(br.BrachiationError, match="x_mid"):
+        freefall_time(robot, hang, (SPACING, 0.0))  # it never swings by itself
+    direct = br.plan(robot, hang, (SPACING, 0.0))
+    assert direct.success
+    back = br.plan(robot, hang, (-0.35, -0.35))
+    assert np.abs(back.qd[-1]).max() < 1e-6  # a 2-link chain with its tip at rest is at rest
+    onto = br.plan(robot, back.q[-1], (SPACING, 0.0), qd0=back.qd[-1])
+    assert onto.success and np.linalg.norm(robot.tip(onto.q[-1]) - [SPACING, 0.0]) < 1e-6

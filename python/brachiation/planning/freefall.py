@@ -80,4 +80,25 @@ def freefall_time(robot, q0, target, *, qd0=None, t_max: float = FREEFALL_T_MAX)
     )
 
 
-__all__ = ["freefall_time", "tip_state"]
+def pendulum_half_period(robot, q0) -> float:
+    """Half the small-swing period (s) of the chain about its grip with every joint locked in
+    the pose ``q0``: ``π·sqrt(J / (m·g·d))``, ``J`` the chain's inertia about the grip (the
+    mass matrix's first entry) and ``m·g·d`` its gravity stiffness, read from the gravity
+    torque on ``q1`` at ``q0`` and a quarter turn on (a rigid rotation gives
+    ``G₁(φ) = m g d · sin(φ − φ₀)``).
+
+    The default swing time when :func:`freefall_time` is undefined: a start at rest in a
+    hanging equilibrium never swings by itself, yet its motors pump a swing of about half a
+    pendulum period (the free-time retry of :meth:`Planner.solve` then adjusts it).
+    """
+    robot = validate.robot(robot)
+    q0 = validate.vector(q0, "q0", robot.n)
+    turned = q0.copy()
+    turned[0] += 0.5 * math.pi
+    stiffness = math.hypot(float(robot.gravity(q0)[0]), float(robot.gravity(turned)[0]))
+    if stiffness <= 0.0:
+        raise ParameterError("the chain's centre of mass is at the grip: no pendulum period")
+    return math.pi * math.sqrt(float(robot.mass_matrix(q0)[0, 0]) / stiffness)
+
+
+__all__ = ["freefall_time", "pendulum_half_period", "tip_state"]

@@ -11,7 +11,7 @@ import numpy as np
 from brachiation import validate
 from brachiation._core import Robot
 from brachiation.errors import ParameterError, UnreachableTargetError
-from brachiation.planning.freefall import freefall_time
+from brachiation.planning.freefall import freefall_time, pendulum_half_period
 from brachiation.planning.limits import state_bounds
 
 # Tolerances of the independent check (SI units). IPOPT solves to 1e-8 (scaled); these leave
@@ -188,7 +188,11 @@ def check_swing(robot: Robot, obstacles, margin: float, self_collision: bool, q0
         if s0 < 0:
             raise ParameterError(f"`q0` is in self-collision (clearance {s0:.4f} m)")
     if T is None:
-        T = 2.0 * freefall_time(robot, q0, target, qd0=qd0)
+        try:
+            T = 2.0 * freefall_time(robot, q0, target, qd0=qd0)
+        except ParameterError:
+            # A start that never swings to x_mid by itself (at rest in equilibrium).
+            T = pendulum_half_period(robot, q0)
     else:
         T = validate.positive(T, "T")
     return q0, qd0, target, T
