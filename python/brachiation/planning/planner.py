@@ -85,6 +85,11 @@ class Planner:
             braking within the last knot step, which a tracking controller cannot follow.
         torque_headroom: plans use at most this fraction of ``robot.torque_limit`` (default
             1), the rest is left to the tracking controller.
+        arrival_velocity: the tip's velocity at the bar, ``(vx, vy)`` m/s (default at rest,
+            the paper's): a hook that latches at 1–2 m/s need not brake the swing to a stop.
+            The catch then costs energy: :class:`~brachiation.Bar`'s ``capture_speed`` must
+            admit the speed, and the closed loop's catch reports the impulse's loss
+            (``run.grasp.energy_lost``). Not with ``approach``.
         max_knots, max_wall_time: caps of a solve (``limits.MAX_KNOTS``, ``MAX_WALL_TIME``):
             more knots raise ``ParameterError``; past the time, ``PlanningError`` names it.
         max_multiplier: ``None`` (default), or a magnitude past which a constraint multiplier
@@ -115,6 +120,7 @@ class Planner:
         solver_options: dict | None = None,
         approach=None,
         torque_headroom: float = 1.0,
+        arrival_velocity=(0.0, 0.0),
         max_knots: int = limits.MAX_KNOTS,
         max_wall_time: float = limits.MAX_WALL_TIME,
         max_multiplier: float | None = None,
@@ -147,6 +153,12 @@ class Planner:
             )
         self.solver_options = solver_options
         self.approach = validate.approach(approach)
+        self.arrival_velocity = validate.vector(arrival_velocity, "arrival_velocity", 2)
+        if self.approach is not None and np.any(self.arrival_velocity):
+            raise ParameterError(
+                "`arrival_velocity` and `approach` contradict each other: an approach speed "
+                "limit brakes the arrival that arrival_velocity asks for"
+            )
         self.torque_headroom = validate.fraction(torque_headroom, "torque_headroom")
         self._deadline: float | None = None  # time.perf_counter() value, set per solve
         self.max_multiplier = (
@@ -567,6 +579,7 @@ class Planner:
             approach=self.approach,
             dt=self.dt,
             torque_headroom=self.torque_headroom,
+            arrival_velocity=self.arrival_velocity,
         )
 
 

@@ -282,7 +282,7 @@ class Transcription:
             add(dyn_rows[N], 0.0, 0.0)
         add_path(N, Q[N])
         add(sym.tip(Q[N]) - target, 0.0, 0.0)
-        add(sym.tip_velocity(Q[N], QD[N]), 0.0, 0.0)
+        add(sym.tip_velocity(Q[N], QD[N]) - ca.DM(planner.arrival_velocity), 0.0, 0.0)
 
         Q1, R1 = planner.Q1, planner.R1
         f = 0

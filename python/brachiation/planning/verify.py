@@ -59,12 +59,14 @@ def check(
     approach=None,
     dt: float = 0.01,
     torque_headroom: float = 1.0,
+    arrival_velocity=(0.0, 0.0),
 ) -> list[str]:
     """Independent verification of ``plan`` (a :class:`~brachiation.Plan`) with the Rust
     dynamics, kinematics and collision queries, none of CasADi: the list of failed checks,
     empty if the plan is valid. ``q0``/``qd0`` (n,) are the required start, ``converged``
     whether the solver reported success, ``self_collision`` whether non-adjacent links must
-    keep apart; ``approach``, ``dt`` and ``torque_headroom`` the planner's. See
+    keep apart; ``approach``, ``dt``, ``torque_headroom`` and ``arrival_velocity`` (the final
+    tip velocity, m/s) the planner's. See
     :meth:`brachiation.Planner.solve` for the list. The start state is given, so the velocity
     bound is checked from knot 1 on."""
     robot = plan.robot
@@ -87,9 +89,13 @@ def check(
     tip_err = float(np.linalg.norm(np.asarray(robot.tip(plan.q[-1])) - plan.target))
     if tip_err > CHECK_TIP:
         failures.append(f"final tip error {tip_err:.2e} m > {CHECK_TIP:g}")
-    tip_v = float(np.linalg.norm(robot.tip_velocity(plan.q[-1], plan.qd[-1])))
+    v_end = np.asarray(robot.tip_velocity(plan.q[-1], plan.qd[-1])) - np.asarray(
+        arrival_velocity, dtype=float
+    )
+    tip_v = float(np.linalg.norm(v_end))
     if tip_v > CHECK_TIP_VELOCITY:
-        failures.append(f"final tip speed {tip_v:.2e} m/s > {CHECK_TIP_VELOCITY:g}")
+        what = "speed" if not np.any(arrival_velocity) else "velocity error"
+        failures.append(f"final tip {what} {tip_v:.2e} m/s > {CHECK_TIP_VELOCITY:g}")
     m = approach_window(approach, dt)
     if m:
         v_app = max(
