@@ -18,10 +18,10 @@ import time
 from pathlib import Path
 
 import numpy as np
-from provenance import load, speed_probe, stamp
 from scipy.optimize import least_squares
 
 import brachiation as br
+from provenance import load, speed_probe, stamp
 
 OUT = Path(__file__).parent / "results" / "transcription.json"
 
