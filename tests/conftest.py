@@ -41,6 +41,49 @@ def make_robot(rng: np.random.Generator) -> Callable[[int], br.Robot]:
     return make
 
 
+def general_robot(
+    rng: np.random.Generator, n: int, *, actuated=None, g: float = 9.81, **kw
+) -> br.Robot:
+    """A random general chain of ``n`` links (not a rod chain): joint placements
+    (x, y, α) with x ∈ [0.15, 0.4] m, |y| ≤ 0.08 m, |α| ≤ 1 rad (joint 1 at the grip, turned by
+    its α), COMs off the link axes, armature 0–0.02 kg·m², a tip off the last link's x axis, and
+    ``actuated`` joints (default: a random mix with joint 2 passive and joint 1 random, never
+    all passive), each with its own torque limit 2–8 N·m."""
+    place = np.c_[rng.uniform(0.15, 0.4, n), rng.uniform(-0.08, 0.08, n), rng.uniform(-1, 1, n)]
+    place[0, :2] = 0.0
+    if actuated is None:
+        actuated = rng.uniform(size=n) < 0.6
+        actuated[1] = False
+        if not actuated.any():
+            actuated[-1] = True
+    actuated = [bool(a) for a in actuated]
+    masses = rng.uniform(0.1, 1.5, n)
+    coms = np.c_[rng.uniform(0.0, 0.3, n), rng.uniform(-0.06, 0.06, n)]
+    params = {
+        "placements": place,
+        "tip_offset": [rng.uniform(0.15, 0.4), rng.uniform(-0.08, 0.08)],
+        "masses": masses,
+        "coms": coms,
+        "inertias": rng.uniform(0.05, 0.2, n) * masses * 0.3**2,
+        "armature": rng.uniform(0.0, 0.02, n),
+        "actuated": actuated,
+        "torque_limit": rng.uniform(2.0, 8.0, sum(actuated)),
+        "link_radius": 0.02,
+        "g": g,
+    }
+    return br.Robot(**{**params, **kw})
+
+
+@pytest.fixture
+def make_general(rng: np.random.Generator) -> Callable[..., br.Robot]:
+    """Factory of random general chains (see :func:`general_robot`)."""
+
+    def make(n: int, **kw) -> br.Robot:
+        return general_robot(rng, n, **kw)
+
+    return make
+
+
 @pytest.fixture(scope="module")
 def exact_plan() -> types.SimpleNamespace:
     """A physically exact plan-like object of the paper's robot at 1 ms, 0.6 s: the RK4 states

@@ -28,7 +28,9 @@ import casadi as ca
 import numpy as np
 
 from brachiation import _core
+from brachiation.chain import actuated_joints, geometry
 from brachiation.errors import ShapeError
+
 
 def _col(x, length: int, name: str):
     """A CasADi column of `length` entries from a symbol, DM, list or ndarray."""
@@ -53,24 +55,21 @@ class SymbolicRobot:
     def __init__(self, robot):
         self.robot = robot
         self.n = n = int(robot.n)
-        placements = np.asarray(robot.placements, dtype=float).reshape(n, 3)
-        tip = np.asarray(robot.tip_offset, dtype=float).reshape(2)
         self.masses = m = np.asarray(robot.masses, dtype=float)
         coms = np.asarray(robot.coms, dtype=float).reshape(n, 2)
         self.inertias = inertia = np.asarray(robot.inertias, dtype=float)
         armature = np.asarray(robot.armature, dtype=float)
         self.g = float(robot.g)
-        self.actuated = np.flatnonzero(np.asarray(robot.actuated, dtype=bool))
+        self.actuated = actuated_joints(robot)
         self.n_actuated = self.actuated.size
-        bones = np.vstack([placements[1:, :2], tip[None, :]])
+        geo = geometry(robot)
+        bones = geo.bones
         distal = np.array([m[i + 1 :].sum() for i in range(n)])
-        moments = m[:, None] * coms + distal[:, None] * bones
         #: Bone lengths |b_i| (m) and first-moment magnitudes |G_i| (kg·m).
-        self.lengths = np.hypot(bones[:, 0], bones[:, 1])
-        self.first_moments = np.hypot(moments[:, 0], moments[:, 1])
-        frame = np.cumsum(placements[:, 2])
-        self.bone_offsets = frame + np.arctan2(bones[:, 1], bones[:, 0])
-        self.moment_offsets = frame + np.arctan2(moments[:, 1], moments[:, 0])
+        self.lengths = geo.lengths
+        self.first_moments = geo.first_moments
+        self.bone_offsets = geo.bone_offsets
+        self.moment_offsets = geo.moment_offsets
         h = np.empty((n, n))
         for i in range(n):
             h[i, i] = m[i] * coms[i] @ coms[i] + inertia[i] + bones[i] @ bones[i] * distal[i]
