@@ -10,14 +10,20 @@ import pytest
 
 import brachiation as br
 
-# 9 links: past the fixed-size fast path (n ≤ 8), through the workspace path.
-CHAINS = ["paper", 2, 3, 5, 7, 9]
+# 9 links: past the fixed-size fast path (n ≤ 8), through the workspace path. "gN": a random
+# general chain of N links (rotated joint frames, off-axis COMs, armature, a tip off the last
+# link's axis, mixed actuated and passive joints, per-joint torque limits, another gravity).
+CHAINS = ["paper", 2, 3, 5, 7, 9, "g2", "g3", "g5", "g8"]
 # The paper's start pose (CONVENTIONS.md, "Scenarios").
 Q0 = np.array([-2.35, 0.0, -1.55, 0.0])
 
 
-def chain(spec, paper, make_robot) -> br.Robot:
-    return paper if spec == "paper" else make_robot(spec)
+def chain(spec, paper, make_robot, make_general, rng) -> br.Robot:
+    if spec == "paper":
+        return paper
+    if isinstance(spec, str):
+        return make_general(int(spec[1:]), g=rng.uniform(3.0, 12.0))
+    return make_robot(spec)
 
 
 def random_state(rng, robot, speed=3.0):
@@ -25,8 +31,15 @@ def random_state(rng, robot, speed=3.0):
     return (
         rng.uniform(-np.pi, np.pi, n),
         rng.uniform(-speed, speed, n),
-        rng.uniform(-5.0, 5.0, n - 1),
+        rng.uniform(-5.0, 5.0, robot.n_actuated),
     )
+
+
+def full_torque(robot, tau) -> np.ndarray:
+    """Bτ (n,): the actuated joints' torques at their joints, zero at the passive ones."""
+    u = np.zeros(robot.n)
+    u[np.flatnonzero(robot.actuated)] = tau
+    return u
 
 
 def rel_err(a, b) -> float:
@@ -42,38 +55,42 @@ def total_energy(robot, x) -> float:
 
 
 def pinocchio_model(robot: br.Robot):
-    """The planar chain as a Pinocchio model: revolute-z joints, link i's frame at joint i with
-    its x axis along the link; q1 is absolute from +x, so joint 1 sits at the origin unrotated and
-    every later joint is relative. Inertia at the COM (com, 0, 0) with I_zz the planar inertia
-    (the other two axes do not enter planar motion); gravity (0, −9.81, 0) in the x-y plane."""
+    """The planar chain as a Pinocchio model: revolute-z joints, joint i placed at
+    ``placements[i] = (x, y, α)`` in link i−1's frame (turned by α about z; for rods
+    ``(L_{i−1}, 0, 0)``, so q1 is absolute from +x and every later joint relative). Inertia at
+    the COM ``(cx, cy, 0)`` with I_zz the planar inertia (the other two axes do not enter planar
+    motion), the rotor armature on each joint, the tip frame at ``tip_offset`` in the last
+    link, gravity (0, −g, 0) in the x-y plane."""
     model = pin.Model()
-    model.gravity.linear = np.array([0.0, -9.81, 0.0])
-    parent, placement = 0, pin.SE3.Identity()
+    model.gravity.linear = np.array([0.0, -robot.g, 0.0])
+    parent = 0
     for i in range(robot.n):
-        length, m, c, inertia = (
-            robot.lengths[i],
-            robot.masses[i],
-            robot.coms[i],
-            robot.inertias[i],
-        )
+        x, y, alpha = robot.placements[i]
+        placement = pin.SE3(pin.utils.rotate("z", alpha), np.array([x, y, 0.0]))
+        m, (cx, cy), inertia = robot.masses[i], robot.coms[i], robot.inertias[i]
         jid = model.addJoint(parent, pin.JointModelRZ(), placement, f"joint{i + 1}")
-        body = pin.Inertia(m, np.array([c, 0.0, 0.0]), np.diag([inertia] * 3))
+        body = pin.Inertia(m, np.array([cx, cy, 0.0]), np.diag([inertia] * 3))
         model.appendBodyToJoint(jid, body, pin.SE3.Identity())
-        parent, placement = jid, pin.SE3(np.eye(3), np.array([length, 0.0, 0.0]))
-    tip = model.addFrame(pin.Frame("tip", parent, placement, pin.FrameType.OP_FRAME))
+        parent = jid
+    model.armature = np.asarray(robot.armature, dtype=float)
+    tx, ty = robot.tip_offset
+    tip_place = pin.SE3(np.eye(3), np.array([tx, ty, 0.0]))
+    tip = model.addFrame(pin.Frame("tip", parent, tip_place, pin.FrameType.OP_FRAME))
     return model, model.createData(), tip
 
 
 @pytest.mark.parametrize("spec", CHAINS)
-def test_mass_matrix_and_forward_dynamics_match_pinocchio(spec, paper, make_robot, rng):
-    robot = chain(spec, paper, make_robot)
+def test_mass_matrix_and_forward_dynamics_match_pinocchio(
+    spec, paper, make_robot, make_general, rng
+):
+    robot = chain(spec, paper, make_robot, make_general, rng)
     model, data, _ = pinocchio_model(robot)
     for _ in range(25):
         q, qd, tau = random_state(rng, robot)
         m_pin = pin.crba(model, data, q)
         m_pin = np.triu(m_pin) + np.triu(m_pin, 1).T
         assert rel_err(robot.mass_matrix(q), m_pin) < 1e-9
-        qdd_pin = pin.aba(model, data, q, qd, np.r_[0.0, tau])
+        qdd_pin = pin.aba(model, data, q, qd, full_torque(robot, tau))
         assert rel_err(robot.forward_dynamics(q, qd, tau), qdd_pin) < 1e-9
         # Bias, gravity and inverse dynamics through RNEA.
         zero = np.zeros(robot.n)
@@ -84,8 +101,10 @@ def test_mass_matrix_and_forward_dynamics_match_pinocchio(spec, paper, make_robo
 
 
 @pytest.mark.parametrize("spec", CHAINS)
-def test_kinematics_energy_and_linearisation_match_pinocchio(spec, paper, make_robot, rng):
-    robot = chain(spec, paper, make_robot)
+def test_kinematics_energy_and_linearisation_match_pinocchio(
+    spec, paper, make_robot, make_general, rng
+):
+    robot = chain(spec, paper, make_robot, make_general, rng)
     model, data, tip = pinocchio_model(robot)
     n = robot.n
     for _ in range(10):
@@ -104,19 +123,19 @@ def test_kinematics_energy_and_linearisation_match_pinocchio(spec, paper, make_r
             pin.computePotentialEnergy(model, data, q), rel=1e-12, abs=1e-13
         )
         a, b = robot.linearize(q, qd, tau)
-        pin.computeABADerivatives(model, data, q, qd, np.r_[0.0, tau])
+        pin.computeABADerivatives(model, data, q, qd, full_torque(robot, tau))
         assert rel_err(a[n:, :n], data.ddq_dq) < 1e-8
         assert rel_err(a[n:, n:], data.ddq_dv) < 1e-8
         minv = np.triu(data.Minv) + np.triu(data.Minv, 1).T
-        assert rel_err(b[n:], minv[:, 1:]) < 1e-8
+        assert rel_err(b[n:], minv[:, np.flatnonzero(robot.actuated)]) < 1e-8
 
 
 # --- identities through the bindings -----------------------------------------------------------
 
 
 @pytest.mark.parametrize("spec", CHAINS)
-def test_identities(spec, paper, make_robot, rng):
-    robot = chain(spec, paper, make_robot)
+def test_identities(spec, paper, make_robot, make_general, rng):
+    robot = chain(spec, paper, make_robot, make_general, rng)
     n = robot.n
     for _ in range(10):
         q, qd, tau = random_state(rng, robot)
@@ -124,10 +143,12 @@ def test_identities(spec, paper, make_robot, rng):
         assert m.shape == (n, n)
         np.testing.assert_array_equal(m, m.T)
         assert np.linalg.eigvalsh(m).min() > 0
-        # inverse(forward(τ)) = [0, τ].
+        # inverse(forward(τ)) = Bτ (zero at the passive joints).
         qdd = robot.forward_dynamics(q, qd, tau)
         f = robot.inverse_dynamics(q, qd, qdd)
-        np.testing.assert_allclose(f, np.r_[0.0, tau], atol=1e-10 * (1 + np.abs(m @ qdd).max()))
+        np.testing.assert_allclose(
+            f, full_torque(robot, tau), atol=1e-10 * (1 + np.abs(m @ qdd).max())
+        )
         # qdᵀ(½Ṁ − C)qd = 0 with Ṁ from central differences along qd, C·qd = bias − gravity.
         h = 1e-6
         mdot = (robot.mass_matrix(q + h * qd) - robot.mass_matrix(q - h * qd)) / (2 * h)
@@ -139,19 +160,19 @@ def test_identities(spec, paper, make_robot, rng):
 
 
 @pytest.mark.parametrize("spec", CHAINS)
-def test_linearisation_matches_central_differences(spec, paper, make_robot, rng):
-    robot = chain(spec, paper, make_robot)
+def test_linearisation_matches_central_differences(spec, paper, make_robot, make_general, rng):
+    robot = chain(spec, paper, make_robot, make_general, rng)
     n = robot.n
     q, qd, tau = random_state(rng, robot)
     a, b = robot.linearize(q, qd, tau)
-    assert a.shape == (2 * n, 2 * n) and b.shape == (2 * n, n - 1)
+    assert a.shape == (2 * n, 2 * n) and b.shape == (2 * n, robot.n_actuated)
 
     def f(x, u):
         return np.r_[x[n:], robot.forward_dynamics(x[:n], x[n:], u)]
 
     x = np.r_[q, qd]
     h = 1e-6
-    eye_x, eye_u = np.eye(2 * n), np.eye(n - 1)
+    eye_x, eye_u = np.eye(2 * n), np.eye(robot.n_actuated)
     a_fd = np.column_stack([(f(x + h * e, tau) - f(x - h * e, tau)) / (2 * h) for e in eye_x])
     b_fd = np.column_stack([(f(x, tau + h * e) - f(x, tau - h * e)) / (2 * h) for e in eye_u])
     np.testing.assert_allclose(a, a_fd, atol=1e-6 * (1 + np.abs(a_fd).max()))
@@ -159,8 +180,8 @@ def test_linearisation_matches_central_differences(spec, paper, make_robot, rng)
 
 
 @pytest.mark.parametrize("spec", CHAINS)
-def test_tip_jacobian_matches_finite_differences(spec, paper, make_robot, rng):
-    robot = chain(spec, paper, make_robot)
+def test_tip_jacobian_matches_finite_differences(spec, paper, make_robot, make_general, rng):
+    robot = chain(spec, paper, make_robot, make_general, rng)
     q, qd, _ = random_state(rng, robot)
     h = 1e-6
     jac_fd = np.column_stack(
@@ -207,18 +228,19 @@ def test_energy_change_equals_actuator_work(paper):
     assert abs(de - work) < 1e-7 * (1 + work_abs)
 
 
-@pytest.mark.parametrize("n", [2, 3, 5, 7])
-def test_simulation_matches_pinocchio_rk4(n, make_robot, rng):
+@pytest.mark.parametrize("spec", [2, 3, 5, 7, "g3", "g6"])
+def test_simulation_matches_pinocchio_rk4(spec, paper, make_robot, make_general, rng):
     # The same RK4 with Pinocchio's ABA as the vector field: the trajectories agree.
-    robot = make_robot(n)
+    robot = chain(spec, paper, make_robot, make_general, rng)
+    n = robot.n
     model, data, _ = pinocchio_model(robot)
     dt, steps = 1e-3, 200
     x = np.r_[rng.uniform(-np.pi, np.pi, n), np.zeros(n)]
-    tau = rng.uniform(-0.2, 0.2, (steps, n - 1))
+    tau = rng.uniform(-0.2, 0.2, (steps, robot.n_actuated))
     xs = br.simulate(robot, x, tau, dt)
 
     def f(x, u):
-        return np.r_[x[n:], pin.aba(model, data, x[:n], x[n:], np.r_[0.0, u])]
+        return np.r_[x[n:], pin.aba(model, data, x[:n], x[n:], full_torque(robot, u))]
 
     for k in range(steps):
         k1 = f(x, tau[k])
@@ -276,9 +298,12 @@ def test_robot_attributes_pickle_and_reversal(paper):
     assert paper.n == 4
     np.testing.assert_array_equal(paper.lengths, [0.355] * 4)
     np.testing.assert_array_equal(paper.masses, [0.35, 0.56, 0.56, 0.35])
-    np.testing.assert_array_equal(paper.coms, [0.2059, 0.1832, 0.1718, 0.1491])
+    # A rod's COM is (c, 0) in its frame; one torque limit per actuated joint (2…4).
+    np.testing.assert_array_equal(paper.coms, np.c_[[0.2059, 0.1832, 0.1718, 0.1491], [0.0] * 4])
     np.testing.assert_array_equal(paper.inertias, [0.015, 0.024, 0.024, 0.015])
-    assert paper.link_radius == 0.02 and paper.torque_limit == 5.0
+    assert paper.link_radius == 0.02
+    np.testing.assert_array_equal(paper.torque_limit, [5.0] * 3)
+    assert paper.actuated == [False, True, True, True] and paper.n_actuated == 3
     assert paper.reach == pytest.approx(1.42)
     assert pickle.loads(pickle.dumps(paper)) == paper
     assert paper != br.Robot.paper_with_ratio(0.3)
@@ -286,7 +311,8 @@ def test_robot_attributes_pickle_and_reversal(paper):
         br.Robot.paper_with_ratio(0.5).mass_matrix(Q0), paper.mass_matrix(Q0), rtol=1e-14
     )
     rev = paper.reversed()
-    np.testing.assert_allclose(rev.coms, 0.355 - paper.coms[::-1], rtol=1e-15)
+    np.testing.assert_allclose(rev.coms[:, 0], 0.355 - paper.coms[::-1, 0], rtol=1e-15)
+    np.testing.assert_array_equal(rev.coms[:, 1], 0.0)
     np.testing.assert_array_equal(rev.masses, paper.masses[::-1])
     np.testing.assert_allclose(rev.reversed().coms, paper.coms, rtol=1e-15)
 

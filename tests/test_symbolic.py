@@ -14,6 +14,7 @@ from brachiation.symbolic import (
     segment_segment_distance,
     segment_segment_distance_sq_terms,
 )
+from conftest import general_robot
 
 TOL = 1e-10
 
@@ -27,13 +28,54 @@ def random_robot(n: int, seed: int) -> br.Robot:
     return br.Robot(lengths, masses, coms, inertias, link_radius=0.02, torque_limit=5.0)
 
 
+def general_3link() -> br.Robot:
+    """Three links with rotated joint frames, COMs off the link axes, armature, damping and
+    friction, and joint 2 passive between the actuated joints 1 and 3 (torque limits 4, 6 N·m):
+    nothing of the rod chain's special case is left."""
+    return br.Robot(
+        placements=[[0.0, 0.0, 0.4], [0.3, 0.06, -0.7], [0.25, -0.05, 0.9]],
+        tip_offset=[0.22, 0.04],
+        masses=[0.9, 0.6, 0.4],
+        coms=[[0.12, 0.03], [0.1, -0.04], [0.08, 0.02]],
+        inertias=[0.012, 0.008, 0.004],
+        armature=[0.01, 0.004, 0.015],
+        damping=[0.02, 0.05, 0.03],
+        friction=[0.0, 0.01, 0.02],
+        actuated=[True, False, True],
+        torque_limit=[4.0, 6.0],
+        g=9.7,
+    )
+
+
 ROBOTS = [
     pytest.param(br.Robot.paper(), id="paper"),
     pytest.param(br.Robot.paper_with_ratio(0.3), id="ratio-0.3"),
     pytest.param(random_robot(2, 1), id="random-2"),
     pytest.param(random_robot(3, 2), id="random-3"),
     pytest.param(random_robot(5, 3), id="random-5"),
+    pytest.param(general_3link(), id="general-3"),
+    # Random general chains n = 2…8 (placements, rotated frames, off-axis COMs, armature,
+    # mixed actuation, per-joint torque limits, another gravity).
+    *[
+        pytest.param(general_robot(np.random.default_rng(100 + n), n, g=3.0 + n), id=f"general-{n}")
+        for n in range(2, 9)
+    ],
 ]
+
+
+def test_the_general_robots_leave_the_rod_special_case():
+    """The general parameters really are general (else the agreement above proves less)."""
+    for p in ROBOTS[5:]:
+        r = p.values[0]
+        assert not r.is_rod_chain
+        assert np.abs(np.asarray(r.placements)[:, 2]).min() > 0  # every frame turned
+        assert np.abs(np.asarray(r.coms)[:, 1]).min() > 0  # every COM off its link's axis
+        assert np.asarray(r.armature).min() > 0
+        assert 0 < r.n_actuated < r.n  # a mix of actuated and passive joints
+        if r.n >= 3:  # joint 2 passive: not "joint 1 alone passive"
+            assert r.actuated[1] is False
+    assert any(p.values[0].actuated[0] for p in ROBOTS[5:])  # an actuated grip joint too
+    assert {p.values[0].g for p in ROBOTS[6:]} != {9.81}
 
 
 def states(robot, count=12, seed=0):
@@ -43,7 +85,7 @@ def states(robot, count=12, seed=0):
         yield (
             rng.uniform(-np.pi, np.pi, n),
             rng.uniform(-6.0, 6.0, n),
-            rng.uniform(-5.0, 5.0, n - 1),
+            rng.uniform(-5.0, 5.0, robot.n_actuated),
             rng.uniform(-30.0, 30.0, n),
         )
 
@@ -93,7 +135,8 @@ def test_tip_jacobian_is_the_derivative_of_tip(robot):
 def test_residual_vanishes_exactly_at_forward_dynamics(robot):
     sym = SymbolicRobot(robot)
     n = robot.n
-    q, qd, a, u = (ca.SX.sym(s, k) for s, k in (("q", n), ("qd", n), ("a", n), ("u", n - 1)))
+    nu = robot.n_actuated
+    q, qd, a, u = (ca.SX.sym(s, k) for s, k in (("q", n), ("qd", n), ("a", n), ("u", nu)))
     res = ca.Function("r", [q, qd, a, u], [sym.dynamics_residual(q, qd, a, u)])
     for qk, qdk, tau, qdd in states(robot, count=6):
         a_rust = robot.forward_dynamics(qk, qdk, tau)
@@ -102,15 +145,24 @@ def test_residual_vanishes_exactly_at_forward_dynamics(robot):
         assert np.abs(num(res(qk, qdk, a_rust + qdd, tau))).max() > 1e-3
 
 
-def test_energy_balance_along_a_rust_rollout():
-    """d(K+V)/dt = q̇ᵀBτ: the symbolic energy, sampled on a Rust RK4 run, balances the work."""
-    robot = br.Robot.paper()
+@pytest.mark.parametrize("robot", [br.Robot.paper(), general_3link().reversed()])
+def test_energy_balance_along_a_rust_rollout(robot):
+    """d(K+V)/dt = q̇ᵀBτ: the symbolic energy, sampled on a Rust RK4 run, balances the work of
+    the actuated joints (the general robot without its damping and friction, which dissipate)."""
+    if not robot.is_rod_chain:
+        d = robot.to_dict()
+        robot = br.Robot.from_dict({**d, "damping": [0.0] * robot.n, "friction": [0.0] * robot.n})
+    n = robot.n
     f = SymbolicRobot(robot).functions()
     rng = np.random.default_rng(7)
-    tau = np.tile(rng.uniform(-1, 1, 3), (400, 1))
-    x = np.asarray(simulate(robot, np.r_[-2.35, 0.1, -1.5, 0.2, 0, 0, 0, 0], tau, 1e-3))
-    e = np.array([sum(map(float, f["energy"](xk[:4], xk[4:]))) for xk in x])
-    work = np.concatenate([[0.0], np.cumsum((tau * np.diff(x[:, 1:4], axis=0)).sum(axis=1))])
+    tau = np.tile(rng.uniform(-1, 1, robot.n_actuated), (400, 1))
+    x0 = np.r_[np.array([-2.35, 0.1, -1.5, 0.2])[:n], np.zeros(n)]
+    x = np.asarray(simulate(robot, x0, tau, 1e-3))
+    e = np.array([sum(map(float, f["energy"](xk[:n], xk[n:]))) for xk in x])
+    act = np.flatnonzero(robot.actuated)
+    dq = np.diff(x[:, act], axis=0)
+    work = np.concatenate([[0.0], np.cumsum((tau * dq).sum(axis=1))])
+    assert np.abs(work).max() > 0.05  # the torques do work
     assert np.abs((e - e[0]) - work).max() < 1e-6
 
 
@@ -173,17 +225,18 @@ def test_segment_segment_distance_is_exact():
     assert crossings > 3  # the crossing branch was exercised
 
 
-def test_capsule_clearance_matches_rust():
-    robot = br.Robot.paper()
+@pytest.mark.parametrize("robot", [br.Robot.paper(), general_3link()], ids=["paper", "general"])
+def test_capsule_clearance_matches_rust(robot):
     obs = br.Obstacle(center=(0.3, -0.5), radius=0.1)
     sym = SymbolicRobot(robot)
     rng = np.random.default_rng(4)
+    n = robot.n
     for _ in range(20):
-        q = rng.uniform(-np.pi, np.pi, 4)
+        q = rng.uniform(-np.pi, np.pi, n)
         pts = np.asarray(sym.joint_positions(q))
         d = min(
             float(segment_point_distance(ca.DM(pts[:, i]), ca.DM(pts[:, i + 1]), ca.DM(obs.center)))
-            for i in range(4)
+            for i in range(n)
         )
         expected = d - obs.radius - robot.link_radius
         assert abs(float(np.asarray(robot.clearance(q, [obs]))) - expected) < 1e-9
