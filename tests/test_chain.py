@@ -8,6 +8,7 @@ import pytest
 
 import brachiation as br
 from brachiation import chain
+from brachiation.planning.limits import fold_sine
 
 
 @pytest.fixture(params=["paper", "g2", "g3", "g5", "g8"])
@@ -69,3 +70,24 @@ def test_the_mirrored_pose_mirrors_every_joint(robot, rng):
         m = chain.mirrored_pose(robot, q)
         a, b = robot.joint_positions(q), robot.joint_positions(m)
         np.testing.assert_allclose(b, a * [-1.0, 1.0], atol=1e-12)
+
+
+def test_fold_sine_bounds_the_distance_of_a_joint_to_the_next_bone(robot, rng):
+    """The planner drops self-collision rows using ``L·fold_sine``: joint j−1 keeps at least
+    ``|b_{j−1}|·fold_sine(j)`` from bone j, and joint j+1 as much from bone j−1 scaled by
+    ``|b_j|``, for every pose within the bounds (the bones' angle is ``q_j + o_j − o_{j−1}``)."""
+
+    def seg_dist(p, a, b):
+        t = np.clip(np.dot(p - a, b - a) / np.dot(b - a, b - a), 0.0, 1.0)
+        return float(np.linalg.norm(p - a - t * (b - a)))
+
+    lengths = np.asarray(robot.lengths)
+    lo, hi = np.asarray(robot.q_min), np.asarray(robot.q_max)
+    for j in range(1, robot.n):
+        f = fold_sine(robot, j)
+        assert 0.0 <= f <= 1.0
+        for _ in range(300):
+            q = rng.uniform(lo, hi)
+            pts = robot.joint_positions(q)
+            assert seg_dist(pts[j - 1], pts[j], pts[j + 1]) >= lengths[j - 1] * f - 1e-12
+            assert seg_dist(pts[j + 1], pts[j - 1], pts[j]) >= lengths[j] * f - 1e-12

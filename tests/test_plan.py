@@ -72,7 +72,7 @@ def test_tracking_plan_is_verified(robot, tracking):
     np.testing.assert_allclose(p.qd[0], 0.0, atol=1e-9)
     assert np.linalg.norm(robot.tip(p.q[-1]) - TARGET) < 1e-6
     assert np.linalg.norm(robot.tip_velocity(p.q[-1], p.qd[-1])) < 1e-6
-    assert np.abs(p.tau).max() <= robot.torque_limit + 1e-9
+    assert np.all(np.abs(p.tau).max(axis=0) <= robot.torque_limit + 1e-9)
     assert np.all(p.tau[-1] == 0.0)
     np.testing.assert_allclose(p.tip[-1], TARGET, atol=1e-6)
     assert p.robot == robot and not hasattr(p, "duration")

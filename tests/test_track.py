@@ -40,7 +40,7 @@ def test_tracking_scenario_meets_the_acceptance(robot, swing, mpc_run):
     ex, ey = run.tip_error[-1]
     assert np.hypot(ex, ey) <= 5e-4, run.tip_error[-1]
     assert np.linalg.norm(run.tip[-1] - np.asarray(TARGET)) <= 5e-4, run.tip[-1]
-    assert np.abs(run.tau).max() <= robot.torque_limit
+    assert np.all(np.abs(run.tau).max(axis=0) <= robot.torque_limit)
     # Energy next to the plan's (both are actuator work over the same swing).
     scale = swing.energy_abs
     assert abs(run.energy - swing.energy) <= 0.25 * scale, (run.energy, swing.energy)
@@ -105,7 +105,7 @@ def test_baselines_on_the_swing(robot, swing):
     for ctrl in (br.OpenLoop(), br.PDFeedforward(robot), br.TVLQR(robot, swing)):
         run = br.track(robot, swing, controller=ctrl)
         err = np.linalg.norm(run.final_tip_error)
-        assert run.fallbacks == 0 and np.abs(run.tau).max() <= robot.torque_limit
+        assert run.fallbacks == 0 and np.all(np.abs(run.tau) <= robot.torque_limit)
         # "ok" exactly when the tip is within 2 cm of the bar at T (open loop: 45 mm off).
         assert (run.status == "ok") == (err <= 0.02), (ctrl, err, run.status)
         if err > 0.02:

@@ -134,6 +134,11 @@ def track(
     plant = robot if plant is None else validate.robot(plant, "plant")
     if plant.n != robot.n:
         raise ParameterError(f"`plant` has {plant.n} links but `robot` has {robot.n}")
+    if list(plant.actuated) != list(robot.actuated):
+        raise ParameterError(
+            f"`plant` actuates joints {_joint_list(plant)} but `robot` joints "
+            f"{_joint_list(robot)}: the controller's torques would drive other joints"
+        )
     until_plan_end = duration is None
     if duration is not None:
         duration = validate.positive(duration, "duration")
@@ -200,6 +205,11 @@ def track(
         replans=[] if replan is None else list(replan.replans),
         grasp=catch,
     )
+
+
+def _joint_list(robot) -> list[int]:
+    """The actuated joints of ``robot``, 1-based (as in messages)."""
+    return [i + 1 for i, a in enumerate(robot.actuated) if a]
 
 
 def _target(plan) -> tuple[float, float] | None:

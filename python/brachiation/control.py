@@ -1,19 +1,21 @@
 """Tracking controllers: the paper's linear MPC and three baselines, one interface.
 
 Every controller tracks a plan (anything with ``t (N+1,)``, ``q``, ``qd (N+1, n)`` and
-``tau (N+1, n−1)``; a :class:`~brachiation.Plan` or a duck-typed object) and is driven
+``tau (N+1, n_actuated)``, the actuated joints' torques in chain order; a
+:class:`~brachiation.Plan` or a duck-typed object) and is driven
 either by :func:`brachiation.track` (the closed loop in Rust, no Python per step) or by hand,
 for hardware or another simulator::
 
     ctrl.reset(plan, t0=sim_time)     # once per swing; t0: the clock time of the plan's start
-    tau = ctrl.step(t, q, qd)         # every control period: (n−1,) N·m
+    tau = ctrl.step(t, q, qd)         # every control period: (n_actuated,) N·m
     ctrl.step(t, q, qd, applied=tau_clipped)   # ... telling it what the actuators really did
     q_ref, qd_ref, tau_ref, tip_ref = ctrl.reference(t)   # at any t, the holding pose past T
     ctrl.finished(t), ctrl.T, ctrl.last_fallback, ctrl.fallbacks, ctrl.steps
 
 State mapping for a MuJoCo model from :meth:`brachiation.Robot.to_mjcf`: ``qpos`` = ``q``
 (``qpos[0]`` the absolute angle q1 of link 1, the others relative), ``qvel`` = ``q̇``,
-``ctrl`` = ``τ`` of joints 2…n (motors with gear 1). MuJoCo's sites (the tip) are computed
+``ctrl`` = ``τ`` of the actuated joints in chain order (motors with gear 1, one per
+actuated joint). MuJoCo's sites (the tip) are computed
 in ``mj_kinematics`` inside the step, so right after ``mj_step`` with the Euler integrator
 they are one step stale: call ``mujoco.mj_kinematics`` or read the tip from
 ``robot.tip(q)``.
@@ -59,7 +61,7 @@ def _plan_arrays(plan, robot: Robot):
             "the plan was made for another robot (plan.robot differs from robot); plan for "
             "this robot, or pass the plan's robot and use `plant=` for model mismatch"
         )
-    return validate.plan_arrays(plan, robot.n)
+    return validate.plan_arrays(plan, robot)
 
 
 def reference_samples(robot: Robot, plan, dt: float = DEFAULT_REFERENCE_DT):
@@ -193,13 +195,13 @@ class Controller:
 
     def reference(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """The reference at ``t`` (s, the caller's clock): ``(q (n,) rad, qd (n,) rad/s,
-        tau (n−1,) N·m, tip (2,) m)``; before the start the initial sample, past ``T`` the
+        tau (n_actuated,) N·m, tip (2,) m)``; before the start the initial sample, past ``T`` the
         final pose at rest with the grasp-holding torque (what ``after_end="hold"`` tracks)."""
         return self._ref.at(max(self._local(t, "`reference`"), 0.0))
 
     def step(self, t: float, q, qd, *, applied=None) -> np.ndarray:
-        """Torque ``(n−1,)`` N·m to hold from time ``t`` (s, the caller's clock, see
-        ``reset(t0=)``) given the measured ``q``, ``qd`` ``(n,)``. ``applied`` ``(n−1,)``
+        """Torque ``(n_actuated,)`` N·m to hold from time ``t`` (s, the caller's clock, see
+        ``reset(t0=)``) given the measured ``q``, ``qd`` ``(n,)``. ``applied`` ``(n_actuated,)``
         N·m: the torque the actuators really applied since the last step (e.g. clipped); the
         MPC linearises about it (the other controllers are stateless and ignore it). A
         non-finite measurement or a failed QP never raises: the controller returns the
@@ -233,7 +235,7 @@ class MPC(Controller):
     torque (exact analytic Jacobians), discretised over the prediction step ``dt``, the tip
     output linearised, and the condensed QP
 
-    ``min ‖X − X_d‖²_Q + ‖Y − Y_d‖²_W + ‖U − U_d‖²_R  s.t. |u| ≤ robot.torque_limit``
+    ``min ‖X − X_d‖²_Q + ‖Y − Y_d‖²_W + ‖U − U_d‖²_R  s.t. |u_k| ≤ robot.torque_limit[k]``
 
     solved over ``horizon`` prediction steps, the torque deviations ``U − U_d`` held constant
     over ``blocks``; the first torque is applied (receding horizon).
@@ -242,7 +244,8 @@ class MPC(Controller):
 
     - ``horizon = 20`` prediction steps of ``dt = 0.001`` s (20 ms look-ahead): longer
       look-aheads (40 ms) track as well nominally but lost a trial in the Monte-Carlo;
-    - ``blocks = (2, 6, 12)``: 3 input blocks, ``3·(n−1)`` QP variables (9 for four links),
+    - ``blocks = (2, 6, 12)``: 3 input blocks, ``3·n_actuated`` QP variables (9 for the paper's
+      four links),
       ~20 µs per Clarabel solve against ~0.5 ms unblocked (60 variables), tracking unchanged;
     - ``Q = diag(10·I_n, 1·I_n)`` on ``[q − q_d, q̇ − q̇_d]`` (rad, rad/s),
       ``W = 1e6·I₂`` on the tip (m), ``R = 1e-2·I`` on ``τ − τ_plan`` (N·m): ``W = 1e5``
@@ -324,7 +327,9 @@ class MPC(Controller):
     blocks = property(lambda self: tuple(self.settings.blocks), doc="Input block lengths (steps).")
     Q = property(lambda self: self.settings.Q, doc="State weight (2n, 2n).")
     W = property(lambda self: self.settings.W, doc="Tip weight (2, 2), 1/m².")
-    R = property(lambda self: self.settings.R, doc="Input weight (n−1, n−1) on τ − τ_plan.")
+    R = property(
+        lambda self: self.settings.R, doc="Input weight (n_actuated, n_actuated) on τ − τ_plan."
+    )
     discretization = property(lambda self: self.settings.discretization)
     prediction = property(lambda self: self.settings.prediction)
     obstacles = property(
@@ -347,7 +352,7 @@ class MPC(Controller):
         """The condensed QP of a step at ``(t, q, qd)`` without applying it:
         ``min ½ vᵀ P v + qᵀ v`` s.t. ``lb ≤ v ≤ ub``, as a ``QPSnapshot`` with ``P, q, lb, ub``
         and Clarabel's ``x``, duals ``z_upper``, ``z_lower``, ``status`` and ``iterations``.
-        ``v`` stacks the input blocks, ``(n−1)`` torques each."""
+        ``v`` stacks the input blocks, ``n_actuated`` torques each."""
         return self._core.qp(float(t), q, qd)
 
     def __repr__(self) -> str:
@@ -384,11 +389,12 @@ class OpenLoop(Controller):
 
 class PDFeedforward(Controller):
     """PD on the actuated joints plus the planned torque:
-    ``τ = τ_plan + kp·(q_plan − q)[1:] + kd·(q̇_plan − q̇)[1:]``, saturated.
+    ``τ = τ_plan + kp·(q_plan − q)[a] + kd·(q̇_plan − q̇)[a]``, saturated, ``a`` the actuated
+    joints (``robot.actuated``) in chain order.
 
-    ``kp`` (N·m/rad) and ``kd`` (N·m·s/rad): a scalar or one per actuated joint ``(n−1,)``.
+    ``kp`` (N·m/rad) and ``kd`` (N·m·s/rad): a scalar or one per actuated joint ``(n_actuated,)``.
     Defaults ``kp = 30``, ``kd = 3`` (stiff enough to follow the plan's joint angles, still
-    well damped for the arm's ~0.1 kg·m² link inertias). The passive joint gets no feedback.
+    well damped for the arm's ~0.1 kg·m² link inertias). The passive joints get no feedback.
     """
 
     name = "pd_feedforward"
@@ -448,5 +454,5 @@ class TVLQR(Controller):
     )
 
     def gain(self, k: int):
-        """Gain ``K_k`` ``(n−1, 2n)`` of reference interval ``k``."""
+        """Gain ``K_k`` ``(n_actuated, 2n)`` of reference interval ``k``."""
         return self._core.gain(validate.count(k, "k", 0))

@@ -68,14 +68,14 @@ def replay_in_mujoco(
 ) -> np.ndarray:
     """Replays torques on the exported MJCF model in MuJoCo (RK4, step ``dt``).
 
-    ``x0``: ``(2n,)`` start state ``[q, qd]`` (rad, rad/s); ``tau``: ``(K, n−1)`` torques of
-    joints 2…n (N·m), each held over one step of ``dt`` s, exactly as
+    ``x0``: ``(2n,)`` start state ``[q, qd]`` (rad, rad/s); ``tau``: ``(K, n_actuated)`` torques
+    of the actuated joints in chain order (N·m), each held over one step of ``dt`` s, exactly as
     :func:`brachiation.simulate` does. Returns the states ``(K+1, 2n)``, row 0 being ``x0``.
 
-    Torques beyond ``±robot.torque_limit`` raise a ``ParameterError`` instead of being clipped
-    silently by MuJoCo's ``ctrlrange``. With ``joint_limits`` the model carries the joint ranges
-    of CONVENTIONS.md; they act only once a joint leaves its range, where the core (which has no
-    limits) and MuJoCo part ways by design.
+    Torques beyond a joint's ``±robot.torque_limit[k]`` raise a ``ParameterError`` instead of
+    being clipped silently by MuJoCo's ``ctrlrange``. With ``joint_limits`` the model carries
+    the joint ranges of CONVENTIONS.md; they act only once a joint leaves its range, where the
+    core (which has no limits) and MuJoCo part ways by design.
     """
     try:
         import mujoco  # local: optional (the test and bench extras), only this function needs it
@@ -88,16 +88,21 @@ def replay_in_mujoco(
     if x0.shape != (2 * n,):
         raise ShapeError(f"`x0` must have shape ({2 * n},), got {x0.shape}")
     tau = _as_array(tau, "tau", 2)
-    if tau.shape[1] != n - 1:
-        raise ShapeError(f"`tau` must have shape (K, {n - 1}), got {tau.shape}")
+    nu = robot.n_actuated
+    if tau.shape[1] != nu:
+        raise ShapeError(f"`tau` must have shape (K, {nu}), got {tau.shape}")
     if not (np.isfinite(dt) and dt > 0):
         raise ParameterError(f"invalid parameter `dt`: must be finite and positive, got {dt}")
     # Relative slack so that torques saturated exactly at the limit by a solver pass.
-    worst = float(np.abs(tau).max(initial=0.0))
-    if worst > robot.torque_limit * (1 + 1e-12):
+    limit = np.asarray(robot.torque_limit, dtype=float)
+    over = np.abs(tau).max(axis=0, initial=0.0) / limit
+    if over.size and over.max() > 1 + 1e-12:
+        k = int(np.argmax(over))
+        joint = int(np.flatnonzero(robot.actuated)[k]) + 1
         raise ParameterError(
-            f"invalid parameter `tau`: |tau| reaches {worst:.6g} N·m, beyond the torque limit "
-            f"{robot.torque_limit:g} N·m (MuJoCo would clip it)"
+            f"invalid parameter `tau`: |tau| of joint {joint} reaches "
+            f"{float(np.abs(tau[:, k]).max()):.6g} N·m, beyond its torque limit "
+            f"{limit[k]:g} N·m (MuJoCo would clip it)"
         )
     model = mujoco.MjModel.from_xml_string(
         robot.to_mjcf(timestep=float(dt), integrator="RK4", joint_limits=joint_limits)

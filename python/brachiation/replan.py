@@ -521,7 +521,7 @@ class Replanner:
     def step(self, t: float, q, qd, applied) -> Replan | None:
         """The hook for another loop (hardware, MuJoCo): call once per control period with the
         measurement ``q``, ``qd`` ``(n,)`` at run time ``t`` s and the torque ``applied``
-        ``(n−1,)`` N·m from then on. Returns ``None``, or — when the monitor fired — the
+        ``(n_actuated,)`` N·m from then on. Returns ``None``, or — when the monitor fired — the
         :class:`Replan`, solved here (blocking) from the measured state and, if successful,
         already adopted: reset the controller on ``replan.plan`` and step it with
         ``t − replan.t_start`` from now on (``t_start`` is ``t``: a blocking loop has no

@@ -33,9 +33,10 @@ class Run:
     """One closed-loop run (time-major arrays, SI units), ``K`` control steps of ``dt``:
 
     - ``t (K+1,)`` s; ``q``, ``qd (K+1, n)`` the true plant state (rad, rad/s);
-    - ``tau (K, n−1)`` N·m, ``tau[k]`` held over ``[t_k, t_{k+1})``;
+    - ``tau (K, n_actuated)`` N·m (the actuated joints in chain order), ``tau[k]`` held over
+      ``[t_k, t_{k+1})``;
     - ``tip (K+1, 2)`` m; ``tip_ref`` the reference tip; ``tip_error = tip − tip_ref``;
-    - ``q_ref``, ``qd_ref (K+1, n)``, ``tau_ref (K, n−1)``: the reference at the same times
+    - ``q_ref``, ``qd_ref (K+1, n)``, ``tau_ref (K, n_actuated)``: the reference at the same times
       (the plan, then its final pose at rest with the grasp-holding torque after ``T``);
     - ``energy`` = ``Σ_k τ_k·(q_{k+1} − q_k)`` over the actuated joints, ``energy_abs`` with
       absolute values per term, J (CONVENTIONS.md);
@@ -116,9 +117,9 @@ class Run:
         raises :class:`~brachiation.errors.RunFileError` naming the file and the problem."""
         data, info = io.read(path, FORMAT, ARRAYS, RunFileError, optional=_KNOWN_ARRAY.fullmatch)
         run = io.decode(path, info, lambda m: _from_file(cls, data, m), RunFileError)
-        n, k1 = run.robot.n, run.t.size
-        shapes = {"q": (k1, n), "qd": (k1, n), "tau": (k1 - 1, n - 1), "tip": (k1, 2)}
-        shapes.update(tip_ref=(k1, 2), q_ref=(k1, n), qd_ref=(k1, n), tau_ref=(k1 - 1, n - 1))
+        n, nu, k1 = run.robot.n, run.robot.n_actuated, run.t.size
+        shapes = {"q": (k1, n), "qd": (k1, n), "tau": (k1 - 1, nu), "tip": (k1, 2)}
+        shapes.update(tip_ref=(k1, 2), q_ref=(k1, n), qd_ref=(k1, n), tau_ref=(k1 - 1, nu))
         for name, shape in shapes.items():
             a = getattr(run, name)
             if a.shape != shape:

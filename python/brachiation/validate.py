@@ -153,10 +153,12 @@ def obstacles(x, name: str = "obstacles") -> tuple[Obstacle, ...]:
     return obs
 
 
-def plan_arrays(plan, n: int, name: str = "plan"):
-    """``(t, q, qd, tau)`` of a plan-like object as float arrays for an ``n``-link robot:
-    ``t: (N+1,)`` strictly increasing s, ``q, qd: (N+1, n)``, ``tau: (N+1, n−1)``, all finite.
-    ``plan`` is any object with those attributes (``name`` prefixes the messages)."""
+def plan_arrays(plan, robot, name: str = "plan"):
+    """``(t, q, qd, tau)`` of a plan-like object as float arrays for ``robot`` (n links,
+    n_actuated actuated joints): ``t: (N+1,)`` strictly increasing s, ``q, qd: (N+1, n)``,
+    ``tau: (N+1, n_actuated)``, all finite. ``plan`` is any object with those attributes
+    (``name`` prefixes the messages)."""
+    n, nu = int(robot.n), int(robot.n_actuated)
     try:
         arrays = [np.asarray(getattr(plan, k), dtype=float) for k in ("t", "q", "qd", "tau")]
     except AttributeError as e:
@@ -169,11 +171,11 @@ def plan_arrays(plan, n: int, name: str = "plan"):
     if t.ndim != 1 or t.size < 2:
         raise ShapeError(f"`{name}.t` must have shape (N+1,) with N ≥ 1, got {t.shape}")
     k = t.size
-    for key, a, cols in (("q", q, n), ("qd", qd, n), ("tau", tau, n - 1)):
+    for key, a, cols in (("q", q, n), ("qd", qd, n), ("tau", tau, nu)):
         if a.shape != (k, cols):
             raise ShapeError(
                 f"`{name}.{key}` has the wrong shape: expected ({k}, {cols}) for a {n}-link "
-                f"robot, got {a.shape}"
+                f"robot with {nu} actuated joints, got {a.shape}"
             )
     for key, a in zip(("t", "q", "qd", "tau"), arrays, strict=True):
         if not np.all(np.isfinite(a)):

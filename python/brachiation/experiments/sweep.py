@@ -235,9 +235,9 @@ def _check_cell(row: dict, name: str) -> None:
         return
     for k in ("cost", "energy_J", "energy_abs_J", "max_abs_tau_Nm"):
         number(k)
-    n = len(SWEEP_Q0)
+    n, nu = len(SWEEP_Q0), Robot.paper().n_actuated  # the sweep's robots: the paper's family
     knots = None
-    for k, cols in (("q", n), ("qd", n), ("tau", n - 1)):
+    for k, cols in (("q", n), ("qd", n), ("tau", nu)):
         try:
             a = np.asarray(row.get(k), dtype=float)
         except (TypeError, ValueError):

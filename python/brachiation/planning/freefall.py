@@ -9,20 +9,11 @@ import numpy as np
 
 from brachiation import validate
 from brachiation._core import simulate
+from brachiation.chain import tip_state
 from brachiation.errors import ParameterError
 
 FREEFALL_T_MAX = 10.0  # longest passive swing searched for the x_mid crossing, s
 FREEFALL_DT = 1e-3  # RK4 step of that search, s
-
-
-def tip_state(lengths: np.ndarray, q: np.ndarray, qd: np.ndarray):
-    """Tip position and velocity ``(K, 2)`` each of batches ``q, qd: (K, n)``."""
-    th = np.cumsum(q, axis=-1)
-    thd = np.cumsum(qd, axis=-1)
-    c, s = np.cos(th), np.sin(th)
-    pos = np.stack([(lengths * c).sum(-1), (lengths * s).sum(-1)], axis=-1)
-    vel = np.stack([-(lengths * s * thd).sum(-1), (lengths * c * thd).sum(-1)], axis=-1)
-    return pos, vel
 
 
 def freefall_time(robot, q0, target, *, t_max: float = FREEFALL_T_MAX) -> float:
@@ -40,7 +31,6 @@ def freefall_time(robot, q0, target, *, t_max: float = FREEFALL_T_MAX) -> float:
     q0 = validate.vector(q0, "q0", n)
     target = validate.vector(target, "target", 2)
     t_max = validate.positive(t_max, "t_max")
-    lengths = np.asarray(robot.lengths)
     x0 = float(robot.tip(q0)[0])
     x_mid = 0.5 * (x0 + target[0])
     direction = math.copysign(1.0, target[0] - x0)
@@ -52,10 +42,10 @@ def freefall_time(robot, q0, target, *, t_max: float = FREEFALL_T_MAX) -> float:
     chunk = 250
     state = np.concatenate([q0, np.zeros(n)])
     t0 = 0.0
-    zeros = np.zeros((chunk, n - 1))
+    zeros = np.zeros((chunk, robot.n_actuated))
     while t0 < t_max:
         xs = np.asarray(simulate(robot, state, zeros, dt))
-        pos, vel = tip_state(lengths, xs[:, :n], xs[:, n:])
+        pos, vel = tip_state(robot, xs[:, :n], xs[:, n:])
         g = direction * (pos[:, 0] - x_mid)
         hit = np.nonzero(g[1:] >= 0.0)[0]
         if hit.size:

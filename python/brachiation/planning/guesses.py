@@ -10,8 +10,8 @@ import math
 import numpy as np
 
 from brachiation._core import Robot, simulate
+from brachiation.chain import mirrored_pose, tip_state
 from brachiation.errors import ParameterError
-from brachiation.planning.freefall import tip_state
 from brachiation.planning.limits import state_bounds
 from brachiation.planning.verify import obstacle_clearance
 
@@ -24,11 +24,10 @@ that pose."""
 def ik(robot: Robot, target: np.ndarray, seed: np.ndarray) -> tuple[np.ndarray, float]:
     """Pose ``(n,)`` rad nearest ``seed`` with the tip at ``target`` ``(2,)`` m (Gauss–Newton,
     minimum norm) and its remaining tip error, m."""
-    lengths = np.asarray(robot.lengths)
     q_lo, q_hi, _, _ = state_bounds(robot)
     q = seed.copy()
     for _ in range(100):
-        pos, _ = tip_state(lengths, q[None], np.zeros((1, robot.n)))
+        pos, _ = tip_state(robot, q[None], np.zeros((1, robot.n)))
         err = target - pos[0]
         if np.linalg.norm(err) < 1e-12:
             break
@@ -37,16 +36,14 @@ def ik(robot: Robot, target: np.ndarray, seed: np.ndarray) -> tuple[np.ndarray, 
         # Newton on the constraint, least change from the seed in the null space.
         q = q + step + np.linalg.lstsq(jac, err - jac @ step, rcond=None)[0]
         q = np.clip(q, q_lo + 1e-6, q_hi - 1e-6)
-    pos, _ = tip_state(lengths, q[None], np.zeros((1, robot.n)))
+    pos, _ = tip_state(robot, q[None], np.zeros((1, robot.n)))
     return q, float(np.linalg.norm(target - pos[0]))
 
 
 def final_pose(robot: Robot, obstacles, margin: float, q0: np.ndarray, target) -> np.ndarray:
-    """A collision-free IK pose at the target, seeded with the mirror image of ``q0``."""
-    mirror = -q0.copy()
-    mirror[0] = math.pi - q0[0]
-    lo = float(robot.q_min[0])
-    mirror[0] = (mirror[0] - lo) % (2 * math.pi) + lo
+    """A collision-free IK pose at the target, seeded with the mirror image of ``q0`` (its
+    bones mirrored about the vertical through the grip, :func:`brachiation.chain.mirrored_pose`)."""
+    mirror = mirrored_pose(robot, q0)
     best, best_err = None, math.inf
     for seed in (mirror, q0):
         q, err = ik(robot, target, seed)
@@ -70,7 +67,8 @@ def initial_guess(kind: str, robot: Robot, obstacles, margin: float, q0, qd0, ta
         qd = np.tile((q_f - q0) / T, (N + 1, 1))
     else:
         sub = 10
-        xs = np.asarray(simulate(robot, np.r_[q0, qd0], np.zeros((sub * N, n - 1)), T / N / sub))
+        passive = np.zeros((sub * N, robot.n_actuated))
+        xs = np.asarray(simulate(robot, np.r_[q0, qd0], passive, T / N / sub))
         q, qd = xs[::sub, :n].copy(), xs[::sub, n:].copy()
         if kind == "passive-ik":
             s = 3 * u**2 - 2 * u**3  # smooth step 0 → 1, zero slope at both ends
@@ -81,7 +79,7 @@ def initial_guess(kind: str, robot: Robot, obstacles, margin: float, q0, qd0, ta
     q = np.clip(q, q_lo, q_hi)
     qd = np.clip(qd, -qd_max, qd_max)
     q[0], qd[0] = q0, qd0
-    return q, qd, np.zeros((N + 1, n - 1))
+    return q, qd, np.zeros((N + 1, robot.n_actuated))
 
 
 def warm_guess(prev, method: str, N: int, T: float):

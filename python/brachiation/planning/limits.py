@@ -10,6 +10,7 @@ import numpy as np
 
 from brachiation import _core
 from brachiation._core import Robot
+from brachiation.chain import geometry
 from brachiation.errors import ParameterError, PlanningError
 
 DEFAULT_MARGIN: float = _core.DEFAULT_MARGIN
@@ -37,7 +38,8 @@ no rows and are not counted. ``Planner(max_obstacles=…)`` raises it."""
 
 
 def link_reach(robot: Robot) -> np.ndarray:
-    """``(n,)`` m: how far from the grip each link can reach, whatever ``q`` (``L_1 + … + L_i``)."""
+    """``(n,)`` m: how far from the grip each link can reach, whatever ``q`` (``L_1 + … + L_i``,
+    the bone lengths: a link's capsule runs along its bone)."""
     return np.cumsum(np.asarray(robot.lengths, dtype=float))
 
 
@@ -87,17 +89,26 @@ def wall_time_error(max_wall_time: float, tried: int, total: int, plan) -> Plann
 
 def state_bounds(robot: Robot) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """``(q_lo, q_hi, qd_max, tau_max)`` of the planner (rad ``(n,)``, rad ``(n,)``,
-    rad/s ``(n,)``, N·m ``(n−1,)``): the robot's joint and torque limits."""
+    rad/s ``(n,)``, N·m ``(n_actuated,)``): the robot's joint and torque limits (one torque
+    limit per actuated joint, in chain order)."""
     q_lo = np.array(robot.q_min, dtype=float)
     q_hi = np.array(robot.q_max, dtype=float)
     qd_max = np.array(robot.qd_max, dtype=float)
-    return q_lo, q_hi, qd_max, np.full(robot.n - 1, robot.torque_limit)
+    tau_max = np.array(robot.torque_limit, dtype=float).reshape(robot.n_actuated)
+    return q_lo, q_hi, qd_max, tau_max
 
 
 def fold_sine(robot: Robot, j: int) -> float:
-    """Least sine of the angle between links ``j−1`` and ``j`` that the bounds of the relative
-    angle ``q[j]`` allow (``j ≥ 1``; 0 when the joint can fold the links onto each other)."""
-    widest = max(abs(float(robot.q_min[j])), abs(float(robot.q_max[j])))
+    """Least sine of the angle between bones ``j−1`` and ``j`` that the bounds of the relative
+    angle ``q[j]`` allow (``j ≥ 1``; 0 when the joint can fold the bones onto each other).
+
+    The angle between the bones is ``q[j] + o_j − o_{j−1}`` (the bone offsets of
+    :func:`brachiation.chain.geometry`, zero for rods): the bones fold where it reaches ±π."""
+    off = geometry(robot).bone_offsets
+    d = float(off[j] - off[j - 1])
+    d -= 2.0 * math.pi * round(d / (2.0 * math.pi))
+    lo, hi = float(robot.q_min[j]) + d, float(robot.q_max[j]) + d
+    widest = max(abs(lo), abs(hi))
     return math.sin(math.pi - widest) if widest < math.pi else 0.0
 
 

@@ -61,8 +61,9 @@ class Planner:
         method: ``"paper"`` (default) or ``"trapezoidal"``; see the module docstring.
         dt: nominal knot step, s (``DEFAULT_KNOT_DT`` = 0.01, the paper's).
         obstacles: discs to avoid (``brachiation.Obstacle``).
-        Q1, R1: cost weights, (n, n) and (n−1, n−1) symmetric PSD (or their diagonals);
-            defaults ``I`` and ``10·I``.
+        Q1, R1: cost weights, (n, n) and (n_actuated, n_actuated) symmetric PSD (or their
+            diagonals; ``R1`` weighs the actuated joints' torques in chain order); defaults
+            ``I`` and ``10·I``.
         margin: extra obstacle clearance, m (``DEFAULT_MARGIN`` = 0.01).
         self_collision: keep non-adjacent links ≥ 2·link_radius apart (axis distance).
         lazy_self_collision: add those rows only when a solution without them violates them
@@ -77,8 +78,8 @@ class Planner:
         approach: ``None``, or ``(duration, speed)`` (s, m/s): at the knots of the last
             ``duration`` the tip is at most that fast — the gripper arrives slowly instead of
             braking within the last knot step, which a tracking controller cannot follow.
-        torque_headroom: plans use at most this fraction of ``robot.torque_limit`` (default
-            1), the rest is left to the tracking controller.
+        torque_headroom: plans use at most this fraction of each actuated joint's
+            ``robot.torque_limit`` (default 1), the rest is left to the tracking controller.
         max_knots, max_wall_time: caps of a solve (``limits.MAX_KNOTS``, ``MAX_WALL_TIME``):
             more knots raise ``ParameterError``; past the time, ``PlanningError`` names it.
         max_multiplier: ``None`` (default), or a magnitude past which a constraint multiplier
@@ -120,7 +121,7 @@ class Planner:
         self.dt = validate.positive(dt, "dt")
         self.obstacles = validate.obstacles(obstacles)
         self.Q1 = validate.weight(Q1, "Q1", n, 1.0)
-        self.R1 = validate.weight(R1, "R1", n - 1, 10.0)
+        self.R1 = validate.weight(R1, "R1", self.robot.n_actuated, 10.0)
         self.margin = validate.nonnegative(margin, "margin")
         self.self_collision = bool(self_collision)
         self.lazy_self_collision = bool(lazy_self_collision)

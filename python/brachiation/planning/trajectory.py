@@ -13,6 +13,7 @@ from scipy.interpolate import CubicHermiteSpline
 
 from brachiation import io, validate
 from brachiation._core import Robot, simulate
+from brachiation.chain import actuated_joints
 from brachiation.errors import ParameterError, PlanFileError, ShapeError
 from brachiation.planning.limits import DEFAULT_MARGIN
 
@@ -55,7 +56,8 @@ class Plan:
     """A planned swing. Time-major arrays on the knots ``t_k = k·dt``:
 
     - ``t: (N+1,)`` s, ``q: (N+1, n)`` rad, ``qd: (N+1, n)`` rad/s,
-    - ``tau: (N+1, n−1)`` N·m: ``tau[k]`` acts from knot k (held to knot k+1 for
+    - ``tau: (N+1, n_actuated)`` N·m, the actuated joints' torques in chain order
+      (``robot.actuated``): ``tau[k]`` acts from knot k (held to knot k+1 for
       ``method="paper"``, where ``tau[N] = 0``; linear to ``tau[k+1]`` for ``"trapezoidal"``).
 
     ``cost`` is the NLP objective at the knots; ``energy``/``energy_abs`` (J) the signed and
@@ -89,12 +91,12 @@ class Plan:
     def __post_init__(self):
         self.robot = validate.robot(self.robot)
         n = self.robot.n
-        self.t, self.q, self.qd, self.tau = validate.plan_arrays(self, n, "Plan")
+        self.t, self.q, self.qd, self.tau = validate.plan_arrays(self, self.robot, "Plan")
         self.target = validate.vector(self.target, "target", 2)
         self.obstacles = validate.obstacles(self.obstacles)
         self.method = validate.choice(self.method, "method", METHODS)
         self.Q1 = validate.weight(self.Q1, "Q1", n, 1.0)
-        self.R1 = validate.weight(self.R1, "R1", n - 1, 10.0)
+        self.R1 = validate.weight(self.R1, "R1", self.robot.n_actuated, 10.0)
         self.failures = tuple(self.failures)
 
     # ---------------------------------------------------------------------- derived values
@@ -141,14 +143,16 @@ class Plan:
         )
 
     def _step_work(self) -> np.ndarray:
-        """Work of each actuated joint over each step ``(N, n−1)``, J, exact for the interpolant."""
-        dq = np.diff(self.q[:, 1:], axis=0)
+        """Work of each actuated joint over each step ``(N, n_actuated)``, J, exact for the
+        interpolant."""
+        act = actuated_joints(self.robot)
+        dq = np.diff(self.q[:, act], axis=0)
         if self.method == "paper":
             return self.tau[:-1] * dq
         # Linear torque times the linear velocity of the quadratic q(t): ∫ τ q̇ dt exactly.
         h = np.diff(self.t)[:, None]
         a, b = self.tau[:-1], np.diff(self.tau, axis=0)
-        c, d = self.qd[:-1, 1:], np.diff(self.qd[:, 1:], axis=0)
+        c, d = self.qd[:-1, act], np.diff(self.qd[:, act], axis=0)
         return h * (a * c + 0.5 * (a * d + b * c) + b * d / 3.0)
 
     @property

@@ -7,7 +7,7 @@ the nominal ``dt``). The NLP (CONVENTIONS.md, "Planner"):
     min  Σ_{k=0}^{N} ‖q̇_k‖²_{Q1} + ‖τ_k‖²_{R1}                 (Q1 = I, R1 = 10·I by default)
     s.t. transcription of M q̈ + C q̇ + G = Bτ between the knots (``method``)
          q_0 = q0, q̇_0 = q̇0,   tip(q_N) = target,   J(q_N) q̇_N = 0
-         robot.q_min ≤ q ≤ robot.q_max, |q̇| ≤ robot.qd_max, |τ| ≤ robot.torque_limit
+         robot.q_min ≤ q ≤ robot.q_max, |q̇| ≤ robot.qd_max, |τ_k| ≤ robot.torque_limit[k]
          dist(link_i, centre) ≥ r + link_radius + margin       every knot, link and obstacle
          dist(link_i, link_j) ≥ 2·link_radius                   non-adjacent links, every knot
 
@@ -201,12 +201,12 @@ class Transcription:
         self.cost = cost
         self.planner = planner
         robot, sym, n = planner.robot, planner._sym, planner.robot.n
-        nu = n - 1
+        nu = robot.n_actuated
         # Stage k holds x_k = (q_k, q̇_k) and u_k = (τ_k[, q̈_k]): with implicit dynamics the
         # accelerations are variables tied to the torques by the inverse-dynamics residual.
         self.implicit = planner.dynamics == "implicit"
         self.n, self.nu = n, nu
-        self.nw = 3 * n - 1 + (n if self.implicit else 0)
+        self.nw = 2 * n + nu + (n if self.implicit else 0)
         method = planner.method
         w = ca.SX.sym("w", self.nw * (N + 1) + (1 if free_time else 0))
         p = ca.SX.sym("p", 2 * n + 3)
@@ -217,7 +217,7 @@ class Transcription:
         stage = [w[k * self.nw : (k + 1) * self.nw] for k in range(N + 1)]
         Q = [s[:n] for s in stage]
         QD = [s[n : 2 * n] for s in stage]
-        U = [s[2 * n : 3 * n - 1] for s in stage]
+        U = [s[2 * n : 2 * n + nu] for s in stage]
 
         g, lbg, ubg, eq = [], [], [], []
 
@@ -231,7 +231,7 @@ class Transcription:
 
         qs, qds, us = ca.SX.sym("q", n), ca.SX.sym("qd", n), ca.SX.sym("u", nu)
         if self.implicit:
-            acc = [s[3 * n - 1 :] for s in stage]
+            acc = [s[2 * n + nu :] for s in stage]
             a_s = ca.SX.sym("a", n)
             res = ca.Function("id", [qs, qds, a_s, us], [sym.dynamics_residual(qs, qds, a_s, us)])
             dyn_rows = [res(Q[k], QD[k], acc[k], U[k]) for k in range(N + 1)]
@@ -407,8 +407,8 @@ class Transcription:
     def unpack(self, w):
         w = np.asarray(w, dtype=float).ravel()[: (self.N + 1) * self.nw]
         w = w.reshape(self.N + 1, self.nw)
-        n = self.n
-        return w[:, :n].copy(), w[:, n : 2 * n].copy(), w[:, 2 * n : 3 * n - 1].copy()
+        n, nu = self.n, self.nu
+        return w[:, :n].copy(), w[:, n : 2 * n].copy(), w[:, 2 * n : 2 * n + nu].copy()
 
     def tighten(self, plan, lbg: np.ndarray):
         """Lower bounds with the knot rows around every sub-margin dip of the 1 ms trajectory
