@@ -108,7 +108,7 @@ def general():
     )
     t = np.arange(401) * DT
     tau = np.c_[1.5 * np.sin(3 * t), 0.5 * np.cos(4 * t)]
-    x0 = np.r_[chain.hanging_pose(robot) + [-0.6, 0.0, 0.0], np.zeros(3)]
+    x0 = np.r_[chain.hanging_pose(robot) + np.array([-0.6, 0.0, 0.0]), np.zeros(3)]
     xs = br.simulate(robot, x0, tau[:-1], DT)
     return robot, types.SimpleNamespace(t=t, q=xs[:, :3], qd=xs[:, 3:], tau=tau)
 

@@ -13,6 +13,7 @@ import shutil
 import subprocess
 import sys
 import time
+import types
 from pathlib import Path
 
 import numpy as np
@@ -196,6 +197,39 @@ def test_final_frame_shows_the_tip_on_the_bar(browser, runs, tmp_path):
     assert pixel(browser, *run.target) == color  # the tip marker covers the bar
     err = browser.find_element("css selector", "#readouts tbody tr td:last-child").text
     assert float(err) == pytest.approx(0.0, abs=0.02)
+
+
+def test_a_general_robot_is_drawn_from_its_own_kinematics(browser, make_general, tmp_path):
+    """Rotated frames, a tip off the last link's axis, joints 1 and 3 actuated and joint 2
+    passive with their own limits: the page puts every joint and the tip where the core
+    does (the tip at ``tip_offset``, not at the end of a rod), and names the actuated joints'
+    torques, marking joint 3's at its 0.5 N·m limit."""
+    robot = make_general(3, actuated=[True, False, True], torque_limit=[4.0, 0.5])
+    k = 800
+    t = DT * np.arange(k + 1)
+    tau = np.c_[0.8 * np.sin(3.0 * t[:-1]), np.full(k, 0.5)]
+    x = simulate(robot, np.r_[-2.0, 0.3, -0.4, np.zeros(3)], tau, DT)
+    q = x[:, :3]
+    tip = np.array([robot.tip(qi) for qi in q])
+    run = types.SimpleNamespace(t=t, q=q, tau=tau, tip=tip, tip_ref=tip, robot=robot)
+    open_page(browser, player.write_html(run, tmp_path / "general.html"))
+    ticks = browser.execute_script("return window.brachiationPlayer.ticks")
+    for i in (0, 400, len(ticks) - 1):
+        set_tick(browser, i)
+        s = state(browser)["runs"][0]
+        kk = int(np.searchsorted(t, ticks[i] - 1e-9))
+        np.testing.assert_allclose(s["joints"], robot.joint_positions(q[kk]), atol=1e-4)
+        np.testing.assert_allclose(s["tip"], robot.tip(q[kk]), atol=1e-4)
+        # A rod chain would end |tip_offset| along the last frame's x axis: far from this tip.
+        frame = np.sum(np.asarray(robot.placements)[:, 2]) + q[kk].sum()
+        rod_end = (
+            s["joints"][-2] + np.linalg.norm(robot.tip_offset) * np.r_[np.cos(frame), np.sin(frame)]
+        )
+        assert np.linalg.norm(rod_end - s["tip"]) > 1e-2
+    cell = browser.find_element("css selector", "#readouts tbody tr td:nth-child(4)")
+    assert re.fullmatch(r"τ1 -?\d+\.\d\d, τ3 0\.50", cell.text), cell.text
+    sat = cell.find_elements("css selector", "span.sat")
+    assert [e.text for e in sat] == ["0.50"]
 
 
 def test_tip_off_the_bar_is_not_drawn_on_it(browser, tmp_path):

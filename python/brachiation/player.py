@@ -27,6 +27,7 @@ from types import SimpleNamespace
 import numpy as np
 
 from brachiation import io, validate
+from brachiation.chain import actuated_joints, geometry
 from brachiation.errors import ParameterError
 from brachiation.runs import Run
 
@@ -98,7 +99,7 @@ def _entry(run, i: int, label, robot, origin, target, obstacles, chain: bool) ->
     if np.any(np.diff(t) <= 0):
         raise ParameterError(f"runs[{i}].t must be strictly increasing")
     q = _array(run, "q", i, (k1, n))
-    tau = _array(run, "tau", i, (k1 - 1, n - 1))
+    tau = _array(run, "tau", i, (k1 - 1, int(robot.n_actuated)))
     tip = _array(run, "tip", i, (k1, 2))
     ref = _array(run, "tip_ref", i, (k1, 2))
     meta = dict(getattr(run, "meta", None) or {})
@@ -332,18 +333,22 @@ def page_data(
         trel = np.round(e.t[idx] - e.t[0], _DP_T)
         rel.append(trel)
         n = e.q.shape[1]
+        geo = geometry(e.robot)
         if len(e.tau):
             tau = e.tau[np.minimum(idx, len(e.tau) - 1)]  # held over [t_k, t_k+1)
         else:
-            tau = np.zeros((len(idx), n - 1))
+            tau = np.zeros((len(idx), e.robot.n_actuated))
         out_runs.append(
             {
                 "label": e.label,
                 "color": COLORS[k % len(COLORS)],
                 "n": n,
-                "lengths": [float(v) for v in e.robot.lengths],
+                # bones: joint to joint, the last one to the tip (chain.geometry)
+                "lengths": [float(v) for v in geo.lengths],
+                "bone_offsets": [float(v) for v in geo.bone_offsets],
+                "actuated": [int(j) + 1 for j in actuated_joints(e.robot)],
                 "link_radius": float(e.robot.link_radius),
-                "torque_limit": float(e.robot.torque_limit),
+                "torque_limit": [float(v) for v in np.atleast_1d(e.robot.torque_limit)],
                 "origin": [float(v) for v in e.origin],
                 "target": None if e.target is None else [float(v) for v in e.target],
                 "obstacles": [[*map(float, c), r] for c, r in e.obstacles],
@@ -428,10 +433,11 @@ def write_html(
     ``runs``: one run or a sequence of them; each a :class:`~brachiation.Run` (or an object with its
     attributes), or the path of a saved ``.npz`` (a ladder traversal may be passed as
     is: its robots, grip origins and bars are used). Each run needs ``t`` (K+1,) s, ``q``
-    (K+1, n) rad, ``tau`` (K, n−1) N·m, ``tip`` and ``tip_ref`` (K+1, 2) m, and a robot
-    (``run.robot`` or ``robots[i]``); ``targets[i]`` (x, y) m and ``obstacles[i]`` (a list of
-    :class:`~brachiation.Obstacle`) override the run's own. ``mode``: ``"overlay"`` puts the
-    runs on one clock, ``"chain"`` plays them one after another, each in its grip frame
+    (K+1, n) rad, ``tau`` (K, n_actuated) N·m (the actuated joints in chain order), ``tip``
+    and ``tip_ref`` (K+1, 2) m, and a robot (``run.robot`` or ``robots[i]``); ``targets[i]``
+    (x, y) m and ``obstacles[i]`` (a list of :class:`~brachiation.Obstacle`) override the
+    run's own. ``mode``: ``"overlay"`` puts the runs on one clock, ``"chain"`` plays them one
+    after another, each in its grip frame
     shifted by its world origin (``origins[i]``, else ``run.meta["origin"]``, else (0, 0)) in
     m. At most ``max_frames`` frames per run are inlined (overlay) or in total (chain), evenly
     spread in time, the last frame always kept. The file appears only once complete: a bad

@@ -18,6 +18,7 @@ from matplotlib.colors import LogNorm
 from matplotlib.patches import Circle
 
 from brachiation import io
+from brachiation.chain import actuated_joints, torque_labels
 
 STYLE = {
     "figure.dpi": 110,
@@ -131,7 +132,11 @@ def stick_diagram(
 
 
 def joints(plan=None, run=None, *, title: str | None = None):
-    """Joint positions [deg], velocities [rad/s] and torques [N·m] over time, plan vs run."""
+    """Joint positions [deg], velocities [rad/s] and torques [N·m] over time, plan vs run.
+
+    Torques are labelled by their joint (``τj`` for actuated joint j, 1-based), drawn in the
+    colour of that joint's angle, with each joint's ``±torque_limit`` dotted (black when all
+    limits are equal)."""
     src = run if run is not None else plan
     n = src.q.shape[1]
     fig, axes = plt.subplots(1, 3, figsize=(12.0, 3.6), layout="constrained")
@@ -147,18 +152,28 @@ def joints(plan=None, run=None, *, title: str | None = None):
                 plan.t, np.degrees(plan.q[:, i]), label=f"q{i + 1}" if only else None, **kw
             )
             axes[1].plot(plan.t, plan.qd[:, i], label=f"q̇{i + 1}" if only else None, **kw)
-    for i in range(n - 1):
-        c = f"C{i + 1}"
+    robot = getattr(src, "robot", None)
+    nu = np.shape(src.tau)[1]
+    if robot is not None and robot.n_actuated == nu:
+        joint_of = [int(j) for j in actuated_joints(robot)]
+        names = torque_labels(robot)
+        limits = np.asarray(robot.torque_limit, dtype=float).reshape(nu)
+    else:  # a plan-like object without its robot: the torques' order only
+        joint_of, names, limits = list(range(nu)), [f"u{k + 1}" for k in range(nu)], None
+    for k, (j, name) in enumerate(zip(joint_of, names, strict=True)):
+        c = f"C{j}"  # the colour of the joint's angle
         if run is not None:
-            axes[2].step(run.t[:-1], run.tau[:, i], where="post", color=c, label=f"τ{i + 2}")
+            axes[2].step(run.t[:-1], run.tau[:, k], where="post", color=c, label=name)
         if plan is not None:
             only = run is None
             kw = {"color": c, "ls": "-" if only else "--", "lw": 1.6 if only else 1.1}
-            axes[2].plot(plan.t, plan.tau[:, i], label=f"τ{i + 2}" if only else None, **kw)
-    lim = getattr(getattr(src, "robot", None), "torque_limit", None)
-    if lim:
-        for s in (-1, 1):
-            axes[2].axhline(s * lim, color="k", lw=0.8, ls=":")
+            axes[2].plot(plan.t, plan.tau[:, k], label=name if only else None, **kw)
+    if limits is not None and limits.size:
+        uniform = bool(np.all(limits == limits[0]))
+        for k, lim in enumerate(limits[:1] if uniform else limits):
+            c = "k" if uniform else f"C{joint_of[k]}"
+            for s in (-1, 1):
+                axes[2].axhline(s * lim, color=c, lw=0.8, ls=":")
     axes[0].set_ylabel("joint angle [deg]")
     axes[1].set_ylabel("joint velocity [rad/s]")
     axes[2].set_ylabel("torque [N·m]")
