@@ -11,6 +11,7 @@ import pytest
 
 import brachiation as br
 from brachiation.export import FORMATS, export, model_string, replay_in_mujoco
+from conftest import general_robot
 
 RTOL = 1e-9
 Q1_RANGE = (-1.5 * np.pi, 0.5 * np.pi)
@@ -40,6 +41,12 @@ ROBOTS = {
     "n3": random_robot(3, 2),
     "n5": random_robot(5, 3),
     "n5-reversed": random_robot(5, 4).reversed(),
+    # General chains: rotated joint frames, off-axis COMs and tip, armature, mixed actuation
+    # with a limit per joint, another gravity.
+    "g2": general_robot(np.random.default_rng(21), 2, g=7.0),
+    "g3": general_robot(np.random.default_rng(22), 3, g=9.81),
+    "g6": general_robot(np.random.default_rng(23), 6, g=3.7),
+    "g6-reversed": general_robot(np.random.default_rng(24), 6).reversed(),
 }
 
 
@@ -50,13 +57,23 @@ def random_states(robot: br.Robot, count: int, seed: int):
     for _ in range(count):
         q = np.r_[rng.uniform(*Q1_RANGE), rng.uniform(-Q_REL, Q_REL, n - 1)] * 0.99
         qd = rng.uniform(-8.0, 8.0, n)
-        tau = rng.uniform(-1.0, 1.0, n - 1) * robot.torque_limit
+        tau = rng.uniform(-1.0, 1.0, robot.n_actuated) * robot.torque_limit
         yield q, qd, tau
 
 
+def full_torque(robot, tau) -> np.ndarray:
+    """Bτ (n,): the actuated joints' torques at their joints, zero at the passive ones."""
+    u = np.zeros(robot.n)
+    u[np.flatnonzero(robot.actuated)] = tau
+    return u
+
+
 def pin_model(robot: br.Robot):
+    """The URDF in Pinocchio, with the robot's gravity and armature (URDF has no standard
+    armature element: the file's ``drake:rotor_inertia`` is Drake's, which Pinocchio skips)."""
     model = pin.buildModelFromXML(robot.to_urdf())
-    model.gravity.linear = np.array([0.0, -9.81, 0.0])
+    model.gravity.linear = np.array([0.0, -robot.g, 0.0])
+    model.armature = np.asarray(robot.armature, dtype=float)
     return model, model.createData()
 
 
@@ -81,19 +98,24 @@ def test_urdf_structure(name):
     assert root.tag == "robot"
     joints = [j for j in root.findall("joint") if j.get("type") == "revolute"]
     assert [j.get("name") for j in joints] == [f"joint{i}" for i in range(1, n + 1)]
+    limits = iter(robot.torque_limit)
     for i, j in enumerate(joints):
         assert j.find("axis").get("xyz") == "0 0 1"
         lim = j.find("limit")
-        assert float(lim.get("effort")) == (0.0 if i == 0 else robot.torque_limit)
+        assert float(lim.get("effort")) == (next(limits) if robot.actuated[i] else 0.0)
         xyz = [float(v) for v in j.find("origin").get("xyz").split()]
-        assert xyz == [0.0 if i == 0 else robot.lengths[i - 1], 0.0, 0.0]
+        x, y, alpha = robot.placements[i]
+        assert xyz == [x, y, 0.0]
+        rpy = [float(v) for v in j.find("origin").get("rpy").split()]
+        assert rpy == [0.0, 0.0, alpha]
     actuated = [t.find("joint").get("name") for t in root.findall("transmission")]
-    assert actuated == [f"joint{i}" for i in range(2, n + 1)]
+    assert actuated == [f"joint{i + 1}" for i in range(n) if robot.actuated[i]]
     links = {link.get("name"): link for link in root.findall("link")}
     for i in range(n):
         inertial = links[f"link{i + 1}"].find("inertial")
         assert float(inertial.find("mass").get("value")) == robot.masses[i]
-        assert float(inertial.find("origin").get("xyz").split()[0]) == robot.coms[i]
+        cx, cy, cz = (float(v) for v in inertial.find("origin").get("xyz").split())
+        assert [cx, cy, cz] == [*robot.coms[i], 0.0]
         assert float(inertial.find("inertia").get("izz")) == robot.inertias[i]
 
 
@@ -104,20 +126,22 @@ def test_mjcf_structure(name):
     root = ET.fromstring(robot.to_mjcf())
     assert root.tag == "mujoco"
     model, _ = mj_model(robot)
-    assert (model.nq, model.nv, model.nu) == (n, n, n - 1)
-    np.testing.assert_array_equal(model.opt.gravity, [0.0, -9.81, 0.0])
+    assert (model.nq, model.nv, model.nu) == (n, n, robot.n_actuated)
+    np.testing.assert_array_equal(model.opt.gravity, [0.0, -robot.g, 0.0])
     assert model.opt.timestep == 1e-3
     assert model.opt.integrator == mujoco.mjtIntegrator.mjINT_RK4
     assert model.opt.disableflags & mujoco.mjtDisableBit.mjDSBL_CONTACT
     np.testing.assert_array_equal(model.jnt_type, [mujoco.mjtJoint.mjJNT_HINGE] * n)
     np.testing.assert_array_equal(model.jnt_axis, np.tile([0.0, 0.0, 1.0], (n, 1)))
-    # Motors drive joints 2..n (ids 1..n-1), gear 1, ±torque_limit; joint 1 has none.
-    np.testing.assert_array_equal(model.actuator_trnid[:, 0], np.arange(1, n))
-    np.testing.assert_array_equal(model.actuator_gear[:, 0], np.ones(n - 1))
+    # Motors drive the actuated joints in chain order (for rods 2..n, ids 1..n-1), gear 1,
+    # each ±its torque limit; a passive joint has none.
+    np.testing.assert_array_equal(model.actuator_trnid[:, 0], np.flatnonzero(robot.actuated))
+    np.testing.assert_array_equal(model.actuator_gear[:, 0], np.ones(robot.n_actuated))
     np.testing.assert_array_equal(
-        model.actuator_ctrlrange, np.tile([-robot.torque_limit, robot.torque_limit], (n - 1, 1))
+        model.actuator_ctrlrange, np.c_[-robot.torque_limit, robot.torque_limit]
     )
-    for field in ("dof_damping", "dof_armature", "dof_frictionloss", "jnt_stiffness"):
+    np.testing.assert_array_equal(model.dof_armature, robot.armature)
+    for field in ("dof_damping", "dof_frictionloss", "jnt_stiffness"):
         assert not np.any(getattr(model, field)), field
     np.testing.assert_array_equal(model.geom_contype, 0)
     np.testing.assert_array_equal(model.geom_conaffinity, 0)
@@ -125,7 +149,8 @@ def test_mjcf_structure(name):
     np.testing.assert_allclose(model.jnt_range[0], Q1_RANGE, rtol=1e-15)
     np.testing.assert_array_equal(model.jnt_range[1:], np.tile([-Q_REL, Q_REL], (n - 1, 1)))
     np.testing.assert_array_equal(model.body_mass[1:], robot.masses)
-    np.testing.assert_array_equal(model.body_ipos[1:, 0], robot.coms)
+    np.testing.assert_array_equal(model.body_ipos[1:, :2], robot.coms)
+    np.testing.assert_array_equal(model.body_pos[1:, :2], np.asarray(robot.placements)[:, :2])
     np.testing.assert_array_equal(model.body_inertia[1:, 2], robot.inertias)
 
 
@@ -152,7 +177,7 @@ def test_pinocchio_matches_core(name):
         m_pin = pin.crba(model, data, q)
         m_pin = np.triu(m_pin) + np.triu(m_pin, 1).T
         worst_m = max(worst_m, rel_err(m_pin, robot.mass_matrix(q)))
-        a_pin = pin.aba(model, data, q, qd, np.r_[0.0, tau])
+        a_pin = pin.aba(model, data, q, qd, full_torque(robot, tau))
         worst_a = max(worst_a, rel_err(a_pin, robot.forward_dynamics(q, qd, tau)))
         pin.framesForwardKinematics(model, data, q)
         np.testing.assert_allclose(data.oMf[tip].translation[:2], robot.tip(q), atol=1e-13)
@@ -313,3 +338,22 @@ def test_replay_matches_tracked_run():
     gap = np.abs(got[:, :4] - run.q).max()
     assert gap < 1e-9, gap
     np.testing.assert_allclose(got[:, 4:], run.qd, rtol=0, atol=1e-8)
+
+
+def test_replay_of_a_general_robot_and_its_per_joint_limits():
+    """Joints 1 and 3 actuated, joint 2 passive, armature, rotated frames: MuJoCo replaying the
+    torques retraces the core, and a torque past one joint's own limit is refused naming it
+    (joint 1's larger limit would allow it)."""
+    robot = general_robot(
+        np.random.default_rng(31), 3, actuated=[True, False, True], torque_limit=[4.0, 1.0]
+    )
+    t = np.arange(1000) * 1e-3
+    tau = np.c_[0.6 * np.sin(3 * t), 0.4 * np.sin(5 * t)]
+    x0 = np.r_[-2.0, 0.3, -0.4, np.zeros(3)]
+    ref = br.simulate(robot, x0, tau, 1e-3)
+    assert np.ptp(ref[:, 0]) > 0.5
+    got = replay_in_mujoco(robot, x0, tau, 1e-3, joint_limits=False)
+    assert np.abs(got - ref).max() < 1e-8
+    with pytest.raises(br.ParameterError, match=r"joint 3 reaches 1\.5 N·m.* limit 1 N·m"):
+        replay_in_mujoco(robot, x0, np.c_[np.zeros(3), np.full(3, 1.5)])
+    replay_in_mujoco(robot, x0, np.c_[np.full(3, 3.9), np.zeros(3)])
