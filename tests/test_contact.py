@@ -43,20 +43,24 @@ def numeric_jacobian(robot, q, link, p, h=1e-6):
 
 
 def robot_angular_momentum(robot, q, qd):
-    """About the grip: Σ m_i c_i × v_ci + I_i ω_i (no mass matrix involved)."""
-    th, w = absolute(q), np.cumsum(qd)
-    p = np.zeros(2)
-    v = np.zeros(2)
+    """About the grip: Σ m_i c_i × v_ci + I_i ω_i (no mass matrix involved). Link i's frame
+    has the angle Σ_{k≤i} (α_k + q_k) and its COM sits at ``coms[i]`` in it."""
+    th = np.cumsum(np.asarray(robot.placements)[:, 2] + q)
+    w = np.cumsum(qd)
+    pts = robot.joint_positions(q)
+    v = np.zeros(2)  # velocity of joint i
     total = 0.0
     for i in range(robot.n):
-        e = np.array([math.cos(th[i]), math.sin(th[i])])
-        ep = np.array([-e[1], e[0]])
-        c = p + robot.coms[i] * e
-        vc = v + robot.coms[i] * w[i] * ep
+        rot = np.array([[math.cos(th[i]), -math.sin(th[i])], [math.sin(th[i]), math.cos(th[i])]])
+        r = rot @ robot.coms[i]
+        c = pts[i] + r
+        vc = v + w[i] * np.array([-r[1], r[0]])
         total += robot.masses[i] * (c[0] * vc[1] - c[1] * vc[0]) + robot.inertias[i] * w[i]
-        p = p + robot.lengths[i] * e
-        v = v + robot.lengths[i] * w[i] * ep
-    return total
+        b = pts[i + 1] - pts[i]
+        v = v + w[i] * np.array([-b[1], b[0]])
+    # Armature is a joint-space inertia ½ a_i q̇_i²: of it only the grip rotor's a_1 q̇_1 is
+    # momentum conjugate to q1, the rotation of the whole chain about the grip.
+    return total + robot.armature[0] * qd[0]
 
 
 def disc_state(model):
@@ -112,7 +116,11 @@ def robot():
 
 
 @pytest.mark.parametrize(("e", "mu"), [(1.0, 0.0), (0.5, 0.3), (0.0, 1.0)])
-def test_impact_impulses_are_equal_and_opposite(robot, e, mu):
+@pytest.mark.parametrize("kind", ["paper", "general"])
+def test_impact_impulses_are_equal_and_opposite(robot, make_general, kind, e, mu):
+    """Also on a general 4-link robot (rotated frames, off-axis COMs and tip, armature), whose
+    capsules run along its bones."""
+    robot = robot if kind == "paper" else make_general(4)
     rng = np.random.default_rng(int(10 * e + 100 * mu))
     for m, x0, x1, ev, before in random_impacts(robot, rng, 25, e, mu):
         _, v0, w0, mass, radius = before
