@@ -54,3 +54,15 @@ def test_complex_arrays_are_refused_not_truncated():
     robot = br.Robot.paper()
     with pytest.raises(br.ShapeError, match="`q0` must be real"):
         br.plan(robot, [-2.35 + 1j, 0, -1.55, 0], [0.8, 0.0])
+
+
+def test_the_robot_keys_of_a_rod_chain_round_trip(make_general):
+    """``[robot]`` tables describe rods: the paper's robot in those keys is the paper's robot
+    (COMs as distances along the links, one torque limit); a general chain is refused."""
+    paper = br.Robot.paper()
+    table = config.rod_table(paper)
+    assert table["coms"] == [0.2059, 0.1832, 0.1718, 0.1491] and table["torque_limit"] == 5.0
+    assert br.Robot.from_dict(table) == paper
+    assert config.robot_from_table({"torque_limit": 3.0}).torque_limit.tolist() == [3.0] * 3
+    with pytest.raises(br.ConfigError, match="general chain"):
+        config.rod_table(make_general(3))

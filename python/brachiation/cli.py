@@ -16,7 +16,14 @@ import traceback
 
 from brachiation._core import Obstacle
 from brachiation.closedloop import track
-from brachiation.config import SETTINGS_TABLES, Scenario, load, robot_from_table, settings_from
+from brachiation.config import (
+    SETTINGS_TABLES,
+    Scenario,
+    load,
+    robot_from_table,
+    rod_table,
+    settings_from,
+)
 from brachiation.control import TVLQR, OpenLoop, PDFeedforward
 from brachiation.errors import BrachiationError, ConfigError, PlanningError, SolverError
 from brachiation.experiments.common import out_dir, plan_metrics, run_metrics, write_json
@@ -146,11 +153,7 @@ def scenario_from_args(a: argparse.Namespace, base: Scenario | None = None) -> S
             table[k] = v
     if table:
         if "r2" not in table:
-            base = sc.robot
-            for k in ("lengths", "masses", "coms", "inertias"):
-                table.setdefault(k, getattr(base, k).tolist())
-            table.setdefault("link_radius", base.link_radius)
-            table.setdefault("torque_limit", base.torque_limit)
+            table = {**rod_table(sc.robot), **table}
         sc = sc.with_(robot=robot_from_table(table))
     if a.q0 is not None and len(a.q0) != sc.robot.n:
         raise ConfigError(f"--q0 needs {sc.robot.n} angles for a {sc.robot.n}-link robot")

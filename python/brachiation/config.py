@@ -114,8 +114,28 @@ def robot_from_table(t: dict) -> Robot:
             _number(f"robot.{k}", t[k])
     # The paper's robot with the table's keys on top, through the one robot serialisation
     # (joint limits stay the constructor's defaults, sized for the table's links).
-    base = {k: v for k, v in Robot.paper().to_dict().items() if k in _ROBOT_KEYS}
-    return Robot.from_dict({**base, **t})
+    return Robot.from_dict({**rod_table(Robot.paper()), **t})
+
+
+def rod_table(robot: Robot) -> dict:
+    """The ``[robot]`` keys (but ``r2``) of a rod chain: ``lengths``, COM distances ``coms``
+    along the links (m), ``masses``, ``inertias``, ``link_radius`` and one ``torque_limit``
+    (N·m). Raises :class:`ConfigError` for a robot these keys cannot describe (a general
+    chain, or torque limits that differ between joints)."""
+    limits = np.asarray(robot.torque_limit, dtype=float)
+    if not robot.is_rod_chain or not np.all(limits == limits[0]):
+        raise ConfigError(
+            "the [robot] keys describe a rod chain with one torque limit; this robot is a "
+            "general chain or has a torque limit per joint"
+        )
+    return {
+        "lengths": [float(v) for v in robot.lengths],
+        "masses": [float(v) for v in robot.masses],
+        "coms": [float(v) for v in np.asarray(robot.coms)[:, 0]],
+        "inertias": [float(v) for v in robot.inertias],
+        "link_radius": float(robot.link_radius),
+        "torque_limit": float(limits[0]),
+    }
 
 
 def _floats(name: str, v, length: int | None = None) -> tuple[float, ...]:
