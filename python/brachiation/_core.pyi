@@ -92,21 +92,28 @@ class NotResetError(StateError):
 
 @final
 class Robot:
-    """A planar chain of n ≥ 2 rigid links hanging from a passive grip joint (SI units).
+    """A planar chain of n ≥ 2 rigid links hanging from a grip joint (SI units).
 
-    Link ``i`` runs from joint ``i`` to joint ``i+1``; its centre of mass lies on that segment
-    at ``coms[i]`` (m) from joint ``i``; ``inertias[i]`` is the planar moment of inertia about
-    that centre of mass (kg·m²). Immutable, compared by value (``==``), unhashable, picklable.
+    Two ways to describe it. **Rods** (the paper's): ``lengths`` and COM distances — link ``i``
+    runs from joint ``i`` to joint ``i+1`` along its frame's +x, its COM at ``coms[i]`` (m) from
+    joint ``i``. **General chain**: ``placements`` and ``tip_offset`` — joint ``i`` sits at
+    ``placements[i] = (x, y, α)`` in link ``i−1``'s frame (m, m, rad; row 0 in the plane, with
+    x = y = 0: the grip is the origin), link ``i``'s frame is that placement turned by ``q_i``, and
+    the tip (the swinging gripper) is ``tip_offset`` in the last link's frame. Either way the
+    absolute angle of link ``i``'s frame is ``Σ_{k≤i} (α_k + q_k)``, gravity acts along −y, and
+    ``inertias[i]`` is the planar moment about the COM (kg·m²). Immutable, compared by value
+    (``==``), unhashable, picklable.
 
     Args:
-        lengths: (n,) link lengths, m, > 0.
+        lengths: (n,) link lengths, m, > 0 (rods; not with ``placements``).
         masses: (n,) link masses, kg, > 0.
-        coms: (n,) COM distances from the proximal joint, m, within ``[0, lengths[i]]``.
+        coms: (n,) COM distances along each link frame's x, m, within ``[0, lengths[i]]``
+            for rods; or (n, 2) COMs ``(x, y)`` in the link frames, m.
         inertias: (n,) planar inertias about the COM, kg·m², > 0.
         link_radius: capsule radius of every link, m, ≥ 0 (default 0.02, the core's
-            ``DEFAULT_LINK_RADIUS``).
-        torque_limit: symmetric actuator limit ``|tau_i| ≤ torque_limit``, N·m, > 0
-            (default 5, the core's ``DEFAULT_TORQUE_LIMIT``).
+            ``DEFAULT_LINK_RADIUS``). Capsules run from joint to joint, the last to the tip.
+        torque_limit: symmetric actuator limit, N·m, > 0: one value for every motor, or
+            (n_actuated,) in chain order (default 5, the core's ``DEFAULT_TORQUE_LIMIT``).
         q_min: (n,) lower joint bounds, rad, finite (default, CONVENTIONS.md: q1 ≥ −3π/2,
             q2…qn ≥ −2.8).
         q_max: (n,) upper joint bounds, rad, each > ``q_min[i]`` (default q1 ≤ π/2,
@@ -116,42 +123,60 @@ class Robot:
             feels the generalised force ``−b_i·q̇_i``; entry 0 is the grip's bearing.
         friction: (n,) Coulomb joint friction ``c_i ≥ 0``, N·m (default 0): joint i feels
             ``−c_i·tanh(q̇_i/ε)``, ε = ``FRICTION_SMOOTHING`` rad/s; entry 0 is the grip's.
+        placements: (n, 3) joint placements ``(x, y, α)`` in the parent frames (general chain).
+        tip_offset: (2,) the tip in the last link's frame, m (general chain; rods: the end of
+            the last link).
+        armature: (n,) rotor inertia reflected to each joint, kg·m², ≥ 0 (default 0); adds to
+            the mass matrix's diagonal.
+        actuated: (n,) bools, which joints have a motor (default: all but joint 1, the grip).
+            Torque arrays hold the actuated joints in chain order, (n_actuated,).
+        g: gravity along −y of the plane, m/s², ≥ 0 (default 9.81).
 
     Raises:
-        ParameterError: a non-positive or non-finite entry, a COM outside its link, fewer
-            than two links, arrays of different lengths, or ``q_max ≤ q_min`` (the message
-            names the field).
-        ShapeError: an argument that is not a 1-D numeric array.
+        ParameterError: a non-positive or non-finite entry, a COM outside its rod, fewer than
+            two links, arrays of different lengths, ``q_max ≤ q_min``, both or neither of
+            ``lengths`` and ``placements``, a grip placed off the origin, or no actuated joint
+            (the message names the field).
+        ShapeError: an argument that is not a numeric array of the documented shape.
     """
 
     def __new__(
         cls,
-        lengths: ArrayLike,
-        masses: ArrayLike,
-        coms: ArrayLike,
-        inertias: ArrayLike,
+        lengths: ArrayLike | None = None,
+        masses: ArrayLike | None = None,
+        coms: ArrayLike | None = None,
+        inertias: ArrayLike | None = None,
         link_radius: float = ...,
-        torque_limit: float = ...,
+        torque_limit: float | ArrayLike | None = None,
         q_min: ArrayLike | None = None,
         q_max: ArrayLike | None = None,
         qd_max: ArrayLike | None = None,
         damping: ArrayLike | None = None,
         friction: ArrayLike | None = None,
+        *,
+        placements: ArrayLike | None = None,
+        tip_offset: ArrayLike | None = None,
+        armature: ArrayLike | None = None,
+        actuated: Sequence[bool] | None = None,
+        g: float = ...,
     ) -> Robot: ...
     def to_dict(self) -> dict[str, Any]:
         """Every parameter as floats and lists of floats (JSON-ready); inverse of ``from_dict``.
 
-        Keys: ``lengths``, ``masses``, ``coms``, ``inertias``, ``link_radius``,
-        ``torque_limit``, ``q_min``, ``q_max``, ``qd_max``, ``damping``, ``friction``.
+        Keys (the general chain's, always): ``n``, ``placements``, ``tip_offset``,
+        ``masses``, ``coms`` ((n, 2) lists), ``inertias``, ``armature``, ``actuated``,
+        ``link_radius``, ``torque_limit`` ((n_actuated,) list), ``q_min``, ``q_max``,
+        ``qd_max``, ``damping``, ``friction``, ``g``.
         """
 
     @staticmethod
     def from_dict(d: Mapping[str, Any]) -> Robot:
         """The robot a ``to_dict`` dict describes; keys as the constructor's arguments.
 
-        ``lengths``, ``masses``, ``coms``, ``inertias`` are required, the others default as in
-        the constructor. Raises ``ParameterError`` naming a missing or unknown key, a non-dict
-        ``d``, a non-string key, or an invalid value.
+        ``masses``, ``coms``, ``inertias`` and either ``lengths`` (rods) or ``placements`` and
+        ``tip_offset`` are required, the others default as in the constructor (``n``, if
+        present, must match). Raises ``ParameterError`` naming a missing or unknown key, a
+        non-dict ``d``, a non-string key, or an invalid value.
         """
 
     @staticmethod
@@ -170,12 +195,42 @@ class Robot:
         """The same chain re-rooted at its other end (link order reversed, COMs re-measured)."""
 
     @property
+    def n_actuated(self) -> int:
+        """Number of actuated joints: the length of every torque array."""
+
+    @property
+    def actuated(self) -> list[bool]:
+        """(n,) bools: which joints have a motor (torque arrays hold these, in chain order)."""
+
+    @property
+    def placements(self) -> _F:
+        """(n, 3) joint placements ``(x, y, α)`` in the parent frames, m, m, rad."""
+
+    @property
+    def tip_offset(self) -> _F:
+        """(2,) the tip (the swinging gripper) in the last link's frame, m."""
+
+    @property
+    def armature(self) -> _F:
+        """(n,) rotor armature per joint, kg·m²."""
+
+    @property
+    def g(self) -> float:
+        """Gravity along −y of the plane, m/s²."""
+
+    @property
+    def is_rod_chain(self) -> bool:
+        """Whether this is a paper-style rod chain (joints on unrotated x axes, COMs on the
+        links, tip at the last joint's link end, joint 1 alone passive, one torque limit).
+        """
+
+    @property
     def n(self) -> int:
-        """Number of links (= joints); the state has 2n entries, ``tau`` n − 1."""
+        """Number of links (= joints); the state has 2n entries, ``tau`` n_actuated."""
 
     @property
     def lengths(self) -> _F:
-        """(n,) link lengths, m."""
+        """(n,) bone lengths, m: joint i to joint i+1, the last link's to the tip (the capsules)."""
 
     @property
     def masses(self) -> _F:
@@ -183,7 +238,7 @@ class Robot:
 
     @property
     def coms(self) -> _F:
-        """(n,) COM distances from the proximal joint, m."""
+        """(n, 2) COMs in the link frames, m (a rod's: ``(distance from joint i, 0)``)."""
 
     @property
     def inertias(self) -> _F:
@@ -194,8 +249,8 @@ class Robot:
         """Capsule radius of every link, m."""
 
     @property
-    def torque_limit(self) -> float:
-        """Symmetric actuator limit ``|tau_i| ≤ torque_limit``, N·m."""
+    def torque_limit(self) -> _F:
+        """(n_actuated,) symmetric actuator limits ``|tau_k| ≤ torque_limit[k]``, N·m."""
 
     @property
     def q_min(self) -> _F:
@@ -241,7 +296,7 @@ class Robot:
     def forward_dynamics(self, q: ArrayLike, qd: ArrayLike, tau: ArrayLike) -> _F:
         """Joint accelerations qdd = M⁻¹([0, tau] + f_friction(qd) − C·qd − G), (n,), rad/s².
 
-        ``q``: (n,) rad, ``qd``: (n,) rad/s, ``tau``: (n − 1,) N·m on joints 2…n;
+        ``q``: (n,) rad, ``qd``: (n,) rad/s, ``tau``: (n_actuated,) N·m on the actuated joints;
         ``f_friction`` is the joint friction of ``damping`` and ``friction`` (zero by default).
         """
 
@@ -271,7 +326,7 @@ class Robot:
     def linearize(self, q: ArrayLike, qd: ArrayLike, tau: ArrayLike) -> tuple[_F, _F]:
         """Exact continuous-time Jacobians of xdot = f(x, u) at (q, qd, tau).
 
-        Returns ``(A, B)``: ``A = ∂f/∂x`` (2n, 2n) and ``B = ∂f/∂u`` (2n, n − 1), with
+        Returns ``(A, B)``: ``A = ∂f/∂x`` (2n, 2n) and ``B = ∂f/∂u`` (2n, n_actuated), with
         ``x = [q, qd]`` and ``u = tau``; analytic (joint friction included), not finite
         differences.
         """
@@ -383,7 +438,7 @@ def simulate(robot: Robot, x0: ArrayLike, tau: ArrayLike, dt: float) -> _F:
     Args:
         robot: the model.
         x0: (2n,) initial state [q, qd], rad and rad/s.
-        tau: (K, n − 1) torques, N·m; row k is held constant over step k.
+        tau: (K, n_actuated) torques, N·m; row k is held constant over step k.
         dt: step, s, > 0.
 
     Returns:
@@ -607,7 +662,7 @@ class ContactModel:
         """Resolves the impacts now (bodies not moved), looking ``h`` s ahead; new state (2n,)."""
 
     def rollout(self, x0: ArrayLike, tau: ArrayLike, dt: float) -> _F:
-        """Open-loop RK4 with contacts: ``x0`` (2n,), ``tau`` (K, n − 1) N·m held per step.
+        """Open-loop RK4 with contacts: ``x0`` (2n,), ``tau`` (K, n_actuated) N·m held per step.
 
         Steps of ``dt`` s → states (K + 1, 2n). GIL released.
         """
