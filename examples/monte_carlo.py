@@ -75,7 +75,14 @@ def perturbed_plant(robot: br.Robot, rng: np.random.Generator, scale: float = 1.
     m = scale * MISMATCH
     fm = 1.0 + rng.uniform(-m, m, robot.n)
     fc = 1.0 + rng.uniform(-m, m, robot.n)
-    coms = np.minimum(robot.coms * fc, robot.lengths)
+    if not robot.is_rod_chain:  # every COM moved along its own direction in the link frame
+        coms = np.asarray(robot.coms) * fc[:, None]
+        d = robot.to_dict()
+        return br.Robot.from_dict(
+            {**d, "masses": list(robot.masses * fm), "coms": coms.tolist(),
+             "inertias": list(robot.inertias * fm)}
+        )  # fmt: skip
+    coms = np.minimum(np.asarray(robot.coms)[:, 0] * fc, robot.lengths)  # rods: along the link
     return br.Robot(
         robot.lengths,
         robot.masses * fm,

@@ -47,7 +47,8 @@ def main(argv=None) -> dict:
     t0 = data.time = 5.0  # any clock: the controller is told where the plan starts
     ctrl = br.MPC(robot)
     ctrl.reset(plan, t0=t0)
-    lim = robot.torque_limit
+    lim = robot.torque_limit  # (n_actuated,): one limit per motor
+    act = np.flatnonzero(robot.actuated)  # the joints the motors drive, in ctrl's order
     caught, speed, hanging = None, None, []
     for _ in range(round((plan.T + a.hang) / a.dt)):
         q, qd = data.qpos.copy(), data.qvel.copy()
@@ -64,7 +65,7 @@ def main(argv=None) -> dict:
             tau = ctrl.step(data.time, q, qd)
         else:
             q_ref, _, tau_ref, _ = ctrl.reference(data.time)
-            tau = tau_ref + KP * (q_ref - q)[1:] - KD * qd[1:]
+            tau = tau_ref + KP * (q_ref - q)[act] - KD * qd[act]
         data.ctrl[:] = np.clip(tau, -lim, lim)
         mujoco.mj_step(model, data)
     out = {

@@ -184,3 +184,22 @@ def test_the_player_data_draws_bones_to_the_tip(robot, mpc_run):
         pts = np.cumsum(np.c_[np.cos(theta), np.sin(theta)] * np.c_[r["lengths"]], axis=0)
         np.testing.assert_allclose(pts, robot.joint_positions(q[f])[1:], atol=1e-12)
     assert not math.isclose(r["bone_offsets"][0], 0.0)
+
+
+def test_the_monte_carlo_mismatch_keeps_a_general_robot_general(robot):
+    """``examples/monte_carlo.py`` perturbs masses and COMs: on a general robot every COM
+    moves along its own direction and nothing else changes."""
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parent.parent / "examples" / "monte_carlo.py"
+    spec = importlib.util.spec_from_file_location("monte_carlo_general", path)
+    mc = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mc)
+    plant = mc.perturbed_plant(robot, np.random.default_rng(3))
+    assert plant != robot and plant.actuated == robot.actuated
+    np.testing.assert_array_equal(plant.placements, robot.placements)
+    np.testing.assert_array_equal(plant.torque_limit, robot.torque_limit)
+    ratio = np.asarray(plant.coms) / np.asarray(robot.coms)
+    np.testing.assert_allclose(ratio[:, 0], ratio[:, 1], rtol=1e-12)
+    assert np.all(np.abs(ratio - 1) <= mc.MISMATCH + 1e-12)
