@@ -70,7 +70,7 @@ def mjcf(robot: br.Robot) -> str:
         body = (
             f'<body name="link{i + 1}" pos="{pos}">'
             f'<joint name="q{i + 1}" type="hinge" axis="0 0 1" damping="0" armature="0"/>'
-            f'<inertial pos="{num(robot.coms[i])} 0 0" mass="{num(robot.masses[i])}" '
+            f'<inertial pos="{num(robot.coms[i][0])} 0 0" mass="{num(robot.masses[i])}" '
             f'diaginertia="{inertia} {inertia} {inertia}"/>{body}</body>'
         )
     return (
@@ -90,7 +90,7 @@ def pinocchio_model(robot: br.Robot):
     for i in range(robot.n):
         jid = model.addJoint(parent, pin.JointModelRZ(), placement, f"q{i + 1}")
         inertia = np.diag([robot.inertias[i]] * 3)
-        body = pin.Inertia(robot.masses[i], np.array([robot.coms[i], 0.0, 0.0]), inertia)
+        body = pin.Inertia(robot.masses[i], np.array([*robot.coms[i], 0.0]), inertia)
         model.appendBodyToJoint(jid, body, pin.SE3.Identity())
         parent, placement = jid, pin.SE3(np.eye(3), np.array([robot.lengths[i], 0.0, 0.0]))
     return model, model.createData()

@@ -57,14 +57,15 @@ def opti_from_scratch(robot, q0, target, T, dt=0.01):
     h = T / N
     sym = SymbolicRobot(robot)
     # The model as SX functions called once per knot (the usual Opti idiom).
-    q, qd, u = ca.SX.sym("q", n), ca.SX.sym("qd", n), ca.SX.sym("u", n - 1)
+    nu = robot.n_actuated
+    q, qd, u = ca.SX.sym("q", n), ca.SX.sym("qd", n), ca.SX.sym("u", nu)
     fd = ca.Function("fd", [q, qd, u], [sym.forward_dynamics(q, qd, u)])
     tip = ca.Function("tip", [q], [sym.tip(q)])
     tip_v = ca.Function("tip_v", [q, qd], [sym.tip_velocity(q, qd)])
     opti = ca.Opti()
     Q = opti.variable(n, N + 1)
     QD = opti.variable(n, N + 1)
-    U = opti.variable(n - 1, N + 1)
+    U = opti.variable(nu, N + 1)
     cost = 0
     for k in range(N + 1):
         cost += ca.sumsqr(QD[:, k]) + 10 * ca.sumsqr(U[:, k])
@@ -81,10 +82,11 @@ def opti_from_scratch(robot, q0, target, T, dt=0.01):
     opti.subject_to(opti.bounded(-1.5 * np.pi, Q[0, :], 0.5 * np.pi))
     opti.subject_to(opti.bounded(-2.8, ca.vec(Q[1:, :]), 2.8))
     opti.subject_to(opti.bounded(-15, ca.vec(QD), 15))
-    opti.subject_to(opti.bounded(-robot.torque_limit, ca.vec(U), robot.torque_limit))
+    lim = np.repeat(np.asarray(robot.torque_limit)[:, None], N + 1, axis=1)  # per joint
+    opti.subject_to(opti.bounded(-lim, U, lim))
     # Passive-swing guess (the start that finds the good local optimum).
     sub = 10
-    xs = np.asarray(simulate(robot, np.r_[q0, np.zeros(n)], np.zeros((sub * N, n - 1)), h / sub))
+    xs = np.asarray(simulate(robot, np.r_[q0, np.zeros(n)], np.zeros((sub * N, nu)), h / sub))
     opti.set_initial(Q, xs[::sub, :n].T)
     opti.set_initial(QD, xs[::sub, n:].T)
     opti.solver("ipopt", {"print_time": False}, {"print_level": 0, "sb": "yes"})

@@ -44,7 +44,7 @@ def chain(n: int) -> tuple[br.Robot, np.ndarray]:
 def measure(n: int) -> dict:
     robot, q0 = chain(n)
     x0 = np.r_[q0, np.zeros(n)]
-    tau = np.zeros((2000, n - 1))
+    tau = np.zeros((2000, robot.n_actuated))
     roll = []
     for _ in range(5):
         t0 = time.perf_counter()

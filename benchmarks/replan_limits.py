@@ -51,7 +51,7 @@ def case(robot, plan, bodies, rp, label) -> dict:
         "max_planned_torque_Nm": max(
             (float(np.abs(r.plan.tau).max()) for r in applied), default=None
         ),
-        "torque_limit_Nm": float(robot.torque_limit),
+        "torque_limit_Nm": float(np.max(robot.torque_limit)),  # the paper's: 5 on every joint
         "max_applied_torque_Nm": float(np.abs(run.tau).max()),
         "replanned_T_s": [float(r.plan.T) for r in applied],
         "t_end_s": float(run.t[-1]),
