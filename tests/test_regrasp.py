@@ -5,6 +5,7 @@ import pytest
 
 import brachiation as br
 from brachiation.traversal import check_reachable, regrasp_state
+from conftest import general_robot
 
 
 def random_robot(rng, n):
@@ -17,10 +18,16 @@ def random_robot(rng, n):
     )
 
 
+@pytest.mark.parametrize("kind", ["rods", "general"])
 @pytest.mark.parametrize("n", [2, 3, 4, 5, 7])
-def test_regrasp_keeps_positions_and_kinetic_energy(n):
+def test_regrasp_keeps_positions_and_kinetic_energy(n, kind):
+    """Also on general chains (rotated frames, off-axis COMs and tip, armature zero: a rotor's
+    joint-space inertia does not re-root with the chain)."""
     rng = np.random.default_rng(n)
-    robot = random_robot(rng, n)
+    if kind == "rods":
+        robot = random_robot(rng, n)
+    else:
+        robot = general_robot(rng, n, armature=np.zeros(n))
     rev = robot.reversed()
     for _ in range(20):
         q = rng.uniform(-np.pi, np.pi, n)

@@ -5,18 +5,28 @@ gain of the same discrete model and weights."""
 import types
 
 import numpy as np
+import pytest
 from scipy.linalg import expm, solve_discrete_are
 
 import brachiation as br
+from brachiation import chain
 
 DT = 0.01  # the reference grid, s
 T = 60.0  # the recursion converges slowly (undamped pendulum): 3e-5 off at 15 s, 4e-13 at 60 s
 
 
-def test_gain_at_rest_is_scipy_dare_gain():
-    robot = br.Robot.paper()
-    n, nu = robot.n, robot.n - 1
-    q_rest = np.array([-np.pi / 2, 0.0, 0.0, 0.0])
+@pytest.mark.parametrize("kind", ["paper", "general"])
+def test_gain_at_rest_is_scipy_dare_gain(kind, make_general):
+    """The paper's robot hanging straight down, and a general 3-link robot (joints 1 and 3
+    actuated, joint 2 passive) at rest in its own hanging pose (``chain.hanging_pose``)."""
+    if kind == "paper":
+        robot = br.Robot.paper()
+        q_rest = np.array([-np.pi / 2, 0.0, 0.0, 0.0])
+        np.testing.assert_array_equal(chain.hanging_pose(robot), q_rest)
+    else:
+        robot = make_general(3, actuated=[True, False, True])
+        q_rest = chain.hanging_pose(robot)
+    n, nu = robot.n, robot.n_actuated
     t = np.arange(round(T / DT) + 1) * DT
     ref = types.SimpleNamespace(
         t=t,
@@ -24,7 +34,7 @@ def test_gain_at_rest_is_scipy_dare_gain():
         qd=np.zeros((t.size, n)),
         tau=np.zeros((t.size, nu)),
     )
-    # Hanging straight down at rest is an equilibrium with zero torque.
+    # Hanging at rest is an equilibrium with zero torque.
     np.testing.assert_allclose(
         robot.forward_dynamics(q_rest, np.zeros(n), np.zeros(nu)), 0, atol=1e-12
     )
