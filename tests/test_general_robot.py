@@ -203,3 +203,36 @@ def test_the_monte_carlo_mismatch_keeps_a_general_robot_general(robot):
     ratio = np.asarray(plant.coms) / np.asarray(robot.coms)
     np.testing.assert_allclose(ratio[:, 0], ratio[:, 1], rtol=1e-12)
     assert np.all(np.abs(ratio - 1) <= mc.MISMATCH + 1e-12)
+
+
+def test_two_passive_joints_between_two_motors():
+    """Four links, joints 2 and 4 actuated and joints 1 and 3 passive (n_actuated = 2, not
+    n − 1): the plan's torques drive joints 2 and 4 within their own limits (joint 4's bound,
+    80 % of its 0.3 N·m, active), the Rust replay of them retraces the plan, and the MPC, with
+    the rest of the limits, tracks the (trapezoidal) plan to the bar."""
+    robot = br.Robot(
+        placements=[[0, 0, 0.3], [0.25, 0.04, -0.5], [0.25, -0.03, 0.4], [0.22, 0.02, -0.3]],
+        tip_offset=[0.2, 0.03],
+        masses=[0.5, 0.5, 0.4, 0.3],
+        coms=[[0.1, 0.02], [0.1, -0.02], [0.09, 0.01], [0.08, 0.0]],
+        inertias=[0.004, 0.004, 0.003, 0.002],
+        armature=[0.0, 0.005, 0.0, 0.005],
+        actuated=[False, True, False, True],
+        torque_limit=[3.0, 0.3],
+    )
+    q0 = chain.hanging_pose(robot) + np.array([-0.6, 0.0, 0.0, 0.0])
+    target = (0.5, -0.2)
+    p = br.plan(robot, q0, target, method="trapezoidal", torque_headroom=0.8)
+    assert p.success and p.tau.shape == (p.N + 1, 2)
+    peak = np.abs(p.tau).max(axis=0)
+    assert np.all(peak <= [2.4 + 1e-6, 0.24 + 1e-6]) and peak[1] == pytest.approx(0.24, abs=1e-5)
+    # The CasADi transcription and the Rust RK4 agree on which joints the torques drive:
+    # re-simulated, the plan's torques retrace it (measured 2.5e-3 rad; on joints 2 and 3
+    # instead they miss by 1.7 rad).
+    assert p.compute_replay_error() < 0.01
+    assert p.energy == pytest.approx(
+        sum(np.trapezoid(p.tau[:, k] * p.qd[:, j], p.t) for k, j in enumerate([1, 3])), rel=1e-2
+    )
+    run = br.track(robot, p, controller=br.MPC(robot))
+    assert run.status == "ok" and np.all(np.abs(run.tau) <= [3.0, 0.3])
+    assert np.linalg.norm(run.final_tip_error) < 0.01  # measured 4.4 mm

@@ -29,7 +29,8 @@ __all__ = ["FORMAT", "MISS_TOLERANCE", "Push", "Run", "track"]
 class Push:
     """An external force on the robot: ``force = (fx, fy)`` N in the world frame on link
     ``link`` (**0-based**: link 0 hangs from the grip, link n−1 carries the tip) at ``s`` m
-    from its proximal joint (``None``: the link's centre of mass), during
+    from its proximal joint along its bone (towards the next joint, or the tip; ``None``: the
+    link's centre of mass projected onto the bone), during
     ``[t, t + duration)`` s (``duration``, here and in :func:`track`, is always the length
     of a time interval in s: of the push, of the simulated run). The impulse is
     ``force·duration`` (N·s), exact whatever the control period (a step partly covered gets
