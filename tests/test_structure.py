@@ -73,7 +73,7 @@ def test_no_import_cycle():
 
 # The README's Layout, bottom-up: a module imports only from its own layer or those before it.
 LAYERS = [
-    ["errors", "validate", "catching"],
+    ["errors", "validate", "catching", "chain"],
     ["io", "symbolic"],
     ["planning"],
     ["control", "replan", "runs", "closedloop"],
