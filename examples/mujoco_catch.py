@@ -51,7 +51,7 @@ def main(argv=None) -> dict:
     t0 = data.time = 5.0  # any clock: the controller is told where the plan starts
     ctrl = br.MPC(robot)
     ctrl.reset(plan, t0=t0)
-    lim = robot.torque_limit
+    lim = robot.torque_limit  # (n_actuated,): one limit per motor
     caught, speed, hanging, saturated = None, None, [], 0
     for _ in range(round((plan.T + a.hang) / a.dt)):
         q, qd = data.qpos.copy(), data.qvel.copy()

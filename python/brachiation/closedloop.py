@@ -29,7 +29,8 @@ __all__ = ["FORMAT", "MISS_TOLERANCE", "Push", "Run", "track"]
 class Push:
     """An external force on the robot: ``force = (fx, fy)`` N in the world frame on link
     ``link`` (**0-based**: link 0 hangs from the grip, link n−1 carries the tip) at ``s`` m
-    from its proximal joint (``None``: the link's centre of mass), during
+    from its proximal joint along its bone (towards the next joint, or the tip; ``None``: the
+    link's centre of mass projected onto the bone), during
     ``[t, t + duration)`` s (``duration``, here and in :func:`track`, is always the length
     of a time interval in s: of the push, of the simulated run). The impulse is
     ``force·duration`` (N·s), exact whatever the control period (a step partly covered gets
@@ -134,6 +135,11 @@ def track(
     plant = robot if plant is None else validate.robot(plant, "plant")
     if plant.n != robot.n:
         raise ParameterError(f"`plant` has {plant.n} links but `robot` has {robot.n}")
+    if list(plant.actuated) != list(robot.actuated):
+        raise ParameterError(
+            f"`plant` actuates joints {_joint_list(plant)} but `robot` joints "
+            f"{_joint_list(robot)}: the controller's torques would drive other joints"
+        )
     until_plan_end = duration is None
     if duration is not None:
         duration = validate.positive(duration, "duration")
@@ -200,6 +206,11 @@ def track(
         replans=[] if replan is None else list(replan.replans),
         grasp=catch,
     )
+
+
+def _joint_list(robot) -> list[int]:
+    """The actuated joints of ``robot``, 1-based (as in messages)."""
+    return [i + 1 for i, a in enumerate(robot.actuated) if a]
 
 
 def _target(plan) -> tuple[float, float] | None:
