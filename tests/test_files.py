@@ -2,6 +2,8 @@
 ``FileFormatError`` naming the file and the problem, and the CLI prints one line and exits 2;
 result files are written atomically; readers load only the members they know."""
 
+import json
+import time
 import zipfile
 
 import numpy as np
@@ -103,15 +105,15 @@ def test_readers_load_only_known_members(tmp_path, files, monkeypatch):
         with dst.open("huge.npy", "w") as f:
             np.lib.format.write_array(f, np.zeros(10))
     read = []
-    real = np.lib.npyio.NpzFile.__getitem__
+    real = zipfile.ZipFile.open
 
-    def spy(self, key):
-        read.append(key)
-        return real(self, key)
+    def spy(self, name, *args, **kwargs):
+        read.append(getattr(name, "filename", name))
+        return real(self, name, *args, **kwargs)
 
-    monkeypatch.setattr(np.lib.npyio.NpzFile, "__getitem__", spy)
+    monkeypatch.setattr(zipfile.ZipFile, "open", spy)
     run = Run.load(extra)
-    assert "huge" not in read and "q" in read and run.q.shape[1] == 4
+    assert "huge.npy" not in read and "q.npy" in read and run.q.shape[1] == 4
 
 
 def test_an_interrupted_write_keeps_the_previous_file(tmp_path, files, monkeypatch):
@@ -136,3 +138,263 @@ def test_atomic_write_text_replaces_in_one_step(tmp_path):
     io.write_text(path, '{"x": 1}\n')
     assert path.read_text() == '{"x": 1}\n'
     assert sorted(p.name for p in path.parent.iterdir()) == ["metrics.json"]
+
+
+# ------------------------------------------------------------------ hostile and foreign files
+def _npy(a) -> bytes:
+    buf = io_bytes()
+    np.lib.format.write_array(buf, np.asarray(a), allow_pickle=False)
+    return buf.getvalue()
+
+
+def io_bytes():
+    import io as stdio
+
+    return stdio.BytesIO()
+
+
+def _rewrite(src, dst, header=None, members=None, raw_header=None):
+    """A copy of the file ``src`` with its JSON header changed by ``header(info)`` (in place),
+    or replaced by the bytes ``raw_header``, and members replaced or added (``members``: name
+    → the member's raw bytes)."""
+    members = dict(members or {})
+    with zipfile.ZipFile(src) as z:
+        for item in z.infolist():
+            name = item.filename[:-4]
+            if name == io.HEADER and (header is not None or raw_header is not None):
+                if raw_header is None:
+                    info = json.loads(bytes(np.load(z.open(item))).decode())
+                    header(info)
+                    raw_header = json.dumps(info).encode()
+                members.setdefault(name, _npy(np.frombuffer(raw_header, dtype=np.uint8)))
+            members.setdefault(name, z.read(item))
+    with zipfile.ZipFile(dst, "w", zipfile.ZIP_DEFLATED) as z:
+        for name, raw in members.items():
+            z.writestr(f"{name}.npy", raw)
+    return dst
+
+
+def _set(path, value):
+    """``header(info)`` setting the dotted ``path`` (list indices as numbers) to ``value``."""
+
+    def edit(info):
+        keys = path.split(".")
+        d = info
+        for k in keys[:-1]:
+            d = d[int(k)] if isinstance(d, list) else d.setdefault(k, {})
+        d[int(keys[-1]) if isinstance(d, list) else keys[-1]] = value
+
+    return edit
+
+
+_REPLAN = {
+    "t_detect": 0.1,
+    "t_trigger": 0.11,
+    "t_start": 0.12,
+    "reason": "rate_jump",
+    "value": 1.0,
+    "solve_time": 0.01,
+    "success": False,
+    "status": "x",
+    "plan": None,
+    "t_applied": None,
+    "overrun": False,
+    "check_time": 0.0,
+}
+_CONTACT = {
+    "t": 0.1,
+    "link": 1,
+    "body": None,
+    "obstacle": 0,
+    "other_body": None,
+    "impulse": [0.0, 0.1],
+    "point": [0.5, 0.0],
+    "normal": [0.0, 1.0],
+    "gap": 0.0,
+}
+
+
+def _npy_header(descr: str, shape: tuple) -> bytes:
+    """A version 1.0 ``.npy`` header alone (no data) claiming ``descr`` and ``shape``."""
+    text = f"{{'descr': '{descr}', 'fortran_order': False, 'shape': {shape}, }}".ljust(117)
+    return b"\x93NUMPY\x01\x00v\x00" + text.encode() + b"\n"
+
+
+_HUGE = _npy_header("<f8", (10**12, 4))
+
+RUN_CASES = {
+    "deep-json": (dict(raw_header=b"[" * 100_000 + b"]" * 100_000), "nested too deep|format"),
+    "deep-json-object": (
+        dict(raw_header=b'{"format": "brachiation.run/3", "meta": ' + b"[" * 100_000),
+        "nested too deep|corrupt header",
+    ),
+    "claims-1e12-rows": (
+        dict(members={"q": _HUGE}),
+        r"array `q` claims shape \(1000000000000, 4\)",
+    ),
+    "complex-q": (dict(members={"q": _npy(np.zeros((3, 4), complex))}), "`q` has dtype complex128"),
+    "object-q": (dict(members={"q": _npy_header("|O", (3,))}), "`q` has dtype object"),
+    "energy-abc": (dict(header=_set("energy", "abc")), "`energy` must be a number, got str 'abc'"),
+    "status-5": (dict(header=_set("status", 5)), "`status` must be a string, got int 5"),
+    "dt-0": (dict(header=_set("dt", 0)), "`dt` must be > 0.0, got 0.0"),
+    "T-negative": (dict(header=_set("T", -1)), "`T` must be > 0.0, got -1.0"),
+    "grasp-string": (dict(header=_set("grasp", "yes")), "`grasp` must be an object, got str"),
+    "grasp-caught-string": (
+        dict(header=_set("grasp", {"caught": "no"})),
+        "`grasp.caught` must be true or false",
+    ),
+    "meta-list": (dict(header=_set("meta", [1, 2])), "`meta` must be an object, got list"),
+    "meta-grips-string": (dict(header=_set("meta.grips", "abc")), "`meta.grips` must be a list"),
+    "meta-grips-bad-origin": (
+        dict(header=_set("meta.grips", [{"t0": 0, "t1": 1, "origin": [0, "x"], "reversed": 0}])),
+        r"`meta.grips\[0\].origin\[1\]` must be a number",
+    ),
+    "meta-deep": (
+        dict(header=_set("meta.note", json.loads("[" * 500 + "]" * 500))),
+        "`meta.note` is nested more than 32 levels deep",
+    ),
+    "replan-t-applied": (
+        dict(header=_set("replans", [{**_REPLAN, "t_applied": "late"}])),
+        r"`replans\[0\].t_applied` must be a number, got str 'late'",
+    ),
+    "replan-missing-plan-arrays": (
+        dict(header=_set("replans", [{**_REPLAN, "plan": {}}])),
+        r"`replans\[0\].plan.robot` is missing",
+    ),
+    "contact-link-negative": (
+        dict(header=_set("contacts", [{**_CONTACT, "link": -3}])),
+        r"`contacts\[0\].link` must be an integer in \[0, 1000000\], got -3",
+    ),
+    "contact-link-too-large": (
+        dict(header=_set("contacts", [{**_CONTACT, "link": 7}])),
+        r"`contacts\[0\].link` is 7: the robot has 4 links",
+    ),
+    "obstacle-radius-zero": (
+        dict(header=_set("obstacles", [[0.5, 0.0, 0.0]])),
+        r"`obstacles\[0\]\[2\]` must be > 0.0",
+    ),
+    "fallbacks-huge": (dict(header=_set("fallbacks", 10**30)), "`fallbacks` must be an integer in"),
+    "energy-overflow": (dict(header=_set("energy", 10**400)), "`energy` is too large for a float"),
+    "robot-list": (dict(header=_set("robot", [1])), "`robot` must be an object"),
+    "robot-bad-lengths": (dict(header=_set("robot.lengths", "abc")), "malformed header"),
+    "unknown-key": (dict(header=_set("colour", "red")), "`colour` is an unknown key"),
+    "solve-times-nan": (
+        dict(members={"solve_times": "NAN"}),
+        "`solve_times` contains NaN or inf",
+    ),
+    "solve-times-2d": (
+        dict(members={"solve_times": "2D"}),
+        r"`solve_times` has shape \(\d+, 1\), expected \(\d+,\)",
+    ),
+}
+
+
+def _members_of(good, spec):
+    """Fills in the solve_times cases from the good run's own array."""
+    members = dict(spec.get("members") or {})
+    if members.get("solve_times") in ("NAN", "2D"):
+        st = Run.load(good).solve_times.copy()
+        if members["solve_times"] == "NAN":
+            st[1] = np.nan
+        else:
+            st = st[:, None]
+        members["solve_times"] = _npy(st)
+    return {**spec, "members": members}
+
+
+@pytest.mark.parametrize("case", list(RUN_CASES))
+def test_a_hostile_run_file_is_one_run_file_error_naming_the_field(tmp_path, files, case):
+    good = files["run"][0]
+    spec, named = RUN_CASES[case]
+    bad = _rewrite(good, tmp_path / f"{case}.npz", **_members_of(good, spec))
+    t0 = time.perf_counter()
+    with pytest.raises(br.RunFileError, match=named) as e:
+        Run.load(bad)
+    assert time.perf_counter() - t0 < 2.0
+    assert str(e.value).startswith(f"{bad}: ") and len(str(e.value)) < 400
+
+
+def test_a_lone_npy_renamed_npz_is_named(tmp_path):
+    bad = tmp_path / "lone.npz"
+    np.save(bad.with_suffix(".npy"), np.zeros(3))
+    bad.with_suffix(".npy").rename(bad)
+    for load, error in ((Run.load, br.RunFileError), (br.Plan.load, br.PlanFileError)):
+        with pytest.raises(error, match=r"not an \.npz archive \(a lone \.npy array\)"):
+            load(bad)
+
+
+def test_a_member_the_header_does_not_list_is_never_opened(tmp_path, files, monkeypatch):
+    """A body9 array in a run without bodies (the header lists none) is not decompressed."""
+    good = files["run"][0]
+    bad = _rewrite(good, tmp_path / "body9.npz", members={"body9_position": _npy(np.zeros(9))})
+    opened = []
+    real = zipfile.ZipFile.open
+
+    def spy(self, name, *args, **kwargs):
+        opened.append(getattr(name, "filename", name))
+        return real(self, name, *args, **kwargs)
+
+    monkeypatch.setattr(zipfile.ZipFile, "open", spy)
+    assert Run.load(bad).bodies == []
+    assert "body9_position.npy" not in opened and "t.npy" in opened
+
+
+PLAN_CASES = {
+    "margin-negative": (_set("margin", -5), "`margin` must be ≥ 0.0, got -5.0"),
+    "cost-abc": (_set("cost", "abc"), "`cost` must be a number, got str 'abc'"),
+    "method-unknown": (_set("method", "rk4"), "`method` must be one of"),
+    "iterations-float": (_set("iterations", 1.5), "`iterations` must be an integer"),
+    "failures-nested": (_set("failures", [["x"]]), r"`failures\[0\]` must be a string"),
+    "success-string": (_set("success", "true"), "`success` must be true or false"),
+    "obstacles-string": (_set("obstacles", "disc"), "`obstacles` must be a list"),
+}
+
+
+@pytest.mark.parametrize("case", list(PLAN_CASES))
+def test_a_hostile_plan_header_is_one_plan_file_error_naming_the_field(tmp_path, files, case):
+    edit, named = PLAN_CASES[case]
+    bad = _rewrite(files["plan"][0], tmp_path / f"{case}.npz", header=edit)
+    with pytest.raises(br.PlanFileError, match=named):
+        br.Plan.load(bad)
+
+
+def test_a_plan_with_complex_or_huge_arrays_is_refused_before_reading(tmp_path, files):
+    good = files["plan"][0]
+    for name, raw, named in (
+        ("q", _npy(np.zeros((3, 4), complex)), "`q` has dtype complex128"),
+        ("tau", _HUGE, r"`tau` claims shape \(1000000000000, 4\)"),
+        ("t", _npy(np.zeros(3))[:-8], r"`t` claims shape \(3,\) \(24 bytes\) but the member"),
+    ):
+        bad = _rewrite(good, tmp_path / f"{name}.npz", members={name: raw})
+        with pytest.raises(br.PlanFileError, match=named):
+            br.Plan.load(bad)
+
+
+@pytest.mark.parametrize(
+    "case", ["deep-json", "claims-1e12-rows", "complex-q", "meta-grips-bad-origin", "dt-0"]
+)
+@pytest.mark.parametrize("command", ["player", "animate"])
+def test_the_cli_reports_a_hostile_run_in_one_line(tmp_path, files, capsys, case, command):
+    good = files["run"][0]
+    spec, _ = RUN_CASES[case]
+    bad = _rewrite(good, tmp_path / f"{case}.npz", **_members_of(good, spec))
+    out = tmp_path / ("p.html" if command == "player" else "a.gif")
+    assert cli.run([command, str(bad), "--out", str(out)]) == cli.EXIT_BAD_INPUT
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith(f"brachiation: error: {bad}: ")
+    assert not out.exists()
+
+
+@pytest.mark.parametrize("case", ["margin-negative", "cost-abc", "lone-npy", "huge-tau"])
+def test_track_reports_a_hostile_plan_in_one_line(tmp_path, files, capsys, case):
+    bad = tmp_path / f"{case}.npz"
+    if case == "lone-npy":
+        bad.write_bytes(_npy(np.zeros(3)))
+    elif case == "huge-tau":
+        _rewrite(files["plan"][0], bad, members={"tau": _HUGE})
+    else:
+        _rewrite(files["plan"][0], bad, header=PLAN_CASES[case][0])
+    argv = ["track", "--plan", str(bad), "--out", str(tmp_path / "o")]
+    assert cli.run(argv) == cli.EXIT_BAD_INPUT
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith(f"brachiation: error: {bad}: ")

@@ -13,6 +13,7 @@ from __future__ import annotations
 import contextlib
 import fcntl
 import json
+import math
 import os
 import tempfile
 import zipfile
@@ -24,6 +25,7 @@ import numpy as np
 
 from brachiation._core import Obstacle
 from brachiation.errors import BrachiationError, FileFormatError, ParameterError
+from brachiation.schema import Invalid, clip, short
 
 HEADER = "info_json"
 """Name of the array holding the JSON header (UTF-8 bytes) in every file."""
@@ -86,56 +88,135 @@ def write(path: str | Path, fmt: str, arrays: dict, info: dict) -> Path:
     return path
 
 
+MAX_MEMBER_BYTES = 2**30
+"""Largest array a file may hold, bytes (1 GiB: a million samples of 128 float64 columns). The
+size an array's header claims is checked against it, and against the archive's own record of
+the member's size, before anything is decompressed; raise it to read larger files."""
+
+
 def read(
     path: str | Path, fmt: str, required, error=FileFormatError, optional=None
 ) -> tuple[dict, dict]:
     """``(arrays, info)`` of a file written by :func:`write` with format ``fmt``; raises
     ``error`` (a :class:`~brachiation.errors.FileFormatError`) naming the file and the problem
     when it is missing, empty, not an ``.npz``, damaged, of another format or lacks an array of
-    ``required``. Only the members it knows are read (``required``, and the names for which
-    ``optional(name)`` is true): a foreign extra member, however large, is never loaded."""
+    ``required``. Only the members it knows are read: ``required``, and those of
+    ``optional(info)`` (names the header lists, e.g. one body's arrays per body it lists); a
+    member the header does not list, however large, is never opened. Each member's ``.npy``
+    header is read first: an array that is not float64, or whose claimed shape is larger than
+    :data:`MAX_MEMBER_BYTES` or than the member itself, is refused before any of its data is
+    decompressed. A JSON header nested too deep for the parser is refused like any other
+    damage (never a ``RecursionError``)."""
     path = Path(path)
     if not path.is_file():
         raise error("file not found", path=path)
     if path.stat().st_size == 0:
         raise error("empty file (0 bytes)", path=path)
-    known = set(required) | {HEADER}
     try:
-        with path.open("rb") as fh, np.load(fh, allow_pickle=False) as z:  # numpy leaks fh
-            if not isinstance(z, np.lib.npyio.NpzFile):
-                raise ParameterError("a single .npy array, not an .npz archive")
-            names = [k for k in z.files if k in known or (optional is not None and optional(k))]
-            data = {k: z[k] for k in names}
+        with zipfile.ZipFile(path) as z:
+            members = {i.filename[:-4]: i for i in z.infolist() if i.filename.endswith(".npy")}
+            if HEADER not in members:
+                problem = f"an .npz file but not a brachiation file (no header; expected {fmt})"
+                raise error(problem, path=path)
+            info = _header(path, _member(z, members[HEADER], True), fmt, error)
+            known = set(required) | set(() if optional is None else optional(info))
+            data = {k: _member(z, members[k], False) for k in members if k in known}
+    except _Refused as e:
+        raise error(str(e), path=path) from None
     except (zipfile.BadZipFile, zlib.error, OSError, ValueError, EOFError) as e:
-        reason = str(e)
-        if "pickled" in reason or "allow_pickle" in reason:
-            reason = "not an .npz archive"
-        raise error(f"not a readable .npz file ({reason})", path=path) from None
-    if HEADER not in data:
-        problem = f"an .npz file but not a brachiation file (no header; expected {fmt})"
-        raise error(problem, path=path)
-    try:
-        info = json.loads(bytes(data.pop(HEADER)).decode())
-    except (UnicodeDecodeError, json.JSONDecodeError) as e:
-        raise error(f"corrupt header ({e})", path=path) from None
-    if not isinstance(info, dict) or info.get("format") != fmt:
-        got = info.get("format") if isinstance(info, dict) else None
-        raise error(f"unknown format {got!r}, expected {fmt}", path=path)
+        if isinstance(e, FileFormatError):
+            raise
+        reason = str(e) or type(e).__name__
+        if isinstance(e, zipfile.BadZipFile) and "not a zip file" in reason:
+            reason = "not an .npz archive" + (" (a lone .npy array)" if _is_npy(path) else "")
+        raise error(f"not a readable .npz file ({clip(reason)})", path=path) from None
     missing = sorted(set(required) - set(data))
     if missing:
         raise error(f"missing arrays {missing}", path=path)
     return data, info
 
 
-def decode(path, info: dict, build, error=FileFormatError):
-    """``build(info)``, with a header that lacks a key or holds a wrong value reported as
-    ``error`` naming the file (a bad robot in a file is a bad file)."""
+def _header(path: Path, raw: np.ndarray, fmt: str, error) -> dict:
+    """The JSON header of format ``fmt`` in the bytes ``raw``."""
     try:
-        return build(info)
-    except (KeyError, TypeError, IndexError, ValueError) as e:
+        info = json.loads(raw.tobytes().decode())
+    except (UnicodeDecodeError, json.JSONDecodeError) as e:
+        raise error(f"corrupt header ({clip(str(e))})", path=path) from None
+    except RecursionError:
+        raise error("corrupt header (JSON nested too deep)", path=path) from None
+    except ValueError as e:  # an integer of more digits than Python converts
+        raise error(f"corrupt header ({clip(str(e))})", path=path) from None
+    if not isinstance(info, dict) or info.get("format") != fmt:
+        got = info.get("format") if isinstance(info, dict) else None
+        raise error(f"unknown format {short(got)}, expected {fmt}", path=path)
+    return info
+
+
+class _Refused(Exception):
+    """A member refused on its header (the message says why)."""
+
+
+def _is_npy(path: Path) -> bool:
+    with path.open("rb") as f:
+        return f.read(6) == b"\x93NUMPY"
+
+
+def _member(z: zipfile.ZipFile, info: zipfile.ZipInfo, header: bool) -> np.ndarray:
+    """The array of member ``info``: its ``.npy`` header read and checked (dtype float64, or
+    uint8 for the JSON ``header``; the claimed size within :data:`MAX_MEMBER_BYTES` and equal to
+    the member's) before its data is decompressed, exactly that many bytes."""
+    name = info.filename[:-4]
+    with z.open(info) as f:
+        version = np.lib.format.read_magic(f)
+        if version == (1, 0):
+            shape, fortran, dtype = np.lib.format.read_array_header_1_0(f)
+        elif version == (2, 0):
+            shape, fortran, dtype = np.lib.format.read_array_header_2_0(f)
+        else:
+            raise _Refused(f"array `{name}` has an unsupported .npy version {version}")
+        want = "u" if header else "f"
+        if dtype.kind != want or dtype.itemsize != (1 if header else 8) or dtype.hasobject:
+            expected = "uint8" if header else "float64"
+            raise _Refused(f"array `{name}` has dtype {dtype}, expected {expected}")
+        if header and len(shape) != 1:
+            raise _Refused(f"array `{name}` must be 1-D, got shape {shape}")
+        nbytes = math.prod(shape) * dtype.itemsize
+        if nbytes > MAX_MEMBER_BYTES:
+            raise _Refused(
+                f"array `{name}` claims shape {shape} ({nbytes:.3g} bytes), more than "
+                f"io.MAX_MEMBER_BYTES = {MAX_MEMBER_BYTES:.3g}; raise it to read larger files"
+            )
+        if f.tell() + nbytes != info.file_size:
+            raise _Refused(
+                f"array `{name}` claims shape {shape} ({nbytes} bytes) but the member holds "
+                f"{info.file_size - f.tell()} bytes of data"
+            )
+        raw = f.read(nbytes)
+        if len(raw) != nbytes or f.read(1):  # reading to the end checks the CRC too
+            raise _Refused(f"array `{name}` is truncated")
+    a = np.frombuffer(raw, dtype=dtype).reshape(shape, order="F" if fortran else "C")
+    return a.astype(np.uint8 if header else np.float64)  # native byte order, writable copy
+
+
+def decode(path, info: dict, build, error=FileFormatError, schema=None):
+    """``build(schema(info))``: the header checked by ``schema`` (a
+    :class:`brachiation.schema.Record`; a refused field is reported as ``error`` naming the
+    file and the field), then built. A header that lacks a key or holds a value the
+    constructors refuse is ``error`` too (a bad robot in a file is a bad file), and so is
+    anything else a hostile header can provoke in them (``RecursionError``, ``OverflowError``,
+    ``MemoryError``, ``AttributeError``): the file boundary lets only ``error`` out."""
+    try:
+        return build(info if schema is None else schema(info))
+    except Invalid as e:
+        raise error(f"header field {e}", path=path) from None
+    except (KeyError, TypeError, IndexError, ValueError, AttributeError) as e:
         if isinstance(e, BrachiationError) and not isinstance(e, ValueError):
             raise
-        raise error(f"malformed header ({type(e).__name__}: {e})", path=path) from None
+        if isinstance(e, FileFormatError):
+            raise error(e.problem, path=path) from None
+        raise error(f"malformed header ({type(e).__name__}: {clip(str(e))})", path=path) from None
+    except (RecursionError, OverflowError, MemoryError) as e:
+        raise error(f"malformed header ({type(e).__name__})", path=path) from None
 
 
 @contextlib.contextmanager

@@ -7,18 +7,18 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from brachiation import io
+from brachiation import io, schema
 from brachiation._core import BodyTrajectory, ContactEvent, Robot
 from brachiation.catching import Catch
 from brachiation.errors import ParameterError, RunFileError
 from brachiation.planning import Plan
 from brachiation.planning.trajectory import ARRAYS as PLAN_ARRAYS
+from brachiation.planning.trajectory import HEADER as PLAN_HEADER
 from brachiation.replan import Replan
 
 __all__ = ["FORMAT", "MISS_TOLERANCE", "Run", "run_status"]
@@ -113,21 +113,11 @@ class Run:
     @classmethod
     def load(cls, path) -> Run:
         """Reads a run written by :meth:`save` (the same types as a run from :func:`track`);
-        raises :class:`~brachiation.errors.RunFileError` naming the file and the problem."""
-        data, info = io.read(path, FORMAT, ARRAYS, RunFileError, optional=_KNOWN_ARRAY.fullmatch)
-        run = io.decode(path, info, lambda m: _from_file(cls, data, m), RunFileError)
-        n, k1 = run.robot.n, run.t.size
-        shapes = {"q": (k1, n), "qd": (k1, n), "tau": (k1 - 1, n - 1), "tip": (k1, 2)}
-        shapes.update(tip_ref=(k1, 2), q_ref=(k1, n), qd_ref=(k1, n), tau_ref=(k1 - 1, n - 1))
-        for name, shape in shapes.items():
-            a = getattr(run, name)
-            if a.shape != shape:
-                raise RunFileError(f"`{name}` has shape {a.shape}, expected {shape}", path=path)
-            if not np.all(np.isfinite(a)):
-                raise RunFileError(f"`{name}` contains NaN or inf", path=path)
-        if run.t.ndim != 1 or not np.all(np.isfinite(run.t)) or np.any(np.diff(run.t) <= 0.0):
-            raise RunFileError("`t` must be finite and strictly increasing", path=path)
-        return run
+        raises :class:`~brachiation.errors.RunFileError` naming the file and the problem:
+        every header field is checked for type and range (:data:`HEADER`) and every array for
+        shape and finiteness before any object is built."""
+        data, info = io.read(path, FORMAT, ARRAYS, RunFileError, optional=_listed_arrays)
+        return io.decode(path, info, lambda m: _from_file(cls, data, m), RunFileError, HEADER)
 
     @property
     def tip_error(self) -> np.ndarray:
@@ -185,11 +175,112 @@ of a re-plan's plan only its arrays, method and margin)."""
 ARRAYS = ("t", "q", "qd", "tau", "tip", "tip_ref", "q_ref", "qd_ref", "tau_ref", "solve_times")
 """The run's arrays (:class:`Run`'s first fields), stored as they are."""
 _SCALARS = ("energy", "energy_abs", "fallbacks", "status", "controller", "dt", "T", "completed")
-_KNOWN_ARRAY = re.compile(rf"body\d+_(position|velocity|spin)|replan\d+_({'|'.join(PLAN_ARRAYS)})")
-"""The per-body and per-re-plan arrays of a run file (the only other members read)."""
+
+
+def _listed_arrays(info: dict) -> list[str]:
+    """The per-body and per-re-plan arrays the header ``info`` lists (the only other members
+    of a run file that are read; ``info`` is not checked yet: a malformed list lists none)."""
+    bodies, replans = info.get("bodies"), info.get("replans")
+    names = []
+    if isinstance(bodies, list):
+        names += [f"body{i}_{k}" for i in range(len(bodies)) for k in _BODY]
+    if isinstance(replans, list):
+        for i, r in enumerate(replans):
+            if isinstance(r, dict) and r.get("plan") is not None:
+                names += [f"replan{i}_{k}" for k in PLAN_ARRAYS]
+    return names
+
+
+_BODY = ("position", "velocity", "spin")
 _CONTACT = ("t", "link", "body", "obstacle", "other_body", "impulse", "point", "normal", "gap")
 _REPLAN = tuple(f.name for f in dataclasses.fields(Replan) if f.name != "plan")
 """A re-plan's fields in the run file's header (its plan: :meth:`Plan.to_arrays`)."""
+
+_S = schema
+_TIME = _S.Real()
+_OBSTACLE = _S.Row(_S.Real(), _S.Real(), _S.Real(gt=0.0))
+_INDEX = _S.Nullable(_S.Int(0, 1_000_000))
+_CATCH = _S.Record(
+    {"caught": _S.Bool()},
+    {
+        "t": _S.Nullable(_TIME),
+        "speed": _S.Nullable(_S.Real(lo=0.0)),
+        "energy_lost": _S.Nullable(_S.Real()),
+        "distance": _S.Nullable(_S.Real(lo=0.0)),
+        "reason": _S.Nullable(_S.Str()),
+        "max_drift": _S.Real(lo=0.0),
+    },
+)
+_GRIP = _S.Record(
+    {"t0": _TIME, "t1": _TIME, "origin": _S.point(), "reversed": _S.Bool()},
+)
+_META = _S.Record(
+    {},
+    {
+        "label": _S.Str(max_len=200),
+        "controller": _S.Str(max_len=200),
+        "origin": _S.point(),
+        "grips": _S.List(_GRIP, min_len=1),
+        "catches": _S.List(_CATCH),
+        "ladder": _S.Bool(),
+        "swing": _S.Int(),
+    },
+    extra=_S.Json(),
+)
+"""A run's ``meta``: free JSON annotations (32 levels at most), with the keys the player and
+the ladder read typed."""
+_REPLAN_HEADER = _S.Record(
+    {
+        "t_detect": _TIME,
+        "t_trigger": _TIME,
+        "t_start": _TIME,
+        "reason": _S.Str(max_len=200),
+        "value": _S.Real(nan=True, inf=True),
+        "solve_time": _S.Real(lo=0.0),
+        "success": _S.Bool(),
+        "status": _S.Str(),
+        "plan": _S.Nullable(PLAN_HEADER),
+        "t_applied": _S.Nullable(_TIME),
+        "overrun": _S.Bool(),
+        "check_time": _S.Real(lo=0.0),
+    }
+)
+_CONTACT_HEADER = _S.Record(
+    {
+        "t": _TIME,
+        "link": _INDEX,
+        "body": _INDEX,
+        "obstacle": _INDEX,
+        "other_body": _INDEX,
+        "impulse": _S.point(),
+        "point": _S.point(),
+        "normal": _S.point(),
+        "gap": _S.Real(),
+    }
+)
+HEADER = _S.Record(
+    {
+        "format": _S.Str(),
+        "robot": _S.Record({}, extra=_S.Json(4)),  # its values are the core's to check
+        "target": _S.Nullable(_S.point()),
+        "obstacles": _S.List(_OBSTACLE),
+        "bodies": _S.List(_S.Record({"radius": _S.Real(gt=0.0), "mass": _S.Real(gt=0.0)})),
+        "contacts": _S.List(_CONTACT_HEADER),
+        "meta": _META,
+        "replans": _S.List(_REPLAN_HEADER),
+        "energy": _S.Real(),
+        "energy_abs": _S.Real(lo=0.0),
+        "fallbacks": _S.Int(),
+        "status": _S.Str(),
+        "controller": _S.Str(max_len=200),
+        "dt": _S.Real(gt=0.0),
+        "T": _S.Real(gt=0.0),
+        "completed": _S.Bool(),
+    },
+    {"grasp": _S.Nullable(_CATCH)},
+)
+"""What a run file's header may hold (:mod:`brachiation.schema`): every field typed, times
+and positions finite, sizes and counts non-negative, ``dt`` and ``T`` positive."""
 
 
 def _plain(v):
@@ -213,12 +304,38 @@ def _replan_to_dict(r: Replan) -> dict:
 def _replan_from_file(i: int, d: dict, data: dict) -> Replan:
     plan = None
     if d["plan"] is not None:
+        missing = [k for k in PLAN_ARRAYS if f"replan{i}_{k}" not in data]
+        if missing:
+            raise schema.Invalid(f"replan{i}_{missing[0]}", "is missing (the header lists it)")
         arrays = {k: data[f"replan{i}_{k}"] for k in PLAN_ARRAYS}
         plan = Plan.from_arrays(arrays, d["plan"])
     return Replan(**{k: d[k] for k in _REPLAN}, plan=plan)
 
 
 def _from_file(cls, data: dict, m: dict) -> Run:
+    """The run of a checked header ``m`` and its arrays ``data``: every array's shape and
+    finiteness is checked against the robot and ``t`` (:func:`brachiation.schema.arrays`)
+    before an object is built."""
+    robot = Robot.from_dict(m["robot"])
+    t = data["t"]
+    if t.ndim != 1 or t.size < 1:
+        raise schema.Invalid("t", f"must be a non-empty 1-D array, got shape {t.shape}")
+    n, k1 = robot.n, t.size
+    shapes = {"t": (k1,), "q": (k1, n), "qd": (k1, n), "tau": (k1 - 1, n - 1), "tip": (k1, 2)}
+    shapes |= {"tip_ref": (k1, 2), "q_ref": (k1, n), "qd_ref": (k1, n), "tau_ref": (k1 - 1, n - 1)}
+    shapes |= {"solve_times": (k1 - 1,)}
+    schema.arrays(data, shapes)
+    if np.any(np.diff(t) <= 0.0):
+        raise schema.Invalid("t", "must be finite and strictly increasing")
+    if np.any(data["solve_times"] < 0.0):
+        raise schema.Invalid("solve_times", "must be ≥ 0 s")
+    if m["fallbacks"] > k1 - 1:
+        raise schema.Invalid("fallbacks", f"is {m['fallbacks']}, more than the {k1 - 1} steps")
+    for i in range(len(m["bodies"])):
+        for k, shape in (("position", (k1, 2)), ("velocity", (k1, 2)), ("spin", (k1,))):
+            if f"body{i}_{k}" not in data:
+                raise schema.Invalid(f"body{i}_{k}", "is missing (the header lists the body)")
+            schema.arrays(data, {f"body{i}_{k}": shape})
     bodies = [
         BodyTrajectory(
             position=data[f"body{i}_position"],
@@ -229,7 +346,16 @@ def _from_file(cls, data: dict, m: dict) -> Run:
         )
         for i, b in enumerate(m["bodies"])
     ]
-    robot = Robot.from_dict(m["robot"])
+    for i, c in enumerate(m["contacts"]):
+        if c["link"] is not None and c["link"] >= n:
+            raise schema.Invalid(f"contacts[{i}].link", f"is {c['link']}: the robot has {n} links")
+        for key, count in (("body", len(bodies)), ("other_body", len(bodies))):
+            if c[key] is not None and c[key] >= count:
+                raise schema.Invalid(f"contacts[{i}].{key}", f"is {c[key]}: {count} bodies")
+        if c["obstacle"] is not None and c["obstacle"] >= len(m["obstacles"]):
+            raise schema.Invalid(
+                f"contacts[{i}].obstacle", f"is {c['obstacle']}: {len(m['obstacles'])} obstacles"
+            )
     obstacles = io.obstacles_from_list(m["obstacles"])
     replans = [_replan_from_file(i, d, data) for i, d in enumerate(m["replans"])]
     return cls(

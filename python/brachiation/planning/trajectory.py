@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 from scipy.interpolate import CubicHermiteSpline
 
-from brachiation import io, validate
+from brachiation import io, schema, validate
 from brachiation._core import Robot, simulate
 from brachiation.errors import ParameterError, PlanFileError, ShapeError
 from brachiation.planning.limits import DEFAULT_MARGIN
@@ -34,6 +34,25 @@ _META = {
 }
 """The header's scalar fields and their JSON types (a numpy scalar is written as its Python
 value)."""
+HEADER = schema.Record(
+    {
+        "robot": schema.Record({}, extra=schema.Json(4)),  # its values are the core's to check
+        "obstacles": schema.List(schema.Row(schema.Real(), schema.Real(), schema.Real(gt=0.0))),
+        "failures": schema.List(schema.Str()),
+        "method": schema.Str(METHODS),
+        "success": schema.Bool(),
+        "status": schema.Str(),
+        "cost": schema.Real(nan=True, inf=True),
+        "solve_time": schema.Real(lo=0.0, nan=True),
+        "iterations": schema.Int(),
+        "replay_error": schema.Real(lo=0.0, nan=True, inf=True),
+        "margin": schema.Real(lo=0.0),
+    },
+    {"format": schema.Str()},
+)
+"""What a plan's header may hold (:mod:`brachiation.schema`), in a plan file and in a run
+file's re-plans: every field typed, ``margin`` finite and ≥ 0 m, times and counts ≥ 0 (NaN
+where the solver reported none)."""
 
 
 def _hermite(t_knots, y, dy, t):
@@ -267,7 +286,8 @@ class Plan:
         """Reads a plan written by :meth:`save`; raises
         :class:`~brachiation.errors.PlanFileError` naming the file and the problem."""
         arrays, header = io.read(path, FORMAT, ARRAYS, PlanFileError)
-        return io.decode(path, header, lambda h: cls.from_arrays(arrays, h), PlanFileError)
+        build = lambda h: cls.from_arrays(arrays, h)  # noqa: E731
+        return io.decode(path, header, build, PlanFileError, HEADER)
 
     def __repr__(self) -> str:
         return (
@@ -278,4 +298,4 @@ class Plan:
         )
 
 
-__all__ = ["ARRAYS", "METHODS", "Plan"]
+__all__ = ["ARRAYS", "HEADER", "METHODS", "Plan"]
