@@ -22,7 +22,7 @@ import pytest
 from matplotlib import animation
 
 import brachiation as br
-from brachiation import animate, io
+from brachiation import animate, config, io
 from brachiation.experiments import executor, sweep
 from brachiation.planning import planner as planner_module
 from brachiation.planning import transcription
@@ -490,3 +490,68 @@ def test_time_grids_are_refused_before_allocation_and_any_step_is_judged(paper_p
         run = br.track(robot, plan, controller=controller, dt=1e10)
         assert run.t.tolist() == [0.0, 1e10]
         assert "missed the bar" in run.status or "fell back" in run.status, run.status
+
+
+# ------------------------------------------------------------------------- configs and locks
+@pytest.mark.parametrize("depth", [900, 5000, 100_000])
+def test_a_config_nested_too_deep_is_one_config_error(tmp_path, depth):
+    path = tmp_path / "deep.toml"
+    path.write_text("[scenario]\nq0 = " + "[" * depth + "]" * depth + "\n")
+    t0 = time.perf_counter()
+    with pytest.raises(br.ConfigError, match="nested too deep") as e:
+        config.load(path)
+    assert time.perf_counter() - t0 < 1.0 and e.value.path == str(path)
+
+
+HUGE = "y" * 20_000_000
+
+
+@pytest.mark.parametrize(
+    ("body", "named"),
+    [
+        (f'[scenario]\nmethod = "{HUGE}"\n', "scenario.method"),
+        (f'[scenario]\nq0 = ["{HUGE}"]\n', "scenario.q0"),
+        (f'[scenario]\nobstacles = "{HUGE}"\n', "scenario.obstacles"),
+        (f'[robot]\nlengths = [1, 2, 3, "{HUGE}"]\n', "robot.lengths"),
+        (f'[robot]\nr2 = "{HUGE}"\n', "robot.r2"),
+        (f"[robot]\nx{HUGE} = 1\n", r"\[robot\]: unknown key"),
+        (f'[mpc]\nhorizon = "{HUGE}"\n', "horizon"),
+        (f"[mpc]\nx{HUGE} = 1\n", r"\[mpc\]: unknown key"),
+        (f'[mpc]\nobstacles = [[1, 2, "{HUGE}"]]\n', "obstacles"),
+        (f"x{HUGE} = 1\n", "unknown table"),
+    ],
+)
+def test_a_config_error_echoes_a_huge_value_shortened(tmp_path, body, named):
+    path = tmp_path / "big.toml"
+    path.write_text(body)
+    with pytest.raises(br.ConfigError, match=named) as e:
+        config.load(path)
+    assert len(str(e.value)) < len(str(path)) + 320
+    assert "yyy..." in str(e.value) or "yyy" not in str(e.value)
+
+
+def _hold_lock(path, ready, done):
+    with io.exclusive(path, "sweep"):
+        path.write_text("9" * 40)  # a pid no C long holds, as a foreign lock file may
+        ready.set()
+        done.wait(10)
+
+
+def test_a_lock_holding_a_pid_too_large_for_a_c_long_is_only_text(tmp_path):
+    stale = tmp_path / "stale.lock"
+    stale.write_text("9" * 40)
+    with io.exclusive(stale, "sweep"):  # its owner is gone: taken over
+        assert stale.read_text() == str(os.getpid())
+    held = tmp_path / "held.lock"
+    ctx = multiprocessing.get_context("fork")
+    ready, done = ctx.Event(), ctx.Event()
+    proc = ctx.Process(target=_hold_lock, args=(held, ready, done))
+    proc.start()
+    try:
+        assert ready.wait(10)
+        with pytest.raises(br.ParameterError, match=r"another sweep \(process 9+\)"):
+            with io.exclusive(held, "sweep"):
+                pass
+    finally:
+        done.set()
+        proc.join(10)

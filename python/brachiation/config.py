@@ -50,6 +50,7 @@ from brachiation._core import MonitorSettings, MPCSettings, Obstacle, Robot, TVL
 from brachiation.errors import BrachiationError, ConfigError
 from brachiation.planning.limits import DEFAULT_KNOT_DT, DEFAULT_MARGIN
 from brachiation.planning.trajectory import METHODS
+from brachiation.schema import clip, short
 
 PAPER_Q0 = (-2.35, 0.0, -1.55, 0.0)
 PAPER_TARGET = (0.8, 0.0)
@@ -97,14 +98,14 @@ def robot_from_table(t: dict) -> Robot:
     unknown = set(t) - _ROBOT_KEYS
     if unknown:
         raise ConfigError(
-            f"[robot]: unknown key(s) {sorted(unknown)}; allowed {sorted(_ROBOT_KEYS)}"
+            f"[robot]: unknown key(s) {short(sorted(unknown))}; allowed {sorted(_ROBOT_KEYS)}"
         )
     if not isinstance(t, dict):
-        raise ConfigError(f"`robot` must be a table ([robot]), got {t!r}")
+        raise ConfigError(f"`robot` must be a table ([robot]), got {short(t)}")
     if "r2" in t:
         extra = set(t) - {"r2"}
         if extra:
-            raise ConfigError(f"[robot]: r2 cannot be combined with {sorted(extra)}")
+            raise ConfigError(f"[robot]: r2 cannot be combined with {short(sorted(extra))}")
         return Robot.paper_with_ratio(_number("robot.r2", t["r2"]))
     for k in ("lengths", "masses", "coms", "inertias"):
         if k in t:
@@ -122,12 +123,12 @@ def _floats(name: str, v, length: int | None = None) -> tuple[float, ...]:
     """``v`` as a tuple of finite floats (ints and floats only: a string, a bool or a complex
     number is refused naming the key ``name``)."""
     if not isinstance(v, list | tuple) or not all(_is_real(x) for x in v):
-        raise ConfigError(f"{name} must be a list of numbers, got {v!r}") from None
+        raise ConfigError(f"{name} must be a list of numbers, got {short(v)}") from None
     out = tuple(float(x) for x in v)
     if length is not None and len(out) != length:
         raise ConfigError(f"{name} must have {length} entries, got {len(out)}")
     if not all(np.isfinite(out)):
-        raise ConfigError(f"{name} must be finite, got {out}")
+        raise ConfigError(f"{name} must be finite, got {short(out)}")
     return out
 
 
@@ -139,12 +140,12 @@ def _number(name: str, v, *, minimum: float | None = None, positive: bool = Fals
     """``v`` as a finite float (ints and floats only), ``> 0`` with ``positive``, ``≥ minimum``
     when given; errors name the key ``name``."""
     if not _is_real(v) or not math.isfinite(float(v)):
-        raise ConfigError(f"{name} must be a finite number, got {v!r}")
+        raise ConfigError(f"{name} must be a finite number, got {short(v)}")
     v = float(v)
     if positive and v <= 0.0:
-        raise ConfigError(f"{name} must be > 0, got {v!r}")
+        raise ConfigError(f"{name} must be > 0, got {short(v)}")
     if minimum is not None and v < minimum:
-        raise ConfigError(f"{name} must be ≥ {minimum}, got {v!r}")
+        raise ConfigError(f"{name} must be ≥ {minimum}, got {short(v)}")
     return v
 
 
@@ -174,18 +175,23 @@ def settings_from(name: str, values: dict, base=None, where: str | None = None):
     kinds = dict(cls.FIELDS)
     unknown = sorted(set(values) - set(kinds))
     if unknown:
-        raise ConfigError(f"{where}: unknown key(s) {unknown}; valid keys: {', '.join(kinds)}")
+        valid = ", ".join(kinds)
+        raise ConfigError(f"{where}: unknown key(s) {short(unknown)}; valid keys: {valid}")
     try:
         given = {k: settings_value(kinds[k], v) for k, v in values.items()}
         return cls(**{**(cls() if base is None else base).to_dict(), **given})
     except BrachiationError as e:
-        raise ConfigError(f"{where}: {e}") from None
+        msg = str(e)
+        for v in values.values():  # the core echoes a refused value whole: shorten it
+            if isinstance(v, str | list) and len(repr(v)) > 80:
+                msg = msg.replace(repr(v), short(v))
+        raise ConfigError(f"{where}: {clip(msg, 300)}") from None
 
 
 def _table(data: dict, name: str, path) -> dict:
     t = data.get(name, {})
     if not isinstance(t, dict):
-        raise ConfigError(f"`{name}` must be a table ([{name}]), got {t!r}", path=path)
+        raise ConfigError(f"`{name}` must be a table ([{name}]), got {short(t)}", path=path)
     return t
 
 
@@ -215,7 +221,9 @@ def load(path: str | Path | None, base: Scenario | None = None) -> Scenario:
             f"not a UTF-8 text file ({e.reason} at byte {e.start})", path=path
         ) from None
     except tomllib.TOMLDecodeError as e:
-        raise ConfigError(f"malformed config ({e})", path=path) from None
+        raise ConfigError(f"malformed config ({clip(str(e), 300)})", path=path) from None
+    except RecursionError:  # tomllib recurses once per nesting level
+        raise ConfigError("malformed config (nested too deep)", path=path) from None
     try:
         return _scenario(data, base)
     except ConfigError as e:
@@ -223,20 +231,22 @@ def load(path: str | Path | None, base: Scenario | None = None) -> Scenario:
             raise
         raise ConfigError(e.problem, path=path) from None
     except ValueError as e:  # the core's checks of a robot table (ParameterError, ShapeError)
-        raise ConfigError(f"[robot]: {e}", path=path) from None
+        raise ConfigError(f"[robot]: {clip(str(e), 300)}", path=path) from None
+    except (RecursionError, OverflowError, MemoryError) as e:  # a hostile value in a table
+        raise ConfigError(f"malformed config ({type(e).__name__})", path=path) from None
 
 
 def _scenario(data: dict, base: Scenario) -> Scenario:
     tables = ["robot", "scenario", *SETTINGS_TABLES]
     unknown = set(data) - set(tables)
     if unknown:
-        raise ConfigError(f"unknown table(s) {sorted(unknown)}; allowed {', '.join(tables)}")
+        raise ConfigError(f"unknown table(s) {short(sorted(unknown))}; allowed {', '.join(tables)}")
     robot = robot_from_table(_table(data, "robot", None)) if "robot" in data else base.robot
     s = _table(data, "scenario", None)
     bad = set(s) - _SCENARIO_KEYS
     if bad:
         raise ConfigError(
-            f"[scenario]: unknown key(s) {sorted(bad)}; allowed {sorted(_SCENARIO_KEYS)}"
+            f"[scenario]: unknown key(s) {short(sorted(bad))}; allowed {sorted(_SCENARIO_KEYS)}"
         )
     settings = {
         name: settings_from(name, _table(data, name, None), getattr(base, name))
@@ -251,7 +261,7 @@ def _scenario(data: dict, base: Scenario) -> Scenario:
     if "obstacles" in s:
         if not isinstance(s["obstacles"], list):
             raise ConfigError(
-                f"scenario.obstacles must be a list of [x, y, radius], got {s['obstacles']!r}"
+                f"scenario.obstacles must be a list of [x, y, radius], got {short(s['obstacles'])}"
             )
         obstacles = []
         for i, o in enumerate(s["obstacles"]):
@@ -265,7 +275,7 @@ def _scenario(data: dict, base: Scenario) -> Scenario:
     T = _number("scenario.T", s["T"], minimum=0.0) if "T" in s else base.T
     method = s.get("method", base.method)
     if method not in METHODS:
-        raise ConfigError(f"scenario.method must be one of {METHODS}, got {method!r}")
+        raise ConfigError(f"scenario.method must be one of {METHODS}, got {short(method)}")
     return replace(
         base,
         robot=robot,
