@@ -398,3 +398,18 @@ def test_track_reports_a_hostile_plan_in_one_line(tmp_path, files, capsys, case)
     assert cli.run(argv) == cli.EXIT_BAD_INPUT
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and err.startswith(f"brachiation: error: {bad}: ")
+
+
+def test_a_full_disk_names_the_file_being_written(tmp_path, files, monkeypatch, capsys):
+    def full(*args, **kwargs):
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(np, "savez_compressed", full)
+    path = tmp_path / "run.npz"
+    with pytest.raises(OSError, match="No space left on device") as e:
+        Run.load(files["run"][0]).save(path)
+    assert e.value.errno == 28 and e.value.filename == str(path) and str(path) in str(e.value)
+    argv = ["track", "--plan", str(files["plan"][0]), "--out", str(tmp_path / "o")]
+    assert cli.run(argv) == cli.EXIT_BAD_INPUT
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "No space left on device" in err and "run.npz" in err

@@ -49,6 +49,9 @@ def atomic(path: str | Path, suffix: str = ".tmp") -> Iterator[Path]:
     the file gets the usual permissions (``0666`` less the umask). ``suffix`` ends the
     temporary name, for writers that pick the format from it (``.tmp.gif``).
 
+    An ``OSError`` without a file name (a full disk: ``ENOSPC``) is raised again naming
+    ``path``, so every message says which write failed.
+
     The temporary name carries the writer's pid: one left behind by a writer killed outright
     (``kill -9``) is removed by the next write of ``path`` once that process is gone."""
     path = Path(path)
@@ -63,6 +66,12 @@ def atomic(path: str | Path, suffix: str = ".tmp") -> Iterator[Path]:
         os.umask(umask)
         os.chmod(tmp, 0o666 & ~umask)
         os.replace(tmp, path)
+    except OSError as e:
+        Path(tmp).unlink(missing_ok=True)
+        if e.filename is not None or e.errno is None:
+            raise
+        # A write cut off (ENOSPC, EDQUOT, EFBIG) names no file: name the one being written.
+        raise type(e)(e.errno, f"{e.strerror} (writing {path})", str(path)) from e
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
