@@ -555,3 +555,21 @@ def test_a_lock_holding_a_pid_too_large_for_a_c_long_is_only_text(tmp_path):
     finally:
         done.set()
         proc.join(10)
+
+
+@pytest.mark.parametrize("center", [(1e300, 0.0), (0.0, -1e160), (2e6, 0.0)])
+def test_an_obstacle_at_a_non_physical_distance_is_refused_naming_the_limit(paper_plan, center):
+    """(1e300, 0) was reported "-0.1 m from q0"; (1e160, 0) made the contact simulation panic."""
+    robot = br.Robot.paper()
+    disc = br.Obstacle(center=center, radius=0.1)
+    named = r"`obstacles\[0\]` at .* beyond 1e\+06 m \(validate.MAX_COORDINATE\)"
+    with pytest.raises(br.ParameterError, match=named):
+        br.plan(robot, Q0, (0.8, 0.0), obstacles=[disc])
+    with pytest.raises(br.ParameterError, match=named):
+        br.track(robot, paper_plan, obstacles=[disc], duration=0.01)
+
+
+def test_an_obstacle_far_but_physical_is_out_of_reach_and_harmless(paper_plan):
+    disc = br.Obstacle(center=(1e5, 0.0), radius=0.1)
+    run = br.track(br.Robot.paper(), paper_plan, obstacles=[disc], duration=0.01)
+    assert run.contacts == [] and run.status == "ok"

@@ -155,6 +155,7 @@ def track(
     raw = [(p.t, p.link, p.force[0], p.force[1], p.duration, p.s) for p in push_list]
     # Validates bodies, obstacles, restitution and friction; used only if there is something.
     given = {"restitution": restitution, "friction": friction}
+    obstacles = list(validate.obstacles(obstacles))
     contact = _core.ContactModel(
         plant, bodies, obstacles, **{k: v for k, v in given.items() if v is not None}
     )

@@ -135,8 +135,15 @@ def weight(w, name: str, size: int, default: float | None = None) -> np.ndarray 
     return 0.5 * (a + a.T)
 
 
+MAX_COORDINATE = 1e6
+"""Largest obstacle coordinate or radius taken, m (1000 km from the grip). Beyond it a scene is
+not physical, and the core's distance queries, which square coordinates, lose the distance:
+a disc at (1e160, 0) m was reported "-0.1 m from q0" and made the contact simulation panic."""
+
+
 def obstacles(x, name: str = "obstacles") -> tuple[Obstacle, ...]:
-    """``x`` as a tuple of :class:`~brachiation.Obstacle` (``None`` → empty; one → a 1-tuple)."""
+    """``x`` as a tuple of :class:`~brachiation.Obstacle` (``None`` → empty; one → a 1-tuple),
+    each within :data:`MAX_COORDINATE` of the grip."""
     if x is None:
         return ()
     if isinstance(x, Obstacle):
@@ -149,6 +156,14 @@ def obstacles(x, name: str = "obstacles") -> tuple[Obstacle, ...]:
         if not isinstance(o, Obstacle):
             raise ParameterError(
                 f"`{name}[{i}]` must be a brachiation.Obstacle, got {type(o).__name__}"
+            )
+        far = max(abs(float(o.center[0])), abs(float(o.center[1])), float(o.radius))
+        if far > MAX_COORDINATE:
+            raise ParameterError(
+                f"`{name}[{i}]` at ({o.center[0]:.3g}, {o.center[1]:.3g}) m, radius "
+                f"{o.radius:.3g} m: coordinates beyond {MAX_COORDINATE:g} m "
+                "(validate.MAX_COORDINATE) are not a physical scene; the distance queries "
+                "would lose the distance"
             )
     return obs
 
