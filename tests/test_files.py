@@ -3,6 +3,7 @@
 result files are written atomically; readers load only the members they know."""
 
 import json
+import re
 import time
 import zipfile
 
@@ -413,3 +414,59 @@ def test_a_full_disk_names_the_file_being_written(tmp_path, files, monkeypatch, 
     assert cli.run(argv) == cli.EXIT_BAD_INPUT
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "No space left on device" in err and "run.npz" in err
+
+
+# ------------------------------------------------------------------------- the CLI's one line
+def test_casadi_warnings_do_not_come_before_the_one_line_error(tmp_path, capsys):
+    """T = 0.01 s: one knot, an overconstrained NLP, a CasADi WARNING per guess."""
+    assert cli.run(["plan", "--T", "0.01", "--out", str(tmp_path)]) == cli.EXIT_SOLVER
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith("brachiation: error: no verified plan")
+
+
+@pytest.mark.filterwarnings("default::RuntimeWarning")
+@pytest.mark.parametrize("fails", [True, False])
+def test_held_warnings_are_dropped_on_an_error_and_replayed_on_success(
+    tmp_path, capsys, monkeypatch, fails
+):
+    import sys
+    import warnings
+
+    def command(a, sc):
+        warnings.warn("overflow encountered in dot", RuntimeWarning, stacklevel=1)
+        sys.stderr.write('CasADi - 2026-12-17 WARNING("NLP is overconstrained") [nlpsol.cpp]\n')
+        sys.stderr.write("progress 50%\r")
+        if fails:
+            raise br.ParameterError("`q0` is bad")
+
+    monkeypatch.setattr(cli, "_cmd_plan", command)
+    code = cli.run(["plan", "--out", str(tmp_path)])
+    err = capsys.readouterr().err
+    if fails:
+        assert code == cli.EXIT_BAD_INPUT
+        assert err == "progress 50%\rbrachiation: error: `q0` is bad\n"
+    else:
+        assert code == 0 and err.startswith("progress 50%\rCasADi - ")
+        assert "RuntimeWarning: overflow encountered in dot" in err
+
+
+@pytest.mark.parametrize(
+    ("argv", "says"),
+    [
+        (["sweep", "--r2", "0.5", "--dT", "0", "--out", "{out}"], "cells are kept in {out}/cells"),
+        (["plan", "--out", "{out}"], "plan: the files already in {out} are complete"),
+        (["animate", "x.npz"], r"\(no file was written\)"),
+    ],
+)
+def test_the_interrupt_message_says_what_this_command_keeps(
+    tmp_path, capsys, monkeypatch, argv, says
+):
+    def interrupted(a):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(cli, "_dispatch", interrupted)
+    out = str(tmp_path / "o")
+    assert cli.run([x.replace("{out}", out) for x in argv]) == 130
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and re.search(says.replace("{out}", re.escape(out)), err)
+    assert argv[0] == "sweep" or "sweep" not in err

@@ -11,8 +11,10 @@ else is a bug: exit 1, its traceback, then a ``brachiation: internal error`` lin
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import traceback
+import warnings
 
 from brachiation._core import Obstacle
 from brachiation.closedloop import track
@@ -369,85 +371,161 @@ def _cmd_export(a, sc):
     print(f"wrote {a.out}")
 
 
+class _HeldWarnings:
+    """Holds back, while a command runs, the warnings that would come before its one-line
+    error: Python warnings (numpy's ``RuntimeWarning``) and CasADi's ``WARNING`` lines (CasADi
+    writes them to ``sys.stderr``). :meth:`release` replays them when the command ends with
+    status 0; after an error or a miss they are dropped, so the error is the only line. Other
+    writes to ``sys.stderr`` (progress bars) pass through at once, and so does everything a
+    forked worker process writes."""
+
+    def __init__(self):
+        self.lines: list[str] = []
+        self._pid = os.getpid()
+        self._partial = ""
+
+    def __enter__(self) -> _HeldWarnings:
+        self._stderr = sys.stderr
+        self._catch = warnings.catch_warnings(record=True)
+        self.records = self._catch.__enter__()
+        sys.stderr = self
+        return self
+
+    def __exit__(self, *exc) -> None:
+        sys.stderr = self._stderr
+        self._catch.__exit__(*exc)
+
+    def write(self, text: str) -> int:
+        if os.getpid() != self._pid:
+            return self._stderr.write(text)
+        text = self._partial + text
+        lines = text.splitlines(keepends=True)
+        self._partial = lines.pop() if lines and not lines[-1].endswith("\n") else ""
+        if self._partial and not self._partial.startswith("CasADi"):
+            lines.append(self._partial)  # a progress bar redraws without a newline
+            self._partial = ""
+        for line in lines:
+            if line.startswith("CasADi - ") and "WARNING" in line:
+                self.lines.append(line)
+            else:
+                self._stderr.write(line)
+        return len(text)
+
+    def flush(self) -> None:
+        self._stderr.flush()
+
+    def __getattr__(self, name):  # isatty, fileno, encoding: the real stream's
+        return getattr(self._stderr, name)
+
+    def release(self, code: int) -> int:
+        """Replays the held warnings on the real stderr when ``code`` is 0; returns ``code``."""
+        if code == 0:
+            for line in self.lines:
+                self._stderr.write(line)
+            for w in self.records:
+                self._stderr.write(
+                    warnings.formatwarning(w.message, w.category, w.filename, w.lineno, w.line)
+                )
+        return code
+
+
+def _interrupted(a: argparse.Namespace) -> str:
+    """What an interrupted command leaves behind (every file is written atomically, so a file
+    is either complete or absent)."""
+    out = getattr(a, "out", None)
+    if a.command == "sweep":
+        return f"the finished sweep cells are kept in {out}/cells: run the same command to resume"
+    if a.command in ("animate", "player", "export"):
+        return "no file was written"
+    return f"{a.command}: the files already in {out} are complete; the rest were not written"
+
+
+def _dispatch(a: argparse.Namespace) -> int:
+    """Runs the command of ``a``; returns its exit status."""
+    if a.command == "sweep":
+        # local: plots and the experiments import matplotlib (+0.7 s at every CLI start)
+        from brachiation.experiments.sweep import run_sweep
+
+        run_sweep(
+            a.r2,
+            a.dT,
+            a.out,
+            workers=a.workers,
+            scheduler=a.scheduler,
+            method=a.method,
+            progress=not a.no_progress,
+            **({} if a.dt is None else {"dt": a.dt}),
+        )
+        return 0
+    if a.command == "animate":
+        _cmd_animate(a)
+        return 0
+    if a.command == "player":
+        player_cli(a)
+        return 0
+    if a.command == "avoid":
+        # local: plots and the experiments import matplotlib (+0.7 s at every CLI start)
+        from brachiation.experiments.avoidance import avoid, default_scenario
+
+        avoid(scenario_from_args(a, default_scenario()), a.out)
+        return 0
+    sc = scenario_from_args(a)
+    if a.command == "demo":
+        # local: plots and the experiments import matplotlib (+0.7 s at every CLI start)
+        from brachiation.experiments.tracking import demo
+
+        demo(sc, a.out)
+    elif a.command == "plan":
+        _cmd_plan(a, sc)
+    elif a.command == "track":
+        return _cmd_track(a, sc)
+    elif a.command == "robustness":
+        # local: plots and the experiments import matplotlib (+0.7 s at every CLI start)
+        from brachiation.experiments.robustness import robustness
+
+        if a.map:
+            # local: plots and the experiments import matplotlib (+0.7 s at every CLI start)
+            from brachiation.experiments.hitmap import hit_map
+
+            hit_map(
+                sc,
+                a.out,
+                mass=a.body_mass,
+                radius=a.body_radius,
+                latency=a.latency,
+                workers=a.workers,
+                scheduler=a.scheduler,
+            )
+        else:
+            robustness(
+                sc,
+                a.out,
+                t_hit=a.t_hit,
+                mass=a.body_mass,
+                radius=a.body_radius,
+                point=a.hit_point,
+                latency=a.latency,
+            )
+    elif a.command == "ladder":
+        # local: plots and the experiments import matplotlib (+0.7 s at every CLI start)
+        from brachiation.experiments.traversal import ladder_experiment
+
+        if len(a.bars) % 2:
+            raise ConfigError("--bars needs pairs of numbers: x1 y1 x2 y2 ...")
+        bars = [tuple(a.bars[i : i + 2]) for i in range(0, len(a.bars), 2)]
+        ladder_experiment(sc.robot, bars, list(sc.q0), a.out)
+    elif a.command == "export":
+        _cmd_export(a, sc)
+    return 0
+
+
 def run(argv: list[str] | None = None) -> int:
     ap = build_parser()
     a = ap.parse_args(argv)
 
     try:
-        if a.command == "sweep":
-            # local: plots and the experiments import matplotlib (+0.7 s at every CLI start)
-            from brachiation.experiments.sweep import run_sweep
-
-            run_sweep(
-                a.r2,
-                a.dT,
-                a.out,
-                workers=a.workers,
-                scheduler=a.scheduler,
-                method=a.method,
-                progress=not a.no_progress,
-                **({} if a.dt is None else {"dt": a.dt}),
-            )
-            return 0
-        if a.command == "animate":
-            _cmd_animate(a)
-            return 0
-        if a.command == "player":
-            player_cli(a)
-            return 0
-        if a.command == "avoid":
-            # local: plots and the experiments import matplotlib (+0.7 s at every CLI start)
-            from brachiation.experiments.avoidance import avoid, default_scenario
-
-            avoid(scenario_from_args(a, default_scenario()), a.out)
-            return 0
-        sc = scenario_from_args(a)
-        if a.command == "demo":
-            # local: plots and the experiments import matplotlib (+0.7 s at every CLI start)
-            from brachiation.experiments.tracking import demo
-
-            demo(sc, a.out)
-        elif a.command == "plan":
-            _cmd_plan(a, sc)
-        elif a.command == "track":
-            return _cmd_track(a, sc)
-        elif a.command == "robustness":
-            # local: plots and the experiments import matplotlib (+0.7 s at every CLI start)
-            from brachiation.experiments.robustness import robustness
-
-            if a.map:
-                # local: plots and the experiments import matplotlib (+0.7 s at every CLI start)
-                from brachiation.experiments.hitmap import hit_map
-
-                hit_map(
-                    sc,
-                    a.out,
-                    mass=a.body_mass,
-                    radius=a.body_radius,
-                    latency=a.latency,
-                    workers=a.workers,
-                    scheduler=a.scheduler,
-                )
-            else:
-                robustness(
-                    sc,
-                    a.out,
-                    t_hit=a.t_hit,
-                    mass=a.body_mass,
-                    radius=a.body_radius,
-                    point=a.hit_point,
-                    latency=a.latency,
-                )
-        elif a.command == "ladder":
-            # local: plots and the experiments import matplotlib (+0.7 s at every CLI start)
-            from brachiation.experiments.traversal import ladder_experiment
-
-            if len(a.bars) % 2:
-                raise ConfigError("--bars needs pairs of numbers: x1 y1 x2 y2 ...")
-            bars = [tuple(a.bars[i : i + 2]) for i in range(0, len(a.bars), 2)]
-            ladder_experiment(sc.robot, bars, list(sc.q0), a.out)
-        elif a.command == "export":
-            _cmd_export(a, sc)
+        with _HeldWarnings() as held:
+            return held.release(_dispatch(a))
     except (PlanningError, SolverError) as e:
         status = getattr(e, "status", "")
         msg = str(e).splitlines()[0] if str(e) else type(e).__name__
@@ -461,7 +539,7 @@ def run(argv: list[str] | None = None) -> int:
         print(f"brachiation: error: {msg}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except KeyboardInterrupt:
-        print("brachiation: interrupted (finished sweep cells are kept)", file=sys.stderr)
+        print(f"brachiation: interrupted ({_interrupted(a)})", file=sys.stderr)
         return 130
     except Exception as e:  # a bug: every error a user can cause is a BrachiationError
         traceback.print_exc()
@@ -471,7 +549,6 @@ def run(argv: list[str] | None = None) -> int:
             file=sys.stderr,
         )
         return EXIT_INTERNAL
-    return 0
 
 
 def main() -> None:
