@@ -23,6 +23,7 @@ from matplotlib import animation
 
 import brachiation as br
 from brachiation import animate, config, io
+from brachiation import cli as cli_module
 from brachiation.experiments import executor, sweep
 from brachiation.planning import planner as planner_module
 from brachiation.planning import transcription
@@ -573,3 +574,110 @@ def test_an_obstacle_far_but_physical_is_out_of_reach_and_harmless(paper_plan):
     disc = br.Obstacle(center=(1e5, 0.0), radius=0.1)
     run = br.track(br.Robot.paper(), paper_plan, obstacles=[disc], duration=0.01)
     assert run.contacts == [] and run.status == "ok"
+
+
+# ------------------------------------------------------------------ every flag acts or is refused
+@pytest.mark.parametrize(
+    ("flags", "named"),
+    [
+        (["--T", "1.0"], "--T is not taken: each swing's time is 2·T_freefall"),
+        (["--target", "1", "0"], "--target is not taken: the targets of a ladder are its bars"),
+        (["--mpc-obstacles", "1", "1", "0.1"], "--mpc-obstacles is not taken"),
+        (["--tvlqr-terminal-scale", "3"], "--tvlqr-terminal-scale is not taken"),
+        (["--monitor-rate-jump", "1"], "--monitor-rate-jump is not taken"),
+    ],
+)
+def test_ladder_refuses_the_flags_it_cannot_take(tmp_path, capsys, flags, named):
+    assert cli_module.run(["ladder", *flags, "--out", str(tmp_path)]) == cli_module.EXIT_BAD_INPUT
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and f"brachiation: error: ladder: {named}" in err
+    assert not any(tmp_path.iterdir())
+
+
+def test_ladder_passes_every_flag_it_takes_to_the_traversal(tmp_path, monkeypatch):
+    from brachiation.experiments import traversal as experiment
+
+    seen = {}
+
+    def fake(robot, bars, q0, **kw):
+        seen.update(kw, bars=bars)
+        raise br.PlanningError("stop here")
+
+    monkeypatch.setattr(experiment, "traverse", fake)
+    argv = ["ladder", "--bars", "0.8", "0", "--obstacle", "0.3", "-0.9", "0.04"]
+    argv += ["--dt", "0.012", "--method", "trapezoidal", "--horizon", "7", "--mpc-dt", "0.002"]
+    assert cli_module.run([*argv, "--out", str(tmp_path)]) == cli_module.EXIT_SOLVER
+    assert seen["dt_plan"] == 0.012 and seen["method"] == "trapezoidal"
+    assert [(o.center, o.radius) for o in seen["obstacles"]] == [((0.3, -0.9), 0.04)]
+    mpc = seen["controller_factory"](br.Robot.paper())
+    assert (mpc.horizon, mpc.dt) == (7, 0.002)
+
+
+def test_traverse_plans_and_simulates_around_world_frame_obstacles():
+    """A disc 2 cm below the lowest tip point of the unobstructed swing (which passes 40 mm
+    into it): the traversal's plan keeps the margin, and the run simulates the disc."""
+    from brachiation.planning.verify import obstacle_clearance
+
+    robot = br.Robot.paper()
+    disc = br.Obstacle(center=(-0.0451, -1.4288), radius=0.04)
+    tr = br.traverse(robot, [(0.8, 0.0)], list(Q0), obstacles=[disc], margin=0.01)
+    plan = tr.plans[0]
+    assert [o.center for o in plan.obstacles] == [disc.center] and plan.margin == 0.01
+    assert obstacle_clearance(robot, plan.resample(0.001).q, [disc]).min() >= 0.01 - 1e-6
+    assert [o.center for o in tr[0].obstacles] == [disc.center]
+    assert [o.center for o in tr.run.obstacles] == [disc.center] and tr.completed
+
+
+def test_a_later_swing_sees_the_discs_in_its_own_grips_frame():
+    from brachiation.traversal import _shifted
+
+    disc = br.Obstacle(center=(1.2, -0.5), radius=0.05)
+    (moved,) = _shifted([disc], np.array([0.8, 0.1]))
+    assert np.allclose(moved.center, (0.4, -0.6)) and moved.radius == 0.05
+
+
+@pytest.mark.parametrize(
+    ("flags", "named"),
+    [
+        (["--map", "--t-hit", "0.5"], "--t-hit is not taken: the map hits every joint"),
+        (["--map", "--hit-point", "2"], "--hit-point is not taken: the map hits every joint"),
+        (["--workers", "3"], "--workers is not taken: one hit runs in this process"),
+        (["--scheduler", "tcp://x:1"], "--scheduler is not taken: one hit runs in this process"),
+    ],
+)
+def test_robustness_refuses_the_flags_of_the_other_mode(tmp_path, capsys, flags, named):
+    argv = ["robustness", *flags, "--out", str(tmp_path)]
+    assert cli_module.run(argv) == cli_module.EXIT_BAD_INPUT
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and f"brachiation: error: robustness: {named}" in err
+
+
+def test_the_hit_map_takes_the_scenarios_controller_settings(tmp_path, monkeypatch):
+    from brachiation.experiments import hitmap
+
+    seen = []
+
+    def fake(fn, tasks, **kw):
+        seen.extend(tasks)
+        raise br.ParameterError("stop here")
+
+    monkeypatch.setattr(hitmap, "run_tasks", fake)
+    argv = ["robustness", "--map", "--horizon", "7", "--tvlqr-terminal-scale", "3"]
+    argv += ["--monitor-rate-jump", "0.7", "--out", str(tmp_path)]
+    assert cli_module.run(argv) == cli_module.EXIT_BAD_INPUT
+    mpc, tvlqr, monitor = seen[0][-3:]
+    assert (mpc.horizon, tvlqr.terminal_scale, monitor.rate_jump) == (7, 3.0, 0.7)
+
+    built = []
+    real = hitmap.MPC
+
+    def spy(robot, **kw):
+        built.append(real(robot, **kw))
+        return built[-1]
+
+    monkeypatch.setattr(hitmap, "MPC", spy)
+    plan_file = str(br.plan(br.Robot.paper(), Q0, (0.8, 0.0)).save(tmp_path / "plan.npz"))
+    for row in (hitmap.CONTROLLERS[0], hitmap.LOW_TIP_WEIGHT_ROW):
+        hitmap.hit_cells(row, plan_file, (4,), (0.5,), 0.4, 0.05, 0.05, mpc, tvlqr, monitor)
+    assert [m.horizon for m in built] == [7, 7]
+    assert built[1].W[0][0] == hitmap.LOW_TIP_WEIGHT and built[0].W[0][0] != hitmap.LOW_TIP_WEIGHT

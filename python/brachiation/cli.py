@@ -19,7 +19,7 @@ import warnings
 from brachiation._core import Obstacle
 from brachiation.closedloop import track
 from brachiation.config import SETTINGS_TABLES, Scenario, load, robot_from_table, settings_from
-from brachiation.control import TVLQR, OpenLoop, PDFeedforward
+from brachiation.control import MPC, TVLQR, OpenLoop, PDFeedforward
 from brachiation.errors import BrachiationError, ConfigError, PlanningError, SolverError
 from brachiation.experiments.common import out_dir, plan_metrics, run_metrics, write_json
 from brachiation.export import export
@@ -210,15 +210,17 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("robustness", help="hit a free disc mid-swing: MPC against the baselines")
     _scenario_args(p)
-    p.add_argument("--t-hit", type=float, default=0.62, metavar="S", help="contact time [s]")
+    p.add_argument(
+        "--t-hit", type=float, metavar="S", help="contact time [s] (0.62; not with --map)"
+    )
     p.add_argument("--body-mass", type=float, default=0.4, metavar="KG", help="disc mass [kg]")
     p.add_argument("--body-radius", type=float, default=0.05, metavar="M", help="disc radius [m]")
     p.add_argument(
         "--hit-point",
         type=int,
-        default=3,
         metavar="J",
-        help="place the disc on the path of joint J (1..n; n = the tip) (3: swinging elbow)",
+        help="place the disc on the path of joint J (1..n; n = the tip) (3: swinging elbow; "
+        "not with --map, which hits every joint)",
     )
     p.add_argument(
         "--map",
@@ -237,12 +239,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--workers",
         type=int,
-        default=2,
-        help="--map: local worker processes (with measured latencies the re-planning rows "
-        "run one at a time after the others)",
+        help="--map only: local worker processes (2; with measured latencies the re-planning "
+        "rows run one at a time after the others)",
     )
     p.add_argument(
-        "--scheduler", default=None, metavar="ADDRESS", help="--map: a Dask scheduler address"
+        "--scheduler", default=None, metavar="ADDRESS", help="--map only: a Dask scheduler address"
     )
     _out(p, "out/robustness")
 
@@ -440,6 +441,44 @@ def _interrupted(a: argparse.Namespace) -> str:
     return f"{a.command}: the files already in {out} are complete; the rest were not written"
 
 
+def _refuse(a: argparse.Namespace, why: dict[str, str]) -> None:
+    """Refuses, naming it and why, the first flag of ``why`` (its ``dest`` → the reason) that
+    was given: a flag the command would not use must not be accepted silently."""
+    for dest, reason in why.items():
+        if getattr(a, dest, None) is not None:
+            table, _, name = dest.partition("__")
+            flag = settings_flag(table, name) if name else f"--{dest.replace('_', '-')}"
+            raise ConfigError(f"{a.command}: {flag} is not taken: {reason}")
+
+
+def _ladder_options(a: argparse.Namespace, sc: Scenario) -> dict:
+    """The :func:`~brachiation.traverse` options of the ``ladder`` flags. ``--dt``,
+    ``--method``, ``--obstacle`` (world frame) and every ``--mpc-*`` flag act; the flags a
+    ladder cannot take are refused, each with the reason."""
+    why = {
+        "target": "the targets of a ladder are its bars (--bars)",
+        "T": "each swing's time is 2·T_freefall from the state its catch left (one T would "
+        "not fit swings that start from different states)",
+        "mpc__obstacles": "each swing runs in its own grip's frame; give world-frame discs "
+        "with --obstacle (the planner and the simulation take them)",
+    }
+    for table in ("tvlqr", "monitor"):
+        for name, _ in SETTINGS_TABLES[table].FIELDS:
+            why[f"{table}__{name}"] = (
+                "a ladder tracks every swing with the MPC, without re-planning"
+            )
+    _refuse(a, why)
+    mpc = sc.mpc
+    return {
+        "qd0": None if sc.qd0 is None else list(sc.qd0),
+        "dt_plan": sc.dt,
+        "method": sc.method,
+        "obstacles": sc.obstacles,
+        "margin": sc.margin,
+        "controller_factory": lambda robot: MPC(robot, settings=mpc),
+    }
+
+
 def _dispatch(a: argparse.Namespace) -> int:
     """Runs the command of ``a``; returns its exit status."""
     if a.command == "sweep":
@@ -487,23 +526,27 @@ def _dispatch(a: argparse.Namespace) -> int:
             # local: plots and the experiments import matplotlib (+0.7 s at every CLI start)
             from brachiation.experiments.hitmap import hit_map
 
+            every = "the map hits every joint and the tip at swing fractions 0.25…0.75"
+            _refuse(a, {"t_hit": every, "hit_point": every})
             hit_map(
                 sc,
                 a.out,
                 mass=a.body_mass,
                 radius=a.body_radius,
                 latency=a.latency,
-                workers=a.workers,
+                workers=2 if a.workers is None else a.workers,
                 scheduler=a.scheduler,
             )
         else:
+            alone = "one hit runs in this process; --workers and --scheduler run --map"
+            _refuse(a, {"workers": alone, "scheduler": alone})
             robustness(
                 sc,
                 a.out,
-                t_hit=a.t_hit,
+                t_hit=0.62 if a.t_hit is None else a.t_hit,
                 mass=a.body_mass,
                 radius=a.body_radius,
-                point=a.hit_point,
+                point=3 if a.hit_point is None else a.hit_point,
                 latency=a.latency,
             )
     elif a.command == "ladder":
@@ -513,7 +556,7 @@ def _dispatch(a: argparse.Namespace) -> int:
         if len(a.bars) % 2:
             raise ConfigError("--bars needs pairs of numbers: x1 y1 x2 y2 ...")
         bars = [tuple(a.bars[i : i + 2]) for i in range(0, len(a.bars), 2)]
-        ladder_experiment(sc.robot, bars, list(sc.q0), a.out)
+        ladder_experiment(sc.robot, bars, list(sc.q0), a.out, **_ladder_options(a, sc))
     elif a.command == "export":
         _cmd_export(a, sc)
     return 0

@@ -16,7 +16,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from brachiation import validate
-from brachiation._core import Bar, Robot
+from brachiation._core import Bar, Obstacle, Robot
 from brachiation.closedloop import track
 from brachiation.control import MPC
 from brachiation.errors import (
@@ -27,7 +27,7 @@ from brachiation.errors import (
     UnreachableTargetError,
 )
 from brachiation.planning import Planner
-from brachiation.planning.limits import DEFAULT_KNOT_DT
+from brachiation.planning.limits import DEFAULT_KNOT_DT, DEFAULT_MARGIN
 from brachiation.runs import Run
 
 
@@ -64,7 +64,8 @@ class Traversal(list):
     - ``run``: the whole traversal as one :class:`~brachiation.Run` on one clock (see
       :func:`traverse`);
     - totals ``energy``, ``energy_abs`` (J), ``time`` (s); per swing ``plans``, ``robots`` and
-      ``origins`` (the world position of each swing's grip, m); ``bars`` (world, m)."""
+      ``origins`` (the world position of each swing's grip, m); ``bars`` and ``obstacles``
+      (world, m)."""
 
     def __init__(self):
         super().__init__()
@@ -76,6 +77,7 @@ class Traversal(list):
         self.energy_abs = 0.0
         self.time = 0.0
         self.bars: list = []
+        self.obstacles: tuple = ()
         self.completed = False
         self.reason: str | None = None
         self.run = None
@@ -128,6 +130,8 @@ def traverse(
     capture_radius: float | None = None,
     capture_speed: float | None = None,
     hang: float = 0.3,
+    obstacles=(),
+    margin: float = DEFAULT_MARGIN,
 ) -> Traversal:
     """Travels along ``bars`` (world frame, origin at the first grip, m) as one continuous
     simulation and returns the :class:`Traversal`.
@@ -139,7 +143,9 @@ def traverse(
     releases and the chain is re-rooted at the new bar (``robot.reversed()`` and
     ``regrasp_state``; the tip is pinned, so the state maps exactly) and the next swing
     starts from that state. ``capture_radius`` (m) and ``capture_speed`` (m/s) default to
-    :class:`~brachiation.Bar`'s.
+    :class:`~brachiation.Bar`'s. ``obstacles`` are fixed discs in the world frame: each swing
+    is planned around them (clearance ``margin`` m) and simulated against them, both in its
+    grip's frame (the discs shifted by the grip's world position).
 
     Stops at the first miss: ``completed`` False and ``reason`` naming the swing and the
     closest approach (no exception: the swings so far are kept). ``Traversal.run`` is one
@@ -162,6 +168,8 @@ def traverse(
     if q.shape != (robot.n,):
         raise ShapeError(f"`q0` must have shape ({robot.n},), got {q.shape}")
     hang = validate.nonnegative(hang, "hang")
+    world_obstacles = validate.obstacles(obstacles)
+    margin = validate.nonnegative(margin, "margin")
     crit = {"capture_radius": capture_radius, "capture_speed": capture_speed}
     crit = {k: v for k, v in crit.items() if v is not None}
     origin = np.zeros(2)
@@ -169,11 +177,15 @@ def traverse(
     planners: dict[int, Planner] = {}
     out = Traversal()
     out.bars = b.tolist()
+    out.obstacles = world_obstacles
     for i, bar in enumerate(b):
         target = bar - origin
-        key = i % 2
+        here = _shifted(world_obstacles, origin)
+        key = i % 2 if not here else i  # discs move with the grip's frame: one NLP per swing
         if key not in planners:
-            planners[key] = Planner(current, method=method, dt=dt_plan)
+            planners[key] = Planner(
+                current, method=method, dt=dt_plan, obstacles=here, margin=margin
+            )
         try:
             p = planners[key].solve(q, target, T=None, qd0=qd)
         except PlanningError as e:
@@ -189,6 +201,7 @@ def traverse(
             controller=factory(current),
             duration=p.T + hang,
             grasp=Bar(tuple(target), **crit),
+            obstacles=here,
         )
         out.append(run)
         out.plans.append(p)
@@ -209,6 +222,14 @@ def traverse(
     out.completed = out.reason is None
     out.run = _world_run(out)
     return out
+
+
+def _shifted(obstacles, origin) -> tuple:
+    """The world-frame discs ``obstacles`` in the frame of a grip at ``origin`` (m)."""
+    return tuple(
+        Obstacle(center=(o.center[0] - origin[0], o.center[1] - origin[1]), radius=o.radius)
+        for o in obstacles
+    )
 
 
 def _world_run(tr: Traversal):
@@ -240,6 +261,7 @@ def _world_run(tr: Traversal):
         completed=all(r.completed for r in tr),
         robot=tr.robots[0],
         target=tuple(float(v) for v in tr.bars[len(tr) - 1]),
+        obstacles=list(tr.obstacles),
         meta={"grips": grips, "catches": [c.to_dict() for c in tr.catches], "ladder": True},
         grasp=tr.catches[-1],
     )

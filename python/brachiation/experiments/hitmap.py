@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from brachiation import plots
-from brachiation._core import FreeBody
+from brachiation._core import FreeBody, MonitorSettings, MPCSettings, TVLQRSettings
 from brachiation.closedloop import track
 from brachiation.config import LOW_TIP_WEIGHT, LOW_TIP_WEIGHT_ROW, Scenario
 from brachiation.control import MPC, TVLQR
@@ -56,26 +56,30 @@ def hit_cells(
     mass: float,
     radius: float,
     latency: float | None,
+    mpc: MPCSettings | None = None,
+    tvlqr: TVLQRSettings | None = None,
+    monitor: MonitorSettings | None = None,
 ) -> list[dict]:
     """Every (point, fraction) hit of one controller (runs on a worker: one Planner and one
-    Replanner, their NLPs built once, serve all the cells)."""
+    Replanner, their NLPs built once, serve all the cells), with the scenario's settings of
+    the MPC, TVLQR and the re-planner's monitor (``None``: the core's defaults)."""
     plan = Plan.load(plan_file)
     robot = plan.robot
     fine = plan.resample(0.001)
     replanner = None
     if controller.endswith("re-planning"):
         planner = Planner(robot, obstacles=plan.obstacles, margin=plan.margin)
-        replanner = Replanner(planner, plan.target, latency=latency)
+        replanner = Replanner(planner, plan.target, latency=latency, settings=monitor)
     rows = []
     for point in points:
         for frac in fractions:
             center = place_body(robot, fine, frac * plan.T, radius, point)
             if controller.startswith("TVLQR"):
-                ctrl = TVLQR(robot, plan)
+                ctrl = TVLQR(robot, plan, settings=tvlqr)
             elif controller == LOW_TIP_WEIGHT_ROW:
-                ctrl = MPC(robot, W=LOW_TIP_WEIGHT)
+                ctrl = MPC(robot, W=LOW_TIP_WEIGHT, settings=mpc)
             else:
-                ctrl = MPC(robot)
+                ctrl = MPC(robot, settings=mpc)
             body = FreeBody(center=center, radius=radius, mass=mass)
             run = track(robot, plan, controller=ctrl, bodies=[body], replan=replanner)
             err = float(np.linalg.norm(run.tip_error[-1]))
@@ -117,6 +121,8 @@ def hit_map(
     ``hitmap.csv``, ``hitmap.png`` and ``metrics.json`` (recovered counts per controller and
     the re-plan solve times) to ``out``. ``latency`` is the re-planner's (``None``: measured
     solve times; the re-planning controllers then run one at a time on a local executor).
+    The controllers and the monitor take the scenario's settings (``sc.mpc``, ``sc.tvlqr``,
+    ``sc.monitor``; the low-tip-weight row sets ``W`` on top of ``sc.mpc``).
     ``workers`` local processes or the Dask cluster at ``scheduler`` run the controllers."""
     out = out_dir(out)
     say = (lambda *a: None) if quiet else print
@@ -124,8 +130,10 @@ def hit_map(
     points = tuple(range(1, sc.robot.n + 1)) if points is None else tuple(points)
     with tempfile.TemporaryDirectory() as tmp:
         plan_file = str(plan.save(Path(tmp) / "plan.npz"))
+        settings = (sc.mpc, sc.tvlqr, sc.monitor)
         tasks = [
-            (c, plan_file, points, tuple(fractions), mass, radius, latency) for c in controllers
+            (c, plan_file, points, tuple(fractions), mass, radius, latency, *settings)
+            for c in controllers
         ]
         # Re-planning with measured latencies times its solves on the wall clock: those rows
         # run alone (two at once recovered 21–23 hits where one alone recovers 22–24).

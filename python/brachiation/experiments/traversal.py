@@ -38,15 +38,19 @@ def world_stick(traversal, *, title="Ladder traversal"):
     return fig
 
 
-def ladder_experiment(robot, bars, q0, out: str | Path, *, quiet: bool = False) -> dict:
-    """Travels along the ladder as one continuous simulation (:func:`~brachiation.traverse`),
+def ladder_experiment(
+    robot, bars, q0, out: str | Path, *, quiet: bool = False, **traverse_options
+) -> dict:
+    """Travels along the ladder as one continuous simulation (:func:`~brachiation.traverse`,
+    given ``traverse_options``: ``qd0``, ``controller_factory``, ``dt_plan``, ``method``,
+    ``obstacles``, ``margin``, …),
     writes the whole traversal as one world-frame run (``ladder.npz``, grips in
     ``meta["grips"]``), per-swing runs (with their world origin), metrics with every catch,
     a world-frame stick figure and a chained replay page. Raises
     :class:`~brachiation.errors.TraversalError` at a miss (after writing what was done)."""
     out = out_dir(out)
     say = (lambda *a: None) if quiet else print
-    tr = traverse(robot, bars, q0)
+    tr = traverse(robot, bars, q0, **traverse_options)
     swings = []
     paths = []
     for i, (run, origin, p) in enumerate(zip(tr, tr.origins, tr.plans, strict=True)):
