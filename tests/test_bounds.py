@@ -681,3 +681,17 @@ def test_the_hit_map_takes_the_scenarios_controller_settings(tmp_path, monkeypat
         hitmap.hit_cells(row, plan_file, (4,), (0.5,), 0.4, 0.05, 0.05, mpc, tvlqr, monitor)
     assert [m.horizon for m in built] == [7, 7]
     assert built[1].W[0][0] == hitmap.LOW_TIP_WEIGHT and built[0].W[0][0] != hitmap.LOW_TIP_WEIGHT
+
+
+@pytest.mark.parametrize("noise", [1e3, 1e300])
+def test_a_replanning_run_under_absurd_noise_returns_a_failed_run(paper_plan, noise, tmp_path):
+    """The state predicted from such a measurement blows up: each re-plan fails, the run
+    itself is returned with a status that says it failed (it raised NonFiniteError)."""
+    robot = br.Robot.paper()
+    rp = br.Replanner(br.Planner(robot), (0.8, 0.0), latency=0.05)
+    run = br.track(robot, paper_plan, replan=rp, noise=noise)
+    assert run.status != "ok" and "missed the bar" in run.status
+    assert run.replans and not any(r.success for r in run.replans)
+    assert any(r.status.startswith("no re-plan from the measured state") for r in run.replans)
+    again = br.Run.load(run.save(tmp_path / "noisy.npz"))
+    assert [r.status for r in again.replans] == [r.status for r in run.replans]

@@ -53,7 +53,7 @@ import numpy as np
 from brachiation import _core
 from brachiation._core import Monitor, MonitorSettings
 from brachiation.control import reference_samples
-from brachiation.errors import BrachiationError, NotResetError, ParameterError
+from brachiation.errors import BrachiationError, NonFiniteError, NotResetError, ParameterError
 from brachiation.planning import Plan, Planner, freefall_time
 from brachiation.validate import count as _count
 from brachiation.validate import finite as _finite
@@ -537,6 +537,24 @@ class Replanner:
         return self.adopt(r, t) if r.success else r
 
 
+def _unplannable(rp, ev, spent: float, t: float, e: Exception) -> None:
+    """Records in ``rp`` the failed re-plan of the trigger ``ev``, whose measured state could
+    not be predicted or planned from (``e`` says why; ``spent`` s of wall time)."""
+    r = Replan(
+        t_detect=float(ev.t_detect),
+        t_trigger=float(ev.t),
+        t_start=float(t),
+        reason=str(ev.reason),
+        value=float(ev.value),
+        solve_time=spent,
+        success=False,
+        status=f"no re-plan from the measured state: {e}",
+        plan=None,
+    )
+    rp.replans.append(r)
+    rp._history.append(r)
+
+
 def replanning_loop(
     rp, plan, plant, controller, ref, dt, steps, until_plan_end, opts, contact, grasp=None
 ):
@@ -563,27 +581,34 @@ def replanning_loop(
         # the bar? (The model in closed loop with a duplicate of the controller, to the plan's
         # end.) The prediction's wall time delays the re-plan's start like the solve's own.
         check = 0.0
-        if rp.check_outcome and ev.reason == "tip_deviation":
-            c0 = _clock()
-            k_end = round((rp.t_origin + rp.plan.T) / dt)
-            ahead = max(k_end - k_trigger, 1)
-            qf, qdf = loop.predict(rp.robot, controller._core, q, qd, ev.t, ahead)
-            check = _clock() - c0
-            if not rp.predicts_miss(qf, qdf):
-                rp.monitor.reset()
-                continue
-        k_start = k_trigger + max(1, math.ceil((check + rp.expected_latency()) / dt - 1e-9))
-        q, qd = loop.predict(rp.robot, controller._core, q, qd, ev.t, k_start - k_trigger)
-        r = rp.solve(
-            k_start * dt,
-            q,
-            qd,
-            t_trigger=ev.t,
-            t_detect=ev.t_detect,
-            reason=ev.reason,
-            value=ev.value,
-            check_time=check,
-        )
+        c0 = _clock()
+        try:
+            if rp.check_outcome and ev.reason == "tip_deviation":
+                k_end = round((rp.t_origin + rp.plan.T) / dt)
+                ahead = max(k_end - k_trigger, 1)
+                qf, qdf = loop.predict(rp.robot, controller._core, q, qd, ev.t, ahead)
+                check = _clock() - c0
+                if not rp.predicts_miss(qf, qdf):
+                    rp.monitor.reset()
+                    continue
+            k_start = k_trigger + max(1, math.ceil((check + rp.expected_latency()) / dt - 1e-9))
+            q, qd = loop.predict(rp.robot, controller._core, q, qd, ev.t, k_start - k_trigger)
+            r = rp.solve(
+                k_start * dt,
+                q,
+                qd,
+                t_trigger=ev.t,
+                t_detect=ev.t_detect,
+                reason=ev.reason,
+                value=ev.value,
+                check_time=check,
+            )
+        except (NonFiniteError, ParameterError) as e:
+            # A measurement no model state follows (noise of 1e3 rad): the prediction blows up
+            # or the state is not one to plan from. A failed re-plan, not a failed run.
+            _unplannable(rp, ev, _clock() - c0, loop.time, e)
+            rp.monitor.reset()
+            continue
         if not r.success:
             rp.monitor.reset()
             continue
