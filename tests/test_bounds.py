@@ -613,7 +613,7 @@ def test_ladder_passes_every_flag_it_takes_to_the_traversal(tmp_path, monkeypatc
     assert (mpc.horizon, mpc.dt) == (7, 0.002)
 
 
-def test_traverse_plans_and_simulates_around_world_frame_obstacles():
+def test_traverse_plans_and_simulates_around_world_frame_obstacles(tmp_path):
     """A disc 2 cm below the lowest tip point of the unobstructed swing (which passes 40 mm
     into it): the traversal's plan keeps the margin, and the run simulates the disc."""
     from brachiation.planning.verify import obstacle_clearance
@@ -626,6 +626,8 @@ def test_traverse_plans_and_simulates_around_world_frame_obstacles():
     assert obstacle_clearance(robot, plan.resample(0.001).q, [disc]).min() >= 0.01 - 1e-6
     assert [o.center for o in tr[0].obstacles] == [disc.center]
     assert [o.center for o in tr.run.obstacles] == [disc.center] and tr.completed
+    again = br.Run.load(tr.run.save(tmp_path / "ladder.npz"))  # its grips pass the checks
+    assert again.meta["grips"] == tr.run.meta["grips"]
 
 
 def test_a_later_swing_sees_the_discs_in_its_own_grips_frame():

@@ -276,6 +276,41 @@ RUN_CASES = {
     ),
     "fallbacks-huge": (dict(header=_set("fallbacks", 10**30)), "`fallbacks` must be an integer in"),
     "energy-overflow": (dict(header=_set("energy", 10**400)), "`energy` is too large for a float"),
+    "target-1e300": (dict(header=_set("target", [1e300, 0])), r"`target\[0\]` must be ≤ 1000000"),
+    "obstacle-radius-1e300": (
+        dict(header=_set("obstacles", [[0.0, 0.0, 1e300]])),
+        r"`obstacles\[0\]\[2\]` must be ≤ 1000000",
+    ),
+    "grips-beyond-the-run": (
+        dict(header=_set("meta.grips", [{"t0": 100, "t1": 101, "origin": [0, 0], "reversed": 0}])),
+        r"`meta.grips\[0\].reversed` must be true or false",
+    ),
+    "grips-after-the-end": (
+        dict(
+            header=_set("meta.grips", [{"t0": 0, "t1": 100, "origin": [0, 0], "reversed": False}])
+        ),
+        r"`meta.grips\[0\]` must run on from t = 0 s to a later time within the run",
+    ),
+    "grips-with-a-gap": (
+        dict(
+            header=_set(
+                "meta.grips",
+                [
+                    {"t0": 0, "t1": 0.01, "origin": [0, 0], "reversed": False},
+                    {"t0": 0.02, "t1": 0.03, "origin": [0.8, 0], "reversed": True},
+                ],
+            )
+        ),
+        r"`meta.grips\[1\]` must run on from t = 0.01 s",
+    ),
+    "grip-between-samples": (
+        dict(
+            header=_set(
+                "meta.grips", [{"t0": 0, "t1": 0.0001, "origin": [0, 0], "reversed": False}]
+            )
+        ),
+        r"`meta.grips\[0\]` holds no sample of the run",
+    ),
     "robot-list": (dict(header=_set("robot", [1])), "`robot` must be an object"),
     "robot-bad-lengths": (dict(header=_set("robot.lengths", "abc")), "malformed header"),
     "unknown-key": (dict(header=_set("colour", "red")), "`colour` is an unknown key"),
@@ -372,7 +407,16 @@ def test_a_plan_with_complex_or_huge_arrays_is_refused_before_reading(tmp_path, 
 
 
 @pytest.mark.parametrize(
-    "case", ["deep-json", "claims-1e12-rows", "complex-q", "meta-grips-bad-origin", "dt-0"]
+    "case",
+    [
+        "deep-json",
+        "claims-1e12-rows",
+        "complex-q",
+        "meta-grips-bad-origin",
+        "dt-0",
+        "obstacle-radius-1e300",  # animate drew the disc for minutes
+        "grip-between-samples",  # the player indexed an empty slice
+    ],
 )
 @pytest.mark.parametrize("command", ["player", "animate"])
 def test_the_cli_reports_a_hostile_run_in_one_line(tmp_path, files, capsys, case, command):

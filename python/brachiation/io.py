@@ -132,6 +132,8 @@ def read(
             data = {k: _member(z, members[k], False) for k in members if k in known}
     except _Refused as e:
         raise error(str(e), path=path) from None
+    except MemoryError:  # an array within the limit, but more than this machine has free
+        raise error("an array is too large for the memory available", path=path) from None
     except (zipfile.BadZipFile, zlib.error, OSError, ValueError, EOFError) as e:
         if isinstance(e, FileFormatError):
             raise

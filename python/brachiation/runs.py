@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from brachiation import io, schema
+from brachiation import io, schema, validate
 from brachiation._core import BodyTrajectory, ContactEvent, Robot
 from brachiation.catching import Catch
 from brachiation.errors import ParameterError, RunFileError
@@ -198,7 +198,9 @@ _REPLAN = tuple(f.name for f in dataclasses.fields(Replan) if f.name != "plan")
 
 _S = schema
 _TIME = _S.Real()
-_OBSTACLE = _S.Row(_S.Real(), _S.Real(), _S.Real(gt=0.0))
+_M = validate.MAX_COORDINATE  # positions in a scene, m: beyond it nothing is physical
+_POINT = _S.point(lo=-_M, hi=_M)
+_OBSTACLE = _S.Row(_S.Real(lo=-_M, hi=_M), _S.Real(lo=-_M, hi=_M), _S.Real(gt=0.0, hi=_M))
 _INDEX = _S.Nullable(_S.Int(0, 1_000_000))
 _CATCH = _S.Record(
     {"caught": _S.Bool()},
@@ -212,14 +214,14 @@ _CATCH = _S.Record(
     },
 )
 _GRIP = _S.Record(
-    {"t0": _TIME, "t1": _TIME, "origin": _S.point(), "reversed": _S.Bool()},
+    {"t0": _TIME, "t1": _TIME, "origin": _POINT, "reversed": _S.Bool()},
 )
 _META = _S.Record(
     {},
     {
         "label": _S.Str(max_len=200),
         "controller": _S.Str(max_len=200),
-        "origin": _S.point(),
+        "origin": _POINT,
         "grips": _S.List(_GRIP, min_len=1),
         "catches": _S.List(_CATCH),
         "ladder": _S.Bool(),
@@ -262,7 +264,7 @@ HEADER = _S.Record(
     {
         "format": _S.Str(),
         "robot": _S.Record({}, extra=_S.Json(4)),  # its values are the core's to check
-        "target": _S.Nullable(_S.point()),
+        "target": _S.Nullable(_POINT),
         "obstacles": _S.List(_OBSTACLE),
         "bodies": _S.List(_S.Record({"radius": _S.Real(gt=0.0), "mass": _S.Real(gt=0.0)})),
         "contacts": _S.List(_CONTACT_HEADER),
@@ -356,6 +358,18 @@ def _from_file(cls, data: dict, m: dict) -> Run:
             raise schema.Invalid(
                 f"contacts[{i}].obstacle", f"is {c['obstacle']}: {len(m['obstacles'])} obstacles"
             )
+    grips = m["meta"].get("grips") or []
+    for i, g in enumerate(grips):
+        first = t[0] if i == 0 else grips[i - 1]["t1"]
+        tol = 1e-9 * max(1.0, abs(float(t[-1])))
+        if not (abs(g["t0"] - first) <= tol and g["t0"] < g["t1"] <= t[-1] + tol):
+            raise schema.Invalid(
+                f"meta.grips[{i}]",
+                f"must run on from t = {first:.6g} s to a later time within the run "
+                f"(≤ {t[-1]:.6g} s), got [{g['t0']:.6g}, {g['t1']:.6g}] s",
+            )
+        if not np.any((t > g["t0"] + tol) & (t <= g["t1"] + tol)):
+            raise schema.Invalid(f"meta.grips[{i}]", "holds no sample of the run")
     obstacles = io.obstacles_from_list(m["obstacles"])
     replans = [_replan_from_file(i, d, data) for i, d in enumerate(m["replans"])]
     return cls(

@@ -37,7 +37,13 @@ value)."""
 HEADER = schema.Record(
     {
         "robot": schema.Record({}, extra=schema.Json(4)),  # its values are the core's to check
-        "obstacles": schema.List(schema.Row(schema.Real(), schema.Real(), schema.Real(gt=0.0))),
+        "obstacles": schema.List(
+            schema.Row(
+                schema.Real(lo=-validate.MAX_COORDINATE, hi=validate.MAX_COORDINATE),
+                schema.Real(lo=-validate.MAX_COORDINATE, hi=validate.MAX_COORDINATE),
+                schema.Real(gt=0.0, hi=validate.MAX_COORDINATE),
+            )
+        ),
         "failures": schema.List(schema.Str()),
         "method": schema.Str(METHODS),
         "success": schema.Bool(),
