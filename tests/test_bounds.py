@@ -504,7 +504,7 @@ def test_a_config_nested_too_deep_is_one_config_error(tmp_path, depth):
     assert time.perf_counter() - t0 < 1.0 and e.value.path == str(path)
 
 
-HUGE = "y" * 20_000_000
+HUGE = "y" * 1_000_000  # under config.MAX_BYTES
 
 
 @pytest.mark.parametrize(
@@ -697,3 +697,16 @@ def test_a_replanning_run_under_absurd_noise_returns_a_failed_run(paper_plan, no
     assert any(r.status.startswith("no re-plan from the measured state") for r in run.replans)
     again = br.Run.load(run.save(tmp_path / "noisy.npz"))
     assert [r.status for r in again.replans] == [r.status for r in run.replans]
+
+
+@pytest.mark.parametrize("source", ["big", "/dev/zero"])
+def test_a_config_larger_than_the_limit_is_refused_before_parsing(tmp_path, source):
+    path = tmp_path / "big.toml"
+    if source == "big":
+        path.write_text('[scenario]\nmethod = "' + "y" * 20_000_000 + '"\n')
+    else:
+        path = Path(source)
+    t0 = time.perf_counter()
+    with pytest.raises(br.ConfigError, match=r"more than config.MAX_BYTES = 1,048,576 bytes"):
+        config.load(path)
+    assert time.perf_counter() - t0 < 0.5

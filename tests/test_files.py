@@ -514,3 +514,30 @@ def test_the_interrupt_message_says_what_this_command_keeps(
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and re.search(says.replace("{out}", re.escape(out)), err)
     assert argv[0] == "sweep" or "sweep" not in err
+
+
+def test_an_array_of_the_wrong_shape_is_refused_before_it_is_decompressed(
+    tmp_path, files, monkeypatch
+):
+    """A 40 MB tau (40 kB compressed) in a 50-step run: refused on its .npy header alone."""
+    for good, load, error in (files["run"], files["plan"]):
+        bad = _rewrite(good, tmp_path / "bomb.npz", members={"tau": _npy(np.zeros(5_000_000))})
+        decompressed = []
+        real = io._member
+
+        def spy(z, info, *args, real=real, decompressed=decompressed):
+            decompressed.append(info.filename)
+            return real(z, info, *args)
+
+        monkeypatch.setattr(io, "_member", spy)
+        t0 = time.perf_counter()
+        with pytest.raises(error, match=r"array `tau` has shape \(5000000,\), expected \(\d+, 3\)"):
+            load(bad)
+        assert time.perf_counter() - t0 < 0.5 and decompressed == [f"{io.HEADER}.npy"]
+        monkeypatch.undo()
+
+
+def test_arrays_claiming_more_than_the_read_limit_together_are_refused(files, monkeypatch):
+    monkeypatch.setattr(io, "MAX_READ_BYTES", 4096)
+    with pytest.raises(br.RunFileError, match=r"its arrays claim .* bytes, more than io.MAX_READ"):
+        Run.load(files["run"][0])

@@ -66,6 +66,10 @@ after a disc hit (hit map): the experiments run it as a row of its own (docs' tr
 LOW_TIP_WEIGHT_ROW = f"MPC, W = {LOW_TIP_WEIGHT:.0e} + re-planning".replace("e+0", "e")
 """The name of that row in the hit map and the Monte-Carlo."""
 
+MAX_BYTES = 1 << 20
+"""Largest config file read, bytes (1 MiB); a larger one is refused before it is parsed
+(parsing a 20 MB string took 6 s)."""
+
 _ROBOT_KEYS = {"r2", "lengths", "masses", "coms", "inertias", "link_radius", "torque_limit"}
 _SCENARIO_KEYS = {"q0", "qd0", "target", "T", "dt", "method", "margin", "obstacles"}
 #: The settings tables: their name in the file (and the flags' prefix) → the core's class.
@@ -204,11 +208,18 @@ def load(path: str | Path | None, base: Scenario | None = None) -> Scenario:
     if path is None:
         return base
     try:
-        raw = Path(path).read_bytes()
+        with Path(path).open("rb") as f:  # at most the limit: /dev/zero never ends
+            raw = f.read(MAX_BYTES + 1)
     except FileNotFoundError:
         raise ConfigError("config file not found", path=path) from None
     except OSError as e:
         raise ConfigError(f"cannot read the config file ({e.strerror})", path=path) from None
+    if len(raw) > MAX_BYTES:
+        raise ConfigError(
+            f"more than config.MAX_BYTES = {MAX_BYTES:,} bytes: not a configuration (the "
+            "largest one the package writes is under 2 kB)",
+            path=path,
+        )
     if not raw.strip():
         raise ConfigError(
             "empty config file (expected [robot], [scenario], [mpc], [tvlqr] or [monitor])",

@@ -97,25 +97,29 @@ def write(path: str | Path, fmt: str, arrays: dict, info: dict) -> Path:
     return path
 
 
-MAX_MEMBER_BYTES = 2**30
-"""Largest array a file may hold, bytes (1 GiB: a million samples of 128 float64 columns). The
-size an array's header claims is checked against it, and against the archive's own record of
-the member's size, before anything is decompressed; raise it to read larger files."""
+MAX_READ_BYTES = 2**30
+"""Most bytes of arrays one file may make a reader allocate (1 GiB: a run of a million samples
+of the paper's robot takes about 230 MB). The sizes the arrays' ``.npy`` headers claim are
+summed and checked against it, and each against the archive's own record of the member's
+size, before anything is decompressed; raise it to read larger files."""
 
 
 def read(
-    path: str | Path, fmt: str, required, error=FileFormatError, optional=None
+    path: str | Path, fmt: str, required, error=FileFormatError, optional=None, shapes=None
 ) -> tuple[dict, dict]:
     """``(arrays, info)`` of a file written by :func:`write` with format ``fmt``; raises
     ``error`` (a :class:`~brachiation.errors.FileFormatError`) naming the file and the problem
     when it is missing, empty, not an ``.npz``, damaged, of another format or lacks an array of
     ``required``. Only the members it knows are read: ``required``, and those of
     ``optional(info)`` (names the header lists, e.g. one body's arrays per body it lists); a
-    member the header does not list, however large, is never opened. Each member's ``.npy``
-    header is read first: an array that is not float64, or whose claimed shape is larger than
-    :data:`MAX_MEMBER_BYTES` or than the member itself, is refused before any of its data is
-    decompressed. A JSON header nested too deep for the parser is refused like any other
-    damage (never a ``RecursionError``)."""
+    member the header does not list, however large, is never opened.
+
+    Every member's ``.npy`` header is read before any data: an array that is not float64, or
+    whose claimed size disagrees with the member's, or arrays that together claim more than
+    :data:`MAX_READ_BYTES`, are refused, and so are shapes that ``shapes(claimed)`` (the
+    loader's check: name → shape tuple) refuses with :class:`brachiation.schema.Invalid`, so
+    an inconsistent array is never decompressed. A JSON header nested too deep for the parser
+    is refused like any other damage (never a ``RecursionError``)."""
     path = Path(path)
     if not path.is_file():
         raise error("file not found", path=path)
@@ -129,11 +133,27 @@ def read(
                 raise error(problem, path=path)
             info = _header(path, _member(z, members[HEADER], True), fmt, error)
             known = set(required) | set(() if optional is None else optional(info))
-            data = {k: _member(z, members[k], False) for k in members if k in known}
+            names = [k for k in members if k in known]
+            missing = sorted(set(required) - set(names))
+            if missing:
+                raise error(f"missing arrays {missing}", path=path)
+            claims = {k: _claim(z, members[k], False) for k in names}
+            total = sum(math.prod(c[0]) * 8 for c in claims.values())
+            if total > MAX_READ_BYTES:
+                raise _Refused(
+                    f"its arrays claim {total:.3g} bytes, more than io.MAX_READ_BYTES = "
+                    f"{MAX_READ_BYTES:.3g}; raise it to read larger files"
+                )
+            if shapes is not None:
+                try:
+                    shapes({k: c[0] for k, c in claims.items()})
+                except Invalid as e:
+                    raise _Refused(f"array {e}") from None
+            data = {k: _member(z, members[k], False, claims[k]) for k in names}
     except _Refused as e:
         raise error(str(e), path=path) from None
-    except MemoryError:  # an array within the limit, but more than this machine has free
-        raise error("an array is too large for the memory available", path=path) from None
+    except MemoryError:  # arrays within the limit, but more than this machine has free
+        raise error("its arrays are too large for the memory available", path=path) from None
     except (zipfile.BadZipFile, zlib.error, OSError, ValueError, EOFError) as e:
         if isinstance(e, FileFormatError):
             raise
@@ -141,9 +161,6 @@ def read(
         if isinstance(e, zipfile.BadZipFile) and "not a zip file" in reason:
             reason = "not an .npz archive" + (" (a lone .npy array)" if _is_npy(path) else "")
         raise error(f"not a readable .npz file ({clip(reason)})", path=path) from None
-    missing = sorted(set(required) - set(data))
-    if missing:
-        raise error(f"missing arrays {missing}", path=path)
     return data, info
 
 
@@ -172,41 +189,63 @@ def _is_npy(path: Path) -> bool:
         return f.read(6) == b"\x93NUMPY"
 
 
-def _member(z: zipfile.ZipFile, info: zipfile.ZipInfo, header: bool) -> np.ndarray:
-    """The array of member ``info``: its ``.npy`` header read and checked (dtype float64, or
-    uint8 for the JSON ``header``; the claimed size within :data:`MAX_MEMBER_BYTES` and equal to
-    the member's) before its data is decompressed, exactly that many bytes."""
+def _claim(z: zipfile.ZipFile, info: zipfile.ZipInfo, header: bool, f=None) -> tuple:
+    """``(shape, fortran_order, dtype)`` of member ``info`` from its ``.npy`` header alone,
+    checked: dtype float64 (uint8 for the JSON ``header``), the claimed size within
+    :data:`MAX_READ_BYTES` and equal to the member's. Reads from the open member ``f`` if
+    given (left at the data's start), else opens it for the header only."""
+    if f is None:
+        with z.open(info) as f:
+            return _claim(z, info, header, f)
+    name = info.filename[:-4]
+    version = np.lib.format.read_magic(f)
+    if version == (1, 0):
+        shape, fortran, dtype = np.lib.format.read_array_header_1_0(f)
+    elif version == (2, 0):
+        shape, fortran, dtype = np.lib.format.read_array_header_2_0(f)
+    else:
+        raise _Refused(f"array `{name}` has an unsupported .npy version {version}")
+    want = "u" if header else "f"
+    if dtype.kind != want or dtype.itemsize != (1 if header else 8) or dtype.hasobject:
+        expected = "uint8" if header else "float64"
+        raise _Refused(f"array `{name}` has dtype {dtype}, expected {expected}")
+    if header and len(shape) != 1:
+        raise _Refused(f"array `{name}` must be 1-D, got shape {shape}")
+    nbytes = math.prod(shape) * dtype.itemsize
+    if nbytes > MAX_READ_BYTES:
+        raise _Refused(
+            f"array `{name}` claims shape {shape} ({nbytes:.3g} bytes), more than "
+            f"io.MAX_READ_BYTES = {MAX_READ_BYTES:.3g}; raise it to read larger files"
+        )
+    if f.tell() + nbytes != info.file_size:
+        raise _Refused(
+            f"array `{name}` claims shape {shape} ({nbytes} bytes) but the member holds "
+            f"{info.file_size - f.tell()} bytes of data"
+        )
+    return shape, fortran, dtype
+
+
+def _member(z: zipfile.ZipFile, info: zipfile.ZipInfo, header: bool, claim=None) -> np.ndarray:
+    """The array of member ``info`` (its header checked by :func:`_claim` first, or agreeing
+    with ``claim``): exactly the claimed bytes decompressed, into one buffer, native order."""
     name = info.filename[:-4]
     with z.open(info) as f:
-        version = np.lib.format.read_magic(f)
-        if version == (1, 0):
-            shape, fortran, dtype = np.lib.format.read_array_header_1_0(f)
-        elif version == (2, 0):
-            shape, fortran, dtype = np.lib.format.read_array_header_2_0(f)
-        else:
-            raise _Refused(f"array `{name}` has an unsupported .npy version {version}")
-        want = "u" if header else "f"
-        if dtype.kind != want or dtype.itemsize != (1 if header else 8) or dtype.hasobject:
-            expected = "uint8" if header else "float64"
-            raise _Refused(f"array `{name}` has dtype {dtype}, expected {expected}")
-        if header and len(shape) != 1:
-            raise _Refused(f"array `{name}` must be 1-D, got shape {shape}")
-        nbytes = math.prod(shape) * dtype.itemsize
-        if nbytes > MAX_MEMBER_BYTES:
-            raise _Refused(
-                f"array `{name}` claims shape {shape} ({nbytes:.3g} bytes), more than "
-                f"io.MAX_MEMBER_BYTES = {MAX_MEMBER_BYTES:.3g}; raise it to read larger files"
-            )
-        if f.tell() + nbytes != info.file_size:
-            raise _Refused(
-                f"array `{name}` claims shape {shape} ({nbytes} bytes) but the member holds "
-                f"{info.file_size - f.tell()} bytes of data"
-            )
-        raw = f.read(nbytes)
-        if len(raw) != nbytes or f.read(1):  # reading to the end checks the CRC too
-            raise _Refused(f"array `{name}` is truncated")
-    a = np.frombuffer(raw, dtype=dtype).reshape(shape, order="F" if fortran else "C")
-    return a.astype(np.uint8 if header else np.float64)  # native byte order, writable copy
+        got = _claim(z, info, header, f)
+        if claim is not None and got != claim:
+            raise _Refused(f"array `{name}` changed while it was read")
+        shape, fortran, dtype = got
+        buf = bytearray(math.prod(shape) * dtype.itemsize)
+        view, pos = memoryview(buf), 0
+        while pos < len(buf):  # in pieces: one f.read(all) would hold a second copy
+            piece = f.read(min(1 << 24, len(buf) - pos))
+            if not piece:
+                raise _Refused(f"array `{name}` is truncated")
+            view[pos : pos + len(piece)] = piece
+            pos += len(piece)
+        if f.read(1):  # reading to the end checks the CRC too
+            raise _Refused(f"array `{name}` is longer than its header says")
+    a = np.frombuffer(buf, dtype=dtype).reshape(shape, order="F" if fortran else "C")
+    return a if dtype.isnative else a.astype(dtype.newbyteorder("="))
 
 
 def decode(path, info: dict, build, error=FileFormatError, schema=None):

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -116,7 +117,9 @@ class Run:
         raises :class:`~brachiation.errors.RunFileError` naming the file and the problem:
         every header field is checked for type and range (:data:`HEADER`) and every array for
         shape and finiteness before any object is built."""
-        data, info = io.read(path, FORMAT, ARRAYS, RunFileError, optional=_listed_arrays)
+        data, info = io.read(
+            path, FORMAT, ARRAYS, RunFileError, optional=_listed_arrays, shapes=_array_shapes
+        )
         return io.decode(path, info, lambda m: _from_file(cls, data, m), RunFileError, HEADER)
 
     @property
@@ -192,6 +195,30 @@ def _listed_arrays(info: dict) -> list[str]:
 
 
 _BODY = ("position", "velocity", "spin")
+
+
+def _array_shapes(claimed: dict) -> None:
+    """Refuses, before any data is read, array shapes of a run file (name → shape, from the
+    ``.npy`` headers) that disagree with ``t (K+1,)`` and ``q (K+1, n)``: the states
+    ``(K+1, n)``, torques ``(K, n−1)``, tips ``(K+1, 2)``, ``solve_times (K,)``, each body's
+    ``(K+1, 2)`` and ``(K+1,)``, each re-plan's plan arrays (:meth:`Plan.array_shapes`)."""
+    t, q = claimed["t"], claimed["q"]
+    if len(t) != 1 or len(q) != 2 or t[0] < 1:
+        raise schema.Invalid("t", f"and `q` must be (K+1,) and (K+1, n), got {t} and {q}")
+    k1, n = t[0], q[1]
+    want = {"q": (k1, n), "qd": (k1, n), "q_ref": (k1, n), "qd_ref": (k1, n), "tip": (k1, 2)}
+    want |= {"tip_ref": (k1, 2), "tau": (k1 - 1, n - 1), "tau_ref": (k1 - 1, n - 1)}
+    want |= {"solve_times": (k1 - 1,)}
+    for name in claimed:
+        body = re.fullmatch(r"body\d+_(position|velocity|spin)", name)
+        if body:
+            want[name] = (k1,) if body.group(1) == "spin" else (k1, 2)
+    schema.shapes(claimed, want)
+    for i in sorted({int(m.group(1)) for m in map(_REPLAN_ARRAY.match, claimed) if m}):
+        Plan.array_shapes(claimed, prefix=f"replan{i}_")
+
+
+_REPLAN_ARRAY = re.compile(r"replan(\d+)_t$")
 _CONTACT = ("t", "link", "body", "obstacle", "other_body", "impulse", "point", "normal", "gap")
 _REPLAN = tuple(f.name for f in dataclasses.fields(Replan) if f.name != "plan")
 """A re-plan's fields in the run file's header (its plan: :meth:`Plan.to_arrays`)."""

@@ -34,6 +34,7 @@ __all__ = [
     "Str",
     "arrays",
     "clip",
+    "shapes",
     "short",
 ]
 
@@ -231,6 +232,15 @@ class Record:
                 raise Invalid(f"{dot}{str(k)[:40]}", "is an unknown key")
             out[k] = spec(x, f"{dot}{k}")
         return out
+
+
+def shapes(claimed: dict, expected: dict) -> None:
+    """Checks that each ``claimed[name]`` (a shape tuple) of ``expected`` is
+    ``expected[name]`` (names absent from ``claimed`` are skipped); raises :class:`Invalid`
+    naming the first that is not."""
+    for name, shape in expected.items():
+        if name in claimed and tuple(claimed[name]) != tuple(shape):
+            raise Invalid(name, f"has shape {tuple(claimed[name])}, expected {tuple(shape)}")
 
 
 def arrays(data: dict, shapes: dict, prefix: str = "") -> None:

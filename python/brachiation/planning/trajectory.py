@@ -277,6 +277,24 @@ class Plan:
             **{k: arrays[k] for k in ARRAYS},
         )
 
+    @staticmethod
+    def array_shapes(claimed: dict, prefix: str = "") -> None:
+        """Refuses (:class:`brachiation.schema.Invalid`, naming the array) shapes of the
+        plan arrays ``claimed`` (name → shape, names prefixed by ``prefix``) that do not agree
+        with each other: ``t (N+1,)``, ``q``, ``qd (N+1, n)``, ``tau (N+1, n−1)``, ``target
+        (2,)``, ``Q1 (n, n)``, ``R1 (n−1, n−1)``; checked on the files' ``.npy`` headers,
+        before any data is read."""
+        for name in ARRAYS:
+            if f"{prefix}{name}" not in claimed:
+                raise schema.Invalid(f"{prefix}{name}", "is missing")
+        t, q = claimed[f"{prefix}t"], claimed[f"{prefix}q"]
+        if len(t) != 1 or len(q) != 2:
+            raise schema.Invalid(f"{prefix}t", f"and `q` must be 1-D and 2-D, got {t}, {q}")
+        k, n = t[0], q[1]
+        want = {"q": (k, n), "qd": (k, n), "tau": (k, n - 1), "target": (2,)}
+        want |= {"Q1": (n, n), "R1": (n - 1, n - 1)}
+        schema.shapes(claimed, {f"{prefix}{a}": b for a, b in want.items()})
+
     def save(self, path) -> Path:
         """Writes the plan to ``path`` (``.npz`` appended if missing): arrays exact float64,
         everything else in the JSON header (:meth:`to_arrays`), so that :meth:`load` restores
@@ -291,7 +309,7 @@ class Plan:
     def load(cls, path) -> Plan:
         """Reads a plan written by :meth:`save`; raises
         :class:`~brachiation.errors.PlanFileError` naming the file and the problem."""
-        arrays, header = io.read(path, FORMAT, ARRAYS, PlanFileError)
+        arrays, header = io.read(path, FORMAT, ARRAYS, PlanFileError, shapes=cls.array_shapes)
         build = lambda h: cls.from_arrays(arrays, h)  # noqa: E731
         return io.decode(path, header, build, PlanFileError, HEADER)
 
