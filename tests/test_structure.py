@@ -73,12 +73,12 @@ def test_no_import_cycle():
 
 # The README's Layout, bottom-up: a module imports only from its own layer or those before it.
 LAYERS = [
-    ["errors", "validate", "catching"],
+    ["errors", "validate", "catching", "schema"],
     ["io", "symbolic"],
     ["planning"],
     ["control", "replan", "runs", "closedloop"],
     ["traversal", "export", "config"],
-    ["plots", "player", "animate"],
+    ["plots", "player", "animate", "flags"],
     ["experiments", "cli", "__main__"],
 ]
 

@@ -11,18 +11,17 @@ else is a bug: exit 1, its traceback, then a ``brachiation: internal error`` lin
 from __future__ import annotations
 
 import argparse
-import os
 import sys
 import traceback
-import warnings
 
 from brachiation._core import Obstacle
 from brachiation.closedloop import track
 from brachiation.config import SETTINGS_TABLES, Scenario, load, robot_from_table, settings_from
-from brachiation.control import MPC, TVLQR, OpenLoop, PDFeedforward
+from brachiation.control import TVLQR, OpenLoop, PDFeedforward
 from brachiation.errors import BrachiationError, ConfigError, PlanningError, SolverError
 from brachiation.experiments.common import out_dir, plan_metrics, run_metrics, write_json
 from brachiation.export import export
+from brachiation.flags import HeldWarnings, interrupted, ladder_options, refuse, settings_flag
 from brachiation.planning import Plan
 from brachiation.player import cli as player_cli
 
@@ -86,11 +85,6 @@ _FLAG_KINDS = {
 }
 #: Short spellings kept from before the flags were generated.
 _FLAG_ALIASES = {("mpc", "horizon"): "--horizon"}
-
-
-def settings_flag(table: str, name: str) -> str:
-    """The flag of field ``name`` of settings table ``table``: ``--mpc-clearance-margin``."""
-    return f"--{table}-{name.replace('_', '-')}"
 
 
 def _settings_args(p: argparse.ArgumentParser) -> None:
@@ -372,113 +366,6 @@ def _cmd_export(a, sc):
     print(f"wrote {a.out}")
 
 
-class _HeldWarnings:
-    """Holds back, while a command runs, the warnings that would come before its one-line
-    error: Python warnings (numpy's ``RuntimeWarning``) and CasADi's ``WARNING`` lines (CasADi
-    writes them to ``sys.stderr``). :meth:`release` replays them when the command ends with
-    status 0; after an error or a miss they are dropped, so the error is the only line. Other
-    writes to ``sys.stderr`` (progress bars) pass through at once, and so does everything a
-    forked worker process writes."""
-
-    def __init__(self):
-        self.lines: list[str] = []
-        self._pid = os.getpid()
-        self._partial = ""
-
-    def __enter__(self) -> _HeldWarnings:
-        self._stderr = sys.stderr
-        self._catch = warnings.catch_warnings(record=True)
-        self.records = self._catch.__enter__()
-        sys.stderr = self
-        return self
-
-    def __exit__(self, *exc) -> None:
-        sys.stderr = self._stderr
-        self._catch.__exit__(*exc)
-
-    def write(self, text: str) -> int:
-        if os.getpid() != self._pid:
-            return self._stderr.write(text)
-        text = self._partial + text
-        lines = text.splitlines(keepends=True)
-        self._partial = lines.pop() if lines and not lines[-1].endswith("\n") else ""
-        if self._partial and not self._partial.startswith("CasADi"):
-            lines.append(self._partial)  # a progress bar redraws without a newline
-            self._partial = ""
-        for line in lines:
-            if line.startswith("CasADi - ") and "WARNING" in line:
-                self.lines.append(line)
-            else:
-                self._stderr.write(line)
-        return len(text)
-
-    def flush(self) -> None:
-        self._stderr.flush()
-
-    def __getattr__(self, name):  # isatty, fileno, encoding: the real stream's
-        return getattr(self._stderr, name)
-
-    def release(self, code: int) -> int:
-        """Replays the held warnings on the real stderr when ``code`` is 0; returns ``code``."""
-        if code == 0:
-            for line in self.lines:
-                self._stderr.write(line)
-            for w in self.records:
-                self._stderr.write(
-                    warnings.formatwarning(w.message, w.category, w.filename, w.lineno, w.line)
-                )
-        return code
-
-
-def _interrupted(a: argparse.Namespace) -> str:
-    """What an interrupted command leaves behind (every file is written atomically, so a file
-    is either complete or absent)."""
-    out = getattr(a, "out", None)
-    if a.command == "sweep":
-        return f"the finished sweep cells are kept in {out}/cells: run the same command to resume"
-    if a.command in ("animate", "player", "export"):
-        return "no file was written"
-    return f"{a.command}: the files already in {out} are complete; the rest were not written"
-
-
-def _refuse(a: argparse.Namespace, why: dict[str, str]) -> None:
-    """Refuses, naming it and why, the first flag of ``why`` (its ``dest`` → the reason) that
-    was given: a flag the command would not use must not be accepted silently."""
-    for dest, reason in why.items():
-        if getattr(a, dest, None) is not None:
-            table, _, name = dest.partition("__")
-            flag = settings_flag(table, name) if name else f"--{dest.replace('_', '-')}"
-            raise ConfigError(f"{a.command}: {flag} is not taken: {reason}")
-
-
-def _ladder_options(a: argparse.Namespace, sc: Scenario) -> dict:
-    """The :func:`~brachiation.traverse` options of the ``ladder`` flags. ``--dt``,
-    ``--method``, ``--obstacle`` (world frame) and every ``--mpc-*`` flag act; the flags a
-    ladder cannot take are refused, each with the reason."""
-    why = {
-        "target": "the targets of a ladder are its bars (--bars)",
-        "T": "each swing's time is 2·T_freefall from the state its catch left (one T would "
-        "not fit swings that start from different states)",
-        "mpc__obstacles": "each swing runs in its own grip's frame; give world-frame discs "
-        "with --obstacle (the planner and the simulation take them)",
-    }
-    for table in ("tvlqr", "monitor"):
-        for name, _ in SETTINGS_TABLES[table].FIELDS:
-            why[f"{table}__{name}"] = (
-                "a ladder tracks every swing with the MPC, without re-planning"
-            )
-    _refuse(a, why)
-    mpc = sc.mpc
-    return {
-        "qd0": None if sc.qd0 is None else list(sc.qd0),
-        "dt_plan": sc.dt,
-        "method": sc.method,
-        "obstacles": sc.obstacles,
-        "margin": sc.margin,
-        "controller_factory": lambda robot: MPC(robot, settings=mpc),
-    }
-
-
 def _dispatch(a: argparse.Namespace) -> int:
     """Runs the command of ``a``; returns its exit status."""
     if a.command == "sweep":
@@ -527,7 +414,7 @@ def _dispatch(a: argparse.Namespace) -> int:
             from brachiation.experiments.hitmap import hit_map
 
             every = "the map hits every joint and the tip at swing fractions 0.25…0.75"
-            _refuse(a, {"t_hit": every, "hit_point": every})
+            refuse(a, {"t_hit": every, "hit_point": every})
             hit_map(
                 sc,
                 a.out,
@@ -539,7 +426,7 @@ def _dispatch(a: argparse.Namespace) -> int:
             )
         else:
             alone = "one hit runs in this process; --workers and --scheduler run --map"
-            _refuse(a, {"workers": alone, "scheduler": alone})
+            refuse(a, {"workers": alone, "scheduler": alone})
             robustness(
                 sc,
                 a.out,
@@ -556,7 +443,7 @@ def _dispatch(a: argparse.Namespace) -> int:
         if len(a.bars) % 2:
             raise ConfigError("--bars needs pairs of numbers: x1 y1 x2 y2 ...")
         bars = [tuple(a.bars[i : i + 2]) for i in range(0, len(a.bars), 2)]
-        ladder_experiment(sc.robot, bars, list(sc.q0), a.out, **_ladder_options(a, sc))
+        ladder_experiment(sc.robot, bars, list(sc.q0), a.out, **ladder_options(a, sc))
     elif a.command == "export":
         _cmd_export(a, sc)
     return 0
@@ -567,7 +454,7 @@ def run(argv: list[str] | None = None) -> int:
     a = ap.parse_args(argv)
 
     try:
-        with _HeldWarnings() as held:
+        with HeldWarnings() as held:
             return held.release(_dispatch(a))
     except (PlanningError, SolverError) as e:
         status = getattr(e, "status", "")
@@ -582,7 +469,7 @@ def run(argv: list[str] | None = None) -> int:
         print(f"brachiation: error: {msg}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except KeyboardInterrupt:
-        print(f"brachiation: interrupted ({_interrupted(a)})", file=sys.stderr)
+        print(f"brachiation: interrupted ({interrupted(a)})", file=sys.stderr)
         return 130
     except Exception as e:  # a bug: every error a user can cause is a BrachiationError
         traceback.print_exc()
