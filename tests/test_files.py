@@ -541,3 +541,46 @@ def test_arrays_claiming_more_than_the_read_limit_together_are_refused(files, mo
     monkeypatch.setattr(io, "MAX_READ_BYTES", 4096)
     with pytest.raises(br.RunFileError, match=r"its arrays claim .* bytes, more than io.MAX_READ"):
         Run.load(files["run"][0])
+
+
+def test_a_run_too_large_to_draw_is_a_typed_player_error(tmp_path, files):
+    """The core takes a link radius of 1e308 m; the page's view is then infinite."""
+    bad = _rewrite(files["run"][0], tmp_path / "wide.npz", header=_set("robot.link_radius", 1e308))
+    with pytest.raises(br.ParameterError, match="the page's geometry is not finite"):
+        br.write_html(bad, tmp_path / "p.html")
+    assert not (tmp_path / "p.html").exists()
+
+
+_HOSTILE = [None, "x", -1, float("nan"), 1e308, [], {}, True, [[[1]]], 10**400]
+
+
+def _header_of(path) -> dict:
+    with zipfile.ZipFile(path) as z:
+        return json.loads(bytes(np.load(z.open(f"{io.HEADER}.npy"))).decode())
+
+
+def test_every_header_field_holding_any_hostile_value_is_refused_or_harmless(tmp_path, files):
+    """Each top-level field of a run (with a re-plan and a catch) and of a plan header, and
+    each field of the re-plan and the catch, set to each of ten hostile values: the load is a
+    RunFileError/PlanFileError, or a run whose repr and player page work."""
+    for kind, load, error in (files["run"], files["plan"]):
+        base = _header_of(kind)
+        paths = [(k,) for k in base if k != "format"]
+        if load is Run.load:
+            base |= {"replans": [dict(_REPLAN)], "grasp": {"caught": False, "reason": "x"}}
+            paths += [("replans", 0, k) for k in _REPLAN] + [("grasp", "caught"), ("grasp", "t")]
+        for path in paths:
+            for value in _HOSTILE:
+                info = json.loads(json.dumps(base))
+                d = info
+                for k in path[:-1]:
+                    d = d[k]
+                d[path[-1]] = value
+                bad = _rewrite(kind, tmp_path / "h.npz", raw_header=json.dumps(info).encode())
+                try:
+                    obj = load(bad)
+                except error:
+                    continue
+                repr(obj)
+                if load is Run.load:
+                    br.write_html(obj, tmp_path / "h.html")

@@ -405,7 +405,13 @@ def render_html(runs, labels=None, mode: str = "overlay", **kw) -> str:
     data = page_data(runs, labels, mode, **kw)
     # No `<` at all inside the <script> element (`</script>`, `<!--` would end or derail it):
     # `\u003c` is the same JSON string.
-    blob = json.dumps(data, separators=(",", ":"), allow_nan=False).replace("<", "\\u003c")
+    try:
+        blob = json.dumps(data, separators=(",", ":"), allow_nan=False)
+    except ValueError:  # e.g. a robot whose link radius (1e308 m) puts the view at infinity
+        raise ParameterError(
+            "the page's geometry is not finite (a robot, obstacle or body too large to draw?)"
+        ) from None
+    blob = blob.replace("<", "\\u003c")
     subs = {"__TITLE__": html.escape(data["title"]), "__DATA__": blob}
     return re.sub("__TITLE__|__DATA__", lambda m: subs[m.group(0)], _template())
 
