@@ -519,9 +519,10 @@ def test_the_interrupt_message_says_what_this_command_keeps(
 def test_an_array_of_the_wrong_shape_is_refused_before_it_is_decompressed(
     tmp_path, files, monkeypatch
 ):
-    """A 40 MB tau (40 kB compressed) in a 50-step run: refused on its .npy header alone."""
+    """A 24 MB tau (24 kB compressed) in a 50-step run: refused on its .npy header alone."""
     for good, load, error in (files["run"], files["plan"]):
-        bad = _rewrite(good, tmp_path / "bomb.npz", members={"tau": _npy(np.zeros(5_000_000))})
+        tau = _npy(np.zeros((1_000_000, 3)))
+        bad = _rewrite(good, tmp_path / "bomb.npz", members={"tau": tau})
         decompressed = []
         real = io._member
 
@@ -531,7 +532,8 @@ def test_an_array_of_the_wrong_shape_is_refused_before_it_is_decompressed(
 
         monkeypatch.setattr(io, "_member", spy)
         t0 = time.perf_counter()
-        with pytest.raises(error, match=r"array `tau` has shape \(5000000,\), expected \(\d+, 3\)"):
+        named = r"array `tau` has shape \(1000000, 3\), expected \(\d+, 3\)"
+        with pytest.raises(error, match=named):
             load(bad)
         assert time.perf_counter() - t0 < 0.5 and decompressed == [f"{io.HEADER}.npy"]
         monkeypatch.undo()

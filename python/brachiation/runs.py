@@ -200,14 +200,15 @@ _BODY = ("position", "velocity", "spin")
 def _array_shapes(claimed: dict) -> None:
     """Refuses, before any data is read, array shapes of a run file (name → shape, from the
     ``.npy`` headers) that disagree with ``t (K+1,)`` and ``q (K+1, n)``: the states
-    ``(K+1, n)``, torques ``(K, n−1)``, tips ``(K+1, 2)``, ``solve_times (K,)``, each body's
+    ``(K+1, n)``, torques ``(K, m)`` (``m`` actuated joints: whether ``m`` is the robot's is
+    checked once the robot is built), tips ``(K+1, 2)``, ``solve_times (K,)``, each body's
     ``(K+1, 2)`` and ``(K+1,)``, each re-plan's plan arrays (:meth:`Plan.array_shapes`)."""
-    t, q = claimed["t"], claimed["q"]
-    if len(t) != 1 or len(q) != 2 or t[0] < 1:
-        raise schema.Invalid("t", f"and `q` must be (K+1,) and (K+1, n), got {t} and {q}")
-    k1, n = t[0], q[1]
+    schema.dims(claimed, {"t": 1, "q": 2, "tau": 2})
+    k1, n, m = claimed["t"][0], claimed["q"][1], claimed["tau"][1]
+    if k1 < 1:
+        raise schema.Invalid("t", "holds no sample")
     want = {"q": (k1, n), "qd": (k1, n), "q_ref": (k1, n), "qd_ref": (k1, n), "tip": (k1, 2)}
-    want |= {"tip_ref": (k1, 2), "tau": (k1 - 1, n - 1), "tau_ref": (k1 - 1, n - 1)}
+    want |= {"tip_ref": (k1, 2), "tau": (k1 - 1, m), "tau_ref": (k1 - 1, m)}
     want |= {"solve_times": (k1 - 1,)}
     for name in claimed:
         body = re.fullmatch(r"body\d+_(position|velocity|spin)", name)

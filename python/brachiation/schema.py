@@ -34,6 +34,7 @@ __all__ = [
     "Str",
     "arrays",
     "clip",
+    "dims",
     "shapes",
     "short",
 ]
@@ -232,6 +233,14 @@ class Record:
                 raise Invalid(f"{dot}{str(k)[:40]}", "is an unknown key")
             out[k] = spec(x, f"{dot}{k}")
         return out
+
+
+def dims(claimed: dict, expected: dict) -> None:
+    """Checks that each ``claimed[name]`` (a shape tuple) has ``expected[name]`` dimensions;
+    raises :class:`Invalid` naming the first that has not."""
+    for name, nd in expected.items():
+        if len(claimed[name]) != nd:
+            raise Invalid(name, f"must be {nd}-D, got shape {tuple(claimed[name])}")
 
 
 def shapes(claimed: dict, expected: dict) -> None:

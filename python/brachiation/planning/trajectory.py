@@ -281,18 +281,16 @@ class Plan:
     def array_shapes(claimed: dict, prefix: str = "") -> None:
         """Refuses (:class:`brachiation.schema.Invalid`, naming the array) shapes of the
         plan arrays ``claimed`` (name → shape, names prefixed by ``prefix``) that do not agree
-        with each other: ``t (N+1,)``, ``q``, ``qd (N+1, n)``, ``tau (N+1, n−1)``, ``target
-        (2,)``, ``Q1 (n, n)``, ``R1 (n−1, n−1)``; checked on the files' ``.npy`` headers,
-        before any data is read."""
+        with each other: ``t (N+1,)``, ``q``, ``qd (N+1, n)``, ``tau (N+1, m)``, ``target
+        (2,)``, ``Q1 (n, n)``, ``R1 (m, m)``; checked on the files' ``.npy`` headers, before
+        any data is read (whether ``n`` and ``m`` are the robot's: when the plan is built)."""
         for name in ARRAYS:
             if f"{prefix}{name}" not in claimed:
                 raise schema.Invalid(f"{prefix}{name}", "is missing")
-        t, q = claimed[f"{prefix}t"], claimed[f"{prefix}q"]
-        if len(t) != 1 or len(q) != 2:
-            raise schema.Invalid(f"{prefix}t", f"and `q` must be 1-D and 2-D, got {t}, {q}")
-        k, n = t[0], q[1]
-        want = {"q": (k, n), "qd": (k, n), "tau": (k, n - 1), "target": (2,)}
-        want |= {"Q1": (n, n), "R1": (n - 1, n - 1)}
+        schema.dims(claimed, {f"{prefix}t": 1, f"{prefix}q": 2, f"{prefix}tau": 2})
+        k, n, m = (claimed[f"{prefix}{a}"][i] for a, i in (("t", 0), ("q", 1), ("tau", 1)))
+        want = {"q": (k, n), "qd": (k, n), "tau": (k, m), "target": (2,)}
+        want |= {"Q1": (n, n), "R1": (m, m)}
         schema.shapes(claimed, {f"{prefix}{a}": b for a, b in want.items()})
 
     def save(self, path) -> Path:
