@@ -281,11 +281,13 @@ def test_a_cell_saved_under_another_cells_name_is_set_aside(small_sweep, tmp_pat
 @pytest.mark.parametrize(
     ("field", "value", "named"),
     [
-        ("q", "nan", "'q' holds a non-finite value"),
-        ("tau", [[0.0, 0.0, 0.0]], "'tau' has shape (1, 3)"),
-        ("T_s", -1.0, "'T_s' is -1.0, not positive"),
-        ("cost", "abc", "'cost' is 'abc', not a number"),
-        ("success", 1, "'success' must be true or false"),
+        ("q", "nan", "`q[3][1]` must be a number, got NaN"),
+        ("tau", [[0.0, 0.0, 0.0]], "`tau` must have 2 to 100000 entries, got 1"),
+        ("qd", [[0.0] * 3] * 5, "`qd` has shape (5, 3), expected"),
+        ("T_s", -1.0, "`T_s` must be > 0.0, got -1.0"),
+        ("cost", "abc", "`cost` must be a number, got str 'abc'"),
+        ("success", 1, "`success` must be true or false"),
+        ("status", ["x"], "`status` must be a string"),
     ],
 )
 def test_a_seed_cell_with_bad_content_is_named_set_aside_and_recomputed(

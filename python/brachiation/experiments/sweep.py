@@ -29,7 +29,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 from tqdm import tqdm
 
-from brachiation import io, plots, validate
+from brachiation import io, plots, schema, validate
 from brachiation._core import Robot
 from brachiation.config import SWEEP_Q0, SWEEP_TARGET
 from brachiation.errors import ParameterError, PlanningError
@@ -197,7 +197,7 @@ def _read_cell(path: Path, say) -> dict | None:
         row = json.loads(path.read_text())
         if not isinstance(row, dict) or row.get("format") != FORMAT:
             raise ParameterError(f"not a {FORMAT} cell")
-        _check_cell(row, path.name)
+        _check_cell(row, path.name)  # schema.Invalid is a ValueError
     except (OSError, UnicodeDecodeError, ValueError, RecursionError) as e:
         aside = path.with_name(path.name + ".unreadable")
         os.replace(path, aside)
@@ -206,47 +206,49 @@ def _read_cell(path: Path, say) -> dict | None:
     return row
 
 
+_ROWS = schema.List(schema.List(schema.Real(), max_len=64), min_len=2, max_len=100_000)
+_CELL = {
+    "format": schema.Str((FORMAT,)),
+    "r2": schema.Real(),
+    "dT_s": schema.Real(),
+    "T_star_s": schema.Real(gt=0.0),
+    "T_s": schema.Real(gt=0.0),
+    "status": schema.Str(),
+    "success": schema.Bool(),
+    "solve_time_s": schema.Real(lo=0.0),
+}
+_NUMBERS = ("cost", "energy_J", "energy_abs_J", "max_abs_tau_Nm")
+SOLVED_CELL = schema.Record(
+    _CELL | {k: schema.Real() for k in _NUMBERS} | {"q": _ROWS, "qd": _ROWS, "tau": _ROWS},
+    {"guess": schema.Str()},
+)
+"""A solved cell (:mod:`brachiation.schema`): its numbers finite, its arrays (the next cell's
+warm start) lists of rows of finite numbers."""
+FAILED_CELL = schema.Record(
+    _CELL | {k: schema.Real(nan=True, inf=True) for k in _NUMBERS}, {"guess": schema.Str()}
+)
+"""A cell whose plan failed: its numbers may be NaN."""
+
+
 def _check_cell(row: dict, name: str) -> None:
-    """Raises ``ParameterError`` naming the first field of a stored cell that is missing, of the
-    wrong type or out of range, or when the cell is another cell's (its r2 and dT name another
-    file). A solved cell's numbers and arrays (its warm start for the next) must be finite."""
-
-    def number(k, finite=True):
-        v = row.get(k)
-        if isinstance(v, bool) or not isinstance(v, int | float):
-            raise ParameterError(f"{k!r} is {v!r}, not a number")
-        if finite and not math.isfinite(v):
-            raise ParameterError(f"{k!r} is {v!r}, not finite")
-        return float(v)
-
-    r2, dT = number("r2"), number("dT_s")
+    """Raises ``schema.Invalid`` naming the first field of a stored cell that is missing, of the
+    wrong type or out of range (:data:`SOLVED_CELL`, :data:`FAILED_CELL`), or when the cell is
+    another cell's (its r2 and dT name another file) or its arrays are not ``(K, n)``,
+    ``(K, n)``, ``(K, n−1)`` for the sweep's robot."""
+    schema.Record({"success": schema.Bool()}, extra=schema.Json())(row)
+    row = (SOLVED_CELL if row["success"] else FAILED_CELL)(row)
+    r2, dT = row["r2"], row["dT_s"]
     if cell_name(r2, dT) != name:
-        raise ParameterError(f"it holds the cell r2 = {r2:g}, dT = {dT:g} (another cell's name)")
-    for k in ("T_star_s", "T_s"):
-        if number(k) <= 0:
-            raise ParameterError(f"{k!r} is {row[k]!r}, not positive")
-    if number("solve_time_s") < 0:
-        raise ParameterError(f"'solve_time_s' is {row['solve_time_s']!r}, negative")
-    if not isinstance(row.get("success"), bool) or not isinstance(row.get("status"), str):
-        raise ParameterError("'success' must be true or false and 'status' a string")
-    if not row["success"]:
-        for k in ("cost", "energy_J", "energy_abs_J", "max_abs_tau_Nm"):
-            number(k, finite=False)
-        return
-    for k in ("cost", "energy_J", "energy_abs_J", "max_abs_tau_Nm"):
-        number(k)
-    n = len(SWEEP_Q0)
-    knots = None
-    for k, cols in (("q", n), ("qd", n), ("tau", n - 1)):
-        try:
-            a = np.asarray(row.get(k), dtype=float)
-        except (TypeError, ValueError):
-            raise ParameterError(f"{k!r} is not an array of numbers") from None
-        if a.ndim != 2 or a.shape[1] != cols or a.shape[0] < 2 or knots not in (None, a.shape[0]):
-            raise ParameterError(f"{k!r} has shape {a.shape}, not (K, {cols}) like the others")
-        if not np.isfinite(a).all():
-            raise ParameterError(f"{k!r} holds a non-finite value")
-        knots = a.shape[0]
+        raise schema.Invalid(
+            "", f"it holds the cell r2 = {r2:g}, dT = {dT:g} (another cell's name)"
+        )
+    if row["success"]:
+        n = len(SWEEP_Q0)
+        arrays = {k: np.asarray(row[k], dtype=float) for k in ("q", "qd", "tau")}
+        if any(a.ndim != 2 for a in arrays.values()):
+            raise schema.Invalid("q", "`qd` and `tau` must be lists of rows of equal length")
+        k = arrays["q"].shape[0]
+        schema.arrays(arrays, {"q": (k, n), "qd": (k, n), "tau": (k, n - 1)})
 
 
 def _blocked(cell, dTs, stored, warm) -> bool:
