@@ -22,7 +22,8 @@ import pytest
 from matplotlib import animation
 
 import brachiation as br
-from brachiation import animate, io
+from brachiation import animate, config, io
+from brachiation import cli as cli_module
 from brachiation.experiments import executor, sweep
 from brachiation.planning import planner as planner_module
 from brachiation.planning import transcription
@@ -280,11 +281,13 @@ def test_a_cell_saved_under_another_cells_name_is_set_aside(small_sweep, tmp_pat
 @pytest.mark.parametrize(
     ("field", "value", "named"),
     [
-        ("q", "nan", "'q' holds a non-finite value"),
-        ("tau", [[0.0, 0.0, 0.0]], "'tau' has shape (1, 3)"),
-        ("T_s", -1.0, "'T_s' is -1.0, not positive"),
-        ("cost", "abc", "'cost' is 'abc', not a number"),
-        ("success", 1, "'success' must be true or false"),
+        ("q", "nan", "`q[3][1]` must be a number, got NaN"),
+        ("tau", [[0.0, 0.0, 0.0]], "`tau` must have 2 to 100000 entries, got 1"),
+        ("qd", [[0.0] * 3] * 5, "`qd` has shape (5, 3), expected"),
+        ("T_s", -1.0, "`T_s` must be > 0.0, got -1.0"),
+        ("cost", "abc", "`cost` must be a number, got str 'abc'"),
+        ("success", 1, "`success` must be true or false"),
+        ("status", ["x"], "`status` must be a string"),
     ],
 )
 def test_a_seed_cell_with_bad_content_is_named_set_aside_and_recomputed(
@@ -490,3 +493,222 @@ def test_time_grids_are_refused_before_allocation_and_any_step_is_judged(paper_p
         run = br.track(robot, plan, controller=controller, dt=1e10)
         assert run.t.tolist() == [0.0, 1e10]
         assert "missed the bar" in run.status or "fell back" in run.status, run.status
+
+
+# ------------------------------------------------------------------------- configs and locks
+@pytest.mark.parametrize("depth", [900, 5000, 100_000])
+def test_a_config_nested_too_deep_is_one_config_error(tmp_path, depth):
+    path = tmp_path / "deep.toml"
+    path.write_text("[scenario]\nq0 = " + "[" * depth + "]" * depth + "\n")
+    t0 = time.perf_counter()
+    with pytest.raises(br.ConfigError, match="nested too deep") as e:
+        config.load(path)
+    assert time.perf_counter() - t0 < 1.0 and e.value.path == str(path)
+
+
+HUGE = "y" * 1_000_000  # under config.MAX_BYTES
+
+
+@pytest.mark.parametrize(
+    ("body", "named"),
+    [
+        (f'[scenario]\nmethod = "{HUGE}"\n', "scenario.method"),
+        (f'[scenario]\nq0 = ["{HUGE}"]\n', "scenario.q0"),
+        (f'[scenario]\nobstacles = "{HUGE}"\n', "scenario.obstacles"),
+        (f'[robot]\nlengths = [1, 2, 3, "{HUGE}"]\n', "robot.lengths"),
+        (f'[robot]\nr2 = "{HUGE}"\n', "robot.r2"),
+        (f"[robot]\nx{HUGE} = 1\n", r"\[robot\]: unknown key"),
+        (f'[mpc]\nhorizon = "{HUGE}"\n', "horizon"),
+        (f"[mpc]\nx{HUGE} = 1\n", r"\[mpc\]: unknown key"),
+        (f'[mpc]\nobstacles = [[1, 2, "{HUGE}"]]\n', "obstacles"),
+        (f"x{HUGE} = 1\n", "unknown table"),
+    ],
+)
+def test_a_config_error_echoes_a_huge_value_shortened(tmp_path, body, named):
+    path = tmp_path / "big.toml"
+    path.write_text(body)
+    with pytest.raises(br.ConfigError, match=named) as e:
+        config.load(path)
+    assert len(str(e.value)) < len(str(path)) + 320
+    assert "yyy..." in str(e.value) or "yyy" not in str(e.value)
+
+
+def _hold_lock(path, ready, done):
+    with io.exclusive(path, "sweep"):
+        path.write_text("9" * 40)  # a pid no C long holds, as a foreign lock file may
+        ready.set()
+        done.wait(10)
+
+
+def test_a_lock_holding_a_pid_too_large_for_a_c_long_is_only_text(tmp_path):
+    stale = tmp_path / "stale.lock"
+    stale.write_text("9" * 40)
+    with io.exclusive(stale, "sweep"):  # its owner is gone: taken over
+        assert stale.read_text() == str(os.getpid())
+    held = tmp_path / "held.lock"
+    ctx = multiprocessing.get_context("fork")
+    ready, done = ctx.Event(), ctx.Event()
+    proc = ctx.Process(target=_hold_lock, args=(held, ready, done))
+    proc.start()
+    try:
+        assert ready.wait(10)
+        with pytest.raises(br.ParameterError, match=r"another sweep \(process 9+\)"):
+            with io.exclusive(held, "sweep"):
+                pass
+    finally:
+        done.set()
+        proc.join(10)
+
+
+@pytest.mark.parametrize("center", [(1e300, 0.0), (0.0, -1e160), (2e6, 0.0)])
+def test_an_obstacle_at_a_non_physical_distance_is_refused_naming_the_limit(paper_plan, center):
+    """(1e300, 0) was reported "-0.1 m from q0"; (1e160, 0) made the contact simulation panic."""
+    robot = br.Robot.paper()
+    disc = br.Obstacle(center=center, radius=0.1)
+    named = r"`obstacles\[0\]` at .* beyond 1e\+06 m \(validate.MAX_COORDINATE\)"
+    with pytest.raises(br.ParameterError, match=named):
+        br.plan(robot, Q0, (0.8, 0.0), obstacles=[disc])
+    with pytest.raises(br.ParameterError, match=named):
+        br.track(robot, paper_plan, obstacles=[disc], duration=0.01)
+
+
+def test_an_obstacle_far_but_physical_is_out_of_reach_and_harmless(paper_plan):
+    disc = br.Obstacle(center=(1e5, 0.0), radius=0.1)
+    run = br.track(br.Robot.paper(), paper_plan, obstacles=[disc], duration=0.01)
+    assert run.contacts == [] and run.status == "ok"
+
+
+# ------------------------------------------------------------------ every flag acts or is refused
+@pytest.mark.parametrize(
+    ("flags", "named"),
+    [
+        (["--T", "1.0"], "--T is not taken: each swing's time is 2·T_freefall"),
+        (["--target", "1", "0"], "--target is not taken: the targets of a ladder are its bars"),
+        (["--mpc-obstacles", "1", "1", "0.1"], "--mpc-obstacles is not taken"),
+        (["--tvlqr-terminal-scale", "3"], "--tvlqr-terminal-scale is not taken"),
+        (["--monitor-rate-jump", "1"], "--monitor-rate-jump is not taken"),
+    ],
+)
+def test_ladder_refuses_the_flags_it_cannot_take(tmp_path, capsys, flags, named):
+    assert cli_module.run(["ladder", *flags, "--out", str(tmp_path)]) == cli_module.EXIT_BAD_INPUT
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and f"brachiation: error: ladder: {named}" in err
+    assert not any(tmp_path.iterdir())
+
+
+def test_ladder_passes_every_flag_it_takes_to_the_traversal(tmp_path, monkeypatch):
+    from brachiation.experiments import traversal as experiment
+
+    seen = {}
+
+    def fake(robot, bars, q0, **kw):
+        seen.update(kw, bars=bars)
+        raise br.PlanningError("stop here")
+
+    monkeypatch.setattr(experiment, "traverse", fake)
+    argv = ["ladder", "--bars", "0.8", "0", "--obstacle", "0.3", "-0.9", "0.04"]
+    argv += ["--dt", "0.012", "--method", "trapezoidal", "--horizon", "7", "--mpc-dt", "0.002"]
+    assert cli_module.run([*argv, "--out", str(tmp_path)]) == cli_module.EXIT_SOLVER
+    assert seen["dt_plan"] == 0.012 and seen["method"] == "trapezoidal"
+    assert [(o.center, o.radius) for o in seen["obstacles"]] == [((0.3, -0.9), 0.04)]
+    mpc = seen["controller_factory"](br.Robot.paper())
+    assert (mpc.horizon, mpc.dt) == (7, 0.002)
+
+
+def test_traverse_plans_and_simulates_around_world_frame_obstacles(tmp_path):
+    """A disc 2 cm below the lowest tip point of the unobstructed swing (which passes 40 mm
+    into it): the traversal's plan keeps the margin, and the run simulates the disc."""
+    from brachiation.planning.verify import obstacle_clearance
+
+    robot = br.Robot.paper()
+    disc = br.Obstacle(center=(-0.0451, -1.4288), radius=0.04)
+    tr = br.traverse(robot, [(0.8, 0.0)], list(Q0), obstacles=[disc], margin=0.01)
+    plan = tr.plans[0]
+    assert [o.center for o in plan.obstacles] == [disc.center] and plan.margin == 0.01
+    assert obstacle_clearance(robot, plan.resample(0.001).q, [disc]).min() >= 0.01 - 1e-6
+    assert [o.center for o in tr[0].obstacles] == [disc.center]
+    assert [o.center for o in tr.run.obstacles] == [disc.center] and tr.completed
+    again = br.Run.load(tr.run.save(tmp_path / "ladder.npz"))  # its grips pass the checks
+    assert again.meta["grips"] == tr.run.meta["grips"]
+
+
+def test_a_later_swing_sees_the_discs_in_its_own_grips_frame():
+    from brachiation.traversal import _shifted
+
+    disc = br.Obstacle(center=(1.2, -0.5), radius=0.05)
+    (moved,) = _shifted([disc], np.array([0.8, 0.1]))
+    assert np.allclose(moved.center, (0.4, -0.6)) and moved.radius == 0.05
+
+
+@pytest.mark.parametrize(
+    ("flags", "named"),
+    [
+        (["--map", "--t-hit", "0.5"], "--t-hit is not taken: the map hits every joint"),
+        (["--map", "--hit-point", "2"], "--hit-point is not taken: the map hits every joint"),
+        (["--workers", "3"], "--workers is not taken: one hit runs in this process"),
+        (["--scheduler", "tcp://x:1"], "--scheduler is not taken: one hit runs in this process"),
+    ],
+)
+def test_robustness_refuses_the_flags_of_the_other_mode(tmp_path, capsys, flags, named):
+    argv = ["robustness", *flags, "--out", str(tmp_path)]
+    assert cli_module.run(argv) == cli_module.EXIT_BAD_INPUT
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and f"brachiation: error: robustness: {named}" in err
+
+
+def test_the_hit_map_takes_the_scenarios_controller_settings(tmp_path, monkeypatch):
+    from brachiation.experiments import hitmap
+
+    seen = []
+
+    def fake(fn, tasks, **kw):
+        seen.extend(tasks)
+        raise br.ParameterError("stop here")
+
+    monkeypatch.setattr(hitmap, "run_tasks", fake)
+    argv = ["robustness", "--map", "--horizon", "7", "--tvlqr-terminal-scale", "3"]
+    argv += ["--monitor-rate-jump", "0.7", "--out", str(tmp_path)]
+    assert cli_module.run(argv) == cli_module.EXIT_BAD_INPUT
+    mpc, tvlqr, monitor = seen[0][-3:]
+    assert (mpc.horizon, tvlqr.terminal_scale, monitor.rate_jump) == (7, 3.0, 0.7)
+
+    built = []
+    real = hitmap.MPC
+
+    def spy(robot, **kw):
+        built.append(real(robot, **kw))
+        return built[-1]
+
+    monkeypatch.setattr(hitmap, "MPC", spy)
+    plan_file = str(br.plan(br.Robot.paper(), Q0, (0.8, 0.0)).save(tmp_path / "plan.npz"))
+    for row in (hitmap.CONTROLLERS[0], hitmap.LOW_TIP_WEIGHT_ROW):
+        hitmap.hit_cells(row, plan_file, (4,), (0.5,), 0.4, 0.05, 0.05, mpc, tvlqr, monitor)
+    assert [m.horizon for m in built] == [7, 7]
+    assert built[1].W[0][0] == hitmap.LOW_TIP_WEIGHT and built[0].W[0][0] != hitmap.LOW_TIP_WEIGHT
+
+
+@pytest.mark.parametrize("noise", [1e3, 1e300])
+def test_a_replanning_run_under_absurd_noise_returns_a_failed_run(paper_plan, noise, tmp_path):
+    """The state predicted from such a measurement blows up: each re-plan fails, the run
+    itself is returned with a status that says it failed (it raised NonFiniteError)."""
+    robot = br.Robot.paper()
+    rp = br.Replanner(br.Planner(robot), (0.8, 0.0), latency=0.05)
+    run = br.track(robot, paper_plan, replan=rp, noise=noise)
+    assert run.status != "ok" and "missed the bar" in run.status
+    assert run.replans and not any(r.success for r in run.replans)
+    assert any(r.status.startswith("no re-plan from the measured state") for r in run.replans)
+    again = br.Run.load(run.save(tmp_path / "noisy.npz"))
+    assert [r.status for r in again.replans] == [r.status for r in run.replans]
+
+
+@pytest.mark.parametrize("source", ["big", "/dev/zero"])
+def test_a_config_larger_than_the_limit_is_refused_before_parsing(tmp_path, source):
+    path = tmp_path / "big.toml"
+    if source == "big":
+        path.write_text('[scenario]\nmethod = "' + "y" * 20_000_000 + '"\n')
+    else:
+        path = Path(source)
+    t0 = time.perf_counter()
+    with pytest.raises(br.ConfigError, match=r"more than config.MAX_BYTES = 1,048,576 bytes"):
+        config.load(path)
+    assert time.perf_counter() - t0 < 0.5

@@ -28,6 +28,7 @@ from brachiation.control import TVLQR, OpenLoop, PDFeedforward
 from brachiation.errors import BrachiationError, ConfigError, PlanningError, SolverError
 from brachiation.experiments.common import out_dir, plan_metrics, run_metrics, write_json
 from brachiation.export import export
+from brachiation.flags import HeldWarnings, interrupted, ladder_options, refuse, settings_flag
 from brachiation.planning import Plan
 from brachiation.player import cli as player_cli
 
@@ -91,11 +92,6 @@ _FLAG_KINDS = {
 }
 #: Short spellings kept from before the flags were generated.
 _FLAG_ALIASES = {("mpc", "horizon"): "--horizon"}
-
-
-def settings_flag(table: str, name: str) -> str:
-    """The flag of field ``name`` of settings table ``table``: ``--mpc-clearance-margin``."""
-    return f"--{table}-{name.replace('_', '-')}"
 
 
 def _settings_args(p: argparse.ArgumentParser) -> None:
@@ -211,15 +207,17 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("robustness", help="hit a free disc mid-swing: MPC against the baselines")
     _scenario_args(p)
-    p.add_argument("--t-hit", type=float, default=0.62, metavar="S", help="contact time [s]")
+    p.add_argument(
+        "--t-hit", type=float, metavar="S", help="contact time [s] (0.62; not with --map)"
+    )
     p.add_argument("--body-mass", type=float, default=0.4, metavar="KG", help="disc mass [kg]")
     p.add_argument("--body-radius", type=float, default=0.05, metavar="M", help="disc radius [m]")
     p.add_argument(
         "--hit-point",
         type=int,
-        default=3,
         metavar="J",
-        help="place the disc on the path of joint J (1..n; n = the tip) (3: swinging elbow)",
+        help="place the disc on the path of joint J (1..n; n = the tip) (3: swinging elbow; "
+        "not with --map, which hits every joint)",
     )
     p.add_argument(
         "--map",
@@ -238,12 +236,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--workers",
         type=int,
-        default=2,
-        help="--map: local worker processes (with measured latencies the re-planning rows "
-        "run one at a time after the others)",
+        help="--map only: local worker processes (2; with measured latencies the re-planning "
+        "rows run one at a time after the others)",
     )
     p.add_argument(
-        "--scheduler", default=None, metavar="ADDRESS", help="--map: a Dask scheduler address"
+        "--scheduler", default=None, metavar="ADDRESS", help="--map only: a Dask scheduler address"
     )
     _out(p, "out/robustness")
 
@@ -372,85 +369,96 @@ def _cmd_export(a, sc):
     print(f"wrote {a.out}")
 
 
+def _dispatch(a: argparse.Namespace) -> int:
+    """Runs the command of ``a``; returns its exit status."""
+    if a.command == "sweep":
+        # local: plots and the experiments import matplotlib (+0.7 s at every CLI start)
+        from brachiation.experiments.sweep import run_sweep
+
+        run_sweep(
+            a.r2,
+            a.dT,
+            a.out,
+            workers=a.workers,
+            scheduler=a.scheduler,
+            method=a.method,
+            progress=not a.no_progress,
+            **({} if a.dt is None else {"dt": a.dt}),
+        )
+        return 0
+    if a.command == "animate":
+        _cmd_animate(a)
+        return 0
+    if a.command == "player":
+        player_cli(a)
+        return 0
+    if a.command == "avoid":
+        # local: plots and the experiments import matplotlib (+0.7 s at every CLI start)
+        from brachiation.experiments.avoidance import avoid, default_scenario
+
+        avoid(scenario_from_args(a, default_scenario()), a.out)
+        return 0
+    sc = scenario_from_args(a)
+    if a.command == "demo":
+        # local: plots and the experiments import matplotlib (+0.7 s at every CLI start)
+        from brachiation.experiments.tracking import demo
+
+        demo(sc, a.out)
+    elif a.command == "plan":
+        _cmd_plan(a, sc)
+    elif a.command == "track":
+        return _cmd_track(a, sc)
+    elif a.command == "robustness":
+        # local: plots and the experiments import matplotlib (+0.7 s at every CLI start)
+        from brachiation.experiments.robustness import robustness
+
+        if a.map:
+            # local: plots and the experiments import matplotlib (+0.7 s at every CLI start)
+            from brachiation.experiments.hitmap import hit_map
+
+            every = "the map hits every joint and the tip at swing fractions 0.25…0.75"
+            refuse(a, {"t_hit": every, "hit_point": every})
+            hit_map(
+                sc,
+                a.out,
+                mass=a.body_mass,
+                radius=a.body_radius,
+                latency=a.latency,
+                workers=2 if a.workers is None else a.workers,
+                scheduler=a.scheduler,
+            )
+        else:
+            alone = "one hit runs in this process; --workers and --scheduler run --map"
+            refuse(a, {"workers": alone, "scheduler": alone})
+            robustness(
+                sc,
+                a.out,
+                t_hit=0.62 if a.t_hit is None else a.t_hit,
+                mass=a.body_mass,
+                radius=a.body_radius,
+                point=3 if a.hit_point is None else a.hit_point,
+                latency=a.latency,
+            )
+    elif a.command == "ladder":
+        # local: plots and the experiments import matplotlib (+0.7 s at every CLI start)
+        from brachiation.experiments.traversal import ladder_experiment
+
+        if len(a.bars) % 2:
+            raise ConfigError("--bars needs pairs of numbers: x1 y1 x2 y2 ...")
+        bars = [tuple(a.bars[i : i + 2]) for i in range(0, len(a.bars), 2)]
+        ladder_experiment(sc.robot, bars, list(sc.q0), a.out, **ladder_options(a, sc))
+    elif a.command == "export":
+        _cmd_export(a, sc)
+    return 0
+
+
 def run(argv: list[str] | None = None) -> int:
     ap = build_parser()
     a = ap.parse_args(argv)
 
     try:
-        if a.command == "sweep":
-            # local: plots and the experiments import matplotlib (+0.7 s at every CLI start)
-            from brachiation.experiments.sweep import run_sweep
-
-            run_sweep(
-                a.r2,
-                a.dT,
-                a.out,
-                workers=a.workers,
-                scheduler=a.scheduler,
-                method=a.method,
-                progress=not a.no_progress,
-                **({} if a.dt is None else {"dt": a.dt}),
-            )
-            return 0
-        if a.command == "animate":
-            _cmd_animate(a)
-            return 0
-        if a.command == "player":
-            player_cli(a)
-            return 0
-        if a.command == "avoid":
-            # local: plots and the experiments import matplotlib (+0.7 s at every CLI start)
-            from brachiation.experiments.avoidance import avoid, default_scenario
-
-            avoid(scenario_from_args(a, default_scenario()), a.out)
-            return 0
-        sc = scenario_from_args(a)
-        if a.command == "demo":
-            # local: plots and the experiments import matplotlib (+0.7 s at every CLI start)
-            from brachiation.experiments.tracking import demo
-
-            demo(sc, a.out)
-        elif a.command == "plan":
-            _cmd_plan(a, sc)
-        elif a.command == "track":
-            return _cmd_track(a, sc)
-        elif a.command == "robustness":
-            # local: plots and the experiments import matplotlib (+0.7 s at every CLI start)
-            from brachiation.experiments.robustness import robustness
-
-            if a.map:
-                # local: plots and the experiments import matplotlib (+0.7 s at every CLI start)
-                from brachiation.experiments.hitmap import hit_map
-
-                hit_map(
-                    sc,
-                    a.out,
-                    mass=a.body_mass,
-                    radius=a.body_radius,
-                    latency=a.latency,
-                    workers=a.workers,
-                    scheduler=a.scheduler,
-                )
-            else:
-                robustness(
-                    sc,
-                    a.out,
-                    t_hit=a.t_hit,
-                    mass=a.body_mass,
-                    radius=a.body_radius,
-                    point=a.hit_point,
-                    latency=a.latency,
-                )
-        elif a.command == "ladder":
-            # local: plots and the experiments import matplotlib (+0.7 s at every CLI start)
-            from brachiation.experiments.traversal import ladder_experiment
-
-            if len(a.bars) % 2:
-                raise ConfigError("--bars needs pairs of numbers: x1 y1 x2 y2 ...")
-            bars = [tuple(a.bars[i : i + 2]) for i in range(0, len(a.bars), 2)]
-            ladder_experiment(sc.robot, bars, list(sc.q0), a.out)
-        elif a.command == "export":
-            _cmd_export(a, sc)
+        with HeldWarnings() as held:
+            return held.release(_dispatch(a))
     except (PlanningError, SolverError) as e:
         status = getattr(e, "status", "")
         msg = str(e).splitlines()[0] if str(e) else type(e).__name__
@@ -464,7 +472,7 @@ def run(argv: list[str] | None = None) -> int:
         print(f"brachiation: error: {msg}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except KeyboardInterrupt:
-        print("brachiation: interrupted (finished sweep cells are kept)", file=sys.stderr)
+        print(f"brachiation: interrupted ({interrupted(a)})", file=sys.stderr)
         return 130
     except Exception as e:  # a bug: every error a user can cause is a BrachiationError
         traceback.print_exc()
@@ -474,7 +482,6 @@ def run(argv: list[str] | None = None) -> int:
             file=sys.stderr,
         )
         return EXIT_INTERNAL
-    return 0
 
 
 def main() -> None:

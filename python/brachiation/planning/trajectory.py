@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 from scipy.interpolate import CubicHermiteSpline
 
-from brachiation import io, validate
+from brachiation import io, schema, validate
 from brachiation._core import Robot, simulate
 from brachiation.chain import actuated_joints
 from brachiation.errors import ParameterError, PlanFileError, ShapeError
@@ -35,6 +35,31 @@ _META = {
 }
 """The header's scalar fields and their JSON types (a numpy scalar is written as its Python
 value)."""
+HEADER = schema.Record(
+    {
+        "robot": schema.Record({}, extra=schema.Json(4)),  # its values are the core's to check
+        "obstacles": schema.List(
+            schema.Row(
+                schema.Real(lo=-validate.MAX_COORDINATE, hi=validate.MAX_COORDINATE),
+                schema.Real(lo=-validate.MAX_COORDINATE, hi=validate.MAX_COORDINATE),
+                schema.Real(gt=0.0, hi=validate.MAX_COORDINATE),
+            )
+        ),
+        "failures": schema.List(schema.Str()),
+        "method": schema.Str(METHODS),
+        "success": schema.Bool(),
+        "status": schema.Str(),
+        "cost": schema.Real(nan=True, inf=True),
+        "solve_time": schema.Real(lo=0.0, nan=True),
+        "iterations": schema.Int(),
+        "replay_error": schema.Real(lo=0.0, nan=True, inf=True),
+        "margin": schema.Real(lo=0.0),
+    },
+    {"format": schema.Str()},
+)
+"""What a plan's header may hold (:mod:`brachiation.schema`), in a plan file and in a run
+file's re-plans: every field typed, ``margin`` finite and ≥ 0 m, times and counts ≥ 0 (NaN
+where the solver reported none)."""
 
 
 def _hermite(t_knots, y, dy, t):
@@ -256,6 +281,22 @@ class Plan:
             **{k: arrays[k] for k in ARRAYS},
         )
 
+    @staticmethod
+    def array_shapes(claimed: dict, prefix: str = "") -> None:
+        """Refuses (:class:`brachiation.schema.Invalid`, naming the array) shapes of the
+        plan arrays ``claimed`` (name → shape, names prefixed by ``prefix``) that do not agree
+        with each other: ``t (N+1,)``, ``q``, ``qd (N+1, n)``, ``tau (N+1, m)``, ``target
+        (2,)``, ``Q1 (n, n)``, ``R1 (m, m)``; checked on the files' ``.npy`` headers, before
+        any data is read (whether ``n`` and ``m`` are the robot's: when the plan is built)."""
+        for name in ARRAYS:
+            if f"{prefix}{name}" not in claimed:
+                raise schema.Invalid(f"{prefix}{name}", "is missing")
+        schema.dims(claimed, {f"{prefix}t": 1, f"{prefix}q": 2, f"{prefix}tau": 2})
+        k, n, m = (claimed[f"{prefix}{a}"][i] for a, i in (("t", 0), ("q", 1), ("tau", 1)))
+        want = {"q": (k, n), "qd": (k, n), "tau": (k, m), "target": (2,)}
+        want |= {"Q1": (n, n), "R1": (m, m)}
+        schema.shapes(claimed, {f"{prefix}{a}": b for a, b in want.items()})
+
     def save(self, path) -> Path:
         """Writes the plan to ``path`` (``.npz`` appended if missing): arrays exact float64,
         everything else in the JSON header (:meth:`to_arrays`), so that :meth:`load` restores
@@ -270,8 +311,9 @@ class Plan:
     def load(cls, path) -> Plan:
         """Reads a plan written by :meth:`save`; raises
         :class:`~brachiation.errors.PlanFileError` naming the file and the problem."""
-        arrays, header = io.read(path, FORMAT, ARRAYS, PlanFileError)
-        return io.decode(path, header, lambda h: cls.from_arrays(arrays, h), PlanFileError)
+        arrays, header = io.read(path, FORMAT, ARRAYS, PlanFileError, shapes=cls.array_shapes)
+        build = lambda h: cls.from_arrays(arrays, h)  # noqa: E731
+        return io.decode(path, header, build, PlanFileError, HEADER)
 
     def __repr__(self) -> str:
         return (
@@ -282,4 +324,4 @@ class Plan:
         )
 
 
-__all__ = ["ARRAYS", "METHODS", "Plan"]
+__all__ = ["ARRAYS", "HEADER", "METHODS", "Plan"]
