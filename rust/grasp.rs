@@ -59,6 +59,7 @@ impl Bar {
                 arg: "position".to_string(),
             });
         }
+        crate::model::check_bounded("position", &position)?;
         let capture_radius = capture_radius.unwrap_or(Self::CAPTURE_RADIUS);
         let capture_speed = capture_speed.unwrap_or(Self::CAPTURE_SPEED);
         for (name, v) in [

@@ -21,6 +21,11 @@ use crate::error::{Error, Result};
 
 /// Standard gravity, m/s², acting along −y.
 pub const GRAVITY: f64 = 9.81;
+/// Largest coordinate or length a scene may hold, m: beyond it nothing is a physical
+/// brachiation scene, and the distance queries lose every digit (an obstacle at 1e160 m made
+/// parry's clamp panic on a NaN bound). Obstacles, bars, placements, tip offsets and the link
+/// radius are checked against it.
+pub const MAX_COORDINATE: f64 = 1e6;
 
 /// Default capsule radius of every link, m (CONVENTIONS.md).
 pub const DEFAULT_LINK_RADIUS: f64 = 0.02;
@@ -194,6 +199,20 @@ fn check_finite_field(field: &str, v: &[f64]) -> Result<()> {
     }
 }
 
+/// `Err` naming `field` if an entry's magnitude exceeds [`MAX_COORDINATE`].
+pub(crate) fn check_bounded(field: &str, v: &[f64]) -> Result<()> {
+    match v.iter().enumerate().find(|(_, x)| x.abs() > MAX_COORDINATE) {
+        Some((i, x)) => Err(Error::param(
+            field,
+            format!(
+                "entry {i} = {x:e} m is beyond {MAX_COORDINATE:e} m (MAX_COORDINATE): not a \
+                 physical brachiation scene"
+            ),
+        )),
+        None => Ok(()),
+    }
+}
+
 /// `atan2` that gives 0 for a zero vector (a zero-length bone or moment has no direction).
 fn angle_of(v: [f64; 2]) -> f64 {
     if v[0] == 0.0 && v[1] == 0.0 {
@@ -230,6 +249,10 @@ impl Robot {
             .collect();
         let flat: Vec<f64> = placements.iter().flatten().copied().collect();
         check_finite_field("placements", &flat)?;
+        check_bounded("placements", &flat)?;
+        check_bounded("tip_offset", &tip_offset)?;
+        let com_flat: Vec<f64> = links.iter().flat_map(|l| l.com).collect();
+        check_bounded("coms", &com_flat)?;
         if placements[0][0] != 0.0 || placements[0][1] != 0.0 {
             return Err(Error::param(
                 "placements",
@@ -248,10 +271,10 @@ impl Robot {
         let armature = col(&|l| l.armature);
         check_non_negative("armature", &armature)?;
         check_finite_field("tip_offset", &tip_offset)?;
-        if !link_radius.is_finite() || link_radius < 0.0 {
+        if !link_radius.is_finite() || !(0.0..=MAX_COORDINATE).contains(&link_radius) {
             return Err(Error::param(
                 "link_radius",
-                format!("must be finite and non-negative, got {link_radius}"),
+                format!("must be finite and in [0, {MAX_COORDINATE:e}] m, got {link_radius}"),
             ));
         }
         if !g.is_finite() || g < 0.0 {

@@ -30,6 +30,8 @@ impl Obstacle {
                 format!("must be finite and positive, got {radius}"),
             ));
         }
+        crate::model::check_bounded("center", &center)?;
+        crate::model::check_bounded("radius", &[radius])?;
         Ok(Obstacle { center, radius })
     }
 }

@@ -563,13 +563,10 @@ def test_a_lock_holding_a_pid_too_large_for_a_c_long_is_only_text(tmp_path):
 @pytest.mark.parametrize("center", [(1e300, 0.0), (0.0, -1e160), (2e6, 0.0)])
 def test_an_obstacle_at_a_non_physical_distance_is_refused_naming_the_limit(paper_plan, center):
     """(1e300, 0) was reported "-0.1 m from q0"; (1e160, 0) made the contact simulation panic."""
-    robot = br.Robot.paper()
-    disc = br.Obstacle(center=center, radius=0.1)
-    named = r"`obstacles\[0\]` at .* beyond 1e\+06 m \(validate.MAX_COORDINATE\)"
-    with pytest.raises(br.ParameterError, match=named):
-        br.plan(robot, Q0, (0.8, 0.0), obstacles=[disc])
-    with pytest.raises(br.ParameterError, match=named):
-        br.track(robot, paper_plan, obstacles=[disc], duration=0.01)
+    # The core refuses the disc itself (one limit, `_core.MAX_COORDINATE`), so no plan, run
+    # or MPC setting can hold one.
+    with pytest.raises(br.ParameterError, match=r"center.*beyond 1e6 m \(MAX_COORDINATE\)"):
+        br.Obstacle(center=center, radius=0.1)
 
 
 def test_an_obstacle_far_but_physical_is_out_of_reach_and_harmless(paper_plan):
@@ -712,3 +709,31 @@ def test_a_config_larger_than_the_limit_is_refused_before_parsing(tmp_path, sour
     with pytest.raises(br.ConfigError, match=r"more than config.MAX_BYTES = 1,048,576 bytes"):
         config.load(path)
     assert time.perf_counter() - t0 < 0.5
+
+
+def test_bar_positions_are_converted_like_every_point():
+    with pytest.raises(br.ShapeError, match="position"):
+        br.Bar((0.8, 0.0, 0.0))
+    with pytest.raises(br.BrachiationError, match="position"):
+        br.Bar("ab")
+    with pytest.raises(br.NonFiniteError, match="position"):
+        br.Bar((float("nan"), 0.0))
+
+
+def test_the_core_refuses_coordinates_beyond_max_coordinate():
+    # An obstacle at 1e160 m used to make the core's clearance clamp panic (PanicException).
+    with pytest.raises(br.ParameterError, match="MAX_COORDINATE"):
+        br.Obstacle(center=(1e160, 0.0), radius=0.1)
+    with pytest.raises(br.ParameterError, match="MAX_COORDINATE"):
+        br.Bar(position=(0.0, 1e7))
+    with pytest.raises(br.ParameterError, match="link_radius"):
+        br.Robot(
+            lengths=[0.3, 0.3],
+            masses=[1, 1],
+            coms=[0.1, 0.1],
+            inertias=[0.01, 0.01],
+            link_radius=1e308,
+        )
+    from brachiation import _core, validate
+
+    assert validate.MAX_COORDINATE == _core.MAX_COORDINATE == 1e6

@@ -25,6 +25,7 @@ _F = NDArray[np.float64]
 __all__ = [
     "DEFAULT_MARGIN",
     "FRICTION_SMOOTHING",
+    "MAX_COORDINATE",
     "Bar",
     "BodyTrajectory",
     "BrachiationError",
@@ -310,7 +311,7 @@ class Robot:
         """Gravity generalised force G(q) = ∂V/∂q, (n,), N·m. ``q``: (n,) rad."""
 
     def forward_dynamics(self, q: ArrayLike, qd: ArrayLike, tau: ArrayLike) -> _F:
-        """Joint accelerations qdd = M⁻¹([0, tau] + f_friction(qd) − C·qd − G), (n,), rad/s².
+        """Joint accelerations qdd = M⁻¹(B·tau + f_friction(qd) − C·qd − G), (n,), rad/s².
 
         ``q``: (n,) rad, ``qd``: (n,) rad/s, ``tau``: (n_actuated,) N·m on the actuated joints;
         ``f_friction`` is the joint friction of ``damping`` and ``friction`` (zero by default).
@@ -319,13 +320,14 @@ class Robot:
     def inverse_dynamics(self, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike) -> _F:
         """Generalised forces M·qdd + C·qd + G − f_friction(qd), (n,), N·m.
 
-        Entry 0 is the torque the passive grip joint would need: zero exactly when ``qdd``
-        (n,) rad/s² is reachable with the actuators alone; entries 1… are the joint torques
-        (the joint friction is overcome too).
+        The entries of the passive joints (the grip's, entry 0, for the paper's robot) are the
+        torques they would need: all zero exactly when ``qdd`` (n,) rad/s² is reachable with the
+        actuators alone; the actuated joints' entries are their torques (the joint friction is
+        overcome too).
         """
 
     def joint_positions(self, q: ArrayLike) -> _F:
-        """Positions of grip, joints 2…n and tip, (n + 1, 2), m. ``q``: (n,) rad."""
+        """Positions of the grip, the joints 2…n and the tip, (n + 1, 2), m. ``q``: (n,) rad."""
 
     def tip(self, q: ArrayLike) -> _F:
         """Tip (swinging gripper) position (x, y), (2,), m. ``q``: (n,) rad."""
@@ -450,6 +452,7 @@ class Robot:
     def __reduce__(self) -> tuple[Any, ...]: ...
 
 FRICTION_SMOOTHING: float
+MAX_COORDINATE: float
 """Velocity scale ε of the smooth Coulomb law ``−c·tanh(q̇/ε)``, rad/s."""
 
 def simulate(robot: Robot, x0: ArrayLike, tau: ArrayLike, dt: float) -> _F:
@@ -1351,7 +1354,7 @@ class Bar:
 
     def __new__(
         cls,
-        position: tuple[float, float],
+        position: ArrayLike,
         capture_radius: float = ...,
         capture_speed: float = ...,
     ) -> Bar: ...

@@ -2,13 +2,28 @@
 
 A config file has up to six tables (every key optional)::
 
-    [robot]          # either r2 = 0.5 (the paper's arm-length family) or explicit arrays
-    lengths = [0.355, 0.355, 0.355, 0.355]     # m
+    [robot]          # r2 = 0.5 (the paper's arm-length family), a model file, or arrays
+    file = "my_robot.urdf"                     # URDF (.urdf) or MJCF (.xml, .mjcf), relative
+    tip = "hook"                               # to this file; tip: the gripper's link/site
+    lengths = [0.355, 0.355, 0.355, 0.355]     # m (rods; not with file)
     masses = [0.35, 0.56, 0.56, 0.35]          # kg
-    coms = [0.2059, 0.1832, 0.1718, 0.1491]    # m from the proximal joint
+    coms = [0.2059, 0.1832, 0.1718, 0.1491]    # m from the proximal joint, or [[x, y], …]
     inertias = [0.015, 0.024, 0.024, 0.015]    # kg·m² about the COM
+    placements = [[0, 0, 0], [0.3, 0, 0.1]]    # joint (x m, y m, α rad) in the parent frame
+    tip_offset = [0.3, 0.0]                    # m, the gripper in the last link's frame
     link_radius = 0.02                         # m
-    torque_limit = 5.0                         # N·m
+    torque_limit = 5.0                         # N·m, one value or one per motor
+    actuated = [false, true, true, true]       # which joints have a motor
+    armature = [0, 0.001, 0.001, 0.001]        # kg·m² rotor inertia per joint
+    damping = [0, 0.04, 0.04, 0.04]            # N·m·s/rad (−b·q̇), per joint
+    friction = [0, 0, 0, 0]                    # N·m (−c·tanh(q̇/ε)), per joint
+    q_min = [-4.71, -2.8, -2.8, -2.8]          # rad
+    q_max = [1.57, 2.8, 2.8, 2.8]              # rad
+    qd_max = [15, 15, 15, 15]                  # rad/s
+    g = 9.81                                   # m/s² along −y of the plane
+
+    Joint keys (link_radius … g) may also override a file's values. Without ``file`` or
+    ``placements`` the table's keys go on top of the paper's robot.
 
     [scenario]
     q0 = [-2.35, 0.0, -1.55, 0.0]   # rad (q1 absolute from +x, the rest relative)
@@ -70,7 +85,13 @@ MAX_BYTES = 1 << 20
 """Largest config file read, bytes (1 MiB); a larger one is refused before it is parsed
 (parsing a 20 MB string took 6 s)."""
 
-_ROBOT_KEYS = {"r2", "lengths", "masses", "coms", "inertias", "link_radius", "torque_limit"}
+_ROD_KEYS = {"lengths", "masses", "coms", "inertias"}
+_GENERAL_KEYS = {"placements", "tip_offset"}
+JOINT_KEYS = (
+    "link_radius", "torque_limit", "q_min", "q_max", "qd_max", "damping", "friction",
+    "armature", "actuated", "g",
+)  # fmt: skip
+_ROBOT_KEYS = {"r2", "file", "tip", *_ROD_KEYS, *_GENERAL_KEYS, *JOINT_KEYS}
 _SCENARIO_KEYS = {"q0", "qd0", "target", "T", "dt", "method", "margin", "obstacles"}
 #: The settings tables: their name in the file (and the flags' prefix) → the core's class.
 SETTINGS_TABLES = {"mpc": MPCSettings, "tvlqr": TVLQRSettings, "monitor": MonitorSettings}
@@ -97,29 +118,87 @@ class Scenario:
         return replace(self, **{k: v for k, v in kw.items() if v is not None})
 
 
-def robot_from_table(t: dict) -> Robot:
-    """A Robot from a ``[robot]`` table (see the module docstring)."""
+def robot_file(path: str | Path, tip: str | None = None, link_radius=None) -> Robot:
+    """The robot of a model file: URDF (``.urdf``) or MJCF (``.xml``, ``.mjcf``), by its
+    suffix; ``tip`` names the gripper's link, body, frame or site (:meth:`Robot.from_urdf`)."""
+    p = Path(path)
+    kw = {} if tip is None else {"tip": tip}
+    if link_radius is not None:
+        kw["link_radius"] = link_radius
+    loaders = {".urdf": Robot.from_urdf, ".xml": Robot.from_mjcf, ".mjcf": Robot.from_mjcf}
+    loader = loaders.get(p.suffix.lower())
+    if loader is None:
+        raise ConfigError(
+            f"robot file {short(str(p))}: unknown format {short(p.suffix)}; use .urdf (URDF) "
+            "or .xml / .mjcf (MJCF)"
+        )
+    if not p.is_file():
+        raise ConfigError(f"robot file not found: {short(str(p))}")
+    return loader(str(p), **kw)
+
+
+def robot_from_table(t: dict, base_dir: Path | None = None) -> Robot:
+    """A Robot from a ``[robot]`` table (see the module docstring); a relative ``file`` is
+    found from ``base_dir`` (the config file's folder; default the working directory)."""
+    if not isinstance(t, dict):
+        raise ConfigError(f"`robot` must be a table ([robot]), got {short(t)}")
     unknown = set(t) - _ROBOT_KEYS
     if unknown:
         raise ConfigError(
             f"[robot]: unknown key(s) {short(sorted(unknown))}; allowed {sorted(_ROBOT_KEYS)}"
         )
-    if not isinstance(t, dict):
-        raise ConfigError(f"`robot` must be a table ([robot]), got {short(t)}")
     if "r2" in t:
         extra = set(t) - {"r2"}
         if extra:
             raise ConfigError(f"[robot]: r2 cannot be combined with {short(sorted(extra))}")
         return Robot.paper_with_ratio(_number("robot.r2", t["r2"]))
-    for k in ("lengths", "masses", "coms", "inertias"):
+    for k in ("lengths", "masses", "inertias", "q_min", "q_max", "qd_max", "damping"):
         if k in t:
             _floats(f"robot.{k}", t[k])
-    for k in ("link_radius", "torque_limit"):
+    for k in ("friction", "armature", "tip_offset"):
+        if k in t:
+            _floats(f"robot.{k}", t[k])
+    for k in ("link_radius", "g"):
         if k in t:
             _number(f"robot.{k}", t[k])
+    if "torque_limit" in t and not isinstance(t["torque_limit"], list):
+        _number("robot.torque_limit", t["torque_limit"])
+    if "actuated" in t and not (
+        isinstance(t["actuated"], list) and all(isinstance(a, bool) for a in t["actuated"])
+    ):
+        raise ConfigError(f"robot.actuated must be a list of booleans, got {short(t['actuated'])}")
+    for k in ("file", "tip"):
+        if k in t and not isinstance(t[k], str):
+            raise ConfigError(f"robot.{k} must be a string, got {short(t[k])}")
+    keys = {k: v for k, v in t.items() if k not in ("file", "tip")}
+    if "file" in t:
+        clash = set(t) & (_ROD_KEYS | _GENERAL_KEYS)
+        if clash:
+            raise ConfigError(
+                f"[robot]: {sorted(clash)} come from the model file; only the joint keys "
+                f"{', '.join(JOINT_KEYS)} may override it"
+            )
+        path = Path(t["file"])
+        if not path.is_absolute() and base_dir is not None:
+            path = base_dir / path
+        robot = robot_file(path, t.get("tip"), t.get("link_radius"))
+        return Robot.from_dict({**robot.to_dict(), **keys}) if keys else robot
+    if "tip" in t:
+        raise ConfigError("[robot]: `tip` names the gripper in a model file: give `file` too")
+    if set(t) & _GENERAL_KEYS:
+        return Robot.from_dict(keys)  # a general chain: every geometry key from the table
     # The paper's robot with the table's keys on top, through the one robot serialisation
     # (joint limits stay the constructor's defaults, sized for the table's links).
-    return Robot.from_dict({**rod_table(Robot.paper()), **t})
+    return Robot.from_dict({**rod_table(Robot.paper()), **keys})
+
+
+def robot_from_table_over(robot: Robot, t: dict) -> Robot:
+    """``robot`` with the joint keys of a ``[robot]``-like table ``t`` on top (``damping``,
+    ``torque_limit``, …): the keys a flag may change on any robot, a file's included."""
+    bad = set(t) - set(JOINT_KEYS)
+    if bad:
+        raise ConfigError(f"only the joint keys {', '.join(JOINT_KEYS)} override a robot")
+    return Robot.from_dict({**robot.to_dict(), **t})
 
 
 def rod_table(robot: Robot) -> dict:
@@ -256,7 +335,7 @@ def load(path: str | Path | None, base: Scenario | None = None) -> Scenario:
     except RecursionError:  # tomllib recurses once per nesting level
         raise ConfigError("malformed config (nested too deep)", path=path) from None
     try:
-        return _scenario(data, base)
+        return _scenario(data, base, Path(path).parent)
     except ConfigError as e:
         if e.path is not None:
             raise
@@ -267,12 +346,14 @@ def load(path: str | Path | None, base: Scenario | None = None) -> Scenario:
         raise ConfigError(f"malformed config ({type(e).__name__})", path=path) from None
 
 
-def _scenario(data: dict, base: Scenario) -> Scenario:
+def _scenario(data: dict, base: Scenario, base_dir: Path | None = None) -> Scenario:
     tables = ["robot", "scenario", *SETTINGS_TABLES]
     unknown = set(data) - set(tables)
     if unknown:
         raise ConfigError(f"unknown table(s) {short(sorted(unknown))}; allowed {', '.join(tables)}")
-    robot = robot_from_table(_table(data, "robot", None)) if "robot" in data else base.robot
+    robot = (
+        robot_from_table(_table(data, "robot", None), base_dir) if "robot" in data else base.robot
+    )
     s = _table(data, "scenario", None)
     bad = set(s) - _SCENARIO_KEYS
     if bad:

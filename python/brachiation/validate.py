@@ -8,6 +8,7 @@ import numbers
 
 import numpy as np
 
+from brachiation._core import MAX_COORDINATE as _CORE_MAX_COORDINATE
 from brachiation._core import Obstacle, Robot
 from brachiation.errors import NonFiniteError, ParameterError, ShapeError
 
@@ -135,7 +136,7 @@ def weight(w, name: str, size: int, default: float | None = None) -> np.ndarray 
     return 0.5 * (a + a.T)
 
 
-MAX_COORDINATE = 1e6
+MAX_COORDINATE = _CORE_MAX_COORDINATE
 """Largest obstacle coordinate or radius taken, m (1000 km from the grip). Beyond it a scene is
 not physical, and the core's distance queries, which square coordinates, lose the distance:
 a disc at (1e160, 0) m was reported "-0.1 m from q0" and made the contact simulation panic."""

@@ -25,13 +25,12 @@ impl PyBar {
     // Defaults: the core's `Bar::CAPTURE_RADIUS` and `Bar::CAPTURE_SPEED`, read, not retyped.
     #[pyo3(signature = (position, capture_radius=Bar::CAPTURE_RADIUS,
                         capture_speed=Bar::CAPTURE_SPEED))]
-    fn new(position: (f64, f64), capture_radius: f64, capture_speed: f64) -> PyResult<Self> {
-        let inner = Bar::new(
-            [position.0, position.1],
-            Some(capture_radius),
-            Some(capture_speed),
-        )
-        .map_err(PyCoreError::from)?;
+    fn new(position: &Bound<'_, PyAny>, capture_radius: f64, capture_speed: f64) -> PyResult<Self> {
+        // One conversion for every point argument: a typed ShapeError/NonFiniteError naming
+        // `position` for (0.8, 0, 0), "ab" or NaN, not pyo3's bare TypeError.
+        let p = super::convert::vec1(position, "position", Some(2))?;
+        let inner = Bar::new([p[0], p[1]], Some(capture_radius), Some(capture_speed))
+            .map_err(PyCoreError::from)?;
         Ok(PyBar { inner })
     }
     /// Bar position (x, y), m.

@@ -676,7 +676,7 @@ impl PyRobot {
         Ok(to_py1(py, g.as_slice().to_vec()))
     }
 
-    /// Joint accelerations qdd = M⁻¹([0, tau] + f_friction(qd) − C·qd − G), (n,), rad/s².
+    /// Joint accelerations qdd = M⁻¹(B·tau + f_friction(qd) − C·qd − G), (n,), rad/s².
     ///
     /// ``q``: (n,) rad, ``qd``: (n,) rad/s, ``tau``: (n_actuated,) N·m on the actuated joints;
     /// ``f_friction`` is the joint friction of ``damping`` and ``friction`` (zero by default).
@@ -696,9 +696,10 @@ impl PyRobot {
 
     /// Generalised forces M·qdd + C·qd + G − f_friction(qd), (n,), N·m.
     ///
-    /// Entry 0 is the torque the passive grip joint would need: zero exactly when ``qdd``
-    /// (n,) rad/s² is reachable with the actuators alone; entries 1… are the joint torques
-    /// (the joint friction is overcome too).
+    /// The entries of the passive joints (the grip's, entry 0, for the paper's robot) are the
+    /// torques they would need: all zero exactly when ``qdd`` (n,) rad/s² is reachable with the
+    /// actuators alone; the actuated joints' entries are their torques (the joint friction is
+    /// overcome too).
     fn inverse_dynamics<'py>(
         &self,
         py: Python<'py>,
@@ -714,7 +715,7 @@ impl PyRobot {
         Ok(to_py1(py, f.as_slice().to_vec()))
     }
 
-    /// Positions of grip, joints 2…n and tip, (n + 1, 2), m. ``q``: (n,) rad.
+    /// Positions of the grip, the joints 2…n and the tip, (n + 1, 2), m. ``q``: (n,) rad.
     fn joint_positions<'py>(
         &self,
         py: Python<'py>,
@@ -886,6 +887,7 @@ fn simulate<'py>(
 
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("FRICTION_SMOOTHING", crate::model::FRICTION_SMOOTHING)?;
+    m.add("MAX_COORDINATE", crate::model::MAX_COORDINATE)?;
     m.add_class::<PyRobot>()?;
     m.add_function(wrap_pyfunction!(simulate, m)?)?;
     Ok(())
