@@ -1,9 +1,11 @@
 """Type stubs of the compiled core ``brachiation._core`` (Rust, PyO3).
 
-Conventions (``shared/CONVENTIONS.md``): a planar chain of ``n ≥ 2`` links hanging from a passive
-grip joint at the origin; ``q[0]`` is the absolute angle of link 1 from +x, ``q[1:]`` are relative
-joint angles, counter-clockwise positive (rad); gravity is (0, −9.81) m/s²; ``tau`` holds the
-``n − 1`` actuated joint torques (N·m) of joints 2…n. State ``x = [q, qd]`` has ``2n`` entries.
+Conventions (``shared/CONVENTIONS.md``): a planar chain of ``n ≥ 2`` links hanging from a grip
+joint at the origin; joint angles are relative, counter-clockwise positive (rad), link ``i``'s
+frame at the absolute angle ``Σ_{k≤i} (α_k + q_k)`` (for the paper's rods ``α = 0``: ``q[0]`` is
+the absolute angle of link 1 from +x); gravity is (0, −g) m/s² (``g = 9.81`` by default);
+``tau`` holds the ``n_actuated`` torques (N·m) of the actuated joints (``Robot.actuated``) in
+chain order — for rods joints 2…n. State ``x = [q, qd]`` has ``2n`` entries.
 
 Every array argument accepts any array-like convertible to float64 and is checked at the boundary:
 a wrong shape raises :class:`ShapeError`, NaN/inf raises :class:`NonFiniteError`, a non-physical
