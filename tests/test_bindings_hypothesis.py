@@ -9,6 +9,7 @@ from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 
 import brachiation as br
+from conftest import general_robot
 
 SETTINGS = settings(
     max_examples=50,
@@ -20,10 +21,14 @@ PAPER = br.Robot.paper()
 
 @st.composite
 def robots(draw) -> br.Robot:
-    """The paper's robot or a random physical chain of 2–7 links."""
-    n = draw(st.sampled_from([0, 2, 3, 5, 7]))
+    """The paper's robot, a random physical rod chain of 2–7 links, or a random general chain
+    of 2–6 links (rotated frames, off-axis COMs, armature, mixed actuation: torque arrays of
+    n_actuated, not n − 1, entries)."""
+    n = draw(st.sampled_from([0, 2, 3, 5, 7, -2, -4, -6]))
     if n == 0:
         return PAPER
+    if n < 0:
+        return general_robot(np.random.default_rng(draw(st.integers(0, 2**32 - 1))), -n)
     unit = st.floats(0.1, 0.9)
     lengths = np.array(draw(st.lists(st.floats(0.1, 0.6), min_size=n, max_size=n)))
     masses = np.array(draw(st.lists(st.floats(0.1, 1.5), min_size=n, max_size=n)))
@@ -72,9 +77,9 @@ def bad_vectors(k: int):
     )
 
 
-# name → the array arguments in order, as (argument name, expected length as a function of n).
-N = lambda n: n  # noqa: E731
-NU = lambda n: n - 1  # noqa: E731
+# name → the array arguments in order, as (argument name, expected length for the robot).
+N = lambda robot: robot.n  # noqa: E731
+NU = lambda robot: robot.n_actuated  # noqa: E731
 METHODS = {
     "mass_matrix": [("q", N)],
     "bias": [("q", N), ("qd", N)],
@@ -91,7 +96,8 @@ METHODS = {
 BOUNDS = {"q": 10.0, "qd": 20.0, "tau": 50.0, "qdd": 100.0}
 
 
-def expected_shapes(name: str, n: int):
+def expected_shapes(name: str, robot):
+    n = robot.n
     return {
         "mass_matrix": [(n, n)],
         "bias": [(n,)],
@@ -103,7 +109,7 @@ def expected_shapes(name: str, n: int):
         "tip_jacobian": [(2, n)],
         "tip_velocity": [(2,)],
         "energy": [(), ()],
-        "linearize": [(2 * n, 2 * n), (2 * n, n - 1)],
+        "linearize": [(2 * n, 2 * n), (2 * n, robot.n_actuated)],
     }[name]
 
 
@@ -117,11 +123,10 @@ def assert_clean_value_error(excinfo, arg: str):
 @given(data=st.data(), robot=robots(), name=st.sampled_from(sorted(METHODS)))
 def test_malformed_array_argument_is_a_clean_value_error(data, robot, name):
     spec = METHODS[name]
-    n = robot.n
-    args = [data.draw(finite_vectors(size(n), BOUNDS[a])) for a, size in spec]
+    args = [data.draw(finite_vectors(size(robot), BOUNDS[a])) for a, size in spec]
     which = data.draw(st.integers(0, len(spec) - 1))
     arg, size = spec[which]
-    args[which] = data.draw(bad_vectors(size(n)), label=arg)
+    args[which] = data.draw(bad_vectors(size(robot)), label=arg)
     with pytest.raises(ValueError) as excinfo:
         getattr(robot, name)(*args)
     assert_clean_value_error(excinfo, arg)
@@ -130,11 +135,10 @@ def test_malformed_array_argument_is_a_clean_value_error(data, robot, name):
 @SETTINGS
 @given(data=st.data(), robot=robots(), name=st.sampled_from(sorted(METHODS)))
 def test_valid_input_gives_finite_output_of_the_documented_shape(data, robot, name):
-    n = robot.n
-    args = [data.draw(finite_vectors(size(n), BOUNDS[a])) for a, size in METHODS[name]]
+    args = [data.draw(finite_vectors(size(robot), BOUNDS[a])) for a, size in METHODS[name]]
     out = getattr(robot, name)(*args)
     outs = out if isinstance(out, tuple) else (out,)
-    for o, shape in zip(outs, expected_shapes(name, n), strict=True):
+    for o, shape in zip(outs, expected_shapes(name, robot), strict=True):
         o = np.asarray(o)
         assert o.shape == shape
         assert o.dtype == np.float64
@@ -144,24 +148,24 @@ def test_valid_input_gives_finite_output_of_the_documented_shape(data, robot, na
 @SETTINGS
 @given(data=st.data(), robot=robots())
 def test_simulate_rejects_malformed_input_cleanly(data, robot):
-    n = robot.n
+    n, nu = robot.n, robot.n_actuated
     x0 = data.draw(finite_vectors(2 * n, 1.0))
     k = data.draw(st.integers(0, 5))
-    tau = np.zeros((k, n - 1))
+    tau = np.zeros((k, nu))
     dt = 1e-3
     which = data.draw(st.sampled_from(["x0", "tau", "dt"]))
     if which == "x0":
         x0 = data.draw(bad_vectors(2 * n))
     elif which == "tau":
         shapes = hnp.array_shapes(min_dims=0, max_dims=3, min_side=0, max_side=5).filter(
-            lambda s: len(s) != 2 or s[1] != n - 1
+            lambda s: len(s) != 2 or s[1] != nu
         )
         tau = data.draw(
             st.one_of(
                 hnp.arrays(np.float64, shapes),
-                st.just(np.full((2, n - 1), np.nan)),
-                st.just(np.r_[np.zeros(n - 2), np.inf][None]),
-                st.just([[0.0] * (n - 1), [0.0] * n]),
+                st.just(np.full((2, nu), np.nan)),
+                st.just(np.r_[np.zeros(nu - 1), np.inf][None]),
+                st.just([[0.0] * nu, [0.0] * (nu + 1)]),
                 st.text(max_size=3),
             )
         )
@@ -182,7 +186,7 @@ def test_simulate_valid_input_gives_finite_states(robot, data, dt):
     n = robot.n
     x0 = np.r_[data.draw(finite_vectors(n, 3.0)), data.draw(finite_vectors(n, 1.0))]
     k = data.draw(st.integers(0, 20))
-    tau = data.draw(hnp.arrays(np.float64, (k, n - 1), elements=st.floats(-0.5, 0.5)))
+    tau = data.draw(hnp.arrays(np.float64, (k, robot.n_actuated), elements=st.floats(-0.5, 0.5)))
     xs = br.simulate(robot, x0, tau, dt)
     assert xs.shape == (k + 1, 2 * n) and xs.dtype == np.float64
     assert np.all(np.isfinite(xs))
