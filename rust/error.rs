@@ -32,6 +32,14 @@ pub enum Error {
     /// The mass matrix lost positive definiteness (only reachable with a non-finite state).
     #[error("mass matrix is not positive definite at this state (non-finite state?)")]
     SingularMassMatrix,
+    /// A model file (URDF, MJCF) that cannot be read as a planar chain.
+    #[error("model file: {element}: {reason}")]
+    ModelFile {
+        /// The element at fault, as the file names it (e.g. "joint `elbow`", "XML").
+        element: String,
+        /// What is wrong with it, and how to fix it when there is a way.
+        reason: String,
+    },
     /// A numerical solver did not return a usable solution.
     #[error("solver failed with status {status}")]
     Solver {

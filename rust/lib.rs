@@ -24,6 +24,7 @@ pub mod dynamics;
 pub mod error;
 pub mod export;
 pub mod grasp;
+pub mod import;
 pub mod integrate;
 pub mod kinematics;
 pub mod linear;

@@ -32,13 +32,18 @@ class StateError(BrachiationError, RuntimeError):
     '''An object was called in a state that does not allow the call (e.g. a finished
     ``ClosedLoop``).'''
 
+class ModelFileError(ParameterError):
+    '''A URDF or MJCF file that cannot be read as a planar chain: malformed XML, an
+    unsupported joint or element, a missing or non-physical inertial, non-parallel axes.
+    The message names the element (joint, link, body) and, where there is one, the fix.'''
+
 class NotResetError(StateError):
     '''A controller or a ``Replanner`` was used before ``reset(plan)``: stepped, or asked
     for its reference, its monitor or a re-plan.'''
 ";
 
 /// The classes above, in the order of the handles below.
-pub const NAMES: [&str; 7] = [
+pub const NAMES: [&str; 8] = [
     "BrachiationError",
     "ShapeError",
     "NonFiniteError",
@@ -46,6 +51,7 @@ pub const NAMES: [&str; 7] = [
     "SolverError",
     "StateError",
     "NotResetError",
+    "ModelFileError",
 ];
 
 static TYPES: PyOnceLock<Vec<Py<PyType>>> = PyOnceLock::new();
@@ -102,6 +108,7 @@ exception!(ParameterError, 3);
 exception!(SolverError, 4);
 exception!(StateError, 5);
 exception!(NotResetError, 6);
+exception!(ModelFileError, 7);
 
 /// The binding's error, as polars' `PyPolarsErr`: a core error, or an error Python already
 /// raised (a conversion, a callback), so that binding code converts both with one `?` and
@@ -138,6 +145,7 @@ impl From<PyCoreError> for PyErr {
             Error::InvalidParameter { .. } => ParameterError::new_err(msg),
             Error::SingularMassMatrix => NonFiniteError::new_err(msg),
             Error::Solver { .. } => SolverError::new_err(msg),
+            Error::ModelFile { .. } => ModelFileError::new_err(msg),
         }
     }
 }

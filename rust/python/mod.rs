@@ -17,6 +17,7 @@ mod control;
 mod convert;
 mod export;
 mod grasp;
+mod import;
 mod robot;
 mod run;
 mod scene;
@@ -25,8 +26,8 @@ mod settings;
 use pyo3::prelude::*;
 
 pub use convert::{
-    BrachiationError, NonFiniteError, NotResetError, ParameterError, ShapeError, SolverError,
-    StateError,
+    BrachiationError, ModelFileError, NonFiniteError, NotResetError, ParameterError, ShapeError,
+    SolverError, StateError,
 };
 
 /// The compiled core of ``brachiation`` (dynamics, simulation, collision, MPC).
@@ -41,6 +42,7 @@ fn core_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("SolverError", SolverError::type_object(py))?;
     m.add("StateError", StateError::type_object(py))?;
     m.add("NotResetError", NotResetError::type_object(py))?;
+    m.add("ModelFileError", ModelFileError::type_object(py))?;
     m.add("DEFAULT_MARGIN", crate::scene::DEFAULT_MARGIN)?;
     robot::register(m)?;
     scene::register(m)?;
