@@ -14,6 +14,7 @@ Stub sections follow the binding files in ``rust/python/``; a binding file that 
 ``Robot`` (``#[pymethods] impl PyRobot``) adds them inside the class under a comment naming it.
 """
 
+import os
 from collections.abc import Mapping, Sequence
 from typing import Any, final
 
@@ -34,6 +35,7 @@ __all__ = [
     "FreeBody",
     "Grasp",
     "MPCSettings",
+    "ModelFileError",
     "Monitor",
     "MonitorSettings",
     "MpcCore",
@@ -83,6 +85,12 @@ class StateError(BrachiationError, RuntimeError):
     ``ClosedLoop``).
     """
 
+class ModelFileError(ParameterError):
+    """A URDF or MJCF file that cannot be read as a planar chain: malformed XML, an
+    unsupported joint or element, a missing or non-physical inertial, non-parallel axes.
+    The message names the element (joint, link, body) and, where there is one, the fix.
+    """
+
 class NotResetError(StateError):
     """A controller or a ``Replanner`` was used before ``reset(plan)``: stepped, or asked
     for its reference, its monitor or a re-plan.
@@ -92,21 +100,28 @@ class NotResetError(StateError):
 
 @final
 class Robot:
-    """A planar chain of n ≥ 2 rigid links hanging from a passive grip joint (SI units).
+    """A planar chain of n ≥ 2 rigid links hanging from a grip joint (SI units).
 
-    Link ``i`` runs from joint ``i`` to joint ``i+1``; its centre of mass lies on that segment
-    at ``coms[i]`` (m) from joint ``i``; ``inertias[i]`` is the planar moment of inertia about
-    that centre of mass (kg·m²). Immutable, compared by value (``==``), unhashable, picklable.
+    Two ways to describe it. **Rods** (the paper's): ``lengths`` and COM distances — link ``i``
+    runs from joint ``i`` to joint ``i+1`` along its frame's +x, its COM at ``coms[i]`` (m) from
+    joint ``i``. **General chain**: ``placements`` and ``tip_offset`` — joint ``i`` sits at
+    ``placements[i] = (x, y, α)`` in link ``i−1``'s frame (m, m, rad; row 0 in the plane, with
+    x = y = 0: the grip is the origin), link ``i``'s frame is that placement turned by ``q_i``, and
+    the tip (the swinging gripper) is ``tip_offset`` in the last link's frame. Either way the
+    absolute angle of link ``i``'s frame is ``Σ_{k≤i} (α_k + q_k)``, gravity acts along −y, and
+    ``inertias[i]`` is the planar moment about the COM (kg·m²). Immutable, compared by value
+    (``==``), unhashable, picklable.
 
     Args:
-        lengths: (n,) link lengths, m, > 0.
+        lengths: (n,) link lengths, m, > 0 (rods; not with ``placements``).
         masses: (n,) link masses, kg, > 0.
-        coms: (n,) COM distances from the proximal joint, m, within ``[0, lengths[i]]``.
+        coms: (n,) COM distances along each link frame's x, m, within ``[0, lengths[i]]``
+            for rods; or (n, 2) COMs ``(x, y)`` in the link frames, m.
         inertias: (n,) planar inertias about the COM, kg·m², > 0.
         link_radius: capsule radius of every link, m, ≥ 0 (default 0.02, the core's
-            ``DEFAULT_LINK_RADIUS``).
-        torque_limit: symmetric actuator limit ``|tau_i| ≤ torque_limit``, N·m, > 0
-            (default 5, the core's ``DEFAULT_TORQUE_LIMIT``).
+            ``DEFAULT_LINK_RADIUS``). Capsules run from joint to joint, the last to the tip.
+        torque_limit: symmetric actuator limit, N·m, > 0: one value for every motor, or
+            (n_actuated,) in chain order (default 5, the core's ``DEFAULT_TORQUE_LIMIT``).
         q_min: (n,) lower joint bounds, rad, finite (default, CONVENTIONS.md: q1 ≥ −3π/2,
             q2…qn ≥ −2.8).
         q_max: (n,) upper joint bounds, rad, each > ``q_min[i]`` (default q1 ≤ π/2,
@@ -116,12 +131,21 @@ class Robot:
             feels the generalised force ``−b_i·q̇_i``; entry 0 is the grip's bearing.
         friction: (n,) Coulomb joint friction ``c_i ≥ 0``, N·m (default 0): joint i feels
             ``−c_i·tanh(q̇_i/ε)``, ε = ``FRICTION_SMOOTHING`` rad/s; entry 0 is the grip's.
+        placements: (n, 3) joint placements ``(x, y, α)`` in the parent frames (general chain).
+        tip_offset: (2,) the tip in the last link's frame, m (general chain; rods: the end of
+            the last link).
+        armature: (n,) rotor inertia reflected to each joint, kg·m², ≥ 0 (default 0); adds to
+            the mass matrix's diagonal.
+        actuated: (n,) bools, which joints have a motor (default: all but joint 1, the grip).
+            Torque arrays hold the actuated joints in chain order, (n_actuated,).
+        g: gravity along −y of the plane, m/s², ≥ 0 (default 9.81).
 
     Raises:
-        ParameterError: a non-positive or non-finite entry, a COM outside its link, fewer
-            than two links, arrays of different lengths, or ``q_max ≤ q_min`` (the message
-            names the field).
-        ShapeError: an argument that is not a 1-D numeric array.
+        ParameterError: a non-positive or non-finite entry, a COM outside its rod, fewer than
+            two links, arrays of different lengths, ``q_max ≤ q_min``, both or neither of
+            ``lengths`` and ``placements``, a grip placed off the origin, or no actuated joint
+            (the message names the field).
+        ShapeError: an argument that is not a numeric array of the documented shape.
     """
 
     def __new__(
@@ -141,17 +165,20 @@ class Robot:
     def to_dict(self) -> dict[str, Any]:
         """Every parameter as floats and lists of floats (JSON-ready); inverse of ``from_dict``.
 
-        Keys: ``lengths``, ``masses``, ``coms``, ``inertias``, ``link_radius``,
-        ``torque_limit``, ``q_min``, ``q_max``, ``qd_max``, ``damping``, ``friction``.
+        Keys (the general chain's, always): ``n``, ``placements``, ``tip_offset``,
+        ``masses``, ``coms`` ((n, 2) lists), ``inertias``, ``armature``, ``actuated``,
+        ``link_radius``, ``torque_limit`` ((n_actuated,) list), ``q_min``, ``q_max``,
+        ``qd_max``, ``damping``, ``friction``, ``g``.
         """
 
     @staticmethod
     def from_dict(d: Mapping[str, Any]) -> Robot:
         """The robot a ``to_dict`` dict describes; keys as the constructor's arguments.
 
-        ``lengths``, ``masses``, ``coms``, ``inertias`` are required, the others default as in
-        the constructor. Raises ``ParameterError`` naming a missing or unknown key, a non-dict
-        ``d``, a non-string key, or an invalid value.
+        ``masses``, ``coms``, ``inertias`` and either ``lengths`` (rods) or ``placements`` and
+        ``tip_offset`` are required, the others default as in the constructor (``n``, if
+        present, must match). Raises ``ParameterError`` naming a missing or unknown key, a
+        non-dict ``d``, a non-string key, or an invalid value.
         """
 
     @staticmethod
@@ -171,11 +198,11 @@ class Robot:
 
     @property
     def n(self) -> int:
-        """Number of links (= joints); the state has 2n entries, ``tau`` n − 1."""
+        """Number of links (= joints); the state has 2n entries, ``tau`` n_actuated."""
 
     @property
     def lengths(self) -> _F:
-        """(n,) link lengths, m."""
+        """(n,) bone lengths, m: joint i to joint i+1, the last link's to the tip (the capsules)."""
 
     @property
     def masses(self) -> _F:
@@ -183,7 +210,7 @@ class Robot:
 
     @property
     def coms(self) -> _F:
-        """(n,) COM distances from the proximal joint, m."""
+        """(n, 2) COMs in the link frames, m (a rod's: ``(distance from joint i, 0)``)."""
 
     @property
     def inertias(self) -> _F:
@@ -195,7 +222,7 @@ class Robot:
 
     @property
     def torque_limit(self) -> float:
-        """Symmetric actuator limit ``|tau_i| ≤ torque_limit``, N·m."""
+        """(n_actuated,) symmetric actuator limits ``|tau_k| ≤ torque_limit[k]``, N·m."""
 
     @property
     def q_min(self) -> _F:
@@ -241,7 +268,7 @@ class Robot:
     def forward_dynamics(self, q: ArrayLike, qd: ArrayLike, tau: ArrayLike) -> _F:
         """Joint accelerations qdd = M⁻¹([0, tau] + f_friction(qd) − C·qd − G), (n,), rad/s².
 
-        ``q``: (n,) rad, ``qd``: (n,) rad/s, ``tau``: (n − 1,) N·m on joints 2…n;
+        ``q``: (n,) rad, ``qd``: (n,) rad/s, ``tau``: (n_actuated,) N·m on the actuated joints;
         ``f_friction`` is the joint friction of ``damping`` and ``friction`` (zero by default).
         """
 
@@ -271,7 +298,7 @@ class Robot:
     def linearize(self, q: ArrayLike, qd: ArrayLike, tau: ArrayLike) -> tuple[_F, _F]:
         """Exact continuous-time Jacobians of xdot = f(x, u) at (q, qd, tau).
 
-        Returns ``(A, B)``: ``A = ∂f/∂x`` (2n, 2n) and ``B = ∂f/∂u`` (2n, n − 1), with
+        Returns ``(A, B)``: ``A = ∂f/∂x`` (2n, 2n) and ``B = ∂f/∂u`` (2n, n_actuated), with
         ``x = [q, qd]`` and ``u = tau``; analytic (joint friction included), not finite
         differences.
         """
@@ -338,6 +365,107 @@ class Robot:
             NonFiniteError: naming ``bars``.
         """
 
+    # --- model files read (rust/python/import.rs) ---
+
+    @staticmethod
+    def from_urdf(
+        source: str | os.PathLike[str], *, tip: str | None = None, link_radius: float | None = None
+    ) -> Robot:
+        """The planar robot of a URDF (a path, or the XML text itself).
+
+        The chain is the revolute and continuous joints from the world (the root link) to
+        ``tip``; the file's joint angles are the robot's angles, so a state logged on the
+        robot, or read from Pinocchio or Drake loaded from the same file, is used as it is.
+
+        - **Tip**: ``tip`` names a link (typically a fixed child link, e.g. a hook) whose
+          origin is the gripper. Default: the tree's unique leaf; a branched tree (an IMU
+          link next to the hook, say) needs ``tip``, and the error lists the leaves.
+        - **Plane**: the joint axes, in the world at the zero pose, must be parallel and
+          point the same way (an antiparallel axis is refused: flip it and negate its
+          angle). The plane is normal to the axis n. Gravity (0, 0, −9.81) m/s² (or the
+          (0, −g, 0) this project's ``to_urdf`` records in its header comment) is projected
+          into the plane: the plane's −y is along it, x = y × n, the origin is joint 1, and
+          ``g`` is its in-plane magnitude. Gravity along the axis is refused.
+        - **Zero pose**: every link's frame is the plane's frame moved to its joint
+          (``placements[:, 2] = 0``); placements, COMs and the tip are the projected
+          differences of the file's points at q = 0.
+        - **Folding**: links on fixed joints (sensors, batteries, hooks) add their mass,
+          COM and planar inertia (nᵀ R I Rᵀ n plus the parallel-axis term) to their
+          parent's; links fixed to the world are ignored. Meshes and all geometry are
+          ignored for the dynamics; the capsules run along the bones, radius
+          ``link_radius`` (default 0.02 m, the core's ``DEFAULT_LINK_RADIUS``).
+        - **Joints**: ``<limit lower upper effort velocity>`` (continuous: ±4π rad, the
+          core's ``UNLIMITED_RANGE``; no or non-positive velocity: 15 rad/s),
+          ``<dynamics damping friction>``. A joint named in a ``<transmission>`` is actuated
+          with its ``effort`` as torque limit, and Drake's ``<drake:rotor_inertia>`` ·
+          ``<drake:gear_ratio>``² in it is its armature (URDF cannot carry a passive joint's
+          armature). A file without transmissions actuates every joint with effort > 0
+          except joint 1.
+
+        Args:
+            source: path (str or os.PathLike) or XML text (a str starting with ``<``); at
+                most 16 MiB (``MAX_FILE_BYTES``), checked before reading.
+            tip: name of the link whose origin is the gripper (default: the unique leaf).
+            link_radius: capsule radius, m, ≥ 0 (default 0.02).
+
+        Raises:
+            ModelFileError: naming the joint or link: malformed XML (with line and column),
+                prismatic, floating or planar joints in the chain, a branch off the chain,
+                axes that are not parallel, a moving link without ``<inertial>``, a
+                non-positive mass, an inertia that is not positive definite or breaks the
+                triangle inequality, fewer than two joints, no actuated joint, a ``<mimic>``
+                joint, a xacro file, or a file that is too large.
+            ParameterError: ``source`` is neither text nor a path, or a bad ``link_radius``.
+        """
+
+    @staticmethod
+    def from_mjcf(
+        source: str | os.PathLike[str], *, tip: str | None = None, link_radius: float | None = None
+    ) -> Robot:
+        """The planar robot of an MJCF model (a path, or the XML text itself).
+
+        The chain is the hinge joints from the world to ``tip``; the file's joint angles
+        are the robot's angles (MuJoCo's ``qpos``, ``qvel`` and, for motors with
+        ``gear="1"``, ``ctrl`` are used as they are).
+
+        - **Tip**: ``tip`` names a site or a body whose origin is the gripper. Default:
+          the tree's unique leaf body: its one site if it has exactly one, else its origin;
+          a branched tree needs ``tip``, and the error lists the leaves.
+        - **Plane**, **zero pose** and **folding** as in :meth:`from_urdf`: parallel axes
+          pointing the same way, the plane normal to them, ``<option gravity>`` (default
+          0 0 −9.81) projected into it as −y, the origin at joint 1, every fixed angle 0.
+          Bodies without joints fold into their parent; geoms never enter the dynamics.
+        - **Read**: ``<compiler angle>`` (MuJoCo's default is **degree**) for ``euler``,
+          ``axisangle`` and ``range``; ``eulerseq``; body ``pos`` and ``quat``,
+          ``axisangle``, ``euler``, ``xyaxes`` or ``zaxis``; ``<default>`` classes (nested,
+          ``class`` and ``childclass``); joint ``pos axis range limited damping
+          frictionloss armature`` (unlimited: ±4π rad; MJCF has no speed limit: 15 rad/s);
+          ``<inertial pos quat… mass diaginertia|fullinertia>``, required on every moving
+          body (a body MuJoCo would weigh from its geoms is refused: add ``<inertial>``).
+        - **Actuators**: ``<motor>`` or ``<general>`` (fixed gain, no bias) on a joint; the
+          torque limit is the smallest of |gear·gain|·min|ctrlrange|, |gear|·min|forcerange|
+          and the joint's ``actuatorfrcrange``, whichever are limited. A joint without an
+          actuator is passive.
+        - **Refused**: joint ``stiffness`` or ``ref`` ≠ 0 (they would change what the angles
+          mean), several joints in one body, ``<include>``, ``<frame>``, ``<replicate>``,
+          ``<attach>``, ``<composite>``, ``<flexcomp>`` (save the expanded model with
+          ``mujoco.mj_saveLastXML`` first), other actuator types, ``inertiafromgeom="true"``.
+
+        Args:
+            source: path (str or os.PathLike) or XML text (a str starting with ``<``); at
+                most 16 MiB (``MAX_FILE_BYTES``), checked before reading.
+            tip: name of the site or body whose origin is the gripper.
+            link_radius: capsule radius, m, ≥ 0 (default 0.02).
+
+        Raises:
+            ModelFileError: naming the joint, body or element: malformed XML (with line and
+                column), slide, ball or free joints in the chain, a branch off the chain,
+                axes that are not parallel, a missing inertial, a non-positive mass, an
+                inertia that is not positive definite or breaks the triangle inequality, an
+                unbounded actuator, or one of the refusals above.
+            ParameterError: ``source`` is neither text nor a path, or a bad ``link_radius``.
+        """
+
     # --- collision queries (rust/python/collision.rs) ---
     # Link i is the capsule around joint i → joint i+1 with radius ``link_radius``; obstacles
     # are discs. Distances are signed surface-to-surface (m): negative when shapes overlap.
@@ -383,7 +511,7 @@ def simulate(robot: Robot, x0: ArrayLike, tau: ArrayLike, dt: float) -> _F:
     Args:
         robot: the model.
         x0: (2n,) initial state [q, qd], rad and rad/s.
-        tau: (K, n − 1) torques, N·m; row k is held constant over step k.
+        tau: (K, n_actuated) torques, N·m; row k is held constant over step k.
         dt: step, s, > 0.
 
     Returns:
@@ -607,7 +735,7 @@ class ContactModel:
         """Resolves the impacts now (bodies not moved), looking ``h`` s ahead; new state (2n,)."""
 
     def rollout(self, x0: ArrayLike, tau: ArrayLike, dt: float) -> _F:
-        """Open-loop RK4 with contacts: ``x0`` (2n,), ``tau`` (K, n − 1) N·m held per step.
+        """Open-loop RK4 with contacts: ``x0`` (2n,), ``tau`` (K, n_actuated) N·m held per step.
 
         Steps of ``dt`` s → states (K + 1, 2n). GIL released.
         """

@@ -3,6 +3,7 @@
 
 from brachiation._core import (
     BrachiationError,
+    ModelFileError,
     NonFiniteError,
     NotResetError,
     ParameterError,
@@ -68,6 +69,7 @@ __all__ = [
     "ConfigError",
     "FileFormatError",
     "MissingDependencyError",
+    "ModelFileError",
     "NonFiniteError",
     "NotResetError",
     "ParameterError",
