@@ -73,7 +73,8 @@ pub(crate) fn read_source(source: Source<'_>) -> Result<String> {
             if t.len() as u64 > MAX_FILE_BYTES {
                 return Err(too_big(t.len() as u64));
             }
-            Ok(t.to_string())
+            // Text may start with whitespace; an XML declaration must come first.
+            Ok(t.trim_start().to_string())
         }
         Source::Path(p) => {
             let name = p.display().to_string();
@@ -575,6 +576,17 @@ impl Tree {
                 let nb_ = rot[b].transpose() * nz;
                 inertia[k] +=
                     nb_.dot(&(inr.inertia * nb_)) + inr.mass * (d[0] * d[0] + d[1] * d[1]);
+            }
+        }
+        for k in 0..n {
+            let finite = mass[k].is_finite()
+                && inertia[k].is_finite()
+                && com[k].iter().all(|x| x.is_finite());
+            if !finite {
+                return Err(bad(
+                    format!("{word} `{}`", self.bodies[hinges[k]].name),
+                    "its mass properties (with the bodies folded into it) overflow",
+                ));
             }
         }
         let tip_world = pos[tip_body] + rot[tip_body] * tip_point;
