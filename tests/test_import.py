@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -92,7 +91,8 @@ def write_urdf(bodies: list[B], name="arm", root="base_link", transmissions=True
     out.append(f'<robot name="{name}" xmlns:drake="http://drake.mit.edu">')
     out.append('  <material name="grey"><color rgba="0.6 0.6 0.6 1"/></material>')
     out.append(
-        f'  <link name="{root}"><visual><geometry><box size="0.1 0.1 0.05"/></geometry></visual></link>'
+        f'  <link name="{root}"><visual><geometry><box size="0.1 0.1 0.05"/></geometry>'
+        "</visual></link>"
     )
     for b in bodies:
         out.append(f'  <link name="{b.name}">')
@@ -110,7 +110,8 @@ def write_urdf(bodies: list[B], name="arm", root="base_link", transmissions=True
             for tag in ("visual", "collision"):
                 out.append(f'    <{tag}><origin xyz="0 0 0" rpy="0 0 0"/><geometry>')
                 out.append(
-                    f'      <mesh filename="package://arm/meshes/{b.mesh}.stl" scale="0.001 0.001 0.001"/>'
+                    f'      <mesh filename="package://arm/meshes/{b.mesh}.stl" '
+                    'scale="0.001 0.001 0.001"/>'
                 )
                 out.append(f'    </geometry><material name="grey"/></{tag}>')
         out.append("  </link>")
@@ -136,7 +137,8 @@ def write_urdf(bodies: list[B], name="arm", root="base_link", transmissions=True
                 out.append("    <type>transmission_interface/SimpleTransmission</type>")
                 out.append(f'    <joint name="{j.name}">')
                 out.append(
-                    "      <hardwareInterface>hardware_interface/EffortJointInterface</hardwareInterface>"
+                    "      <hardwareInterface>hardware_interface/EffortJointInterface"
+                    "</hardwareInterface>"
                 )
                 out.append("    </joint>")
                 out.append(f'    <actuator name="{j.name}_motor">')
@@ -177,7 +179,8 @@ def write_mjcf(bodies: list[B], gravity=(0, 0, -9.81), frictionloss=True, sites=
     def emit(b: B, indent: str, top: bool):
         cls = ' childclass="arm"' if top else ""
         out.append(
-            f'{indent}<body name="{b.name}" pos="{v3(b.xyz)}" euler="{v3(np.array(b.rpy) * deg)}"{cls}>'
+            f'{indent}<body name="{b.name}" pos="{v3(b.xyz)}" '
+            f'euler="{v3(np.array(b.rpy) * deg)}"{cls}>'
         )
         j = b.joint
         if j:
@@ -197,7 +200,8 @@ def write_mjcf(bodies: list[B], gravity=(0, 0, -9.81), frictionloss=True, sites=
             ixx, iyy, izz, ixy, ixz, iyz = b.inertia
             if ixy == ixz == iyz == 0.0:
                 out.append(
-                    f'{indent}  <inertial pos="{v3(b.com)}" euler="{v3(np.array(b.com_rpy) * deg)}" '
+                    f'{indent}  <inertial pos="{v3(b.com)}" '
+                    f'euler="{v3(np.array(b.com_rpy) * deg)}" '
                     f'mass="{f(b.mass)}" diaginertia="{f(ixx)} {f(iyy)} {f(izz)}"/>'
                 )
             else:
@@ -206,7 +210,8 @@ def write_mjcf(bodies: list[B], gravity=(0, 0, -9.81), frictionloss=True, sites=
                 m = r @ i_loc @ r.T
                 full = [m[0, 0], m[1, 1], m[2, 2], m[0, 1], m[0, 2], m[1, 2]]
                 out.append(
-                    f'{indent}  <inertial pos="{v3(b.com)}" mass="{f(b.mass)}" fullinertia="{v3(full)}"/>'
+                    f'{indent}  <inertial pos="{v3(b.com)}" mass="{f(b.mass)}" '
+                    f'fullinertia="{v3(full)}"/>'
                 )
         if b.mesh:
             out.append(
@@ -685,7 +690,8 @@ def test_antiparallel_axis_is_refused():
     refuses(
         br.Robot.from_urdf,
         write_urdf(bodies),
-        r"joint `j2`: its axis points opposite to joint `j1`'s; flip its axis \(and negate its angle",
+        r"joint `j2`: its axis points opposite to joint `j1`'s; "
+        r"flip its axis \(and negate its angle",
     )
 
 
@@ -763,22 +769,21 @@ def test_missing_inertial_is_refused():
 
 
 def test_mjcf_mass_from_geoms_is_refused():
+    # A cable on the hook, drawn with a geom and no <inertial>: under MuJoCo's default
+    # inertiafromgeom="auto" its geom has mass, which the file does not state.
     text = write_mjcf(arm3()).replace(' inertiafromgeom="false"', "")
-    # The IMU has geoms? No: give the battery body a geom and no inertial.
-    text = text.replace(
-        '<body name="battery"',
-        '<body name="battery"><geom type="box" size=".01 .01 .01"/></body><body name="battery2"',
-    )
+    cable = '<body name="cable" pos="0.1 0 0"><geom type="box" size=".01 .01 .01"/></body>'
+    text = text.replace('<body name="hook"', cable + '<body name="hook"')
     refuses(
         br.Robot.from_mjcf,
         text,
-        r"body `\(unnamed body|body `.*`: has geoms but no <inertial>, so MuJoCo would take its mass",
+        r"body `cable`: has geoms but no <inertial>, so MuJoCo would take its mass from the geoms",
         tip="hook",
     )
     refuses(
         br.Robot.from_mjcf,
         write_mjcf(arm3()).replace('inertiafromgeom="false"', 'inertiafromgeom="true"'),
-        r'inertiafromgeom="true"',
+        r'body `upper`: has geoms and the file sets inertiafromgeom="true"',
         tip="hook",
     )
 
@@ -889,10 +894,8 @@ def test_unsupported_urdf_features_are_refused():
     text = write_urdf(arm2())
     refuses(
         br.Robot.from_urdf,
-        text.replace("<dynamics", '<mimic joint="j1"/><dynamics', 1).replace(
-            'name="j1"', 'name="j1"', 1
-        ),
-        r"is a <mimic> joint",
+        text.replace('<dynamics damping="0.06"', '<mimic joint="j1"/><dynamics damping="0.06"'),
+        r"joint `j2`: is a <mimic> joint",
     )
     xacro = text.replace(
         '<robot name="arm"', '<robot xmlns:xacro="http://www.ros.org/wiki/xacro" name="arm"'
@@ -900,9 +903,7 @@ def test_unsupported_urdf_features_are_refused():
     refuses(br.Robot.from_urdf, xacro, r"this is a xacro file: expand it first")
     refuses(
         br.Robot.from_urdf,
-        text.replace('<joint name="j2"', '<joint name="j2x"', 1).replace(
-            '<joint name="j2">', '<joint name="j3">'
-        ),
+        text.replace('<joint name="j2">', '<joint name="j3">'),
         r"transmission `j2_trans`: names the joint `j3`, which does not exist",
     )
     no_motor = write_urdf(arm2(), transmissions=False).replace('effort="6.0"', 'effort="0.0"')
@@ -928,7 +929,7 @@ def test_truncations_never_crash(fmt):
 
 def test_deep_nesting_and_huge_numbers():
     deep = 20000
-    body = "".join('<body name="b%d" pos="0 0 -0.001">' % i for i in range(deep)) + "</body>" * deep
+    body = "".join(f'<body name="b{i}" pos="0 0 -0.001">' for i in range(deep)) + "</body>" * deep
     text = f"<mujoco><worldbody>{body}</worldbody></mujoco>"
     refuses(br.Robot.from_mjcf, text, r"no body moves")
     refuses(br.Robot.from_mjcf, "<mujoco>" + "<default>" * 5000, r"malformed")
