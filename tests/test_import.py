@@ -152,7 +152,30 @@ def write_urdf(bodies: list[B], name="arm", root="base_link", transmissions=True
     return "\n".join(out)
 
 
-def write_mjcf(bodies: list[B], gravity=(0, 0, -9.81), frictionloss=True, sites=()) -> str:
+def orientation(rpy, orient: str) -> str:
+    """A body's orientation attribute, in one of MJCF's five ways (angles in degrees)."""
+    from scipy.spatial.transform import Rotation
+
+    rot = Rotation.from_matrix(rpy_matrix(rpy))
+    if orient == "XYZ":  # eulerseq="XYZ": fixed axes, URDF's rpy
+        return f'euler="{v3(np.degrees(rpy))}"'
+    if orient == "xyz":  # MuJoCo's default: rotating axes (scipy's upper case)
+        return f'euler="{v3(rot.as_euler("XYZ", degrees=True))}"'
+    if orient == "quat":
+        x, y, z, w = rot.as_quat()
+        return f'quat="{v3((w, x, y, z))}"'
+    if orient == "axisangle":
+        rv = rot.as_rotvec()
+        angle = np.linalg.norm(rv)
+        axis = rv / angle if angle > 0 else np.array([0.0, 0.0, 1.0])
+        return f'axisangle="{v3(axis)} {f(np.degrees(angle))}"'
+    m = rot.as_matrix()
+    return f'xyaxes="{v3(m[:, 0] * 2)} {v3(m[:, 1] + 0.3 * m[:, 0])}"'  # not orthonormal
+
+
+def write_mjcf(
+    bodies: list[B], gravity=(0, 0, -9.81), frictionloss=True, sites=(), orient="XYZ"
+) -> str:
     """MJCF as written by hand: degrees, ``eulerseq="XYZ"`` (URDF's rpy), a default class
     for the arm's joints (damping, armature, axis) taken through ``childclass``, explicit
     inertials (``fullinertia`` rotated into the body, or ``diaginertia`` with ``euler``),
@@ -160,7 +183,8 @@ def write_mjcf(bodies: list[B], gravity=(0, 0, -9.81), frictionloss=True, sites=
     deg = 180.0 / math.pi
     default_axis = bodies[[b.joint is not None for b in bodies].index(True)].joint.axis
     out = ['<mujoco model="arm">']
-    out.append('  <compiler angle="degree" eulerseq="XYZ" inertiafromgeom="false"/>')
+    seq = ' eulerseq="XYZ"' if orient == "XYZ" else ""
+    out.append(f'  <compiler angle="degree"{seq} inertiafromgeom="false"/>')
     out.append(
         f'  <option gravity="{v3(gravity)}" timestep="0.002"><flag contact="disable"/></option>'
     )
@@ -179,8 +203,7 @@ def write_mjcf(bodies: list[B], gravity=(0, 0, -9.81), frictionloss=True, sites=
     def emit(b: B, indent: str, top: bool):
         cls = ' childclass="arm"' if top else ""
         out.append(
-            f'{indent}<body name="{b.name}" pos="{v3(b.xyz)}" '
-            f'euler="{v3(np.array(b.rpy) * deg)}"{cls}>'
+            f'{indent}<body name="{b.name}" pos="{v3(b.xyz)}" {orientation(b.rpy, orient)}{cls}>'
         )
         j = b.joint
         if j:
@@ -454,13 +477,23 @@ def test_urdf_matches_pinocchio(which):
 # --- against MuJoCo ------------------------------------------------------------------------
 
 
-@pytest.mark.parametrize("which", ["arm2", "arm3"])
-def test_mjcf_matches_mujoco(which):
+@pytest.mark.parametrize(
+    ("which", "orient"),
+    [
+        ("arm2", "XYZ"),
+        ("arm3", "XYZ"),
+        ("arm3", "xyz"),
+        ("arm3", "quat"),
+        ("arm3", "axisangle"),
+        ("arm3", "xyaxes"),
+    ],
+)
+def test_mjcf_matches_mujoco(which, orient):
     make, tip, axis = ROBOTS[which]
     bodies = make()
     # MuJoCo's frictionloss is a constraint (it sticks), the core's Coulomb law is smooth:
     # the comparison leaves it out (it is read: test_mjcf_reads_joint_properties).
-    text = write_mjcf(bodies, frictionloss=False)
+    text = write_mjcf(bodies, frictionloss=False, orient=orient)
     robot = br.Robot.from_mjcf(text, tip=tip)
     model = mujoco.MjModel.from_xml_string(text)
     data = mujoco.MjData(model)
@@ -486,7 +519,7 @@ def test_mjcf_matches_mujoco(which):
         jp = np.zeros((3, model.nv))
         mujoco.mj_jacBody(model, data, jp, None, bid)
         worst["jac"] = max(worst["jac"], rel(robot.tip_jacobian(q), proj @ jp))
-    print(which, "mujoco", worst)
+    print(which, orient, "mujoco", worst)
     assert max(worst.values()) <= 1e-9, worst
 
 

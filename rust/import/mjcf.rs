@@ -115,6 +115,15 @@ impl<'a, 'i> Defaults<'a, 'i> {
     }
 }
 
+/// Re-labels a model-file error with the element's description, computed only on error
+/// (an unnamed element's line number costs a scan of the text).
+fn at<T>(node: Node<'_, '_>, r: Result<T>) -> Result<T> {
+    r.map_err(|e| match e {
+        crate::error::Error::ModelFile { reason, .. } => bad(what_of(node), reason),
+        other => other,
+    })
+}
+
 fn what_of(node: Node<'_, '_>) -> String {
     match node.attribute("name") {
         Some(n) => format!("{} `{n}`", node.tag_name().name()),
@@ -128,14 +137,18 @@ fn what_of(node: Node<'_, '_>) -> String {
 
 /// The orientation of a body, inertial or frame-like element.
 fn orientation(c: &Compiler, node: Node<'_, '_>) -> Result<Matrix3<f64>> {
-    let what = what_of(node);
+    at(node, orientation_of(c, node))
+}
+
+fn orientation_of(c: &Compiler, node: Node<'_, '_>) -> Result<Matrix3<f64>> {
+    let what = "";
     let given: Vec<&str> = ["quat", "axisangle", "euler", "xyaxes", "zaxis"]
         .into_iter()
         .filter(|a| node.attribute(*a).is_some())
         .collect();
     if given.len() > 1 {
         return Err(bad(
-            &what,
+            what,
             format!("has several orientations ({}); give one", given.join(", ")),
         ));
     }
@@ -145,25 +158,25 @@ fn orientation(c: &Compiler, node: Node<'_, '_>) -> Result<Matrix3<f64>> {
     let v = node.attribute(*kind).unwrap_or("");
     match *kind {
         "quat" => {
-            let q = numbers(&what, "quat", v, 4)?;
+            let q = numbers(what, "quat", v, 4)?;
             let qn = nalgebra::Quaternion::new(q[0], q[1], q[2], q[3]);
             if qn.norm() == 0.0 {
-                return Err(bad(&what, "its quat is zero"));
+                return Err(bad(what, "its quat is zero"));
             }
             Ok(UnitQuaternion::from_quaternion(qn)
                 .to_rotation_matrix()
                 .into_inner())
         }
         "axisangle" => {
-            let a = numbers(&what, "axisangle", v, 4)?;
+            let a = numbers(what, "axisangle", v, 4)?;
             let axis = Vector3::new(a[0], a[1], a[2]);
             if axis.norm() == 0.0 {
-                return Err(bad(&what, "its axisangle has a zero axis"));
+                return Err(bad(what, "its axisangle has a zero axis"));
             }
             Ok(axis_angle(axis, a[3] * c.angle))
         }
         "euler" => {
-            let e = numbers(&what, "euler", v, 3)?;
+            let e = numbers(what, "euler", v, 3)?;
             let mut r = Matrix3::identity();
             for (k, ch) in c.eulerseq.iter().enumerate() {
                 let axis = match ch.to_ascii_lowercase() {
@@ -182,21 +195,21 @@ fn orientation(c: &Compiler, node: Node<'_, '_>) -> Result<Matrix3<f64>> {
             Ok(r)
         }
         "xyaxes" => {
-            let a = numbers(&what, "xyaxes", v, 6)?;
+            let a = numbers(what, "xyaxes", v, 6)?;
             let x = Vector3::new(a[0], a[1], a[2]);
             let y = Vector3::new(a[3], a[4], a[5]);
             let x = x
                 .try_normalize(0.0)
-                .ok_or_else(|| bad(&what, "its xyaxes x is zero"))?;
+                .ok_or_else(|| bad(what, "its xyaxes x is zero"))?;
             let y = (y - x * x.dot(&y))
                 .try_normalize(1e-14)
-                .ok_or_else(|| bad(&what, "its xyaxes y is parallel to x"))?;
+                .ok_or_else(|| bad(what, "its xyaxes y is parallel to x"))?;
             Ok(Matrix3::from_columns(&[x, y, x.cross(&y)]))
         }
         _ => {
-            let z = vec3(&what, "zaxis", v)?
+            let z = vec3(what, "zaxis", v)?
                 .try_normalize(0.0)
-                .ok_or_else(|| bad(&what, "its zaxis is zero"))?;
+                .ok_or_else(|| bad(what, "its zaxis is zero"))?;
             Ok(match Rotation3::rotation_between(&Vector3::z(), &z) {
                 Some(r) => r.into_inner(),
                 None => elementary(0, std::f64::consts::PI),
@@ -457,7 +470,7 @@ pub(crate) fn parse(text: &str) -> Result<Tree> {
                         .attribute("name")
                         .map_or_else(|| format!("(unnamed body {idx})"), str::to_string);
                     let mut body = Body::new(&name, Some(b));
-                    body.pos = pos(&what_of(ch), ch.attribute("pos"))?;
+                    body.pos = at(ch, pos("", ch.attribute("pos")))?;
                     body.rot = orientation(&c, ch)?;
                     if ch
                         .attribute("gravcomp")

@@ -708,3 +708,110 @@ impl Robot {
         mjcf::parse(&text)?.to_robot(tip, link_radius)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn mjcf(bodies: &str, extra: &str) -> String {
+        format!(
+            "<mujoco><compiler angle=\"radian\" inertiafromgeom=\"false\"/>{extra}<worldbody>\
+             {bodies}</worldbody><actuator><motor joint=\"b\" ctrlrange=\"-2 3\"/></actuator>\
+             </mujoco>"
+        )
+    }
+
+    #[test]
+    fn exporters_round_trip() {
+        let r = Robot::paper();
+        let u = Robot::from_urdf(Source::Text(&r.to_urdf(None, &[]).unwrap()), None, None);
+        let m = Robot::from_mjcf(
+            Source::Text(&r.to_mjcf(&Default::default()).unwrap()),
+            None,
+            None,
+        );
+        for back in [u.unwrap(), m.unwrap()] {
+            let q = [0.3, -0.2, 0.5, 0.1];
+            let d = back.mass_matrix(&q).unwrap() - r.mass_matrix(&q).unwrap();
+            assert!(d.abs().max() < 1e-14);
+            assert_eq!(back.actuated(), r.actuated());
+            assert_eq!(back.torque_limits(), r.torque_limits());
+        }
+    }
+
+    /// A hinge body and a fixed child: mass, COM and planar inertia by hand.
+    #[test]
+    fn fixed_bodies_fold_with_the_parallel_axis_term() {
+        let xml = mjcf(
+            "<body name=\"a\"><joint name=\"a\" axis=\"0 1 0\"/>\
+             <inertial pos=\"0 0 -0.5\" mass=\"1\" diaginertia=\"0.1 0.2 0.3\"/>\
+             <body name=\"b\" pos=\"0 0 -1\"><joint name=\"b\" axis=\"0 1 0\"/>\
+             <inertial pos=\"0 0 -0.5\" mass=\"1\" diaginertia=\"0.1 0.2 0.3\"/>\
+             <body name=\"w\" pos=\"0.2 0.7 -0.4\">\
+             <inertial pos=\"0 0 0\" mass=\"3\" diaginertia=\"0.01 0.02 0.03\"/></body>\
+             </body></body>",
+            "",
+        );
+        let r = Robot::from_mjcf(Source::Text(&xml), Some("b"), None).unwrap();
+        // Axis +y, gravity −z: the plane's y is world +z, x = y × n = z × y = −x.
+        assert_eq!(r.masses(), &[1.0, 4.0]);
+        let com = r.coms()[1];
+        // COM: (1·(0,0,−0.5) + 3·(0.2,0.7,−0.4)) / 4 in world, relative to joint 2 (at z = 0).
+        let (cx, cz) = ((0.6) / 4.0, (-0.5 - 1.2) / 4.0);
+        assert!((com[0] + cx).abs() < 1e-15 && (com[1] - cz).abs() < 1e-15);
+        // Planar (about y) inertia: 0.2 + 0.02 + Σ m·d² in the x–z plane about the COM.
+        let d2 = |x: f64, z: f64| (x - cx).powi(2) + (z - cz).powi(2);
+        let want = 0.2 + 0.02 + 1.0 * d2(0.0, -0.5) + 3.0 * d2(0.2, -0.4);
+        assert!((r.inertias()[1] - want).abs() < 1e-15);
+        assert!((r.g() - 9.81).abs() < 1e-15);
+        assert_eq!(r.torque_limits(), &[2.0]); // min |ctrlrange|
+    }
+
+    #[test]
+    fn zaxis_and_nested_default_classes() {
+        let xml = mjcf(
+            "<body name=\"a\" zaxis=\"1 0 0\" childclass=\"outer\"><joint name=\"a\"/>\
+             <inertial pos=\"0 0 0.1\" mass=\"1\" diaginertia=\"0.1 0.1 0.1\"/>\
+             <body name=\"b\" pos=\"0.5 0 0\"><joint name=\"b\" class=\"inner\"/>\
+             <inertial pos=\"0 0 0\" mass=\"1\" diaginertia=\"0.1 0.1 0.1\"/></body></body>",
+            "<default><default class=\"outer\"><joint damping=\"0.5\" axis=\"0 0 1\"/>\
+             <default class=\"inner\"><joint armature=\"0.25\"/></default></default></default>",
+        );
+        let r = Robot::from_mjcf(Source::Text(&xml), None, None).unwrap();
+        assert_eq!(r.damping(), &[0.5, 0.5]);
+        assert_eq!(r.armature(), &[0.0, 0.25]);
+        // The zaxis turns both axes (b inherits a's frame) to world x.
+        assert!(r.placements()[1][0].hypot(r.placements()[1][1]) > 0.49);
+    }
+
+    #[test]
+    fn deep_nesting_does_not_overflow_the_stack() {
+        let depth = 100_000;
+        let mut xml = String::from("<mujoco><worldbody>");
+        for _ in 0..depth {
+            xml.push_str("<body pos=\"0 0 -1\">");
+        }
+        for _ in 0..depth {
+            xml.push_str("</body>");
+        }
+        xml.push_str("</worldbody></mujoco>");
+        let e = Robot::from_mjcf(Source::Text(&xml), None, None).unwrap_err();
+        assert!(e.to_string().contains("no body moves"), "{e}");
+    }
+
+    #[test]
+    fn antiparallel_axes_name_the_joint() {
+        let xml = mjcf(
+            "<body name=\"a\"><joint name=\"a\" axis=\"0 1 0\"/>\
+             <inertial pos=\"0 0 -0.5\" mass=\"1\" diaginertia=\"0.1 0.2 0.3\"/>\
+             <body name=\"b\" pos=\"0 0 -1\"><joint name=\"b\" axis=\"0 -1 0\"/>\
+             <inertial pos=\"0 0 -0.5\" mass=\"1\" diaginertia=\"0.1 0.2 0.3\"/></body></body>",
+            "",
+        );
+        let e = Robot::from_mjcf(Source::Text(&xml), None, None).unwrap_err();
+        assert!(
+            matches!(e, Error::ModelFile { ref element, .. } if element == "joint `b`"),
+            "{e}"
+        );
+    }
+}
