@@ -544,6 +544,10 @@ def test_same_robot_from_urdf_and_mjcf(which):
         assert np.allclose(getattr(a, key), getattr(b, key), rtol=1e-12, atol=1e-12), key
     assert a.actuated == b.actuated
     assert a.g == pytest.approx(b.g, rel=1e-12)
+    # MuJoCo's default angle unit is the degree: the same file without `angle` is the same.
+    text = write_mjcf(make())
+    assert ' angle="degree"' in text
+    assert br.Robot.from_mjcf(text.replace(' angle="degree"', ""), tip=tip) == b
 
 
 def test_urdf_reads_joint_properties():
@@ -941,6 +945,25 @@ def test_unsupported_urdf_features_are_refused():
     )
     no_motor = write_urdf(arm2(), transmissions=False).replace('effort="6.0"', 'effort="0.0"')
     refuses(br.Robot.from_urdf, no_motor, r"no joint of the chain is actuated")
+
+
+def test_too_many_joints_are_refused():
+    k = 1001
+    link = (
+        '<body pos="0 0 -0.1"><joint axis="0 1 0"/>'
+        '<inertial pos="0 0 0" mass="1" diaginertia="1 1 1"/>'
+    )
+    text = f"<mujoco><worldbody>{link * k}{'</body>' * k}</worldbody></mujoco>"
+    refuses(
+        br.Robot.from_mjcf, text, r"the chain to the tip has 1001 joints; at most 1000 are read"
+    )
+
+
+def test_revolute_without_limit_is_refused():
+    text = write_urdf(arm2())
+    start = text.index("<limit", text.index('name="j2"'))
+    text = text[:start] + text[text.index("/>", start) + 2 :]
+    refuses(br.Robot.from_urdf, text, r"joint `j2`: is revolute but has no <limit>")
 
 
 def test_one_joint_is_not_a_robot():

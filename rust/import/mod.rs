@@ -40,6 +40,9 @@ pub const MAX_FILE_BYTES: u64 = 16 << 20;
 /// `±4π`, two turns either way, finite as the planner needs.
 pub const UNLIMITED_RANGE: f64 = 4.0 * std::f64::consts::PI;
 
+/// The most joints in a chain (the model's tables grow as n²).
+pub const MAX_JOINTS: usize = 1000;
+
 /// The most XML nodes read (a bound on memory for any input).
 const MAX_NODES: u32 = 2_000_000;
 
@@ -459,6 +462,12 @@ impl Tree {
             }
         }
         let n = hinges.len();
+        if n > MAX_JOINTS {
+            return Err(bad(
+                "tree",
+                format!("the chain to the tip has {n} joints; at most {MAX_JOINTS} are read"),
+            ));
+        }
         if n < 2 {
             return Err(bad(
                 "tree",
