@@ -673,12 +673,15 @@ impl Tree {
             ));
         }
         let tip_offset = plane(tip_world - joint_world[n - 1]);
+        let v3 = |v: Vector3<f64>| [v[0], v[1], v[2]];
+        // Where the plane sits in the file's world: `plane_point`/`world_point` map bars.
         Robot::from_links(
             links,
             tip_offset,
             link_radius.unwrap_or(DEFAULT_LINK_RADIUS),
             g,
-        )
+        )?
+        .with_plane(v3(joint_world[0]), v3(ex), v3(ey))
     }
 }
 
