@@ -77,6 +77,10 @@ def summary() -> str:
     if all(len(n) > 1 for n in counts):
         spans = [f"{min(n)}" if min(n) == max(n) else f"{min(n)}–{max(n)}" for n in counts]
         stress += f" (successes over {len(counts[0])} runs: {' / '.join(spans)} of {mc['trials']})"
+    gm = load("general_model")
+    gm_ratio = gm["ratio_general_over_original"]
+    gm_med = gm["median"]
+    tr = load("transcription")["summary"]
     pushed = load("avoidance_pushes")
     plain, rows, low_w = pushed["mpc"], pushed["mpc_rows"], pushed["mpc_rows_w"]
     w_label = f"{pushed['tip_weight']:.0e}".replace("e+0", "e")
@@ -94,6 +98,8 @@ def summary() -> str:
 | the 5 × 5 energy sweep, warm-started, {sw["workers"]} worker processes: wall time (load {sw["machine"]["load_average"][0]:.1f}) | — | **{sw["wall_time_s"]:.1f} s**{walls} |
 | planner: warm re-plan | < 200 ms (SNOPT) | **{1e3 * plan["timings"]["auto"]["replan_warm_s"]:.0f} ms** |
 | RK4 rollout, µs per step: this / MuJoCo's C rollout | — | {per_step["brachiation simulate (Python binding)"]:.2f} / {per_step["MuJoCo rollout (C loop)"]:.2f} ({dyn["rollout_speedup_vs_mujoco"]:.0f}×) |
+| general planar chain vs the rods-only core, paper robot: RK4 µs/step / MPC step median µs | — | {gm_med["general"]["rollout_us_per_step"]:.3f} vs {gm_med["original"]["rollout_us_per_step"]:.3f} (×{gm_ratio["rollout_us_per_step"]:.2f}) / {gm_med["general"]["mpc_step_median_us"]:.1f} vs {gm_med["original"]["mpc_step_median_us"]:.1f} (×{gm_ratio["mpc_step_median_us"]:.2f}) |
+| transcriptions over 2-, 3-, 4-, 5-link chains × 3 swing times: tracked tip error median / max, trapezoidal vs paper | — | {tr["trapezoidal"]["median_tip_error_mm"]:.2f} / {tr["trapezoidal"]["max_tip_error_mm"]:.2f} mm vs {tr["paper"]["median_tip_error_mm"]:.2f} / {tr["paper"]["max_tip_error_mm"]:.1f} mm |
 """
 
 
