@@ -1,7 +1,9 @@
 """Drives the MPC from a MuJoCo loop and catches the bar with the exported ``connect`` equality.
 
-The model is ``robot.to_mjcf(bars=[bar])``: a site ``bar0`` and a disabled equality ``catch0``
-pinning the site ``tip`` to it. The loop is the one a user of another simulator writes:
+The model is a file: ``--model FILE.xml`` or the paper robot's ``robot.to_mjcf(bars=[bar])``
+written to one (a site ``bar0`` and a disabled equality ``catch0`` pinning the site ``tip`` to
+it). The planner's robot is read from that same file with ``br.Robot.from_mjcf``, and MuJoCo
+loads it too. The loop is the one a user of another simulator writes:
 
 - state mapping: ``qpos`` = q (``qpos[0]`` the absolute q1), ``qvel`` = q̇, ``ctrl`` = τ of
   joints 2…n (gear 1); the tip is read from ``robot.tip(q)`` (MuJoCo's sites are one step stale
@@ -21,6 +23,8 @@ hanging.
 from __future__ import annotations
 
 import argparse
+import tempfile
+from pathlib import Path
 
 import mujoco
 import numpy as np
@@ -39,12 +43,21 @@ def main(argv=None) -> dict:
     p.add_argument(
         "--no-hold", action="store_true", help="keep tracking after the catch (to compare)"
     )
+    p.add_argument(
+        "--model", metavar="FILE", help="an MJCF file to load (default: the paper's, exported)"
+    )
     a = p.parse_args(argv)
-    robot = br.Robot.paper()
-    plan = br.plan(robot, Q0, BAR)
     bar = br.Bar(position=BAR)
-    xml = robot.to_mjcf(timestep=a.dt, integrator=a.integrator, bars=[bar.position])
-    model = mujoco.MjModel.from_xml_string(xml)
+    if a.model is None:
+        path = Path(tempfile.mkdtemp()) / "paper.xml"
+        xml = br.Robot.paper().to_mjcf(timestep=a.dt, integrator=a.integrator, bars=[BAR])
+        path.write_text(xml)
+    else:
+        path = Path(a.model)
+    # One file for both: the planner's model is read from the very MJCF MuJoCo simulates.
+    robot = br.Robot.from_mjcf(str(path), tip="tip")
+    plan = br.plan(robot, Q0, BAR)
+    model = mujoco.MjModel.from_xml_path(str(path))
     data = mujoco.MjData(model)
     catch = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_EQUALITY, "catch0")
     data.qpos[:], data.qvel[:] = plan.q[0], plan.qd[0]
