@@ -546,9 +546,10 @@ def test_arrays_claiming_more_than_the_read_limit_together_are_refused(files, mo
 
 
 def test_a_run_too_large_to_draw_is_a_typed_player_error(tmp_path, files):
-    """The core takes a link radius of 1e308 m; the page's view is then infinite."""
+    """A link radius of 1e308 m made the page's view infinite; the core now refuses it
+    (``MAX_COORDINATE``), so the file is refused where it is read, naming the field."""
     bad = _rewrite(files["run"][0], tmp_path / "wide.npz", header=_set("robot.link_radius", 1e308))
-    with pytest.raises(br.ParameterError, match="the page's geometry is not finite"):
+    with pytest.raises(br.RunFileError, match="link_radius"):
         br.write_html(bad, tmp_path / "p.html")
     assert not (tmp_path / "p.html").exists()
 

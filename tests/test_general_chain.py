@@ -384,17 +384,24 @@ def test_unforced_rollout_conserves_energy(p, data):
     n = robot.n
     q, qd, _ = random_state(data, p)
     qd = 0.3 * qd
-    dt, steps = 1e-3, 500
-    xs = br.simulate(robot, np.r_[q, qd], np.zeros((steps, robot.n_actuated)), dt)
-    energy = np.array([sum(robot.energy(x[:n], x[n:])) for x in xs])
     # The scale: the chain's largest possible potential swing plus the start's kinetic energy.
     reach = np.hypot(p["coms"][:, 0], p["coms"][:, 1]) + np.hypot(
         p["placements"][:, 0], p["placements"][:, 1]
     )
     scale = robot.g * p["masses"].sum() * reach.sum() + robot.energy(q, qd)[0] + 1e-3
-    drift = np.abs(energy - energy[0]).max() / scale
-    moved = np.abs(xs[-1, :n] - q).max()
-    assert drift < 1e-6, f"energy drift {drift:.1e} of the scale (moved {moved:.2f} rad)"
+
+    def drift(dt):
+        steps = round(0.5 / dt)
+        xs = br.simulate(robot, np.r_[q, qd], np.zeros((steps, robot.n_actuated)), dt)
+        energy = np.array([sum(robot.energy(x[:n], x[n:])) for x in xs])
+        return np.abs(energy - energy[0]).max() / scale
+
+    # Energy is conserved up to RK4's own error, which is 4th order in the step: halving the
+    # step divides the drift by ~16 (dynamics inconsistent with the energy would not converge),
+    # unless it is already at round-off.
+    coarse, fine = drift(1e-3), drift(5e-4)
+    assert coarse < 1e-4, f"energy drift {coarse:.1e} of the scale"
+    assert fine < 1e-10 or fine < coarse / 8, f"drift {coarse:.1e} → {fine:.1e}: not 4th order"
 
 
 @SETTINGS

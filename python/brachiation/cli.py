@@ -17,20 +17,25 @@ import traceback
 from brachiation._core import Obstacle
 from brachiation.closedloop import track
 from brachiation.config import (
-    JOINT_KEYS,
     SETTINGS_TABLES,
     Scenario,
     load,
-    robot_from_table,
-    robot_from_table_over,
-    rod_table,
     settings_from,
 )
 from brachiation.control import TVLQR, OpenLoop, PDFeedforward
 from brachiation.errors import BrachiationError, ConfigError, PlanningError, SolverError
 from brachiation.experiments.common import out_dir, plan_metrics, run_metrics, write_json
 from brachiation.export import export
-from brachiation.flags import HeldWarnings, interrupted, ladder_options, refuse, settings_flag
+from brachiation.flags import (
+    HeldWarnings,
+    interrupted,
+    ladder_options,
+    refuse,
+    robot_flags,
+    robot_from_flags,
+    robot_table,
+    settings_flag,
+)
 from brachiation.planning import Plan
 from brachiation.player import cli as player_cli
 
@@ -57,37 +62,7 @@ def _scenario_args(p: argparse.ArgumentParser, *, target_default: str = "(0.8, 0
     g.add_argument(
         "--inertias", type=float, nargs="+", metavar="KGM2", help="planar inertia about COM [kg·m²]"
     )
-    g.add_argument(
-        "--robot", metavar="FILE", help="the robot's model file: URDF (.urdf) or MJCF (.xml)"
-    )
-    g.add_argument("--tip", metavar="NAME", help="the gripper's link, body or site in --robot")
-    g.add_argument(
-        "--placements",
-        type=float,
-        nargs="+",
-        metavar="V",
-        help="joint placements x y α per joint [m m rad] (a general chain)",
-    )
-    g.add_argument(
-        "--tip-offset", type=float, nargs=2, metavar=("X", "Y"), help="gripper in the last link [m]"
-    )
-    g.add_argument("--link-radius", type=float, metavar="M", help="capsule radius [m] (0.02)")
-    g.add_argument(
-        "--torque-limit", type=float, nargs="+", metavar="NM", help="actuator limit(s) [N·m] (5)"
-    )
-    g.add_argument(
-        "--actuated", type=int, nargs="+", choices=[0, 1], metavar="0|1", help="motor per joint"
-    )
-    for flag, unit, what in (
-        ("--armature", "KGM2", "rotor inertia per joint [kg·m²]"),
-        ("--damping", "NMS", "viscous damping per joint [N·m·s/rad]"),
-        ("--friction", "NM", "Coulomb friction per joint [N·m]"),
-        ("--q-min", "RAD", "lower joint bounds [rad]"),
-        ("--q-max", "RAD", "upper joint bounds [rad]"),
-        ("--qd-max", "RADS", "joint speed bounds [rad/s]"),
-    ):
-        g.add_argument(flag, type=float, nargs="+", metavar=unit, help=what)
-    g.add_argument("--g", type=float, metavar="MS2", help="gravity [m/s²] (9.81)")
+    robot_flags(g)
     g.add_argument(
         "--q0", type=float, nargs="+", metavar="RAD", help="start pose [rad] (-2.35 0 -1.55 0)"
     )
@@ -169,18 +144,6 @@ def _settings_from_args(a: argparse.Namespace, sc: Scenario) -> dict:
     return out
 
 
-def _robot_from_flags(table: dict, robot):
-    """The robot of the flags' ``table`` (keys as ``[robot]``'s): a new one for ``--r2``,
-    ``--robot``, rod arrays or ``--placements``; otherwise the joint flags override the
-    scenario's ``robot``."""
-    if {"r2", "file", "placements"} & set(table):
-        return robot_from_table(table)
-    if {"lengths", "masses", "coms", "inertias"} & set(table):
-        base = rod_table(robot) if robot.is_rod_chain else {}
-        return robot_from_table({**base, **table})
-    return robot_from_table_over(robot, table)
-
-
 def scenario_from_args(a: argparse.Namespace, base: Scenario | None = None) -> Scenario:
     """The scenario ``base`` (default: the paper's tracking scenario) with ``--config`` on top,
     overridden by explicit flags: an explicit value always wins, even one equal to a default."""
@@ -189,26 +152,9 @@ def scenario_from_args(a: argparse.Namespace, base: Scenario | None = None) -> S
     table = {}
     if a.r2 is not None:
         table["r2"] = a.r2
-    if getattr(a, "robot", None) is not None:
-        table["file"] = a.robot
-    if getattr(a, "tip", None) is not None:
-        table["tip"] = a.tip
-    keys = ("lengths", "masses", "coms", "inertias", "tip_offset", *JOINT_KEYS)
-    for k in keys:
-        v = getattr(a, k, None)
-        if v is not None:
-            table[k] = v
-    if getattr(a, "placements", None) is not None:
-        v = a.placements
-        if len(v) % 3:
-            raise ConfigError(f"--placements needs x y α per joint, got {len(v)} numbers")
-        table["placements"] = [v[i : i + 3] for i in range(0, len(v), 3)]
-    if "torque_limit" in table and len(table["torque_limit"]) == 1:
-        table["torque_limit"] = table["torque_limit"][0]
-    if "actuated" in table:
-        table["actuated"] = [bool(x) for x in table["actuated"]]
+    table.update(robot_table(a))
     if table:
-        sc = sc.with_(robot=_robot_from_flags(table, sc.robot))
+        sc = sc.with_(robot=robot_from_flags(table, sc.robot))
     if a.q0 is not None and len(a.q0) != sc.robot.n:
         raise ConfigError(f"--q0 needs {sc.robot.n} angles for a {sc.robot.n}-link robot")
     if getattr(a, "qd0", None) is not None and len(a.qd0) != sc.robot.n:

@@ -9,7 +9,14 @@ import os
 import sys
 import warnings
 
-from brachiation.config import SETTINGS_TABLES, Scenario
+from brachiation.config import (
+    JOINT_KEYS,
+    SETTINGS_TABLES,
+    Scenario,
+    robot_from_table,
+    robot_from_table_over,
+    rod_table,
+)
 from brachiation.control import MPC
 from brachiation.errors import ConfigError
 
@@ -124,3 +131,76 @@ def ladder_options(a: argparse.Namespace, sc: Scenario) -> dict:
         "margin": sc.margin,
         "controller_factory": lambda robot: MPC(robot, settings=mpc),
     }
+
+
+def robot_flags(g) -> None:
+    """The flags of a robot's file and of every parameter of the general chain (argument
+    group ``g``); the rod arrays stay with the scenario flags."""
+    g.add_argument(
+        "--robot", metavar="FILE", help="the robot's model file: URDF (.urdf) or MJCF (.xml)"
+    )
+    g.add_argument("--tip", metavar="NAME", help="the gripper's link, body or site in --robot")
+    g.add_argument(
+        "--placements",
+        type=float,
+        nargs="+",
+        metavar="V",
+        help="joint placements x y α per joint [m m rad] (a general chain)",
+    )
+    g.add_argument(
+        "--tip-offset", type=float, nargs=2, metavar=("X", "Y"), help="gripper in the last link [m]"
+    )
+    g.add_argument("--link-radius", type=float, metavar="M", help="capsule radius [m] (0.02)")
+    g.add_argument(
+        "--torque-limit", type=float, nargs="+", metavar="NM", help="actuator limit(s) [N·m] (5)"
+    )
+    g.add_argument(
+        "--actuated", type=int, nargs="+", choices=[0, 1], metavar="0|1", help="motor per joint"
+    )
+    for flag, unit, what in (
+        ("--armature", "KGM2", "rotor inertia per joint [kg·m²]"),
+        ("--damping", "NMS", "viscous damping per joint [N·m·s/rad]"),
+        ("--friction", "NM", "Coulomb friction per joint [N·m]"),
+        ("--q-min", "RAD", "lower joint bounds [rad]"),
+        ("--q-max", "RAD", "upper joint bounds [rad]"),
+        ("--qd-max", "RADS", "joint speed bounds [rad/s]"),
+    ):
+        g.add_argument(flag, type=float, nargs="+", metavar=unit, help=what)
+    g.add_argument("--g", type=float, metavar="MS2", help="gravity [m/s²] (9.81)")
+
+
+def robot_table(a: argparse.Namespace) -> dict:
+    """The robot flags of ``a`` as ``[robot]`` keys (``--robot`` → ``file``, ``--tip`` →
+    ``tip``, placements as rows of three, one torque limit as a number)."""
+    table = {}
+    if getattr(a, "robot", None) is not None:
+        table["file"] = a.robot
+    if getattr(a, "tip", None) is not None:
+        table["tip"] = a.tip
+    keys = ("lengths", "masses", "coms", "inertias", "tip_offset", *JOINT_KEYS)
+    for k in keys:
+        v = getattr(a, k, None)
+        if v is not None:
+            table[k] = v
+    if getattr(a, "placements", None) is not None:
+        v = a.placements
+        if len(v) % 3:
+            raise ConfigError(f"--placements needs x y α per joint, got {len(v)} numbers")
+        table["placements"] = [v[i : i + 3] for i in range(0, len(v), 3)]
+    if "torque_limit" in table and len(table["torque_limit"]) == 1:
+        table["torque_limit"] = table["torque_limit"][0]
+    if "actuated" in table:
+        table["actuated"] = [bool(x) for x in table["actuated"]]
+    return table
+
+
+def robot_from_flags(table: dict, robot):
+    """The robot of the flags' ``table`` (keys as ``[robot]``'s): a new one for ``--r2``,
+    ``--robot``, rod arrays or ``--placements``; otherwise the joint flags override the
+    scenario's ``robot``."""
+    if {"r2", "file", "placements"} & set(table):
+        return robot_from_table(table)
+    if {"lengths", "masses", "coms", "inertias"} & set(table):
+        base = rod_table(robot) if robot.is_rod_chain else {}
+        return robot_from_table({**base, **table})
+    return robot_from_table_over(robot, table)
