@@ -61,7 +61,9 @@ URDF = """<?xml version="1.0"?>
   </link>
   <transmission name="elbow_tr">
     <type>transmission_interface/SimpleTransmission</type>
-    <joint name="elbow"><hardwareInterface>hardware_interface/EffortJointInterface</hardwareInterface></joint>
+    <joint name="elbow">
+      <hardwareInterface>hardware_interface/EffortJointInterface</hardwareInterface>
+    </joint>
     <actuator name="elbow_motor"><mechanicalReduction>1</mechanicalReduction></actuator>
   </transmission>
 </robot>
