@@ -56,6 +56,7 @@ API_GROUPS: dict[str, list[str]] = {
         "NonFiniteError",
         "ParameterError",
         "UnreachableTargetError",
+        "ModelFileError",
         "FileFormatError",
         "PlanFileError",
         "RunFileError",

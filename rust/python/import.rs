@@ -91,7 +91,7 @@ impl PyRobot {
     ///   core's ``UNLIMITED_RANGE``; no or non-positive velocity: 15 rad/s),
     ///   ``<dynamics damping friction>``. A joint named in a ``<transmission>`` is actuated
     ///   with its ``effort`` as torque limit, and Drake's ``<drake:rotor_inertia>`` ·
-    ///   ``<drake:gear_ratio>``² in it is its armature (URDF cannot carry a passive joint's
+    ///   ``<drake:gear_ratio>`` squared in it is its armature (URDF cannot carry a passive joint's
     ///   armature). A file without transmissions actuates every joint with effort > 0
     ///   except joint 1.
     ///
@@ -141,8 +141,8 @@ impl PyRobot {
     ///   ``<inertial pos quat… mass diaginertia|fullinertia>``, required on every moving
     ///   body (a body MuJoCo would weigh from its geoms is refused: add ``<inertial>``).
     /// - **Actuators**: ``<motor>`` or ``<general>`` (fixed gain, no bias) on a joint; the
-    ///   torque limit is the smallest of |gear·gain|·min|ctrlrange|, |gear|·min|forcerange|
-    ///   and the joint's ``actuatorfrcrange``, whichever are limited. A joint without an
+    ///   torque limit is the smallest of ``|gear·gain|·min|ctrlrange|``,
+    ///   ``|gear|·min|forcerange|`` and the joint's ``actuatorfrcrange``, whichever are limited. A joint without an
     ///   actuator is passive.
     /// - **Refused**: joint ``stiffness`` or ``ref`` ≠ 0 (they would change what the angles
     ///   mean), several joints in one body, ``<include>``, ``<frame>``, ``<replicate>``,

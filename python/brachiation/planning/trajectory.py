@@ -283,7 +283,7 @@ class Plan:
 
     @staticmethod
     def array_shapes(claimed: dict, prefix: str = "") -> None:
-        """Refuses (:class:`brachiation.schema.Invalid`, naming the array) shapes of the
+        """Refuses (``brachiation.schema.Invalid``, naming the array) shapes of the
         plan arrays ``claimed`` (name → shape, names prefixed by ``prefix``) that do not agree
         with each other: ``t (N+1,)``, ``q``, ``qd (N+1, n)``, ``tau (N+1, m)``, ``target
         (2,)``, ``Q1 (n, n)``, ``R1 (m, m)``; checked on the files' ``.npy`` headers, before
