@@ -504,7 +504,8 @@ class Robot:
           body (a body MuJoCo would weigh from its geoms is refused: add ``<inertial>``).
         - **Actuators**: ``<motor>`` or ``<general>`` (fixed gain, no bias) on a joint; the
           torque limit is the smallest of ``|gear·gain|·min|ctrlrange|``,
-          ``|gear|·min|forcerange|`` and the joint's ``actuatorfrcrange``, whichever are limited. A joint without an
+          ``|gear|·min|forcerange|`` and the joint's ``actuatorfrcrange``, whichever are
+          limited. A joint without an
           actuator is passive.
         - **Refused**: joint ``stiffness`` or ``ref`` ≠ 0 (they would change what the angles
           mean), several joints in one body, ``<include>``, ``<frame>``, ``<replicate>``,
@@ -856,8 +857,10 @@ class _ControllerCore:
         Clears the step counts."""
 
     def step(self, t: float, q: ArrayLike, qd: ArrayLike) -> _F:
-        """Torque (n−1,) N·m for the measured state ``q``, ``qd`` (n,) at time ``t`` s (the
-        plan's time)."""
+        """Torque (n_actuated,) N·m for the measured state ``q``, ``qd`` (n,) at time ``t`` s
+        (the
+        plan's time).
+        """
 
     def step_with_info(self, t: float, q: ArrayLike, qd: ArrayLike) -> tuple[_F, bool]:
         """``step``, and whether it fell back to the saturated reference torque."""
@@ -908,7 +911,7 @@ class ReferenceCore:
     def duration(self) -> float:
         """Time of the last sample (the swing time T), s."""
     def at(self, t: float) -> tuple[_F, _F, _F, _F]:
-        """``(q (n,), qd (n,), tau (n−1,), tip (2,))`` at ``t`` s."""
+        """``(q (n,), qd (n,), tau (n_actuated,), tip (2,))`` at ``t`` s."""
 
 _Weight = float | ArrayLike
 """A cost weight: a scalar (``s·I``), a vector (its diagonal) or a square matrix."""
@@ -981,7 +984,9 @@ class MPCSettings:
         """Tip weight (2, 2), 1/m², as given (``None``: ``1e6·I₂``)."""
     @property
     def R(self) -> float | _F | None:
-        """Input weight (n−1, n−1) on ``τ − τ_plan``, 1/(N·m)², as given (``None``: ``1e-2·I``)."""
+        """Input weight (n_actuated, n_actuated) on ``τ − τ_plan``, 1/(N·m)², as given
+        (``None``: ``1e-2·I``).
+        """
     @property
     def discretization(self) -> str:
         """Discretisation of the prediction model: ``"exact"`` (zero-order hold) or ``"euler"``."""
@@ -1099,7 +1104,7 @@ class MpcCore(_ControllerCore):
         """The settings in effect, every field resolved (blocks and weights included)."""
     @property
     def n_variables(self) -> int:
-        """QP variables, ``len(blocks)·(n−1)``."""
+        """QP variables, ``len(blocks)·(n_actuated)``."""
     @property
     def robot(self) -> Robot:
         """The model robot the controller was built for."""
@@ -1110,8 +1115,9 @@ class MpcCore(_ControllerCore):
     def last_iterations(self) -> int:
         """Clarabel's iterations at the last step."""
     def set_applied(self, tau: ArrayLike) -> None:
-        """The torque (n−1,) N·m the actuators really applied over the last step: the next
-        linearisation is about it."""
+        """The torque (n_actuated,) N·m the actuators really applied over the last step: the next
+        linearisation is about it.
+        """
     @property
     def last_times(self) -> tuple[float, float]:
         """Wall times of the last step, s: (linearise + discretise + condense, QP solve)."""
@@ -1129,8 +1135,8 @@ class PdCore(_ControllerCore):
 
     Args:
         robot: the model robot.
-        kp: proportional gains (1,) (one for every actuated joint) or (n−1,), N·m/rad.
-        kd: derivative gains (1,) or (n−1,), N·m·s/rad.
+        kp: proportional gains (1,) (one for every actuated joint) or (n_actuated,), N·m/rad.
+        kd: derivative gains (1,) or (n_actuated,), N·m·s/rad.
 
     Raises:
         ShapeError: gains of another length.
@@ -1140,10 +1146,10 @@ class PdCore(_ControllerCore):
     def __new__(cls, robot: Robot, kp: ArrayLike, kd: ArrayLike) -> PdCore: ...
     @property
     def kp(self) -> _F:
-        """Proportional gains (n−1,), N·m/rad."""
+        """Proportional gains (n_actuated,), N·m/rad."""
     @property
     def kd(self) -> _F:
-        """Derivative gains (n−1,), N·m·s/rad."""
+        """Derivative gains (n_actuated,), N·m·s/rad."""
     @property
     def robot(self) -> Robot:
         """The model robot the controller was built for."""
@@ -1186,7 +1192,9 @@ class TVLQRSettings:
         """State weight per grid step (2n, 2n) as given (``None``: ``diag(10·I, I)``)."""
     @property
     def R(self) -> float | _F | None:
-        """Input weight per grid step (n−1, n−1), positive definite (``None``: ``1e-2·I``)."""
+        """Input weight per grid step (n_actuated, n_actuated), positive definite
+        (``None``: ``1e-2·I``).
+        """
     @property
     def W(self) -> float | _F | None:
         """Tip weight (2, 2), 1/m² (``None``: ``1e5·I₂``)."""
@@ -1222,7 +1230,7 @@ class TvlqrCore(_ControllerCore):
         """The settings in effect, weights resolved for the robot (``Qf`` stays ``None`` when
         unset)."""
     def gain(self, k: int) -> _F:
-        """Gain ``K_k`` (n−1, 2n) of grid interval ``k`` of the reference; ``ParameterError``
+        """Gain ``K_k`` (n_actuated, 2n) of grid interval ``k`` of the reference; ``ParameterError``
         past the grid or before ``reset``.
         """
     @property
@@ -1364,7 +1372,8 @@ class Monitor:
         self, t: float, q: ArrayLike, qd: ArrayLike, applied: ArrayLike, tip_ref: ArrayLike
     ) -> Trigger | None:
         """Feeds one measurement (``q``, ``qd`` (n,) rad, rad/s at ``t`` s), the torque
-        ``applied`` (n−1,) N·m from ``t`` on, and the reference tip (2,) m at ``t``; returns a
+        ``applied`` (n_actuated,) N·m from ``t`` on, and the reference tip (2,) m at ``t``;
+        returns a
         ``Trigger`` when the monitor fires, else ``None``.
         """
     def reset(self) -> None:

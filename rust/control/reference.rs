@@ -7,7 +7,7 @@ use crate::model::Robot;
 use nalgebra::{DMatrix, DVector};
 
 /// A reference trajectory on the time grid `0 = t_0 < t_1 < … < t_M` (time-major, row-major
-/// buffers: `q`, `qd` are `(M+1)×n`, `tau` is `(M+1)×(n−1)`), with the tip `(M+1)×2`.
+/// buffers: `q`, `qd` are `(M+1)×n`, `tau` is `(M+1)×(n_actuated)`), with the tip `(M+1)×2`.
 ///
 /// Between grid points the reference is interpolated linearly (the grid is the plan already
 /// evaluated by its cubic interpolant at the control times, so this only matters off-grid).
@@ -204,7 +204,7 @@ impl Reference {
     pub fn qd(&self) -> &[f64] {
         &self.qd
     }
-    /// Samples `τ` `(M+1)×(n−1)`, row-major.
+    /// Samples `τ` `(M+1)×(n_actuated)`, row-major.
     pub fn tau(&self) -> &[f64] {
         &self.tau
     }

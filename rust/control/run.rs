@@ -177,7 +177,7 @@ pub struct RunResult {
     pub q: Vec<f64>,
     /// True plant rates `(K+1)×n`.
     pub qd: Vec<f64>,
-    /// Applied torques `(K)×(n−1)`, `tau[k]` held over `[t_k, t_{k+1})`.
+    /// Applied torques `(K)×(n_actuated)`, `tau[k]` held over `[t_k, t_{k+1})`.
     pub tau: Vec<f64>,
     /// Plant tip `(K+1)×2`.
     pub tip: Vec<f64>,
@@ -187,7 +187,7 @@ pub struct RunResult {
     pub q_ref: Vec<f64>,
     /// Reference rates `(K+1)×n`.
     pub qd_ref: Vec<f64>,
-    /// Reference torques `(K)×(n−1)`.
+    /// Reference torques `(K)×(n_actuated)`.
     pub tau_ref: Vec<f64>,
     /// Wall time of each controller step `(K)`, s.
     pub solve_times: Vec<f64>,

@@ -38,7 +38,7 @@ use crate::mpc::Weight;
 pub struct TvlqrConfig {
     /// State weight per grid step (2n×2n, PSD; `None`: `diag(10·I, I)`).
     pub q: Option<Weight>,
-    /// Input weight per grid step ((n−1)×(n−1), positive definite; `None`: `1e-2·I`).
+    /// Input weight per grid step (n_actuated×n_actuated, positive definite; `None`: `1e-2·I`).
     pub r: Option<Weight>,
     /// Tip weight (2×2, PSD), added as `C_kᵀ W C_k` (`None`: `1e5·I₂`).
     pub w: Option<Weight>,
@@ -165,7 +165,7 @@ pub struct Tvlqr {
     cfg: TvlqrConfig,
     weights: Weights,
     reference: Option<Arc<Reference>>,
-    /// `M` gains, each (n−1)×2n, row-major.
+    /// `M` gains, each (n_actuated)×2n, row-major.
     gains: Vec<f64>,
     x_ref: Vec<f64>,
 }
@@ -189,7 +189,7 @@ impl Tvlqr {
         &self.cfg
     }
 
-    /// Gain `K_k` ((n−1)×2n, row-major) of grid interval `k`.
+    /// Gain `K_k` ((n_actuated)×2n, row-major) of grid interval `k`.
     pub fn gain(&self, k: usize) -> Option<&[f64]> {
         let w = self.robot.nu() * 2 * self.robot.n();
         self.gains.get(k * w..(k + 1) * w)

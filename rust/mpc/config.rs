@@ -139,13 +139,13 @@ pub struct MpcConfig {
     /// Prediction step `h`, s.
     pub dt: f64,
     /// Input blocks: lengths in prediction steps, summing to `horizon`; the QP has
-    /// `blocks.len()·(n−1)` variables (`None`: [`default_blocks`] of the horizon).
+    /// `blocks.len()·(n_actuated)` variables (`None`: [`default_blocks`] of the horizon).
     pub blocks: Option<Vec<usize>>,
     /// State weight `Q` (2n×2n, PSD) on `x − x_d` (`None`: `diag(10·I_n, 1·I_n)`).
     pub q: Option<Weight>,
     /// Tip weight `W` (2×2, PSD) on `y − y_d`, 1/m² (`None`: `1e6·I₂`).
     pub w: Option<Weight>,
-    /// Input weight `R` ((n−1)×(n−1), PSD) on `u − u_d`, 1/(N·m)² (`None`: `1e-2·I`).
+    /// Input weight `R` (n_actuated×n_actuated, PSD) on `u − u_d`, 1/(N·m)² (`None`: `1e-2·I`).
     pub r: Option<Weight>,
     /// Discretisation of the prediction model.
     pub discretization: Discretization,

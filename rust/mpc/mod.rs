@@ -229,7 +229,7 @@ impl Mpc {
     pub fn stats(&self) -> MpcStats {
         self.stats
     }
-    /// Number of QP variables, `blocks·(n−1)`.
+    /// Number of QP variables, `blocks·(n_actuated)`.
     pub fn n_variables(&self) -> usize {
         self.n_blocks * self.robot.nu()
     }

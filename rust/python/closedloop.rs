@@ -78,7 +78,8 @@ impl PyMonitor {
     }
 
     /// Feeds one measurement (``q``, ``qd`` (n,) rad, rad/s at ``t`` s), the torque
-    /// ``applied`` (n−1,) N·m from ``t`` on, and the reference tip (2,) m at ``t``; returns a
+    /// ``applied`` (n_actuated,) N·m from ``t`` on, and the reference tip (2,) m at ``t``;
+    /// returns a
     /// ``Trigger`` when the monitor fires, else ``None``.
     fn update(
         &mut self,

@@ -20,7 +20,7 @@ use crate::model::Robot;
 use crate::mpc::{Mpc, MpcConfig};
 
 /// Builds a reference for `robot` from plan arrays `t (M+1,)`, `q`, `qd (M+1, n)`,
-/// `tau (M+1, n−1)`.
+/// `tau (M+1, n_actuated)`.
 pub(super) fn reference(
     robot: &Robot,
     t: &Bound<'_, PyAny>,
@@ -154,7 +154,8 @@ macro_rules! controller_class {
                 Ok(py.detach(|| c.reset(&r))?)
             }
 
-            /// Torque (n−1,) N·m for the measured state ``q``, ``qd`` (n,) at time ``t`` s (the
+            /// Torque (n_actuated,) N·m for the measured state ``q``, ``qd`` (n,) at time ``t`` s
+            /// (the
             /// plan's time).
             fn step<'py>(
                 &mut self,
@@ -301,7 +302,7 @@ impl PyReference {
     fn duration(&self) -> f64 {
         self.inner.duration()
     }
-    /// ``(q (n,), qd (n,), tau (n−1,), tip (2,))`` at ``t`` s.
+    /// ``(q (n,), qd (n,), tau (n_actuated,), tip (2,))`` at ``t`` s.
     #[allow(clippy::type_complexity)]
     fn at<'py>(
         &self,
@@ -403,7 +404,7 @@ impl PyMpc {
             inner: self.inner.config().clone(),
         }
     }
-    /// QP variables, ``len(blocks)·(n−1)``.
+    /// QP variables, ``len(blocks)·(n_actuated)``.
     #[getter]
     fn n_variables(&self) -> usize {
         self.inner.n_variables()
@@ -424,7 +425,7 @@ impl PyMpc {
         let s = self.inner.stats();
         (s.build_time, s.qp_time)
     }
-    /// The torque (n−1,) N·m the actuators really applied over the last step: the next
+    /// The torque (n_actuated,) N·m the actuators really applied over the last step: the next
     /// linearisation is about it.
     fn set_applied(&mut self, tau: &Bound<'_, PyAny>) -> PyResult<()> {
         let tau = vec1(tau, "applied", None)?;
@@ -459,8 +460,8 @@ impl PyOpenLoop {
 ///
 /// Args:
 ///     robot: the model robot.
-///     kp: proportional gains (1,) (one for every actuated joint) or (n−1,), N·m/rad.
-///     kd: derivative gains (1,) or (n−1,), N·m·s/rad.
+///     kp: proportional gains (1,) (one for every actuated joint) or (n_actuated,), N·m/rad.
+///     kd: derivative gains (1,) or (n_actuated,), N·m·s/rad.
 ///
 /// Raises:
 ///     ShapeError: gains of another length.
@@ -487,12 +488,12 @@ impl PyPd {
             robot: robot.inner.clone(),
         })
     }
-    /// Proportional gains (n−1,), N·m/rad.
+    /// Proportional gains (n_actuated,), N·m/rad.
     #[getter]
     fn kp<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
         to_py1(py, self.inner.kp().to_vec())
     }
-    /// Derivative gains (n−1,), N·m·s/rad.
+    /// Derivative gains (n_actuated,), N·m·s/rad.
     #[getter]
     fn kd<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
         to_py1(py, self.inner.kd().to_vec())
@@ -541,7 +542,7 @@ impl PyTvlqr {
             inner: self.inner.config().clone(),
         }
     }
-    /// Gain ``K_k`` (n−1, 2n) of grid interval ``k`` of the reference; ``ParameterError``
+    /// Gain ``K_k`` (n_actuated, 2n) of grid interval ``k`` of the reference; ``ParameterError``
     /// past the grid or before ``reset``.
     fn gain<'py>(&self, py: Python<'py>, k: usize) -> PyResult<Bound<'py, PyArray2<f64>>> {
         let (n, nu) = (self.robot.n(), self.robot.nu());

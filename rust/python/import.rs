@@ -142,7 +142,8 @@ impl PyRobot {
     ///   body (a body MuJoCo would weigh from its geoms is refused: add ``<inertial>``).
     /// - **Actuators**: ``<motor>`` or ``<general>`` (fixed gain, no bias) on a joint; the
     ///   torque limit is the smallest of ``|gear·gain|·min|ctrlrange|``,
-    ///   ``|gear|·min|forcerange|`` and the joint's ``actuatorfrcrange``, whichever are limited. A joint without an
+    ///   ``|gear|·min|forcerange|`` and the joint's ``actuatorfrcrange``, whichever are
+    ///   limited. A joint without an
     ///   actuator is passive.
     /// - **Refused**: joint ``stiffness`` or ``ref`` ≠ 0 (they would change what the angles
     ///   mean), several joints in one body, ``<include>``, ``<frame>``, ``<replicate>``,

@@ -354,7 +354,8 @@ impl PyMpcSettings {
     fn W(&self, py: Python<'_>) -> PyResult<Py<PyAny>> {
         weight_to_py(py, &self.inner.w)
     }
-    /// Input weight (n−1, n−1) on ``τ − τ_plan``, 1/(N·m)², as given (``None``: ``1e-2·I``).
+    /// Input weight (n_actuated, n_actuated) on ``τ − τ_plan``, 1/(N·m)², as given
+    /// (``None``: ``1e-2·I``).
     #[getter]
     #[allow(non_snake_case)]
     fn R(&self, py: Python<'_>) -> PyResult<Py<PyAny>> {
@@ -568,7 +569,8 @@ impl PyTvlqrSettings {
     fn Q(&self, py: Python<'_>) -> PyResult<Py<PyAny>> {
         weight_to_py(py, &self.inner.q)
     }
-    /// Input weight per grid step (n−1, n−1), positive definite (``None``: ``1e-2·I``).
+    /// Input weight per grid step (n_actuated, n_actuated), positive definite
+    /// (``None``: ``1e-2·I``).
     #[getter]
     #[allow(non_snake_case)]
     fn R(&self, py: Python<'_>) -> PyResult<Py<PyAny>> {
