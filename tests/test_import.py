@@ -979,7 +979,7 @@ def test_truncations_never_crash(fmt):
     text = write_urdf(arm3()) if fmt == "urdf" else write_mjcf(arm3())
     load = br.Robot.from_urdf if fmt == "urdf" else br.Robot.from_mjcf
     for k in range(1, len(text), 37):
-        with pytest.raises(br.ModelFileError):
+        with pytest.raises(br.ModelFileError, match="XML: malformed"):
             load(text[:k], tip="hook")
 
 

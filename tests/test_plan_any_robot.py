@@ -36,7 +36,8 @@ def test_the_two_link_robot_plans_with_default_arguments():
     robot, q0 = two_link(), on_two_bars()
     np.testing.assert_allclose(robot.tip(q0), [-SPACING, 0.0], atol=1e-12)
     t_default = 2 * freefall_time(robot, q0, (SPACING, 0.0))
-    with pytest.raises(br.PlanningError):  # the paper's rule alone finds no swing
+    # The paper's rule alone finds no swing (an explicit T gets no free-time retry).
+    with pytest.raises(br.PlanningError, match=r"no verified plan .*Infeasible_Problem_Detected"):
         br.plan(robot, q0, (SPACING, 0.0), T=t_default)
     plan = br.plan(robot, q0, (SPACING, 0.0))
     assert plan.success
