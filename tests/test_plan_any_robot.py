@@ -76,3 +76,28 @@ def test_a_robot_hanging_at_rest_plans_to_the_bar_and_a_back_swing_chains_onto_i
     assert np.abs(back.qd[-1]).max() < 1e-6  # a 2-link chain with its tip at rest is at rest
     onto = br.plan(robot, back.q[-1], (SPACING, 0.0), qd0=back.qd[-1])
     assert onto.success and np.linalg.norm(robot.tip(onto.q[-1]) - [SPACING, 0.0]) < 1e-6
+
+
+def test_the_pendulum_half_period_is_the_physical_pendulums():
+    from brachiation.planning.freefall import pendulum_half_period
+
+    # A point mass on a massless rod (the second link negligible): π·sqrt(L/g).
+    point = br.Robot(
+        lengths=[1.0, 1e-3], masses=[1.0, 1e-6], coms=[1.0, 0.0], inertias=[1e-9, 1e-12]
+    )
+    assert pendulum_half_period(point, [-np.pi / 2, 0.0]) == pytest.approx(
+        np.pi * np.sqrt(1.0 / 9.81), rel=1e-6
+    )
+    # A uniform rod about its end: J = m L²/3, m g d = m g L/2, whatever the pose it starts in
+    # (the locked chain's stiffness is read at a quarter turn as well).
+    rod = br.Robot(
+        lengths=[0.5, 0.5],
+        masses=[1.0, 1.0],
+        coms=[0.25, 0.25],
+        inertias=[1 / 48, 1 / 48],
+        q_min=[-10, -3],
+        q_max=[10, 3],
+    )
+    expected = np.pi * np.sqrt((2.0 * 1.0**2 / 3) / (9.81 * 2.0 * 0.5))
+    for q1 in (-np.pi / 2, -1.0, 0.3):
+        assert pendulum_half_period(rod, [q1, 0.0]) == pytest.approx(expected, rel=1e-12)
