@@ -47,6 +47,29 @@ def test_the_two_link_robot_plans_with_default_arguments():
     assert np.abs(plan.tau).max() <= 3.0 + 1e-9
 
 
+def test_a_warm_replan_from_a_free_time_plan_starts_at_its_time(monkeypatch):
+    """``T=None`` warm-started from a plan the default time could not give re-solves free from
+    that plan's own T and knots, not the failing default time and every guess first."""
+    robot, q0 = two_link(), on_two_bars()
+    planner = br.Planner(robot, method="trapezoidal")
+    first = planner.solve(q0, (SPACING, 0.0))
+    t_default = 2 * freefall_time(robot, q0, (SPACING, 0.0))
+    assert abs(first.T - t_default) > 1e-3  # the default time failed: a free-time plan
+    calls = []
+    solve = planner._solve
+
+    def recording(q0, target, T, **kw):
+        calls.append((T, kw.get("T_guess"), kw.get("knots")))
+        return solve(q0, target, T, **kw)
+
+    monkeypatch.setattr(planner, "_solve", recording)
+    again = planner.solve(q0, (SPACING, 0.0), warm_start=first)
+    assert calls == [("free", first.T, len(first.t) - 1)]
+    assert again.success
+    np.testing.assert_allclose(again.T, first.T, rtol=1e-6)
+    np.testing.assert_allclose(again.cost, first.cost, rtol=1e-6)
+
+
 def test_a_swing_the_motors_cannot_make_names_the_torque_limit():
     robot, q0 = two_link(torque_limit=0.2), on_two_bars()
     with pytest.raises(br.PlanningError, match="Limiting: torque") as e:

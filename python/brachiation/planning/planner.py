@@ -324,7 +324,9 @@ class Planner:
         ``2·freefall_time(robot, q0, target, qd0=qd0)`` (the passive robot released with
         ``qd0``); if no verified plan exists for that time, the swing time is freed within
         ``DEFAULT_TIME_RANGE`` times it (IPOPT) before a :class:`PlanningError` says what
-        limits the swing (torque, the time bounds or the reach).
+        limits the swing (torque, the time bounds or the reach). A ``warm_start`` planned at
+        another time in that range (a free-time plan) is re-solved free first, from its own
+        ``T`` and knot count, before the default time is tried.
         """
         args = dict(
             warm_start=warm_start,
@@ -340,6 +342,15 @@ class Planner:
         )
         if T is not None:
             return self._solve(q0, target, T, **args)
+        warm_free = self._warm_free_time(q0, target, qd0, warm_start, T_bounds, T_guess, knots)
+        if warm_free is not None:
+            # The warm start was planned at another time than the default one (a free-time
+            # plan): the default time failed for it, so re-plan at its time first.
+            try:
+                return self._solve(q0, target, "free", **{**args, **warm_free})
+            except PlanningError as e:
+                if e.status == "wall-time limit":
+                    raise
         try:
             return self._solve(q0, target, None, **args)
         except PlanningError as fixed:
@@ -351,6 +362,25 @@ class Planner:
                 return self._solve(q0, target, "free", **{**args, "T_bounds": bounds})
             except PlanningError as free:
                 raise _diagnosis(self.robot, target, t0, bounds, fixed, free) from free
+
+    def _warm_free_time(self, q0, target, qd0, warm_start, T_bounds, T_guess, knots):
+        """The free-time arguments that re-plan ``T=None`` from ``warm_start`` at its own time,
+        or ``None`` when the default time applies (no warm start, one planned at the default
+        time ``t0``, or one outside ``DEFAULT_TIME_RANGE·t0``)."""
+        if (
+            not isinstance(warm_start, Plan)
+            or self.solver == "fatrop"
+            or T_bounds is not None
+            or T_guess is not None
+            or knots is not None
+        ):
+            return None
+        t0 = float(self._swing(q0, target, None, qd0)[3])
+        bounds = (DEFAULT_TIME_RANGE[0] * t0, DEFAULT_TIME_RANGE[1] * t0)
+        Tw = float(warm_start.T)
+        if abs(Tw - t0) <= 1e-6 * t0 or not bounds[0] <= Tw <= bounds[1]:
+            return None
+        return {"T_bounds": bounds, "T_guess": Tw, "knots": len(warm_start.t) - 1}
 
     def _solve(
         self,
