@@ -196,7 +196,7 @@ def main() -> None:
     args = parser.parse_args()
     repeats = 2 if args.quick else 5
     robot = br.Robot.paper()
-    plan = br.plan(robot, Q0, TARGET)
+    plan = br.plan(robot, Q0, TARGET, method="paper")
     print(
         f"plan: T = {plan.T:.4f} s, {plan.N} knots, E = {plan.energy:.3f} J, "
         f"E_abs = {plan.energy_abs:.3f} J"

@@ -132,16 +132,16 @@ def main(argv=None) -> dict:
     plans = {}
     for solver in ("auto", "ipopt"):
         first_med, first_all, p = timed(
-            lambda s=solver: Planner(robot, solver=s).solve(Q0, TARGET), rep_first
+            lambda s=solver: Planner(robot, method="paper", solver=s).solve(Q0, TARGET), rep_first
         )
-        planner = Planner(robot, solver=solver)
+        planner = Planner(robot, method="paper", solver=solver)
         t0 = time.perf_counter()
         planner.nlp(planner.knots(T))
         build = time.perf_counter() - t0
         base = planner.solve(Q0, TARGET, T)
         planner.solve(Q0 + perturbations[0], TARGET, T, warm_start=base)  # builds the warm solver
         cold_med, _, _ = timed(lambda pl=planner: pl.solve(Q0, TARGET, T), rep_cold)
-        single = Planner(robot, solver=solver, guesses=("passive",))
+        single = Planner(robot, method="paper", solver=solver, guesses=("passive",))
         single.solve(Q0, TARGET, T)
         single_med, _, _ = timed(lambda pl=single: pl.solve(Q0, TARGET, T), rep_cold)
         warm_times, warm_cpu, warm_iters = [], [], []
@@ -179,8 +179,8 @@ def main(argv=None) -> dict:
     # The README's numbers: the tracking plan of both transcriptions and the obstacle scenario.
     p = plans["auto"]
     trap = Planner(robot, method="trapezoidal").solve(Q0, TARGET, T)
-    free = Planner(robot).solve(Q0, OBSTACLE_TARGET)
-    avoid_planner = Planner(robot, obstacles=(OBSTACLE,))
+    free = Planner(robot, method="paper").solve(Q0, OBSTACLE_TARGET)
+    avoid_planner = Planner(robot, method="paper", obstacles=(OBSTACLE,))
     t0 = time.perf_counter()
     avoid = avoid_planner.solve(Q0, OBSTACLE_TARGET)
     avoid_time = time.perf_counter() - t0

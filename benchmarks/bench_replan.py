@@ -80,7 +80,7 @@ def replan_times(args) -> None:
     plans: all warm solves first, so that no cold plan (a fresh Planner building its NLPs)
     runs between two of them; writes ``replan.json``."""
     robot = br.Robot.paper()
-    planner = br.Planner(robot)
+    planner = br.Planner(robot, method="paper")
     plan = planner.solve(Q0, TARGET)
     points = (robot.n,) if args.quick else tuple(range(1, robot.n + 1))
     fractions = (0.35, 0.55) if args.quick else FRACTIONS
@@ -112,7 +112,7 @@ def replan_times(args) -> None:
             lo, _, hi = rp.swing_time(t, q)  # the re-planner's own bounds
             t1 = time.perf_counter()
             try:
-                br.plan(robot, q, TARGET, qd0=qd, T="free", T_bounds=(lo, hi))
+                br.plan(robot, q, TARGET, qd0=qd, T="free", T_bounds=(lo, hi), method="paper")
                 cold_ok = True
             except br.PlanningError:
                 cold_ok = False

@@ -45,7 +45,9 @@ def experiments(out: Path) -> dict:
         "avoid": avoid(default_scenario(), out / "avoid", quiet=True),
         "robustness": robustness(sc, out / "robustness", quiet=True),
         "robustness_tip": robustness(sc, out / "robustness_tip", point=4, quiet=True),
-        "ladder": ladder_experiment(sc.robot, bars, list(sc.q0), out / "ladder", quiet=True)
+        "ladder": ladder_experiment(
+            sc.robot, bars, list(sc.q0), out / "ladder", quiet=True, method=sc.method
+        )
         | {"bars": bars},
     }
 

@@ -71,7 +71,7 @@ def main() -> None:
     ap.add_argument("--runs", type=int, default=5, help="repetitions of every case (5)")
     args = ap.parse_args()
     robot = br.Robot.paper()
-    planner = br.Planner(robot)
+    planner = br.Planner(robot, method="paper")
     plan = planner.solve(Q0, TARGET)
     fine = plan.resample(0.001)
     at45 = place_body(robot, fine, 0.45 * plan.T, 0.05, robot.n)

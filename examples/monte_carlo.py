@@ -127,7 +127,7 @@ def track_kwargs(scenario: str, robot: br.Robot, plan, seed: int, trial: int) ->
 def tracking_plan():
     """The tracking scenario's plan (planned once per process: every worker makes its own)."""
     robot = br.Robot.paper()
-    planner = br.Planner(robot)
+    planner = br.Planner(robot, method="paper")  # the paper's swing, as the study measured it
     plan = planner.solve(Q0, TARGET)
     # One re-planner for the re-planning row (its NLPs are built once); measured latencies.
     return robot, plan, br.Replanner(planner, TARGET)

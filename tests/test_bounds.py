@@ -417,7 +417,7 @@ def test_player_refuses_text_it_cannot_write(run_file, tmp_path, kw, named):
 
 @pytest.fixture(scope="module")
 def paper_plan():
-    return br.plan(br.Robot.paper(), Q0, target=(0.8, 0.0))
+    return br.plan(br.Robot.paper(), Q0, target=(0.8, 0.0), method="paper")
 
 
 @pytest.mark.parametrize(

@@ -66,3 +66,24 @@ def test_the_robot_keys_of_a_rod_chain_round_trip(make_general):
     assert config.robot_from_table({"torque_limit": 3.0}).torque_limit.tolist() == [3.0] * 3
     with pytest.raises(br.ConfigError, match="general chain"):
         config.rod_table(make_general(3))
+
+
+def test_a_model_file_or_a_general_chain_gets_the_library_default_transcription(tmp_path):
+    from brachiation.planning import DEFAULT_METHOD
+
+    robot = br.Robot.paper()
+    (tmp_path / "r.urdf").write_text(robot.to_urdf())
+    cases = {
+        '[robot]\nfile = "r.urdf"\n': DEFAULT_METHOD,
+        '[robot]\nfile = "r.urdf"\n[scenario]\nmethod = "paper"\n': "paper",
+        "[robot]\nr2 = 0.3\n": "paper",  # the paper's family keeps the paper's method
+        "[robot]\nplacements = [[0, 0, 0], [0.35, 0, 0], [0.36, 0, 0], [0.35, 0, 0]]\n"
+        "tip_offset = [0.36, 0]\nmasses = [0.45, 0.46, 0.45, 0.46]\n"
+        "coms = [0.175, 0.18, 0.175, 0.18]\ninertias = [0.0046, 0.005, 0.0046, 0.005]\n": (
+            DEFAULT_METHOD
+        ),
+    }
+    assert DEFAULT_METHOD == "trapezoidal" and config.Scenario().method == "paper"
+    for text, method in cases.items():
+        (tmp_path / "c.toml").write_text(text)
+        assert config.load(tmp_path / "c.toml").method == method, text

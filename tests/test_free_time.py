@@ -113,4 +113,4 @@ def test_bad_arguments(robot, kwargs, name):
 
 def test_free_time_needs_ipopt(robot):
     with pytest.raises(ValueError, match="IPOPT"):
-        Planner(robot, solver="fatrop").solve(Q0, TARGET, T="free", T_bounds=BOUNDS)
+        Planner(robot, method="paper", solver="fatrop").solve(Q0, TARGET, T="free", T_bounds=BOUNDS)

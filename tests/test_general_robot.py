@@ -52,7 +52,7 @@ def q0(robot) -> np.ndarray:
 
 @pytest.fixture(scope="module")
 def swing(robot, q0):
-    return br.plan(robot, q0, TARGET)
+    return br.plan(robot, q0, TARGET, method="paper")  # its accelerations are per knot
 
 
 @pytest.fixture(scope="module")

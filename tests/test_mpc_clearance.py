@@ -17,7 +17,8 @@ DISC = br.Obstacle(center=(0.55, -0.2), radius=0.1)
 @pytest.fixture(scope="module")
 def avoid_plan():
     robot = br.Robot.paper()
-    return br.Planner(robot, obstacles=[DISC]).solve([-2.35, 0.0, -1.55, 0.0], (0.5, 0.0))
+    planner = br.Planner(robot, obstacles=[DISC], method="paper")  # the paper's avoidance swing
+    return planner.solve([-2.35, 0.0, -1.55, 0.0], (0.5, 0.0))
 
 
 def test_without_obstacles_tracking_is_bit_identical_to_the_plain_mpc(paper, exact_plan):

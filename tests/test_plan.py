@@ -23,7 +23,7 @@ def robot():
 
 @pytest.fixture(scope="module")
 def planner(robot):
-    return Planner(robot)
+    return Planner(robot, method="paper")  # the paper's tracking swing
 
 
 @pytest.fixture(scope="module")
@@ -192,7 +192,7 @@ def test_warm_started_replan(robot, planner, tracking):
 def test_formulations_and_solvers_agree(robot, tracking):
     """Explicit forward dynamics and IPOPT reach the same optimum as implicit + fatrop."""
     for kwargs in ({"dynamics": "explicit", "solver": "ipopt"}, {"solver": "ipopt"}):
-        p = Planner(robot, guesses=("passive",), **kwargs).solve(Q0, TARGET)
+        p = Planner(robot, method="paper", guesses=("passive",), **kwargs).solve(Q0, TARGET)
         assert p.success and p._solver_state["backend"] == "ipopt"
         assert p.cost == pytest.approx(tracking.cost, rel=1e-7)
         np.testing.assert_allclose(p.q, tracking.q, atol=1e-5)
@@ -338,7 +338,7 @@ def test_self_collision_rows_are_lazy_and_stay_once_needed(monkeypatch):
     from brachiation.config import SWEEP_Q0, SWEEP_TARGET
     from brachiation.experiments.sweep import t_star
 
-    planner = Planner(br.Robot.paper_with_ratio(0.65))
+    planner = Planner(br.Robot.paper_with_ratio(0.65), method="paper")  # the sweep's
     solves = []
     inner = Planner._solve_once
 
@@ -357,4 +357,5 @@ def test_self_collision_rows_are_lazy_and_stay_once_needed(monkeypatch):
     assert {b for sc, b in solves if sc} == {"ipopt"}
     assert planner._backends(self_collision=True) == ("ipopt",)
     assert planner._backends() == ("fatrop", "ipopt")
-    assert Planner(planner.robot, solver="fatrop")._backends(self_collision=True) == ("fatrop",)
+    fatrop = Planner(planner.robot, method="paper", solver="fatrop")
+    assert fatrop._backends(self_collision=True) == ("fatrop",)

@@ -178,7 +178,12 @@ def test_ladder_swings_match(tmp_path):
     want = _results("experiments")["ladder"]
     robot = br.Robot.paper()
     got = ladder_experiment(
-        robot, [(0.8, 0.0), (1.55, 0.05)], [-2.35, 0.0, -1.55, 0.0], tmp_path, quiet=True
+        robot,
+        [(0.8, 0.0), (1.55, 0.05)],
+        [-2.35, 0.0, -1.55, 0.0],
+        tmp_path,
+        quiet=True,
+        method="paper",  # as benchmarks/experiments.py runs it (the paper's scenario)
     )
     for g, w in zip(got["swings"], want["swings"][:2], strict=True):
         np.testing.assert_allclose(g["final_tip_error_m"], w["final_tip_error_m"], atol=2e-5)

@@ -16,12 +16,7 @@ import traceback
 
 from brachiation._core import Obstacle
 from brachiation.closedloop import track
-from brachiation.config import (
-    SETTINGS_TABLES,
-    Scenario,
-    load,
-    settings_from,
-)
+from brachiation.config import SETTINGS_TABLES, Scenario, load, own_robot_method, settings_from
 from brachiation.control import TVLQR, OpenLoop, PDFeedforward
 from brachiation.errors import BrachiationError, ConfigError, PlanningError, SolverError
 from brachiation.experiments.common import out_dir, plan_metrics, run_metrics, write_json
@@ -77,7 +72,7 @@ def _scenario_args(p: argparse.ArgumentParser, *, target_default: str = "(0.8, 0
     g.add_argument(
         "--method",
         choices=["paper", "trapezoidal"],
-        help="transcription (paper)",
+        help="transcription (paper; trapezoidal with --robot or --placements)",
     )
     g.add_argument(
         "--obstacle",
@@ -154,7 +149,8 @@ def scenario_from_args(a: argparse.Namespace, base: Scenario | None = None) -> S
         table["r2"] = a.r2
     table.update(robot_table(a))
     if table:
-        sc = sc.with_(robot=robot_from_flags(table, sc.robot))
+        method = own_robot_method(table, sc.method)
+        sc = sc.with_(robot=robot_from_flags(table, sc.robot), method=method)
     if a.q0 is not None and len(a.q0) != sc.robot.n:
         raise ConfigError(f"--q0 needs {sc.robot.n} angles for a {sc.robot.n}-link robot")
     if getattr(a, "qd0", None) is not None and len(a.qd0) != sc.robot.n:

@@ -31,7 +31,9 @@ A config file has up to six tables (every key optional)::
     target = [0.8, 0.0]             # m, tip target (the next bar)
     T = 0                           # s; 0 or absent: T = 2·T_freefall
     dt = 0.01                       # s, planner knot spacing
-    method = "paper"                # "paper" | "trapezoidal"
+    method = "paper"                # "paper" | "trapezoidal" (default: the paper's for the
+                                    # paper's robot family, "trapezoidal" for a model file or
+                                    # a general chain, see planning.DEFAULT_METHOD)
     margin = 0.01                   # m, obstacle clearance margin
     obstacles = [[0.55, -0.2, 0.1]] # [x, y, radius] in m
 
@@ -64,7 +66,7 @@ import numpy as np
 from brachiation._core import MonitorSettings, MPCSettings, Obstacle, Robot, TVLQRSettings
 from brachiation.errors import BrachiationError, ConfigError
 from brachiation.planning.limits import DEFAULT_KNOT_DT, DEFAULT_MARGIN
-from brachiation.planning.trajectory import METHODS
+from brachiation.planning.trajectory import DEFAULT_METHOD, METHODS
 from brachiation.schema import clip, short
 
 PAPER_Q0 = (-2.35, 0.0, -1.55, 0.0)
@@ -107,7 +109,7 @@ class Scenario:
     target: tuple[float, float] = PAPER_TARGET
     T: float | None = None
     dt: float = DEFAULT_KNOT_DT
-    method: str = "paper"
+    method: str = "paper"  # the paper's scenario reproduces the paper's transcription
     margin: float = DEFAULT_MARGIN
     obstacles: tuple[Obstacle, ...] = ()
     mpc: MPCSettings = field(default_factory=MPCSettings)
@@ -116,6 +118,14 @@ class Scenario:
 
     def with_(self, **kw) -> Scenario:
         return replace(self, **{k: v for k, v in kw.items() if v is not None})
+
+
+def own_robot_method(table, method: str) -> str:
+    """The transcription of a scenario whose robot is ``table`` (``[robot]``'s keys, or the
+    flags'), when none is given: a model file or a general chain gets the library's default
+    (:data:`~brachiation.planning.DEFAULT_METHOD`), the paper's rods keep ``method``."""
+    own = isinstance(table, dict) and bool({"file", "placements"} & set(table))
+    return DEFAULT_METHOD if own and method == Scenario.method else method
 
 
 def robot_file(path: str | Path, tip: str | None = None, link_radius=None) -> Robot:
@@ -385,7 +395,7 @@ def _scenario(data: dict, base: Scenario, base_dir: Path | None = None) -> Scena
                 )
             )
     T = _number("scenario.T", s["T"], minimum=0.0) if "T" in s else base.T
-    method = s.get("method", base.method)
+    method = s.get("method", own_robot_method(data.get("robot"), base.method))
     if method not in METHODS:
         raise ConfigError(f"scenario.method must be one of {METHODS}, got {short(method)}")
     return replace(

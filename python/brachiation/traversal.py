@@ -28,6 +28,7 @@ from brachiation.errors import (
 )
 from brachiation.planning import Planner
 from brachiation.planning.limits import DEFAULT_KNOT_DT, DEFAULT_MARGIN
+from brachiation.planning.trajectory import DEFAULT_METHOD
 from brachiation.runs import Run
 
 
@@ -126,7 +127,7 @@ def traverse(
     qd0=None,
     controller_factory=None,
     dt_plan: float = DEFAULT_KNOT_DT,
-    method: str = "paper",
+    method: str = DEFAULT_METHOD,
     capture_radius: float | None = None,
     capture_speed: float | None = None,
     hang: float = 0.3,

@@ -124,7 +124,8 @@ def push_trials(
     """
     robot = robot or Robot.paper()
     disc = Obstacle(center=AVOID_OBSTACLE[0], radius=AVOID_OBSTACLE[1])
-    plan = Planner(robot, obstacles=[disc]).solve(list(PAPER_Q0), AVOID_TARGET)
+    planner = Planner(robot, obstacles=[disc], method=Scenario.method)  # the paper's
+    plan = planner.solve(list(PAPER_Q0), AVOID_TARGET)
     fine = plan.resample(0.001)
     c_plan = robot.clearance(fine.q, [disc])
     t_closest = float(fine.t[int(np.argmin(c_plan))] - fine.t[0])

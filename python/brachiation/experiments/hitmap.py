@@ -68,7 +68,7 @@ def hit_cells(
     fine = plan.resample(0.001)
     replanner = None
     if controller.endswith("re-planning"):
-        planner = Planner(robot, obstacles=plan.obstacles, margin=plan.margin)
+        planner = Planner(robot, obstacles=plan.obstacles, margin=plan.margin, method=plan.method)
         replanner = Replanner(planner, plan.target, latency=latency, settings=monitor)
     rows = []
     for point in points:

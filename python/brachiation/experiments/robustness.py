@@ -94,7 +94,7 @@ def robustness(
     center = place_body(sc.robot, fine, t_hit, radius, point)
     say(f"free disc ({mass} kg, r = {radius} m) placed at ({center[0]:.3f}, {center[1]:.3f}) m")
     replanner = Replanner(
-        Planner(sc.robot, obstacles=sc.obstacles, margin=sc.margin),
+        Planner(sc.robot, obstacles=sc.obstacles, margin=sc.margin, method=sc.method),
         sc.target,
         latency=latency,
         settings=sc.monitor,

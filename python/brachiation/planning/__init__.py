@@ -8,6 +8,15 @@ from brachiation.planning.freefall import freefall_time
 from brachiation.planning.guesses import GUESSES
 from brachiation.planning.limits import state_bounds
 from brachiation.planning.planner import Planner, plan
-from brachiation.planning.trajectory import METHODS, Plan
+from brachiation.planning.trajectory import DEFAULT_METHOD, METHODS, Plan
 
-__all__ = ["GUESSES", "METHODS", "Plan", "Planner", "freefall_time", "plan", "state_bounds"]
+__all__ = [
+    "DEFAULT_METHOD",
+    "GUESSES",
+    "METHODS",
+    "Plan",
+    "Planner",
+    "freefall_time",
+    "plan",
+    "state_bounds",
+]

@@ -34,7 +34,7 @@ from brachiation.planning import limits, verify
 from brachiation.planning.freefall import freefall_time
 from brachiation.planning.guesses import GUESSES, guess_names, initial_guess, warm_guess
 from brachiation.planning.limits import DEFAULT_KNOT_DT, DEFAULT_MARGIN
-from brachiation.planning.trajectory import METHODS, Plan
+from brachiation.planning.trajectory import DEFAULT_METHOD, METHODS, Plan
 from brachiation.planning.transcription import Transcription, solver_status
 from brachiation.symbolic import SymbolicRobot
 
@@ -64,7 +64,8 @@ class Planner:
 
     Args:
         robot: the :class:`~brachiation.Robot` to plan for.
-        method: ``"paper"`` (default) or ``"trapezoidal"``; see the module docstring.
+        method: ``"trapezoidal"`` (default, :data:`~brachiation.planning.DEFAULT_METHOD`) or
+            ``"paper"``; see :mod:`~brachiation.planning.transcription`.
         dt: nominal knot step, s (``DEFAULT_KNOT_DT`` = 0.01, the paper's).
         obstacles: discs to avoid (``brachiation.Obstacle``).
         Q1, R1: cost weights, (n, n) and (n_actuated, n_actuated) symmetric PSD (or their
@@ -105,7 +106,7 @@ class Planner:
     def __init__(
         self,
         robot,
-        method: str = "paper",
+        method: str = DEFAULT_METHOD,
         dt: float = DEFAULT_KNOT_DT,
         obstacles=(),
         *,
@@ -655,7 +656,7 @@ def plan(
     qd0=None,
     obstacles=(),
     dt: float = DEFAULT_KNOT_DT,
-    method: str = "paper",
+    method: str = DEFAULT_METHOD,
     Q1=None,
     R1=None,
     T_bounds=None,

@@ -19,6 +19,14 @@ from brachiation.planning.limits import DEFAULT_MARGIN
 
 METHODS = ("paper", "trapezoidal")
 """Available transcriptions (see :mod:`brachiation.planning.transcription`)."""
+DEFAULT_METHOD = "trapezoidal"
+"""The transcription of :class:`~brachiation.Planner`, :func:`~brachiation.plan` and
+:func:`~brachiation.traverse` unless ``method`` says otherwise. Chosen by
+``benchmarks/bench_transcription.py`` over 2-, 3-, 4- and 5-link robots and swing times of
+1, 1.5 and 2 × the default: on the same knots the trapezoidal plans replay far closer to
+the dynamics and end tracked nearer the bar, on every robot, for no more planning time
+(``benchmarks/results/transcription.json``, summarised in the README). The paper's scenarios
+(:class:`~brachiation.config.Scenario`) keep the paper's ``"paper"``, as they reproduce it."""
 FORMAT = "brachiation.plan/2"
 """Tag of plan files (``/1`` stored the header under another key)."""
 ARRAYS = ("t", "q", "qd", "tau", "target", "Q1", "R1")
@@ -99,7 +107,7 @@ class Plan:
     robot: Robot
     target: np.ndarray
     obstacles: tuple = ()
-    method: str = "paper"
+    method: str = DEFAULT_METHOD
     success: bool = False
     status: str = ""
     cost: float = math.nan

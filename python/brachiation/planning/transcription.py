@@ -15,20 +15,22 @@ with exact, continuously differentiable segment distances (:mod:`brachiation.sym
 
 Transcriptions (``method``):
 
-- ``"paper"`` (the default): forward dynamics ``q̈_k = f(q_k, q̇_k, τ_k)`` at each knot,
-  ``q̇_{k+1} = q̇_k + q̈_k h`` and the corrected ``q_{k+1} = q_k + q̇_k h + ½ q̈_k h²``
-  (CONVENTIONS.md: the paper prints the position update without ``q̇_k h``, which is
-  infeasible), ``τ_N = 0``. It is the default because it is the paper's method, and because it
-  is explicit (``x_{k+1} = F(x_k, u_k)``): each step is exactly a constant-acceleration motion
+- ``"paper"`` (the paper's, and its scenarios'): forward dynamics ``q̈_k = f(q_k, q̇_k, τ_k)``
+  at each knot, ``q̇_{k+1} = q̇_k + q̈_k h`` and the corrected
+  ``q_{k+1} = q_k + q̇_k h + ½ q̈_k h²`` (CONVENTIONS.md: the paper prints the position update
+  without ``q̇_k h``, which is infeasible), ``τ_N = 0``. It is the paper's method, and it is
+  explicit (``x_{k+1} = F(x_k, u_k)``): each step is exactly a constant-acceleration motion
   under a held torque, and the NLP has the stage structure that the ``fatrop`` solver exploits
   (the fastest re-plans, see ``benchmarks/bench_plan.py``). Its weakness is first-order
   accuracy: the acceleration is frozen over each 10 ms step, so re-simulating the torques
   drifts (``Plan.replay_error`` ≈ 0.09 rad at the end of the tracking swing).
-- ``"trapezoidal"``: ``q_{k+1} = q_k + h/2 (q̇_k + q̇_{k+1})``,
-  ``q̇_{k+1} = q̇_k + h/2 (q̈_k + q̈_{k+1})`` with piecewise-linear torque (``τ_N`` free).
+- ``"trapezoidal"`` (the default, :data:`~brachiation.planning.DEFAULT_METHOD`):
+  ``q_{k+1} = q_k + h/2 (q̇_k + q̇_{k+1})``, ``q̇_{k+1} = q̇_k + h/2 (q̈_k + q̈_{k+1})``
+  with piecewise-linear torque (``τ_N`` free).
   Second order: on the same knots its plans replay about 20× closer (≈ 0.004 rad), at the
-  price of an implicit transcription (IPOPT only). Prefer it when the plan is executed open
-  loop or tracked with small feedback.
+  price of an implicit transcription (IPOPT only). Over robots of 2–8 links and swing times
+  up to twice the default it is the better plan to track (``benchmarks/bench_transcription.py``):
+  the default for every robot.
 
 Obstacle rows act at the knots; where the 1 ms interpolant dips below the margin between two
 knots (≈ 0.1 mm in the paper's scenario), the rows at those knots are tightened by the dip and
