@@ -11,6 +11,9 @@ import pytest
 from scipy.optimize import least_squares
 
 import brachiation as br
+from brachiation.config import Scenario
+from brachiation.experiments.robustness import robustness
+from brachiation.experiments.tracking import make_plan
 
 GALLERY = Path(__file__).parents[1] / "docs" / "gallery" / "plot_own_robot.py"
 SPACING = 0.34
@@ -64,18 +67,40 @@ def test_plan_track_and_catch_with_default_arguments(two_link):
     assert tvlqr.grasp.caught
 
 
+def five_link():
+    """The 5-link MJCF of the gallery script, 0.2 m links (bars 0.6 m apart)."""
+    mjcf = GALLERY.read_text().split('MJCF = f"""', 1)[1].split('"""', 1)[0]
+    return br.Robot.from_mjcf(mjcf.replace("{LINK}", "0.2"), tip="gripper")
+
+
 @pytest.mark.parametrize("n", [2, 5])
 def test_a_traversal_crosses_three_bars(n):
     if n == 2:
         robot = br.Robot.from_urdf(gallery_urdf(), tip="hook")
         spacing = SPACING
     else:
-        mjcf = GALLERY.read_text().split('MJCF = f"""', 1)[1].split('"""', 1)[0]
-        robot = br.Robot.from_mjcf(mjcf.replace("{LINK}", "0.2"), tip="gripper")
-        spacing = 0.6
+        robot, spacing = five_link(), 0.6
     bars = [(spacing * k, 0.0) for k in (1, 2, 3)]
     trav = br.traverse(robot, bars=bars, q0=on_back_bar(robot, spacing))
     assert len(trav) == 3 and all(r.grasp.caught for r in trav)
+
+
+def test_the_robustness_experiment_runs_on_an_imported_robot(tmp_path):
+    """The paper's hit by a free disc, on the 5-link MJCF robot: every controller runs, and
+    the re-planner (which sees only the measured state) recovers the swing onto the bar."""
+    robot = five_link()
+    sc = Scenario(robot=robot, q0=tuple(on_back_bar(robot, 0.6)), target=(0.6, 0.0))
+    sc = sc.with_(method="trapezoidal")
+    plan = make_plan(sc)
+    # The hit: a 0.4 kg disc on the tip's path, met at 60 % of the swing.
+    result = robustness(sc, tmp_path, t_hit=0.6 * plan.T, point=robot.n, quiet=True)
+    rows = {r["controller"]: r for r in result["controllers"]}
+    assert set(rows) == {"MPC", "MPC + re-planning", "TVLQR", "PD + feedforward", "open loop"}
+    assert all(r["contacts"] >= 1 for r in rows.values())  # every controller meets the disc
+    replan = rows["MPC + re-planning"]
+    assert replan["replans"] >= 1 and replan["success"], replan
+    assert not rows["open loop"]["success"]
+    assert (tmp_path / "tip_error.png").stat().st_size > 0
 
 
 def run_cli(*args, cwd):
@@ -126,5 +151,6 @@ def test_the_command_line_takes_the_robot_file_and_export_round_trips(tmp_path, 
     assert r.returncode == 0, r.stderr + r.stdout
     plan = br.Plan.load(tmp_path / "out" / "plan.npz")
     assert plan.robot.damping.tolist() == [0.0, 0.05] and plan.success
+    assert plan.method == "trapezoidal"  # a model file gets the library's default transcription
     bad = run_cli("plan", "--robot", "robots/missing.urdf", "--out", "x", cwd=tmp_path)
     assert bad.returncode == 2 and "robot file not found" in bad.stderr
