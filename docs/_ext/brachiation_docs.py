@@ -47,6 +47,7 @@ API_GROUPS: dict[str, list[str]] = {
     ],
     "Planning": ["plan", "Planner", "Plan", "freefall_time"],
     "Tracking": ["track", "Run", "Push", "MPC", "TVLQR", "PDFeedforward", "OpenLoop"],
+    "Real sensors and motors": ["Sensors", "Actuators"],
     "Re-planning": ["Replanner", "Replan", "MonitorSettings"],
     "Catching the bar and ladders": ["Bar", "Catch", "traverse", "ladder", "Traversal"],
     "Replay pages and other simulators": ["write_html", "replay_in_mujoco"],

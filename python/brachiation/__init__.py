@@ -44,11 +44,13 @@ from brachiation.planning import Plan, Planner, freefall_time, plan
 from brachiation.player import write_html
 from brachiation.replan import MonitorSettings, Replan, Replanner
 from brachiation.runs import Run
+from brachiation.sensing import Actuators, Sensors
 from brachiation.traversal import Traversal, ladder, traverse
 
 __all__ = [
     "MPC",
     "TVLQR",
+    "Actuators",
     "Bar",
     "BodyTrajectory",
     "BrachiationError",
@@ -77,6 +79,7 @@ __all__ = [
     "Robot",
     "Run",
     "RunFileError",
+    "Sensors",
     "ShapeError",
     "SolverError",
     "StateError",

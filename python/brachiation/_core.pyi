@@ -1407,6 +1407,13 @@ class ClosedLoop:
         delay: int = 0,
         pushes: Sequence[tuple[float, int, float, float, float, float | None]] = ...,
         seed: int = 0,
+        *,
+        encoder_counts: int | None = None,
+        velocity_taps: Sequence[float] = ...,
+        imu: tuple[float, float, float, float] | None = None,
+        actuators: tuple[float, float, float] | None = None,
+        control_every: int | None = None,
+        compensation: tuple[Robot, int, float, float] | None = None,
     ) -> ClosedLoop: ...
     def advance(
         self,

@@ -21,6 +21,7 @@ from brachiation.replan import Replanner, replanning_loop
 # Run, its file format and the miss rule live in brachiation.runs; imported here so that the
 # paths from before the split keep working.
 from brachiation.runs import FORMAT, MISS_TOLERANCE, Run, run_status
+from brachiation.sensing import Actuators, Sensors, loop_options
 
 __all__ = ["FORMAT", "MISS_TOLERANCE", "Push", "Run", "track"]
 
@@ -75,6 +76,9 @@ def track(
     friction: float | None = None,
     replan: Replanner | None = None,
     grasp: Bar | None = None,
+    sensors: Sensors | None = None,
+    actuators: Actuators | None = None,
+    compensate: bool = True,
 ) -> Run:
     """Tracks ``plan`` with ``controller`` in closed loop and returns the :class:`Run`.
 
@@ -101,7 +105,15 @@ def track(
       the swing goes on). ``rust/grasp.rs`` documents the model and its defaults.
     - ``noise``: Gaussian sensor noise, σ (rad on ``q``, rad/s on ``qd``) or ``(σ_q, σ_qd)``,
       from a PCG stream seeded by ``seed``.
-    - ``delay``: the controller sees the measurement from ``delay`` steps earlier.
+    - ``delay``: the controller sees the measurement from ``delay`` steps earlier, and does
+      not know it (no compensation).
+    - ``sensors``, ``actuators``: what a real robot measures and applies
+      (:class:`~brachiation.Sensors`: delay in s, control rate, encoders, speed filter, IMU;
+      :class:`~brachiation.Actuators`: lag, torque response, torque noise;
+      :mod:`brachiation.sensing`). Default: ideal. With ``compensate`` (default) the
+      controller predicts the state over the sensors' known delay with its own model and
+      commands (and the motors' known lag and response); ``compensate=False`` feeds it the
+      stale measurement. ``dt`` stays the plant's RK4 step; the sensors sample it.
     - ``pushes``: :class:`Push` forces on the links.
     - ``bodies``: :class:`~brachiation.FreeBody` discs the robot can hit and knock away;
       ``obstacles``: :class:`~brachiation.Obstacle` walls it can touch (fixed, infinite mass).
@@ -151,6 +163,13 @@ def track(
     sq, sqd = validate.noise(noise)
     delay = validate.count(delay, "delay", 0)
     seed = validate.seed(seed)
+    known_delay, hardware = loop_options(robot, sensors, actuators, dt, bool(compensate))
+    if delay and known_delay:
+        raise ParameterError(
+            "give the measurement delay once: `delay` (steps, unknown to the controller) or "
+            "`sensors.delay` (s, known and compensated)"
+        )
+    delay = delay or known_delay
     try:
         push_list = list(pushes)
     except TypeError:
@@ -171,6 +190,7 @@ def track(
         raise ParameterError(f"`grasp` must be a brachiation.Bar, got {type(grasp).__name__}")
     hook = None if grasp is None else _core.Grasp(grasp)
     opts = {"noise_q": sq, "noise_qd": sqd, "delay": delay, "pushes": raw, "seed": seed}
+    opts |= hardware
     ref = (t, q, qd, tau)
     if replan is None:
         loop = _core.ClosedLoop(plant, controller._core, *ref, dt, steps, **opts)

@@ -133,6 +133,8 @@ def traverse(
     hang: float = 0.3,
     obstacles=(),
     margin: float = DEFAULT_MARGIN,
+    sensors=None,
+    actuators=None,
 ) -> Traversal:
     """Travels along ``bars`` (world frame, origin at the first grip, m) as one continuous
     simulation and returns the :class:`Traversal`.
@@ -146,7 +148,8 @@ def traverse(
     starts from that state. ``capture_radius`` (m) and ``capture_speed`` (m/s) default to
     :class:`~brachiation.Bar`'s. ``obstacles`` are fixed discs in the world frame: each swing
     is planned around them (clearance ``margin`` m) and simulated against them, both in its
-    grip's frame (the discs shifted by the grip's world position).
+    grip's frame (the discs shifted by the grip's world position). ``sensors`` and
+    ``actuators`` (:mod:`brachiation.sensing`) act on every swing as in :func:`track`.
 
     Stops at the first miss: ``completed`` False and ``reason`` naming the swing and the
     closest approach (no exception: the swings so far are kept). ``Traversal.run`` is one
@@ -203,6 +206,8 @@ def traverse(
             duration=p.T + hang,
             grasp=Bar(tuple(target), **crit),
             obstacles=here,
+            sensors=sensors,
+            actuators=actuators,
         )
         out.append(run)
         out.plans.append(p)

@@ -14,6 +14,7 @@ pub mod monitor;
 mod reference;
 mod run;
 pub mod runner;
+pub mod sensing;
 mod tvlqr;
 
 pub use baselines::{OpenLoop, PdFeedforward};
@@ -22,6 +23,7 @@ pub use reference::{Reference, TIP_REST_SPEED};
 pub use runner::{
     predict_closed_loop, run_closed_loop, ClosedLoop, Pause, Push, RunOptions, RunResult,
 };
+pub use sensing::{Actuators, Compensation, Imu, Sensors};
 pub use tvlqr::{Tvlqr, TvlqrConfig};
 
 use crate::error::{check_len, Error, Result};

@@ -1,5 +1,6 @@
 //! What a closed-loop run takes and gives: pushes, options (noise, delay, seed), histories.
 
+use super::sensing::{Actuators, Compensation, Sensors};
 use crate::error::{Error, Result};
 use crate::model::Robot;
 
@@ -83,20 +84,29 @@ impl Push {
 /// Options of one closed-loop run.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RunOptions {
-    /// Control period = plant step, s.
+    /// Plant step, s (the RK4 step; the sensors sample the plant at it).
     pub dt: f64,
-    /// Number of control steps `K`.
+    /// Number of plant steps `K`.
     pub steps: usize,
     /// Sensor noise standard deviation on `q`, rad.
     pub noise_q: f64,
     /// Sensor noise standard deviation on `q̇`, rad/s.
     pub noise_qd: f64,
-    /// Measurement delay, control steps.
+    /// Measurement delay, plant steps.
     pub delay: usize,
     /// External pushes.
     pub pushes: Vec<Push>,
     /// Seed of the noise stream.
     pub seed: u64,
+    /// Encoders, speed filter, IMU (default: ideal).
+    pub sensors: Sensors,
+    /// Motor lag, torque response and noise (default: ideal).
+    pub actuators: Actuators,
+    /// The controller runs every `control_every` plant steps and its torque is held between
+    /// (zero-order hold); 1: at every step.
+    pub control_every: usize,
+    /// The controller's delay (and lag) compensation, if any.
+    pub compensation: Option<Compensation>,
 }
 
 impl RunOptions {
@@ -113,6 +123,10 @@ impl RunOptions {
             delay: 0,
             pushes: Vec::new(),
             seed: 0,
+            sensors: Sensors::default(),
+            actuators: Actuators::default(),
+            control_every: 1,
+            compensation: None,
         }
     }
 
@@ -149,6 +163,26 @@ impl RunOptions {
                 ),
             ));
         }
+        if self.control_every == 0 || self.control_every > 1000 {
+            return Err(Error::param(
+                "control_every",
+                format!(
+                    "the control period must be 1…1000 plant steps, got {}",
+                    self.control_every
+                ),
+            ));
+        }
+        self.sensors.validate()?;
+        self.actuators.validate()?;
+        if let Some(c) = &self.compensation {
+            c.actuators.validate()?;
+            if c.delay > self.steps {
+                return Err(Error::param(
+                    "compensation.delay",
+                    format!("{} steps is longer than the run", c.delay),
+                ));
+            }
+        }
         for (name, v) in [("noise", self.noise_q), ("noise", self.noise_qd)] {
             if !(v.is_finite() && v >= 0.0) {
                 return Err(Error::param(
@@ -177,7 +211,7 @@ pub struct RunResult {
     pub q: Vec<f64>,
     /// True plant rates `(K+1)×n`.
     pub qd: Vec<f64>,
-    /// Applied torques `(K)×(n_actuated)`, `tau[k]` held over `[t_k, t_{k+1})`.
+    /// Applied (motor) torques `(K)×(n_actuated)`, `tau[k]` held over `[t_k, t_{k+1})`.
     pub tau: Vec<f64>,
     /// Plant tip `(K+1)×2`.
     pub tip: Vec<f64>,
@@ -189,7 +223,8 @@ pub struct RunResult {
     pub qd_ref: Vec<f64>,
     /// Reference torques `(K)×(n_actuated)`.
     pub tau_ref: Vec<f64>,
-    /// Wall time of each controller step `(K)`, s.
+    /// Wall time of each controller step `(K)`, s (0 on the steps between two updates when
+    /// the controller runs slower than the plant).
     pub solve_times: Vec<f64>,
     /// Steps where the controller fell back to the saturated reference torque.
     pub fallbacks: usize,

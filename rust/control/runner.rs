@@ -1,16 +1,27 @@
 //! The closed-loop simulation: a controller at the control rate on an RK4 plant, with sensor
-//! noise, measurement delay, pushes, and a hook for contacts.
+//! noise, measurement delay, the sensors and motors of [`super::sensing`], pushes, and a hook
+//! for contacts.
 //!
-//! One loop, one function ([`run_closed_loop`]), entirely in Rust. Per step `k` (`t_k = k·dt`):
+//! One loop, one function ([`run_closed_loop`]), entirely in Rust. Per plant step `k`
+//! (`t_k = k·dt`):
 //!
-//! 1. measure: `x̃_k = x_k + ε_k`, `ε ~ N(0, diag(σ_q², σ_q̇²))` from a seeded PCG stream;
-//! 2. the controller sees the measurement `x̃_{k−d}` (`d` = `delay` steps; `x̃_0` while
-//!    `k < d`) and returns `τ_k`, saturated to the plant's limit and held over `[t_k, t_{k+1})`;
-//! 3. external forces for the step: every [`Push`] active during it (scaled by the overlap so
+//! 1. measure: `x̃_k = x_k + ε_k`, `ε ~ N(0, diag(σ_q², σ_q̇²))` from a seeded PCG stream; then
+//!    the [`Sensors`]: the IMU's angle and rate on the passive joints, encoder quantisation on
+//!    the others, and their speeds from the FIR filter of the measured angles;
+//! 2. every `control_every` steps the controller sees the measurement `x̃_{k−d}` (`d` =
+//!    `delay` steps; `x̃_0` while `k < d`) — or, with a [`super::sensing::Compensation`], that measurement
+//!    rolled forward `d` steps by its model under its own commands — and returns the command
+//!    `u_k`, saturated to the limit; between updates the last command is held;
+//! 3. the motors ([`Actuators`]): `a_k = a_{k−1} + α (u_k − a_{k−1})`, plus torque noise,
+//!    saturated: `τ_k`, held over `[t_k, t_{k+1})`;
+//! 4. external forces for the step: every [`Push`] active during it (scaled by the overlap so
 //!    that the impulse `F·duration` is exact) plus the hook's [`PlantHook::external_force`];
-//! 4. one RK4 step of the plant (`Rk4::step` with the generalised force `f_ext`);
-//! 5. [`PlantHook::after_step`] may change the state (contact impulses), then the step is
+//! 5. one RK4 step of the plant (`Rk4::step` with the generalised force `f_ext`);
+//! 6. [`PlantHook::after_step`] may change the state (contact impulses), then the step is
 //!    recorded.
+//!
+//! With the default (ideal) sensors and motors the loop draws no extra random numbers and is
+//! the loop it was before they existed, to the bit.
 //!
 //! Nothing here allocates per step except the recorded histories (reserved up front).
 //!
@@ -24,6 +35,7 @@ use rand_pcg::rand_core::SeedableRng;
 use rand_pcg::Pcg64Mcg;
 
 pub use super::run::{Push, RunOptions, RunResult};
+use super::sensing::{Actuators, Predictor, Sensors};
 use crate::control::monitor::{Monitor, Trigger};
 use crate::control::{saturate, Controller, Reference};
 use crate::error::{Error, Result};
@@ -134,6 +146,13 @@ pub struct ClosedLoop {
     jac: Vec<f64>,
     res: RunResult,
     failed: bool,
+    /// Measured angles of the last steps, for the speed filter (ring, `n` per step).
+    angles: Vec<f64>,
+    /// Motor torque state `a` (nu) and the torque the motors apply this step.
+    motor: Vec<f64>,
+    applied_now: Vec<f64>,
+    alpha: f64,
+    predictor: Option<Predictor>,
 }
 
 impl ClosedLoop {
@@ -187,6 +206,16 @@ impl ClosedLoop {
             requested_steps: k_max,
         };
         let slots = opts.delay + 1;
+        let taps = opts.sensors.velocity_taps.len();
+        let history = if taps > 0 {
+            (taps - 1) * opts.control_every + 1
+        } else {
+            0
+        };
+        let predictor = match &opts.compensation {
+            Some(c) => Some(Predictor::new(c, plant, opts.dt)?),
+            None => None,
+        };
         let mut run = ClosedLoop {
             plant: plant.clone(),
             opts: opts.clone(),
@@ -206,6 +235,11 @@ impl ClosedLoop {
             jac: vec![0.0; 2 * n],
             res,
             failed: false,
+            angles: vec![0.0; history * n],
+            motor: vec![0.0; nu],
+            applied_now: vec![0.0; nu],
+            alpha: opts.actuators.blend(opts.dt),
+            predictor,
         };
         run.record_state(0.0);
         Ok(run)
@@ -345,32 +379,62 @@ impl ClosedLoop {
                     }
                 }
             }
-            // 2. the controller on the delayed measurement.
+            if !self.opts.sensors.is_ideal() {
+                self.sense(k, slot);
+            }
+            // 2. the controller on the delayed (and compensated) measurement, at its rate.
             let seen = self.seen_slot(k);
-            let m = &self.meas[seen * 2 * n..(seen + 1) * 2 * n];
             self.reference.tau_at(local, &mut self.tau_ref);
-            let start = Instant::now();
-            let info = controller.step(local, &m[..n], &m[n..], &mut self.tau)?;
-            self.res.solve_times.push(start.elapsed().as_secs_f64());
-            let mut fallback = info.fallback;
-            if !self.tau.iter().all(|u| u.is_finite()) {
-                self.tau.copy_from_slice(&self.tau_ref);
-                fallback = true;
-            }
-            if let Some(h) = hook.as_deref_mut() {
-                // After a catch the gripper's hold law may take over from the swing controller.
-                self.reference.state_at(local, &mut self.qr, &mut self.qdr);
-                if h.hold_torque(&self.plant, m, &self.qr, &self.tau_ref, &mut self.tau) {
-                    fallback = false;
+            if k % self.opts.control_every == 0 {
+                let m = &self.meas[seen * 2 * n..(seen + 1) * 2 * n];
+                let est = match self.predictor.as_mut() {
+                    Some(p) => p.predict(k, m, dt),
+                    None => m,
+                };
+                let start = Instant::now();
+                let info = controller.step(local, &est[..n], &est[n..], &mut self.tau)?;
+                self.res.solve_times.push(start.elapsed().as_secs_f64());
+                let mut fallback = info.fallback;
+                if !self.tau.iter().all(|u| u.is_finite()) {
+                    self.tau.copy_from_slice(&self.tau_ref);
+                    fallback = true;
                 }
+                if let Some(h) = hook.as_deref_mut() {
+                    // After a catch the gripper's hold law may take over from the swing
+                    // controller.
+                    self.reference.state_at(local, &mut self.qr, &mut self.qdr);
+                    if h.hold_torque(&self.plant, m, &self.qr, &self.tau_ref, &mut self.tau) {
+                        fallback = false;
+                    }
+                }
+                if fallback {
+                    self.res.fallbacks += 1;
+                }
+                saturate(&mut self.tau, self.plant.torque_limits());
+            } else {
+                self.res.solve_times.push(0.0); // the command is held
             }
-            if fallback {
-                self.res.fallbacks += 1;
+            if let Some(p) = self.predictor.as_mut() {
+                p.record(k, &self.tau);
             }
-            saturate(&mut self.tau, self.plant.torque_limits());
-            // The torque applied from this step on, filed under the measurement's slot so the
-            // monitor pairs each measurement with the torque that followed it.
+            // The command from this step on, filed under the measurement's slot so the monitor
+            // pairs each measurement with the command that followed it (what the robot knows).
             self.applied[slot * nu..(slot + 1) * nu].copy_from_slice(&self.tau);
+            // 3. the motors.
+            if self.opts.actuators.is_ideal() {
+                self.applied_now.copy_from_slice(&self.tau);
+            } else {
+                let act = self.opts.actuators;
+                Actuators::advance(self.alpha, &self.tau, &mut self.motor);
+                for (u, a) in self.applied_now.iter_mut().zip(&self.motor) {
+                    *u = *a;
+                    if act.noise > 0.0 {
+                        let e: f64 = StandardNormal.sample(&mut self.rng);
+                        *u += act.noise * e;
+                    }
+                }
+                saturate(&mut self.applied_now, self.plant.torque_limits());
+            }
             // 3. external forces over [t, t + dt).
             self.f_ext.fill(0.0);
             let mut forced = false;
@@ -389,12 +453,20 @@ impl ClosedLoop {
                 }
             }
             if let Some(h) = hook.as_deref_mut() {
-                forced |=
-                    h.external_force(&self.plant, t, dt, &self.x, &self.tau, &mut self.f_ext)?;
+                forced |= h.external_force(
+                    &self.plant,
+                    t,
+                    dt,
+                    &self.x,
+                    &self.applied_now,
+                    &mut self.f_ext,
+                )?;
             }
             // 4. the plant.
             let fx = if forced { Some(&self.f_ext[..]) } else { None };
-            let stepped = self.rk4.step(&self.plant, &mut self.x, &self.tau, fx, dt);
+            let stepped = self
+                .rk4
+                .step(&self.plant, &mut self.x, &self.applied_now, fx, dt);
             let t_next = (k + 1) as f64 * dt;
             // 5. contact hook, then record.
             let stepped = match (stepped, hook.as_deref_mut()) {
@@ -415,7 +487,7 @@ impl ClosedLoop {
                 self.failed = true;
                 return Ok(Pause::Failed);
             }
-            self.res.tau.extend_from_slice(&self.tau);
+            self.res.tau.extend_from_slice(&self.applied_now);
             self.res.tau_ref.extend_from_slice(&self.tau_ref);
             self.k += 1;
             self.record_state(t_next);
@@ -434,6 +506,43 @@ impl ClosedLoop {
             }
         }
         Ok(Pause::Reached)
+    }
+
+    /// The [`Sensors`] on the measurement of step `k` in delay-line slot `slot`: the IMU on
+    /// the passive joints, quantisation and the speed filter on the others.
+    fn sense(&mut self, k: usize, slot: usize) {
+        let n = self.plant.n();
+        let sensors = &self.opts.sensors;
+        let actuated = self.plant.actuated();
+        let m = &mut self.meas[slot * 2 * n..(slot + 1) * 2 * n];
+        let imu_on = |i: usize| sensors.imu.is_some() && !actuated[i];
+        for i in 0..n {
+            if let (true, Some(imu)) = (imu_on(i), sensors.imu.as_ref()) {
+                let e: f64 = StandardNormal.sample(&mut self.rng);
+                let r: f64 = StandardNormal.sample(&mut self.rng);
+                m[i] = self.x[i] + imu.angle_bias + imu.angle_noise * e;
+                m[n + i] = self.x[n + i] + imu.rate_bias + imu.rate_noise * r;
+            } else if let Some(c) = sensors.encoder_counts {
+                m[i] = Sensors::quantise(m[i], c);
+            }
+        }
+        let taps = &sensors.velocity_taps;
+        if taps.is_empty() {
+            return;
+        }
+        let every = self.opts.control_every;
+        let len = self.angles.len() / n;
+        let s = k % len;
+        self.angles[s * n..(s + 1) * n].copy_from_slice(&m[..n]);
+        for i in (0..n).filter(|&i| !imu_on(i)) {
+            let mut v = 0.0;
+            for (j, w) in taps.iter().enumerate() {
+                // Before the first samples the filter sees the first angle (a start at rest).
+                let back = (j * every).min(k);
+                v += w * self.angles[((k - back) % len) * n + i];
+            }
+            m[n + i] = v;
+        }
     }
 
     /// The reference tracked now.

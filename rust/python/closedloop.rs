@@ -10,7 +10,7 @@ use super::control::{reference, with_controller, ResetMode};
 use super::convert::{to_py1, vec1, CoreResult, PyCoreError};
 use super::grasp::PyGrasp;
 use super::robot::PyRobot;
-use super::run::{run_options, PushTuple, PyRunResult};
+use super::run::{run_options, Hardware, PushTuple, PyRunResult};
 use super::settings::PyMonitorSettings;
 use super::StateError;
 use crate::control::{predict_closed_loop, ClosedLoop, Monitor, Pause, Trigger};
@@ -161,7 +161,9 @@ impl PyClosedLoop {
 impl PyClosedLoop {
     #[new]
     #[pyo3(signature = (plant, controller, t, q, qd, tau, dt, steps, noise_q=0.0, noise_qd=0.0,
-                        delay=0, pushes=Vec::new(), seed=0))]
+                        delay=0, pushes=Vec::new(), seed=0, *, encoder_counts=None,
+                        velocity_taps=Vec::new(), imu=None, actuators=None, control_every=None,
+                        compensation=None))]
     #[allow(clippy::too_many_arguments)]
     fn new<'py>(
         py: Python<'py>,
@@ -178,10 +180,33 @@ impl PyClosedLoop {
         delay: usize,
         pushes: Vec<PushTuple>,
         seed: u64,
+        encoder_counts: Option<u32>,
+        velocity_taps: Vec<f64>,
+        imu: Option<(f64, f64, f64, f64)>,
+        actuators: Option<(f64, f64, f64)>,
+        control_every: Option<usize>,
+        compensation: Option<(PyRef<'py, PyRobot>, usize, f64, f64)>,
     ) -> PyResult<Self> {
         let robot = plant.inner.clone();
         let reference = reference(&robot, t, q, qd, tau)?;
-        let opts = run_options(&robot, dt, steps, (noise_q, noise_qd), delay, pushes, seed)?;
+        let hw = Hardware {
+            encoder_counts,
+            velocity_taps,
+            imu,
+            actuators,
+            control_every,
+            compensation: compensation.map(|(m, d, lag, r)| (m.inner.clone(), d, lag, r)),
+        };
+        let opts = run_options(
+            &robot,
+            dt,
+            steps,
+            (noise_q, noise_qd),
+            delay,
+            pushes,
+            seed,
+            hw,
+        )?;
         let fresh = ResetMode::Fresh { t0: 0.0 };
         let run = with_controller(py, controller, fresh, |c| {
             ClosedLoop::new(&robot, &reference, c, &opts)

@@ -102,7 +102,22 @@ impl PyRunResult {
 /// A push as the Python layer passes it: `(t, link, fx, fy, duration, s)`.
 pub(super) type PushTuple = (f64, usize, f64, f64, f64, Option<f64>);
 
+/// The sensors, motors, control period and compensation of a run as the Python layer passes
+/// them (``brachiation.sensing`` builds them): `imu` is `(angle_bias, angle_noise, rate_bias,
+/// rate_noise)`, `actuators` `(lag, response, noise)`, `compensation` `(model, delay, lag,
+/// response)`.
+#[derive(Default)]
+pub(super) struct Hardware {
+    pub encoder_counts: Option<u32>,
+    pub velocity_taps: Vec<f64>,
+    pub imu: Option<(f64, f64, f64, f64)>,
+    pub actuators: Option<(f64, f64, f64)>,
+    pub control_every: Option<usize>,
+    pub compensation: Option<(crate::model::Robot, usize, f64, f64)>,
+}
+
 /// The core run options from the binding arguments (pushes validated against `robot`).
+#[allow(clippy::too_many_arguments)]
 pub(super) fn run_options(
     robot: &crate::model::Robot,
     dt: f64,
@@ -111,13 +126,20 @@ pub(super) fn run_options(
     delay: usize,
     pushes: Vec<PushTuple>,
     seed: u64,
+    hw: Hardware,
 ) -> PyResult<RunOptions> {
+    use crate::control::{Actuators, Compensation, Imu, Sensors};
     let pushes = pushes
         .into_iter()
         .map(|(t, link, fx, fy, dur, s)| Push::new(robot, t, link, [fx, fy], dur, s))
         .collect::<crate::error::Result<Vec<_>>>()
         .map_err(PyCoreError::from)?;
-    Ok(RunOptions {
+    let motors = |(lag, response, noise): (f64, f64, f64)| Actuators {
+        lag,
+        response,
+        noise,
+    };
+    let opts = RunOptions {
         dt,
         steps,
         noise_q,
@@ -125,5 +147,27 @@ pub(super) fn run_options(
         delay,
         pushes,
         seed,
-    })
+        sensors: Sensors {
+            encoder_counts: hw.encoder_counts,
+            velocity_taps: hw.velocity_taps,
+            imu: hw
+                .imu
+                .map(|(angle_bias, angle_noise, rate_bias, rate_noise)| Imu {
+                    angle_bias,
+                    angle_noise,
+                    rate_bias,
+                    rate_noise,
+                }),
+        },
+        actuators: hw.actuators.map(motors).unwrap_or_default(),
+        control_every: hw.control_every.unwrap_or(1),
+        compensation: hw
+            .compensation
+            .map(|(model, delay, lag, response)| Compensation {
+                model,
+                delay,
+                actuators: motors((lag, response, 0.0)),
+            }),
+    };
+    Ok(opts)
 }
