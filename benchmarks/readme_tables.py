@@ -20,6 +20,7 @@ import sys
 from pathlib import Path
 
 from brachiation.config import LOW_TIP_WEIGHT_ROW
+from brachiation.experiments.protocol import wilson
 
 ROOT = Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "benchmarks" / "results"
@@ -54,6 +55,8 @@ def summary() -> str:
     ]
     per_step = dyn["rollout_us_per_step"]
     rec = {k: c["recovered"] for k, c in hm["controllers"].items()}
+    hits = {k: c["hits"] for k, c in hm["controllers"].items()}
+    ci = {k: rate(rec[k], hits[k]).split(" ", 2)[2][:-1] + " %)" for k in rec}  # "(lo–hi %)"
     spread = [r["MPC + re-planning"] for r in hm.get("runs", [])]
     if len(spread) > 1:
         same = min(spread) == max(spread)
@@ -70,9 +73,12 @@ def summary() -> str:
         f" ({min(walls):.1f}–{max(walls):.1f} s over {len(walls)} runs)" if len(walls) > 1 else ""
     )
     replanning = ("MPC + re-planning", LOW_TIP_WEIGHT_ROW)
-    stress = " / ".join(
-        f"{100 * mc['summary'][c]['all ×3']['success_rate']:.0f} %" for c in ("MPC", *replanning)
-    )
+
+    def mc_rate(c: str, scenario: str) -> str:
+        k = round(mc["summary"][c][scenario]["success_rate"] * mc["trials"])
+        return rate(k, mc["trials"])
+
+    stress = " / ".join(mc_rate(c, "all ×3") for c in ("MPC", *replanning))
     counts = [mc.get("replan_runs", {}).get(c, {}).get("all ×3", []) for c in replanning]
     if all(len(n) > 1 for n in counts):
         spans = [f"{min(n)}" if min(n) == max(n) else f"{min(n)}–{max(n)}" for n in counts]
@@ -84,6 +90,10 @@ def summary() -> str:
     pushed = load("avoidance_pushes")
     plain, rows, low_w = pushed["mpc"], pushed["mpc_rows"], pushed["mpc_rows_w"]
     w_label = f"{pushed['tip_weight']:.0e}".replace("e+0", "e")
+    score = load("protocol")["scores"]
+    proto = " / ".join(
+        f"{100 * score[c]['score']:.0f} %" for c in ("MPC", "MPC + re-planning", "TVLQR")
+    )
     return f"""| | paper | this project |
 |---|---|---|
 | tracking: final tip error, MPC at 1 kHz | < 20 mm | **{err:.2f} mm** |
@@ -91,14 +101,15 @@ def summary() -> str:
 | obstacle: least clearance of the plan, with / without avoidance | clear / hits | {num(clear[0], 1, True)} mm / {num(clear[1], 1, True)} mm |
 | hit by a free 0.4 kg disc: final tip error, MPC / TVLQR | < 20 mm | **{rob["MPC"]["final_tip_error_mm"]:.1f} mm** / {rob["TVLQR"]["final_tip_error_mm"]:.1f} mm |
 | the disc on the tip's path (`--hit-point 4`): MPC / MPC + re-planning | — | {tip["MPC"]["final_tip_error_mm"]:.0f} mm / {tip["MPC + re-planning"]["final_tip_error_mm"]:.1f} mm |
-| hit map, 24 hits recovered: MPC / MPC + re-planning (load {hm["machine"]["load_1min"]:.1f}) | — | {rec["MPC"]} / **{rec["MPC + re-planning"]}**{spread} |
+| hit map, 24 hits recovered (Wilson 95 %): MPC / MPC + re-planning (load {hm["machine"]["load_1min"]:.1f}) | — | {rec["MPC"]} {ci["MPC"]} / **{rec["MPC + re-planning"]}** {ci["MPC + re-planning"]}{spread} |
 | obstacle scenario, {rows["runs"]} pushed runs touching the disc: MPC / with clearance rows / rows and W = {w_label} | — | {plain["touches"]} / {rows["touches"]} / **{low_w["touches"]}** (step {low_w["step_median_us"]:.0f} µs median) |
-| Monte-Carlo, all disturbances at once: MPC success ({mc["trials"]} trials) | — | {100 * mc["summary"]["MPC"]["all"]["success_rate"]:.0f} % |
+| Monte-Carlo, all disturbances at once: MPC success ({mc["trials"]} trials, Wilson 95 %) | — | {mc_rate("MPC", "all")} |
 | Monte-Carlo "all ×3": MPC / MPC + re-planning / {LOW_TIP_WEIGHT_ROW} | — | {stress} |
 | the 5 × 5 energy sweep, warm-started, {sw["workers"]} worker processes: wall time (load {sw["machine"]["load_average"][0]:.1f}) | — | **{sw["wall_time_s"]:.1f} s**{walls} |
 | planner: warm re-plan | < 200 ms (SNOPT) | **{1e3 * plan["timings"]["auto"]["replan_warm_s"]:.0f} ms** |
 | RK4 rollout, µs per step: this / MuJoCo's C rollout | — | {per_step["brachiation simulate (Python binding)"]:.2f} / {per_step["MuJoCo rollout (C loop)"]:.2f} ({dyn["rollout_speedup_vs_mujoco"]:.0f}×) |
 | general planar chain vs the rods-only core, paper robot: RK4 µs/step / MPC step median µs | — | {gm_med["general"]["rollout_us_per_step"]:.3f} vs {gm_med["original"]["rollout_us_per_step"]:.3f} (×{gm_ratio["rollout_us_per_step"]:.2f}) / {gm_med["general"]["mpc_step_median_us"]:.1f} vs {gm_med["original"]["mpc_step_median_us"]:.1f} (×{gm_ratio["mpc_step_median_us"]:.2f}) |
+| robustness protocol (the double-pendulum benchmark's 6 categories): score, MPC / MPC + re-planning / TVLQR | — | {proto} |
 | transcriptions over 2-, 3-, 4-, 5-link chains × 3 swing times: tracked tip error median / max, trapezoidal vs paper | — | {tr["trapezoidal"]["median_tip_error_mm"]:.2f} / {tr["trapezoidal"]["max_tip_error_mm"]:.2f} mm vs {tr["paper"]["median_tip_error_mm"]:.2f} / {tr["paper"]["max_tip_error_mm"]:.1f} mm |
 """
 
@@ -141,7 +152,47 @@ def scaling() -> str:
     return "\n".join(out) + "\n\n" + note + "\n"
 
 
-BLOCKS = {"summary": summary, "scaling": scaling}
+def rate(k: int, n: int) -> str:
+    """``k`` of ``n`` as a percentage with its Wilson 95 % interval."""
+    lo, hi = wilson(k, n)
+    return f"{100 * k / n:.0f} % ({100 * lo:.0f}–{100 * hi:.0f})"
+
+
+def protocol() -> str:
+    """The robustness protocol's score table (``protocol.json`` of ``benchmarks/protocol.py``)."""
+    d = load("protocol")
+    cats = list(d["levels"])
+    out = [
+        "| controller | " + " | ".join(cats) + " | score |",
+        "|---|" + "---|" * (len(cats) + 1),
+    ]
+    for ctrl, s in d["scores"].items():
+        cells = [rate(c["caught"], c["runs"]) for c in (s["categories"][k] for k in cats)]
+        lo, hi = s["wilson95"]
+        score = f"**{100 * s['score']:.0f} %** ({100 * lo:.0f}–{100 * hi:.0f})"
+        out.append(f"| {ctrl} | " + " | ".join(cells) + f" | {score} |")
+    off = d["without_compensation"]
+    blind = ", ".join(
+        f"{ctrl} {rate(s['categories']['delay']['caught'], s['categories']['delay']['runs'])}"
+        for ctrl, s in off.items()
+    )
+    same = all(
+        off[c]["categories"]["torque response"]["caught"]
+        == d["scores"][c]["categories"]["torque response"]["caught"]
+        for c in off
+    )
+    levels = sum(len(v) for v in d["levels"].values())
+    note = (
+        f"{levels} levels × {d['seeds']} seeds per controller (success: the bar caught; in "
+        "brackets the Wilson 95 % interval). Without the delay compensation the delay "
+        f"category falls to {blind}; the torque-response category is "
+        + ("unchanged" if same else "changed")
+        + " (at zero delay the compensation has nothing to predict)."
+    )
+    return "\n".join(out) + "\n\n" + note + "\n"
+
+
+BLOCKS = {"summary": summary, "scaling": scaling, "protocol": protocol}
 
 
 def render(text: str) -> tuple[str, list[str]]:

@@ -74,7 +74,7 @@ def test_no_import_cycle():
 # The README's Layout, bottom-up: a module imports only from its own layer or those before it.
 LAYERS = [
     ["errors", "validate", "catching", "chain", "schema"],
-    ["io", "symbolic"],
+    ["io", "symbolic", "sensing"],
     ["planning"],
     ["control", "replan", "runs", "closedloop"],
     ["traversal", "export", "config"],

@@ -46,7 +46,7 @@ API_GROUPS: dict[str, list[str]] = {
         "BodyTrajectory",
     ],
     "Planning": ["plan", "Planner", "Plan", "freefall_time"],
-    "Tracking": ["track", "Run", "Push", "MPC", "TVLQR", "PDFeedforward", "OpenLoop"],
+    "Tracking": ["track", "Run", "Push", "Pulse", "MPC", "TVLQR", "PDFeedforward", "OpenLoop"],
     "Real sensors and motors": ["Sensors", "Actuators"],
     "Re-planning": ["Replanner", "Replan", "MonitorSettings"],
     "Catching the bar and ladders": ["Bar", "Catch", "traverse", "ladder", "Traversal"],

@@ -30,6 +30,14 @@ def _mm(x: float) -> str:
     return f"{1e3 * x:+.2f}"
 
 
+def _rate(k: int, n: int) -> str:
+    """``k`` of ``n`` in % with its Wilson 95 % interval (the package's own, SciPy's)."""
+    from brachiation.experiments.protocol import wilson
+
+    lo, hi = wilson(k, n)
+    return f"{100 * k / n:.0f} % ({100 * lo:.0f}–{100 * hi:.0f})"
+
+
 def tracking(load: Load) -> Table:
     demo, mpc, plan = load("experiments.json")["demo"], load("mpc.json"), load("plan.json")
     p, r = demo["plan"], demo["run"]
@@ -123,9 +131,8 @@ def replan_hitmap(load: Load) -> Table:
         if c["replan_solve_median_s"] is not None:
             med, p95 = 1e3 * c["replan_solve_median_s"], 1e3 * c["replan_solve_p95_s"]
             solve = f"{med:.0f} / {p95:.0f} ms"
-        rows.append(
-            [name, f"{c['recovered']} of {c['hits']}", f"{c['replans']} ({applied})", solve]
-        )
+        recovered = f"{c['recovered']} of {c['hits']}: {_rate(c['recovered'], c['hits'])}"
+        rows.append([name, recovered, f"{c['replans']} ({applied})", solve])
     for name in d["controllers"]:
         counts = [r[name] for r in d.get("runs", [])]
         if len(counts) > 1:
@@ -189,8 +196,10 @@ def monte_carlo(load: Load) -> Table:
     rows = [["controller", *MC_SCENARIOS]]
     for ctrl, by in d["summary"].items():
         cells = [
-            f"{100 * by[s]['success_rate']:.0f} % ({by[s]['median_error_mm']:.1f})"
-            for s in MC_SCENARIOS
+            f"{_rate(round(by[s]['success_rate'] * n), n)}, {by[s]['median_error_mm']:.1f} mm"
+            for s, n in zip(
+                MC_SCENARIOS, [1] + [d["trials"]] * (len(MC_SCENARIOS) - 1), strict=True
+            )
         ]
         rows.append([ctrl, *cells])
     rows.append(["trials per scenario", "1", *[str(d["trials"])] * (len(MC_SCENARIOS) - 1)])
@@ -340,12 +349,33 @@ def replan_limits(load: Load) -> Table:
     return rows, ["replan_limits.json"]
 
 
+def protocol(load: Load) -> Table:
+    d = load("protocol.json")
+    cats = list(d["levels"])
+    rows = [["controller", *cats, "score"]]
+    for ctrl, s in d["scores"].items():
+        cells = [_rate(s["categories"][c]["caught"], s["categories"][c]["runs"]) for c in cats]
+        lo, hi = s["wilson95"]
+        rows.append([ctrl, *cells, f"**{100 * s['score']:.0f} %** ({100 * lo:.0f}–{100 * hi:.0f})"])
+    for ctrl, s in d["without_compensation"].items():
+        cells = [
+            _rate(s["categories"][c]["caught"], s["categories"][c]["runs"])
+            if c in s["categories"]
+            else ""
+            for c in cats
+        ]
+        rows.append([f"{ctrl}, no delay compensation", *cells, ""])
+    rows.append(["levels", *[", ".join(d["levels"][c]) for c in cats], f"{d['seeds']} seeds"])
+    return rows, ["protocol.json"]
+
+
 TABLES: dict[str, Callable[[Load], Table]] = {
     "tracking": tracking,
     "avoidance": avoidance,
     "avoidance_pushes": avoidance_pushes,
     "robustness": robustness,
     "monte_carlo": monte_carlo,
+    "protocol": protocol,
     "sweep": sweep,
     "ladder": ladder,
     "speed": speed,

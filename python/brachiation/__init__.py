@@ -19,7 +19,7 @@ from brachiation._core import (
     simulate,
 )
 from brachiation.catching import Catch
-from brachiation.closedloop import Push, track
+from brachiation.closedloop import Pulse, Push, track
 from brachiation.control import MPC, TVLQR, OpenLoop, PDFeedforward
 from brachiation.errors import (
     BrachiationError,
@@ -73,6 +73,7 @@ __all__ = [
     "PlanFileError",
     "Planner",
     "PlanningError",
+    "Pulse",
     "Push",
     "Replan",
     "Replanner",

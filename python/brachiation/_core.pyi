@@ -1414,6 +1414,7 @@ class ClosedLoop:
         actuators: tuple[float, float, float] | None = None,
         control_every: int | None = None,
         compensation: tuple[Robot, int, float, float] | None = None,
+        pulses: Sequence[tuple[float, float, int, float]] = ...,
     ) -> ClosedLoop: ...
     def advance(
         self,

@@ -1,5 +1,8 @@
 """The ``brachiation`` command line: every experiment of the paper, and more.
 
+Over 500 lines on purpose: one parser and one dispatch for every command, so that the flags a
+command refuses sit next to the ones it takes.
+
 Exit status: 0 done; 2 bad input (a one-line ``brachiation: error: …`` on stderr: a bad flag,
 value or config key, a missing, damaged or foreign file); 3 a solver failure (the solver's
 status named); 4 ``track`` ran but the swing missed the bar (the tip more than 2 cm from it at
@@ -230,6 +233,18 @@ def build_parser() -> argparse.ArgumentParser:
         "(hitmap.csv, hitmap.png)",
     )
     p.add_argument(
+        "--protocol",
+        action="store_true",
+        help="the double-pendulum benchmark's robustness protocol instead: six categories × "
+        "levels × seeds, success = the bar caught (protocol.csv, .json, .png)",
+    )
+    p.add_argument("--seeds", type=int, metavar="K", help="--protocol only: seeds per level (4)")
+    p.add_argument(
+        "--no-compensation",
+        action="store_true",
+        help="--protocol only: the controllers do not compensate the measurement delay",
+    )
+    p.add_argument(
         "--latency",
         type=float,
         default=None,
@@ -239,11 +254,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--workers",
         type=int,
-        help="--map only: local worker processes (2; with measured latencies the re-planning "
-        "rows run one at a time after the others)",
+        help="--map/--protocol: local worker processes (2; with measured latencies the "
+        "re-planning rows run one at a time after the others)",
     )
     p.add_argument(
-        "--scheduler", default=None, metavar="ADDRESS", help="--map only: a Dask scheduler address"
+        "--scheduler", default=None, metavar="ADDRESS", help="--map/--protocol: a Dask scheduler"
     )
     _out(p, "out/robustness")
 
@@ -415,7 +430,23 @@ def _dispatch(a: argparse.Namespace) -> int:
         # local: plots and the experiments import matplotlib (+0.7 s at every CLI start)
         from brachiation.experiments.robustness import robustness
 
-        if a.map:
+        if a.protocol:
+            # local: plots and the experiments import matplotlib (+0.7 s at every CLI start)
+            from brachiation.experiments.protocol import SEEDS, robustness_protocol
+
+            why = "the protocol runs its own perturbations (see --help)"
+            refuse(a, {"t_hit": why, "hit_point": why, "latency": why})
+            if a.map:
+                raise ConfigError("robustness: --protocol and --map are two different studies")
+            robustness_protocol(
+                sc,
+                a.out,
+                seeds=SEEDS if a.seeds is None else a.seeds,
+                compensate=not a.no_compensation,
+                workers=2 if a.workers is None else a.workers,
+                scheduler=a.scheduler,
+            )
+        elif a.map:
             # local: plots and the experiments import matplotlib (+0.7 s at every CLI start)
             from brachiation.experiments.hitmap import hit_map
 
@@ -432,7 +463,7 @@ def _dispatch(a: argparse.Namespace) -> int:
             )
         else:
             alone = "one hit runs in this process; --workers and --scheduler run --map"
-            refuse(a, {"workers": alone, "scheduler": alone})
+            refuse(a, {"workers": alone, "scheduler": alone, "seeds": "--protocol only"})
             robustness(
                 sc,
                 a.out,

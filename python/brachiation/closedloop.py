@@ -23,7 +23,7 @@ from brachiation.replan import Replanner, replanning_loop
 from brachiation.runs import FORMAT, MISS_TOLERANCE, Run, run_status
 from brachiation.sensing import Actuators, Sensors, loop_options
 
-__all__ = ["FORMAT", "MISS_TOLERANCE", "Push", "Run", "track"]
+__all__ = ["FORMAT", "MISS_TOLERANCE", "Pulse", "Push", "Run", "track"]
 
 
 @dataclass(frozen=True)
@@ -59,6 +59,25 @@ class Push:
         return (self.force[0] * self.duration, self.force[1] * self.duration)
 
 
+@dataclass(frozen=True)
+class Pulse:
+    """An external torque ``torque`` N·m on joint ``joint`` (**0-based**: joint 0 is the
+    grip, passive) during ``[t, t + duration)`` s: the double-pendulum benchmark's torque
+    perturbation. On a motor's joint it adds to that motor's torque (unsaturated); on a
+    passive joint it is a torque no motor could give."""
+
+    t: float
+    joint: int
+    torque: float
+    duration: float = 0.01
+
+    def __post_init__(self):
+        object.__setattr__(self, "t", validate.nonnegative(self.t, "pulse.t"))
+        object.__setattr__(self, "joint", validate.count(self.joint, "pulse.joint", 0))
+        object.__setattr__(self, "torque", validate.finite(self.torque, "pulse.torque"))
+        object.__setattr__(self, "duration", validate.positive(self.duration, "pulse.duration"))
+
+
 def track(
     robot: Robot,
     plan,
@@ -79,6 +98,7 @@ def track(
     sensors: Sensors | None = None,
     actuators: Actuators | None = None,
     compensate: bool = True,
+    pulses=(),
 ) -> Run:
     """Tracks ``plan`` with ``controller`` in closed loop and returns the :class:`Run`.
 
@@ -110,11 +130,12 @@ def track(
     - ``sensors``, ``actuators``: what a real robot measures and applies
       (:class:`~brachiation.Sensors`: delay in s, control rate, encoders, speed filter, IMU;
       :class:`~brachiation.Actuators`: lag, torque response, torque noise;
-      :mod:`brachiation.sensing`). Default: ideal. With ``compensate`` (default) the
+      ``brachiation.sensing``). Default: ideal. With ``compensate`` (default) the
       controller predicts the state over the sensors' known delay with its own model and
       commands (and the motors' known lag and response); ``compensate=False`` feeds it the
       stale measurement. ``dt`` stays the plant's RK4 step; the sensors sample it.
-    - ``pushes``: :class:`Push` forces on the links.
+    - ``pushes``: :class:`Push` forces on the links; ``pulses``: :class:`Pulse` torques on
+      the joints.
     - ``bodies``: :class:`~brachiation.FreeBody` discs the robot can hit and knock away;
       ``obstacles``: :class:`~brachiation.Obstacle` walls it can touch (fixed, infinite mass).
       Impacts are impulses with Newton ``restitution`` e ∈ [0, 1] and Coulomb ``friction``
@@ -178,6 +199,17 @@ def track(
         if not isinstance(p, Push):
             raise ParameterError(f"`pushes` must hold brachiation.Push objects, got {p!r}")
     raw = [(p.t, p.link, p.force[0], p.force[1], p.duration, p.s) for p in push_list]
+    try:
+        pulse_list = list(pulses)
+    except TypeError:
+        raise ParameterError("`pulses` must be a sequence of brachiation.Pulse") from None
+    for p in pulse_list:
+        if not isinstance(p, Pulse):
+            raise ParameterError(f"`pulses` must hold brachiation.Pulse objects, got {p!r}")
+        if p.joint >= robot.n:
+            raise ParameterError(
+                f"pulse.joint {p.joint} does not exist: joints are 0-based, 0…{robot.n - 1}"
+            )
     # Validates bodies, obstacles, restitution and friction; used only if there is something.
     given = {"restitution": restitution, "friction": friction}
     obstacles = list(validate.obstacles(obstacles))
@@ -191,6 +223,8 @@ def track(
     hook = None if grasp is None else _core.Grasp(grasp)
     opts = {"noise_q": sq, "noise_qd": sqd, "delay": delay, "pushes": raw, "seed": seed}
     opts |= hardware
+    if pulse_list:
+        opts["pulses"] = [(p.t, p.duration, p.joint, p.torque) for p in pulse_list]
     ref = (t, q, qd, tau)
     if replan is None:
         loop = _core.ClosedLoop(plant, controller._core, *ref, dt, steps, **opts)

@@ -317,3 +317,34 @@ def hit_map(rows: Sequence[dict], controllers: Sequence[str], points, fractions)
             ax.grid(False)
         fig.colorbar(im, ax=axes[0].tolist(), label="final tip error [mm]", shrink=0.85)
     return fig
+
+
+def protocol(scores: dict, levels: dict):
+    """One panel per category of the robustness protocol: success rate (%) against level,
+    one line per controller; the legend gives each controller's score."""
+    cats = list(levels)
+    with plt.rc_context(STYLE):
+        cols = min(3, len(cats))
+        rows = -(-len(cats) // cols)
+        fig, axes = plt.subplots(rows, cols, figsize=(3.6 * cols, 2.8 * rows), squeeze=False)
+        for ax, cat in zip(axes.flat, cats, strict=False):
+            names = levels[cat]
+            for k, (ctrl, s) in enumerate(scores.items()):
+                per = s["categories"][cat]["levels"]
+                ax.plot(
+                    range(len(names)),
+                    [100 * per.get(name, np.nan) for name in names],
+                    marker="o",
+                    ms=3,
+                    color=RUN_COLORS[k % len(RUN_COLORS)],
+                    label=f"{ctrl} ({100 * s['score']:.0f} %)",
+                )
+            ax.set_xticks(range(len(names)), names, rotation=45, ha="right", fontsize=7)
+            ax.set_ylim(-5, 105)
+            ax.set_title(cat, fontsize=9)
+            ax.set_ylabel("caught [%]")
+        for ax in list(axes.flat)[len(cats) :]:
+            ax.set_visible(False)
+        axes.flat[0].legend(fontsize=7, loc="lower left")
+        fig.tight_layout()
+    return fig

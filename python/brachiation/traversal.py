@@ -149,7 +149,7 @@ def traverse(
     :class:`~brachiation.Bar`'s. ``obstacles`` are fixed discs in the world frame: each swing
     is planned around them (clearance ``margin`` m) and simulated against them, both in its
     grip's frame (the discs shifted by the grip's world position). ``sensors`` and
-    ``actuators`` (:mod:`brachiation.sensing`) act on every swing as in :func:`track`.
+    ``actuators`` (``brachiation.sensing``) act on every swing as in :func:`track`.
 
     Stops at the first miss: ``completed`` False and ``reason`` naming the swing and the
     closest approach (no exception: the swings so far are kept). ``Traversal.run`` is one

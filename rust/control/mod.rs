@@ -21,7 +21,7 @@ pub use baselines::{OpenLoop, PdFeedforward};
 pub use monitor::{Monitor, MonitorSettings, Trigger};
 pub use reference::{Reference, TIP_REST_SPEED};
 pub use runner::{
-    predict_closed_loop, run_closed_loop, ClosedLoop, Pause, Push, RunOptions, RunResult,
+    predict_closed_loop, run_closed_loop, ClosedLoop, Pause, Pulse, Push, RunOptions, RunResult,
 };
 pub use sensing::{Actuators, Compensation, Imu, Sensors};
 pub use tvlqr::{Tvlqr, TvlqrConfig};

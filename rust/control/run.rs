@@ -81,6 +81,66 @@ impl Push {
     }
 }
 
+/// A generalised torque `torque` (N·m) on joint `joint` (0-based: joint 0 is the grip) during
+/// `[t, t + duration)`: the double-pendulum benchmark's torque perturbation, which acts on a
+/// passive joint as well as on a motor.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Pulse {
+    /// Start, s.
+    pub t: f64,
+    /// Length, s (> 0).
+    pub duration: f64,
+    /// Joint index, 0-based.
+    pub joint: usize,
+    /// Torque, N·m.
+    pub torque: f64,
+}
+
+impl Pulse {
+    /// Validating constructor.
+    pub fn new(robot: &Robot, t: f64, duration: f64, joint: usize, torque: f64) -> Result<Self> {
+        if !(t.is_finite() && t >= 0.0) {
+            return Err(Error::param(
+                "pulse.t",
+                format!("must be finite and ≥ 0, got {t}"),
+            ));
+        }
+        if !(duration.is_finite() && duration > 0.0) {
+            return Err(Error::param(
+                "pulse.duration",
+                format!("must be finite and positive, got {duration}"),
+            ));
+        }
+        if joint >= robot.n() {
+            return Err(Error::param(
+                "pulse.joint",
+                format!(
+                    "joint {joint} does not exist: joints are 0-based, 0…{}",
+                    robot.n() - 1
+                ),
+            ));
+        }
+        if !torque.is_finite() {
+            return Err(Error::NonFinite {
+                arg: "pulse.torque".to_string(),
+            });
+        }
+        Ok(Pulse {
+            t,
+            duration,
+            joint,
+            torque,
+        })
+    }
+
+    /// Fraction of the step `[t0, t0 + dt)` during which the pulse acts.
+    pub(super) fn overlap(&self, t0: f64, dt: f64) -> f64 {
+        let a = t0.max(self.t);
+        let b = (t0 + dt).min(self.t + self.duration);
+        ((b - a) / dt).max(0.0)
+    }
+}
+
 /// Options of one closed-loop run.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RunOptions {
@@ -96,6 +156,8 @@ pub struct RunOptions {
     pub delay: usize,
     /// External pushes.
     pub pushes: Vec<Push>,
+    /// External joint torque pulses.
+    pub pulses: Vec<Pulse>,
     /// Seed of the noise stream.
     pub seed: u64,
     /// Encoders, speed filter, IMU (default: ideal).
@@ -122,6 +184,7 @@ impl RunOptions {
             noise_qd: 0.0,
             delay: 0,
             pushes: Vec::new(),
+            pulses: Vec::new(),
             seed: 0,
             sensors: Sensors::default(),
             actuators: Actuators::default(),

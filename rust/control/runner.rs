@@ -34,7 +34,7 @@ use rand_distr::{Distribution, StandardNormal};
 use rand_pcg::rand_core::SeedableRng;
 use rand_pcg::Pcg64Mcg;
 
-pub use super::run::{Push, RunOptions, RunResult};
+pub use super::run::{Pulse, Push, RunOptions, RunResult};
 use super::sensing::{Actuators, Predictor, Sensors};
 use crate::control::monitor::{Monitor, Trigger};
 use crate::control::{saturate, Controller, Reference};
@@ -179,6 +179,9 @@ impl ClosedLoop {
         for p in &opts.pushes {
             // Re-validate against this plant (a push may have been built for another robot).
             Push::new(plant, p.t, p.link, p.force, p.duration, Some(p.s))?;
+        }
+        for p in &opts.pulses {
+            Pulse::new(plant, p.t, p.duration, p.joint, p.torque)?;
         }
         controller.reset(reference)?;
         let k_max = opts.steps;
@@ -449,6 +452,13 @@ impl ClosedLoop {
                         [w * p.force[0], w * p.force[1]],
                         &mut self.f_ext,
                     );
+                    forced = true;
+                }
+            }
+            for p in &self.opts.pulses {
+                let w = p.overlap(t, dt);
+                if w > 0.0 {
+                    self.f_ext[p.joint] += w * p.torque;
                     forced = true;
                 }
             }

@@ -163,7 +163,7 @@ impl PyClosedLoop {
     #[pyo3(signature = (plant, controller, t, q, qd, tau, dt, steps, noise_q=0.0, noise_qd=0.0,
                         delay=0, pushes=Vec::new(), seed=0, *, encoder_counts=None,
                         velocity_taps=Vec::new(), imu=None, actuators=None, control_every=None,
-                        compensation=None))]
+                        compensation=None, pulses=Vec::new()))]
     #[allow(clippy::too_many_arguments)]
     fn new<'py>(
         py: Python<'py>,
@@ -186,6 +186,7 @@ impl PyClosedLoop {
         actuators: Option<(f64, f64, f64)>,
         control_every: Option<usize>,
         compensation: Option<(PyRef<'py, PyRobot>, usize, f64, f64)>,
+        pulses: Vec<(f64, f64, usize, f64)>,
     ) -> PyResult<Self> {
         let robot = plant.inner.clone();
         let reference = reference(&robot, t, q, qd, tau)?;
@@ -196,6 +197,7 @@ impl PyClosedLoop {
             actuators,
             control_every,
             compensation: compensation.map(|(m, d, lag, r)| (m.inner.clone(), d, lag, r)),
+            pulses,
         };
         let opts = run_options(
             &robot,

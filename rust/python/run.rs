@@ -114,6 +114,8 @@ pub(super) struct Hardware {
     pub actuators: Option<(f64, f64, f64)>,
     pub control_every: Option<usize>,
     pub compensation: Option<(crate::model::Robot, usize, f64, f64)>,
+    /// Joint torque pulses `(t, duration, joint, torque)`.
+    pub pulses: Vec<(f64, f64, usize, f64)>,
 }
 
 /// The core run options from the binding arguments (pushes validated against `robot`).
@@ -128,10 +130,16 @@ pub(super) fn run_options(
     seed: u64,
     hw: Hardware,
 ) -> PyResult<RunOptions> {
-    use crate::control::{Actuators, Compensation, Imu, Sensors};
+    use crate::control::{Actuators, Compensation, Imu, Pulse, Sensors};
     let pushes = pushes
         .into_iter()
         .map(|(t, link, fx, fy, dur, s)| Push::new(robot, t, link, [fx, fy], dur, s))
+        .collect::<crate::error::Result<Vec<_>>>()
+        .map_err(PyCoreError::from)?;
+    let pulses = hw
+        .pulses
+        .iter()
+        .map(|&(t, d, j, tau)| Pulse::new(robot, t, d, j, tau))
         .collect::<crate::error::Result<Vec<_>>>()
         .map_err(PyCoreError::from)?;
     let motors = |(lag, response, noise): (f64, f64, f64)| Actuators {
@@ -146,6 +154,7 @@ pub(super) fn run_options(
         noise_qd,
         delay,
         pushes,
+        pulses,
         seed,
         sensors: Sensors {
             encoder_counts: hw.encoder_counts,

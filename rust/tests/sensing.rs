@@ -5,8 +5,8 @@
 use std::sync::{Arc, Mutex};
 
 use brachiation::control::{
-    run_closed_loop, Actuators, Compensation, Controller, Imu, OpenLoop, PdFeedforward, Reference,
-    RunOptions, Sensors, StepInfo,
+    run_closed_loop, Actuators, Compensation, Controller, Imu, OpenLoop, PdFeedforward, Pulse,
+    Reference, RunOptions, Sensors, StepInfo,
 };
 use brachiation::{rollout, Result, Robot};
 
@@ -273,4 +273,42 @@ fn bad_sensor_and_motor_models_are_refused() {
     ] {
         assert!(run_closed_loop(&robot, &r, &mut ol, &o, None).is_err());
     }
+}
+
+#[test]
+fn a_pulse_on_a_motor_joint_is_that_motors_torque() {
+    let robot = Robot::paper();
+    let steps = 200;
+    let r = reference(&robot, steps);
+    let nu = robot.nu();
+    // Joint 2 (0-based) is the second motor; the pulse covers steps 50…69.
+    let pulse = Pulse::new(&robot, 0.05, 0.02, 2, 0.8).unwrap();
+    let opts = RunOptions {
+        pulses: vec![pulse],
+        ..RunOptions::new(DT, steps)
+    };
+    let pulsed = run_closed_loop(&robot, &r, &mut OpenLoop::new(), &opts, None).unwrap();
+    let mut tau = r.tau().to_vec();
+    for k in 50..70 {
+        tau[k * nu + 1] += 0.8;
+    }
+    let (q, qd) = (r.q().to_vec(), r.qd().to_vec());
+    let r2 = Arc::new(Reference::uniform(&robot, DT, q, qd, tau).unwrap());
+    let by_motor = run_closed_loop(
+        &robot,
+        &r2,
+        &mut OpenLoop::new(),
+        &RunOptions::new(DT, steps),
+        None,
+    )
+    .unwrap();
+    for (a, b) in pulsed.q.iter().zip(&by_motor.q) {
+        assert!((a - b).abs() < 1e-12, "{a} vs {b}");
+    }
+    assert!(
+        (pulsed.q[steps * 4 + 2] - r.q()[steps * 4 + 2]).abs() > 1e-3,
+        "it acted"
+    );
+    assert!(Pulse::new(&robot, 0.0, 0.01, 4, 1.0).is_err());
+    assert!(Pulse::new(&robot, 0.0, 0.0, 1, 1.0).is_err());
 }
