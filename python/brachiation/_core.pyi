@@ -336,6 +336,35 @@ class Robot:
         overcome too).
         """
 
+    def regressor(self, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike) -> _F:
+        """The inverse-dynamics regressor Y(q, qd, qdd): ``Y @ parameters()`` equals
+        ``inverse_dynamics(q, qd, qdd)`` (N·m, all n joints, row 0 the grip's).
+
+        ``q`` rad, ``qd`` rad/s, ``qdd`` rad/s²: each (n,), giving (n, 7n); or each (K, n) for K
+        samples, giving (K, n, 7n). Columns in the order of ``parameter_names()``.
+        """
+
+    def parameter_names(self) -> list[str]:
+        """Names of the 7n dynamic parameters, in the order of ``parameters()``: per link
+        ``m_i`` (kg), ``mcx_i``, ``mcy_i`` (first moment m·c in link i's frame, kg·m), ``I_i``
+        (inertia about joint i, I_c + m·|c|², kg·m²); then ``armature_i`` (kg·m²),
+        ``damping_i`` (N·m·s/rad), ``friction_i`` (Coulomb, N·m) per joint; i counts from 1.
+        """
+
+    def parameters(self) -> _F:
+        """The dynamic parameters π, (7n,), in the order and units of ``parameter_names()``."""
+
+    def with_parameters(self, pi: ArrayLike) -> Robot:
+        """The same robot (placements, tip, limits, actuation, plane kept) with the dynamic
+        parameters ``pi`` (7n,): COM = (mcx, mcy)/m, inertia about the COM = I − m·|COM|².
+
+        Raises:
+            ParameterError: a mass ≤ 0, an inertia about the COM ≤ 0, negative armature,
+                damping or friction (the message names the parameter).
+            ShapeError: ``pi`` is not (7n,).
+            NonFiniteError: ``pi`` holds NaN or inf.
+        """
+
     def joint_positions(self, q: ArrayLike) -> _F:
         """Positions of the grip, the joints 2…n and the tip, (n + 1, 2), m. ``q``: (n,) rad."""
 

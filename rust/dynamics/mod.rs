@@ -14,6 +14,9 @@ use crate::error::{check_len, Error, Result};
 use crate::model::Robot;
 
 mod linearize;
+mod regressor;
+
+pub use regressor::{JOINT_PARAMETERS, LINK_PARAMETERS};
 
 /// Longest chain with the fixed-size (stack-allocated, unrolled) forward-dynamics path.
 pub(crate) const MAX_FIXED: usize = 8;

@@ -715,6 +715,73 @@ impl PyRobot {
         Ok(to_py1(py, f.as_slice().to_vec()))
     }
 
+    /// The inverse-dynamics regressor Y(q, qd, qdd): ``Y @ parameters()`` equals
+    /// ``inverse_dynamics(q, qd, qdd)`` (N·m, all n joints, row 0 the grip's).
+    ///
+    /// ``q`` rad, ``qd`` rad/s, ``qdd`` rad/s²: each (n,), giving (n, 7n); or each (K, n) for K
+    /// samples, giving (K, n, 7n). Columns in the order of ``parameter_names()``.
+    fn regressor<'py>(
+        &self,
+        py: Python<'py>,
+        q: &Bound<'py, PyAny>,
+        qd: &Bound<'py, PyAny>,
+        qdd: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        let n = self.inner.n();
+        let p = self.inner.n_parameters();
+        let ndim: usize = py
+            .import("numpy")?
+            .call_method1("ndim", (q,))
+            .and_then(|d| d.extract())
+            .unwrap_or(0);
+        if ndim != 2 {
+            let qdd = vec1(qdd, "qdd", Some(n))?;
+            let y = self
+                .inner
+                .regressor(&self.q(q)?, &self.qd(qd)?, &qdd)
+                .map_err(PyCoreError::from)?;
+            return Ok(mat_to_py(py, &y).into_any());
+        }
+        let (k, qv) = mat2(q, "q", None, n)?;
+        let (_, qdv) = mat2(qd, "qd", Some(k), n)?;
+        let (_, qddv) = mat2(qdd, "qdd", Some(k), n)?;
+        let r = self.inner.clone();
+        let out = py
+            .detach(move || r.regressor_batch(&qv, &qdv, &qddv))
+            .map_err(PyCoreError::from)?;
+        let arr = numpy::ndarray::Array3::from_shape_vec((k, n, p), out)
+            .map_err(|e| super::ShapeError::new_err(e.to_string()))?;
+        Ok(numpy::IntoPyArray::into_pyarray(arr, py).into_any())
+    }
+
+    /// Names of the 7n dynamic parameters, in the order of ``parameters()``: per link
+    /// ``m_i`` (kg), ``mcx_i``, ``mcy_i`` (first moment m·c in link i's frame, kg·m), ``I_i``
+    /// (inertia about joint i, I_c + m·|c|², kg·m²); then ``armature_i`` (kg·m²),
+    /// ``damping_i`` (N·m·s/rad), ``friction_i`` (Coulomb, N·m) per joint; i counts from 1.
+    fn parameter_names(&self) -> Vec<String> {
+        self.inner.parameter_names()
+    }
+
+    /// The dynamic parameters π, (7n,), in the order and units of ``parameter_names()``.
+    fn parameters<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        to_py1(py, self.inner.parameters())
+    }
+
+    /// The same robot (placements, tip, limits, actuation, plane kept) with the dynamic
+    /// parameters ``pi`` (7n,): COM = (mcx, mcy)/m, inertia about the COM = I − m·|COM|².
+    ///
+    /// Raises:
+    ///     ParameterError: a mass ≤ 0, an inertia about the COM ≤ 0, negative armature,
+    ///         damping or friction (the message names the parameter).
+    ///     ShapeError: ``pi`` is not (7n,).
+    ///     NonFiniteError: ``pi`` holds NaN or inf.
+    fn with_parameters(&self, pi: &Bound<'_, PyAny>) -> CoreResult<Self> {
+        let pi = vec1(pi, "pi", Some(self.inner.n_parameters()))?;
+        Ok(PyRobot {
+            inner: self.inner.with_parameters(&pi)?,
+        })
+    }
+
     /// Positions of the grip, the joints 2…n and the tip, (n + 1, 2), m. ``q``: (n,) rad.
     fn joint_positions<'py>(
         &self,
