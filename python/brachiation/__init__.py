@@ -25,6 +25,8 @@ from brachiation.errors import (
     BrachiationError,
     ConfigError,
     FileFormatError,
+    IdentificationError,
+    LogError,
     MissingDependencyError,
     ModelFileError,
     NonFiniteError,
@@ -40,6 +42,8 @@ from brachiation.errors import (
     UnreachableTargetError,
 )
 from brachiation.export import replay_in_mujoco
+from brachiation.identification import Identification, identify
+from brachiation.logs import Log
 from brachiation.planning import Plan, Planner, freefall_time, plan
 from brachiation.player import write_html
 from brachiation.replan import MonitorSettings, Replan, Replanner
@@ -58,6 +62,10 @@ __all__ = [
     "ContactModel",
     "FileFormatError",
     "FreeBody",
+    "Identification",
+    "IdentificationError",
+    "Log",
+    "LogError",
     "MissingDependencyError",
     "ModelFileError",
     "MonitorSettings",
@@ -84,6 +92,7 @@ __all__ = [
     "TraversalError",
     "UnreachableTargetError",
     "freefall_time",
+    "identify",
     "ladder",
     "plan",
     "replay_in_mujoco",

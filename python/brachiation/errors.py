@@ -32,6 +32,23 @@ class RunFileError(FileFormatError):
     """A run file that :meth:`brachiation.Run.load` cannot read."""
 
 
+class LogError(FileFormatError):
+    """A joint log (:class:`~brachiation.Log`) that cannot be used: a missing or non-numeric
+    column, non-monotonic time, a run of NaN values, columns that do not match the robot's
+    joints, angles that look like degrees, a wrong shape. ``column`` and ``row`` name where
+    (``None`` when the problem is not one cell's); ``path`` the file, if any."""
+
+    def __init__(self, problem: str, path=None, column: str | None = None, row: int | None = None):
+        super().__init__(problem, path=path)
+        self.column = column
+        self.row = row
+
+
+class IdentificationError(BrachiationError, ValueError):
+    """:func:`~brachiation.identify` cannot fit the logs: no log, no parameter to fit, too few
+    equations, or an identified robot that is not physical even after the projection."""
+
+
 class ConfigError(FileFormatError):
     """A malformed configuration file or command-line flag combination."""
 
@@ -68,6 +85,8 @@ __all__ = [
     "BrachiationError",
     "ConfigError",
     "FileFormatError",
+    "IdentificationError",
+    "LogError",
     "MissingDependencyError",
     "ModelFileError",
     "NonFiniteError",
