@@ -16,15 +16,11 @@ import traceback
 
 from brachiation._core import Obstacle
 from brachiation.closedloop import track
-from brachiation.config import (
-    SETTINGS_TABLES,
-    Scenario,
-    load,
-    settings_from,
-)
+from brachiation.config import SETTINGS_TABLES, Scenario, load, settings_from
 from brachiation.control import TVLQR, OpenLoop, PDFeedforward
 from brachiation.errors import BrachiationError, ConfigError, PlanningError, SolverError
 from brachiation.experiments.common import out_dir, plan_metrics, run_metrics, write_json
+from brachiation.experiments.identification import identify_command, identify_parser
 from brachiation.export import export
 from brachiation.flags import (
     HeldWarnings,
@@ -304,6 +300,7 @@ def build_parser() -> argparse.ArgumentParser:
     _scenario_args(p)
     p.add_argument("--format", choices=["urdf", "mjcf"], required=True)
     p.add_argument("--out", required=True, metavar="FILE")
+    identify_parser(sub, _scenario_args, _out)
     return ap
 
 
@@ -456,6 +453,8 @@ def _dispatch(a: argparse.Namespace) -> int:
         ladder_experiment(sc.robot, bars, list(sc.q0), a.out, **ladder_options(a, sc))
     elif a.command == "export":
         _cmd_export(a, sc)
+    elif a.command == "identify":
+        return identify_command(a, sc)
     return 0
 
 
