@@ -76,7 +76,7 @@ LAYERS = [
     ["errors", "validate", "catching", "chain", "schema"],
     ["io", "symbolic"],
     ["planning"],
-    ["control", "replan", "runs", "closedloop"],
+    ["control", "replan", "runs", "closedloop", "logs", "identification"],
     ["traversal", "export", "config"],
     ["plots", "player", "animate", "flags"],
     ["experiments", "cli", "__main__"],

@@ -1,3 +1,5 @@
+# Over 500 lines on purpose: the fit, its physical-consistency step, the table and the open-loop
+# validation are one method read top to bottom (the module docstring's five steps).
 """Identification of a robot's dynamic parameters from joint logs (:func:`identify`), and the
 open-loop check of the result on a held-out log (:meth:`Identification.validate`).
 
@@ -42,6 +44,7 @@ __all__ = [
     "MIN_INERTIA_FRACTION",
     "PREFERENCE",
     "RANK_RTOL",
+    "UNEXCITED_RTOL",
     "Identification",
     "ParameterRow",
     "Validation",
@@ -68,6 +71,11 @@ them apart from the first moments and inertias they regroup into; joint 1's arma
 RANK_RTOL = 1e-3
 """Rank-test threshold: a (unit-norm, weighted) regressor column whose part outside the span
 of the base columns before it is below this fraction of its norm is not identifiable."""
+
+UNEXCITED_RTOL = 1e-9
+"""A regressor column whose (weighted) norm is below this fraction of the largest column's is
+not excited at all (rounding noise of a joint that never moves): its parameter keeps its
+prior and is reported as not identifiable."""
 
 MIN_INERTIA_FRACTION = 1e-2
 """Smallest inertia about the COM the projection leaves, as a fraction of the prior's."""
@@ -421,7 +429,8 @@ def identify(
         a = y[:, free] * rw[:, None]
         b = b0 * rw
         scale = np.linalg.norm(a, axis=0)
-        excited = scale > 0
+        # Not excited: a column at rounding level (a joint that never moves).
+        excited = scale > UNEXCITED_RTOL * scale.max()
         scale[~excited] = 1.0
         a = a / scale
         # R of [A | b] gives R, Qᵀb and the part of b outside A's span without forming Q.

@@ -1,3 +1,5 @@
+# Over 500 lines on purpose: the Log's readers (CSV, npz, Run) and its checks share one way of
+# naming the column and row of a bad value; kept together so that every reader reports alike.
 """Recorded joint logs (:class:`Log`): read them (CSV, ``.npz``, a :class:`~brachiation.Run`),
 check them, resample and cut them, and estimate joint speeds and accelerations by a
 Savitzky–Golay filter (:meth:`Log.derivatives`).
@@ -77,7 +79,11 @@ class Log:
       passive joint has none), or None; ``tau[k]`` is taken as held over ``[t_k, t_{k+1})``;
     - ``names`` the joints' names (``n``; a CSV's position columns by default);
     - ``columns``: which source column (or array) each field came from, for error messages;
-    - ``source``: the file it was read from, if any.
+    - ``source``: the file it was read from, if any;
+    - ``first_row``: the source's row number of sample 0, for error messages (0 for arrays, 1
+      for a CSV: the first line after the header);
+    - ``check_degrees``: refuse angle columns that look like degrees (:data:`DEGREES_LIMIT`);
+      set False for a joint that really turns more than a full turn.
 
     The constructor checks everything (shapes, finite values, monotonic time, degrees) and
     raises :class:`~brachiation.errors.LogError` naming the column and row.
@@ -90,6 +96,8 @@ class Log:
     names: tuple[str, ...] | None = None
     columns: dict = field(default_factory=dict)
     source: str | None = None
+    first_row: int = 0
+    check_degrees: bool = True
 
     def __post_init__(self):
         src = self.source
@@ -110,12 +118,14 @@ class Log:
         if self.tau is not None:
             self.tau = self._array("tau", self.tau, 2, rows=k)
         if self.names is None:
-            self.names = tuple(self.columns.get("q", [f"q{i + 1}" for i in range(n)]))
+            cols = self.columns.get("q", [])
+            self.names = tuple(cols if len(cols) == n else [f"q{i + 1}" for i in range(n)])
         self.names = tuple(str(s) for s in self.names)
         if len(self.names) != n:
             raise LogError(f"{len(self.names)} names for {n} joints", path=src, column="names")
         self._check_time()
-        self._check_degrees()
+        if self.check_degrees:
+            self._check_degrees()
 
     def _column_name(self, what: str, j: int) -> str:
         cols = self.columns.get(what)
@@ -153,9 +163,11 @@ class Log:
             while last + 1 < len(a) and bad[last + 1, j]:
                 last += 1
             name = self._column_name(what, j) if a.ndim == 2 else self.columns.get(what, [what])[0]
+            count = last - first + 1
+            first, last = first + self.first_row, last + self.first_row
             run = f"row {first}" if last == first else f"rows {first}–{last}"
             raise LogError(
-                f"column `{name}` has a run of {last - first + 1} NaN/inf value(s) at {run} "
+                f"column `{name}` has a run of {count} NaN/inf value(s) at {run} "
                 f"({len(rows_bad)} non-finite in all): fill or cut them (Log.segments) first",
                 path=self.source,
                 column=name,
@@ -170,11 +182,11 @@ class Log:
             r = int(bad[0]) + 1
             name = self.columns.get("t", ["t"])[0]
             raise LogError(
-                f"time column `{name}` is not strictly increasing at row {r} "
-                f"({self.t[r - 1]!r} s, then {self.t[r]!r} s)",
+                f"time column `{name}` is not strictly increasing at row {r + self.first_row} "
+                f"({float(self.t[r - 1])!r} s, then {float(self.t[r])!r} s)",
                 path=self.source,
                 column=name,
-                row=r,
+                row=r + self.first_row,
             )
 
     def _check_degrees(self) -> None:
@@ -185,11 +197,12 @@ class Log:
                 name = self._column_name("q", j)
                 r = int(np.argmax(np.abs(c)))
                 raise LogError(
-                    f"column `{name}` reaches {c[r]:.4g} at row {r} and spans {span:.4g}: "
-                    f"that looks like degrees (joint angles are in rad; use np.deg2rad)",
+                    f"column `{name}` reaches {c[r]:.4g} at row {r + self.first_row} and spans "
+                    f"{span:.4g}: that looks like degrees (joint angles are in rad; use "
+                    f"np.deg2rad)",
                     path=self.source,
                     column=name,
-                    row=r,
+                    row=r + self.first_row,
                 )
 
     # ------------------------------------------------------------------ sizes and checks
@@ -306,26 +319,17 @@ class Log:
         t = np.asarray(data[spec["t"][0]], dtype=float)
         if len(t) < 2:
             raise LogError(f"{len(t)} data rows: a log needs at least 2", path=path)
-        # Rows count from 1 after the header in a CSV; the array checks count from 0.
-        try:
-            return cls(
-                t=t,
-                q=stack("q"),
-                qd=stack("qd"),
-                tau=stack("tau"),
-                names=names,
-                columns={k: v for k, v in spec.items() if v},
-                source=str(path),
-            )
-        except LogError as e:
-            if e.row is None:
-                raise
-            raise LogError(
-                e.problem.replace(f"row {e.row}", f"row {e.row + 1}", 1),
-                path=path,
-                column=e.column,
-                row=e.row + 1,
-            ) from None
+        # Rows count from 1 after the header in a CSV.
+        return cls(
+            t=t,
+            q=stack("q"),
+            qd=stack("qd"),
+            tau=stack("tau"),
+            names=names,
+            columns={k: v for k, v in spec.items() if v},
+            source=str(path),
+            first_row=1,
+        )
 
     def to_npz(self, path) -> Path:
         """Writes the log (``.npz`` of :mod:`brachiation.io`, format :data:`FORMAT`) so that
@@ -415,11 +419,12 @@ class Log:
         worst = int(np.argmax(np.abs(d - med)))
         if abs(d[worst] - med) > 0.01 * med:
             raise LogError(
-                f"not uniformly sampled: step {d[worst]:.4g} s at row {worst + 1} against a "
-                f"median of {med:.4g} s; call .resample(dt) first",
+                f"not uniformly sampled: step {d[worst]:.4g} s at row "
+                f"{worst + 1 + self.first_row} against a median of {med:.4g} s; call "
+                f".resample(dt) first",
                 path=self.source,
                 column=self.columns.get("t", ["t"])[0],
-                row=worst + 1,
+                row=worst + 1 + self.first_row,
             )
         return med
 
@@ -454,6 +459,7 @@ class Log:
     def slice(self, start: int, stop: int) -> Log:
         """Samples ``start:stop`` (array rows) as a new log."""
         return Log(
+            first_row=self.first_row + start,
             t=self.t[start:stop],
             q=self.q[start:stop],
             qd=None if self.qd is None else self.qd[start:stop],

@@ -135,10 +135,10 @@ def _table_csv(result) -> str:
 
 
 def _figure(result, log: Log, validation, horizon: float):
-    # local: matplotlib costs 0.7 s at every CLI start
-    import matplotlib.pyplot as plt
-
+    # local: plots imports matplotlib (+0.7 s at every CLI start)
     from brachiation import plots
+
+    plt = plots.plt
 
     n = log.n
     fig, axes = plt.subplots(n + 1, 1, figsize=(7.0, 1.8 * (n + 1)), sharex=False)
