@@ -63,6 +63,7 @@ nitpick_ignore_regex = [
     # source): shown as code, not linked. Public names resolve, whatever module they live in.
     ("py:.*", r"brachiation\.(_core|control|planning|closedloop|replan|runs|traversal)(\.\w+)*"),
     ("py:.*", r"brachiation\.(io|player|export|config|experiments|validate)(\.\w+)*"),
+    ("py:.*", r"brachiation\.(logs|identification)(\.\w+)*"),
     ("py:.*", r"_\w+|traverse|replans|Controller|[A-Z][A-Z_0-9]+"),
 ]
 

@@ -48,6 +48,7 @@ API_GROUPS: dict[str, list[str]] = {
     "Planning": ["plan", "Planner", "Plan", "freefall_time"],
     "Tracking": ["track", "Run", "Push", "MPC", "TVLQR", "PDFeedforward", "OpenLoop"],
     "Re-planning": ["Replanner", "Replan", "MonitorSettings"],
+    "Logs and identification": ["Log", "identify", "Identification"],
     "Catching the bar and ladders": ["Bar", "Catch", "traverse", "ladder", "Traversal"],
     "Replay pages and other simulators": ["write_html", "replay_in_mujoco"],
     "Errors": [
@@ -60,6 +61,7 @@ API_GROUPS: dict[str, list[str]] = {
         "FileFormatError",
         "PlanFileError",
         "RunFileError",
+        "LogError",
         "ConfigError",
         "MissingDependencyError",
         "StateError",
@@ -67,6 +69,7 @@ API_GROUPS: dict[str, list[str]] = {
         "SolverError",
         "PlanningError",
         "TraversalError",
+        "IdentificationError",
     ],
 }
 

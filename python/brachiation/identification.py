@@ -112,7 +112,7 @@ def _free(names: list[str], params) -> list[int]:
 
 @dataclass(frozen=True)
 class ParameterRow:
-    """One row of :attr:`Identification.parameters`, in the parameter's unit (kg, kg·m, kg·m²,
+    """One row of ``Identification.parameters``, in the parameter's unit (kg, kg·m, kg·m²,
     N·m·s/rad, N·m): ``prior`` (the robot passed in), ``value`` (identified), ``std_error``
     (of the value, or of its combination ``base`` when it has one; NaN where not fitted),
     ``identifiable`` (the logs determine it on its own), ``fitted`` (selected by ``params=``
@@ -156,7 +156,7 @@ class Identification:
 
     - ``robot``: the prior robot with the identified parameters;
     - ``prior``: the robot passed in;
-    - ``parameters``: one :class:`ParameterRow` per parameter (``print`` shows the table);
+    - ``parameters``: one :class:`~brachiation.identification.ParameterRow` per parameter (``print`` shows the table);
     - ``residual_rms`` ``(n,)``: RMS of ``τ − Y·π`` per joint over the fitted samples, N·m
       (the passive joints' entries: their zero torque's misfit);
     - ``base``: the identifiable combinations of dependent parameters, as text;
@@ -226,7 +226,7 @@ class Identification:
         each, the identified robot and the prior are simulated (the core's RK4, the log's step)
         from the measured state (Savitzky–Golay positions and speeds at the start) with the
         measured torques, and the RMS over the horizon of the angle error against the logged
-        positions is taken per joint. Returns the medians over windows (:class:`Validation`).
+        positions is taken per joint. Returns the medians over windows (:class:`~brachiation.identification.Validation`).
         """
         log.check(self.robot)
         if log.tau is None:
