@@ -156,7 +156,8 @@ class Identification:
 
     - ``robot``: the prior robot with the identified parameters;
     - ``prior``: the robot passed in;
-    - ``parameters``: one :class:`~brachiation.identification.ParameterRow` per parameter (``print`` shows the table);
+    - ``parameters``: one :class:`~brachiation.identification.ParameterRow` per parameter
+      (``print`` shows the table);
     - ``residual_rms`` ``(n,)``: RMS of ``τ − Y·π`` per joint over the fitted samples, N·m
       (the passive joints' entries: their zero torque's misfit);
     - ``base``: the identifiable combinations of dependent parameters, as text;
@@ -226,7 +227,8 @@ class Identification:
         each, the identified robot and the prior are simulated (the core's RK4, the log's step)
         from the measured state (Savitzky–Golay positions and speeds at the start) with the
         measured torques, and the RMS over the horizon of the angle error against the logged
-        positions is taken per joint. Returns the medians over windows (:class:`~brachiation.identification.Validation`).
+        positions is taken per joint. Returns the medians over windows
+        (:class:`~brachiation.identification.Validation`).
         """
         log.check(self.robot)
         if log.tau is None:
@@ -293,8 +295,9 @@ def _stack(robot: Robot, logs: list[Log], window: float, order: int):
 
 
 def _base_set(r: np.ndarray, order: list[int], rtol: float) -> list[int]:
-    """Columns of the upper-triangular ``r`` (unit-norm columns) entering the base set, tried in
-    ``order``: by modified Gram–Schmidt (twice, for accuracy) against those accepted."""
+    """Columns of ``r`` (a square root of the scaled Gram matrix: unit-norm columns) entering
+    the base set, tried in ``order``: by modified Gram–Schmidt (twice, for accuracy) against
+    those accepted."""
     basis: list[np.ndarray] = []
     chosen = []
     for c in order:
@@ -326,6 +329,24 @@ def _bounds_ok(pi: np.ndarray, pi0: np.ndarray, n: int) -> np.ndarray:
     return np.asarray(out)
 
 
+def _bounds_jac(pi: np.ndarray, pi0: np.ndarray, n: int) -> np.ndarray:
+    """∂ :func:`_bounds_ok` / ∂π, (2n, len(π))."""
+    jac = np.zeros((2 * n, len(pi)))
+    for i in range(n):
+        m, hx, hy, inertia = pi[4 * i : 4 * i + 4]
+        m0, hx0, hy0, i0 = pi0[4 * i : 4 * i + 4]
+        ic0 = i0 - (hx0 * hx0 + hy0 * hy0) / m0
+        d = ic0 * m0
+        jac[2 * i, 4 * i] = 1.0 / m0
+        jac[2 * i + 1, 4 * i : 4 * i + 4] = [
+            (inertia - MIN_INERTIA_FRACTION * ic0) / d,
+            -2 * hx / d,
+            -2 * hy / d,
+            m / d,
+        ]
+    return jac
+
+
 def _physical(pi, pi0, base, dependent, coupling, n):
     """``pi`` moved along the directions the logs cannot see (the dependent parameters, with
     the base ones compensating so that every base combination keeps its value) to the
@@ -347,14 +368,32 @@ def _physical(pi, pi0, base, dependent, coupling, n):
             out[base] = pi[base] - coupling @ dz
             return out
 
-        cons = [{"type": "ineq", "fun": lambda z: _bounds_ok(at(z), pi0, n)}]
-        cons += [{"type": "ineq", "fun": (lambda z, k=k: z[k])} for k in nonneg]
+        # π(z) = π + E (z − z₀): E maps the dependent parameters' changes to all parameters.
+        e = np.zeros((len(pi), len(dependent)))
+        e[dependent, np.arange(len(dependent))] = 1.0
+        e[base] = -coupling
+        eye = np.eye(len(dependent))
+        cons = [
+            {
+                "type": "ineq",
+                "fun": lambda z: _bounds_ok(at(z), pi0, n),
+                "jac": lambda z: _bounds_jac(at(z), pi0, n) @ e,
+            }
+        ]
+        cons += [
+            {"type": "ineq", "fun": (lambda z, k=k: z[k]), "jac": (lambda z, k=k: eye[k])}
+            for k in nonneg
+        ]
         joint_base = [b for b in base if b >= 4 * n]
         if joint_base:
-            cons.append({"type": "ineq", "fun": lambda z: at(z)[joint_base]})
+            cons.append(
+                {"type": "ineq", "fun": lambda z: at(z)[joint_base], "jac": lambda z: e[joint_base]}
+            )
+        z0 = pi0[dependent]
         sol = minimize(
-            lambda z: float(np.sum(((z - pi0[dependent]) / ref) ** 2)),
-            pi0[dependent],
+            lambda z: float(np.sum(((z - z0) / ref) ** 2)),
+            z0,
+            jac=lambda z: 2 * (z - z0) / ref**2,
             constraints=cons,
             method="SLSQP",
             options={"maxiter": 200, "ftol": 1e-12},
@@ -433,11 +472,19 @@ def identify(
         excited = scale > UNEXCITED_RTOL * scale.max()
         scale[~excited] = 1.0
         a = a / scale
-        # R of [A | b] gives R, Qᵀb and the part of b outside A's span without forming Q.
+        # A square root R of the Gram matrix (RᵀR = AᵀA, from its eigenvectors: exact
+        # dependencies make it singular) stands in for A: ‖Rx − r_b‖² = ‖Ax − b‖² − `outside`.
+        # One BLAS product over the samples instead of a QR of the tall matrix (5× faster).
         pf = a.shape[1]
-        r_aug = np.linalg.qr(np.column_stack([a, b]), mode="r")
-        r_, qb = r_aug[:pf, :pf], r_aug[:pf, pf]
-        outside = float(r_aug[pf, pf] ** 2) if r_aug.shape[0] > pf else 0.0
+        g = a.T @ a
+        gab = a.T @ b
+        lam, vec = np.linalg.eigh(g)
+        lam = np.maximum(lam, 0.0)
+        keep = lam > 1e-14 * lam.max()
+        r_ = np.sqrt(lam)[:, None] * vec.T
+        qb = np.zeros(pf)
+        qb[keep] = (vec.T @ gab)[keep] / np.sqrt(lam[keep])
+        outside = max(float(b @ b - qb @ qb), 0.0)
         order_ = sorted(
             [j for j in range(len(free)) if excited[j]],
             key=lambda j: (rank_of[_kind(names[free[j]])], free[j]),
