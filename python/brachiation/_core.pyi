@@ -347,7 +347,7 @@ class Robot:
     def parameter_names(self) -> list[str]:
         """Names of the 7n dynamic parameters, in the order of ``parameters()``: per link
         ``m_i`` (kg), ``mcx_i``, ``mcy_i`` (first moment m·c in link i's frame, kg·m), ``I_i``
-        (inertia about joint i, I_c + m·|c|², kg·m²); then ``armature_i`` (kg·m²),
+        (inertia about joint i, ``I_c + m·|c|²``, kg·m²); then ``armature_i`` (kg·m²),
         ``damping_i`` (N·m·s/rad), ``friction_i`` (Coulomb, N·m) per joint; i counts from 1.
         """
 
@@ -356,7 +356,7 @@ class Robot:
 
     def with_parameters(self, pi: ArrayLike) -> Robot:
         """The same robot (placements, tip, limits, actuation, plane kept) with the dynamic
-        parameters ``pi`` (7n,): COM = (mcx, mcy)/m, inertia about the COM = I − m·|COM|².
+        parameters ``pi`` (7n,): COM ``c = (mcx, mcy)/m``, inertia about the COM ``I − m·|c|²``.
 
         Raises:
             ParameterError: a mass ≤ 0, an inertia about the COM ≤ 0, negative armature,
