@@ -49,6 +49,7 @@ API_GROUPS: dict[str, list[str]] = {
     "Tracking": ["track", "Run", "Push", "Pulse", "MPC", "TVLQR", "PDFeedforward", "OpenLoop"],
     "Real sensors and motors": ["Sensors", "Actuators"],
     "Re-planning": ["Replanner", "Replan", "MonitorSettings"],
+    "Logs and identification": ["Log", "identify", "Identification"],
     "Catching the bar and ladders": ["Bar", "Catch", "traverse", "ladder", "Traversal"],
     "Replay pages and other simulators": ["write_html", "replay_in_mujoco"],
     "Errors": [
@@ -61,6 +62,7 @@ API_GROUPS: dict[str, list[str]] = {
         "FileFormatError",
         "PlanFileError",
         "RunFileError",
+        "LogError",
         "ConfigError",
         "MissingDependencyError",
         "StateError",
@@ -68,6 +70,7 @@ API_GROUPS: dict[str, list[str]] = {
         "SolverError",
         "PlanningError",
         "TraversalError",
+        "IdentificationError",
     ],
 }
 
