@@ -53,7 +53,10 @@ def paper_logs(paper_truth):
         ([-2.2, 0.3, -1.3, 0.2], (0.7, 0.05)),
         ([-2.35, 0.0, -1.55, 0.0], (0.6, -0.05)),
     ]:
-        plan = br.plan(paper_truth, np.array(q0), target=target)
+        # The paper's transcription: these are the logs the tolerances below were measured on.
+        # The default (trapezoidal) plans of the same swings excite the chain less well: worst
+        # inertial error 6.3 % (mcx_4) and armature_2 fitted at its bound 0 (the guide says so).
+        plan = br.plan(paper_truth, np.array(q0), target=target, method="paper")
         run = br.track(paper_truth, plan, controller=br.MPC(paper_truth))
         exact = br.Log.from_run(run)
         logs.append(measured(exact.t, exact.q, exact.tau, rng))

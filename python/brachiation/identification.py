@@ -398,7 +398,8 @@ def _physical(pi, pi0, base, dependent, coupling, n):
             method="SLSQP",
             options={"maxiter": 200, "ftol": 1e-12},
         )
-        cand = at(sol.x)
+        # A dependent parameter SLSQP left within rounding of its prior keeps the prior exactly.
+        cand = at(np.where(np.abs(sol.x - z0) <= 1e-9 * ref, z0, sol.x))
         if (_bounds_ok(cand, pi0, n) >= -1e-9).all():
             return cand, []
     projected = []
