@@ -30,6 +30,7 @@ pub mod kinematics;
 pub mod linear;
 pub mod model;
 pub mod mpc;
+pub mod ocp;
 pub mod plant;
 pub mod scene;
 

@@ -45,6 +45,24 @@ impl Robot {
         self.linearize_with(q, qd, tau, ws, a, b, qdd)
     }
 
+    /// [`Robot::linearize_into`] that also returns the accelerations `q̈ = f(x, u)` (n) it
+    /// computes on the way (the optimal-control solver needs both at every RK4 stage).
+    /// Unchecked lengths of `q`, `qd`, `tau`, `qdd`: the caller sized them.
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) fn linearize_qdd_into(
+        &self,
+        q: &[f64],
+        qd: &[f64],
+        tau: &[f64],
+        ws: &mut Workspace,
+        a: &mut DMatrix<f64>,
+        b: &mut DMatrix<f64>,
+        qdd: &mut [f64],
+    ) -> Result<()> {
+        self.check_ws(ws)?;
+        self.linearize_with(q, qd, tau, ws, a, b, qdd)
+    }
+
     #[allow(clippy::too_many_arguments)]
     fn linearize_with(
         &self,
