@@ -1,6 +1,6 @@
 //! Exact continuous-time Jacobians of the forward dynamics, by differentiating the closed form.
 
-use nalgebra::{Cholesky, DMatrix, Dyn};
+use nalgebra::DMatrix;
 
 use super::Workspace;
 use crate::error::{Error, Result};
@@ -138,18 +138,16 @@ impl Robot {
             }
         }
         self.fill_mass_theta(ws);
-        let m = std::mem::replace(&mut ws.m, DMatrix::zeros(0, 0));
-        let chol = match Cholesky::<f64, Dyn>::new(m) {
-            Some(c) => c,
-            None => {
-                ws.m = DMatrix::zeros(n, n);
-                return Err(Error::SingularMassMatrix);
-            }
-        };
-        chol.solve_mut(&mut ws.d_theta);
-        chol.solve_mut(&mut ws.d_thetad);
-        chol.solve_mut(&mut ws.bmat);
-        ws.m = chol.unpack_dirty();
+        // One LDLᵀ of M_θ, then the 2n + nu right-hand sides: plain loops on the column-major
+        // buffers (nalgebra's generic triangular solves took a third of an RK4-step Jacobian).
+        if ldlt_in_place(ws.m.as_mut_slice(), n).is_none() {
+            return Err(Error::SingularMassMatrix);
+        }
+        let nu = self.nu();
+        let factor = ws.m.as_slice();
+        ldlt_solve_cols(factor, n, ws.d_theta.as_mut_slice(), n);
+        ldlt_solve_cols(factor, n, ws.d_thetad.as_mut_slice(), n);
+        ldlt_solve_cols(factor, n, ws.bmat.as_mut_slice(), nu);
         a.fill(0.0);
         b.fill(0.0);
         for i in 0..n {
@@ -183,5 +181,87 @@ impl Robot {
         let mut b = DMatrix::zeros(2 * n, self.nu());
         self.linearize_into(q, qd, tau, &mut ws, &mut a, &mut b)?;
         Ok((a, b))
+    }
+}
+
+/// LDLᵀ of the symmetric positive definite `n×n` column-major `m` in place: the unit lower
+/// factor below the diagonal, `D` on it (only the lower triangle is read). `None` if a pivot
+/// is not positive (only with a non-finite state).
+fn ldlt_in_place(m: &mut [f64], n: usize) -> Option<()> {
+    for j in 0..n {
+        let mut d = m[j * n + j];
+        for k in 0..j {
+            let l = m[k * n + j];
+            d -= l * l * m[k * n + k];
+        }
+        if !(d.is_finite() && d > 0.0) {
+            return None;
+        }
+        m[j * n + j] = d;
+        for i in j + 1..n {
+            let mut x = m[j * n + i];
+            for k in 0..j {
+                x -= m[k * n + i] * m[k * n + j] * m[k * n + k];
+            }
+            m[j * n + i] = x / d;
+        }
+    }
+    Some(())
+}
+
+/// Solves `L D Lᵀ X = B` in place for the `cols` columns of the column-major `B` (n rows).
+fn ldlt_solve_cols(f: &[f64], n: usize, b: &mut [f64], cols: usize) {
+    macro_rules! fixed {
+        ($($k:literal)*) => {
+            match n {
+                $($k => return ldlt_solve_cols_fixed::<$k>(f, b, cols),)*
+                _ => {}
+            }
+        };
+    }
+    fixed!(2 3 4 5 6 7 8);
+    for c in 0..cols {
+        let x = &mut b[c * n..(c + 1) * n];
+        for i in 0..n {
+            let mut s = x[i];
+            for k in 0..i {
+                s -= f[k * n + i] * x[k];
+            }
+            x[i] = s;
+        }
+        for i in 0..n {
+            x[i] /= f[i * n + i];
+        }
+        for i in (0..n).rev() {
+            let mut s = x[i];
+            for k in i + 1..n {
+                s -= f[i * n + k] * x[k];
+            }
+            x[i] = s;
+        }
+    }
+}
+
+/// [`ldlt_solve_cols`] with the size known at compile time (unrolled, no bounds checks).
+#[inline]
+fn ldlt_solve_cols_fixed<const N: usize>(f: &[f64], b: &mut [f64], cols: usize) {
+    let f = &f[..N * N];
+    for x in b.chunks_exact_mut(N).take(cols) {
+        let mut y = [0.0; N];
+        y.copy_from_slice(x);
+        for i in 0..N {
+            for k in 0..i {
+                y[i] -= f[k * N + i] * y[k];
+            }
+        }
+        for i in 0..N {
+            y[i] /= f[i * N + i];
+        }
+        for i in (0..N).rev() {
+            for k in i + 1..N {
+                y[i] -= f[i * N + k] * y[k];
+            }
+        }
+        x.copy_from_slice(&y);
     }
 }
