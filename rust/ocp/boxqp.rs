@@ -79,16 +79,14 @@ impl BoxQp {
     pub(crate) fn solve_free(&self, r: &mut [f64]) {
         let f = self.idx.len();
         for a in 0..f {
-            let mut s = r[a];
-            for k in 0..a {
-                s -= self.chol[a * f + k] * r[k];
-            }
+            let row = &self.chol[a * f..a * f + a];
+            let s: f64 = r[a] - row.iter().zip(&r[..a]).map(|(l, x)| l * x).sum::<f64>();
             r[a] = s / self.chol[a * f + a];
         }
         for a in (0..f).rev() {
             let mut s = r[a];
-            for k in a + 1..f {
-                s -= self.chol[k * f + a] * r[k];
+            for (k, rk) in r.iter().enumerate().take(f).skip(a + 1) {
+                s -= self.chol[k * f + a] * rk;
             }
             r[a] = s / self.chol[a * f + a];
         }

@@ -1,6 +1,6 @@
 //! Box-FDDP inner solver and the augmented-Lagrangian outer loop (see the module docs).
 
-use nalgebra::{DMatrix, DVector, DVectorView};
+use nalgebra::{DMatrix, DVector};
 
 use super::boxqp::BoxQp;
 use super::problem::{Solution, SolverSettings, Status, SwingProblem, SwingTime};
@@ -8,6 +8,7 @@ use super::step::StepJacobian;
 use crate::collision::{capsule_disc, link_disc_gradient};
 use crate::error::{check_finite, Error, Result};
 use crate::integrate::Rk4;
+use crate::linear::small::{gemm_nn, gemv_t_acc};
 use crate::model::Robot;
 
 /// Weight of the dynamics gaps `Σ‖d_k‖₁` in the line-search merit while the trajectory is not
@@ -404,7 +405,14 @@ impl Work {
                 self.feasible = true;
             }
         }
-        let mut mu = s.penalty_init;
+        let mut mu = if warm.is_some() {
+            s.penalty_init_warm
+        } else {
+            s.penalty_init
+        };
+        if warm.is_some() {
+            self.estimate_duals(p, h, mu)?;
+        }
         let mut iterations = 0;
         let mut outer = 0;
         let mut prev_violation = f64::INFINITY;
@@ -546,10 +554,10 @@ impl Work {
             deriv.then_some(&mut self.term_jac[..]),
         );
         let mut v = 0.0;
-        for i in 0..4 {
-            v += self.lam_eq[i] * c[i] + 0.5 * mu * c[i] * c[i];
+        for (i, &ci) in c.iter().enumerate() {
+            v += self.lam_eq[i] * ci + 0.5 * mu * ci * ci;
             if deriv {
-                let t = self.lam_eq[i] + mu * c[i];
+                let t = self.lam_eq[i] + mu * ci;
                 let row = &self.term_jac[i * nx..(i + 1) * nx];
                 for a in 0..nx {
                     self.lx[big_n][a] += t * row[a];
@@ -659,8 +667,8 @@ impl Work {
             // V'_x + V'_xx d_k: the value gradient at the end of a gap (FDDP).
             self.vxp.copy_from(&self.vx);
             if !self.feasible {
-                let gap = DVectorView::from_slice(&self.gaps[k * nx..(k + 1) * nx], nx);
-                self.vxp.gemv(1.0, &self.vxx, &gap, 1.0);
+                let gap = &self.gaps[k * nx..(k + 1) * nx];
+                gemv_acc(nx, nx, self.vxx.as_slice(), gap, self.vxp.as_mut_slice());
             }
             let u = &self.us[k * nu..(k + 1) * nu];
             for a in 0..nu {
@@ -669,23 +677,51 @@ impl Work {
                     self.quu[(a, b)] = 2.0 * p.r1[a * nu + b];
                 }
             }
+            // Column-major slice kernels: nalgebra's generic gemm on these 8×8 blocks cost
+            // three times as much.
+            let (fx, fu) = (self.fx[k].as_slice(), self.fu[k].as_slice());
+            let vxx = self.vxx.as_slice();
             self.qx.copy_from(&self.lx[k]);
-            self.qx.gemv_tr(1.0, &self.fx[k], &self.vxp, 1.0);
-            self.qu.gemv_tr(1.0, &self.fu[k], &self.vxp, 1.0);
-            self.va.gemm(1.0, &self.vxx, &self.fx[k], 0.0);
-            self.vb.gemm(1.0, &self.vxx, &self.fu[k], 0.0);
+            gemv_t_acc(nx, nx, fx, self.vxp.as_slice(), self.qx.as_mut_slice());
+            gemv_t_acc(nx, nu, fu, self.vxp.as_slice(), self.qu.as_mut_slice());
+            gemm_nn(nx, nx, nx, vxx, fx, 0.0, self.va.as_mut_slice(), nx);
+            gemm_nn(nx, nx, nu, vxx, fu, 0.0, self.vb.as_mut_slice(), nx);
             self.qxx.copy_from(&self.lxx[k]);
-            self.qxx.gemm_tr(1.0, &self.fx[k], &self.va, 1.0);
-            self.quu.gemm_tr(1.0, &self.fu[k], &self.vb, 1.0);
-            self.qux.gemm_tr(1.0, &self.fu[k], &self.va, 0.0);
-            for a in 0..nu {
+            gemm_tn(
+                nx,
+                nx,
+                nx,
+                fx,
+                self.va.as_slice(),
+                1.0,
+                self.qxx.as_mut_slice(),
+            );
+            gemm_tn(
+                nx,
+                nu,
+                nu,
+                fu,
+                self.vb.as_slice(),
+                1.0,
+                self.quu.as_mut_slice(),
+            );
+            gemm_tn(
+                nx,
+                nu,
+                nx,
+                fu,
+                self.va.as_slice(),
+                0.0,
+                self.qux.as_mut_slice(),
+            );
+            for (a, &ua) in u.iter().enumerate() {
                 for b in 0..nu {
                     self.h_row[a * nu + b] = 0.5 * (self.quu[(a, b)] + self.quu[(b, a)])
                         + if a == b { reg } else { 0.0 };
                 }
                 self.g_row[a] = self.qu[a];
-                self.lo[a] = -p.torque_limits[a] - u[a];
-                self.hi[a] = p.torque_limits[a] - u[a];
+                self.lo[a] = -p.torque_limits[a] - ua;
+                self.hi[a] = p.torque_limits[a] - ua;
                 self.du[a] = self.kff[k * nu + a];
             }
             if self
@@ -708,20 +744,31 @@ impl Work {
                     kfb[(i, j)] = -self.rhs[a];
                 }
             }
-            let kvec = DVectorView::from_slice(&self.kff[k * nu..(k + 1) * nu], nu);
             // V_x = Q_x + Kᵀ(Q_uu k + Q_u) + Q_uxᵀ k;  V_xx = Q_xx + Kᵀ(Q_uu K + Q_ux) + Q_uxᵀ K.
+            let kvec = &self.kff[k * nu..(k + 1) * nu];
+            let (quu, qux, kfb) = (self.quu.as_slice(), self.qux.as_slice(), kfb.as_slice());
             self.tmp_u.copy_from(&self.qu);
-            self.tmp_u.gemv(1.0, &self.quu, &kvec, 1.0);
-            d1 += kvec.dot(&self.qu);
-            d2 += 0.5 * (self.tmp_u.dot(&kvec) - kvec.dot(&self.qu));
+            gemv_acc(nu, nu, quu, kvec, self.tmp_u.as_mut_slice());
+            let k_qu: f64 = kvec.iter().zip(self.qu.iter()).map(|(a, b)| a * b).sum();
+            let k_tmp: f64 = kvec.iter().zip(self.tmp_u.iter()).map(|(a, b)| a * b).sum();
+            d1 += k_qu;
+            d2 += 0.5 * (k_tmp - k_qu);
             self.vx.copy_from(&self.qx);
-            self.vx.gemv_tr(1.0, kfb, &self.tmp_u, 1.0);
-            self.vx.gemv_tr(1.0, &self.qux, &kvec, 1.0);
+            gemv_t_acc(nu, nx, kfb, self.tmp_u.as_slice(), self.vx.as_mut_slice());
+            gemv_t_acc(nu, nx, qux, kvec, self.vx.as_mut_slice());
             self.tmp_ux.copy_from(&self.qux);
-            self.tmp_ux.gemm(1.0, &self.quu, kfb, 1.0);
+            gemm_nn(nu, nu, nx, quu, kfb, 1.0, self.tmp_ux.as_mut_slice(), nu);
             self.vxx.copy_from(&self.qxx);
-            self.vxx.gemm_tr(1.0, kfb, &self.tmp_ux, 1.0);
-            self.vxx.gemm_tr(1.0, &self.qux, kfb, 1.0);
+            gemm_tn(
+                nu,
+                nx,
+                nx,
+                kfb,
+                self.tmp_ux.as_slice(),
+                1.0,
+                self.vxx.as_mut_slice(),
+            );
+            gemm_tn(nu, nx, nx, qux, kfb, 1.0, self.vxx.as_mut_slice());
             for a in 0..nx {
                 for b in 0..a {
                     let s = 0.5 * (self.vxx[(a, b)] + self.vxx[(b, a)]);
@@ -753,8 +800,8 @@ impl Work {
             self.rk4
                 .step(p.robot, next, &self.us_try[k * nu..(k + 1) * nu], None, h)?;
             if !self.feasible {
-                for j in 0..nx {
-                    next[j] -= (1.0 - alpha) * self.gaps[k * nx + j];
+                for (xj, dj) in next.iter_mut().zip(&self.gaps[k * nx..(k + 1) * nx]) {
+                    *xj -= (1.0 - alpha) * dj;
                 }
             }
             check_finite("trajectory", next)?;
@@ -783,7 +830,7 @@ impl Work {
         let mut reg = REG_MIN;
         let mut cost = self.al_cost(p, mu, false)?;
         self.kff.fill(0.0);
-        for _ in 0..MAX_INNER {
+        for it in 0..MAX_INNER {
             if *iterations >= budget {
                 return Ok(());
             }
@@ -800,7 +847,9 @@ impl Work {
                     }
                 }
             };
-            if self.feasible && -d1 <= s.tol_stationarity * (1.0 + cost.abs()) {
+            // Always one step after a multiplier update: a stationary point of the last
+            // Lagrangian is not one of this one.
+            if it > 0 && self.feasible && -d1 <= s.tol_stationarity * (1.0 + cost.abs()) {
                 return Ok(());
             }
             let merit = cost + GAP_WEIGHT * self.gap_norm();
@@ -893,6 +942,72 @@ impl Work {
         Ok(())
     }
 
+    /// First-order estimate of the terminal multipliers of a warm start: with the costates
+    /// `p_N = ℓ_x,N + C_xᵀλ`, `p_k = ℓ_x,k + F_xᵀ p_{k+1}` (affine in λ), the λ that minimises
+    /// `Σ_k ‖ℓ_u,k + F_uᵀ p_{k+1}‖²` over the torques inside their box (stationarity of the
+    /// Lagrangian). At a KKT point it is the exact multiplier; from the rest of a plan it saves
+    /// the outer iterations that `λ ← λ + μc` needs to build it up from zero.
+    fn estimate_duals(&mut self, p: &SwingProblem<'_>, h: f64, mu: f64) -> Result<()> {
+        let (n, nu, big_n) = (self.n, self.nu, self.big_n);
+        let nx = 2 * n;
+        self.linearize(p, h, mu)?;
+        // ℓ_x,N without the terminal penalty term μ C_xᵀ c that `linearize` added (λ = 0).
+        let c = terminal(
+            p.robot,
+            &self.xs[big_n * nx..],
+            p.target,
+            Some(&mut self.term_jac[..]),
+        );
+        for (i, ci) in c.iter().enumerate() {
+            for a in 0..nx {
+                self.lx[big_n][a] -= mu * ci * self.term_jac[i * nx + a];
+            }
+        }
+        let mut a_vec = self.lx[big_n].clone();
+        let mut g = DMatrix::from_fn(nx, 4, |r, i| self.term_jac[i * nx + r]);
+        let mut a_prev = DVector::zeros(nx);
+        let mut g_prev = DMatrix::zeros(nx, 4);
+        let mut m_k = DMatrix::zeros(nu, 4);
+        let mut r_k = DVector::zeros(nu);
+        let mut normal = nalgebra::Matrix4::<f64>::zeros();
+        let mut rhs = nalgebra::Vector4::<f64>::zeros();
+        for k in (0..big_n).rev() {
+            let u = &self.us[k * nu..(k + 1) * nu];
+            m_k.gemm_tr(1.0, &self.fu[k], &g, 0.0);
+            for a in 0..nu {
+                r_k[a] = (0..nu).map(|b| 2.0 * p.r1[a * nu + b] * u[b]).sum();
+            }
+            r_k.gemv_tr(1.0, &self.fu[k], &a_vec, 1.0);
+            for a in 0..nu {
+                if u[a].abs() >= p.torque_limits[a] * (1.0 - 1e-9) {
+                    continue;
+                }
+                for i in 0..4 {
+                    rhs[i] -= m_k[(a, i)] * r_k[a];
+                    for j in 0..4 {
+                        normal[(i, j)] += m_k[(a, i)] * m_k[(a, j)];
+                    }
+                }
+            }
+            a_prev.copy_from(&self.lx[k]);
+            a_prev.gemv_tr(1.0, &self.fx[k], &a_vec, 1.0);
+            g_prev.gemm_tr(1.0, &self.fx[k], &g, 0.0);
+            std::mem::swap(&mut a_vec, &mut a_prev);
+            std::mem::swap(&mut g, &mut g_prev);
+        }
+        let ridge = 1e-12 * (normal.trace() + 1e-300);
+        for i in 0..4 {
+            normal[(i, i)] += ridge;
+        }
+        if let Some(chol) = normal.cholesky() {
+            let lam = chol.solve(&rhs);
+            if lam.iter().all(|v| v.is_finite()) {
+                self.lam_eq = [lam[0], lam[1], lam[2], lam[3]];
+            }
+        }
+        Ok(())
+    }
+
     /// `λ ← max(0, λ + μ g)` for the inequalities, `λ ← λ + μ c` for the terminal equalities.
     fn update_duals(&mut self, p: &SwingProblem<'_>, mu: f64) -> Result<()> {
         let nx = 2 * self.n;
@@ -908,8 +1023,8 @@ impl Work {
             r?;
         }
         let c = terminal(p.robot, &self.xs[self.big_n * nx..], p.target, None);
-        for i in 0..4 {
-            self.lam_eq[i] += mu * c[i];
+        for (l, ci) in self.lam_eq.iter_mut().zip(c) {
+            *l += mu * ci;
         }
         Ok(())
     }
@@ -927,6 +1042,31 @@ fn quad(m: &[f64], v: &[f64]) -> f64 {
         s += v[a] * r;
     }
     s
+}
+
+/// `c = β·c + aᵀ·b` (column-major): `a` is k×m, `b` is k×p, `c` is m×p.
+#[inline]
+fn gemm_tn(k: usize, m: usize, p: usize, a: &[f64], b: &[f64], beta: f64, c: &mut [f64]) {
+    for j in 0..p {
+        let bj = &b[j * k..(j + 1) * k];
+        for i in 0..m {
+            let ai = &a[i * k..(i + 1) * k];
+            let s: f64 = ai.iter().zip(bj).map(|(x, y)| x * y).sum();
+            let cij = &mut c[i + j * m];
+            *cij = if beta == 0.0 { s } else { beta * *cij + s };
+        }
+    }
+}
+
+/// `y += a·x` (column-major `a`, m×k).
+#[inline]
+fn gemv_acc(m: usize, k: usize, a: &[f64], x: &[f64], y: &mut [f64]) {
+    for (l, &xl) in x.iter().enumerate().take(k) {
+        let al = &a[l * m..(l + 1) * m];
+        for (yi, ai) in y.iter_mut().zip(al) {
+            *yi += ai * xl;
+        }
+    }
 }
 
 #[cfg(test)]

@@ -239,7 +239,7 @@ fn positive_definite(m: &[f64], n: usize) -> bool {
                 s -= l[a * n + k] * l[b * n + k];
             }
             if a == b {
-                if !(s > 0.0) {
+                if s.is_nan() || s <= 0.0 {
                     return false;
                 }
                 l[a * n + a] = s.sqrt();
@@ -264,8 +264,10 @@ pub struct SolverSettings {
     pub max_iterations: usize,
     /// Augmented-Lagrangian outer iterations (multiplier updates) at most.
     pub max_outer: usize,
-    /// Initial penalty `μ₀`.
+    /// Initial penalty `μ₀` of a cold solve.
     pub penalty_init: f64,
+    /// Initial penalty of a warm solve (its terminal multipliers are estimated first).
+    pub penalty_init_warm: f64,
     /// Penalty growth factor when the violation did not fall below a quarter of the last one.
     pub penalty_growth: f64,
     /// Largest penalty: the problem is reported `Infeasible` once `μ` would exceed it.
@@ -278,12 +280,13 @@ impl Default for SolverSettings {
     fn default() -> Self {
         SolverSettings {
             tol_constraint: 1e-6,
-            tol_stationarity: 1e-8,
+            tol_stationarity: 1e-6,
             max_iterations: 500,
             max_outer: 30,
-            penalty_init: 10.0,
+            penalty_init: 1e5,
+            penalty_init_warm: 1e6,
             penalty_growth: 10.0,
-            penalty_max: 1e10,
+            penalty_max: 1e12,
             tol_time: 0.01,
         }
     }
@@ -296,6 +299,7 @@ impl SolverSettings {
             ("tol_constraint", self.tol_constraint),
             ("tol_stationarity", self.tol_stationarity),
             ("penalty_init", self.penalty_init),
+            ("penalty_init_warm", self.penalty_init_warm),
             ("penalty_max", self.penalty_max),
             ("tol_time", self.tol_time),
         ] {

@@ -72,7 +72,6 @@ impl StepJacobian {
         fu: &mut DMatrix<f64>,
     ) -> Result<()> {
         let n = self.n;
-        let nx = 2 * n;
         fx.fill_with_identity();
         fu.fill(0.0);
         self.px.fill_with_identity();
@@ -81,15 +80,15 @@ impl StepJacobian {
         x_next.copy_from_slice(x);
         for i in 0..4 {
             let c = C[i] * h;
-            for j in 0..nx {
-                self.xt[j] = x[j] + c * self.k[j];
+            for ((xt, xj), kj) in self.xt.iter_mut().zip(x).zip(&self.k) {
+                *xt = xj + c * kj;
             }
             let (q, qd) = self.xt.split_at(n);
             let (kq, kv) = self.k.split_at_mut(n);
             robot.linearize_qdd_into(q, qd, u, &mut self.ws, &mut self.a, &mut self.b, kv)?;
             kq.copy_from_slice(qd);
-            for j in 0..nx {
-                x_next[j] += h / 6.0 * W[i] * self.k[j];
+            for (xn, kj) in x_next.iter_mut().zip(&self.k) {
+                *xn += h / 6.0 * W[i] * kj;
             }
             // k_x = A p_x, k_u = A p_u + B, using A's [[0, I], [·, ·]] rows.
             lower_times(n, &self.a, &self.px, &mut self.kx);
@@ -110,19 +109,34 @@ impl StepJacobian {
     }
 }
 
-/// `out = A m` for `A = [[0, I], [A_q, A_v]]` (2n×2n) and `m` (2n×c).
+/// `out = A m` for `A = [[0, I], [A_q, A_v]]` (2n×2n) and `m` (2n×c), on the column-major
+/// buffers.
 fn lower_times(n: usize, a: &DMatrix<f64>, m: &DMatrix<f64>, out: &mut DMatrix<f64>) {
-    let c = m.ncols();
-    for j in 0..c {
-        for i in 0..n {
-            out[(i, j)] = m[(n + i, j)];
-        }
-        for i in 0..n {
-            let mut s = 0.0;
-            for l in 0..2 * n {
-                s += a[(n + i, l)] * m[(l, j)];
+    macro_rules! fixed {
+        ($($k:literal)*) => {
+            match n {
+                $($k => return lower_times_fixed::<$k>(a.as_slice(), m.as_slice(), out.as_mut_slice()),)*
+                _ => {}
             }
-            out[(n + i, j)] = s;
+        };
+    }
+    fixed!(2 3 4 5 6 7 8);
+    let nx = 2 * n;
+    let c = m.ncols();
+    let (a, m, out) = (a.as_slice(), m.as_slice(), out.as_mut_slice());
+    for j in 0..c {
+        let mj = &m[j * nx..(j + 1) * nx];
+        let oj = &mut out[j * nx..(j + 1) * nx];
+        oj[..n].copy_from_slice(&mj[n..]);
+        let (_, low) = oj.split_at_mut(n);
+        low.fill(0.0);
+        for (l, &ml) in mj.iter().enumerate() {
+            if ml != 0.0 {
+                let al = &a[l * nx + n..(l + 1) * nx];
+                for (o, av) in low.iter_mut().zip(al) {
+                    *o += av * ml;
+                }
+            }
         }
     }
 }
@@ -131,5 +145,24 @@ fn lower_times(n: usize, a: &DMatrix<f64>, m: &DMatrix<f64>, out: &mut DMatrix<f
 fn add_scaled(dst: &mut DMatrix<f64>, a: f64, src: &DMatrix<f64>) {
     for (d, s) in dst.as_mut_slice().iter_mut().zip(src.as_slice()) {
         *d += a * s;
+    }
+}
+
+/// [`lower_times`] for `n = N` known at compile time; the lower block of `A` is gathered once
+/// into a row-major array so the inner products run on the stack.
+#[inline]
+fn lower_times_fixed<const N: usize>(a: &[f64], m: &[f64], out: &mut [f64]) {
+    // a is 2N×2N column-major: A[N + i, l] = a[l·2N + N + i].
+    for (mj, oj) in m.chunks_exact(2 * N).zip(out.chunks_exact_mut(2 * N)) {
+        let (top, bottom) = oj.split_at_mut(N);
+        top.copy_from_slice(&mj[N..2 * N]);
+        let mut acc = [0.0; N];
+        for (l, &ml) in mj.iter().enumerate() {
+            let al = &a[l * 2 * N + N..l * 2 * N + 2 * N];
+            for i in 0..N {
+                acc[i] += al[i] * ml;
+            }
+        }
+        bottom.copy_from_slice(&acc);
     }
 }

@@ -2,6 +2,7 @@
 //! paper's swing and on general chains, refusals, obstacle clearance and bad input.
 
 use brachiation::model::Link;
+use brachiation::ocp::Solution;
 use brachiation::ocp::{rk4_step_jacobians, Solver, SolverSettings, Status, SwingProblem};
 use brachiation::{Error, Obstacle, Rk4, Robot};
 
@@ -77,6 +78,7 @@ fn check_solution(robot: &Robot, p: &SwingProblem<'_>, sol: &brachiation::ocp::S
     assert!(replay < 1e-9, "re-simulation differs by {replay}");
     let n = robot.n();
     for x in sol.xs.chunks(2 * n).skip(1) {
+        #[allow(clippy::needless_range_loop)]
         for i in 0..n {
             assert!(x[i] >= robot.q_min()[i] - 1e-6 && x[i] <= robot.q_max()[i] + 1e-6);
             assert!(x[n + i].abs() <= robot.qd_max()[i] + 1e-6);
@@ -165,4 +167,293 @@ fn chain(n: usize) -> Robot {
         })
         .collect();
     Robot::from_links(links, [l, 0.0], 0.02, 9.81).unwrap()
+}
+
+#[test]
+fn a_swing_too_short_for_the_torque_limits_is_not_reported_converged() {
+    let robot = Robot::paper();
+    let p = SwingProblem::new(&robot, &x0_of(&Q0), TARGET, 40, 0.25);
+    let sol = Solver::new()
+        .solve(&p, None, &SolverSettings::default())
+        .unwrap();
+    println!(
+        "T = 0.25 s: {:?} after {} iterations, violation {:.3}",
+        sol.status, sol.iterations, sol.max_violation
+    );
+    assert_ne!(sol.status, Status::Converged);
+    assert!(sol.max_violation > 1e-3, "{}", sol.max_violation);
+    // The torques still respect their box: the solver bends the constraints, never the limits.
+    assert!(sol.us.iter().all(|u| u.abs() <= 5.0));
+}
+
+/// Smallest link–obstacle clearance over the knots `k ≥ 1`, m (margin not subtracted).
+fn min_clearance(robot: &Robot, xs: &[f64], obstacles: &[Obstacle]) -> f64 {
+    let n = robot.n();
+    xs.chunks(2 * n)
+        .skip(1)
+        .map(|x| robot.clearance(&x[..n], obstacles).unwrap())
+        .fold(f64::INFINITY, f64::min)
+}
+
+#[test]
+fn an_obstacle_across_the_free_path_is_kept_at_the_margin() {
+    // CONVENTIONS.md's obstacle scenario: target (0.5, 0), a 0.1 m disc at (0.55, −0.2).
+    let robot = Robot::paper();
+    let target = [0.5, 0.0];
+    let obstacles = [Obstacle::new([0.55, -0.2], 0.1).unwrap()];
+    let t = swing_time(&robot, &Q0, target);
+    let free = SwingProblem::new(&robot, &x0_of(&Q0), target, 40, t);
+    let mut solver = Solver::new();
+    let s = SolverSettings::default();
+    let sol_free = solver.solve(&free, None, &s).unwrap();
+    assert_eq!(sol_free.status, Status::Converged);
+    let free_clear = min_clearance(&robot, &sol_free.xs, &obstacles);
+    assert!(
+        free_clear < 0.0,
+        "the unconstrained swing must hit the disc: {free_clear}"
+    );
+    let p = free.clone().with_obstacles(&obstacles);
+    let sol = solver.solve(&p, None, &s).unwrap();
+    println!(
+        "obstacle: {} iterations, {} outer, cost {:.3} (free {:.3}), clearance {:.5} (free {:.4})",
+        sol.iterations,
+        sol.outer_iterations,
+        sol.cost,
+        sol_free.cost,
+        min_clearance(&robot, &sol.xs, &obstacles),
+        free_clear
+    );
+    check_solution(&robot, &p, &sol);
+    let clear = min_clearance(&robot, &sol.xs, &obstacles);
+    assert!(
+        clear >= p.margin - 1e-6,
+        "clearance {clear} below the margin {}",
+        p.margin
+    );
+}
+
+#[test]
+fn general_chains_of_two_and_six_links_converge() {
+    for n in [2, 6] {
+        let robot = chain(n);
+        // Hanging bent toward −x; the bar where the mirrored pose puts the tip (where the
+        // passive swing nearly arrives).
+        let mut q0 = vec![0.0; n];
+        q0[0] = -2.2;
+        q0[n / 2] = -0.6;
+        let tip0 = robot.tip(&q0).unwrap();
+        let target = [-tip0[0], tip0[1]];
+        let t = swing_time(&robot, &q0, target);
+        let p = SwingProblem::new(&robot, &x0_of(&q0), target, 40, t);
+        let sol = Solver::new()
+            .solve(&p, None, &SolverSettings::default())
+            .unwrap();
+        println!(
+            "n = {n}: T = {t:.3} s, {:?}, {} iterations, {} outer, cost {:.3}",
+            sol.status, sol.iterations, sol.outer_iterations, sol.cost
+        );
+        check_solution(&robot, &p, &sol);
+    }
+}
+
+/// The paper's swing solved cold, and a state 0.2 s into it with its joint rates perturbed
+/// (a hit): the problem of the remaining swing and the warm start from the rest of the
+/// solution (shifted by the elapsed knots, its end held).
+fn replan_case(robot: &Robot) -> (Solution, Vec<f64>, Vec<f64>, Vec<f64>, f64) {
+    let t = swing_time(robot, &Q0, TARGET);
+    let p = SwingProblem::new(robot, &x0_of(&Q0), TARGET, 40, t);
+    let full = Solver::new()
+        .solve(&p, None, &SolverSettings::default())
+        .unwrap();
+    let (nx, nu) = (2 * robot.n(), robot.nu());
+    let shift = 8;
+    let mut x0 = full.xs[shift * nx..(shift + 1) * nx].to_vec();
+    x0[4] += 0.5;
+    x0[6] -= 0.3;
+    let mut xs = full.xs[shift * nx..].to_vec();
+    let mut us = full.us[shift * nu..].to_vec();
+    for _ in 0..shift {
+        xs.extend_from_slice(&full.xs[40 * nx..]);
+        us.extend_from_slice(&full.us[39 * nu..]);
+    }
+    let rest = t * (40 - shift) as f64 / 40.0;
+    (full, x0, xs, us, rest)
+}
+
+#[test]
+fn a_warm_replan_of_the_rest_of_the_swing_converges_in_few_iterations() {
+    let robot = Robot::paper();
+    let (_, x0, xs, us, rest) = replan_case(&robot);
+    let p = SwingProblem::new(&robot, &x0, TARGET, 40, rest);
+    let s = SolverSettings::default();
+    let warm = Solver::new().solve(&p, Some((&xs, &us)), &s).unwrap();
+    let cold = Solver::new().solve(&p, None, &s).unwrap();
+    println!(
+        "re-plan: warm {} iterations / {} outer (cost {:.4}), cold {} / {} (cost {:.4})",
+        warm.iterations,
+        warm.outer_iterations,
+        warm.cost,
+        cold.iterations,
+        cold.outer_iterations,
+        cold.cost
+    );
+    check_solution(&robot, &p, &warm);
+    check_solution(&robot, &p, &cold);
+    assert!(
+        (warm.cost - cold.cost).abs() <= 1e-3 * cold.cost,
+        "{} vs {}",
+        warm.cost,
+        cold.cost
+    );
+}
+
+#[test]
+fn free_time_lands_between_its_bounds_at_no_higher_cost_than_the_ends() {
+    let robot = Robot::paper();
+    let t = swing_time(&robot, &Q0, TARGET);
+    let s = SolverSettings::default();
+    let p = SwingProblem::new(&robot, &x0_of(&Q0), TARGET, 40, t).with_free_time(0.8 * t, 1.5 * t);
+    let sol = Solver::new().solve(&p, None, &s).unwrap();
+    println!(
+        "free time: T = {:.3} s (T* = {t:.3}), cost {:.3}, {} iterations",
+        sol.t, sol.cost, sol.iterations
+    );
+    check_solution(&robot, &p, &sol);
+    assert!(sol.t >= 0.8 * t && sol.t <= 1.5 * t);
+    for t_end in [0.8 * t, 1.5 * t] {
+        let fixed = SwingProblem::new(&robot, &x0_of(&Q0), TARGET, 40, t_end);
+        let end = Solver::new().solve(&fixed, None, &s).unwrap();
+        if end.status == Status::Converged {
+            assert!(
+                sol.cost <= end.cost + 1e-6,
+                "{} > {} at T = {t_end}",
+                sol.cost,
+                end.cost
+            );
+        }
+    }
+}
+
+#[test]
+fn bad_inputs_give_typed_errors() {
+    let robot = Robot::paper();
+    let x0 = x0_of(&Q0);
+    let s = SolverSettings::default();
+    let mut solver = Solver::new();
+    let base = SwingProblem::new(&robot, &x0, TARGET, 40, 1.0);
+    let solve = |solver: &mut Solver, p: &SwingProblem<'_>| solver.solve(p, None, &s);
+
+    let mut p = base.clone();
+    p.x0.pop();
+    assert!(matches!(solve(&mut solver, &p), Err(Error::Shape { .. })));
+    let mut p = base.clone();
+    p.x0[2] = f64::NAN;
+    assert!(matches!(
+        solve(&mut solver, &p),
+        Err(Error::NonFinite { .. })
+    ));
+    let mut p = base.clone();
+    p.target = [1.5, 0.3];
+    match solve(&mut solver, &p) {
+        Err(Error::InvalidParameter { field, reason }) => {
+            assert_eq!(field, "target");
+            assert!(reason.contains("unreachable"), "{reason}");
+        }
+        other => panic!("{other:?}"),
+    }
+    let p = base.clone().with_free_time(1.2, 0.8);
+    match solve(&mut solver, &p) {
+        Err(Error::InvalidParameter { field, .. }) => assert_eq!(field, "T_bounds"),
+        other => panic!("{other:?}"),
+    }
+    let mut p = base.clone();
+    p.torque_limits = vec![0.0; 3];
+    match solve(&mut solver, &p) {
+        Err(Error::InvalidParameter { field, reason }) => {
+            assert_eq!(field, "torque_limits");
+            assert!(reason.contains("every limit is 0"), "{reason}");
+        }
+        other => panic!("{other:?}"),
+    }
+    let mut p = base.clone();
+    p.torque_limits = vec![6.0, 1.0, 1.0];
+    assert!(matches!(
+        solve(&mut solver, &p),
+        Err(Error::InvalidParameter { .. })
+    ));
+    for t in [0.0, -1.0, f64::INFINITY] {
+        let p = SwingProblem::new(&robot, &x0, TARGET, 40, t);
+        assert!(
+            matches!(solve(&mut solver, &p), Err(Error::InvalidParameter { .. })),
+            "T = {t}"
+        );
+    }
+    let p = SwingProblem::new(&robot, &x0, TARGET, 1, 1.0);
+    assert!(matches!(
+        solve(&mut solver, &p),
+        Err(Error::InvalidParameter { .. })
+    ));
+    let mut p = base.clone();
+    p.r1[0] = 0.0;
+    assert!(matches!(
+        solve(&mut solver, &p),
+        Err(Error::InvalidParameter { .. })
+    ));
+    let mut p = base.clone();
+    p.q1[1] = 0.5;
+    assert!(matches!(
+        solve(&mut solver, &p),
+        Err(Error::InvalidParameter { .. })
+    ));
+    let mut p = base.clone();
+    p.x0[4] = 20.0; // beyond qd_max = 15 rad/s
+    assert!(matches!(
+        solve(&mut solver, &p),
+        Err(Error::InvalidParameter { .. })
+    ));
+    let p = base.clone().with_obstacles(&[Obstacle {
+        center: [0.8, 0.05],
+        radius: 0.1,
+    }]);
+    match solve(&mut solver, &p) {
+        Err(Error::InvalidParameter { field, .. }) => assert_eq!(field, "target"),
+        other => panic!("{other:?}"),
+    }
+    let p = base.clone().with_obstacles(&[Obstacle {
+        center: [0.3, f64::NAN],
+        radius: 0.1,
+    }]);
+    assert!(matches!(
+        solve(&mut solver, &p),
+        Err(Error::InvalidParameter { .. })
+    ));
+    // Warm starts of the wrong shape or with NaN.
+    let xs = vec![0.0; 41 * 8];
+    let us = vec![0.0; 40 * 3];
+    assert!(matches!(
+        solver.solve(&base, Some((&xs[8..], &us)), &s),
+        Err(Error::Shape { .. })
+    ));
+    assert!(matches!(
+        solver.solve(&base, Some((&xs, &us[3..])), &s),
+        Err(Error::Shape { .. })
+    ));
+    let mut bad = us.clone();
+    bad[5] = f64::NAN;
+    assert!(matches!(
+        solver.solve(&base, Some((&xs, &bad)), &s),
+        Err(Error::NonFinite { .. })
+    ));
+    let bad_settings = SolverSettings {
+        tol_constraint: 0.0,
+        ..SolverSettings::default()
+    };
+    assert!(matches!(
+        solver.solve(&base, None, &bad_settings),
+        Err(Error::InvalidParameter { .. })
+    ));
+    // Step Jacobians: shapes, NaN, step.
+    assert!(rk4_step_jacobians(&robot, &x0[1..], &[0.0; 3], 0.01).is_err());
+    assert!(rk4_step_jacobians(&robot, &x0, &[0.0; 2], 0.01).is_err());
+    assert!(rk4_step_jacobians(&robot, &x0, &[0.0; 3], -0.01).is_err());
 }
