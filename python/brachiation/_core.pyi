@@ -55,6 +55,8 @@ __all__ = [
     "ShapeError",
     "SolverError",
     "StateError",
+    "SwingSolution",
+    "SwingSolver",
     "TVLQRSettings",
     "Trigger",
     "TvlqrCore",
@@ -1517,3 +1519,99 @@ class Grasp:
     @property
     def reason(self) -> str | None:
         """Why the gripper did not close, or None after a catch."""
+
+# --- swing optimal control (rust/python/ocp.rs) ------------------------------------------------
+
+@final
+class SwingSolver:
+    """The remaining swing as a constrained optimal-control problem, solved in Rust by box-FDDP
+    inside an augmented Lagrangian (the Rust core's ``ocp`` module documents the method).
+
+    Cost ``Σ_{k=0}^{N} qd_kᵀ Q1 qd_k + Σ_{k=0}^{N−1} tau_kᵀ R1 tau_k`` (``tau_N = 0``) on the
+    knots of ``x_{k+1} = RK4(x_k, tau_k, h)`` (the plant's integrator), ``h = T/N``, with the
+    torque box, the robot's joint position and speed bounds and the clearance
+    ``≥ margin`` to every obstacle at every knot, and the tip on ``target`` at zero tip speed.
+    Derivatives are analytic (chain rule through the RK4 stages), never finite differences.
+
+    Keep one instance per control loop: its buffers are reused when the problem's size
+    repeats. ``solve`` releases the GIL while it runs.
+    """
+
+    def __new__(cls) -> SwingSolver: ...
+    def solve(
+        self,
+        robot: Robot,
+        x0: ArrayLike,
+        target: ArrayLike,
+        knots: int,
+        T: float | None = None,
+        *,
+        T_bounds: tuple[float, float] | None = None,
+        obstacles: Sequence[Obstacle] | None = None,
+        margin: float = ...,
+        Q1: ArrayLike | None = None,
+        R1: ArrayLike | None = None,
+        torque_limits: ArrayLike | None = None,
+        warm_xs: ArrayLike | None = None,
+        warm_us: ArrayLike | None = None,
+        tol_constraint: float = 1e-6,
+        max_iterations: int = 500,
+    ) -> SwingSolution:
+        """Solves the swing from ``x0`` to ``target``.
+
+        Args:
+            robot: the model.
+            x0: (2n,) start state [q, qd], rad and rad/s (within the robot's bounds).
+            target: (2,) the bar, m.
+            knots: number of steps N ≥ 2.
+            T: swing time, s (> 0); or ``None`` with ``T_bounds``.
+            T_bounds: ``(T_min, T_max)`` s for a free swing time (golden-section search on
+                the converged cost, each solve warm-started from the last).
+            obstacles: sequence of ``Obstacle``.
+            margin: clearance kept from every obstacle, m (≥ 0).
+            Q1: (n, n) joint-speed weight (default ``I``).
+            R1: (n_actuated, n_actuated) torque weight (default ``10·I``).
+            torque_limits: (n_actuated,) N·m, each within the robot's limit (default: those).
+            warm_xs: (N + 1, 2n) warm-start states (e.g. the rest of the current plan); its
+                first row is replaced by ``x0``. Needs ``warm_us``.
+            warm_us: (N, n_actuated) warm-start torques, N·m.
+            tol_constraint: largest constraint violation of a converged solution.
+            max_iterations: DDP iterations at most.
+
+        Returns:
+            a ``SwingSolution``; its ``status`` is ``"converged"``, ``"iteration_limit"`` or
+            ``"infeasible"`` (a solve that does not converge is returned, not raised).
+
+        Raises ``ShapeError``, ``NonFiniteError`` or ``ParameterError`` (all ``ValueError``)
+        naming the bad argument: wrong shapes, NaN, a target beyond the chain's reach or inside
+        an obstacle, ``T_min > T_max``, no torque at all, a start outside the bounds.
+        """
+
+@final
+class SwingSolution:
+    """The result of :meth:`SwingSolver.solve`."""
+
+    @property
+    def xs(self) -> _F:
+        """(N + 1, 2n) states [q, qd] at the knots, rad and rad/s."""
+    @property
+    def us(self) -> _F:
+        """(N, n_actuated) torques, N·m; row k is held over step k."""
+    @property
+    def T(self) -> float:
+        """Swing time, s (the one found, for a free time)."""
+    @property
+    def cost(self) -> float:
+        """The problem's cost (no penalty terms)."""
+    @property
+    def iterations(self) -> int:
+        """DDP iterations (backward and forward passes), over all outer iterations."""
+    @property
+    def outer_iterations(self) -> int:
+        """Augmented-Lagrangian outer iterations."""
+    @property
+    def max_violation(self) -> float:
+        """Largest constraint violation (m, m/s, rad, rad/s alike)."""
+    @property
+    def status(self) -> str:
+        """``"converged"``, ``"iteration_limit"`` or ``"infeasible"``."""

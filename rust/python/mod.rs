@@ -18,6 +18,7 @@ mod convert;
 mod export;
 mod grasp;
 mod import;
+mod ocp;
 mod robot;
 mod run;
 mod scene;
@@ -50,5 +51,6 @@ fn core_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
     control::register(m)?;
     closedloop::register(m)?;
     grasp::register(m)?;
+    ocp::register(m)?;
     Ok(())
 }

@@ -1,0 +1,76 @@
+"""The Rust swing optimal-control solver through its binding (``_core.SwingSolver``): status,
+shapes, the plan it returns, and typed errors for bad input."""
+
+import numpy as np
+import pytest
+
+import brachiation as br
+from brachiation import _core
+
+Q0 = [-2.35, 0.0, -1.55, 0.0]
+TARGET = [0.8, 0.0]
+
+
+@pytest.fixture(scope="module")
+def robot():
+    return _core.Robot.paper()
+
+
+@pytest.fixture(scope="module")
+def solved(robot):
+    T = 2.0 * br.freefall_time(robot, Q0, TARGET)
+    x0 = np.array(Q0 + [0.0] * 4)
+    return T, x0, _core.SwingSolver().solve(robot, x0, TARGET, 40, T)
+
+
+def test_solve_converges_onto_the_bar_within_the_torque_limits(robot, solved):
+    T, x0, sol = solved
+    assert sol.status == "converged"
+    assert sol.xs.shape == (41, 8) and sol.us.shape == (40, 3)
+    assert sol.xs.flags.c_contiguous and sol.T == pytest.approx(T)
+    np.testing.assert_allclose(sol.xs[0], x0)
+    assert np.abs(sol.us).max() <= 5.0
+    tip = np.asarray(robot.tip(sol.xs[-1, :4]))
+    speed = np.linalg.norm(robot.tip_velocity(sol.xs[-1, :4], sol.xs[-1, 4:]))
+    assert np.linalg.norm(tip - TARGET) < 1e-4 and speed < 1e-3
+    # The knots are the plant's own RK4 rollout of the torques.
+    np.testing.assert_allclose(_core.simulate(robot, x0, sol.us, T / 40), sol.xs, atol=1e-9)
+    assert sol.max_violation <= 1e-6 and sol.iterations > 0 and sol.cost > 0
+    assert "converged" in repr(sol)
+
+
+def test_warm_start_from_the_solution_converges_at_once(robot, solved):
+    T, x0, sol = solved
+    warm = _core.SwingSolver().solve(robot, x0, TARGET, 40, T, warm_xs=sol.xs, warm_us=sol.us)
+    assert warm.status == "converged" and warm.iterations <= 3
+    assert warm.cost == pytest.approx(sol.cost, rel=1e-4)
+
+
+def test_an_impossible_swing_time_is_reported_not_converged(robot):
+    x0 = np.array(Q0 + [0.0] * 4)
+    sol = _core.SwingSolver().solve(robot, x0, TARGET, 40, 0.25)
+    assert sol.status in ("infeasible", "iteration_limit")
+    assert sol.max_violation > 1e-3
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "error", "match"),
+    [
+        ({"x0": np.zeros(7)}, br.ShapeError, "x0"),
+        ({"x0": [np.nan] + [0.0] * 7}, br.NonFiniteError, "x0"),
+        ({"target": [1.5, 0.3]}, br.ParameterError, "unreachable"),
+        ({"T": None, "T_bounds": (1.2, 0.8)}, br.ParameterError, "T_min"),
+        ({"T": None}, br.ParameterError, "exactly one"),
+        ({"torque_limits": [0.0, 0.0, 0.0]}, br.ParameterError, "every limit is 0"),
+        ({"warm_xs": np.zeros((41, 8))}, br.ParameterError, "go together"),
+        ({"warm_xs": np.zeros((40, 8)), "warm_us": np.zeros((40, 3))}, br.ShapeError, "warm_xs"),
+        ({"obstacles": [0.3]}, br.ParameterError, "obstacles"),
+        ({"R1": np.zeros((3, 3))}, br.ParameterError, "R1"),
+        ({"knots": 1}, br.ParameterError, "knots"),
+    ],
+)
+def test_bad_input_raises_a_typed_error(robot, kwargs, error, match):
+    args = {"x0": np.array(Q0 + [0.0] * 4), "target": TARGET, "knots": 40, "T": 1.0}
+    args.update(kwargs)
+    with pytest.raises(error, match=match):
+        _core.SwingSolver().solve(robot, **args)
