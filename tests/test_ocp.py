@@ -60,7 +60,7 @@ def test_an_impossible_swing_time_is_reported_not_converged(robot):
         ({"x0": [np.nan] + [0.0] * 7}, br.NonFiniteError, "x0"),
         ({"target": [1.5, 0.3]}, br.ParameterError, "unreachable"),
         ({"T": None, "T_bounds": (1.2, 0.8)}, br.ParameterError, "T_min"),
-        ({"T": None}, br.ParameterError, "exactly one"),
+        ({"T": None}, br.ParameterError, "give `T`"),
         ({"torque_limits": [0.0, 0.0, 0.0]}, br.ParameterError, "every limit is 0"),
         ({"warm_xs": np.zeros((41, 8))}, br.ParameterError, "go together"),
         ({"warm_xs": np.zeros((40, 8)), "warm_us": np.zeros((40, 3))}, br.ShapeError, "warm_xs"),

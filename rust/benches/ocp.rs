@@ -1,12 +1,15 @@
 //! Criterion benches of the swing optimal-control solver (`brachiation::ocp`) on the paper's
 //! robot: a warm re-plan of the rest of the swing from a perturbed state (hits at knots 8, 16 and 24 of
 //! 40 that changed the joint rates by a few tenths of a rad/s), on the remaining knots,
-//! warm-started from the rest of the nominal solution; and the cold solve of the whole swing.
+//! warm-started from the rest of the nominal solution, at its time and with the time free
+//! (the re-planner's bounds); and the cold solve of the whole swing. Median and p95 over 200
+//! solves are printed before criterion's means.
 //!
 //! `cargo bench --bench ocp` (add `-- --quick` for a fast look). Iteration counts are printed
 //! before the timings.
 
 use std::hint::black_box;
+use std::time::Instant;
 
 use brachiation::ocp::{Solver, SolverSettings, SwingProblem};
 use brachiation::{Rk4, Robot};
@@ -65,10 +68,42 @@ fn ocp(c: &mut Criterion) {
         cases.push((shift, x0, xs, us, rest));
     }
     let mut solver = Solver::new();
+    let mut problems = Vec::new();
     for (shift, x0, xs, us, rest) in &cases {
         let p = SwingProblem::new(&robot, x0, TARGET, KNOTS - shift, *rest);
-        c.bench_function(&format!("ocp_warm_replan_knot{shift}"), |b| {
-            b.iter(|| black_box(solver.solve(&p, Some((xs, us)), &s).unwrap()))
+        problems.push((format!("ocp_warm_replan_knot{shift}"), p.clone(), xs, us));
+        // The re-planner's free time: T in [rest/2, rest + 0.6 s], from T = rest.
+        let free = p.with_free_time(0.5 * rest, rest + 0.6);
+        let sol = solver.solve(&free, Some((xs, us)), &s).unwrap();
+        println!(
+            "warm free-time re-plan at knot {shift}: {:?}, {} iterations, T = {:.3} s (rest {rest:.3})",
+            sol.status, sol.iterations, sol.t
+        );
+        problems.push((
+            format!("ocp_warm_replan_free_time_knot{shift}"),
+            free,
+            xs,
+            us,
+        ));
+    }
+    // Median and p95 over 200 solves each (criterion reports means).
+    for (name, p, xs, us) in &problems {
+        let mut times: Vec<f64> = (0..200)
+            .map(|_| {
+                let t0 = Instant::now();
+                black_box(solver.solve(p, Some((xs, us)), &s).unwrap());
+                t0.elapsed().as_secs_f64() * 1e3
+            })
+            .collect();
+        times.sort_by(f64::total_cmp);
+        println!(
+            "{name}: median {:.3} ms, p95 {:.3} ms (200 solves)",
+            times[100], times[190]
+        );
+    }
+    for (name, p, xs, us) in &problems {
+        c.bench_function(name, |b| {
+            b.iter(|| black_box(solver.solve(p, Some((xs, us)), &s).unwrap()))
         });
     }
     c.bench_function("ocp_cold_full_swing", |b| {

@@ -53,6 +53,22 @@ struct Work {
     feasible: bool,
     fx: Vec<DMatrix<f64>>,
     fu: Vec<DMatrix<f64>>,
+    /// `∂x_{k+1}/∂h` (N × 2n).
+    fh: Vec<f64>,
+    /// The step `h = T/N` (s) and, for a free swing time, its bounds `[T_min, T_max]/N`.
+    h: f64,
+    h_bounds: Option<(f64, f64)>,
+    /// Free time: the trial step, the step of the last backward pass and the gains `K_h`
+    /// (N × nu) of the torques on it.
+    h_try: f64,
+    dh: f64,
+    kh: Vec<f64>,
+    vh: f64,
+    vhh: f64,
+    vxh: DVector<f64>,
+    wxh: DVector<f64>,
+    quh: DVector<f64>,
+    qxh: DVector<f64>,
     lx: Vec<DVector<f64>>,
     lxx: Vec<DMatrix<f64>>,
     kff: Vec<f64>,
@@ -106,6 +122,18 @@ impl Work {
             feasible: true,
             fx: vec![DMatrix::zeros(nx, nx); big_n],
             fu: vec![DMatrix::zeros(nx, nu); big_n],
+            fh: vec![0.0; big_n * nx],
+            h: 0.0,
+            h_bounds: None,
+            h_try: 0.0,
+            dh: 0.0,
+            kh: vec![0.0; big_n * nu],
+            vh: 0.0,
+            vhh: 0.0,
+            vxh: DVector::zeros(nx),
+            wxh: DVector::zeros(nx),
+            quh: DVector::zeros(nu),
+            qxh: DVector::zeros(nx),
             lx: vec![DVector::zeros(nx); big_n + 1],
             lxx: vec![DMatrix::zeros(nx, nx); big_n + 1],
             kff: vec![0.0; big_n * nu],
@@ -273,95 +301,28 @@ impl Solver {
         let w = self.work.as_mut().expect("just set");
         match problem.time {
             SwingTime::Fixed(t) => {
-                w.solve_fixed(problem, t, warm, settings, settings.max_iterations)
+                w.solve_fixed(problem, t, None, warm, settings, settings.max_iterations)
             }
-            SwingTime::Free { min, max } => w.solve_free(problem, min, max, warm, settings),
+            SwingTime::Free { min, max, guess } => w.solve_fixed(
+                problem,
+                guess.clamp(min, max),
+                Some((min, max)),
+                warm,
+                settings,
+                settings.max_iterations,
+            ),
         }
     }
 }
 
 impl Work {
-    /// Golden-section search of the swing time on the converged cost, each solve warm-started
-    /// from the previous one (same knot count, so the trajectory carries over unchanged).
-    fn solve_free(
-        &mut self,
-        p: &SwingProblem<'_>,
-        t_min: f64,
-        t_max: f64,
-        warm: Option<(&[f64], &[f64])>,
-        s: &SolverSettings,
-    ) -> Result<Solution> {
-        let mut budget = s.max_iterations;
-        let mut iterations = 0;
-        let mut best: Option<Solution> = None;
-        let mut warm_buf: Option<(Vec<f64>, Vec<f64>)> =
-            warm.map(|(a, b)| (a.to_vec(), b.to_vec()));
-        let mut eval = |w: &mut Work,
-                        t: f64,
-                        warm_buf: &mut Option<(Vec<f64>, Vec<f64>)>,
-                        budget: &mut usize|
-         -> Result<f64> {
-            let warm = warm_buf.as_ref().map(|(a, b)| (&a[..], &b[..]));
-            let sol = w.solve_fixed(p, t, warm, s, (*budget).max(1))?;
-            *budget = budget.saturating_sub(sol.iterations);
-            iterations += sol.iterations;
-            let value = if sol.status == Status::Converged {
-                sol.cost
-            } else {
-                f64::INFINITY
-            };
-            if sol.status == Status::Converged || warm_buf.is_none() {
-                *warm_buf = Some((sol.xs.clone(), sol.us.clone()));
-            }
-            let better = match &best {
-                None => true,
-                Some(b) => {
-                    (sol.status == Status::Converged && b.status != Status::Converged)
-                        || (sol.status == b.status && sol.cost < b.cost)
-                }
-            };
-            if better {
-                best = Some(sol);
-            }
-            Ok(value)
-        };
-        let g = 0.5 * (5f64.sqrt() - 1.0);
-        let (mut a, mut b) = (t_min, t_max);
-        if b - a <= s.tol_time {
-            eval(self, 0.5 * (a + b), &mut warm_buf, &mut budget)?;
-        } else {
-            let mut c = b - g * (b - a);
-            let mut d = a + g * (b - a);
-            let mut fc = eval(self, c, &mut warm_buf, &mut budget)?;
-            let mut fd = eval(self, d, &mut warm_buf, &mut budget)?;
-            while b - a > s.tol_time && budget > 0 {
-                if fc <= fd {
-                    b = d;
-                    d = c;
-                    fd = fc;
-                    c = b - g * (b - a);
-                    fc = eval(self, c, &mut warm_buf, &mut budget)?;
-                } else {
-                    a = c;
-                    c = d;
-                    fc = fd;
-                    d = a + g * (b - a);
-                    fd = eval(self, d, &mut warm_buf, &mut budget)?;
-                }
-            }
-        }
-        let mut sol = best.expect("at least one time was tried");
-        sol.iterations = iterations;
-        if budget == 0 && sol.status == Status::Converged && (b - a) > s.tol_time {
-            sol.status = Status::IterationLimit;
-        }
-        Ok(sol)
-    }
-
+    /// Solves for the swing time `t` (s), or, with `t_bounds`, for a free one starting from
+    /// `t`.
     fn solve_fixed(
         &mut self,
         p: &SwingProblem<'_>,
         t: f64,
+        t_bounds: Option<(f64, f64)>,
         warm: Option<(&[f64], &[f64])>,
         s: &SolverSettings,
         budget: usize,
@@ -370,6 +331,10 @@ impl Work {
         let (n, nu, big_n) = (self.n, self.nu, self.big_n);
         let nx = 2 * n;
         let h = t / big_n as f64;
+        self.h = h;
+        self.h_try = h;
+        self.dh = 0.0;
+        self.h_bounds = t_bounds.map(|(a, b)| (a / big_n as f64, b / big_n as f64));
         for j in 0..nu {
             self.lo[j] = -p.torque_limits[j];
             self.hi[j] = p.torque_limits[j];
@@ -418,7 +383,7 @@ impl Work {
         let mut prev_violation = f64::INFINITY;
         let status = loop {
             outer += 1;
-            self.inner(p, h, mu, s, budget, &mut iterations)?;
+            self.inner(p, mu, s, budget, &mut iterations)?;
             let violation = self.violation(p)?;
             if violation <= s.tol_constraint {
                 break Status::Converged;
@@ -438,7 +403,7 @@ impl Work {
         Ok(Solution {
             xs: self.xs.clone(),
             us: self.us.clone(),
-            t,
+            t: self.h * big_n as f64,
             cost: self.true_cost(p),
             iterations,
             outer_iterations: outer,
@@ -624,6 +589,7 @@ impl Work {
                     &mut self.x_next,
                     &mut self.fx[k],
                     &mut self.fu[k],
+                    &mut self.fh[k * nx..(k + 1) * nx],
                 ) {
                     result = Err(e);
                     break;
@@ -662,6 +628,11 @@ impl Work {
         let nx = 2 * n;
         self.vx.copy_from(&self.lx[big_n]);
         self.vxx.copy_from(&self.lxx[big_n]);
+        let free = self.h_bounds.is_some();
+        self.vh = 0.0;
+        self.vhh = 0.0;
+        self.vxh.fill(0.0);
+        let (mut qh, mut qhh) = (0.0, 0.0);
         let (mut d1, mut d2) = (0.0, 0.0);
         for k in (0..big_n).rev() {
             // V'_x + V'_xx d_k: the value gradient at the end of a gap (FDDP).
@@ -714,6 +685,24 @@ impl Work {
                 0.0,
                 self.qux.as_mut_slice(),
             );
+            if free {
+                // The step h as a parameter of the whole trajectory: V(δx, δh) carries V_h,
+                // V_hh and V_xh, and Q gains Q_h, Q_hh, Q_uh, Q_xh through F_h.
+                let fh = &self.fh[k * nx..(k + 1) * nx];
+                let mut vhp = self.vh;
+                if !self.feasible {
+                    let gap = &self.gaps[k * nx..(k + 1) * nx];
+                    vhp += dot(self.vxh.as_slice(), gap);
+                }
+                self.wxh.copy_from(&self.vxh);
+                gemv_acc(nx, nx, vxx, fh, self.wxh.as_mut_slice());
+                qh = vhp + dot(fh, self.vxp.as_slice());
+                qhh = self.vhh + dot(fh, self.wxh.as_slice()) + dot(fh, self.vxh.as_slice());
+                self.quh.fill(0.0);
+                gemv_t_acc(nx, nu, fu, self.wxh.as_slice(), self.quh.as_mut_slice());
+                self.qxh.fill(0.0);
+                gemv_t_acc(nx, nx, fx, self.wxh.as_slice(), self.qxh.as_mut_slice());
+            }
             for (a, &ua) in u.iter().enumerate() {
                 for b in 0..nu {
                     self.h_row[a * nu + b] = 0.5 * (self.quu[(a, b)] + self.quu[(b, a)])
@@ -744,6 +733,17 @@ impl Work {
                     kfb[(i, j)] = -self.rhs[a];
                 }
             }
+            if free {
+                let kh = &mut self.kh[k * nu..(k + 1) * nu];
+                kh.fill(0.0);
+                for (a, &i) in self.qp.idx.iter().enumerate() {
+                    self.rhs[a] = self.quh[i];
+                }
+                self.qp.solve_free(&mut self.rhs[..f]);
+                for (a, &i) in self.qp.idx.iter().enumerate() {
+                    kh[i] = -self.rhs[a];
+                }
+            }
             // V_x = Q_x + Kᵀ(Q_uu k + Q_u) + Q_uxᵀ k;  V_xx = Q_xx + Kᵀ(Q_uu K + Q_ux) + Q_uxᵀ K.
             let kvec = &self.kff[k * nu..(k + 1) * nu];
             let (quu, qux, kfb) = (self.quu.as_slice(), self.qux.as_slice(), kfb.as_slice());
@@ -769,6 +769,22 @@ impl Work {
                 self.vxx.as_mut_slice(),
             );
             gemm_tn(nu, nx, nx, qux, kfb, 1.0, self.vxx.as_mut_slice());
+            if free {
+                // V_h = Q_h + K_hᵀ(Q_u + Q_uu k) + Q_uhᵀ k, V_hh = Q_hh + K_hᵀ Q_uu K_h +
+                // 2 K_hᵀ Q_uh, V_xh = Q_xh + K_xᵀ(Q_uu K_h + Q_uh) + Q_uxᵀ K_h.
+                let kh = &self.kh[k * nu..(k + 1) * nu];
+                let quh = self.quh.as_slice();
+                self.vh = qh + dot(kh, self.tmp_u.as_slice()) + dot(quh, kvec);
+                self.rhs[..nu].fill(0.0);
+                gemv_acc(nu, nu, quu, kh, &mut self.rhs[..nu]);
+                self.vhh = qhh + dot(kh, &self.rhs[..nu]) + 2.0 * dot(kh, quh);
+                for (r, q) in self.rhs[..nu].iter_mut().zip(quh) {
+                    *r += q;
+                }
+                self.vxh.copy_from(&self.qxh);
+                gemv_t_acc(nu, nx, kfb, &self.rhs[..nu], self.vxh.as_mut_slice());
+                gemv_t_acc(nu, nx, qux, kh, self.vxh.as_mut_slice());
+            }
             for a in 0..nx {
                 for b in 0..a {
                     let s = 0.5 * (self.vxx[(a, b)] + self.vxx[(b, a)]);
@@ -777,18 +793,34 @@ impl Work {
                 }
             }
         }
+        self.dh = 0.0;
+        if let Some((lo, hi)) = self.h_bounds {
+            // δx_0 = 0: the step minimises V_h δh + ½ V_hh δh² within its bounds.
+            if self.vhh > 0.0 && self.vh.is_finite() {
+                self.dh = (-self.vh / (self.vhh + reg)).clamp(lo - self.h, hi - self.h);
+            }
+            d1 += self.vh * self.dh;
+            d2 += 0.5 * self.vhh * self.dh * self.dh;
+        }
         Some((d1, d2))
     }
 
     /// Forward pass with step `alpha` into `xs_try`/`us_try`: `û_k = clamp(u_k + α k_k +
     /// K_k (x̂_k − x_k))`, `x̂_{k+1} = F(x̂_k, û_k) − (1 − α) d_k`.
-    fn forward(&mut self, p: &SwingProblem<'_>, h: f64, alpha: f64) -> Result<()> {
+    fn forward(&mut self, p: &SwingProblem<'_>, alpha: f64) -> Result<()> {
         let (n, nu, big_n) = (self.n, self.nu, self.big_n);
         let nx = 2 * n;
+        // Free time: ĥ = h + α δh*, and the torques follow through their gains K_h.
+        let dh = alpha * self.dh;
+        let h = self.h + dh;
+        self.h_try = h;
         self.xs_try[..nx].copy_from_slice(&self.xs[..nx]);
         for k in 0..big_n {
             for a in 0..nu {
                 let mut v = self.us[k * nu + a] + alpha * self.kff[k * nu + a];
+                if dh != 0.0 {
+                    v += self.kh[k * nu + a] * dh;
+                }
                 for j in 0..nx {
                     v += self.kfb[k][(a, j)] * (self.xs_try[k * nx + j] - self.xs[k * nx + j]);
                 }
@@ -821,7 +853,6 @@ impl Work {
     fn inner(
         &mut self,
         p: &SwingProblem<'_>,
-        h: f64,
         mu: f64,
         s: &SolverSettings,
         budget: usize,
@@ -835,7 +866,7 @@ impl Work {
                 return Ok(());
             }
             *iterations += 1;
-            self.linearize(p, h, mu)?;
+            self.linearize(p, self.h, mu)?;
             let (d1, d2) = loop {
                 match self.backward(p, reg) {
                     Some(d) => break d,
@@ -856,7 +887,7 @@ impl Work {
             let mut accepted = false;
             for i in 0..=LS_STEPS {
                 let alpha = 0.5f64.powi(i);
-                if self.forward(p, h, alpha).is_err() {
+                if self.forward(p, alpha).is_err() {
                     continue;
                 }
                 let Ok(c_try) = self.al_cost(p, mu, true) else {
@@ -872,6 +903,7 @@ impl Work {
                 if ok {
                     std::mem::swap(&mut self.xs, &mut self.xs_try);
                     std::mem::swap(&mut self.us, &mut self.us_try);
+                    self.h = self.h_try;
                     if !self.feasible {
                         if alpha == 1.0 {
                             self.feasible = true;
@@ -1028,6 +1060,11 @@ impl Work {
         }
         Ok(())
     }
+}
+
+#[inline]
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
 }
 
 /// `vᵀ M v` for a row-major square `M`.

@@ -44,15 +44,22 @@ pub use problem::{Solution, SolverSettings, Status, SwingProblem, SwingTime};
 use crate::error::{check_finite, check_len, Error, Result};
 use crate::model::Robot;
 
-/// The RK4 step of `h` s from `x` (2n) under `u` (nu) and its Jacobians `F_x` (2n×2n) and `F_u`
-/// (2n×nu), row-major, by the chain rule of [`step`] (exposed for tests and for other
-/// transcriptions). Returns `(x_next, F_x, F_u)`.
-pub fn rk4_step_jacobians(
-    robot: &Robot,
-    x: &[f64],
-    u: &[f64],
-    h: f64,
-) -> Result<(Vec<f64>, Vec<f64>, Vec<f64>)> {
+/// One RK4 step and its Jacobians (row-major), as [`rk4_step_jacobians`] returns them.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StepJacobians {
+    /// The end state (2n).
+    pub x_next: Vec<f64>,
+    /// `∂x_next/∂x` (2n×2n).
+    pub fx: Vec<f64>,
+    /// `∂x_next/∂u` (2n×nu).
+    pub fu: Vec<f64>,
+    /// `∂x_next/∂h` (2n), s⁻¹ per state unit.
+    pub fh: Vec<f64>,
+}
+
+/// The RK4 step of `h` s from `x` (2n) under `u` (nu) and its Jacobians in `x`, `u` and `h`,
+/// by the chain rule of [`step`] (exposed for tests and for other transcriptions).
+pub fn rk4_step_jacobians(robot: &Robot, x: &[f64], u: &[f64], h: f64) -> Result<StepJacobians> {
     let (n, nu) = (robot.n(), robot.nu());
     check_len("x", x, 2 * n)?;
     check_finite("x", x)?;
@@ -69,7 +76,8 @@ pub fn rk4_step_jacobians(
     let mut x_next = vec![0.0; nx];
     let mut fx = nalgebra::DMatrix::zeros(nx, nx);
     let mut fu = nalgebra::DMatrix::zeros(nx, nu);
-    jac.run(robot, x, u, h, &mut x_next, &mut fx, &mut fu)?;
+    let mut fh = vec![0.0; nx];
+    jac.run(robot, x, u, h, &mut x_next, &mut fx, &mut fu, &mut fh)?;
     let row_major = |m: &nalgebra::DMatrix<f64>| {
         let mut v = Vec::with_capacity(m.len());
         for i in 0..m.nrows() {
@@ -79,5 +87,10 @@ pub fn rk4_step_jacobians(
         }
         v
     };
-    Ok((x_next, row_major(&fx), row_major(&fu)))
+    Ok(StepJacobians {
+        x_next,
+        fx: row_major(&fx),
+        fu: row_major(&fu),
+        fh,
+    })
 }

@@ -10,12 +10,16 @@ use crate::scene::{Obstacle, DEFAULT_MARGIN};
 pub enum SwingTime {
     /// A fixed swing time `T` (s, > 0); the step is `h = T/N`.
     Fixed(f64),
-    /// A free swing time within `[min, max]` (s, `0 < min ≤ max`), searched with warm starts.
+    /// A free swing time within `[min, max]` (s, `0 < min ≤ max`): the step `h = T/N` is a
+    /// decision variable of the DDP (a parameter of the whole trajectory), starting from
+    /// `guess` (clamped into the bounds).
     Free {
         /// Shortest allowed swing, s.
         min: f64,
         /// Longest allowed swing, s.
         max: f64,
+        /// Initial swing time, s.
+        guess: f64,
     },
 }
 
@@ -83,11 +87,17 @@ impl<'a> SwingProblem<'a> {
         self
     }
 
-    /// The same problem with a free swing time in `[t_min, t_max]` s.
+    /// The same problem with a free swing time in `[t_min, t_max]` s, starting from the fixed
+    /// time it had (or from the midpoint).
     pub fn with_free_time(mut self, t_min: f64, t_max: f64) -> Self {
+        let guess = match self.time {
+            SwingTime::Fixed(t) => t,
+            SwingTime::Free { .. } => 0.5 * (t_min + t_max),
+        };
         self.time = SwingTime::Free {
             min: t_min,
             max: t_max,
+            guess,
         };
         self
     }
@@ -116,7 +126,13 @@ impl<'a> SwingProblem<'a> {
                     ));
                 }
             }
-            SwingTime::Free { min, max } => {
+            SwingTime::Free { min, max, guess } => {
+                if !guess.is_finite() {
+                    return Err(Error::param(
+                        "T",
+                        format!("the initial swing time must be finite, got {guess}"),
+                    ));
+                }
                 if !(min.is_finite() && max.is_finite() && min > 0.0) {
                     return Err(Error::param(
                         "T_bounds",
@@ -259,8 +275,7 @@ pub struct SolverSettings {
     /// An inner DDP solve stops when its expected cost decrease is below this fraction of
     /// `1 + |cost|`.
     pub tol_stationarity: f64,
-    /// DDP iterations (backward + forward pass) of one solve at most, over all outer loops
-    /// (and, for a free time, over all times tried).
+    /// DDP iterations (backward + forward pass) of one solve at most, over all outer loops.
     pub max_iterations: usize,
     /// Augmented-Lagrangian outer iterations (multiplier updates) at most.
     pub max_outer: usize,
@@ -272,8 +287,6 @@ pub struct SolverSettings {
     pub penalty_growth: f64,
     /// Largest penalty: the problem is reported `Infeasible` once `μ` would exceed it.
     pub penalty_max: f64,
-    /// Free time: the search stops when the bracket is shorter than this, s.
-    pub tol_time: f64,
 }
 
 impl Default for SolverSettings {
@@ -287,7 +300,6 @@ impl Default for SolverSettings {
             penalty_init_warm: 1e6,
             penalty_growth: 10.0,
             penalty_max: 1e12,
-            tol_time: 0.01,
         }
     }
 }
@@ -301,7 +313,6 @@ impl SolverSettings {
             ("penalty_init", self.penalty_init),
             ("penalty_init_warm", self.penalty_init_warm),
             ("penalty_max", self.penalty_max),
-            ("tol_time", self.tol_time),
         ] {
             if !(v.is_finite() && v > 0.0) {
                 return Err(Error::param(

@@ -32,6 +32,9 @@ pub(crate) struct StepJacobian {
     /// `∂k_i/∂x`, `∂k_i/∂u`.
     kx: DMatrix<f64>,
     ku: DMatrix<f64>,
+    /// `∂X_i/∂h`, `∂k_i/∂h` (the step as a decision variable of a free swing time).
+    ph: DMatrix<f64>,
+    kh: DMatrix<f64>,
     xt: Vec<f64>,
     k: Vec<f64>,
 }
@@ -53,13 +56,17 @@ impl StepJacobian {
             pu: DMatrix::zeros(nx, nu),
             kx: DMatrix::zeros(nx, nx),
             ku: DMatrix::zeros(nx, nu),
+            ph: DMatrix::zeros(nx, 1),
+            kh: DMatrix::zeros(nx, 1),
             xt: vec![0.0; nx],
             k: vec![0.0; nx],
         }
     }
 
-    /// `F_x` (2n×2n) and `F_u` (2n×nu) of the RK4 step of `h` from `x` (2n) under `u` (nu),
-    /// and the end state into `x_next` (2n). Lengths are the caller's to check.
+    /// `F_x` (2n×2n), `F_u` (2n×nu) and `F_h = ∂x_{k+1}/∂h` (2n) of the RK4 step of `h` from
+    /// `x` (2n) under `u` (nu), and the end state into `x_next` (2n). Lengths are the
+    /// caller's to check. `∂X_i/∂h = c_i (k_{i−1} + h ∂k_{i−1}/∂h)`, `∂k_i/∂h = A_i ∂X_i/∂h`,
+    /// `F_h = Σ w_i (k_i + h ∂k_i/∂h)/6`.
     #[allow(clippy::too_many_arguments)]
     pub(crate) fn run(
         &mut self,
@@ -70,10 +77,13 @@ impl StepJacobian {
         x_next: &mut [f64],
         fx: &mut DMatrix<f64>,
         fu: &mut DMatrix<f64>,
+        fh: &mut [f64],
     ) -> Result<()> {
         let n = self.n;
         fx.fill_with_identity();
         fu.fill(0.0);
+        fh.fill(0.0);
+        self.ph.fill(0.0);
         self.px.fill_with_identity();
         self.pu.fill(0.0);
         self.k.fill(0.0);
@@ -93,7 +103,11 @@ impl StepJacobian {
             // k_x = A p_x, k_u = A p_u + B, using A's [[0, I], [·, ·]] rows.
             lower_times(n, &self.a, &self.px, &mut self.kx);
             lower_times(n, &self.a, &self.pu, &mut self.ku);
+            lower_times(n, &self.a, &self.ph, &mut self.kh);
             self.ku += &self.b;
+            for ((f, kj), khj) in fh.iter_mut().zip(&self.k).zip(self.kh.iter()) {
+                *f += W[i] / 6.0 * (kj + h * khj);
+            }
             let wt = h / 6.0 * W[i];
             add_scaled(fx, wt, &self.kx);
             add_scaled(fu, wt, &self.ku);
@@ -103,6 +117,9 @@ impl StepJacobian {
                 add_scaled(&mut self.px, c_next, &self.kx);
                 self.pu.copy_from(&self.ku);
                 self.pu *= c_next;
+                for ((ph, kj), khj) in self.ph.iter_mut().zip(&self.k).zip(self.kh.iter()) {
+                    *ph = C[i + 1] * (kj + h * khj);
+                }
             }
         }
         Ok(())

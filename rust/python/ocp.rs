@@ -59,9 +59,10 @@ impl PySwingSolver {
     ///     x0: (2n,) start state [q, qd], rad and rad/s (within the robot's bounds).
     ///     target: (2,) the bar, m.
     ///     knots: number of steps N ≥ 2.
-    ///     T: swing time, s (> 0); or ``None`` with ``T_bounds``.
-    ///     T_bounds: ``(T_min, T_max)`` s for a free swing time (golden-section search on
-    ///         the converged cost, each solve warm-started from the last).
+    ///     T: swing time, s (> 0); with ``T_bounds`` the initial guess of a free one
+    ///         (default: the bounds' midpoint).
+    ///     T_bounds: ``(T_min, T_max)`` s for a free swing time (the step ``T/N`` is a
+    ///         decision variable of the DDP).
     ///     obstacles: sequence of ``Obstacle``.
     ///     margin: clearance kept from every obstacle, m (≥ 0).
     ///     Q1: (n, n) joint-speed weight (default ``I``).
@@ -109,11 +110,15 @@ impl PySwingSolver {
         let target = vec1(target, "target", Some(2))?;
         let time = match (T, T_bounds) {
             (Some(t), None) => SwingTime::Fixed(t),
-            (None, Some((lo, hi))) => SwingTime::Free { min: lo, max: hi },
+            (guess, Some((lo, hi))) => SwingTime::Free {
+                min: lo,
+                max: hi,
+                guess: guess.unwrap_or(0.5 * (lo + hi)),
+            },
             _ => {
                 return Err(ParameterError::new_err(
-                    "give exactly one of `T` (a fixed swing time, s) and `T_bounds` \
-                     ((T_min, T_max) s, a free one)",
+                    "give `T` (a fixed swing time, s) or `T_bounds` ((T_min, T_max) s, a free \
+                     one, with `T` as its initial guess)",
                 )
                 .into())
             }

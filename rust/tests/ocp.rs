@@ -97,7 +97,8 @@ fn step_jacobians_match_central_differences_of_the_rk4_step() {
             .collect();
         let u: Vec<f64> = (0..nu).map(|j| 0.7 * (j as f64 + 0.5).cos()).collect();
         let h = 0.03;
-        let (x_next, fx, fu) = rk4_step_jacobians(&robot, &x, &u, h).unwrap();
+        let j = rk4_step_jacobians(&robot, &x, &u, h).unwrap();
+        let (x_next, fx, fu, fh) = (j.x_next, j.fx, j.fu, j.fh);
         let mut plant = x.clone();
         Rk4::new(&robot)
             .step(&robot, &mut plant, &u, None, h)
@@ -105,7 +106,7 @@ fn step_jacobians_match_central_differences_of_the_rk4_step() {
         for j in 0..nx {
             assert!((plant[j] - x_next[j]).abs() < 1e-12);
         }
-        let step = |x: &[f64], u: &[f64]| {
+        let step = |x: &[f64], u: &[f64], h: f64| {
             let mut y = x.to_vec();
             Rk4::new(&robot).step(&robot, &mut y, u, None, h).unwrap();
             y
@@ -120,7 +121,7 @@ fn step_jacobians_match_central_differences_of_the_rk4_step() {
                 up[c - nx] += eps;
                 um[c - nx] -= eps;
             }
-            let (yp, ym) = (step(&xp, &up), step(&xm, &um));
+            let (yp, ym) = (step(&xp, &up, h), step(&xm, &um, h));
             for r in 0..nx {
                 let fd = (yp[r] - ym[r]) / (2.0 * eps);
                 let an = if c < nx {
@@ -133,6 +134,15 @@ fn step_jacobians_match_central_differences_of_the_rk4_step() {
                     "n = {n}, row {r}, column {c}: finite differences {fd}, chain rule {an}"
                 );
             }
+        }
+        let (yp, ym) = (step(&x, &u, h + eps), step(&x, &u, h - eps));
+        for r in 0..nx {
+            let fd = (yp[r] - ym[r]) / (2.0 * eps);
+            assert!(
+                (fd - fh[r]).abs() <= 1e-6 * (1.0 + fd.abs()),
+                "n = {n}, row {r}, ∂/∂h: finite differences {fd}, chain rule {}",
+                fh[r]
+            );
         }
     }
 }
@@ -308,30 +318,47 @@ fn a_warm_replan_of_the_rest_of_the_swing_converges_in_few_iterations() {
 }
 
 #[test]
-fn free_time_lands_between_its_bounds_at_no_higher_cost_than_the_ends() {
+fn free_time_is_a_minimum_of_the_cost_over_the_swing_time() {
     let robot = Robot::paper();
     let t = swing_time(&robot, &Q0, TARGET);
     let s = SolverSettings::default();
+    let fixed = |t: f64| {
+        let p = SwingProblem::new(&robot, &x0_of(&Q0), TARGET, 40, t);
+        Solver::new().solve(&p, None, &s).unwrap()
+    };
     let p = SwingProblem::new(&robot, &x0_of(&Q0), TARGET, 40, t).with_free_time(0.8 * t, 1.5 * t);
     let sol = Solver::new().solve(&p, None, &s).unwrap();
+    let at_guess = fixed(t);
     println!(
-        "free time: T = {:.3} s (T* = {t:.3}), cost {:.3}, {} iterations",
-        sol.t, sol.cost, sol.iterations
+        "free time: T = {:.4} s from {t:.4} s: cost {:.3} (fixed at the guess {:.3}), {} iterations",
+        sol.t, sol.cost, at_guess.cost, sol.iterations
     );
     check_solution(&robot, &p, &sol);
     assert!(sol.t >= 0.8 * t && sol.t <= 1.5 * t);
-    for t_end in [0.8 * t, 1.5 * t] {
-        let fixed = SwingProblem::new(&robot, &x0_of(&Q0), TARGET, 40, t_end);
-        let end = Solver::new().solve(&fixed, None, &s).unwrap();
-        if end.status == Status::Converged {
-            assert!(
-                sol.cost <= end.cost + 1e-6,
-                "{} > {} at T = {t_end}",
-                sol.cost,
-                end.cost
-            );
-        }
+    assert!(
+        sol.cost < at_guess.cost - 1.0,
+        "the swing time did not move off its guess"
+    );
+    // A stationary point in T: fixed-time solves 20 ms either side cost no less.
+    for dt in [-0.02, 0.02] {
+        let other = fixed(sol.t + dt);
+        assert_eq!(other.status, Status::Converged);
+        assert!(
+            sol.cost <= other.cost + 1e-3 * sol.cost,
+            "T = {:.4}: {} < {}",
+            sol.t + dt,
+            other.cost,
+            sol.cost
+        );
     }
+    // And the same as the fixed-time solve at the time it found.
+    let same = fixed(sol.t);
+    assert!(
+        (same.cost - sol.cost).abs() <= 1e-4 * sol.cost,
+        "{} vs {}",
+        same.cost,
+        sol.cost
+    );
 }
 
 #[test]
