@@ -1601,9 +1601,10 @@ class SwingSolver:
             x0: (2n,) start state [q, qd], rad and rad/s (within the robot's bounds).
             target: (2,) the bar, m.
             knots: number of steps N ≥ 2.
-            T: swing time, s (> 0); or ``None`` with ``T_bounds``.
-            T_bounds: ``(T_min, T_max)`` s for a free swing time (golden-section search on
-                the converged cost, each solve warm-started from the last).
+            T: swing time, s (> 0); with ``T_bounds`` the initial guess of a free one
+                (default: the bounds' midpoint).
+            T_bounds: ``(T_min, T_max)`` s for a free swing time (the step ``T/N`` is a
+                decision variable of the DDP).
             obstacles: sequence of ``Obstacle``.
             margin: clearance kept from every obstacle, m (≥ 0).
             Q1: (n, n) joint-speed weight (default ``I``).

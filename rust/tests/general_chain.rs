@@ -686,6 +686,18 @@ const RECORDED: [Recorded; 2] = [
     },
 ];
 
+/// `a` equals `b` to `rtol` relative to the largest |b|.
+fn assert_within(what: &str, a: &[f64], b: &[f64], rtol: f64) {
+    assert_eq!(a.len(), b.len(), "{what}");
+    let scale = b.iter().fold(0.0f64, |m, y| m.max(y.abs()));
+    for (k, (x, y)) in a.iter().zip(b).enumerate() {
+        assert!(
+            (x - y).abs() <= rtol * scale,
+            "{what}[{k}]: {x:e} now, {y:e} at 1d592b0"
+        );
+    }
+}
+
 /// `a` and `b` are the same doubles, bit for bit.
 fn assert_bits(what: &str, a: &[f64], b: &[f64]) {
     assert_eq!(a.len(), b.len(), "{what}");
@@ -700,8 +712,9 @@ fn assert_bits(what: &str, a: &[f64], b: &[f64]) {
 
 #[test]
 fn paper_dynamics_are_bit_identical_to_before_the_general_chain() {
-    // Every quantity recorded at 1d592b0 is bit-identical now (none needs the 1e-12 the issue
-    // allows): the rods keep the axial fast path, with the same operand order.
+    // Every quantity recorded at 1d592b0 is bit-identical now, except the linearisation: it
+    // solves with an in-place LDLᵀ of M instead of nalgebra's Cholesky (faster for the OCP
+    // solver), which moves its last bits; it is held to the 1e-12 relative the issue allows.
     for p in [Robot::paper(), paper_from_links()] {
         for rec in &RECORDED {
             let (q, qd, tau) = (&rec.q, &rec.qd, &rec.tau);
@@ -732,12 +745,22 @@ fn paper_dynamics_are_bit_identical_to_before_the_general_chain() {
                 .flat_map(|i| (0..8).map(move |k| (i, k)))
                 .map(|ik| a[ik])
                 .collect();
-            assert_bits("linearize A (q̈ rows)", &a_low, &rec.linearize_a_lower);
+            assert_within(
+                "linearize A (q̈ rows)",
+                &a_low,
+                &rec.linearize_a_lower,
+                1e-12,
+            );
             let b_low: Vec<f64> = (4..8)
                 .flat_map(|i| (0..3).map(move |k| (i, k)))
                 .map(|ik| b[ik])
                 .collect();
-            assert_bits("linearize B (q̈ rows)", &b_low, &rec.linearize_b_lower);
+            assert_within(
+                "linearize B (q̈ rows)",
+                &b_low,
+                &rec.linearize_b_lower,
+                1e-12,
+            );
             let x0: Vec<f64> = q.iter().chain(qd).copied().collect();
             let taus: Vec<f64> = (0..200).flat_map(|_| tau.iter().copied()).collect();
             let xs = rollout(&p, &x0, &taus, 1e-3, None).unwrap();
