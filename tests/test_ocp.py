@@ -74,3 +74,14 @@ def test_bad_input_raises_a_typed_error(robot, kwargs, error, match):
     args.update(kwargs)
     with pytest.raises(error, match=match):
         _core.SwingSolver().solve(robot, **args)
+
+
+def test_a_slow_final_approach_is_kept_at_the_knots_of_its_duration(robot):
+    x0 = np.array(Q0 + [0.0] * 4)
+    sol = _core.SwingSolver().solve(robot, x0, TARGET, 40, 1.0, approach=(0.1, 0.05))
+    assert sol.status == "converged"
+    # 0.1 s over 25 ms steps: knots 36…39, and the final one at rest.
+    speeds = [np.linalg.norm(robot.tip_velocity(x[:4], x[4:])) for x in sol.xs[36:]]
+    assert max(speeds) <= 0.05 + 1e-6
+    with pytest.raises(br.ParameterError, match="approach"):
+        _core.SwingSolver().solve(robot, x0, TARGET, 40, 1.0, approach=(-0.1, 0.05))

@@ -1591,6 +1591,7 @@ class SwingSolver:
         torque_limits: ArrayLike | None = None,
         warm_xs: ArrayLike | None = None,
         warm_us: ArrayLike | None = None,
+        approach: tuple[float, float] | None = None,
         tol_constraint: float = 1e-6,
         max_iterations: int = 500,
     ) -> SwingSolution:
@@ -1613,6 +1614,9 @@ class SwingSolver:
             warm_xs: (N + 1, 2n) warm-start states (e.g. the rest of the current plan); its
                 first row is replaced by ``x0``. Needs ``warm_us``.
             warm_us: (N, n_actuated) warm-start torques, N·m.
+            approach: ``None``, or ``(duration, speed)`` (s, m/s): at the knots of the last
+                ``duration`` before the final one the tip moves at most at ``speed``; the knots
+                are counted on the initial step ``T/N`` (the ``Planner``'s ``approach``).
             tol_constraint: largest constraint violation of a converged solution.
             max_iterations: DDP iterations at most.
 

@@ -50,7 +50,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from brachiation import _core
+from brachiation import _core, validate
 from brachiation._core import Monitor, MonitorSettings
 from brachiation.control import reference_samples
 from brachiation.errors import BrachiationError, NonFiniteError, NotResetError, ParameterError
@@ -60,7 +60,7 @@ from brachiation.validate import finite as _finite
 from brachiation.validate import positive as _positive
 from brachiation.validate import vector as _vector
 
-__all__ = ["KNOT_BUCKET", "MonitorSettings", "Replan", "Replanner"]
+__all__ = ["KNOT_BUCKET", "SOLVERS", "MonitorSettings", "Replan", "Replanner"]
 
 KNOT_BUCKET = 5
 """Re-plans use knot counts that are multiples of this (NLPs are built once per count)."""
@@ -111,6 +111,17 @@ than the slow re-plans after a hit (up to 50 ms over the hit map's post-impact s
 first trigger that predicted across the warm-up's time started its plan too early: the README's
 tip hit ended < 2 cm from the bar in 4 of 8 runs, in 13 of 14 with this floor (20 ms knots);
 with a floor of 30 ms it ended 465 mm off in 1 of 3 runs, with 50 ms in none of 3."""
+SOLVERS = ("ipopt", "rust")
+"""Re-plan solvers: the twin planner's warm IPOPT solve, or the Rust swing solver."""
+RUST_TOLERANCE = 5e-7
+"""Constraint tolerance of a Rust re-plan: below the independent check's 1e-6 on the tip."""
+RUST_APPROACH = None
+"""The Rust re-planner's default final approach: none. The tip-speed bound over the last knots is
+an active state constraint over several knots, which the augmented Lagrangian builds up slowly:
+on the paper's swing (40 knots, 1 s) 353 DDP iterations with APPROACH against 29 without, to
+IPOPT's cost on the same NLP. ``Replanner(solver="rust", approach=APPROACH)`` asks for it."""
+RUST_MAX_ITERATIONS = 200
+"""DDP iterations of one Rust re-plan at most."""
 _clock = time.perf_counter
 """The wall clock solves are timed with (the tests replace it to make latencies exact)."""
 MISS_ERROR = 0.01
@@ -191,6 +202,15 @@ class Replanner:
             tracking still recovers, and a re-plan from the same wrong model does not help.
         max_knots: knots of the longest re-plan NLP at most (default :data:`MAX_KNOTS`);
             :meth:`reset` refuses a plan whose ``T + T_extra`` needs more, before building any.
+        solver: ``"ipopt"`` (default: the twin planner's warm IPOPT solve) or ``"rust"``: the
+            Rust swing solver (``_core.SwingSolver``, box-FDDP in an augmented Lagrangian) on
+            the RK4 transcription (``method="rk4"``), with the same knots, free time, bounds,
+            obstacles and independent checks, and no approach window by default
+            (:data:`RUST_APPROACH`); ``time_limit`` does not apply, its budget is
+            :data:`RUST_MAX_ITERATIONS` DDP iterations. Over the re-plan benchmark's 24
+            post-impact states it is about 4x faster (``benchmarks/results/replan.json``);
+            IPOPT stays the default because without the approach window the Rust plans are
+            tracked onto the bar at 0.10-0.13 m/s, just over the hit map's 0.1 m/s.
 
     Before :meth:`reset`, :attr:`monitor`, :meth:`swing_time`, :meth:`solve`, :meth:`tip_ref`
     and :meth:`step` raise :class:`~brachiation.NotResetError`.
@@ -214,7 +234,15 @@ class Replanner:
         torque_headroom: float = TORQUE_HEADROOM,
         check_outcome: bool = True,
         max_knots: int = MAX_KNOTS,
+        solver: str = "ipopt",
     ):
+        self.solver = validate.choice(solver, "solver", SOLVERS)
+        if self.solver == "rust":
+            # The Rust solver's problem: RK4 knots, held torques; no approach window (with one
+            # its solves need about 10x the DDP iterations: see RUST_APPROACH).
+            method = "rk4"
+            if approach is APPROACH:
+                approach = RUST_APPROACH
         if not isinstance(planner, Planner):
             raise ParameterError(
                 f"`planner` must be a brachiation.Planner, got {type(planner).__name__}"
@@ -252,6 +280,7 @@ class Replanner:
         self.time_limit = _positive(time_limit, "time_limit")
         self.max_iterations = _count(max_iterations, "max_iterations", 1)
         self.check_outcome = bool(check_outcome)
+        self._swing = _core.SwingSolver() if self.solver == "rust" else None
         self.replans: list[Replan] = []
         self._history: list[Replan] = []
         self._plan: Plan | None = None
@@ -289,8 +318,9 @@ class Replanner:
         self._T_max = T_max
         self.replans = []
         self._monitor = Monitor(self.robot, self.settings)
-        for N in range(KNOT_BUCKET, self._knots(self._T_max) + 1, KNOT_BUCKET):
-            self.planner.nlp(N, free_time=True)
+        if self._swing is None:
+            for N in range(KNOT_BUCKET, self._knots(self._T_max) + 1, KNOT_BUCKET):
+                self.planner.nlp(N, free_time=True)
         if not self._history:
             q, qd, _ = plan.at(0.5 * plan.T)
             self.solve(self._origin + 0.5 * plan.T, np.ravel(q), np.ravel(qd), reason="warm-up")
@@ -399,24 +429,10 @@ class Replanner:
         T_lo, T_guess, T_hi = self.swing_time(t, q)
         N = self._knots(T_hi)
         warm = self._shifted(t - self._origin, q, qd, T_guess, N)
-        try:
-            new = self.planner.solve(
-                q,
-                self.target,
-                T="free",
-                T_bounds=(T_lo, T_hi),
-                T_guess=T_guess,
-                knots=N,
-                warm_start=warm,
-                qd0=qd,
-                guesses=(),
-                time_limit=self.time_limit,
-                max_iterations=self.max_iterations,
-            )
-            ok, status = True, new.status
-        except BrachiationError as e:
-            new = getattr(e, "plan", None)
-            ok, status = False, str(e)
+        if self._swing is not None:
+            new, ok, status = self._solve_rust(q, qd, warm, (T_lo, T_guess, T_hi), N, start)
+        else:
+            new, ok, status = self._solve_ipopt(q, qd, warm, (T_lo, T_guess, T_hi), N)
         solve_time = _clock() - start
         r = Replan(
             t_detect=t_trigger if t_detect is None else float(t_detect),
@@ -433,6 +449,81 @@ class Replanner:
         self.replans.append(r)
         self._history.append(r)
         return r
+
+    def _solve_ipopt(self, q, qd, warm: Plan, times, N: int):
+        """``(plan, verified, status)`` of a warm IPOPT re-plan (the twin planner)."""
+        T_lo, T_guess, T_hi = times
+        try:
+            new = self.planner.solve(
+                q,
+                self.target,
+                T="free",
+                T_bounds=(T_lo, T_hi),
+                T_guess=T_guess,
+                knots=N,
+                warm_start=warm,
+                qd0=qd,
+                guesses=(),
+                time_limit=self.time_limit,
+                max_iterations=self.max_iterations,
+            )
+            return new, True, new.status
+        except BrachiationError as e:
+            return getattr(e, "plan", None), False, str(e)
+
+    def _solve_rust(self, q, qd, warm: Plan, times, N: int, start: float):
+        """``(plan, verified, status)`` of a Rust re-plan (``_core.SwingSolver``: box-FDDP in an
+        augmented Lagrangian on the RK4 knots, the swing time free), warm-started from ``warm``;
+        the plan passes the twin planner's independent checks like an IPOPT one."""
+        T_lo, T_guess, T_hi = times
+        p = self.planner
+        limits = p.torque_headroom * np.asarray(self.robot.torque_limit, dtype=float)
+        try:
+            sol = self._swing.solve(
+                self.robot,
+                np.concatenate([q, qd]),
+                self.target,
+                N,
+                T_guess,
+                T_bounds=(T_lo, T_hi),
+                obstacles=list(p.obstacles),
+                margin=p.margin,
+                Q1=p.Q1,
+                R1=p.R1,
+                torque_limits=limits,
+                warm_xs=np.concatenate([warm.q, warm.qd], axis=1),
+                warm_us=warm.tau[:-1],
+                approach=p.approach,
+                tol_constraint=RUST_TOLERANCE,
+                max_iterations=RUST_MAX_ITERATIONS,
+            )
+        except BrachiationError as e:
+            return None, False, str(e)
+        xs, n = np.asarray(sol.xs), self.robot.n
+        new = Plan(
+            t=np.linspace(0.0, sol.T, N + 1),
+            q=xs[:, :n],
+            qd=xs[:, n:],
+            tau=np.vstack([sol.us, np.zeros((1, self.robot.n_actuated))]),
+            robot=self.robot,
+            target=self.target,
+            obstacles=p.obstacles,
+            method="rk4",
+            status=sol.status,
+            cost=sol.cost,
+            iterations=sol.iterations,
+            margin=p.margin,
+            Q1=p.Q1,
+            R1=p.R1,
+        )
+        failures = p.check(new, q0=q, qd0=qd, converged=sol.status == "converged")
+        new.failures = tuple(failures)
+        new.success = not failures
+        new.solve_time = _clock() - start
+        new.replay_error = new.compute_replay_error()
+        if failures:
+            return new, False, f"rust solver: {sol.status}; failed checks: {'; '.join(failures)}"
+        return new, True, sol.status
 
     def adopt(self, r: Replan, t_applied: float) -> Replan:
         """Marks ``r`` applied at run time ``t_applied`` s: it becomes the current plan."""
@@ -495,7 +586,7 @@ class Replanner:
         w = ((1.0 - s) ** 2)[:, None]
         tq = tq + w * (q - tq[0])
         tqd = tqd + w * (qd - tqd[0])
-        if self.planner.method == "paper":
+        if self.planner.method in ("paper", "rk4"):  # held torques: τ_N = 0
             ttau[-1] = 0.0
         return Plan(
             t=s * T,

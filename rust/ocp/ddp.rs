@@ -42,7 +42,7 @@ struct Work {
     nu: usize,
     big_n: usize,
     pairs: Vec<Pair>,
-    /// Constraints per knot: 4n bounds + pairs.
+    /// Constraints per knot: 4n bounds + pairs + the approach speed (last slot).
     m: usize,
     xs: Vec<f64>,
     us: Vec<f64>,
@@ -101,13 +101,16 @@ struct Work {
     joints: Vec<[f64; 2]>,
     grad: Vec<f64>,
     term_jac: Vec<f64>,
+    /// Approach: the tip terms' Jacobian (4 × 2n) and `∂|v|²/∂x` (2n) at a knot.
+    app_jac: Vec<f64>,
+    app_grad: Vec<f64>,
 }
 
 impl Work {
     fn new(robot: &Robot, big_n: usize, pairs: Vec<Pair>) -> Self {
         let (n, nu) = (robot.n(), robot.nu());
         let nx = 2 * n;
-        let m = 4 * n + pairs.len();
+        let m = 4 * n + pairs.len() + 1;
         Work {
             n,
             nu,
@@ -165,6 +168,8 @@ impl Work {
             joints: Vec::with_capacity(n + 1),
             grad: vec![0.0; n],
             term_jac: vec![0.0; 4 * nx],
+            app_jac: vec![0.0; 4 * nx],
+            app_grad: vec![0.0; nx],
         }
     }
 
@@ -505,7 +510,50 @@ impl Work {
                 }
             }
         }
+        if let Some(g) = self.approach_g(p, k, x, deriv) {
+            let (val, t, curv) = al_ineq(self.lam[k * m - 1], mu, g);
+            v += val;
+            if deriv && t != 0.0 {
+                for a in 0..2 * n {
+                    self.lx[k][a] += t * self.app_grad[a];
+                    for b in 0..2 * n {
+                        self.lxx[k][(a, b)] += curv * self.app_grad[a] * self.app_grad[b];
+                    }
+                }
+            }
+        }
         Ok(v)
+    }
+
+    /// The approach inequality `|v_tip| − speed ≤ 0` at knot `k` (if it binds there), with its
+    /// gradient into `app_grad` when `deriv`. (In m/s, not (m/s)²: the squared form's gradient
+    /// vanishes with the speed, and the paper swing's solve took 318 DDP iterations with it.)
+    fn approach_g(
+        &mut self,
+        p: &SwingProblem<'_>,
+        k: usize,
+        x: &[f64],
+        deriv: bool,
+    ) -> Option<f64> {
+        let a = p.approach?;
+        if k + a.knots < self.big_n || k >= self.big_n {
+            return None;
+        }
+        let nx = 2 * self.n;
+        let c = terminal(p.robot, x, p.target, deriv.then_some(&mut self.app_jac[..]));
+        let speed = c[2].hypot(c[3]);
+        if deriv {
+            // The unit direction of the tip velocity (none at rest, where g < 0 anyway).
+            let (ux, uy) = if speed > 1e-12 {
+                (c[2] / speed, c[3] / speed)
+            } else {
+                (0.0, 0.0)
+            };
+            for i in 0..nx {
+                self.app_grad[i] = ux * self.app_jac[2 * nx + i] + uy * self.app_jac[3 * nx + i];
+            }
+        }
+        Some(speed - a.speed)
     }
 
     /// Terminal equality terms `λᵀc + μ/2‖c‖²` at `x`, with their derivatives into knot N.
@@ -938,16 +986,17 @@ impl Work {
         }
         for k in 1..=self.big_n {
             let x = self.xs[k * nx..(k + 1) * nx].to_vec();
-            self.each_ineq(p, &x, |_, g| v = v.max(g))?;
+            self.each_ineq(p, k, &x, |_, g| v = v.max(g))?;
         }
         let c = terminal(p.robot, &self.xs[self.big_n * nx..], p.target, None);
         Ok(c.iter().fold(v, |a, ci| a.max(ci.abs())))
     }
 
-    /// Calls `f(index, g)` for every inequality `g ≤ 0` of a knot at `x`.
+    /// Calls `f(index, g)` for every inequality `g ≤ 0` of knot `k` at `x`.
     fn each_ineq(
         &mut self,
         p: &SwingProblem<'_>,
+        k: usize,
         x: &[f64],
         mut f: impl FnMut(usize, f64),
     ) -> Result<()> {
@@ -970,6 +1019,9 @@ impl Work {
                     p.margin - capsule_disc(&cap, o.center, o.radius)?.dist,
                 );
             }
+        }
+        if let Some(g) = self.approach_g(p, k, x, false) {
+            f(self.m - 1, g);
         }
         Ok(())
     }
@@ -1047,7 +1099,7 @@ impl Work {
         for k in 1..=self.big_n {
             let x = self.xs[k * nx..(k + 1) * nx].to_vec();
             let mut lam = std::mem::take(&mut self.lam);
-            let r = self.each_ineq(p, &x, |i, g| {
+            let r = self.each_ineq(p, k, &x, |i, g| {
                 let l = &mut lam[(k - 1) * m + i];
                 *l = (*l + mu * g).max(0.0);
             });

@@ -42,7 +42,7 @@ mod problem;
 pub(crate) mod step;
 
 pub use ddp::Solver;
-pub use problem::{Solution, SolverSettings, Status, SwingProblem, SwingTime};
+pub use problem::{Approach, Solution, SolverSettings, Status, SwingProblem, SwingTime};
 
 use crate::error::{check_finite, check_len, Error, Result};
 use crate::model::Robot;

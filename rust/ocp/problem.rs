@@ -23,6 +23,16 @@ pub enum SwingTime {
     },
 }
 
+/// A slow final approach: at the last `knots` knots before the final one the tip moves at
+/// most at `speed` m/s (a tracking controller can follow it onto the bar).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Approach {
+    /// Knots `N − knots … N − 1` are bound (≤ N).
+    pub knots: usize,
+    /// Largest tip speed there, m/s (≥ 0).
+    pub speed: f64,
+}
+
 /// The remaining swing from the state `x0` to the bar `target`, on `knots` RK4 steps
 /// (CONVENTIONS.md, "Planner"; SI units):
 ///
@@ -56,6 +66,8 @@ pub struct SwingProblem<'a> {
     pub margin: f64,
     /// Torque bounds `|τ_j| ≤ torque_limits[j]` (nu, N·m, each in `[0, robot limit]`).
     pub torque_limits: Vec<f64>,
+    /// Optional slow final approach of the tip.
+    pub approach: Option<Approach>,
 }
 
 impl<'a> SwingProblem<'a> {
@@ -78,6 +90,7 @@ impl<'a> SwingProblem<'a> {
             obstacles: Vec::new(),
             margin: DEFAULT_MARGIN,
             torque_limits: robot.torque_limits().to_vec(),
+            approach: None,
         }
     }
 
@@ -172,6 +185,18 @@ impl<'a> SwingProblem<'a> {
             ));
         }
         check_obstacles(&self.obstacles)?;
+        if let Some(a) = self.approach {
+            if !(a.speed.is_finite() && a.speed >= 0.0) || a.knots > self.knots {
+                return Err(Error::param(
+                    "approach",
+                    format!(
+                        "needs a finite speed ≥ 0 m/s over at most the {} knots, got {} m/s \
+                         over {}",
+                        self.knots, a.speed, a.knots
+                    ),
+                ));
+            }
+        }
         check_len("torque_limits", &self.torque_limits, nu)?;
         for (j, (&t, &lim)) in self.torque_limits.iter().zip(r.torque_limits()).enumerate() {
             if !(t.is_finite() && (0.0..=lim).contains(&t)) {

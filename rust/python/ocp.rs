@@ -6,7 +6,7 @@ use pyo3::prelude::*;
 use super::collision::obstacle_list;
 use super::convert::{mat2, to_py2, vec1, CoreResult, ParameterError, PyCoreError};
 use super::robot::PyRobot;
-use crate::ocp::{Solution, Solver, SolverSettings, SwingProblem, SwingTime};
+use crate::ocp::{Approach, Solution, Solver, SolverSettings, SwingProblem, SwingTime};
 use crate::scene::DEFAULT_MARGIN;
 
 /// The remaining swing as a constrained optimal-control problem, solved in Rust by box-FDDP
@@ -71,6 +71,9 @@ impl PySwingSolver {
     ///     warm_xs: (N + 1, 2n) warm-start states (e.g. the rest of the current plan); its
     ///         first row is replaced by ``x0``. Needs ``warm_us``.
     ///     warm_us: (N, n_actuated) warm-start torques, N·m.
+    ///     approach: ``None``, or ``(duration, speed)`` (s, m/s): at the knots of the last
+    ///         ``duration`` before the final one the tip moves at most at ``speed``; the knots
+    ///         are counted on the initial step ``T/N`` (the ``Planner``'s ``approach``).
     ///     tol_constraint: largest constraint violation of a converged solution.
     ///     max_iterations: DDP iterations at most.
     ///
@@ -83,7 +86,8 @@ impl PySwingSolver {
     /// an obstacle, ``T_min > T_max``, no torque at all, a start outside the bounds.
     #[pyo3(signature = (robot, x0, target, knots, T=None, *, T_bounds=None, obstacles=None,
                         margin=DEFAULT_MARGIN, Q1=None, R1=None, torque_limits=None,
-                        warm_xs=None, warm_us=None, tol_constraint=1e-6, max_iterations=500))]
+                        warm_xs=None, warm_us=None, approach=None, tol_constraint=1e-6,
+                        max_iterations=500))]
     #[allow(non_snake_case, clippy::too_many_arguments)]
     fn solve(
         &mut self,
@@ -101,6 +105,7 @@ impl PySwingSolver {
         torque_limits: Option<&Bound<'_, PyAny>>,
         warm_xs: Option<&Bound<'_, PyAny>>,
         warm_us: Option<&Bound<'_, PyAny>>,
+        approach: Option<(f64, f64)>,
         tol_constraint: f64,
         max_iterations: usize,
     ) -> CoreResult<PySwingSolution> {
@@ -147,6 +152,23 @@ impl PySwingSolver {
                 .into())
             }
         };
+        if let Some((duration, speed)) = approach {
+            let t0 = match time {
+                SwingTime::Fixed(t) => t,
+                SwingTime::Free { guess, .. } => guess,
+            };
+            if !(duration.is_finite() && duration >= 0.0 && t0 > 0.0) {
+                return Err(ParameterError::new_err(format!(
+                    "`approach` = ({duration}, {speed}) needs a finite duration ≥ 0 s"
+                ))
+                .into());
+            }
+            let knots_in = (duration / (t0 / knots as f64) - 1e-9).ceil().max(0.0) as usize;
+            p.approach = Some(Approach {
+                knots: knots_in.min(knots),
+                speed,
+            });
+        }
         let settings = SolverSettings {
             tol_constraint,
             max_iterations,

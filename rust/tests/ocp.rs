@@ -484,3 +484,49 @@ fn bad_inputs_give_typed_errors() {
     assert!(rk4_step_jacobians(&robot, &x0, &[0.0; 2], 0.01).is_err());
     assert!(rk4_step_jacobians(&robot, &x0, &[0.0; 3], -0.01).is_err());
 }
+
+#[test]
+fn a_slow_final_approach_bounds_the_tip_speed_at_its_knots() {
+    use brachiation::ocp::Approach;
+    let robot = Robot::paper();
+    let free = SwingProblem::new(&robot, &x0_of(&Q0), TARGET, 40, 1.0);
+    let mut slow = free.clone();
+    slow.approach = Some(Approach {
+        knots: 4,
+        speed: 0.05,
+    });
+    let mut solver = Solver::new();
+    let a = solver
+        .solve(&free, None, &SolverSettings::default())
+        .unwrap();
+    let b = solver
+        .solve(&slow, None, &SolverSettings::default())
+        .unwrap();
+    println!(
+        "approach: cost {:.2} ({} iterations) against {:.2} ({})",
+        b.cost, b.iterations, a.cost, a.iterations
+    );
+    check_solution(&robot, &slow, &b);
+    let speed = |k: usize| {
+        let x = &b.xs[k * 8..(k + 1) * 8];
+        let v = robot.tip_velocity(&x[..4], &x[4..]).unwrap();
+        v[0].hypot(v[1])
+    };
+    for k in 36..40 {
+        assert!(speed(k) <= 0.05 + 1e-6, "knot {k}: {} m/s", speed(k));
+    }
+    // Without the bound the tip comes in far faster; with it the swing costs more.
+    let x = &a.xs[36 * 8..37 * 8];
+    let v = robot.tip_velocity(&x[..4], &x[4..]).unwrap();
+    assert!(v[0].hypot(v[1]) > 0.5);
+    assert!(b.cost > a.cost);
+    // A bound over more knots than the swing has is refused by name.
+    slow.approach = Some(Approach {
+        knots: 41,
+        speed: 0.05,
+    });
+    let e = solver
+        .solve(&slow, None, &SolverSettings::default())
+        .unwrap_err();
+    assert!(e.to_string().contains("approach"), "{e}");
+}

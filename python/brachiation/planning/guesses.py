@@ -90,7 +90,7 @@ def warm_guess(prev, method: str, N: int, T: float):
     t = np.linspace(0.0, T, N + 1)
     q, qd, tau = prev.at(np.clip(t * s, 0.0, prev.T))
     qd = qd * s  # time scaling of velocities
-    if method == "paper":
+    if method in ("paper", "rk4"):  # the held-torque transcriptions: τ_N = 0
         tau[-1] = 0.0
     st = prev._solver_state
     lam = None if st is None else (st["key"], st["lam_x"], st["lam_g"])

@@ -64,8 +64,9 @@ class Planner:
 
     Args:
         robot: the :class:`~brachiation.Robot` to plan for.
-        method: ``"trapezoidal"`` (default, :data:`~brachiation.planning.DEFAULT_METHOD`) or
-            ``"paper"``; see :mod:`~brachiation.planning.transcription`.
+        method: ``"trapezoidal"`` (default, :data:`~brachiation.planning.DEFAULT_METHOD`),
+            ``"paper"`` or ``"rk4"`` (the Rust swing solver's); see
+            :mod:`~brachiation.planning.transcription`.
         dt: nominal knot step, s (``DEFAULT_KNOT_DT`` = 0.01, the paper's).
         obstacles: discs to avoid (``brachiation.Obstacle``).
         Q1, R1: cost weights, (n, n) and (n_actuated, n_actuated) symmetric PSD (or their

@@ -17,8 +17,10 @@ from brachiation.chain import actuated_joints
 from brachiation.errors import ParameterError, PlanFileError, ShapeError
 from brachiation.planning.limits import DEFAULT_MARGIN
 
-METHODS = ("paper", "trapezoidal")
+METHODS = ("paper", "trapezoidal", "rk4")
 """Available transcriptions (see :mod:`brachiation.planning.transcription`)."""
+HELD = ("paper", "rk4")
+"""The transcriptions whose torque is held over each step (``tau[N] = 0``)."""
 DEFAULT_METHOD = "trapezoidal"
 """The transcription of :class:`~brachiation.Planner`, :func:`~brachiation.plan` and
 :func:`~brachiation.traverse` unless ``method`` says otherwise. Chosen by
@@ -91,7 +93,8 @@ class Plan:
     - ``t: (N+1,)`` s, ``q: (N+1, n)`` rad, ``qd: (N+1, n)`` rad/s,
     - ``tau: (N+1, n_actuated)`` N·m, the actuated joints' torques in chain order
       (``robot.actuated``): ``tau[k]`` acts from knot k (held to knot k+1 for
-      ``method="paper"``, where ``tau[N] = 0``; linear to ``tau[k+1]`` for ``"trapezoidal"``).
+      ``method="paper"`` and ``"rk4"``, where ``tau[N] = 0``; linear to ``tau[k+1]`` for
+      ``"trapezoidal"``).
 
     ``cost`` is the NLP objective at the knots; ``energy``/``energy_abs`` (J) the signed and
     absolute actuator work of this trajectory (CONVENTIONS.md); ``replay_error`` (rad) the
@@ -180,7 +183,7 @@ class Plan:
         interpolant."""
         act = actuated_joints(self.robot)
         dq = np.diff(self.q[:, act], axis=0)
-        if self.method == "paper":
+        if self.method in HELD:
             return self.tau[:-1] * dq
         # Linear torque times the linear velocity of the quadratic q(t): ∫ τ q̇ dt exactly.
         h = np.diff(self.t)[:, None]
@@ -211,7 +214,9 @@ class Plan:
 
         ``q`` is the cubic Hermite spline through ``(q_k, q̇_k)`` (for both transcriptions the
         exact quadratic they assume between knots), ``qd`` its derivative, ``tau`` held from knot
-        k (paper) or linear (trapezoidal). Knot times return the knot values exactly.
+        k (paper, rk4) or linear (trapezoidal). Knot times return the knot values exactly (for
+        ``"rk4"`` the spline between knots is an interpolant of the RK4 step, not its exact
+        motion: within the 1e-5 rad of the check on 20–50 ms steps).
         """
         t = np.atleast_1d(np.asarray(t, dtype=float))
         if t.ndim != 1 or not np.all(np.isfinite(t)):
@@ -219,7 +224,7 @@ class Plan:
         if t.size and (t.min() < self.t[0] - 1e-12 or t.max() > self.t[-1] + 1e-12):
             raise ParameterError(f"`t` must lie within [{self.t[0]}, {self.t[-1]}] s")
         q, qd, k, u = _hermite(self.t, self.q, self.qd, t)
-        if self.method == "paper":
+        if self.method in HELD:
             at_end = u >= 1.0
             tau = np.where(at_end[:, None], self.tau[k + 1], self.tau[k])
         else:
@@ -252,7 +257,7 @@ class Plan:
         fine step is the interpolant's mean over it (held, or the midpoint of a linear ramp).
         """
         fine = self.resample(dt)
-        tau = fine.tau[:-1] if self.method == "paper" else 0.5 * (fine.tau[:-1] + fine.tau[1:])
+        tau = fine.tau[:-1] if self.method in HELD else 0.5 * (fine.tau[:-1] + fine.tau[1:])
         x0 = np.concatenate([fine.q[0], fine.qd[0]])
         return fine, np.asarray(simulate(self.robot, x0, tau, fine.dt))
 
@@ -332,4 +337,4 @@ class Plan:
         )
 
 
-__all__ = ["ARRAYS", "HEADER", "METHODS", "Plan"]
+__all__ = ["ARRAYS", "HEADER", "HELD", "METHODS", "Plan"]

@@ -31,6 +31,11 @@ Transcriptions (``method``):
   price of an implicit transcription (IPOPT only). Over robots of 2–8 links and swing times
   up to twice the default it is the better plan to track (``benchmarks/bench_transcription.py``):
   the default for every robot.
+- ``"rk4"``: one step of the plant's own integrator per knot step,
+  ``x_{k+1} = RK4(x_k, τ_k, h)`` (forward dynamics in its four stages, the torque held,
+  ``τ_N = 0``; ``dynamics`` does not apply). Fourth order: re-simulating the torques with the
+  plant's step reproduces the knots. It is the transcription of the Rust swing solver
+  (``_core.SwingSolver``), so the two solve the same problem and their costs compare.
 
 Obstacle rows act at the knots; where the 1 ms interpolant dips below the margin between two
 knots (≈ 0.1 mm in the paper's scenario), the rows at those knots are tightened by the dip and
@@ -206,7 +211,7 @@ class Transcription:
         nu = robot.n_actuated
         # Stage k holds x_k = (q_k, q̇_k) and u_k = (τ_k[, q̈_k]): with implicit dynamics the
         # accelerations are variables tied to the torques by the inverse-dynamics residual.
-        self.implicit = planner.dynamics == "implicit"
+        self.implicit = planner.dynamics == "implicit" and planner.method != "rk4"
         self.n, self.nu = n, nu
         self.nw = 2 * n + nu + (n if self.implicit else 0)
         method = planner.method
@@ -246,6 +251,20 @@ class Transcription:
             fd = ca.Function("fd", [qs, qds, us], [sym.forward_dynamics(qs, qds, us)])
             acc = [fd(Q[k], QD[k], U[k]) for k in range(N + 1)]
             dyn_rows = [None] * (N + 1)
+        if method == "rk4":
+            hs = ca.SX.sym("h")
+            xs_ = ca.vertcat(qs, qds)
+
+            def f(x):
+                return ca.vertcat(x[n:], fd(x[:n], x[n:], us))
+
+            k1 = f(xs_)
+            k2 = f(xs_ + 0.5 * hs * k1)
+            k3 = f(xs_ + 0.5 * hs * k2)
+            k4 = f(xs_ + hs * k3)
+            rk4 = ca.Function(
+                "rk4", [qs, qds, us, hs], [xs_ + hs / 6 * (k1 + 2 * k2 + 2 * k3 + k4)]
+            )
         path_rows, path_lo, path_tags = self._path_rows()
 
         def add_path(k, qk):
@@ -264,7 +283,9 @@ class Transcription:
         self.obstacle_row = {}  # (knot, obstacle, link) → row index in g
         for k in range(N):
             # Gap-closing rows x_{k+1} − F(x_k, u_k), the stage structure fatrop requires.
-            if method == "paper":
+            if method == "rk4":
+                add(ca.vertcat(Q[k + 1], QD[k + 1]) - rk4(Q[k], QD[k], U[k], h), 0.0, 0.0)
+            elif method == "paper":
                 add(Q[k + 1] - (Q[k] + h * QD[k] + 0.5 * h * h * acc[k]), 0.0, 0.0)
                 add(QD[k + 1] - (QD[k] + h * acc[k]), 0.0, 0.0)
             else:
@@ -301,7 +322,7 @@ class Transcription:
         stage_hi = np.concatenate([q_hi, qd_max, tau_max, acc_free])
         self.lbx = np.tile(stage_lo, N + 1)
         self.ubx = np.tile(stage_hi, N + 1)
-        if method == "paper":  # τ_N = 0 (the paper fixes the last torque), and q̈_N (see above)
+        if method in ("paper", "rk4"):  # τ_N = 0 (the paper fixes the last torque), q̈_N (above)
             self.lbx[N * self.nw + 2 * n : (N + 1) * self.nw] = 0.0
             self.ubx[N * self.nw + 2 * n : (N + 1) * self.nw] = 0.0
         if free_time:  # placeholders; the solve sets the T bounds
@@ -400,7 +421,7 @@ class Transcription:
             acc = np.array(
                 [robot.forward_dynamics(a, b, c) for a, b, c in zip(q, qd, tau, strict=True)]
             )
-            if self.planner.method == "paper":
+            if self.planner.method in ("paper", "rk4"):
                 acc[-1] = 0.0
             cols.append(acc)
         w = np.concatenate(cols, axis=1).ravel()

@@ -9,7 +9,7 @@ import math
 import numpy as np
 
 from brachiation import validate
-from brachiation._core import Robot
+from brachiation._core import Robot, simulate
 from brachiation.errors import ParameterError, UnreachableTargetError
 from brachiation.planning.freefall import freefall_time, pendulum_half_period
 from brachiation.planning.limits import state_bounds
@@ -73,7 +73,18 @@ def check(
     failures = [] if converged else [f"solver did not converge ({plan.status})"]
     h = np.diff(plan.t)[:, None]
     acc = plan.qdd
-    if plan.method == "paper":
+    if plan.method == "rk4":
+        # One RK4 step of the plant's integrator per knot step, from each knot.
+        x = np.concatenate([plan.q, plan.qd], axis=1)
+        nxt = np.array(
+            [
+                simulate(robot, x[k], plan.tau[k : k + 1], float(h[k, 0]))[-1]
+                for k in range(len(h))
+            ]
+        )
+        r_q = plan.q[1:] - nxt[:, : robot.n]
+        r_qd = plan.qd[1:] - nxt[:, robot.n :]
+    elif plan.method == "paper":
         r_q = plan.q[1:] - plan.q[:-1] - h * plan.qd[:-1] - 0.5 * h * h * acc[:-1]
         r_qd = plan.qd[1:] - plan.qd[:-1] - h * acc[:-1]
     else:
@@ -114,7 +125,7 @@ def check(
     )
     if viol > CHECK_BOUNDS:
         failures.append(f"bounds violated by {viol:.2e}")
-    if plan.method == "paper" and np.abs(plan.tau[-1]).max() > 0:
+    if plan.method in ("paper", "rk4") and np.abs(plan.tau[-1]).max() > 0:
         failures.append("tau[N] is not 0")
     fine = plan.resample(CHECK_DT)
     if plan.obstacles:
