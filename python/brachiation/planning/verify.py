@@ -77,10 +77,7 @@ def check(
         # One RK4 step of the plant's integrator per knot step, from each knot.
         x = np.concatenate([plan.q, plan.qd], axis=1)
         nxt = np.array(
-            [
-                simulate(robot, x[k], plan.tau[k : k + 1], float(h[k, 0]))[-1]
-                for k in range(len(h))
-            ]
+            [simulate(robot, x[k], plan.tau[k : k + 1], float(h[k, 0]))[-1] for k in range(len(h))]
         )
         r_q = plan.q[1:] - nxt[:, : robot.n]
         r_qd = plan.qd[1:] - nxt[:, robot.n :]
