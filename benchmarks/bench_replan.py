@@ -8,6 +8,13 @@ contact (the issue's reference). From each state, timed (wall clock):
 - **warm**: ``Replanner.solve`` — the free-time re-plan the loop runs (trapezoidal twin planner,
   warm-started from the rest of the plan, NLPs built once beforehand), median of
   ``--repeats`` solves per state;
+- **rust**: ``Replanner(solver="rust")`` — the Rust swing solver (box-FDDP in an augmented
+  Lagrangian) on the RK4 transcription, same knots, bounds and checks, median of ``--repeats``;
+  also its core solve alone (the ``SwingSolver.solve`` call, without the Python checks) and its
+  DDP iterations;
+- **same transcription**: the IPOPT re-plan on the RK4 transcription without approach window
+  (``Replanner(method="rk4", approach=None)``), once per state: the cost the Rust solver must
+  reach (within 1 %) where both converge;
 - **cold**: ``br.plan(robot, q, target, qd0=qd, T="free", T_bounds=…)`` with the same bounds —
   a fresh Planner and every initial guess, as a user without a re-planner would do (once per
   state: it takes seconds).
@@ -91,6 +98,20 @@ def replan_times(args) -> None:
     rp.reset(plan)
     build = time.perf_counter() - t0
     rows = []
+    rust = br.Replanner(planner, TARGET, solver="rust")
+    rust.reset(plan)
+    core_times = []
+    solve_core = rust._swing.solve
+
+    def timed_core(*a, **k):
+        t1 = time.perf_counter()
+        out = solve_core(*a, **k)
+        core_times.append(time.perf_counter() - t1)
+        return out
+
+    rust._swing = type("Timed", (), {"solve": staticmethod(timed_core)})()
+    same = br.Replanner(planner, TARGET, method="rk4", approach=None, time_limit=5.0)
+    same.reset(plan)
     for label, t, q, qd in states:
         warm, ok = [], True
         for _ in range(repeats):
@@ -106,7 +127,30 @@ def replan_times(args) -> None:
                 "warm_iterations": int(r.plan.iterations) if r.plan is not None else None,
             }
         )
-        print(f"{label:>20}: warm {rows[-1]['warm_s'] * 1e3:6.1f} ms (ok={ok})", flush=True)
+        times, core, rok = [], [], True
+        for _ in range(repeats):
+            core_times.clear()
+            r = rust.solve(t, q, qd)
+            times.append(r.solve_time)
+            core.append(sum(core_times))
+            rok = rok and r.success
+        ref = same.solve(t, q, qd)
+        rows[-1].update(
+            rust_s=statistics.median(times),
+            rust_core_s=statistics.median(core),
+            rust_success=rok,
+            rust_iterations=int(r.plan.iterations) if r.plan is not None else None,
+            rust_cost=float(r.plan.cost) if r.plan is not None else None,
+            rk4_ipopt_s=ref.solve_time,
+            rk4_ipopt_success=ref.success,
+            rk4_ipopt_cost=float(ref.plan.cost) if ref.plan is not None else None,
+        )
+        print(
+            f"{label:>20}: warm {rows[-1]['warm_s'] * 1e3:6.1f} ms (ok={ok}), rust "
+            f"{rows[-1]['rust_s'] * 1e3:5.1f} ms (core {rows[-1]['rust_core_s'] * 1e3:5.1f}, "
+            f"{rows[-1]['rust_iterations']} it, ok={rok})",
+            flush=True,
+        )
     if not args.no_cold:
         for row, (label, t, q, qd) in zip(rows, states, strict=True):
             lo, _, hi = rp.swing_time(t, q)  # the re-planner's own bounds
@@ -127,6 +171,23 @@ def replan_times(args) -> None:
         "warm_p95_s": float(np.percentile(warm, 95)),
         "warm_success": int(sum(r["warm_success"] for r in rows)),
     }
+    rust_t = np.array([r["rust_s"] for r in rows])
+    core_t = np.array([r["rust_core_s"] for r in rows])
+    both = [r for r in rows if r["rust_success"] and r["rk4_ipopt_success"]]
+    gaps = [abs(r["rust_cost"] / r["rk4_ipopt_cost"] - 1) for r in both]
+    summary.update(
+        rust_median_s=float(np.median(rust_t)),
+        rust_p95_s=float(np.percentile(rust_t, 95)),
+        rust_core_median_s=float(np.median(core_t)),
+        rust_core_p95_s=float(np.percentile(core_t, 95)),
+        rust_success=int(sum(r["rust_success"] for r in rows)),
+        rust_iterations_median=float(np.median([r["rust_iterations"] or 0 for r in rows])),
+        p95_ratio_ipopt_over_rust=float(np.percentile(warm, 95) / np.percentile(rust_t, 95)),
+        rk4_ipopt_median_s=float(np.median([r["rk4_ipopt_s"] for r in rows])),
+        rk4_ipopt_success=int(sum(r["rk4_ipopt_success"] for r in rows)),
+        cost_gap_max=float(max(gaps)) if gaps else None,
+        cost_gap_states=len(both),
+    )
     if not args.no_cold:
         cold = np.array([r["cold_s"] for r in rows])
         summary.update(

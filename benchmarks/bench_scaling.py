@@ -6,7 +6,9 @@ link 1 at −2.35 rad, the chain folded by −1.55 rad at its middle joint, targ
 
 - rollout µs per RK4 step (``simulate``, 2000 steps of 1 ms, best of 5);
 - MPC step median and p99 (µs) over the closed-loop swing at 1 kHz (default MPC);
-- first plan (NLP build + all guesses) and warm re-plan (from the first plan) wall times.
+- first plan (NLP build + all guesses) and warm re-plan (from the first plan) wall times;
+- the Rust swing solver (``_core.SwingSolver``, RK4 knots, the first plan's T and knot count):
+  cold (from the passive rollout) and warm (from the first plan) solve times, best of 3.
 
 Fits ``time ∝ n^k`` by least squares in log-log and reports k per quantity, and the least n
 whose MPC step median or p99 exceeds the 1 kHz budget (1000 µs). Writes
@@ -65,6 +67,18 @@ def measure(n: int) -> dict:
     t0 = time.perf_counter()
     planner.solve(q0, (0.8, 0.0), warm_start=plan)
     warm = time.perf_counter() - t0
+    rust = {}
+    solver = br._core.SwingSolver()
+    for kind, warm_kw in (
+        ("cold", {}),
+        ("warm", {"warm_xs": np.c_[plan.q, plan.qd], "warm_us": plan.tau[:-1]}),
+    ):
+        best = np.inf
+        for _ in range(3):
+            t0 = time.perf_counter()
+            sol = solver.solve(robot, x0, (0.8, 0.0), plan.N, plan.T, **warm_kw)
+            best = min(best, time.perf_counter() - t0)
+        rust[kind] = (best, sol.status, sol.iterations)
     run = br.track(robot, plan)
     st = np.asarray(run.solve_times) * 1e6
     return {
@@ -74,6 +88,12 @@ def measure(n: int) -> dict:
         "mpc_step_p99_us": float(np.percentile(st, 99)),
         "first_plan_s": first,
         "warm_replan_s": warm,
+        "rust_cold_s": rust["cold"][0],
+        "rust_cold_status": rust["cold"][1],
+        "rust_cold_iterations": rust["cold"][2],
+        "rust_warm_s": rust["warm"][0],
+        "rust_warm_status": rust["warm"][1],
+        "rust_warm_iterations": rust["warm"][2],
         "knots": len(plan.t),
         "final_tip_error_mm": float(1e3 * np.linalg.norm(run.final_tip_error)),
         "run_status": run.status,
@@ -90,6 +110,8 @@ KEYS = {
     "mpc_step_p99_us": "MPC step p99 [µs]",
     "first_plan_s": "first plan [s]",
     "warm_replan_s": "warm re-plan [s]",
+    "rust_cold_s": "Rust solve, cold [s]",
+    "rust_warm_s": "Rust solve, warm [s]",
 }
 
 
@@ -126,7 +148,10 @@ def main(argv=None) -> dict:
         print(
             f"n = {n:2d}: rollout {r['rollout_us_per_step']:.2f} µs/step, MPC step "
             f"{r['mpc_step_median_us']:.0f} / {r['mpc_step_p99_us']:.0f} µs, first plan "
-            f"{r['first_plan_s']:.2f} s, warm re-plan {1e3 * r['warm_replan_s']:.0f} ms"
+            f"{r['first_plan_s']:.2f} s, warm re-plan {1e3 * r['warm_replan_s']:.0f} ms, Rust "
+            f"cold {1e3 * r['rust_cold_s']:.1f} ms ({r['rust_cold_status']}, "
+            f"{r['rust_cold_iterations']} it), warm {1e3 * r['rust_warm_s']:.1f} ms "
+            f"({r['rust_warm_status']}, {r['rust_warm_iterations']} it)"
         )
     result = summarise(rows)
     print("exponents:", {k: round(v, 2) for k, v in result["exponents"].items()})

@@ -90,6 +90,7 @@ def summary() -> str:
     pushed = load("avoidance_pushes")
     plain, rows, low_w = pushed["mpc"], pushed["mpc_rows"], pushed["mpc_rows_w"]
     w_label = f"{pushed['tip_weight']:.0e}".replace("e+0", "e")
+    rp = load("replan")["summary"]
     score = load("protocol")["scores"]
     proto = " / ".join(
         f"{100 * score[c]['score']:.0f} %" for c in ("MPC", "MPC + re-planning", "TVLQR")
@@ -107,6 +108,7 @@ def summary() -> str:
 | Monte-Carlo "all ×3": MPC / MPC + re-planning / {LOW_TIP_WEIGHT_ROW} | — | {stress} |
 | the 5 × 5 energy sweep, warm-started, {sw["workers"]} worker processes: wall time (load {sw["machine"]["load_average"][0]:.1f}) | — | **{sw["wall_time_s"]:.1f} s**{walls} |
 | planner: warm re-plan | < 200 ms (SNOPT) | **{1e3 * plan["timings"]["auto"]["replan_warm_s"]:.0f} ms** |
+| re-plan from the hit map's 24 post-impact states, median / p95 (verified): IPOPT / Rust solver (its core solve alone) | — | {1e3 * rp["warm_median_s"]:.0f} / {1e3 * rp["warm_p95_s"]:.0f} ms ({rp["warm_success"]}) / **{1e3 * rp["rust_median_s"]:.1f} / {1e3 * rp["rust_p95_s"]:.1f} ms** ({rp["rust_success"]}; {1e3 * rp["rust_core_median_s"]:.1f} / {1e3 * rp["rust_core_p95_s"]:.1f} ms), cost = IPOPT's on the same transcription to {100 * rp["cost_gap_max"]:.4f} % |
 | RK4 rollout, µs per step: this / MuJoCo's C rollout | — | {per_step["brachiation simulate (Python binding)"]:.2f} / {per_step["MuJoCo rollout (C loop)"]:.2f} ({dyn["rollout_speedup_vs_mujoco"]:.0f}×) |
 | general planar chain vs the rods-only core, paper robot: RK4 µs/step / MPC step median µs | — | {gm_med["general"]["rollout_us_per_step"]:.3f} vs {gm_med["original"]["rollout_us_per_step"]:.3f} (×{gm_ratio["rollout_us_per_step"]:.2f}) / {gm_med["general"]["mpc_step_median_us"]:.1f} vs {gm_med["original"]["mpc_step_median_us"]:.1f} (×{gm_ratio["mpc_step_median_us"]:.2f}) |
 | robustness protocol (the double-pendulum benchmark's 6 categories): score, MPC / MPC + re-planning / TVLQR | — | {proto} |
@@ -120,6 +122,8 @@ SCALING = {
     "mpc_step_p99_us": ("MPC step, p99", "µs", 1.0, 0),
     "first_plan_s": ("first plan", "s", 1.0, 2),
     "warm_replan_s": ("warm re-plan", "ms", 1e3, 0),
+    "rust_cold_s": ("Rust solver, cold", "ms", 1e3, 1),
+    "rust_warm_s": ("Rust solver, warm from the plan", "ms", 1e3, 1),
 }
 
 

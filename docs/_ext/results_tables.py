@@ -155,6 +155,25 @@ def replan_speed(load: Load) -> Table:
             f"{s['warm_success']} of {s['states']}",
         ],
         [
+            "Rust ``Replanner(solver='rust')`` (RK4 knots)",
+            f"{1e3 * s['rust_median_s']:.1f} ms",
+            f"{1e3 * s['rust_p95_s']:.1f} ms",
+            f"{s['rust_success']} of {s['states']}",
+        ],
+        [
+            "its core solve alone (no Python checks)",
+            f"{1e3 * s['rust_core_median_s']:.1f} ms",
+            f"{1e3 * s['rust_core_p95_s']:.1f} ms",
+            f"{s['rust_iterations_median']:.0f} DDP iterations (median)",
+        ],
+        [
+            "IPOPT on the same RK4 transcription",
+            f"{1e3 * s['rk4_ipopt_median_s']:.0f} ms",
+            "",
+            f"{s['rk4_ipopt_success']} of {s['states']}; Rust cost within "
+            f"{100 * s['cost_gap_max']:.4f} % on {s['cost_gap_states']}",
+        ],
+        [
             "cold ``br.plan(..., T='free')``",
             f"{s['cold_median_s']:.2f} s",
             "",
@@ -174,6 +193,8 @@ def scaling(load: Load) -> Table:
         ("mpc_step_p99_us", "MPC step p99 [µs]", 1.0, 0),
         ("first_plan_s", "first plan [s]", 1.0, 2),
         ("warm_replan_s", "warm re-plan [ms]", 1e3, 0),
+        ("rust_cold_s", "Rust solver, cold [ms]", 1e3, 1),
+        ("rust_warm_s", "Rust solver, warm from the plan [ms]", 1e3, 1),
     ]
     rows = [["", "grows as", *(f"n = {r['n']}" for r in rows_)]]
     for key, label, scale, digits in cols:
