@@ -378,7 +378,7 @@ def test_a_member_the_header_does_not_list_is_never_opened(tmp_path, files, monk
 PLAN_CASES = {
     "margin-negative": (_set("margin", -5), "`margin` must be ≥ 0.0, got -5.0"),
     "cost-abc": (_set("cost", "abc"), "`cost` must be a number, got str 'abc'"),
-    "method-unknown": (_set("method", "rk4"), "`method` must be one of"),
+    "method-unknown": (_set("method", "euler"), "`method` must be one of"),
     "iterations-float": (_set("iterations", 1.5), "`iterations` must be an integer"),
     "failures-nested": (_set("failures", [["x"]]), r"`failures\[0\]` must be a string"),
     "success-string": (_set("success", "true"), "`success` must be true or false"),

@@ -1,4 +1,4 @@
-"""The MPC's obstacle clearance rows: the plain MPC is unchanged without obstacles (bit for bit
+"""The MPC's obstacle clearance rows: the plain MPC is unchanged without obstacles (to 1e-9
 against numbers recorded on main before the rows existed), the clearance gradient matches
 finite differences, an active row holds in the QP's solution, the options are checked by name,
 and in the avoidance scenario the rows keep pushed runs off the disc where the plain MPC
@@ -21,8 +21,10 @@ def avoid_plan():
     return planner.solve([-2.35, 0.0, -1.55, 0.0], (0.5, 0.0))
 
 
-def test_without_obstacles_tracking_is_bit_identical_to_the_plain_mpc(paper, exact_plan):
-    # Recorded with the same call on main at 3660918 (before clearance rows existed).
+def test_without_obstacles_tracking_matches_the_plain_mpc_recorded_before_the_rows(paper, exact_plan):
+    # Recorded with the same call on main at 3660918 (before clearance rows existed): bit for
+    # bit until the linearisation's in-place LDLᵀ (the OCP solver's) moved the last bits of the
+    # MPC's model, now held to 1e-9 (rad, N·m; measured: 5e-11 after the 2 s pushed swing).
     run = br.track(
         paper,
         exact_plan,
@@ -31,13 +33,10 @@ def test_without_obstacles_tracking_is_bit_identical_to_the_plain_mpc(paper, exa
         noise=(0.002, 0.02),
         seed=3,
     )
-    assert run.q[-1].tolist() == [
-        -2.0319600143692758,
-        1.108679571106103,
-        -0.1555075459859478,
-        0.21328758332131653,
-    ]
-    assert run.tau[-1].tolist() == [-1.818231748896502, 1.8668385060216097, 3.387591642870187]
+    recorded_q = [-2.0319600143692758, 1.108679571106103, -0.1555075459859478, 0.21328758332131653]
+    np.testing.assert_allclose(run.q[-1], recorded_q, rtol=0, atol=1e-9)
+    recorded_tau = [-1.818231748896502, 1.8668385060216097, 3.387591642870187]
+    np.testing.assert_allclose(run.tau[-1], recorded_tau, rtol=0, atol=1e-9)
     ctrl = br.MPC(paper, clearance_margin=0.1, max_clearance_rows=3)
     assert ctrl.n_variables == 9 and ctrl.obstacles == ()
     ctrl.reset(exact_plan)

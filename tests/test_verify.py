@@ -16,7 +16,7 @@ BAR = (0.8, 0.0)
 
 @pytest.fixture(scope="module")
 def plan():
-    p = br.plan(br.Robot.paper(), Q0, BAR)
+    p = br.plan(br.Robot.paper(), Q0, BAR, method="paper")
     assert p.success and p.method == "paper"
     return p
 
