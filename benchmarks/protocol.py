@@ -5,7 +5,7 @@ again without it, to measure what the compensation changes. Writes
 ``benchmarks/results/protocol.json`` (the README's and the results page's score tables are
 generated from it) and ``docs/figures/protocol.png``.
 
-Run: ``python benchmarks/protocol.py [--seeds 4] [--workers 2]``.
+Run: ``python benchmarks/protocol.py [--seeds 4] [--workers 1]``.
 """
 
 from __future__ import annotations
@@ -29,7 +29,9 @@ def main(argv=None) -> None:
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", type=int, default=SEEDS, help=f"seeds per level ({SEEDS})")
-    ap.add_argument("--workers", type=int, default=2, help="worker processes (2)")
+    # One worker: the re-planning row's solves run on the wall clock, and two at once slowed
+    # each other (MPC + re-planning scored 92 % with 2 workers, 95 % with 1, on this tree).
+    ap.add_argument("--workers", type=int, default=1, help="worker processes (1)")
     ap.add_argument("--out", type=Path, default=RESULTS, help="results folder")
     a = ap.parse_args(argv)
     machine = {

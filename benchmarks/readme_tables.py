@@ -176,22 +176,19 @@ def protocol() -> str:
         score = f"**{100 * s['score']:.0f} %** ({100 * lo:.0f}–{100 * hi:.0f})"
         out.append(f"| {ctrl} | " + " | ".join(cells) + f" | {score} |")
     off = d["without_compensation"]
-    blind = ", ".join(
-        f"{ctrl} {rate(s['categories']['delay']['caught'], s['categories']['delay']['runs'])}"
-        for ctrl, s in off.items()
-    )
-    same = all(
-        off[c]["categories"]["torque response"]["caught"]
-        == d["scores"][c]["categories"]["torque response"]["caught"]
-        for c in off
-    )
+
+    def falls(cat: str) -> str:
+        return ", ".join(
+            f"{ctrl} {rate(s['categories'][cat]['caught'], s['categories'][cat]['runs'])}"
+            for ctrl, s in off.items()
+        )
+
     levels = sum(len(v) for v in d["levels"].values())
     note = (
         f"{levels} levels × {d['seeds']} seeds per controller (success: the bar caught; in "
-        "brackets the Wilson 95 % interval). Without the delay compensation the delay "
-        f"category falls to {blind}; the torque-response category is "
-        + ("unchanged" if same else "changed")
-        + " (at zero delay the compensation has nothing to predict)."
+        "brackets the Wilson 95 % interval). Without the compensation (the prediction over the "
+        "delay and the inversion of the motors' known response) the delay category falls to "
+        f"{falls('delay')}, and the torque-response category is {falls('torque response')}."
     )
     return "\n".join(out) + "\n\n" + note + "\n"
 

@@ -21,7 +21,7 @@ def avoid_plan():
     return planner.solve([-2.35, 0.0, -1.55, 0.0], (0.5, 0.0))
 
 
-def test_without_obstacles_tracking_matches_the_plain_mpc_recorded_before_the_rows(paper, exact_plan):
+def test_without_obstacles_tracking_matches_the_plain_mpc_recorded_before(paper, exact_plan):
     # Recorded with the same call on main at 3660918 (before clearance rows existed): bit for
     # bit until the linearisation's in-place LDLᵀ (the OCP solver's) moved the last bits of the
     # MPC's model, now held to 1e-9 (rad, N·m; measured: 5e-11 after the 2 s pushed swing).

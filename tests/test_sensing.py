@@ -57,6 +57,17 @@ def test_the_known_lag_is_part_of_the_prediction(robot, plan):
     assert opts["compensation"][1:] == (15, 0.02, 1.0)  # delay steps, lag s, response
 
 
+@pytest.mark.parametrize(("lag", "response"), [(0.02, 1.0), (0.05, 1.0)])
+def test_the_known_lag_is_inverted_and_the_bar_caught(robot, plan, lag, response):
+    bar = br.Bar(position=(0.8, 0.0))
+    motors = br.Actuators(lag=lag, response=response)
+    kw = {"actuators": motors, "grasp": bar, "duration": plan.T + 0.3}
+    inverted = br.track(robot, plan, **kw)
+    blind = br.track(robot, plan, compensate=False, **kw)
+    assert inverted.grasp.caught and inverted.status == "ok"
+    assert not blind.grasp.caught  # the same motors, not inverted: 0.63-0.86 m off
+
+
 def test_the_control_rate_holds_the_torque(robot, plan):
     run = br.track(robot, plan, sensors=br.Sensors(rate=200.0))
     k = len(run.tau) // 5 * 5  # whole control periods

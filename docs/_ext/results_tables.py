@@ -385,7 +385,7 @@ def protocol(load: Load) -> Table:
             else ""
             for c in cats
         ]
-        rows.append([f"{ctrl}, no delay compensation", *cells, ""])
+        rows.append([f"{ctrl}, no compensation", *cells, ""])
     rows.append(["levels", *[", ".join(d["levels"][c]) for c in cats], f"{d['seeds']} seeds"])
     return rows, ["protocol.json"]
 

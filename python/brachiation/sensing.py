@@ -18,8 +18,9 @@ Both default to ideal: ``Sensors()`` and ``Actuators()`` change nothing, and a r
 is the same run to the bit. With ``compensate=True`` (the default of :func:`~brachiation.track`)
 the controller rolls its own model forward over the known delay with the torques it
 commanded, passed through the motor lag and response it knows (the values given here), before
-it computes its law: a robot knows its measurement latency and its motors' step response, and
-nothing here uses the simulator's state.
+it computes its law, and then inverts that lag (it commands what makes the motors it believes
+apply its law's torque, within the limits): a robot knows its measurement latency and its
+motors' step response, and nothing here uses the simulator's state.
 """
 
 from __future__ import annotations
@@ -201,7 +202,7 @@ def loop_options(
 ) -> tuple[int, dict]:
     """The delay (plant steps) and the ``_core.ClosedLoop`` keyword arguments of a run's
     sensors and motors; with ``compensate``, the controller's model ``robot`` predicts over
-    the delay under the lag and response it knows."""
+    the delay under the lag and response it knows, and inverts that lag."""
     if sensors is not None and not isinstance(sensors, Sensors):
         raise ParameterError(f"`sensors` must be a brachiation.Sensors, got {sensors!r}")
     if actuators is not None and not isinstance(actuators, Actuators):

@@ -414,6 +414,11 @@ impl ClosedLoop {
                     self.res.fallbacks += 1;
                 }
                 saturate(&mut self.tau, self.plant.torque_limits());
+                if let Some(p) = self.predictor.as_ref() {
+                    // The known motor lag: command what makes the motors apply `tau`.
+                    p.invert(&mut self.tau, self.opts.control_every);
+                    saturate(&mut self.tau, self.plant.torque_limits());
+                }
             } else {
                 self.res.solve_times.push(0.0); // the command is held
             }

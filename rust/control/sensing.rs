@@ -12,8 +12,11 @@
 //!   1 it overshoots). Then white torque noise and saturation at the joint's limit.
 //! - [`Compensation`]: the controller's side. Its measurement is `d` steps old, so before it
 //!   calls its law it rolls its *own model* forward over those steps with the torques it
-//!   commanded, passed through the lag it believes the motors have. It uses nothing the robot
-//!   could not know: the measurement, its own commands, its model.
+//!   commanded, passed through the lag it believes the motors have. Then it inverts that lag:
+//!   it commands `u = a + (τ − a)/(1 − (1 − α)^m)` (`a` the motor torque it believes, `τ` its
+//!   law's torque, `m` the steps the command is held), so that the motors apply `τ` where the
+//!   limits allow. It uses nothing the robot could not know: the measurement, its own
+//!   commands, its model.
 //!
 //! The defaults are ideal (no quantisation, the true speeds, no IMU, no lag, `g = 1`, no
 //! noise), so that a run without these models is the run it was before, to the bit, and draws
@@ -252,6 +255,19 @@ impl Predictor {
         self.motor[s * nu..(s + 1) * nu].copy_from_slice(&self.a);
         self.commands[s * nu..(s + 1) * nu].copy_from_slice(command);
         Actuators::advance(self.alpha, command, &mut self.a);
+    }
+
+    /// The command that brings the believed motor torque to the controller's `tau` (nu, N·m)
+    /// at the end of the `hold` steps it is held: `u = a + (τ − a)/(1 − (1 − α)^hold)`, the
+    /// first-order lag inverted (the caller saturates `u`; ideal motors leave `tau` as it is).
+    pub(super) fn invert(&self, tau: &mut [f64], hold: usize) {
+        let share = 1.0 - (1.0 - self.alpha).powi(hold.max(1) as i32);
+        if (share - 1.0).abs() <= 1e-15 || share <= 0.0 {
+            return;
+        }
+        for (t, a) in tau.iter_mut().zip(&self.a) {
+            *t = a + (*t - a) / share;
+        }
     }
 
     /// The state at step `k` predicted from the measurement `meas` of step `k − delay` (2n)

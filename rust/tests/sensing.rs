@@ -312,3 +312,55 @@ fn a_pulse_on_a_motor_joint_is_that_motors_torque() {
     assert!(Pulse::new(&robot, 0.0, 0.01, 4, 1.0).is_err());
     assert!(Pulse::new(&robot, 0.0, 0.0, 1, 1.0).is_err());
 }
+
+#[test]
+fn a_compensation_inverts_the_known_motor_lag() {
+    let robot = Robot::paper();
+    let steps = 100;
+    let n = robot.n();
+    let mut q = Vec::new();
+    let mut qd = Vec::new();
+    for _ in 0..=steps {
+        q.extend_from_slice(&[-2.35, 0.0, -1.55, 0.0]);
+        qd.extend_from_slice(&vec![0.0; n]);
+    }
+    // 0.1 N·m on every motor: the inverted command (0.1/α ≈ 2 N·m) stays within the limits.
+    let r = Arc::new(
+        Reference::uniform(&robot, DT, q, qd, vec![0.1; (steps + 1) * robot.nu()]).unwrap(),
+    );
+    let motors = Actuators {
+        lag: 0.02,
+        response: 1.0,
+        noise: 0.0,
+    };
+    let alpha = 1.0 - (-DT / motors.lag).exp();
+    for every in [1usize, 4] {
+        let opts = RunOptions {
+            actuators: motors,
+            control_every: every,
+            compensation: Some(Compensation {
+                model: robot.clone(),
+                delay: 0,
+                actuators: motors,
+            }),
+            ..RunOptions::new(DT, steps)
+        };
+        let res = run_closed_loop(&robot, &r, &mut OpenLoop::new(), &opts, None).unwrap();
+        for k in 0..steps {
+            // Held over `every` steps, the motors reach 0.1 N·m at the end of each hold.
+            if (k + 1) % every == 0 {
+                for i in 0..robot.nu() {
+                    let got = res.tau[k * robot.nu() + i];
+                    assert!((got - 0.1).abs() < 1e-12, "every {every}, step {k}: {got}");
+                }
+            }
+        }
+    }
+    // Without the compensation the motors only approach it: 0.1·α after the first step.
+    let opts = RunOptions {
+        actuators: motors,
+        ..RunOptions::new(DT, steps)
+    };
+    let res = run_closed_loop(&robot, &r, &mut OpenLoop::new(), &opts, None).unwrap();
+    assert!((res.tau[0] - 0.1 * alpha).abs() < 1e-12);
+}
