@@ -20,9 +20,14 @@ ROOT = Path(__file__).resolve().parents[1]
 
 def source_digest(root: Path = ROOT) -> str:
     """SHA-256 of the Rust sources, the manifest and the lock file (what the extension is built
-    from), in path order; comments and formatting count, so any edit changes it."""
+    from: not the integration tests and benches of ``rust/tests`` and ``rust/benches``), in path
+    order; comments and formatting count, so any edit changes it."""
     h = hashlib.sha256()
-    files = [*sorted((root / "rust").rglob("*.rs")), root / "Cargo.toml", root / "Cargo.lock"]
+    skip = {"tests", "benches"}
+    sources = [
+        p for p in sorted((root / "rust").rglob("*.rs")) if p.relative_to(root).parts[1] not in skip
+    ]
+    files = [*sources, root / "Cargo.toml", root / "Cargo.lock"]
     for p in files:
         h.update(str(p.relative_to(root)).encode())
         h.update(b"\0")

@@ -64,6 +64,15 @@ def test_the_source_digest_sees_every_rust_edit(tmp_path):
     assert provenance.source_digest(tmp_path) != before
     (tmp_path / "rust" / "lib.rs").write_text("fn f() {}\n")
     assert provenance.source_digest(tmp_path) == before
+    # A module in a subfolder counts; the integration tests and benches are not the extension.
+    (tmp_path / "rust" / "ocp").mkdir()
+    (tmp_path / "rust" / "ocp" / "mod.rs").write_text("fn g() {}\n")
+    with_module = provenance.source_digest(tmp_path)
+    assert with_module != before
+    for folder in ("tests", "benches"):
+        (tmp_path / "rust" / folder).mkdir()
+        (tmp_path / "rust" / folder / "t.rs").write_text("#[test] fn t() {}\n")
+    assert provenance.source_digest(tmp_path) == with_module
 
 
 def test_a_changed_result_changes_the_readme(monkeypatch):

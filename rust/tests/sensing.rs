@@ -34,6 +34,19 @@ fn reference(robot: &Robot, steps: usize) -> Arc<Reference> {
     Arc::new(Reference::uniform(robot, DT, q, qd, tau).unwrap())
 }
 
+/// A reference that stands still at the tracking pose under `torque` N·m on every motor.
+fn constant_torque(robot: &Robot, steps: usize, torque: f64) -> Arc<Reference> {
+    let n = robot.n();
+    let mut q = Vec::new();
+    let mut qd = Vec::new();
+    for _ in 0..=steps {
+        q.extend_from_slice(&[-2.35, 0.0, -1.55, 0.0]);
+        qd.extend_from_slice(&vec![0.0; n]);
+    }
+    let tau = vec![torque; (steps + 1) * robot.nu()];
+    Arc::new(Reference::uniform(robot, DT, q, qd, tau).unwrap())
+}
+
 /// Every (t, q, q̇) a controller was given.
 type Seen = Arc<Mutex<Vec<(f64, Vec<f64>, Vec<f64>)>>>;
 
@@ -160,17 +173,8 @@ fn the_speed_filter_differences_the_measured_angles() {
 fn the_lag_gives_the_first_order_step_response() {
     let robot = Robot::paper();
     let steps = 100;
-    let n = robot.n();
     // A constant 1 N·m command on every motor.
-    let mut q = Vec::new();
-    let mut qd = Vec::new();
-    for _ in 0..=steps {
-        q.extend_from_slice(&[-2.35, 0.0, -1.55, 0.0]);
-        qd.extend_from_slice(&vec![0.0; n]);
-    }
-    let r = Arc::new(
-        Reference::uniform(&robot, DT, q, qd, vec![1.0; (steps + 1) * robot.nu()]).unwrap(),
-    );
+    let r = constant_torque(&robot, steps, 1.0);
     let (lag, response) = (0.02, 0.7);
     let opts = RunOptions {
         actuators: Actuators {
@@ -317,17 +321,8 @@ fn a_pulse_on_a_motor_joint_is_that_motors_torque() {
 fn a_compensation_inverts_the_known_motor_lag() {
     let robot = Robot::paper();
     let steps = 100;
-    let n = robot.n();
-    let mut q = Vec::new();
-    let mut qd = Vec::new();
-    for _ in 0..=steps {
-        q.extend_from_slice(&[-2.35, 0.0, -1.55, 0.0]);
-        qd.extend_from_slice(&vec![0.0; n]);
-    }
     // 0.1 N·m on every motor: the inverted command (0.1/α ≈ 2 N·m) stays within the limits.
-    let r = Arc::new(
-        Reference::uniform(&robot, DT, q, qd, vec![0.1; (steps + 1) * robot.nu()]).unwrap(),
-    );
+    let r = constant_torque(&robot, steps, 0.1);
     let motors = Actuators {
         lag: 0.02,
         response: 1.0,
