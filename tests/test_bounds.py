@@ -320,13 +320,15 @@ def test_a_later_bar_that_cannot_be_planned_keeps_the_swings_done(tmp_path):
     from brachiation.experiments.traversal import ladder_experiment
 
     robot, bars, q0 = br.Robot.paper(), [(0.8, 0.0), (0.83, 0.0)], list(Q0)
-    tr = br.traverse(robot, bars, q0)
+    # One traversal (its failing plan costs ~20 s): the ladder experiment's, which br.traverse
+    # returns with the swings done (a PlanningError from it would not be a TraversalError) and
+    # the experiment's error carries after writing them.
+    with pytest.raises(br.TraversalError, match="swing 1 to bar 1") as e:
+        ladder_experiment(robot, bars, q0, tmp_path, quiet=True)
+    tr = e.value.traversal
     assert len(tr) == 1 and tr.catches[0].caught and not tr.completed
     assert tr.reason.startswith("swing 1 to bar 1: no verified plan from the state after catch 1")
     assert tr.run.t[-1] == pytest.approx(tr.time)
-    with pytest.raises(br.TraversalError, match="swing 1 to bar 1") as e:
-        ladder_experiment(robot, bars, q0, tmp_path, quiet=True)
-    assert len(e.value.traversal) == 1
     for name in ("ladder.npz", "swing1.npz", "metrics.json", "ladder.png", "ladder.html"):
         assert (tmp_path / name).stat().st_size > 0, name
     assert json.loads((tmp_path / "metrics.json").read_text())["total"]["completed"] is False
