@@ -286,9 +286,9 @@ def test_with_parameters_refuses_non_physical_values_by_name(paper):
     bad[8] = -0.5
     with pytest.raises(br.ParameterError, match="m_3"):
         paper.with_parameters(bad)
-    with pytest.raises(br.ShapeError):
+    with pytest.raises(br.ShapeError, match=r"`pi` .*expected \(28,\), got \(27,\)"):
         paper.with_parameters(pi[:-1])
-    with pytest.raises(br.NonFiniteError):
+    with pytest.raises(br.NonFiniteError, match="`pi` contains a non-finite"):
         paper.with_parameters(np.r_[pi[:-1], np.nan])
-    with pytest.raises(br.ShapeError):
+    with pytest.raises(br.ShapeError, match=r"`qd` .*expected \(3, 4\), got \(2, 4\)"):
         paper.regressor(np.zeros((3, 4)), np.zeros((2, 4)), np.zeros((3, 4)))
