@@ -219,6 +219,8 @@ pub(super) struct Predictor {
     motor: Vec<f64>,
     /// Believed motor torque now.
     a: Vec<f64>,
+    /// The motor torque rolled over the delay by `predict` (a buffer: no allocation per step).
+    a_pred: Vec<f64>,
     x: Vec<f64>,
     tau: Vec<f64>,
     rk4: Rk4,
@@ -241,6 +243,7 @@ impl Predictor {
             commands: vec![0.0; d * nu],
             motor: vec![0.0; d * nu],
             a: vec![0.0; nu],
+            a_pred: vec![0.0; nu],
             x: vec![0.0; 2 * n],
             tau: vec![0.0; nu],
             rk4: Rk4::new(&comp.model),
@@ -284,13 +287,14 @@ impl Predictor {
         self.x.copy_from_slice(meas);
         let first = k - back;
         let s0 = first % slots;
-        let mut a = self.motor[s0 * nu..(s0 + 1) * nu].to_vec();
-        let limits = self.comp.model.torque_limits().to_vec();
+        self.a_pred
+            .copy_from_slice(&self.motor[s0 * nu..(s0 + 1) * nu]);
         for j in first..k {
             let s = j % slots;
             let u = &self.commands[s * nu..(s + 1) * nu];
-            Actuators::advance(self.alpha, u, &mut a);
-            for ((t, ai), l) in self.tau.iter_mut().zip(&a).zip(&limits) {
+            Actuators::advance(self.alpha, u, &mut self.a_pred);
+            let limits = self.comp.model.torque_limits();
+            for ((t, ai), l) in self.tau.iter_mut().zip(&self.a_pred).zip(limits) {
                 *t = ai.clamp(-l, *l);
             }
             if self

@@ -984,10 +984,17 @@ impl Work {
         if self.feasible {
             v = 0.0;
         }
+        // The trajectory is moved out while `each_ineq` borrows the solver (no copy per knot).
+        let xs = std::mem::take(&mut self.xs);
+        let mut result = Ok(());
         for k in 1..=self.big_n {
-            let x = self.xs[k * nx..(k + 1) * nx].to_vec();
-            self.each_ineq(p, k, &x, |_, g| v = v.max(g))?;
+            result = self.each_ineq(p, k, &xs[k * nx..(k + 1) * nx], |_, g| v = v.max(g));
+            if result.is_err() {
+                break;
+            }
         }
+        self.xs = xs;
+        result?;
         let c = terminal(p.robot, &self.xs[self.big_n * nx..], p.target, None);
         Ok(c.iter().fold(v, |a, ci| a.max(ci.abs())))
     }
@@ -1096,16 +1103,21 @@ impl Work {
     fn update_duals(&mut self, p: &SwingProblem<'_>, mu: f64) -> Result<()> {
         let nx = 2 * self.n;
         let m = self.m;
+        let xs = std::mem::take(&mut self.xs);
+        let mut lam = std::mem::take(&mut self.lam);
+        let mut result = Ok(());
         for k in 1..=self.big_n {
-            let x = self.xs[k * nx..(k + 1) * nx].to_vec();
-            let mut lam = std::mem::take(&mut self.lam);
-            let r = self.each_ineq(p, k, &x, |i, g| {
+            result = self.each_ineq(p, k, &xs[k * nx..(k + 1) * nx], |i, g| {
                 let l = &mut lam[(k - 1) * m + i];
                 *l = (*l + mu * g).max(0.0);
             });
-            self.lam = lam;
-            r?;
+            if result.is_err() {
+                break;
+            }
         }
+        self.xs = xs;
+        self.lam = lam;
+        result?;
         let c = terminal(p.robot, &self.xs[self.big_n * nx..], p.target, None);
         for (l, ci) in self.lam_eq.iter_mut().zip(c) {
             *l += mu * ci;
