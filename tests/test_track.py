@@ -232,3 +232,17 @@ def test_every_step_falling_back_is_not_ok(robot, swing):
     run = br.track(robot, swing, controller=br.MPC(robot, max_iter=1))
     assert run.fallbacks == run.tau.shape[0] and run.status != "ok"
     assert f"{run.fallbacks} of {run.fallbacks} steps fell back" in run.status
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({"pushes": 5}, "`pushes` must be a sequence of brachiation.Push"),
+        ({"pushes": [br.Pulse(0.1, 1, 1.0, 0.01)]}, "`pushes` must hold brachiation.Push"),
+        ({"pulses": [1]}, r"`pulses` must hold brachiation.Pulse objects, got 1"),
+        ({"pulses": [br.Pulse(0.1, 4, 1.0, 0.01)]}, "pulse.joint 4 does not exist"),
+    ],
+)
+def test_pushes_and_pulses_of_the_wrong_kind_are_refused_by_name(robot, swing, kwargs, match):
+    with pytest.raises(br.ParameterError, match=match):
+        br.track(robot, swing, **kwargs)

@@ -191,21 +191,10 @@ def track(
             "`sensors.delay` (s, known and compensated)"
         )
     delay = delay or known_delay
-    try:
-        push_list = list(pushes)
-    except TypeError:
-        raise ParameterError("`pushes` must be a sequence of brachiation.Push") from None
-    for p in push_list:
-        if not isinstance(p, Push):
-            raise ParameterError(f"`pushes` must hold brachiation.Push objects, got {p!r}")
+    push_list = validate.items(pushes, "pushes", Push)
     raw = [(p.t, p.link, p.force[0], p.force[1], p.duration, p.s) for p in push_list]
-    try:
-        pulse_list = list(pulses)
-    except TypeError:
-        raise ParameterError("`pulses` must be a sequence of brachiation.Pulse") from None
+    pulse_list = validate.items(pulses, "pulses", Pulse)
     for p in pulse_list:
-        if not isinstance(p, Pulse):
-            raise ParameterError(f"`pulses` must hold brachiation.Pulse objects, got {p!r}")
         if p.joint >= robot.n:
             raise ParameterError(
                 f"pulse.joint {p.joint} does not exist: joints are 0-based, 0…{robot.n - 1}"

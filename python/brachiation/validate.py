@@ -201,6 +201,22 @@ def plan_arrays(plan, robot, name: str = "plan"):
     return t, q, qd, tau
 
 
+def items(x, name: str, kind: type) -> list:
+    """``x`` as a list of ``kind`` instances; else a ParameterError naming ``name`` and the
+    first item that is not one."""
+    try:
+        out = list(x)
+    except TypeError:
+        what = f"brachiation.{kind.__name__}"
+        raise ParameterError(f"`{name}` must be a sequence of {what}") from None
+    for item in out:
+        if not isinstance(item, kind):
+            raise ParameterError(
+                f"`{name}` must hold brachiation.{kind.__name__} objects, got {item!r}"
+            )
+    return out
+
+
 def noise(x) -> tuple[float, float]:
     """Sensor noise ``(σ_q, σ_qd)`` from one σ ≥ 0 (rad on q, rad/s on qd) or a pair."""
     try:
