@@ -16,6 +16,9 @@
 //! through its bone and its first moment `m_i c_i + (Σ_{k>i} m_k) bone_i`. With both written
 //! as a length and an angle in the link frame, the mass matrix keeps the rods' closed form
 //! `M_θ[i][j] = h_ij cos(θ_i − θ_j + δ_ij)`, only with constant phase offsets.
+//!
+//! Over 600 lines, one concern: the chain's parameters, their validation with a message per
+//! field, and the derived quantities every other module reads (bones, reach, limits).
 
 use crate::error::{Error, Result};
 

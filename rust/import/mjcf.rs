@@ -14,6 +14,9 @@
 //! passive. MJCF has no speed limit: every joint gets the core's default 15 rad/s.
 //! `<include>`, `<frame>`, `<replicate>`, `<attach>`, `<composite>` and `<flexcomp>` are
 //! refused (expand them first, e.g. load in MuJoCo and `mj_saveLastXML`).
+//!
+//! Over 600 lines, one concern: MJCF's compiler rules (angles, euler sequences, defaults
+//! classes, inertia from geoms) that a faithful reader must apply before the tree exists.
 
 use std::collections::HashMap;
 

@@ -21,6 +21,9 @@
 //!   add their mass, COM and planar inertia `nᵀ R I Rᵀ n` plus the parallel-axis term of their
 //!   in-plane offset; bodies fixed to the world are ignored. Geometry (meshes, collision and
 //!   visual shapes) never enters: the capsules come from the joint placements.
+//!
+//! Over 600 lines, one concern: from either file's tree to the planar chain (chain selection,
+//! folding of fixed bodies, projection onto the plane, and the refusals that name the body).
 
 pub mod mjcf;
 pub mod urdf;

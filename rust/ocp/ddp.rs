@@ -1,4 +1,8 @@
 //! Box-FDDP inner solver and the augmented-Lagrangian outer loop (see the module docs).
+//!
+//! Over 600 lines, one concern: the solver's state and its passes (linearise, backward,
+//! forward, the augmented-Lagrangian terms and multiplier updates) share one `Work`; split,
+//! every pass would take it all as arguments.
 
 use nalgebra::{DMatrix, DVector};
 

@@ -1,4 +1,7 @@
 //! `Robot` and `simulate`.
+//!
+//! Over 600 lines, one concern: the `Robot` class's binding (constructor keywords, getters and
+//! the dynamics, kinematics, regressor and export methods, each converting arrays and errors).
 
 use numpy::{PyArray1, PyArray2};
 use pyo3::prelude::*;
