@@ -85,3 +85,28 @@ def test_a_slow_final_approach_is_kept_at_the_knots_of_its_duration(robot):
     assert max(speeds) <= 0.05 + 1e-6
     with pytest.raises(br.ParameterError, match="approach"):
         _core.SwingSolver().solve(robot, x0, TARGET, 40, 1.0, approach=(-0.1, 0.05))
+
+
+def test_a_general_chain_lands_where_its_own_kinematics_put_the_tip():
+    """The solver's terminal rows (its own tip and tip-velocity formula) against the robot's
+    kinematics, on a chain with rotated, off-axis placements, a tip off the link axis and a
+    passive middle joint: a wrong formula would converge somewhere else."""
+    robot = br.Robot(
+        placements=[[0.0, 0.0, 0.3], [0.3, 0.05, -0.2], [0.25, -0.04, 0.4]],
+        tip_offset=[0.25, 0.03],
+        masses=[0.8, 0.5, 0.4],
+        coms=[[0.12, 0.02], [0.1, -0.01], [0.1, 0.03]],
+        inertias=[0.01, 0.006, 0.004],
+        actuated=[False, False, True],
+        torque_limit=[3.0],
+    )
+    q0 = np.array([-1.8, 0.3, 0.2])
+    tip0 = np.asarray(robot.tip(q0))
+    target = [-0.8 * tip0[0], tip0[1]]
+    x0 = np.r_[q0, np.zeros(3)]
+    sol = _core.SwingSolver().solve(robot, x0, target, 40, 1.5)
+    assert sol.status == "converged"
+    q, qd = sol.xs[-1, :3], sol.xs[-1, 3:]
+    np.testing.assert_allclose(robot.tip(q), target, atol=2e-6)
+    np.testing.assert_allclose(robot.tip_velocity(q, qd), [0.0, 0.0], atol=2e-6)
+    np.testing.assert_allclose(_core.simulate(robot, x0, sol.us, 1.5 / 40), sol.xs, atol=1e-9)
