@@ -13,6 +13,7 @@ import numpy as np
 
 from brachiation import io
 from brachiation._core import simulate
+from brachiation.config import JOINT_KEYS
 from brachiation.errors import ConfigError
 from brachiation.experiments.common import out_dir, write_json
 from brachiation.export import export
@@ -21,24 +22,9 @@ from brachiation.logs import DEFAULT_ORDER, DEFAULT_WINDOW, Log
 
 __all__ = ["identify_command", "identify_parser", "robot_toml"]
 
-#: The ``[robot]`` keys :func:`robot_toml` writes (those of ``Robot.to_dict`` that a config reads).
-TOML_KEYS = (
-    "placements",
-    "tip_offset",
-    "masses",
-    "coms",
-    "inertias",
-    "armature",
-    "damping",
-    "friction",
-    "actuated",
-    "torque_limit",
-    "q_min",
-    "q_max",
-    "qd_max",
-    "link_radius",
-    "g",
-)
+#: The ``[robot]`` keys :func:`robot_toml` writes: the general chain's keys a config reads (its
+#: joint keys are the config's own list, so a new one is written without an edit here).
+TOML_KEYS = ("placements", "tip_offset", "masses", "coms", "inertias", *JOINT_KEYS)
 
 
 def identify_parser(sub, scenario_args, out) -> None:
