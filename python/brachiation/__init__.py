@@ -20,7 +20,7 @@ from brachiation._core import (
 )
 from brachiation.catching import Catch
 from brachiation.closedloop import Pulse, Push, track
-from brachiation.control import MPC, TVLQR, OpenLoop, PDFeedforward
+from brachiation.control import MPC, NMPC, TVLQR, OpenLoop, PDFeedforward
 from brachiation.errors import (
     BrachiationError,
     ConfigError,
@@ -53,6 +53,7 @@ from brachiation.traversal import Traversal, ladder, traverse
 
 __all__ = [
     "MPC",
+    "NMPC",
     "TVLQR",
     "Actuators",
     "Bar",

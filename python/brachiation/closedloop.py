@@ -156,7 +156,7 @@ def track(
         controller = MPC(robot)
     if not isinstance(controller, Controller):
         raise ParameterError(
-            "`controller` must be a brachiation controller (MPC, TVLQR, PDFeedforward, "
+            "`controller` must be a brachiation controller (MPC, NMPC, TVLQR, PDFeedforward, "
             f"OpenLoop), got {type(controller).__name__}"
         )
     if controller.robot is not None and controller.robot != robot:
@@ -217,7 +217,15 @@ def track(
     ref = (t, q, qd, tau)
     if replan is None:
         loop = _core.ClosedLoop(plant, controller._core, *ref, dt, steps, **opts)
-        loop.advance(controller._core, steps, contact=contact, grasp=hook)
+        ended = loop.advance(controller._core, steps, contact=contact, grasp=hook)
+        swing_end = getattr(controller, "swing_end", None)
+        if until_plan_end and swing_end is not None:
+            # The NMPC chooses its own swing time: the run lasts until its last solution ends.
+            while ended is None and round(controller.swing_end / dt) > loop.step_index:
+                ended = loop.advance(
+                    controller._core, round(controller.swing_end / dt), contact=contact, grasp=hook
+                )
+            big_t = max(big_t, controller.swing_end)
         r = loop.finish()
     else:
         if not isinstance(replan, Replanner):

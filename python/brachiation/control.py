@@ -1,4 +1,5 @@
-"""Tracking controllers: the paper's linear MPC and three baselines, one interface.
+"""Tracking controllers: the paper's linear MPC, the nonlinear MPC and three baselines, one
+interface.
 
 Every controller tracks a plan (anything with ``t (N+1,)``, ``q``, ``qd (N+1, n)`` and
 ``tau (N+1, n_actuated)``, the actuated joints' torques in chain order; a
@@ -38,6 +39,7 @@ from brachiation.errors import NonFiniteError, NotResetError, ParameterError
 
 __all__ = [
     "MPC",
+    "NMPC",
     "TVLQR",
     "Controller",
     "OpenLoop",
@@ -380,6 +382,114 @@ class MPC(Controller):
         return (
             f"MPC(horizon={self.horizon}, dt={self.dt}, blocks={self.blocks}, "
             f"discretization={self.discretization!r})"
+        )
+
+
+class NMPC(Controller):
+    """Nonlinear MPC: the rest of the swing re-optimised from the measured state every update
+    period, tracked in between by the linear :class:`MPC` (``rust/control/nmpc.rs``).
+
+    Every ``period`` s (default 0.005: 200 Hz), while more than ``min_remaining`` s (0.1) of
+    the swing is left, the last solution is shifted to start now (cubic Hermite between its
+    knots, torques held), the measured state becomes knot 0, and ``iterations`` (1)
+    box-FDDP iterations of the swing problem improve it — the problem of
+    :class:`brachiation._core.SwingSolver` (the paper's cost with ``Q1``, ``R1``; the tip
+    on ``target`` at rest; torques within ``torque_headroom`` (0.8) of the limits; joint
+    bounds; ``obstacles`` kept ``margin`` clear), swing time free in ``[rest/2,
+    T + t_extra − t]`` (``t_extra`` 0.6 s). This is real-time iteration: one Newton-type
+    step per update, warm from the last one, so that the update fits in the period; the
+    iterates converge as the swing goes on. The knots (``N = ⌈T/knot_step⌉``, ``knot_step``
+    0.05 s, kept for the whole swing) become the reference of the linear MPC, which runs at
+    every control step.
+
+    Why hand the solution to the linear MPC rather than apply its torques: the knots are 20–50
+    ms apart with the torque held between them; the linear MPC closes the loop at 1 kHz with
+    the torque bounds in its QP and corrects what one iteration has not yet converged. The
+    NMPC adds what the linear MPC cannot do alone: a new swing from a state far from the plan
+    (a hit, a push), with no monitor deciding when to re-plan.
+
+    ``mpc``: the tracking MPC, an :class:`MPC` or ``MPCSettings`` (default ``MPCSettings()``).
+    Same use as :class:`MPC` (``reset(plan)``, ``step``, ``reference``, :func:`brachiation.track`
+    with ``grasp=``, sensors and motors). :attr:`updates` records every update.
+    """
+
+    name = "nmpc"
+
+    def __init__(
+        self,
+        robot: Robot,
+        target,
+        *,
+        period: float | None = None,
+        iterations: int | None = None,
+        knot_step: float | None = None,
+        min_remaining: float | None = None,
+        t_extra: float | None = None,
+        torque_headroom: float | None = None,
+        Q1=None,
+        R1=None,
+        obstacles=None,
+        margin: float | None = None,
+        mpc=None,
+    ):
+        self.robot = validate.robot(robot)
+        if isinstance(mpc, MPC):
+            mpc = mpc.settings
+        if mpc is not None and not isinstance(mpc, _core.MPCSettings):
+            raise ParameterError(
+                f"`mpc` must be a brachiation.MPC or MPCSettings, got {type(mpc).__name__}"
+            )
+        self._core = _core.NmpcCore(
+            robot,
+            target,
+            period=period,
+            iterations=iterations,
+            knot_step=knot_step,
+            min_remaining=min_remaining,
+            t_extra=t_extra,
+            torque_headroom=torque_headroom,
+            Q1=Q1,
+            R1=R1,
+            obstacles=obstacles,
+            margin=margin,
+            mpc=mpc,
+        )
+
+    options = property(
+        lambda self: self._core.options,
+        doc="The NMPC's own settings in effect (dict, SI units).",
+    )
+    mpc_settings = property(
+        lambda self: self._core.mpc_settings, doc="The tracking MPC's ``MPCSettings``."
+    )
+    control_period = property(
+        lambda self: self.mpc_settings.dt,
+        doc="The control period, s: the tracking MPC's step ``dt`` (see :class:`Controller`).",
+    )
+    updates = property(
+        lambda self: self._core.updates,
+        doc="Updates since the reset, (K, 4): run time (s, the plan's clock), wall time (s), "
+        "the adopted solution's largest constraint violation (NaN: not adopted), 1.0 if "
+        "adopted.",
+    )
+    solution = property(
+        lambda self: self._core.solution,
+        doc="The latest solution ``(t0, h, xs (N+1, 2n), us (N, n_actuated))``: start (s, the "
+        "plan's clock), knot step (s), knots ``[q, qd]`` and held torques.",
+    )
+
+    @property
+    def swing_end(self) -> float:
+        """End of the latest solution, s on the plan's clock (the NMPC's own swing time: the
+        plan's ``T`` until the first update); :func:`brachiation.track` runs until it."""
+        t0, h, _, us = self.solution
+        return float(t0 + h * len(us))
+
+    def __repr__(self) -> str:
+        o = self.options
+        return (
+            f"NMPC(target={o['target']}, period={o['period']}, iterations={o['iterations']}, "
+            f"knot_step={o['knot_step']})"
         )
 
 

@@ -7,10 +7,12 @@
 //!
 //! Controllers here: [`OpenLoop`] (replay the planned torques), [`PdFeedforward`] (PD on the
 //! actuated joints plus the planned torque), [`Tvlqr`] (time-varying LQR along the plan, the
-//! AcroMonk / Drake choice) and the paper's linear MPC, [`crate::mpc::Mpc`].
+//! AcroMonk / Drake choice), the paper's linear MPC, [`crate::mpc::Mpc`], and the nonlinear MPC
+//! [`Nmpc`] (the swing re-optimised every update, tracked by the linear MPC).
 
 mod baselines;
 pub mod monitor;
+mod nmpc;
 mod reference;
 mod run;
 pub mod runner;
@@ -19,6 +21,7 @@ mod tvlqr;
 
 pub use baselines::{OpenLoop, PdFeedforward};
 pub use monitor::{Monitor, MonitorSettings, Trigger};
+pub use nmpc::{Nmpc, NmpcConfig, NmpcUpdate};
 pub use reference::{Reference, TIP_REST_SPEED};
 pub use runner::{
     predict_closed_loop, run_closed_loop, ClosedLoop, Pause, Pulse, Push, RunOptions, RunResult,
@@ -52,6 +55,12 @@ pub trait Controller: Send {
     /// An independent copy with the same model and settings, tracking the same reference, its
     /// solver state fresh: what a re-planner simulates to predict the loop ahead.
     fn duplicate(&self) -> Result<Box<dyn Controller>>;
+    /// The reference tracked now and the time (s, the `step` clock) at which it starts, for a
+    /// controller that re-plans its own ([`Nmpc`]); `None`: the one of `reset`, from 0. The
+    /// runner's hold law after a catch and its fallback torque read it.
+    fn current_reference(&self) -> Option<(&std::sync::Arc<Reference>, f64)> {
+        None
+    }
 }
 
 /// Clamps every entry to `±limit`.

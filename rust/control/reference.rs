@@ -38,6 +38,9 @@ pub struct Reference {
 /// verified plan ends at < 1e-6 m/s: the planner's zero final tip velocity).
 pub const TIP_REST_SPEED: f64 = 1e-3;
 
+/// Most samples of a reference built from knots (as Python's `validate.MAX_SAMPLES`).
+const MAX_SAMPLES: f64 = 1e6;
+
 /// Position of `t` on the grid: the lower index and the interpolation weight of the upper
 /// one, or past the end.
 #[derive(Debug, Clone, Copy)]
@@ -142,6 +145,57 @@ impl Reference {
         }
         let rows = q.len() / robot.n().max(1);
         let t = (0..rows).map(|i| i as f64 * dt).collect();
+        Self::new(robot, t, q, qd, tau)
+    }
+
+    /// The reference of RK4 knots `xs` (`(N+1)×2n`, `[q, q̇]`) with torques `us` (`N×nu`) held
+    /// over steps of `h` s, sampled every `dt` s (plus the end): `q` the cubic Hermite spline
+    /// through `(q_k, q̇_k)`, `q̇` its derivative, each sample's torque the one held over its
+    /// step, the last sample's the one before (nothing acts after the end; as the Python
+    /// `reference_samples`).
+    pub fn from_knots(robot: &Robot, xs: &[f64], us: &[f64], h: f64, dt: f64) -> Result<Self> {
+        let (n, nu) = (robot.n(), robot.nu());
+        let big_n = us.len() / nu.max(1);
+        if big_n == 0 || us.len() != big_n * nu || xs.len() != (big_n + 1) * 2 * n {
+            return Err(Error::shape(
+                "xs, us",
+                "((N+1)×2n, N×nu) with N ≥ 1",
+                format!("{} and {} values", xs.len(), us.len()),
+            ));
+        }
+        if !(h.is_finite() && h > 0.0 && dt.is_finite() && dt > 0.0) {
+            return Err(Error::param(
+                "h, dt",
+                format!("must be finite and positive, got {h} and {dt}"),
+            ));
+        }
+        let duration = h * big_n as f64;
+        if duration / dt > MAX_SAMPLES {
+            return Err(Error::param(
+                "dt",
+                format!("{dt} s over {duration} s needs more than {MAX_SAMPLES} samples"),
+            ));
+        }
+        let m = ((duration / dt) * (1.0 + 1e-12)).floor() as usize;
+        let mut t: Vec<f64> = (0..=m).map(|j| j as f64 * dt).collect();
+        if duration - t[m] > 1e-9 * dt {
+            t.push(duration);
+        } else {
+            t[m] = duration;
+        }
+        let rows = t.len();
+        let mut q = Vec::with_capacity(rows * n);
+        let mut qd = Vec::with_capacity(rows * n);
+        let mut tau = Vec::with_capacity(rows * nu);
+        let mut x = vec![0.0; 2 * n];
+        for (i, &s) in t.iter().enumerate() {
+            hermite(xs, n, h, big_n, s, &mut x);
+            q.extend_from_slice(&x[..n]);
+            qd.extend_from_slice(&x[n..]);
+            let s_held = if i + 1 == rows { t[rows - 2] } else { s };
+            let k = ((s_held / h) as usize).min(big_n - 1);
+            tau.extend_from_slice(&us[k * nu..(k + 1) * nu]);
+        }
         Self::new(robot, t, q, qd, tau)
     }
 
@@ -326,6 +380,34 @@ fn grasp_hold_torque(robot: &Robot, q: &[f64]) -> Result<Vec<f64>> {
     Ok(robot.actuated_joints().iter().map(|&i| sol[i]).collect())
 }
 
+/// Cubic Hermite interpolation of RK4 knots `xs` (`(N+1)×2n`, `[q, q̇]`, step `h`) at `s` s from
+/// the first, clamped to `[0, N h]`: `q` from `(q_k, q̇_k)`, `q̇` its derivative.
+pub(crate) fn hermite(xs: &[f64], n: usize, h: f64, big_n: usize, s: f64, out: &mut [f64]) {
+    let nx = 2 * n;
+    let s = s.clamp(0.0, h * big_n as f64);
+    let k = ((s / h) as usize).min(big_n - 1);
+    let u = (s / h - k as f64).clamp(0.0, 1.0);
+    let (a, b) = (&xs[k * nx..(k + 1) * nx], &xs[(k + 1) * nx..(k + 2) * nx]);
+    let (u2, u3) = (u * u, u * u * u);
+    let (h00, h10, h01, h11) = (
+        2.0 * u3 - 3.0 * u2 + 1.0,
+        u3 - 2.0 * u2 + u,
+        -2.0 * u3 + 3.0 * u2,
+        u3 - u2,
+    );
+    let (d00, d10, d01, d11) = (
+        6.0 * u2 - 6.0 * u,
+        3.0 * u2 - 4.0 * u + 1.0,
+        -6.0 * u2 + 6.0 * u,
+        3.0 * u2 - 2.0 * u,
+    );
+    for i in 0..n {
+        let (q0, v0, q1, v1) = (a[i], a[n + i], b[i], b[n + i]);
+        out[i] = h00 * q0 + h10 * h * v0 + h01 * q1 + h11 * h * v1;
+        out[n + i] = (d00 * q0 + d01 * q1) / h + d10 * v0 + d11 * v1;
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -420,5 +502,23 @@ mod tests {
         q[3] = f64::NAN;
         let e = Reference::uniform(&r, 0.01, q, vec![0.0; 8], vec![0.0; 6]).unwrap_err();
         assert!(matches!(e, Error::NonFinite { .. }), "{e}");
+    }
+
+    #[test]
+    fn hermite_reproduces_a_cubic() {
+        // q(s) = s³ − s, q̇ = 3s² − 1 on knots h = 0.5: Hermite is exact for cubics.
+        let h = 0.5;
+        let xs: Vec<f64> = (0..=2)
+            .flat_map(|k| {
+                let s = k as f64 * h;
+                [s * s * s - s, 3.0 * s * s - 1.0]
+            })
+            .collect();
+        let mut out = [0.0; 2];
+        for s in [0.0, 0.1, 0.37, 0.5, 0.81, 1.0] {
+            hermite(&xs, 1, h, 2, s, &mut out);
+            assert!((out[0] - (s * s * s - s)).abs() < 1e-12, "{s}");
+            assert!((out[1] - (3.0 * s * s - 1.0)).abs() < 1e-12, "{s}");
+        }
     }
 }

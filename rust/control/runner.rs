@@ -387,7 +387,12 @@ impl ClosedLoop {
             }
             // 2. the controller on the delayed (and compensated) measurement, at its rate.
             let seen = self.seen_slot(k);
-            self.reference.tau_at(local, &mut self.tau_ref);
+            // The reference the controller tracks now (a re-planning controller's own).
+            let (now_ref, now_local) = match controller.current_reference() {
+                Some((r, t0)) => (Arc::clone(r), local - t0),
+                None => (Arc::clone(&self.reference), local),
+            };
+            now_ref.tau_at(now_local, &mut self.tau_ref);
             if k % self.opts.control_every == 0 {
                 let m = &self.meas[seen * 2 * n..(seen + 1) * 2 * n];
                 let est = match self.predictor.as_mut() {
@@ -405,7 +410,7 @@ impl ClosedLoop {
                 if let Some(h) = hook.as_deref_mut() {
                     // After a catch the gripper's hold law may take over from the swing
                     // controller.
-                    self.reference.state_at(local, &mut self.qr, &mut self.qdr);
+                    now_ref.state_at(now_local, &mut self.qr, &mut self.qdr);
                     if h.hold_torque(&self.plant, m, &self.qr, &self.tau_ref, &mut self.tau) {
                         fallback = false;
                     }

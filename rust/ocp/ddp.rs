@@ -55,6 +55,10 @@ struct Work {
     /// `d_k = F(x_k, u_k) − x_{k+1}` (N × 2n).
     gaps: Vec<f64>,
     feasible: bool,
+    /// The step Jacobians `fx`, `fu`, `fh` are those of the current `xs`, `us`, `h`: a
+    /// multiplier update or the warm start's dual estimate changes only the cost terms, so the
+    /// next linearisation skips the RK4 chain rule (a third of a warm solve's work).
+    dynamics_fresh: bool,
     fx: Vec<DMatrix<f64>>,
     fu: Vec<DMatrix<f64>>,
     /// `∂x_{k+1}/∂h` (N × 2n).
@@ -127,6 +131,7 @@ impl Work {
             us_try: vec![0.0; big_n * nu],
             gaps: vec![0.0; big_n * nx],
             feasible: true,
+            dynamics_fresh: false,
             fx: vec![DMatrix::zeros(nx, nx); big_n],
             fu: vec![DMatrix::zeros(nx, nu); big_n],
             fh: vec![0.0; big_n * nx],
@@ -350,6 +355,7 @@ impl Work {
         }
         self.lam.fill(0.0);
         self.lam_eq = [0.0; 4];
+        self.dynamics_fresh = false;
         match warm {
             Some((xs, us)) => {
                 self.xs.copy_from_slice(xs);
@@ -630,9 +636,10 @@ impl Work {
         let nx = 2 * n;
         let xs = std::mem::take(&mut self.xs);
         let mut result = Ok(());
+        let dynamics = !(self.dynamics_fresh && h == self.h);
         for k in 0..=big_n {
             let x = &xs[k * nx..(k + 1) * nx];
-            if k < big_n {
+            if dynamics && k < big_n {
                 if let Err(e) = self.jac.run(
                     p.robot,
                     x,
@@ -667,6 +674,7 @@ impl Work {
         }
         if result.is_ok() {
             self.terminal_al(p, &xs[big_n * nx..], mu, true);
+            self.dynamics_fresh = h == self.h;
         }
         self.xs = xs;
         result
@@ -953,6 +961,7 @@ impl Work {
                     c_try + GAP_WEIGHT * gaps_try < merit
                 };
                 if ok {
+                    self.dynamics_fresh = false;
                     std::mem::swap(&mut self.xs, &mut self.xs_try);
                     std::mem::swap(&mut self.us, &mut self.us_try);
                     self.h = self.h_try;

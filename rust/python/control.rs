@@ -1,4 +1,4 @@
-//! Controllers (`MpcCore`, `OpenLoopCore`, `PdCore`, `TvlqrCore`); their settings are bound in
+//! Controllers (`MpcCore`, `NmpcCore`, `OpenLoopCore`, `PdCore`, `TvlqrCore`); their settings are bound in
 //! `settings.rs`, the closed loop's typed result in `run.rs` (the loop itself in
 //! `closedloop.rs`). The public Python faces
 //! (`br.MPC`, `br.track`, …) resample the plan and call these. Mechanical only: every rule
@@ -9,12 +9,15 @@ use std::sync::Arc;
 use numpy::{PyArray1, PyArray2};
 use pyo3::prelude::*;
 
+use super::collision::obstacle_list;
 use super::convert::{mat2, to_py1, to_py2, vec1, CoreResult, PyCoreError};
 use super::robot::PyRobot;
 use super::run::PyRunResult;
 use super::settings::{PyMpcSettings, PyQpSnapshot, PyTvlqrSettings};
 use super::{NotResetError, ParameterError};
-use crate::control::{Controller, OpenLoop, PdFeedforward, Reference, StepInfo, Tvlqr};
+use crate::control::{
+    Controller, Nmpc, NmpcConfig, OpenLoop, PdFeedforward, Reference, StepInfo, Tvlqr,
+};
 use crate::error::Result as CoreRes;
 use crate::model::Robot;
 use crate::mpc::{Mpc, MpcConfig};
@@ -116,6 +119,9 @@ impl Controller for Counted<'_> {
     fn duplicate(&self) -> CoreRes<Box<dyn Controller>> {
         self.inner.duplicate()
     }
+    fn current_reference(&self) -> Option<(&Arc<Reference>, f64)> {
+        self.inner.current_reference()
+    }
 }
 
 /// `reset`, `step` and the tally's getters of a controller class whose fields `inner` and
@@ -203,11 +209,16 @@ macro_rules! controller_class {
                 q: &Bound<'py, PyAny>,
                 qd: &Bound<'py, PyAny>,
             ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-                let r = self.tally.reference.clone().ok_or_else(|| {
+                let plan = self.tally.reference.clone().ok_or_else(|| {
                     super::NotResetError::new_err(
                         "`hold` before `reset(plan)`: the controller has no plan",
                     )
                 })?;
+                // A re-planning controller holds about its own latest reference.
+                let (r, t) = match self.inner.current_reference() {
+                    Some((r, t_ref)) => (Arc::clone(r), t - t_ref),
+                    None => (plan, t),
+                };
                 let q = vec1(q, "q", Some(r.n()))?;
                 let qd = vec1(qd, "qd", Some(r.n()))?;
                 let mut tau = vec![0.0; r.nu()];
@@ -433,6 +444,155 @@ impl PyMpc {
     }
 }
 
+// --- nonlinear MPC --------------------------------------------------------------------------
+
+/// The nonlinear MPC (``rust/control/nmpc.rs``): every ``period`` s the rest of the swing is
+/// re-optimised from the measured state by ``iterations`` box-FDDP iterations of the swing
+/// problem (real-time iteration, warm from the last solution shifted), and the linear MPC
+/// tracks the latest solution at every step. Use ``brachiation.NMPC``, which documents the
+/// defaults.
+///
+/// Args:
+///     robot: the model robot.
+///     target: (2,) the bar, m.
+///     period: update period, s.
+///     iterations: DDP iterations per update.
+///     knot_step: largest knot step at reset, s.
+///     min_remaining: no update once less of the swing is left, s.
+///     t_extra: latest end after the plan's, s.
+///     torque_headroom: fraction of the torque limits the solutions use.
+///     Q1: (n, n) joint-speed weight (default ``I``).
+///     R1: (n_actuated, n_actuated) torque weight (default ``10·I``).
+///     obstacles: sequence of ``Obstacle`` kept clear by the swing problem.
+///     margin: their clearance, m.
+///     mpc: the tracking MPC's ``MPCSettings`` (default ``MPCSettings()``).
+///
+/// Raises:
+///     ParameterError: a setting out of range, named; an unreachable target.
+///     ShapeError: a weight of the wrong size.
+#[pyclass(name = "NmpcCore", module = "brachiation._core")]
+pub struct PyNmpc {
+    inner: Nmpc,
+    tally: Tally,
+    robot: Robot,
+}
+
+controller_class!(PyNmpc);
+robot_getter!(PyNmpc);
+
+#[pymethods]
+impl PyNmpc {
+    #[new]
+    #[pyo3(signature = (robot, target, *, period=None, iterations=None, knot_step=None,
+                        min_remaining=None, t_extra=None, torque_headroom=None, Q1=None,
+                        R1=None, obstacles=None, margin=None, mpc=None))]
+    #[allow(clippy::too_many_arguments, non_snake_case)]
+    fn new(
+        robot: &PyRobot,
+        target: &Bound<'_, PyAny>,
+        period: Option<f64>,
+        iterations: Option<usize>,
+        knot_step: Option<f64>,
+        min_remaining: Option<f64>,
+        t_extra: Option<f64>,
+        torque_headroom: Option<f64>,
+        Q1: Option<&Bound<'_, PyAny>>,
+        R1: Option<&Bound<'_, PyAny>>,
+        obstacles: Option<&Bound<'_, PyAny>>,
+        margin: Option<f64>,
+        mpc: Option<PyRef<'_, PyMpcSettings>>,
+    ) -> CoreResult<Self> {
+        let r = &robot.inner;
+        let t = vec1(target, "target", Some(2))?;
+        let mut cfg = NmpcConfig::new([t[0], t[1]]);
+        cfg.period = period.unwrap_or(cfg.period);
+        cfg.iterations = iterations.unwrap_or(cfg.iterations);
+        cfg.knot_step = knot_step.unwrap_or(cfg.knot_step);
+        cfg.min_remaining = min_remaining.unwrap_or(cfg.min_remaining);
+        cfg.t_extra = t_extra.unwrap_or(cfg.t_extra);
+        cfg.torque_headroom = torque_headroom.unwrap_or(cfg.torque_headroom);
+        cfg.margin = margin.unwrap_or(cfg.margin);
+        if let Some(q1) = Q1 {
+            cfg.q1 = Some(mat2(q1, "Q1", Some(r.n()), r.n())?.1);
+        }
+        if let Some(r1) = R1 {
+            cfg.r1 = Some(mat2(r1, "R1", Some(r.nu()), r.nu())?.1);
+        }
+        if let Some(o) = obstacles {
+            if !o.is_none() {
+                cfg.obstacles = obstacle_list(o, "obstacles")?;
+            }
+        }
+        if let Some(m) = mpc {
+            cfg.mpc = m.inner.clone();
+        }
+        Ok(PyNmpc {
+            inner: Nmpc::new(r, cfg)?,
+            tally: Tally::default(),
+            robot: r.clone(),
+        })
+    }
+
+    /// The settings in effect: ``{"target", "period", "iterations", "knot_step",
+    /// "min_remaining", "t_extra", "torque_headroom", "margin"}`` (SI units).
+    #[getter]
+    fn options(&self, py: Python<'_>) -> PyResult<Py<PyAny>> {
+        let c = self.inner.config();
+        let d = pyo3::types::PyDict::new(py);
+        d.set_item("target", (c.target[0], c.target[1]))?;
+        d.set_item("period", c.period)?;
+        d.set_item("iterations", c.iterations)?;
+        d.set_item("knot_step", c.knot_step)?;
+        d.set_item("min_remaining", c.min_remaining)?;
+        d.set_item("t_extra", c.t_extra)?;
+        d.set_item("torque_headroom", c.torque_headroom)?;
+        d.set_item("margin", c.margin)?;
+        Ok(d.into_any().unbind())
+    }
+
+    /// The tracking MPC's settings.
+    #[getter]
+    fn mpc_settings(&self) -> PyMpcSettings {
+        PyMpcSettings {
+            inner: self.inner.mpc().config().clone(),
+        }
+    }
+
+    /// The updates since the last reset, an array (K, 4): run time (s), wall time (s), the
+    /// adopted solution's largest constraint violation (NaN: not adopted) and 1.0 if adopted.
+    #[getter]
+    fn updates<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+        let u = self.inner.updates();
+        let flat: Vec<f64> = u
+            .iter()
+            .flat_map(|u| [u.t, u.wall, u.violation, f64::from(u8::from(u.adopted))])
+            .collect();
+        to_py2(py, u.len(), 4, flat)
+    }
+
+    /// The latest solution ``(t0, h, xs (N+1, 2n), us (N, n_actuated))``: its start (s, the
+    /// plan's clock), step (s), knots and held torques.
+    #[getter]
+    fn solution<'py>(
+        &self,
+        py: Python<'py>,
+    ) -> (
+        f64,
+        f64,
+        Bound<'py, PyArray2<f64>>,
+        Bound<'py, PyArray2<f64>>,
+    ) {
+        let (t0, h, xs, us) = self.inner.solution();
+        let (nx, nu) = (2 * self.robot.n(), self.robot.nu());
+        (
+            t0,
+            h,
+            to_py2(py, xs.len() / nx, nx, xs.to_vec()),
+            to_py2(py, us.len() / nu.max(1), nu, us.to_vec()),
+        )
+    }
+}
+
 // --- baselines ---------------------------------------------------------------------------------
 
 /// Open-loop replay of the reference torques, whatever the state (Rust core).
@@ -582,8 +742,10 @@ where
     try_class!(PyTvlqr);
     try_class!(PyPd);
     try_class!(PyOpenLoop);
+    try_class!(PyNmpc);
     Err(ParameterError::new_err(
-        "`controller` must be a brachiation controller (MPC, TVLQR, PDFeedforward, OpenLoop)",
+        "`controller` must be a brachiation controller (MPC, NMPC, TVLQR, PDFeedforward, \
+         OpenLoop)",
     ))
 }
 
@@ -595,6 +757,7 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyOpenLoop>()?;
     m.add_class::<PyPd>()?;
     m.add_class::<PyTvlqr>()?;
+    m.add_class::<PyNmpc>()?;
     m.add_class::<PyRunResult>()?;
     m.add_class::<PyReference>()?;
     Ok(())
