@@ -230,8 +230,8 @@ def build_parser() -> argparse.ArgumentParser:
         "--map",
         action="store_true",
         help="the hit map instead: every joint and the tip × swing fractions 0.25…0.75, for "
-        "MPC, MPC + re-planning, MPC with W = 1e5 + re-planning and TVLQR + re-planning "
-        "(hitmap.csv, hitmap.png)",
+        "MPC, MPC + re-planning, MPC with W = 1e5 + re-planning, TVLQR + re-planning and "
+        "NMPC (hitmap.csv, hitmap.png)",
     )
     p.add_argument(
         "--protocol",

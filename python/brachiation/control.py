@@ -468,9 +468,9 @@ class NMPC(Controller):
     )
     updates = property(
         lambda self: self._core.updates,
-        doc="Updates since the reset, (K, 4): run time (s, the plan's clock), wall time (s), "
+        doc="Updates since the reset, (K, 5): run time (s, the plan's clock), wall time (s), "
         "the adopted solution's largest constraint violation (NaN: not adopted), 1.0 if "
-        "adopted.",
+        "adopted, and the swing end after the update (s, the plan's clock).",
     )
     solution = property(
         lambda self: self._core.solution,

@@ -176,6 +176,8 @@ pub struct NmpcUpdate {
     pub violation: f64,
     /// Whether the solution was adopted (a solve error keeps the previous one).
     pub adopted: bool,
+    /// Swing end after the update, s (the controller's clock): where the free time put it.
+    pub end: f64,
 }
 
 /// The nonlinear MPC (see the module documentation).
@@ -322,6 +324,7 @@ impl Nmpc {
             wall: start.elapsed().as_secs_f64(),
             violation,
             adopted,
+            end: self.end(),
         });
         Ok(())
     }

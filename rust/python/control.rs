@@ -558,16 +558,25 @@ impl PyNmpc {
         }
     }
 
-    /// The updates since the last reset, an array (K, 4): run time (s), wall time (s), the
-    /// adopted solution's largest constraint violation (NaN: not adopted) and 1.0 if adopted.
+    /// The updates since the last reset, an array (K, 5): run time (s), wall time (s), the
+    /// adopted solution's largest constraint violation (NaN: not adopted), 1.0 if adopted and
+    /// the swing end after the update (s).
     #[getter]
     fn updates<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
         let u = self.inner.updates();
         let flat: Vec<f64> = u
             .iter()
-            .flat_map(|u| [u.t, u.wall, u.violation, f64::from(u8::from(u.adopted))])
+            .flat_map(|u| {
+                [
+                    u.t,
+                    u.wall,
+                    u.violation,
+                    f64::from(u8::from(u.adopted)),
+                    u.end,
+                ]
+            })
             .collect();
-        to_py2(py, u.len(), 4, flat)
+        to_py2(py, u.len(), 5, flat)
     }
 
     /// The latest solution ``(t0, h, xs (N+1, 2n), us (N, n_actuated))``: its start (s, the

@@ -1,6 +1,8 @@
 """The hit map: a free disc on the planned path of every joint and the tip, hit at every swing
-fraction, tracked by the MPC alone and with in-loop re-planning (the MPC, the MPC with a tenth
-of its tip weight, :data:`~brachiation.config.LOW_TIP_WEIGHT`, and TVLQR).
+fraction, tracked by the MPC alone, with in-loop re-planning (the MPC, the MPC with a tenth
+of its tip weight, :data:`~brachiation.config.LOW_TIP_WEIGHT`, and TVLQR), and by the
+:class:`~brachiation.control.NMPC` (which re-optimises the rest of the swing at every update,
+with no monitor and no re-planner).
 
 A hit is *recovered* when, at the end of the last plan (the run's end: re-planned swings end
 later than the nominal one), the tip is within :data:`RECOVERED_ERROR` of the bar and slower
@@ -18,7 +20,7 @@ from brachiation import plots
 from brachiation._core import FreeBody, MonitorSettings, MPCSettings, TVLQRSettings
 from brachiation.closedloop import track
 from brachiation.config import LOW_TIP_WEIGHT, LOW_TIP_WEIGHT_ROW, Scenario
-from brachiation.control import MPC, TVLQR
+from brachiation.control import MPC, NMPC, TVLQR
 from brachiation.experiments.common import out_dir, timed_by_the_clock, write_csv, write_json
 from brachiation.experiments.executor import run_tasks
 from brachiation.experiments.robustness import place_body
@@ -28,7 +30,7 @@ from brachiation.replan import MISS_SPEED, Replanner
 from brachiation.runs import MISS_TOLERANCE
 
 FRACTIONS = (0.25, 0.35, 0.45, 0.55, 0.65, 0.75)
-CONTROLLERS = ("MPC", "MPC + re-planning", LOW_TIP_WEIGHT_ROW, "TVLQR + re-planning")
+CONTROLLERS = ("MPC", "MPC + re-planning", LOW_TIP_WEIGHT_ROW, "TVLQR + re-planning", "NMPC")
 RECOVERED_ERROR = MISS_TOLERANCE
 """m: the paper's 2 cm, the tolerance a tracked run's status is judged by."""
 RECOVERED_SPEED = MISS_SPEED
@@ -76,6 +78,8 @@ def hit_cells(
             center = place_body(robot, fine, frac * plan.T, radius, point)
             if controller.startswith("TVLQR"):
                 ctrl = TVLQR(robot, plan, settings=tvlqr)
+            elif controller == "NMPC":
+                ctrl = NMPC(robot, plan.target, obstacles=plan.obstacles, mpc=mpc)
             elif controller == LOW_TIP_WEIGHT_ROW:
                 ctrl = MPC(robot, W=LOW_TIP_WEIGHT, settings=mpc)
             else:
