@@ -42,6 +42,7 @@ __all__ = [
     "Monitor",
     "MonitorSettings",
     "MpcCore",
+    "NmpcCore",
     "NonFiniteError",
     "NotResetError",
     "Obstacle",
@@ -1152,6 +1153,74 @@ class MpcCore(_ControllerCore):
     @property
     def last_times(self) -> tuple[float, float]:
         """Wall times of the last step, s: (linearise + discretise + condense, QP solve)."""
+
+@final
+class NmpcCore(_ControllerCore):
+    """The nonlinear MPC (``rust/control/nmpc.rs``): every ``period`` s the rest of the swing is
+    re-optimised from the measured state by ``iterations`` box-FDDP iterations of the swing
+    problem (real-time iteration, warm from the last solution shifted), and the linear MPC
+    tracks the latest solution at every step. Use ``brachiation.NMPC``, which documents the
+    defaults.
+
+    Args:
+        robot: the model robot.
+        target: (2,) the bar, m.
+        period: update period, s.
+        iterations: DDP iterations per update.
+        knot_step: largest knot step at reset, s.
+        min_remaining: no update once less of the swing is left, s.
+        t_extra: latest end after the plan's, s.
+        torque_headroom: fraction of the torque limits the solutions use.
+        Q1: (n, n) joint-speed weight (default ``I``).
+        R1: (n_actuated, n_actuated) torque weight (default ``10·I``).
+        obstacles: sequence of ``Obstacle`` kept clear by the swing problem.
+        margin: their clearance, m.
+        mpc: the tracking MPC's ``MPCSettings`` (default ``MPCSettings()``).
+
+    Raises:
+        ParameterError: a setting out of range, named; an unreachable target.
+        ShapeError: a weight of the wrong size.
+    """
+
+    def __new__(
+        cls,
+        robot: Robot,
+        target: ArrayLike,
+        *,
+        period: float | None = None,
+        iterations: int | None = None,
+        knot_step: float | None = None,
+        min_remaining: float | None = None,
+        t_extra: float | None = None,
+        torque_headroom: float | None = None,
+        Q1: ArrayLike | None = None,
+        R1: ArrayLike | None = None,
+        obstacles: Sequence[Obstacle] | None = None,
+        margin: float | None = None,
+        mpc: MPCSettings | None = None,
+    ) -> NmpcCore: ...
+    @property
+    def options(self) -> dict[str, Any]:
+        """The settings in effect: ``{"target", "period", "iterations", "knot_step",
+        "min_remaining", "t_extra", "torque_headroom", "margin"}`` (SI units).
+        """
+    @property
+    def mpc_settings(self) -> MPCSettings:
+        """The tracking MPC's settings."""
+    @property
+    def updates(self) -> _F:
+        """The updates since the last reset, an array (K, 5): run time (s), wall time (s), the
+        adopted solution's largest constraint violation (NaN: not adopted), 1.0 if adopted and
+        the swing end after the update (s).
+        """
+    @property
+    def solution(self) -> tuple[float, float, _F, _F]:
+        """The latest solution ``(t0, h, xs (N+1, 2n), us (N, n_actuated))``: its start (s, the
+        plan's clock), step (s), knots and held torques.
+        """
+    @property
+    def robot(self) -> Robot:
+        """The model robot the controller was built for."""
 
 @final
 class OpenLoopCore(_ControllerCore):

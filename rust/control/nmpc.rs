@@ -5,7 +5,7 @@
 //! the swing is left:
 //! 1. **shift**: the last solution is re-sampled on `N` knots from now to its end (cubic
 //!    Hermite in `q` through `(q_k, q̇_k)`, torques held), the measured state as knot 0;
-//! 2. **iterate**: `iterations` box-FDDP iterations (default 2) of the swing problem from that
+//! 2. **iterate**: `iterations` box-FDDP iterations (default 1) of the swing problem from that
 //!    warm start, the swing time free within `[rest/2, T_plan + t_extra − t]`; the multipliers
 //!    of the terminal rows are re-estimated from the warm start at each update (first order,
 //!    one extra backward sweep), so that no outer loop is needed between updates;
@@ -14,7 +14,7 @@
 //!
 //! Why hand over rather than apply the knots' torques: the knots are 20–50 ms apart and held
 //! torques between them; the linear MPC closes the loop at 1 kHz with the torque bounds in its
-//! QP, corrects what a 2-iteration solution has not yet converged, and keeps the tip on the bar
+//! QP, corrects what a 1-iteration solution has not yet converged, and keeps the tip on the bar
 //! past the swing's end. The NMPC's part is what the linear MPC cannot do: a new plan from a
 //! state far from the old one (a hit, a push), within one update period and without a monitor
 //! deciding when to re-plan.
@@ -202,6 +202,8 @@ pub struct Nmpc {
     warm_xs: Vec<f64>,
     warm_us: Vec<f64>,
     next_update: f64,
+    /// A state's worth of scratch (the shifted knots, the measured state).
+    scratch: Vec<f64>,
     last_tau: Vec<f64>,
     updates: Vec<NmpcUpdate>,
 }
@@ -231,6 +233,7 @@ impl Nmpc {
             warm_xs: Vec::new(),
             warm_us: Vec::new(),
             next_update: 0.0,
+            scratch: vec![0.0; 2 * robot.n()],
             last_tau: vec![0.0; robot.nu()],
             updates: Vec::new(),
             cfg,
@@ -276,7 +279,11 @@ impl Nmpc {
     }
 
     /// Shift, iterate, hand over (module docs); `x0` the measured state.
-    fn update(&mut self, t: f64, x0: &[f64]) -> Result<()> {
+    ///
+    /// Allocates only the swing problem (its weights and obstacles), the solver's solution and
+    /// the new reference (the MPC shares it, so it cannot be refilled in place): all inside the
+    /// update's measured wall time.
+    fn update(&mut self, t: f64, q: &[f64], qd: &[f64]) -> Result<()> {
         let start = Instant::now();
         let (n, nu, big_n) = (self.robot.n(), self.robot.nu(), self.knots);
         let nx = 2 * n;
@@ -286,17 +293,20 @@ impl Nmpc {
         let hi = (plan_end + self.cfg.t_extra - t).max(rest);
         let lo = 0.5 * rest;
         let h = rest / big_n as f64;
-        let mut x = vec![0.0; nx];
+        let mut x = std::mem::take(&mut self.scratch);
         for k in 0..=big_n {
-            self.solution_state(t + k as f64 * h, &mut x);
-            self.warm_xs[k * nx..(k + 1) * nx].copy_from_slice(&x);
+            self.solution_state(t + k as f64 * h, &mut x[..nx]);
+            self.warm_xs[k * nx..(k + 1) * nx].copy_from_slice(&x[..nx]);
         }
+        x[..n].copy_from_slice(q);
+        x[n..nx].copy_from_slice(qd);
         for k in 0..big_n {
             let j =
                 (((t + (k as f64 + 0.5) * h - self.sol_t0) / self.sol_h) as usize).min(big_n - 1);
             self.warm_us[k * nu..(k + 1) * nu].copy_from_slice(&self.us[j * nu..(j + 1) * nu]);
         }
-        let mut p = SwingProblem::new(&self.robot, x0, self.cfg.target, big_n, rest);
+        let mut p = SwingProblem::new(&self.robot, &x[..nx], self.cfg.target, big_n, rest);
+        self.scratch = x;
         self.cfg.fill(&mut p);
         p.time = SwingTime::Free {
             min: lo,
@@ -396,10 +406,7 @@ impl Controller for Nmpc {
         if finite && t >= self.next_update - 1e-9 * self.cfg.period {
             self.next_update = t + self.cfg.period;
             if self.end() - t > self.cfg.min_remaining {
-                let mut x0 = Vec::with_capacity(2 * n);
-                x0.extend_from_slice(q);
-                x0.extend_from_slice(qd);
-                self.update(t, &x0)?;
+                self.update(t, q, qd)?;
             }
         }
         let info = self.inner.step(t - self.origin, q, qd, tau)?;

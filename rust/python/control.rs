@@ -13,7 +13,7 @@ use super::collision::obstacle_list;
 use super::convert::{mat2, to_py1, to_py2, vec1, CoreResult, PyCoreError};
 use super::robot::PyRobot;
 use super::run::PyRunResult;
-use super::settings::{PyMpcSettings, PyQpSnapshot, PyTvlqrSettings};
+use super::settings::{count, number, PyMpcSettings, PyQpSnapshot, PyTvlqrSettings};
 use super::{NotResetError, ParameterError};
 use crate::control::{
     Controller, Nmpc, NmpcConfig, OpenLoop, PdFeedforward, Reference, StepInfo, Tvlqr,
@@ -490,28 +490,35 @@ impl PyNmpc {
     fn new(
         robot: &PyRobot,
         target: &Bound<'_, PyAny>,
-        period: Option<f64>,
-        iterations: Option<usize>,
-        knot_step: Option<f64>,
-        min_remaining: Option<f64>,
-        t_extra: Option<f64>,
-        torque_headroom: Option<f64>,
+        period: Option<&Bound<'_, PyAny>>,
+        iterations: Option<&Bound<'_, PyAny>>,
+        knot_step: Option<&Bound<'_, PyAny>>,
+        min_remaining: Option<&Bound<'_, PyAny>>,
+        t_extra: Option<&Bound<'_, PyAny>>,
+        torque_headroom: Option<&Bound<'_, PyAny>>,
         Q1: Option<&Bound<'_, PyAny>>,
         R1: Option<&Bound<'_, PyAny>>,
         obstacles: Option<&Bound<'_, PyAny>>,
-        margin: Option<f64>,
+        margin: Option<&Bound<'_, PyAny>>,
         mpc: Option<PyRef<'_, PyMpcSettings>>,
     ) -> CoreResult<Self> {
         let r = &robot.inner;
         let t = vec1(target, "target", Some(2))?;
         let mut cfg = NmpcConfig::new([t[0], t[1]]);
-        cfg.period = period.unwrap_or(cfg.period);
-        cfg.iterations = iterations.unwrap_or(cfg.iterations);
-        cfg.knot_step = knot_step.unwrap_or(cfg.knot_step);
-        cfg.min_remaining = min_remaining.unwrap_or(cfg.min_remaining);
-        cfg.t_extra = t_extra.unwrap_or(cfg.t_extra);
-        cfg.torque_headroom = torque_headroom.unwrap_or(cfg.torque_headroom);
-        cfg.margin = margin.unwrap_or(cfg.margin);
+        // Every setting converted here names itself; the core checks the values.
+        let real = |o: Option<&Bound<'_, PyAny>>, name: &str, default: f64| {
+            o.filter(|o| !o.is_none())
+                .map_or(Ok(default), |o| number(o, name))
+        };
+        cfg.period = real(period, "period", cfg.period)?;
+        cfg.knot_step = real(knot_step, "knot_step", cfg.knot_step)?;
+        cfg.min_remaining = real(min_remaining, "min_remaining", cfg.min_remaining)?;
+        cfg.t_extra = real(t_extra, "t_extra", cfg.t_extra)?;
+        cfg.torque_headroom = real(torque_headroom, "torque_headroom", cfg.torque_headroom)?;
+        cfg.margin = real(margin, "margin", cfg.margin)?;
+        if let Some(i) = iterations.filter(|o| !o.is_none()) {
+            cfg.iterations = count(i, "iterations")?;
+        }
         if let Some(q1) = Q1 {
             cfg.q1 = Some(mat2(q1, "Q1", Some(r.n()), r.n())?.1);
         }

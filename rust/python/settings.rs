@@ -26,7 +26,7 @@ fn describe(o: &Bound<'_, PyAny>) -> String {
 }
 
 /// A non-negative integer (a bool, a float or a string refused).
-fn count(o: &Bound<'_, PyAny>, name: &str) -> PyResult<usize> {
+pub(super) fn count(o: &Bound<'_, PyAny>, name: &str) -> PyResult<usize> {
     let ok = !o.is_instance_of::<PyBool>();
     match o.extract::<usize>() {
         Ok(v) if ok => Ok(v),
@@ -38,7 +38,7 @@ fn count(o: &Bound<'_, PyAny>, name: &str) -> PyResult<usize> {
 }
 
 /// A real number (a bool or a string refused).
-fn number(o: &Bound<'_, PyAny>, name: &str) -> PyResult<f64> {
+pub(super) fn number(o: &Bound<'_, PyAny>, name: &str) -> PyResult<f64> {
     let ok = !o.is_instance_of::<PyBool>() && !o.is_instance_of::<PyString>();
     match o.extract::<f64>() {
         Ok(v) if ok => Ok(v),

@@ -1,0 +1,180 @@
+"""The nonlinear MPC (``br.NMPC``): the same use as the MPC (``reset``, ``step``, ``reference``,
+:func:`brachiation.track` with ``grasp=``, sensors and motors, another simulator), recovery
+from a hit the linear MPC alone loses, obstacles kept clear, and errors that name the
+setting."""
+
+import numpy as np
+import pytest
+
+import brachiation as br
+from brachiation._core import FreeBody
+from brachiation.config import AVOID_OBSTACLE, AVOID_TARGET
+from brachiation.experiments.robustness import place_body
+
+Q0 = [-2.35, 0.0, -1.55, 0.0]
+TARGET = (0.8, 0.0)
+
+
+@pytest.fixture(scope="module")
+def swing():
+    robot = br.Robot.paper()
+    return robot, br.plan(robot, Q0, TARGET)
+
+
+def tip_miss(robot, run):
+    """Final tip error (m) and speed (m/s) of a run."""
+    err = float(np.linalg.norm(run.tip_error[-1]))
+    return err, float(np.linalg.norm(robot.tip_velocity(run.q[-1], run.qd[-1])))
+
+
+def test_nominal_swing_lands_with_an_update_every_period(swing):
+    robot, plan = swing
+    ctrl = br.NMPC(robot, TARGET)
+    run = br.track(robot, plan, controller=ctrl)
+    err, speed = tip_miss(robot, run)
+    assert err < 1e-3 and speed < 0.05
+    # track() runs to the NMPC's own swing end (its free time), not the plan's T.
+    assert run.t[-1] == pytest.approx(ctrl.swing_end, abs=1e-3)
+    u = ctrl.updates
+    assert u.shape[1] == 5 and np.all(u[:, 3] == 1.0)
+    period, rest = ctrl.options["period"], ctrl.options["min_remaining"]
+    np.testing.assert_allclose(np.diff(u[:, 0]), period, atol=1e-9)
+    # Updates stop when less than `min_remaining` of the swing is left.
+    assert u[-1, 4] - u[-1, 0] > rest and u[-1, 4] - (u[-1, 0] + period) <= rest + 1e-9
+    # Real-time iteration: one iteration per update, the violation converges as the swing goes.
+    assert np.all(u[:, 1] > 0.0) and u[1, 2] < u[0, 2] and np.all(u[5:, 2] < 1e-3)
+    _, _, xs, us = ctrl.solution
+    assert xs.shape == (len(us) + 1, 8) and us.shape[1] == 3
+    assert np.abs(us).max() <= ctrl.options["torque_headroom"] * 5.0 + 1e-9
+    assert ctrl.steps == len(run.t) - 1
+
+
+def test_runs_are_deterministic(swing):
+    """Nothing in the NMPC reads the wall clock: the same run twice gives the same torques."""
+    robot, plan = swing
+    a, b = (br.track(robot, plan, controller=br.NMPC(robot, TARGET)) for _ in range(2))
+    np.testing.assert_array_equal(a.tau, b.tau)
+
+
+def test_recovers_a_hit_the_linear_mpc_loses(swing):
+    """A free 0.4 kg disc on the tip's path at 45 % of the swing: the MPC alone misses the bar
+    by centimetres; the NMPC re-optimises the rest of the swing and lands."""
+    robot, plan = swing
+    center = place_body(robot, plan.resample(0.001), 0.45 * plan.T, 0.05, 4)
+    runs = {}
+    for ctrl in (br.MPC(robot), br.NMPC(robot, TARGET)):
+        body = FreeBody(center=center, radius=0.05, mass=0.4)
+        runs[ctrl.name] = run = br.track(robot, plan, controller=ctrl, bodies=[body])
+        assert run.contacts
+    assert tip_miss(robot, runs["mpc"])[0] > 0.02
+    err, speed = tip_miss(robot, runs["nmpc"])
+    assert err < 2e-3 and speed < 0.1
+
+
+def test_grasp_catches_the_bar(swing):
+    robot, plan = swing
+    ctrl = br.NMPC(robot, TARGET)
+    run = br.track(robot, plan, controller=ctrl, grasp=br.Bar(TARGET))
+    assert run.grasp.caught and run.grasp.speed < 0.2
+    assert run.grasp.t < ctrl.swing_end
+
+
+def test_with_real_sensors_and_motors(swing):
+    """Delay (compensated), a 500 Hz sample rate, 4096-count encoders, a filtered speed and
+    lagging, noisy motors: the NMPC still lands within the paper's 2 cm."""
+    robot, plan = swing
+    sensors = br.Sensors(delay=0.005, rate=500.0, encoder_counts=4096, speed_filter=(5, 2))
+    motors = br.Actuators(lag=0.005, noise=0.02)
+    ctrl = br.NMPC(robot, TARGET)
+    run = br.track(robot, plan, controller=ctrl, sensors=sensors, actuators=motors)
+    assert tip_miss(robot, run)[0] < 0.02
+    assert len(ctrl.updates) > 100
+
+
+def test_keeps_obstacles_clear():
+    """The paper's obstacle scenario: with the disc, the NMPC's solutions keep the link
+    capsules out of it; without it, they cut through (the unconstrained optimum does)."""
+    robot = br.Robot.paper()
+    disc = br.Obstacle(center=AVOID_OBSTACLE[0], radius=AVOID_OBSTACLE[1])
+    plan = br.plan(robot, Q0, AVOID_TARGET, obstacles=[disc])
+    ctrl = br.NMPC(robot, AVOID_TARGET, obstacles=[disc])
+    run = br.track(robot, plan, controller=ctrl)
+    assert tip_miss(robot, run)[0] < 1e-3
+    assert robot.clearance(run.q, [disc]).min() > 0.0
+    blind = br.NMPC(robot, AVOID_TARGET)
+    run = br.track(robot, plan, controller=blind)
+    assert robot.clearance(run.q, [disc]).min() < 0.0
+
+
+def test_driven_by_hand_like_another_simulator(swing):
+    """``reset(t0=)``, ``step`` and ``reference`` on the caller's clock, one RK4 step of the
+    plant per control step: the same torques as :func:`brachiation.track`."""
+    robot, plan = swing
+    dt, steps = 1e-3, 300
+    ref = br.track(robot, plan, controller=br.NMPC(robot, TARGET), duration=steps * dt)
+    ctrl = br.NMPC(robot, TARGET)
+    ctrl.reset(plan, t0=5.0)
+    q, _, _, tip = ctrl.reference(5.0)
+    np.testing.assert_allclose(q, plan.q[0], atol=1e-12)
+    np.testing.assert_allclose(tip, robot.tip(plan.q[0]), atol=1e-12)
+    x = np.concatenate([plan.q[0], plan.qd[0]])
+    for k in range(steps):
+        tau = ctrl.step(5.0 + k * dt, x[:4], x[4:])
+        np.testing.assert_allclose(tau, ref.tau[k], atol=1e-9)
+        x = br.simulate(robot, x, tau[None, :], dt)[-1]
+    assert ctrl.steps == steps and ctrl.fallbacks == 0
+    # Its reference is the latest solution, not the plan: it starts where the robot is now.
+    q_now, _, _, _ = ctrl.reference(5.0 + steps * dt)
+    np.testing.assert_allclose(q_now, x[:4], atol=0.05)
+
+
+def test_a_non_finite_measurement_falls_back(swing):
+    robot, plan = swing
+    ctrl = br.NMPC(robot, TARGET)
+    ctrl.reset(plan)
+    tau = ctrl.step(0.0, np.full(4, np.nan), plan.qd[0])
+    assert np.all(np.isfinite(tau)) and ctrl.fallbacks == 1
+    assert len(ctrl.updates) == 0
+
+
+@pytest.mark.parametrize(
+    ("kw", "error", "match"),
+    [
+        (dict(period=0.0), br.ParameterError, "period"),
+        (dict(period=float("nan")), br.BrachiationError, "period"),
+        (dict(iterations=0), br.ParameterError, "iterations"),
+        (dict(iterations=-1), br.ParameterError, "iterations"),
+        (dict(iterations=1.5), br.ParameterError, "iterations"),
+        (dict(knot_step=-0.05), br.ParameterError, "knot_step"),
+        (dict(t_extra=-1.0), br.ParameterError, "t_extra"),
+        (dict(torque_headroom=1.5), br.ParameterError, "torque_headroom"),
+        (dict(torque_headroom="most"), br.ParameterError, "torque_headroom"),
+        (dict(margin=-0.01), br.ParameterError, "margin"),
+        (dict(Q1=np.ones((3, 3))), br.ShapeError, "Q1"),
+        (dict(R1=-np.eye(3)), br.ParameterError, "R1"),
+        (dict(mpc="fast"), br.ParameterError, "mpc"),
+        (dict(obstacles=[(0.3, -0.5)]), br.BrachiationError, "obstacles"),
+    ],
+)
+def test_bad_settings_are_refused_by_name(kw, error, match):
+    with pytest.raises(error, match=match):
+        br.NMPC(br.Robot.paper(), TARGET, **kw)
+
+
+def test_bad_targets_and_misuse(swing):
+    robot, plan = swing
+    with pytest.raises(br.NonFiniteError, match="target"):
+        br.NMPC(robot, (np.nan, 0.0))
+    with pytest.raises(br.ShapeError, match="target"):
+        br.NMPC(robot, (0.8, 0.0, 0.0))
+    with pytest.raises(br.ParameterError, match="robot"):
+        br.NMPC("paper", TARGET)
+    ctrl = br.NMPC(robot, TARGET)
+    with pytest.raises(br.NotResetError, match="reset"):
+        ctrl.step(0.0, plan.q[0], plan.qd[0])
+    ctrl.reset(plan)
+    with pytest.raises(br.ShapeError, match="q"):
+        ctrl.step(0.0, plan.q[0][:3], plan.qd[0])
+    other = br.Robot.paper_with_ratio(0.8)
+    with pytest.raises(br.ParameterError, match="another robot"):
+        br.NMPC(other, TARGET).reset(plan)
