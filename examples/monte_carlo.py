@@ -16,7 +16,9 @@ T = 2·T_freefall, 10 ms knots); every controller tracks it at 1 kHz on an RK4 p
 A trial succeeds when the final tip error is below 2 cm in both x and y (the paper's measure) —
 for "MPC + re-planning" at the end of the last plan (``br.Replanner``, measured latencies).
 The second re-planning row is the same loop with a tenth of the MPC's default tip weight
-(``W = 1e5``), which keeps the joints nearer the plan under pushes and model error.
+(``W = 1e5``), which keeps the joints nearer the plan under pushes and model error. The NMPC
+row (``br.NMPC``) re-optimises the rest of the swing every 5 ms from the measured state, with
+no re-planner and no wall-clock dependence.
 Each trial draws from its own generator ``default_rng([seed, trial])`` (plant, push) and uses the
 trial index as the sensor-noise seed, so every number here is reproducible. The same draws are
 used for every controller.
@@ -65,6 +67,7 @@ def controllers(robot: br.Robot, plan) -> dict:
         "MPC": lambda: br.MPC(robot),
         "MPC + re-planning": lambda: br.MPC(robot),
         LOW_TIP_WEIGHT_ROW: lambda: br.MPC(robot, W=LOW_TIP_WEIGHT),
+        "NMPC": lambda: br.NMPC(robot, TARGET),
         "TVLQR": lambda: br.TVLQR(robot, plan),
         "PD + feedforward": lambda: br.PDFeedforward(robot),
         "open loop": lambda: br.OpenLoop(),

@@ -389,8 +389,9 @@ class NMPC(Controller):
     """Nonlinear MPC: the rest of the swing re-optimised from the measured state every update
     period, tracked in between by the linear :class:`MPC` (``rust/control/nmpc.rs``).
 
-    Every ``period`` s (default 0.005: 200 Hz), while more than ``min_remaining`` s (0.1) of
-    the swing is left, the last solution is shifted to start now (cubic Hermite between its
+    Every ``period`` s (default 0.005: 200 Hz), while more than ``min_remaining`` s (0.25:
+    later updates amplify sensor noise, ``NmpcConfig::min_remaining``) of the swing is left,
+    the last solution is shifted to start now (cubic Hermite between its
     knots, torques held), the measured state becomes knot 0, and ``iterations`` (1)
     box-FDDP iterations of the swing problem improve it — the problem of
     :class:`brachiation._core.SwingSolver` (the paper's cost with ``Q1``, ``R1``; the tip

@@ -46,7 +46,10 @@ pub struct NmpcConfig {
     /// the whole swing (their step shrinks with what is left).
     pub knot_step: f64,
     /// No update once less of the swing than this is left, s: the linear MPC tracks the last
-    /// solution onto the bar.
+    /// solution onto the bar. Late updates amplify measurement noise (the knot step shrinks
+    /// with what is left, and the terminal multipliers' estimate grows ill-conditioned): with
+    /// 0.1 s, 14 of 50 swings under the Monte-Carlo's 3× sensor noise missed the bar (some by
+    /// a metre); with 0.25 s none did, and the hit map kept its 23 of 24.
     pub min_remaining: f64,
     /// Latest end of the swing after the plan's, s.
     pub t_extra: f64,
@@ -73,7 +76,7 @@ impl NmpcConfig {
     /// Default largest knot step, s (the Rust re-planner's).
     pub const KNOT_STEP: f64 = 0.05;
     /// Default swing left below which no update runs, s.
-    pub const MIN_REMAINING: f64 = 0.1;
+    pub const MIN_REMAINING: f64 = 0.25;
     /// Default latest end after the plan's, s.
     pub const T_EXTRA: f64 = 0.6;
     /// Default torque headroom (the re-planner's).
