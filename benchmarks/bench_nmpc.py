@@ -36,7 +36,6 @@ import time
 from pathlib import Path
 
 import numpy as np
-from provenance import load, speed_probe, stamp
 
 import brachiation as br
 from brachiation._core import FreeBody
@@ -44,6 +43,7 @@ from brachiation.config import load as load_scenario
 from brachiation.experiments.hitmap import FRACTIONS, RECOVERED_ERROR, RECOVERED_SPEED, hit_cells
 from brachiation.experiments.robustness import place_body
 from brachiation.experiments.tracking import make_plan
+from provenance import load, speed_probe, stamp
 
 RESULTS = Path(__file__).parent / "results" / "nmpc.json"
 MASS, RADIUS = 0.4, 0.05
@@ -66,7 +66,7 @@ def state_after(run, t: float):
 
 def cold_landing(robot, state, target, scale: float) -> dict:
     """A cold IPOPT plan from ``state`` with the torque limits times ``scale``."""
-    t, q, qd = state
+    _, q, qd = state
     d = robot.to_dict()
     d["torque_limit"] = [scale * v for v in d["torque_limit"]]
     weaker = br.Robot.from_dict(d)

@@ -23,10 +23,10 @@ All warm solves run first, then the cold plans (a cold plan between two warm sol
 them). Prints the medians, the p95 and the cold/warm ratios, and writes
 ``benchmarks/results/replan.json``. With ``--hitmap`` it then runs the hit map
 (``brachiation robustness --map``: MPC, MPC + re-planning, MPC with W = 1e5 + re-planning,
-TVLQR + re-planning, measured latencies, the re-planning rows one at a time) ``--map-runs``
-times (3) and writes ``benchmarks/results/hitmap.json``: the cells of the first run and the
-recovered counts of every run.
-Run: ``python benchmarks/bench_replan.py [--quick] [--hitmap]``.
+TVLQR + re-planning and NMPC, measured latencies, the re-planning rows one at a time)
+``--map-runs`` times (3) and writes ``benchmarks/results/hitmap.json``: the cells of the first
+run and the recovered counts of every run (``--hitmap-only``: the map alone).
+Run: ``python benchmarks/bench_replan.py [--quick] [--hitmap | --hitmap-only]``.
 """
 
 from __future__ import annotations
@@ -216,14 +216,18 @@ def main() -> None:
     ap.add_argument("--no-cold", action="store_true", help="skip the cold plans")
     ap.add_argument("--hitmap", action="store_true", help="also run the hit map (after)")
     ap.add_argument(
+        "--hitmap-only", action="store_true", help="the hit map alone (replan.json kept)"
+    )
+    ap.add_argument(
         "--workers", type=int, default=2, help="hit map worker processes (re-planning rows alone)"
     )
     ap.add_argument("--map-runs", type=int, default=3, help="hit map repetitions (3)")
     args = ap.parse_args()
     # The re-plan times first: run after the hit map (whose re-planning rows run in this
     # process) the same solves once read a p95 of 53 ms against 40.
-    replan_times(args)
-    if args.hitmap:
+    if not args.hitmap_only:
+        replan_times(args)
+    if args.hitmap or args.hitmap_only:
         hit_maps(args)
 
 

@@ -78,7 +78,7 @@ def summary() -> str:
         k = round(mc["summary"][c][scenario]["success_rate"] * mc["trials"])
         return rate(k, mc["trials"])
 
-    stress = " / ".join(mc_rate(c, "all ×3") for c in ("MPC", *replanning))
+    stress = " / ".join(mc_rate(c, "all ×3") for c in ("MPC", *replanning, "NMPC"))
     counts = [mc.get("replan_runs", {}).get(c, {}).get("all ×3", []) for c in replanning]
     if all(len(n) > 1 for n in counts):
         spans = [f"{min(n)}" if min(n) == max(n) else f"{min(n)}–{max(n)}" for n in counts]
@@ -91,6 +91,10 @@ def summary() -> str:
     plain, rows, low_w = pushed["mpc"], pushed["mpc_rows"], pushed["mpc_rows_w"]
     w_label = f"{pushed['tip_weight']:.0e}".replace("e+0", "e")
     rp = load("replan")["summary"]
+    nm = load("nmpc")
+    nm_u, nm_rp = nm["updates"], nm["replan"]
+    nm_loads = sorted({r["recovered"]["NMPC"] for r in nm["load_runs"]})
+    nm_loads = "–".join(str(k) for k in nm_loads) if nm_loads else "—"
     score = load("protocol")["scores"]
     proto = " / ".join(
         f"{100 * score[c]['score']:.0f} %" for c in ("MPC", "MPC + re-planning", "TVLQR")
@@ -105,10 +109,12 @@ def summary() -> str:
 | hit map, 24 hits recovered (Wilson 95 %): MPC / MPC + re-planning (load {hm["machine"]["load_1min"]:.1f}) | — | {rec["MPC"]} {ci["MPC"]} / **{rec["MPC + re-planning"]}** {ci["MPC + re-planning"]}{spread} |
 | obstacle scenario, {rows["runs"]} pushed runs touching the disc: MPC / with clearance rows / rows and W = {w_label} | — | {plain["touches"]} / {rows["touches"]} / **{low_w["touches"]}** (step {low_w["step_median_us"]:.0f} µs median) |
 | Monte-Carlo, all disturbances at once: MPC success ({mc["trials"]} trials, Wilson 95 %) | — | {mc_rate("MPC", "all")} |
-| Monte-Carlo "all ×3": MPC / MPC + re-planning / {LOW_TIP_WEIGHT_ROW} | — | {stress} |
+| Monte-Carlo "all ×3": MPC / MPC + re-planning / {LOW_TIP_WEIGHT_ROW} / NMPC | — | {stress} |
 | the 5 × 5 energy sweep, warm-started, {sw["workers"]} worker processes: wall time (load {sw["machine"]["load_average"][0]:.1f}) | — | **{sw["wall_time_s"]:.1f} s**{walls} |
 | planner: warm re-plan | < 200 ms (SNOPT) | **{1e3 * plan["timings"]["auto"]["replan_warm_s"]:.0f} ms** |
 | re-plan from the hit map's 24 post-impact states, median / p95 (verified): IPOPT / Rust solver (its core solve alone) | — | {1e3 * rp["warm_median_s"]:.0f} / {1e3 * rp["warm_p95_s"]:.0f} ms ({rp["warm_success"]}) / **{1e3 * rp["rust_median_s"]:.1f} / {1e3 * rp["rust_p95_s"]:.1f} ms** ({rp["rust_success"]}; {1e3 * rp["rust_core_median_s"]:.1f} / {1e3 * rp["rust_core_p95_s"]:.1f} ms), cost = IPOPT's on the same transcription to {100 * rp["cost_gap_max"]:.4f} % |
+| NMPC (`br.NMPC`, one box-FDDP iteration every 5 ms): update median / p99, and IPOPT's re-plan p95 from the same post-impact states | — | **{1e3 * nm_u["median_s"]:.2f} / {1e3 * nm_u["p99_s"]:.2f} ms** vs {1e3 * nm_rp["ipopt"]["p95_s"]:.0f} ms ({nm["ipopt_p95_over_update_p99"]:.0f}×) |
+| hit map with the NMPC: recovered / caught with `grasp=` / recovered with 0–{max((r["busy_processes"] for r in nm["load_runs"]), default=0)} busy processes | — | **{nm["recovered"]}** / {nm["caught_with_grasp"]} of {nm["hits"]} / {nm_loads} in each of {len(nm["load_runs"])} runs |
 | RK4 rollout, µs per step: this / MuJoCo's C rollout | — | {per_step["brachiation simulate (Python binding)"]:.2f} / {per_step["MuJoCo rollout (C loop)"]:.2f} ({dyn["rollout_speedup_vs_mujoco"]:.0f}×) |
 | general planar chain vs the rods-only core, paper robot: RK4 µs/step / MPC step median µs | — | {gm_med["general"]["rollout_us_per_step"]:.3f} vs {gm_med["original"]["rollout_us_per_step"]:.3f} (×{gm_ratio["rollout_us_per_step"]:.2f}) / {gm_med["general"]["mpc_step_median_us"]:.1f} vs {gm_med["original"]["mpc_step_median_us"]:.1f} (×{gm_ratio["mpc_step_median_us"]:.2f}) |
 | robustness protocol (the double-pendulum benchmark's 6 categories): score, MPC / MPC + re-planning / TVLQR | — | {proto} |

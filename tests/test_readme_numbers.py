@@ -102,9 +102,10 @@ def test_seeded_reduced_monte_carlo_reproduces_the_study(mc):
     study = json.loads((RESULTS / "monte_carlo.json").read_text())
     with (RESULTS / "monte_carlo.csv").open() as f:
         stored = {(r["controller"], r["scenario"], int(r["trial"])): r for r in csv.DictReader(f)}
-    names = ("MPC", "TVLQR", "PD + feedforward", "open loop")  # re-planning: wall-time latencies
+    # (re-planning: wall-time latencies; the NMPC reads no clock)
+    names = ("MPC", "NMPC", "TVLQR", "PD + feedforward", "open loop")
     rows, _ = mc.run_all(3, study["seed"], workers=2, names=names, scenarios=("push", "all"))
-    assert len(rows) == 4 * 2 * 3
+    assert len(rows) == 5 * 2 * 3
     for r in rows:
         s = stored[(r["controller"], r["scenario"], r["trial"])]
         assert r["final_error_m"] == pytest.approx(float(s["final_error_m"]), rel=1e-3, abs=1e-6)
@@ -117,6 +118,23 @@ def test_seeded_reduced_monte_carlo_reproduces_the_study(mc):
     }
     # (3 trials do not order PD and open loop, the 50 of the study do: 39.3 < 130.6 mm)
     assert med["MPC"] < med["TVLQR"] < min(med["PD + feedforward"], med["open loop"])
+
+
+def test_the_nmpc_hit_cells_reproduce_the_benchmark():
+    """Two cells of ``nmpc.json`` (a recovered hit and the lost one), run again: the NMPC reads
+    no clock, so its runs are the benchmark's to rounding."""
+    from brachiation.config import load
+    from brachiation.experiments.tracking import make_plan
+
+    _module(ROOT / "benchmarks" / "provenance.py", "provenance")  # bench_nmpc imports it
+    bench = _module(ROOT / "benchmarks" / "bench_nmpc.py", "bench_nmpc")
+    stored = {(c["point"], c["fraction"]): c for c in _results("nmpc")["cells"]}
+    rows, walls = bench.nmpc_cells(make_plan(load(None)), (3,), (0.45, 0.75))
+    assert len(walls) > 100
+    for r in rows:
+        s = stored[(r["point"], r["fraction"])]
+        assert r["final_tip_error_mm"] == pytest.approx(s["final_tip_error_mm"], rel=1e-3, abs=1e-3)
+        assert (r["recovered"], r["caught"]) == (s["recovered"], s["caught"])
 
 
 def test_robustness_ordering_and_numbers(tmp_path):

@@ -209,6 +209,70 @@ def scaling(load: Load) -> Table:
     return rows, ["scaling.json"]
 
 
+def nmpc(load: Load) -> Table:
+    d = load("nmpc.json")
+    u, rp = d["updates"], d["replan"]
+    hits = d["hits"]
+    rows = [
+        ["", "median", "p99 / p95", "outcome"],
+        [
+            f"NMPC update (shift, {d['settings']['iterations']} box-FDDP iteration, hand-over), "
+            f"{u['count']} updates",
+            f"{1e3 * u['median_s']:.2f} ms",
+            f"{1e3 * u['p99_s']:.2f} ms (p99); max {1e3 * u['max_s']:.2f} ms",
+            f"every {1e3 * d['settings']['period']:.0f} ms ({u['rate_hz']:.0f} Hz)",
+        ],
+    ]
+    for solver, label in (("ipopt", "IPOPT"), ("rust", "Rust")):
+        r = rp[solver]
+        rows.append(
+            [
+                f"{label} re-plan from the NMPC runs' post-impact states",
+                f"{1e3 * r['median_s']:.1f} ms",
+                f"{1e3 * r['p95_s']:.1f} ms (p95)",
+                f"{r['verified']} of {r['states']} verified; p95 ÷ NMPC update p99 = "
+                f"{r['p95_s'] / u['p99_s']:.0f}×",
+            ]
+        )
+    rows.append(
+        [
+            "hit map, NMPC: recovered / caught with ``grasp=``",
+            "",
+            "",
+            f"{d['recovered']} of {hits}: {_rate(d['recovered'], hits)} / "
+            f"{d['caught_with_grasp']} of {hits}",
+        ]
+    )
+    for loss in d["losses"]:
+        full, weak = loss["cold"][0], loss["cold"][1]
+        full_txt = "infeasible"
+        if full["feasible"]:
+            peak = max(full["peak_torque_over_limit"])
+            full_txt = f"T = {full['T_s']:.2f} s, peak torque ÷ limit {peak:.2f}"
+        weak_txt = "a swing" if weak["feasible"] else "no swing (IPOPT: infeasible)"
+        rows.append(
+            [
+                f"lost: point {loss['point']} at {loss['fraction']:.2f}; a cold plan 1 ms after "
+                "the contact",
+                "",
+                "",
+                f"full limits: {full_txt}; at the NMPC's {weak['torque_scale']:.0%} headroom: "
+                f"{weak_txt}",
+            ]
+        )
+    for r in d["load_runs"]:
+        c = r["recovered"]
+        rows.append(
+            [
+                f"hit map with {r['busy_processes']} busy processes (load {r['load_1min']:.1f})",
+                "",
+                "",
+                f"NMPC {c['NMPC']}, IPOPT re-planning {c['MPC + re-planning']} of {hits}",
+            ]
+        )
+    return rows, ["nmpc.json"]
+
+
 MC_SCENARIOS = ("nominal", "mismatch", "noise", "delay", "push", "all", "all ×3")
 
 
@@ -405,5 +469,6 @@ TABLES: dict[str, Callable[[Load], Table]] = {
     "replan_hitmap": replan_hitmap,
     "replan_speed": replan_speed,
     "replan_limits": replan_limits,
+    "nmpc": nmpc,
     "scaling": scaling,
 }

@@ -1,5 +1,6 @@
 """Tracking controllers: the paper's linear MPC, the nonlinear MPC and three baselines, one
-interface.
+interface. (Over 500 lines because the five are thin faces of one :class:`Controller` base —
+reset, step, hold, reference — and read best beside it; their laws live in the Rust core.)
 
 Every controller tracks a plan (anything with ``t (N+1,)``, ``q``, ``qd (N+1, n)`` and
 ``tau (N+1, n_actuated)``, the actuated joints' torques in chain order; a

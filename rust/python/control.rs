@@ -1,8 +1,11 @@
-//! Controllers (`MpcCore`, `NmpcCore`, `OpenLoopCore`, `PdCore`, `TvlqrCore`); their settings are bound in
-//! `settings.rs`, the closed loop's typed result in `run.rs` (the loop itself in
-//! `closedloop.rs`). The public Python faces
-//! (`br.MPC`, `br.track`, …) resample the plan and call these. Mechanical only: every rule
+//! Controllers (`MpcCore`, `NmpcCore`, `OpenLoopCore`, `PdCore`, `TvlqrCore`); their settings
+//! are bound in `settings.rs`, the closed loop's typed result in `run.rs` (the loop itself in
+//! `closedloop.rs`). The public Python faces (`br.MPC`, `br.NMPC`, `br.track`, …) resample the
+//! plan and call these. Mechanical only: every rule
 //! (defaults, parsing, validation, the blocks of a new horizon) is the core's.
+//!
+//! Over 600 lines because the five classes share one `controller_class!` expansion (reset,
+//! step, hold, counters) that has to sit beside them; each class's own part is short.
 
 use std::sync::Arc;
 
