@@ -1,5 +1,5 @@
-"""Shared fixtures: the paper's robot, a seeded generator, random physical chains, a
-physically exact reference for the trackers, and a headless browser."""
+"""Shared fixtures: the paper's robot and its tracking swing, a seeded generator, random
+physical chains, a physically exact reference for the trackers, and a headless browser."""
 
 import types
 from collections.abc import Callable
@@ -18,6 +18,14 @@ CHROMEDRIVER = "/usr/bin/chromedriver"
 def paper() -> br.Robot:
     """The paper's four-link robot (Table I)."""
     return br.Robot.paper()
+
+
+@pytest.fixture(scope="module")
+def swing() -> tuple[br.Robot, br.Plan]:
+    """The paper's robot and its tracking swing (CONVENTIONS.md: q0 = [−2.35, 0, −1.55, 0] at
+    rest → the bar at (0.8, 0) m, T = 2·T_freefall), planned with the defaults."""
+    robot = br.Robot.paper()
+    return robot, br.plan(robot, [-2.35, 0.0, -1.55, 0.0], (0.8, 0.0))
 
 
 @pytest.fixture

@@ -9,12 +9,6 @@ import brachiation as br
 Q0 = [-2.35, 0.0, -1.55, 0.0]
 
 
-@pytest.fixture(scope="module")
-def swing():
-    robot = br.Robot.paper()
-    return robot, br.plan(robot, Q0, (0.8, 0.0))
-
-
 def test_reference_at_any_time_and_the_end(swing):
     robot, plan = swing
     ctrl = br.MPC(robot)

@@ -9,12 +9,6 @@ Q0 = [-2.35, 0.0, -1.55, 0.0]
 BAR = (0.8, 0.0)
 
 
-@pytest.fixture(scope="module")
-def swing():
-    robot = br.Robot.paper()
-    return robot, br.plan(robot, Q0, BAR)
-
-
 def scaled(robot, k):
     return br.Robot(
         lengths=robot.lengths,

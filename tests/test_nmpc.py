@@ -15,12 +15,6 @@ Q0 = [-2.35, 0.0, -1.55, 0.0]
 TARGET = (0.8, 0.0)
 
 
-@pytest.fixture(scope="module")
-def swing():
-    robot = br.Robot.paper()
-    return robot, br.plan(robot, Q0, TARGET)
-
-
 def tip_miss(robot, run):
     """Final tip error (m) and speed (m/s) of a run."""
     err = float(np.linalg.norm(run.tip_error[-1]))

@@ -21,12 +21,6 @@ def test_anything_else_is_refused(x):
         validate.seed(x)
 
 
-@pytest.fixture(scope="module")
-def swing():
-    robot = br.Robot.paper()
-    return robot, br.plan(robot, [-2.35, 0.0, -1.55, 0.0], (0.8, 0.0))
-
-
 def test_both_ends_reach_the_core(swing):
     # The largest seed runs (the core takes it as a u64) and draws another noise stream than
     # seed 0; one past it is a ParameterError naming `seed`, not the binding's OverflowError.
