@@ -3,8 +3,11 @@
 from a hit the linear MPC alone loses, obstacles kept clear, and errors that name the
 setting."""
 
+import hypothesis.strategies as st
 import numpy as np
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis.extra.numpy import arrays
 
 import brachiation as br
 from brachiation._core import FreeBody
@@ -172,3 +175,27 @@ def test_bad_targets_and_misuse(swing):
     other = br.Robot.paper_with_ratio(0.8)
     with pytest.raises(br.ParameterError, match="another robot"):
         br.NMPC(other, TARGET).reset(plan)
+
+
+@settings(
+    max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture]
+)
+@given(
+    q=arrays(np.float64, 4, elements=st.floats(allow_nan=True, allow_infinity=True, width=64)),
+    qd=arrays(np.float64, 4, elements=st.floats(-1e6, 1e6)),
+    t=st.floats(0.0, 2.0),
+)
+def test_any_measurement_gives_a_bounded_torque_or_a_named_error(swing, q, qd, t):
+    """Measurements far outside the joint bounds, huge, NaN or infinite: the NMPC's update
+    refuses the state (the last solution stays) and the torque is finite and within the limits;
+    nothing panics."""
+    robot, plan = swing
+    ctrl = br.NMPC(robot, TARGET)
+    ctrl.reset(plan)
+    ctrl.step(0.0, plan.q[0], plan.qd[0])
+    try:
+        tau = ctrl.step(max(t, 1e-3), q, qd)
+    except br.BrachiationError as e:
+        assert str(e)
+        return
+    assert np.all(np.isfinite(tau)) and np.all(np.abs(tau) <= robot.torque_limit + 1e-9)
