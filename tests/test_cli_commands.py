@@ -63,6 +63,14 @@ def test_track_a_saved_plan_with_noise_delay_and_seed(demo_out, tmp_path):
     assert _json(tmp_path / "metrics.json")["status"] == "ok"
 
 
+def test_track_with_the_nmpc_runs_to_its_own_swing_end(demo_out, tmp_path):
+    argv = ["track", "--plan", str(demo_out / "plan.npz"), "--controller", "nmpc"]
+    assert cli.run([*argv, "--out", str(tmp_path)]) == 0
+    run, plan = Run.load(tmp_path / "run.npz"), br.Plan.load(demo_out / "plan.npz")
+    assert _json(tmp_path / "metrics.json")["status"] == "ok"
+    assert run.t[-1] > plan.T  # the NMPC's free swing time, not the plan's
+
+
 def test_track_that_misses_the_bar_exits_4(demo_out, tmp_path, capsys):
     argv = ["track", "--plan", str(demo_out / "plan.npz"), "--controller", "open-loop"]
     assert cli.run([*argv, "--out", str(tmp_path)]) == cli.EXIT_MISSED == 4

@@ -20,7 +20,7 @@ import traceback
 from brachiation._core import Obstacle
 from brachiation.closedloop import track
 from brachiation.config import SETTINGS_TABLES, Scenario, load, own_robot_method, settings_from
-from brachiation.control import TVLQR, OpenLoop, PDFeedforward
+from brachiation.control import NMPC, TVLQR, OpenLoop, PDFeedforward
 from brachiation.errors import BrachiationError, ConfigError, PlanningError, SolverError
 from brachiation.experiments.common import out_dir, plan_metrics, run_metrics, write_json
 from brachiation.experiments.identification import identify_command, identify_parser
@@ -199,9 +199,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--plan", metavar="FILE", help="plan.npz to track instead of planning")
     p.add_argument(
         "--controller",
-        choices=["mpc", "tvlqr", "pd", "open-loop"],
+        choices=["mpc", "nmpc", "tvlqr", "pd", "open-loop"],
         default="mpc",
-        help="feedback controller (mpc)",
+        help="feedback controller (mpc; nmpc: re-optimises the rest of the swing every 5 ms)",
     )
     p.add_argument("--noise", type=float, default=0.0, metavar="RAD", help="sensor noise std")
     p.add_argument("--delay", type=int, default=0, metavar="STEPS", help="measurement delay")
@@ -353,6 +353,7 @@ def _cmd_track(a, sc):
     robot = p.robot if a.plan else sc.robot
     ctrl = {
         "mpc": lambda: make_mpc(sc.with_(robot=robot)),
+        "nmpc": lambda: NMPC(robot, p.target, obstacles=p.obstacles, margin=p.margin, mpc=sc.mpc),
         "tvlqr": lambda: TVLQR(robot, p, settings=sc.tvlqr),
         "pd": lambda: PDFeedforward(robot),
         "open-loop": OpenLoop,
