@@ -8,7 +8,8 @@ link 1 at −2.35 rad, the chain folded by −1.55 rad at its middle joint, targ
 - MPC step median and p99 (µs) over the closed-loop swing at 1 kHz (default MPC);
 - first plan (NLP build + all guesses) and warm re-plan (from the first plan) wall times;
 - the Rust swing solver (``_core.SwingSolver``, RK4 knots, the first plan's T and knot count):
-  cold (from the passive rollout) and warm (from the first plan) solve times, best of 3.
+  cold (from the passive rollout) and warm (from the first plan) solve times, best of 3;
+- the NMPC's update (``br.NMPC``, defaults) median and p99 (µs) over the closed-loop swing.
 
 Fits ``time ∝ n^k`` by least squares in log-log and reports k per quantity, and the least n
 whose MPC step median or p99 exceeds the 1 kHz budget (1000 µs). Writes
@@ -81,6 +82,9 @@ def measure(n: int) -> dict:
         rust[kind] = (best, sol.status, sol.iterations)
     run = br.track(robot, plan)
     st = np.asarray(run.solve_times) * 1e6
+    nmpc = br.NMPC(robot, (0.8, 0.0))
+    nmpc_run = br.track(robot, plan, controller=nmpc)
+    updates = nmpc.updates[:, 1] * 1e6
     return {
         "n": n,
         "rollout_us_per_step": float(min(roll)),
@@ -97,6 +101,9 @@ def measure(n: int) -> dict:
         "knots": len(plan.t),
         "final_tip_error_mm": float(1e3 * np.linalg.norm(run.final_tip_error)),
         "run_status": run.status,
+        "nmpc_update_median_us": float(np.median(updates)),
+        "nmpc_update_p99_us": float(np.percentile(updates, 99)),
+        "nmpc_final_tip_error_mm": float(1e3 * np.linalg.norm(nmpc_run.tip_error[-1])),
     }
 
 
@@ -112,6 +119,8 @@ KEYS = {
     "warm_replan_s": "warm re-plan [s]",
     "rust_cold_s": "Rust solve, cold [s]",
     "rust_warm_s": "Rust solve, warm [s]",
+    "nmpc_update_median_us": "NMPC update median [µs]",
+    "nmpc_update_p99_us": "NMPC update p99 [µs]",
 }
 
 
@@ -151,7 +160,9 @@ def main(argv=None) -> dict:
             f"{r['first_plan_s']:.2f} s, warm re-plan {1e3 * r['warm_replan_s']:.0f} ms, Rust "
             f"cold {1e3 * r['rust_cold_s']:.1f} ms ({r['rust_cold_status']}, "
             f"{r['rust_cold_iterations']} it), warm {1e3 * r['rust_warm_s']:.1f} ms "
-            f"({r['rust_warm_status']}, {r['rust_warm_iterations']} it)"
+            f"({r['rust_warm_status']}, {r['rust_warm_iterations']} it), NMPC update "
+            f"{r['nmpc_update_median_us']:.0f} / {r['nmpc_update_p99_us']:.0f} µs "
+            f"(tip {r['nmpc_final_tip_error_mm']:.2f} mm)"
         )
     result = summarise(rows)
     print("exponents:", {k: round(v, 2) for k, v in result["exponents"].items()})

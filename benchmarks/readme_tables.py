@@ -130,6 +130,8 @@ SCALING = {
     "warm_replan_s": ("warm re-plan", "ms", 1e3, 0),
     "rust_cold_s": ("Rust solver, cold", "ms", 1e3, 1),
     "rust_warm_s": ("Rust solver, warm from the plan", "ms", 1e3, 1),
+    "nmpc_update_median_us": ("NMPC update, median", "µs", 1.0, 0),
+    "nmpc_update_p99_us": ("NMPC update, p99", "µs", 1.0, 0),
 }
 
 

@@ -199,3 +199,21 @@ def test_any_measurement_gives_a_bounded_torque_or_a_named_error(swing, q, qd, t
         assert str(e)
         return
     assert np.all(np.isfinite(tau)) and np.all(np.abs(tau) <= robot.torque_limit + 1e-9)
+
+
+def test_the_knots_resolve_a_many_link_chain():
+    """A 12-link chain (the scaling benchmark's, 0.118 m links): its fastest linear mode along
+    the swing is ~160 rad/s, which one RK4 step per 0.05 s knot does not follow (the NMPC
+    missed the bar by 119 mm with them). The NMPC takes the knot step from that mode and
+    lands."""
+    n, length, mass = 12, 1.42 / 12, 1.82 / 12
+    robot = br.Robot(
+        [length] * n, [mass] * n, [length / 2] * n, [mass * length**2 / 12] * n, link_radius=0.02
+    )
+    q0 = np.zeros(n)
+    q0[0], q0[n // 2] = -2.35, -1.55
+    plan = br.Planner(robot).solve(q0, TARGET)
+    ctrl = br.NMPC(robot, TARGET)
+    run = br.track(robot, plan, controller=ctrl)
+    assert len(ctrl.solution[3]) > 4 * np.ceil(plan.T / ctrl.options["knot_step"])
+    assert tip_miss(robot, run)[0] < 1e-3

@@ -195,6 +195,8 @@ def scaling(load: Load) -> Table:
         ("warm_replan_s", "warm re-plan [ms]", 1e3, 0),
         ("rust_cold_s", "Rust solver, cold [ms]", 1e3, 1),
         ("rust_warm_s", "Rust solver, warm from the plan [ms]", 1e3, 1),
+        ("nmpc_update_median_us", "NMPC update median [µs]", 1.0, 0),
+        ("nmpc_update_p99_us", "NMPC update p99 [µs]", 1.0, 0),
     ]
     rows = [["", "grows as", *(f"n = {r['n']}" for r in rows_)]]
     for key, label, scale, digits in cols:

@@ -400,9 +400,10 @@ class NMPC(Controller):
     bounds; ``obstacles`` kept ``margin`` clear), swing time free in ``[rest/2,
     T + t_extra − t]`` (``t_extra`` 0.6 s). This is real-time iteration: one Newton-type
     step per update, warm from the last one, so that the update fits in the period; the
-    iterates converge as the swing goes on. The knots (``N = ⌈T/knot_step⌉``, ``knot_step``
-    0.05 s, kept for the whole swing) become the reference of the linear MPC, which runs at
-    every control step.
+    iterates converge as the swing goes on. The knots (``N = ⌈T/h⌉``, ``h`` the smaller of
+    ``knot_step`` 0.05 s and ``1.5/ω``, ``ω`` the robot's fastest linear mode along the plan,
+    so that one RK4 step per knot follows a many-link chain; kept for the whole swing) become
+    the reference of the linear MPC, which runs at every control step.
 
     Why hand the solution to the linear MPC rather than apply its torques: the knots are 20–50
     ms apart with the torque held between them; the linear MPC closes the loop at 1 kHz with

@@ -42,8 +42,9 @@ pub struct NmpcConfig {
     pub period: f64,
     /// DDP iterations per update (≥ 1).
     pub iterations: usize,
-    /// Largest knot step of the swing problem at reset, s: `N = ⌈T/knot_step⌉` knots, kept for
-    /// the whole swing (their step shrinks with what is left).
+    /// Largest knot step of the swing problem at reset, s: `N = ⌈T/h⌉` knots with
+    /// `h = min(knot_step, KNOT_ACCURACY/ω)` ([`NmpcConfig::KNOT_ACCURACY`]), kept for the
+    /// whole swing (their step shrinks with what is left).
     pub knot_step: f64,
     /// No update once less of the swing than this is left, s: the linear MPC tracks the last
     /// solution onto the bar. Late updates amplify measurement noise (the knot step shrinks
@@ -75,6 +76,14 @@ impl NmpcConfig {
     pub const ITERATIONS: usize = 1;
     /// Default largest knot step, s (the Rust re-planner's).
     pub const KNOT_STEP: f64 = 0.05;
+    /// Largest `h·ω` of the knots, `ω` the robot's fastest linear mode along the plan (rad/s,
+    /// the largest `|λ(∂f/∂x)|`): the step is `min(knot_step, KNOT_ACCURACY/ω)`, about half of
+    /// RK4's stability limit 2.83 on the imaginary axis, so that one RK4 step per knot follows
+    /// the chain. Measured: the paper's robot (ω = 20 rad/s at mid-swing) tracks well with 0.05
+    /// s knots (`h·ω` = 1.0); the scaling benchmark's 12-link chain (ω = 161 rad/s) missed the
+    /// bar by 119 mm with 0.05 s knots (8) and by 308 mm with 0.0215 s (3.5), and landed within
+    /// 0.1 mm with 0.01 s (1.6).
+    pub const KNOT_ACCURACY: f64 = 1.5;
     /// Default swing left below which no update runs, s.
     pub const MIN_REMAINING: f64 = 0.25;
     /// Default latest end after the plan's, s.
@@ -359,6 +368,24 @@ impl Nmpc {
     }
 }
 
+/// The largest `|λ|` of `∂f/∂x` (rad/s) at 11 samples of `reference`: the fastest mode the
+/// knots must resolve.
+fn fastest_mode(robot: &Robot, reference: &Reference) -> Result<f64> {
+    let (n, nu) = (robot.n(), robot.nu());
+    let (mut q, mut qd, mut tau) = (vec![0.0; n], vec![0.0; n], vec![0.0; nu]);
+    let mut omega = 0.0f64;
+    for k in 0..=10 {
+        let t = reference.duration() * k as f64 / 10.0;
+        reference.state_at(t, &mut q, &mut qd);
+        reference.tau_at(t, &mut tau);
+        let (a, _) = robot.linearize(&q, &qd, &tau)?;
+        for l in a.complex_eigenvalues().iter() {
+            omega = omega.max(l.norm());
+        }
+    }
+    Ok(omega)
+}
+
 impl Controller for Nmpc {
     fn name(&self) -> &'static str {
         "nmpc"
@@ -371,7 +398,12 @@ impl Controller for Nmpc {
         let (n, nu) = (self.robot.n(), self.robot.nu());
         let nx = 2 * n;
         let duration = reference.duration();
-        let big_n = ((duration / self.cfg.knot_step) - 1e-9).ceil().max(2.0) as usize;
+        let omega = fastest_mode(&self.robot, reference)?;
+        let step = self
+            .cfg
+            .knot_step
+            .min(NmpcConfig::KNOT_ACCURACY / omega.max(1e-9));
+        let big_n = ((duration / step) - 1e-9).ceil().max(2.0) as usize;
         let h = duration / big_n as f64;
         self.knots = big_n;
         self.sol_t0 = 0.0;
