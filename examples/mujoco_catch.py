@@ -1,4 +1,5 @@
-"""Drives the MPC from a MuJoCo loop and catches the bar with the exported ``connect`` equality.
+"""Drives the MPC (or the NMPC) from a MuJoCo loop and catches the bar with the exported
+``connect`` equality.
 
 The model is a file: ``--model FILE.xml`` or the paper robot's ``robot.to_mjcf(bars=[bar])``
 written to one (a site ``bar0`` and a disabled equality ``catch0`` pinning the site ``tip`` to
@@ -15,9 +16,13 @@ loads it too. The loop is the one a user of another simulator writes:
   (a joint PD about the final pose with its holding torque), the law ``br.track(grasp=)``
   applies (``rust/grasp.rs``), instead of tracking on and pushing the tip against the bar.
 
-Run: ``python examples/mujoco_catch.py [--integrator RK4] [--hang 1.0] [--no-hold]``; prints
-and returns the catch time, the tip speed at the catch and the largest tip–bar distance while
-hanging.
+The loop runs until ``--hang`` s after the catch (at most twice the plan's ``T`` plus
+``--hang`` without one): the NMPC's swing time is its own, so its catch comes later than the
+plan's ``T``.
+
+Run: ``python examples/mujoco_catch.py [--controller mpc|nmpc] [--integrator RK4] [--hang 1.0]
+[--no-hold]``; prints and returns the catch time, the tip speed at the catch and the largest
+tip–bar distance while hanging.
 """
 
 from __future__ import annotations
@@ -37,6 +42,7 @@ BAR = (0.8, 0.0)
 
 def main(argv=None) -> dict:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--controller", choices=["mpc", "nmpc"], default="mpc")
     p.add_argument("--integrator", default="RK4", help="MuJoCo integrator (RK4, Euler, ...)")
     p.add_argument("--hang", type=float, default=1.0, help="time to hang after the plan's T [s]")
     p.add_argument("--dt", type=float, default=1e-3, help="simulator and control step [s]")
@@ -62,11 +68,13 @@ def main(argv=None) -> dict:
     catch = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_EQUALITY, "catch0")
     data.qpos[:], data.qvel[:] = plan.q[0], plan.qd[0]
     t0 = data.time = 5.0  # any clock: the controller is told where the plan starts
-    ctrl = br.MPC(robot)
+    ctrl = br.MPC(robot) if a.controller == "mpc" else br.NMPC(robot, BAR)
     ctrl.reset(plan, t0=t0)
     lim = robot.torque_limit  # (n_actuated,): one limit per motor
     caught, speed, hanging, saturated = None, None, [], 0
-    for _ in range(round((plan.T + a.hang) / a.dt)):
+    for _ in range(round((2 * plan.T + a.hang) / a.dt)):
+        if caught is not None and len(hanging) * a.dt >= a.hang:
+            break
         q, qd = data.qpos.copy(), data.qvel.copy()
         tip = robot.tip(q)
         if caught is None:

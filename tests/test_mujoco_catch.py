@@ -31,6 +31,18 @@ def test_mujoco_loop_catches_the_bar(integrator, capsys):
     assert "'caught': True" in capsys.readouterr().out
 
 
+def test_the_nmpc_in_a_mujoco_loop_catches_the_bar(capsys):
+    """The NMPC driven by MuJoCo's own RK4 (another integrator than the core's, another
+    model code): it re-optimises from MuJoCo's states and catches the bar at its own swing
+    time, later than the plan's."""
+    out = load_example().main(["--controller", "nmpc", "--hang", "0.5"])
+    assert out["caught"] and 1.04 < out["t_s"] < 1.2
+    assert out["speed_m_s"] <= br.Bar((0, 0)).capture_speed
+    # The catch closes up to `capture_radius` off; the equality then pulls the tip onto the bar.
+    assert out["max_hanging_tip_error_m"] < 5e-3 and out["final_tip_error_m"] < 1e-3
+    assert out["fallbacks"] == 0
+
+
 def test_exported_bars_and_frames():
     robot = br.Robot.paper()
     model = mujoco.MjModel.from_xml_string(robot.to_mjcf(bars=[(0.8, 0.0), (1.5, 0.1)]))
