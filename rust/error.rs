@@ -40,6 +40,15 @@ pub enum Error {
         /// What is wrong with it, and how to fix it when there is a way.
         reason: String,
     },
+    /// A target (a bar) the chain cannot reach: beyond its reach, or within an obstacle's
+    /// clearance. Its own variant so that callers can tell it from a mistyped setting.
+    #[error("unreachable `{field}`: {reason}")]
+    Unreachable {
+        /// Name of the offending argument (e.g. "target").
+        field: String,
+        /// Where it is and why the chain cannot get there.
+        reason: String,
+    },
     /// A numerical solver did not return a usable solution.
     #[error("solver failed with status {status}")]
     Solver {
@@ -54,6 +63,13 @@ pub type Result<T> = std::result::Result<T, Error>;
 impl Error {
     pub(crate) fn param(field: &str, reason: impl Into<String>) -> Self {
         Error::InvalidParameter {
+            field: field.to_string(),
+            reason: reason.into(),
+        }
+    }
+
+    pub(crate) fn unreachable(field: &str, reason: impl Into<String>) -> Self {
+        Error::Unreachable {
             field: field.to_string(),
             reason: reason.into(),
         }

@@ -164,6 +164,11 @@ def test_bad_targets_and_misuse(swing):
         br.NMPC(robot, (np.nan, 0.0))
     with pytest.raises(br.ShapeError, match="target"):
         br.NMPC(robot, (0.8, 0.0, 0.0))
+    with pytest.raises(br.UnreachableTargetError, match="beyond the chain's reach"):
+        br.NMPC(robot, (5.0, 0.0))
+    disc = br.Obstacle(center=(0.8, 0.0), radius=0.05)
+    with pytest.raises(br.UnreachableTargetError, match="obstacle 0"):
+        br.NMPC(robot, TARGET, obstacles=[disc])
     with pytest.raises(br.ParameterError, match="robot"):
         br.NMPC("paper", TARGET)
     ctrl = br.NMPC(robot, TARGET)

@@ -61,6 +61,7 @@ __all__ = [
     "TVLQRSettings",
     "Trigger",
     "TvlqrCore",
+    "UnreachableTargetError",
     "simulate",
 ]
 
@@ -96,6 +97,9 @@ class ModelFileError(ParameterError):
     unsupported joint or element, a missing or non-physical inertial, non-parallel axes.
     The message names the element (joint, link, body) and, where there is one, the fix.
     """
+
+class UnreachableTargetError(ParameterError):
+    """The target cannot be reached by the robot (too far, or inside an obstacle)."""
 
 class NotResetError(StateError):
     """A controller or a ``Replanner`` was used before ``reset(plan)``: stepped, or asked
@@ -1178,7 +1182,8 @@ class NmpcCore(_ControllerCore):
         mpc: the tracking MPC's ``MPCSettings`` (default ``MPCSettings()``).
 
     Raises:
-        ParameterError: a setting out of range, named; an unreachable target.
+        ParameterError: a setting out of range, named.
+        UnreachableTargetError: a target beyond the chain's reach or inside an obstacle.
         ShapeError: a weight of the wrong size.
     """
 
@@ -1694,8 +1699,9 @@ class SwingSolver:
             ``"infeasible"`` (a solve that does not converge is returned, not raised).
 
         Raises ``ShapeError``, ``NonFiniteError`` or ``ParameterError`` (all ``ValueError``)
-        naming the bad argument: wrong shapes, NaN, a target beyond the chain's reach or inside
-        an obstacle, ``T_min > T_max``, no torque at all, a start outside the bounds.
+        naming the bad argument: wrong shapes, NaN, ``T_min > T_max``, no torque at all, a
+        start outside the bounds; ``UnreachableTargetError`` (a ``ParameterError``) for a target
+        beyond the chain's reach or inside an obstacle.
         """
 
 @final

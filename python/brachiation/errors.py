@@ -10,6 +10,7 @@ from brachiation._core import (
     ShapeError,
     SolverError,
     StateError,
+    UnreachableTargetError,
 )
 
 
@@ -51,10 +52,6 @@ class IdentificationError(BrachiationError, ValueError):
 
 class ConfigError(FileFormatError):
     """A malformed configuration file or command-line flag combination."""
-
-
-class UnreachableTargetError(BrachiationError, ValueError):
-    """The target cannot be reached by the robot (too far, or inside an obstacle)."""
 
 
 class PlanningError(SolverError):

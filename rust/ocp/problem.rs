@@ -214,11 +214,10 @@ impl<'a> SwingProblem<'a> {
         }
         let dist = self.target[0].hypot(self.target[1]);
         if dist > r.reach() {
-            return Err(Error::param(
+            return Err(Error::unreachable(
                 "target",
                 format!(
-                    "({}, {}) is {dist:.4} m from the grip, beyond the chain's reach {:.4} m: \
-                     unreachable",
+                    "({}, {}) is {dist:.4} m from the grip, beyond the chain's reach {:.4} m",
                     self.target[0],
                     self.target[1],
                     r.reach()
@@ -228,7 +227,7 @@ impl<'a> SwingProblem<'a> {
         for (k, o) in self.obstacles.iter().enumerate() {
             let d = (self.target[0] - o.center[0]).hypot(self.target[1] - o.center[1]);
             if d < o.radius + r.link_radius() + self.margin {
-                return Err(Error::param(
+                return Err(Error::unreachable(
                     "target",
                     format!(
                         "lies within obstacle {k}'s radius + link radius + margin: the tip \

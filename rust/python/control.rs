@@ -471,7 +471,8 @@ impl PyMpc {
 ///     mpc: the tracking MPC's ``MPCSettings`` (default ``MPCSettings()``).
 ///
 /// Raises:
-///     ParameterError: a setting out of range, named; an unreachable target.
+///     ParameterError: a setting out of range, named.
+///     UnreachableTargetError: a target beyond the chain's reach or inside an obstacle.
 ///     ShapeError: a weight of the wrong size.
 #[pyclass(name = "NmpcCore", module = "brachiation._core")]
 pub struct PyNmpc {

@@ -37,13 +37,16 @@ class ModelFileError(ParameterError):
     unsupported joint or element, a missing or non-physical inertial, non-parallel axes.
     The message names the element (joint, link, body) and, where there is one, the fix.'''
 
+class UnreachableTargetError(ParameterError):
+    '''The target cannot be reached by the robot (too far, or inside an obstacle).'''
+
 class NotResetError(StateError):
     '''A controller or a ``Replanner`` was used before ``reset(plan)``: stepped, or asked
     for its reference, its monitor or a re-plan.'''
 ";
 
 /// The classes above, in the order of the handles below.
-pub const NAMES: [&str; 8] = [
+pub const NAMES: [&str; 9] = [
     "BrachiationError",
     "ShapeError",
     "NonFiniteError",
@@ -52,6 +55,7 @@ pub const NAMES: [&str; 8] = [
     "StateError",
     "NotResetError",
     "ModelFileError",
+    "UnreachableTargetError",
 ];
 
 static TYPES: PyOnceLock<Vec<Py<PyType>>> = PyOnceLock::new();
@@ -109,6 +113,7 @@ exception!(SolverError, 4);
 exception!(StateError, 5);
 exception!(NotResetError, 6);
 exception!(ModelFileError, 7);
+exception!(UnreachableTargetError, 8);
 
 /// The binding's error, as polars' `PyPolarsErr`: a core error, or an error Python already
 /// raised (a conversion, a callback), so that binding code converts both with one `?` and
@@ -146,6 +151,7 @@ impl From<PyCoreError> for PyErr {
             Error::SingularMassMatrix => NonFiniteError::new_err(msg),
             Error::Solver { .. } => SolverError::new_err(msg),
             Error::ModelFile { .. } => ModelFileError::new_err(msg),
+            Error::Unreachable { .. } => UnreachableTargetError::new_err(msg),
         }
     }
 }

@@ -28,7 +28,7 @@ use pyo3::prelude::*;
 
 pub use convert::{
     BrachiationError, ModelFileError, NonFiniteError, NotResetError, ParameterError, ShapeError,
-    SolverError, StateError,
+    SolverError, StateError, UnreachableTargetError,
 };
 
 /// The compiled core of ``brachiation`` (dynamics, simulation, collision, MPC).
@@ -44,6 +44,10 @@ fn core_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("StateError", StateError::type_object(py))?;
     m.add("NotResetError", NotResetError::type_object(py))?;
     m.add("ModelFileError", ModelFileError::type_object(py))?;
+    m.add(
+        "UnreachableTargetError",
+        UnreachableTargetError::type_object(py),
+    )?;
     m.add("DEFAULT_MARGIN", crate::scene::DEFAULT_MARGIN)?;
     robot::register(m)?;
     scene::register(m)?;

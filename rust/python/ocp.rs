@@ -82,8 +82,9 @@ impl PySwingSolver {
     ///     ``"infeasible"`` (a solve that does not converge is returned, not raised).
     ///
     /// Raises ``ShapeError``, ``NonFiniteError`` or ``ParameterError`` (all ``ValueError``)
-    /// naming the bad argument: wrong shapes, NaN, a target beyond the chain's reach or inside
-    /// an obstacle, ``T_min > T_max``, no torque at all, a start outside the bounds.
+    /// naming the bad argument: wrong shapes, NaN, ``T_min > T_max``, no torque at all, a
+    /// start outside the bounds; ``UnreachableTargetError`` (a ``ParameterError``) for a target
+    /// beyond the chain's reach or inside an obstacle.
     #[pyo3(signature = (robot, x0, target, knots, T=None, *, T_bounds=None, obstacles=None,
                         margin=DEFAULT_MARGIN, Q1=None, R1=None, torque_limits=None,
                         warm_xs=None, warm_us=None, approach=None, tol_constraint=1e-6,

@@ -382,9 +382,9 @@ fn bad_inputs_give_typed_errors() {
     let mut p = base.clone();
     p.target = [1.5, 0.3];
     match solve(&mut solver, &p) {
-        Err(Error::InvalidParameter { field, reason }) => {
+        Err(Error::Unreachable { field, reason }) => {
             assert_eq!(field, "target");
-            assert!(reason.contains("unreachable"), "{reason}");
+            assert!(reason.contains("beyond the chain's reach"), "{reason}");
         }
         other => panic!("{other:?}"),
     }
@@ -443,7 +443,7 @@ fn bad_inputs_give_typed_errors() {
         radius: 0.1,
     }]);
     match solve(&mut solver, &p) {
-        Err(Error::InvalidParameter { field, .. }) => assert_eq!(field, "target"),
+        Err(Error::Unreachable { field, .. }) => assert_eq!(field, "target"),
         other => panic!("{other:?}"),
     }
     let p = base.clone().with_obstacles(&[Obstacle {
