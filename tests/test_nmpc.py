@@ -120,9 +120,32 @@ def test_driven_by_hand_like_another_simulator(swing):
         np.testing.assert_allclose(tau, ref.tau[k], atol=1e-9)
         x = br.simulate(robot, x, tau[None, :], dt)[-1]
     assert ctrl.steps == steps and ctrl.fallbacks == 0
-    # Its reference is the latest solution, not the plan: it starts where the robot is now.
-    q_now, _, _, _ = ctrl.reference(5.0 + steps * dt)
-    np.testing.assert_allclose(q_now, x[:4], atol=0.05)
+    # Its reference is the latest solution, not the plan: through its knots (off the 1 ms
+    # samples, interpolated linearly between them).
+    start, h, xs, _ = ctrl.solution
+    q_ref, qd_ref, _, _ = ctrl.reference(5.0 + start)
+    np.testing.assert_allclose(np.r_[q_ref, qd_ref], xs[0], atol=1e-9)
+    q_ref, qd_ref, _, _ = ctrl.reference(5.0 + start + 3 * h)
+    np.testing.assert_allclose(q_ref, xs[3, :4], atol=1e-5)
+    np.testing.assert_allclose(qd_ref, xs[3, 4:], atol=5e-3)
+
+
+def test_its_end_is_its_own_swing_time(swing):
+    """``T``, ``finished`` and ``after_end`` go by the NMPC's own swing end: stepped past the
+    plan's ``T`` with ``after_end="passive"``, it still steers until its solution ends."""
+    robot, plan = swing
+    ctrl = br.NMPC(robot, TARGET)
+    with pytest.raises(br.NotResetError, match="reset"):
+        _ = ctrl.T
+    ctrl.reset(plan, after_end="passive")
+    assert ctrl.T == pytest.approx(plan.T)
+    x, dt = np.concatenate([plan.q[0], plan.qd[0]]), 1e-3
+    for k in range(round((plan.T + 0.02) / dt)):
+        tau = ctrl.step(k * dt, x[:4], x[4:])
+        x = br.simulate(robot, x, tau[None, :], dt)[-1]
+    assert ctrl.T == ctrl.swing_end > plan.T + 0.04
+    assert not ctrl.finished(plan.T + 0.02) and ctrl.finished(ctrl.swing_end)
+    assert np.abs(tau).max() > 0.1
 
 
 def test_a_non_finite_measurement_falls_back(swing):

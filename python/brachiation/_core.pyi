@@ -875,7 +875,7 @@ class ContactModel:
 # strictly increasing, ``q``, ``qd (M+1, n)``, ``tau (M+1, n−1)``.
 
 class _ControllerCore:
-    """``reset``/``step`` and the step counts shared by the four controller cores (one macro in
+    """``reset``/``step`` and the step counts shared by the five controller cores (one macro in
     control.rs). The core keeps the counts whoever drives it: ``step``, ``ClosedLoop``
     (``brachiation.track``) and the re-planner, which counts across its re-plans."""
 
@@ -926,6 +926,12 @@ class _ControllerCore:
     @property
     def reference(self) -> ReferenceCore | None:
         """The reference tracked since the last reset (``None`` before any)."""
+    @property
+    def current_reference(self) -> tuple[ReferenceCore, float] | None:
+        """``(reference, start)``: the reference the controller tracks now and its start,
+        s on the plan's clock — a re-planning controller's (the NMPC's) latest, else the
+        reset's with start 0 (``None`` before any reset).
+        """
     @property
     def t0(self) -> float:
         """The caller's clock time (s) of the reference's start."""

@@ -218,8 +218,11 @@ class Controller:
     def reference(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """The reference at ``t`` (s, the caller's clock): ``(q (n,) rad, qd (n,) rad/s,
         tau (n_actuated,) N·m, tip (2,) m)``; before the start the initial sample, past ``T`` the
-        final pose at rest with the grasp-holding torque (what ``after_end="hold"`` tracks)."""
-        return self._ref.at(max(self._local(t, "`reference`"), 0.0))
+        final pose at rest with the grasp-holding torque (what ``after_end="hold"`` tracks).
+        For the :class:`NMPC` it is its latest solution's, the reference it tracks now."""
+        local = max(self._local(t, "`reference`"), 0.0)
+        ref, start = self._core.current_reference
+        return ref.at(max(local - start, 0.0))
 
     def step(self, t: float, q, qd, *, applied=None) -> np.ndarray:
         """Torque ``(n_actuated,)`` N·m to hold from time ``t`` (s, the caller's clock, see
@@ -480,6 +483,14 @@ class NMPC(Controller):
         doc="The latest solution ``(t0, h, xs (N+1, 2n), us (N, n_actuated))``: start (s, the "
         "plan's clock), knot step (s), knots ``[q, qd]`` and held torques.",
     )
+
+    @property
+    def T(self) -> float:
+        """The swing's end, s after the plan's start: :attr:`swing_end`, the NMPC's own swing
+        time (``finished``, ``after_end`` and :func:`brachiation.track` go by it); raises
+        :class:`NotResetError` before a reset."""
+        self._core.T  # noqa: B018 (raises NotResetError before a reset)
+        return self.swing_end
 
     @property
     def swing_end(self) -> float:

@@ -265,6 +265,29 @@ macro_rules! controller_class {
                 })
             }
 
+            /// ``(reference, start)``: the reference the controller tracks now and its start,
+            /// s on the plan's clock — a re-planning controller's (the NMPC's) latest, else the
+            /// reset's with start 0 (``None`` before any reset).
+            #[getter]
+            fn current_reference(&self) -> Option<(PyReference, f64)> {
+                match self.inner.current_reference() {
+                    Some((r, origin)) => Some((
+                        PyReference {
+                            inner: Arc::clone(r),
+                        },
+                        origin,
+                    )),
+                    None => self.tally.reference.as_ref().map(|r| {
+                        (
+                            PyReference {
+                                inner: Arc::clone(r),
+                            },
+                            0.0,
+                        )
+                    }),
+                }
+            }
+
             /// The caller's clock time (s) of the reference's start.
             #[getter]
             fn t0(&self) -> f64 {
