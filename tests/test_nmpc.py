@@ -167,6 +167,7 @@ def test_a_non_finite_measurement_falls_back(swing):
         (dict(iterations=1.5), br.ParameterError, "iterations"),
         (dict(knot_step=-0.05), br.ParameterError, "knot_step"),
         (dict(t_extra=-1.0), br.ParameterError, "t_extra"),
+        (dict(estimate_time_constant=-0.01), br.ParameterError, "estimate_time_constant"),
         (dict(torque_headroom=1.5), br.ParameterError, "torque_headroom"),
         (dict(torque_headroom="most"), br.ParameterError, "torque_headroom"),
         (dict(margin=-0.01), br.ParameterError, "margin"),
@@ -245,3 +246,20 @@ def test_the_knots_resolve_a_many_link_chain():
     run = br.track(robot, plan, controller=ctrl)
     assert len(ctrl.solution[3]) > 4 * np.ceil(plan.T / ctrl.options["knot_step"])
     assert tip_miss(robot, run)[0] < 1e-3
+
+
+def test_the_state_estimate_filters_sensor_noise(swing):
+    """With ``estimate_time_constant``, knot 0 of each update is the model's prediction pulled
+    toward the noisy measurements: nearer the plant's true state than a measurement is (σ =
+    0.06 rad/s on the speeds, the Monte-Carlo's 3× noise)."""
+    robot, plan = swing
+    errors = {}
+    for tc in (0.0, 0.01):
+        ctrl = br.NMPC(robot, TARGET, estimate_time_constant=tc)
+        assert ctrl.options["estimate_time_constant"] == tc
+        run = br.track(robot, plan, controller=ctrl, noise=(6e-3, 6e-2), seed=3, duration=0.5)
+        start, _, xs, _ = ctrl.solution
+        k = round(start / run.dt)
+        errors[tc] = np.abs(xs[0, 4:] - run.qd[k]).max()
+    assert errors[0.0] > 0.02  # the raw measurement: its noise
+    assert errors[0.01] < 0.5 * errors[0.0]

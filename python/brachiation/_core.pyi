@@ -1179,6 +1179,8 @@ class NmpcCore(_ControllerCore):
         iterations: DDP iterations per update.
         knot_step: largest knot step at reset, s.
         min_remaining: no update once less of the swing is left, s.
+        estimate_time_constant: of the state estimate that starts each update, s (0: the
+            measurement itself).
         t_extra: latest end after the plan's, s.
         torque_headroom: fraction of the torque limits the solutions use.
         Q1: (n, n) joint-speed weight (default ``I``).
@@ -1202,6 +1204,7 @@ class NmpcCore(_ControllerCore):
         iterations: int | None = None,
         knot_step: float | None = None,
         min_remaining: float | None = None,
+        estimate_time_constant: float | None = None,
         t_extra: float | None = None,
         torque_headroom: float | None = None,
         Q1: ArrayLike | None = None,
@@ -1213,7 +1216,8 @@ class NmpcCore(_ControllerCore):
     @property
     def options(self) -> dict[str, Any]:
         """The settings in effect: ``{"target", "period", "iterations", "knot_step",
-        "min_remaining", "t_extra", "torque_headroom", "margin"}`` (SI units).
+        "min_remaining", "estimate_time_constant", "t_extra", "torque_headroom", "margin"}``
+        (SI units).
         """
     @property
     def mpc_settings(self) -> MPCSettings:

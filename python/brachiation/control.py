@@ -390,13 +390,17 @@ class MPC(Controller):
 
 
 class NMPC(Controller):
-    """Nonlinear MPC: the rest of the swing re-optimised from the measured state every update
+    """Nonlinear MPC: the rest of the swing re-optimised from the robot's state every update
     period, tracked in between by the linear :class:`MPC` (``rust/control/nmpc.rs``).
 
     Every ``period`` s (default 0.005: 200 Hz), while more than ``min_remaining`` s (0.25:
     later updates amplify sensor noise, ``NmpcConfig::min_remaining``) of the swing is left,
     the last solution is shifted to start now (cubic Hermite between its
-    knots, torques held), the measured state becomes knot 0, and ``iterations`` (1)
+    knots, torques held), the measured state becomes knot 0 (or, with
+    ``estimate_time_constant`` τ > 0 s, an estimate: the model's prediction under the
+    commanded torques, pulled toward each measurement by ``1 − exp(−Δt/τ)``; a trade between
+    sensor noise and lag after a hit, measured in ``NmpcConfig::estimate_time_constant``), and
+    ``iterations`` (1)
     box-FDDP iterations of the swing problem improve it — the problem of
     :class:`brachiation._core.SwingSolver` (the paper's cost with ``Q1``, ``R1``; the tip
     on ``target`` at rest; torques within ``torque_headroom`` (0.8) of the limits; joint
@@ -430,6 +434,7 @@ class NMPC(Controller):
         iterations: int | None = None,
         knot_step: float | None = None,
         min_remaining: float | None = None,
+        estimate_time_constant: float | None = None,
         t_extra: float | None = None,
         torque_headroom: float | None = None,
         Q1=None,
@@ -452,6 +457,7 @@ class NMPC(Controller):
             iterations=iterations,
             knot_step=knot_step,
             min_remaining=min_remaining,
+            estimate_time_constant=estimate_time_constant,
             t_extra=t_extra,
             torque_headroom=torque_headroom,
             Q1=Q1,

@@ -4,7 +4,9 @@
 //! Every `period` seconds (default 5 ms, 200 Hz) and only while more than `min_remaining` of
 //! the swing is left:
 //! 1. **shift**: the last solution is re-sampled on `N` knots from now to its end (cubic
-//!    Hermite in `q` through `(q_k, q̇_k)`, torques held), the measured state as knot 0;
+//!    Hermite in `q` through `(q_k, q̇_k)`, torques held), the measured state as knot 0 (or,
+//!    with `estimate_time_constant` > 0, an estimate: the model's prediction under the
+//!    commanded torques pulled toward each measurement);
 //! 2. **iterate**: `iterations` box-FDDP iterations (default 1) of the swing problem from that
 //!    warm start, the swing time free within `[rest/2, T_plan + t_extra − t]`; the multipliers
 //!    of the terminal rows are re-estimated from the warm start at each update (first order,
@@ -28,6 +30,7 @@ use std::time::Instant;
 use super::reference::hermite;
 use super::{check_reference, check_step_args, no_reference, Controller, Reference, StepInfo};
 use crate::error::{Error, Result};
+use crate::integrate::Rk4;
 use crate::model::Robot;
 use crate::mpc::{Mpc, MpcConfig};
 use crate::ocp::{Solver, SolverSettings, SwingProblem, SwingTime};
@@ -52,6 +55,15 @@ pub struct NmpcConfig {
     /// 0.1 s, 14 of 50 swings under the Monte-Carlo's 3× sensor noise missed the bar (some by
     /// a metre); with 0.25 s none did, and the hit map kept its 23 of 24.
     pub min_remaining: f64,
+    /// Time constant of the state estimate that becomes knot 0, s (0, the default: the
+    /// measurement itself). Between measurements the estimate follows the model under the
+    /// commanded torque (one RK4 step per control step) and moves toward each measurement by
+    /// `1 − exp(−Δt/τ)`; the linear MPC keeps the raw measurement. A trade, measured: with
+    /// 0.01 s, 1 of the Monte-Carlo's 50 "all ×3" swings missed against 4 (3× sensor noise,
+    /// each update re-planning from it), but the estimate lags a hit, and the hit map
+    /// recovered 22 of 24 against 23 (caught: 23 either way); a tip hit at 45 % ended 6.5 mm
+    /// off against 0.1 mm.
+    pub estimate_time_constant: f64,
     /// Latest end of the swing after the plan's, s.
     pub t_extra: f64,
     /// Fraction of each actuated joint's torque limit the solutions may use (the rest is the
@@ -74,6 +86,8 @@ impl NmpcConfig {
     pub const PERIOD: f64 = 0.005;
     /// Default DDP iterations per update.
     pub const ITERATIONS: usize = 1;
+    /// Default time constant of the state estimate, s (0: the measurement itself).
+    pub const ESTIMATE_TIME_CONSTANT: f64 = 0.0;
     /// Default largest knot step, s (the Rust re-planner's).
     pub const KNOT_STEP: f64 = 0.05;
     /// Largest `h·ω` of the knots, `ω` the robot's fastest linear mode along the plan (rad/s,
@@ -99,6 +113,7 @@ impl NmpcConfig {
             iterations: Self::ITERATIONS,
             knot_step: Self::KNOT_STEP,
             min_remaining: Self::MIN_REMAINING,
+            estimate_time_constant: Self::ESTIMATE_TIME_CONSTANT,
             t_extra: Self::T_EXTRA,
             torque_headroom: Self::TORQUE_HEADROOM,
             q1: None,
@@ -123,6 +138,15 @@ impl NmpcConfig {
                     format!("must be finite and positive (s), got {v}"),
                 ));
             }
+        }
+        if !(self.estimate_time_constant.is_finite() && self.estimate_time_constant >= 0.0) {
+            return Err(Error::param(
+                "estimate_time_constant",
+                format!(
+                    "must be finite and ≥ 0 s, got {}",
+                    self.estimate_time_constant
+                ),
+            ));
         }
         if !(self.t_extra.is_finite() && self.t_extra >= 0.0) {
             return Err(Error::param(
@@ -216,6 +240,11 @@ pub struct Nmpc {
     next_update: f64,
     /// A state's worth of scratch (the shifted knots, the measured state).
     scratch: Vec<f64>,
+    /// The state estimate (knot 0 of the updates), its run time (`None` before the first
+    /// step) and the integrator that predicts it.
+    estimate: Vec<f64>,
+    est_t: Option<f64>,
+    rk4: Rk4,
     last_tau: Vec<f64>,
     updates: Vec<NmpcUpdate>,
 }
@@ -246,6 +275,9 @@ impl Nmpc {
             warm_us: Vec::new(),
             next_update: 0.0,
             scratch: vec![0.0; 2 * robot.n()],
+            estimate: vec![0.0; 2 * robot.n()],
+            est_t: None,
+            rk4: Rk4::new(robot),
             last_tau: vec![0.0; robot.nu()],
             updates: Vec::new(),
             cfg,
@@ -351,6 +383,37 @@ impl Nmpc {
         Ok(())
     }
 
+    /// Moves the state estimate to run time `t`: one RK4 step of the model under the last
+    /// commanded torque, then toward the measurement `(q, q̇)` by `1 − exp(−Δt/τ)`. The first
+    /// step after a reset, a clock that did not advance, `τ = 0` or a prediction the model
+    /// cannot make take the measurement as it is.
+    fn estimate_state(&mut self, t: f64, q: &[f64], qd: &[f64]) {
+        let n = self.robot.n();
+        let tc = self.cfg.estimate_time_constant;
+        let mut x = std::mem::take(&mut self.estimate);
+        let predicted = match self.est_t {
+            Some(te) if tc > 0.0 && t > te => {
+                self.rk4
+                    .step(&self.robot, &mut x, &self.last_tau, None, t - te)
+                    .is_ok()
+                    && x.iter().all(|v| v.is_finite())
+            }
+            _ => false,
+        };
+        if predicted {
+            let gain = -(-(t - self.est_t.unwrap_or(t)) / tc).exp_m1();
+            for i in 0..n {
+                x[i] += gain * (q[i] - x[i]);
+                x[n + i] += gain * (qd[i] - x[n + i]);
+            }
+        } else {
+            x[..n].copy_from_slice(q);
+            x[n..].copy_from_slice(qd);
+        }
+        self.estimate = x;
+        self.est_t = Some(t);
+    }
+
     /// The last solution as the linear MPC's reference from run time `t`.
     fn hand_over(&mut self, t: f64) -> Result<()> {
         let reference = Arc::new(Reference::from_knots(
@@ -425,6 +488,7 @@ impl Controller for Nmpc {
         self.current = Some(reference.clone());
         self.origin = 0.0;
         self.next_update = f64::NEG_INFINITY;
+        self.est_t = None;
         self.updates.clear();
         self.updates
             .reserve((duration / self.cfg.period).ceil() as usize + 2);
@@ -438,10 +502,16 @@ impl Controller for Nmpc {
         let n = self.robot.n();
         check_step_args((n, self.robot.nu()), q, qd, tau)?;
         let finite = q.iter().chain(qd).all(|v| v.is_finite());
+        if finite {
+            self.estimate_state(t, q, qd);
+        }
         if finite && t >= self.next_update - 1e-9 * self.cfg.period {
             self.next_update = t + self.cfg.period;
             if self.end() - t > self.cfg.min_remaining {
-                self.update(t, q, qd)?;
+                let est = std::mem::take(&mut self.estimate);
+                let result = self.update(t, &est[..n], &est[n..]);
+                self.estimate = est;
+                result?;
             }
         }
         let info = self.inner.step(t - self.origin, q, qd, tau)?;

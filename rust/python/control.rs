@@ -485,6 +485,8 @@ impl PyMpc {
 ///     iterations: DDP iterations per update.
 ///     knot_step: largest knot step at reset, s.
 ///     min_remaining: no update once less of the swing is left, s.
+///     estimate_time_constant: of the state estimate that starts each update, s (0: the
+///         measurement itself).
 ///     t_extra: latest end after the plan's, s.
 ///     torque_headroom: fraction of the torque limits the solutions use.
 ///     Q1: (n, n) joint-speed weight (default ``I``).
@@ -511,7 +513,8 @@ robot_getter!(PyNmpc);
 impl PyNmpc {
     #[new]
     #[pyo3(signature = (robot, target, *, period=None, iterations=None, knot_step=None,
-                        min_remaining=None, t_extra=None, torque_headroom=None, Q1=None,
+                        min_remaining=None, estimate_time_constant=None, t_extra=None,
+                        torque_headroom=None, Q1=None,
                         R1=None, obstacles=None, margin=None, mpc=None))]
     #[allow(clippy::too_many_arguments, non_snake_case)]
     fn new(
@@ -521,6 +524,7 @@ impl PyNmpc {
         iterations: Option<&Bound<'_, PyAny>>,
         knot_step: Option<&Bound<'_, PyAny>>,
         min_remaining: Option<&Bound<'_, PyAny>>,
+        estimate_time_constant: Option<&Bound<'_, PyAny>>,
         t_extra: Option<&Bound<'_, PyAny>>,
         torque_headroom: Option<&Bound<'_, PyAny>>,
         Q1: Option<&Bound<'_, PyAny>>,
@@ -540,6 +544,11 @@ impl PyNmpc {
         cfg.period = real(period, "period", cfg.period)?;
         cfg.knot_step = real(knot_step, "knot_step", cfg.knot_step)?;
         cfg.min_remaining = real(min_remaining, "min_remaining", cfg.min_remaining)?;
+        cfg.estimate_time_constant = real(
+            estimate_time_constant,
+            "estimate_time_constant",
+            cfg.estimate_time_constant,
+        )?;
         cfg.t_extra = real(t_extra, "t_extra", cfg.t_extra)?;
         cfg.torque_headroom = real(torque_headroom, "torque_headroom", cfg.torque_headroom)?;
         cfg.margin = real(margin, "margin", cfg.margin)?;
@@ -568,7 +577,8 @@ impl PyNmpc {
     }
 
     /// The settings in effect: ``{"target", "period", "iterations", "knot_step",
-    /// "min_remaining", "t_extra", "torque_headroom", "margin"}`` (SI units).
+    /// "min_remaining", "estimate_time_constant", "t_extra", "torque_headroom", "margin"}``
+    /// (SI units).
     #[getter]
     fn options(&self, py: Python<'_>) -> PyResult<Py<PyAny>> {
         let c = self.inner.config();
@@ -578,6 +588,7 @@ impl PyNmpc {
         d.set_item("iterations", c.iterations)?;
         d.set_item("knot_step", c.knot_step)?;
         d.set_item("min_remaining", c.min_remaining)?;
+        d.set_item("estimate_time_constant", c.estimate_time_constant)?;
         d.set_item("t_extra", c.t_extra)?;
         d.set_item("torque_headroom", c.torque_headroom)?;
         d.set_item("margin", c.margin)?;
