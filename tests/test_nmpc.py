@@ -201,6 +201,9 @@ def test_bad_targets_and_misuse(swing):
     ctrl.reset(plan)
     with pytest.raises(br.ShapeError, match="q"):
         ctrl.step(0.0, plan.q[0][:3], plan.qd[0])
+    planner = br.Planner(robot)
+    with pytest.raises(br.ParameterError, match="re-plans the rest of the swing itself"):
+        br.track(robot, plan, controller=ctrl, replan=br.Replanner(planner, TARGET))
     other = br.Robot.paper_with_ratio(0.8)
     with pytest.raises(br.ParameterError, match="another robot"):
         br.NMPC(other, TARGET).reset(plan)

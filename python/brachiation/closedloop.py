@@ -14,7 +14,7 @@ from dataclasses import dataclass
 from brachiation import _core, runs, validate
 from brachiation._core import Bar, Robot
 from brachiation.catching import Catch
-from brachiation.control import MPC, Controller, reference_samples
+from brachiation.control import MPC, NMPC, Controller, reference_samples
 from brachiation.errors import ParameterError
 from brachiation.replan import Replanner, replanning_loop
 
@@ -145,7 +145,9 @@ def track(
 
     - ``replan``: a :class:`~brachiation.Replanner`: re-plans inside the loop when its
       measurement-only monitor fires (:mod:`brachiation.replan`); ``Run.replans`` lists the
-      re-plans, and with ``duration=None`` the run lasts until the last plan ends.
+      re-plans, and with ``duration=None`` the run lasts until the last plan ends. Not with
+      the :class:`~brachiation.NMPC`, which re-plans the rest of the swing itself (with
+      ``duration=None`` its run lasts until its own swing end).
 
     The robot starts at the plan's initial state. Errors: bad arguments raise ``ValueError``
     subclasses naming the argument (a plan for another robot included); the run itself never
@@ -231,6 +233,11 @@ def track(
         if not isinstance(replan, Replanner):
             raise ParameterError(
                 f"`replan` must be a brachiation.Replanner, got {type(replan).__name__}"
+            )
+        if isinstance(controller, NMPC):
+            raise ParameterError(
+                "`replan` with the NMPC: it re-plans the rest of the swing itself at every "
+                "update; pass replan=None (or track with an MPC or a TVLQR to re-plan)"
             )
         if replan.robot != robot:
             raise ParameterError("`replan` plans for another robot than `robot`")
