@@ -266,3 +266,20 @@ def test_the_state_estimate_filters_sensor_noise(swing):
         errors[tc] = np.abs(xs[0, 4:] - run.qd[k]).max()
     assert errors[0.0] > 0.02  # the raw measurement: its noise
     assert errors[0.01] < 0.5 * errors[0.0]
+
+
+def test_the_applied_torque_reaches_the_nmpc(swing):
+    """``step(..., applied=)``: the tracking MPC linearises about the torque the motors really
+    gave (here 2 N·m on each, not the ~0.04 N·m commanded), as the plain MPC does; a wrong
+    length is refused by name."""
+    robot, plan = swing
+    taus = {}
+    for applied in (None, np.full(3, 2.0)):
+        ctrl = br.NMPC(robot, TARGET)
+        ctrl.reset(plan)
+        ctrl.step(0.0, plan.q[0], plan.qd[0])
+        q, qd, _, _ = ctrl.reference(1e-3)
+        taus[applied is None] = ctrl.step(1e-3, q, qd, applied=applied)
+    assert not np.allclose(taus[True], taus[False])
+    with pytest.raises(br.ShapeError, match="applied"):
+        ctrl.step(2e-3, q, qd, applied=np.zeros(2))

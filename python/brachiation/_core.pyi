@@ -1228,6 +1228,10 @@ class NmpcCore(_ControllerCore):
         adopted solution's largest constraint violation (NaN: not adopted), 1.0 if adopted and
         the swing end after the update (s).
         """
+    def set_applied(self, tau: ArrayLike) -> None:
+        """The torque (n_actuated,) N·m the actuators really applied over the last step: the
+        tracking MPC linearises about it and the state estimate predicts with it.
+        """
     @property
     def solution(self) -> tuple[float, float, _F, _F]:
         """The latest solution ``(t0, h, xs (N+1, 2n), us (N, n_actuated))``: its start (s, the

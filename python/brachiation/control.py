@@ -228,7 +228,8 @@ class Controller:
         """Torque ``(n_actuated,)`` N·m to hold from time ``t`` (s, the caller's clock, see
         ``reset(t0=)``) given the measured ``q``, ``qd`` ``(n,)``. ``applied`` ``(n_actuated,)``
         N·m: the torque the actuators really applied since the last step (e.g. clipped); the
-        MPC linearises about it (the other controllers are stateless and ignore it). A
+        MPC and the NMPC linearise about it (the other controllers are stateless and ignore
+        it). A
         non-finite measurement or a failed QP never raises: the controller returns the
         planned torque, saturated, and counts a fallback. A non-finite ``t`` raises
         :class:`~brachiation.errors.NonFiniteError`, a step before :meth:`reset`
@@ -489,6 +490,9 @@ class NMPC(Controller):
         doc="The latest solution ``(t0, h, xs (N+1, 2n), us (N, n_actuated))``: start (s, the "
         "plan's clock), knot step (s), knots ``[q, qd]`` and held torques.",
     )
+
+    def _applied(self, applied) -> None:
+        self._core.set_applied(applied)
 
     @property
     def T(self) -> float:

@@ -305,6 +305,15 @@ impl Nmpc {
         (self.sol_t0, self.sol_h, &self.xs, &self.us)
     }
 
+    /// The torque (nu) N·m the actuators really applied over the last step: the linear MPC
+    /// linearises about it and the state estimate predicts with it (saturated, as the MPC).
+    pub fn set_applied(&mut self, tau: &[f64]) -> Result<()> {
+        self.inner.set_applied(tau)?;
+        self.last_tau.copy_from_slice(tau);
+        crate::control::saturate(&mut self.last_tau, self.robot.torque_limits());
+        Ok(())
+    }
+
     /// End of the current solution, s.
     fn end(&self) -> f64 {
         self.sol_t0 + self.sol_h * self.knots as f64

@@ -624,6 +624,13 @@ impl PyNmpc {
         to_py2(py, u.len(), 5, flat)
     }
 
+    /// The torque (n_actuated,) N·m the actuators really applied over the last step: the
+    /// tracking MPC linearises about it and the state estimate predicts with it.
+    fn set_applied(&mut self, tau: &Bound<'_, PyAny>) -> PyResult<()> {
+        let tau = vec1(tau, "applied", None)?;
+        Ok(self.inner.set_applied(&tau).map_err(PyCoreError::from)?)
+    }
+
     /// The latest solution ``(t0, h, xs (N+1, 2n), us (N, n_actuated))``: its start (s, the
     /// plan's clock), step (s), knots and held torques.
     #[getter]
