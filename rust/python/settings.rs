@@ -4,6 +4,9 @@
 //! `QPSnapshot`, one MPC step's QP. Mechanical only: this file turns Python values into the
 //! core's and back. Each class lists its fields once, in `FIELDS` (name and kind), which the
 //! config's tables and the command line's flags are generated from.
+//!
+//! Over 600 lines, one concern: the settings classes share the conversion helpers and the
+//! `FIELDS` convention at the top; each class is a thin, field-by-field mirror of its core type.
 
 use nalgebra::DMatrix;
 use numpy::{PyArray1, PyArray2, PyArrayDyn, PyArrayMethods, PyUntypedArrayMethods};
