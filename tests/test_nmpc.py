@@ -283,3 +283,18 @@ def test_the_applied_torque_reaches_the_nmpc(swing):
     assert not np.allclose(taus[True], taus[False])
     with pytest.raises(br.ShapeError, match="applied"):
         ctrl.step(2e-3, q, qd, applied=np.zeros(2))
+
+
+def test_the_state_estimate_is_exact_on_its_own_model(swing):
+    """No noise, the plant the model: the estimate's prediction (one RK4 step under the torque
+    the motors gave) is the plant's own step, so knot 0 of each update is the true state to
+    rounding. A prediction with another torque or step would leave it off by the correction's
+    lag."""
+    robot, plan = swing
+    ctrl = br.NMPC(robot, TARGET, estimate_time_constant=0.01)
+    run = br.track(robot, plan, controller=ctrl, duration=0.3)
+    start, h, xs, _ = ctrl.solution
+    k = round(start / run.dt)
+    assert start > 0.25
+    np.testing.assert_allclose(xs[0], np.r_[run.q[k], run.qd[k]], atol=1e-9)
+    assert ctrl.swing_end == pytest.approx(start + h * (len(xs) - 1), abs=1e-12)
