@@ -1228,6 +1228,11 @@ class NmpcCore(_ControllerCore):
         adopted solution's largest constraint violation (NaN: not adopted), 1.0 if adopted and
         the swing end after the update (s).
         """
+    @property
+    def swing_end(self) -> float:
+        """End of the latest solution, s on the plan's clock: the NMPC's own swing end (the
+        plan's ``T`` until the first update).
+        """
     def set_applied(self, tau: ArrayLike) -> None:
         """The torque (n_actuated,) N·m the actuators really applied over the last step: the
         tracking MPC linearises about it and the state estimate predicts with it.

@@ -502,12 +502,11 @@ class NMPC(Controller):
         self._core.T  # noqa: B018 (raises NotResetError before a reset)
         return self.swing_end
 
-    @property
-    def swing_end(self) -> float:
-        """End of the latest solution, s on the plan's clock (the NMPC's own swing time: the
-        plan's ``T`` until the first update); :func:`brachiation.track` runs until it."""
-        t0, h, _, us = self.solution
-        return float(t0 + h * len(us))
+    swing_end = property(
+        lambda self: self._core.swing_end,
+        doc="End of the latest solution, s on the plan's clock (the NMPC's own swing time: the "
+        "plan's ``T`` until the first update); :func:`brachiation.track` runs until it.",
+    )
 
     def __repr__(self) -> str:
         o = self.options

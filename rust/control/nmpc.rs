@@ -226,9 +226,8 @@ pub struct Nmpc {
     settings: SolverSettings,
     /// The plan of `reset`.
     plan: Option<Arc<Reference>>,
-    /// The reference the linear MPC tracks and the run time of its start.
+    /// The reference the linear MPC tracks: the last solution's, which starts at `sol_t0`.
     current: Option<Arc<Reference>>,
-    origin: f64,
     /// The last solution: knots `(N+1)×2n`, torques `N×nu`, its start time and step.
     xs: Vec<f64>,
     us: Vec<f64>,
@@ -265,7 +264,6 @@ impl Nmpc {
             settings,
             plan: None,
             current: None,
-            origin: 0.0,
             xs: Vec::new(),
             us: Vec::new(),
             sol_t0: 0.0,
@@ -314,8 +312,8 @@ impl Nmpc {
         Ok(())
     }
 
-    /// End of the current solution, s.
-    fn end(&self) -> f64 {
+    /// End of the current solution, s on the controller's clock: the NMPC's own swing end.
+    pub fn swing_end(&self) -> f64 {
         self.sol_t0 + self.sol_h * self.knots as f64
     }
 
@@ -331,7 +329,8 @@ impl Nmpc {
         );
     }
 
-    /// Shift, iterate, hand over (module docs); `x0` the measured state.
+    /// Shift, iterate, hand over (module docs); `(q, q̇)` knot 0 (the measurement, or the
+    /// state estimate).
     ///
     /// Allocates only the swing problem (its weights and obstacles), the solver's solution and
     /// the new reference (the MPC shares it, so it cannot be refilled in place): all inside the
@@ -340,7 +339,7 @@ impl Nmpc {
         let start = Instant::now();
         let (n, nu, big_n) = (self.robot.n(), self.robot.nu(), self.knots);
         let nx = 2 * n;
-        let end = self.end();
+        let end = self.swing_end();
         let rest = end - t;
         let plan_end = self.plan.as_ref().map_or(end, |p| p.duration());
         let hi = (plan_end + self.cfg.t_extra - t).max(rest);
@@ -375,7 +374,7 @@ impl Nmpc {
                 self.us.copy_from_slice(&sol.us);
                 self.sol_t0 = t;
                 self.sol_h = sol.t / big_n as f64;
-                self.hand_over(t)?;
+                self.hand_over()?;
                 (true, sol.max_violation)
             }
             // A state the problem refuses (outside the joint bounds) or a diverged solve:
@@ -387,7 +386,7 @@ impl Nmpc {
             wall: start.elapsed().as_secs_f64(),
             violation,
             adopted,
-            end: self.end(),
+            end: self.swing_end(),
         });
         Ok(())
     }
@@ -423,8 +422,8 @@ impl Nmpc {
         self.est_t = Some(t);
     }
 
-    /// The last solution as the linear MPC's reference from run time `t`.
-    fn hand_over(&mut self, t: f64) -> Result<()> {
+    /// The last solution as the linear MPC's reference (from its start `sol_t0`).
+    fn hand_over(&mut self) -> Result<()> {
         let reference = Arc::new(Reference::from_knots(
             &self.robot,
             &self.xs,
@@ -435,7 +434,6 @@ impl Nmpc {
         self.inner.reset(&reference)?;
         self.inner.set_applied(&self.last_tau)?;
         self.current = Some(reference);
-        self.origin = t;
         Ok(())
     }
 }
@@ -495,12 +493,12 @@ impl Controller for Nmpc {
         reference.tau_at(0.0, &mut self.last_tau);
         self.plan = Some(reference.clone());
         self.current = Some(reference.clone());
-        self.origin = 0.0;
         self.next_update = f64::NEG_INFINITY;
         self.est_t = None;
         self.updates.clear();
+        // The swing may end up to `t_extra` after the plan: no reallocation in the loop.
         self.updates
-            .reserve((duration / self.cfg.period).ceil() as usize + 2);
+            .reserve(((duration + self.cfg.t_extra) / self.cfg.period).ceil() as usize + 2);
         Ok(())
     }
 
@@ -516,14 +514,14 @@ impl Controller for Nmpc {
         }
         if finite && t >= self.next_update - 1e-9 * self.cfg.period {
             self.next_update = t + self.cfg.period;
-            if self.end() - t > self.cfg.min_remaining {
+            if self.swing_end() - t > self.cfg.min_remaining {
                 let est = std::mem::take(&mut self.estimate);
                 let result = self.update(t, &est[..n], &est[n..]);
                 self.estimate = est;
                 result?;
             }
         }
-        let info = self.inner.step(t - self.origin, q, qd, tau)?;
+        let info = self.inner.step(t - self.sol_t0, q, qd, tau)?;
         self.last_tau.copy_from_slice(tau);
         Ok(info)
     }
@@ -537,6 +535,6 @@ impl Controller for Nmpc {
     }
 
     fn current_reference(&self) -> Option<(&Arc<Reference>, f64)> {
-        self.current.as_ref().map(|r| (r, self.origin))
+        self.current.as_ref().map(|r| (r, self.sol_t0))
     }
 }

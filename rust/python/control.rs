@@ -624,6 +624,13 @@ impl PyNmpc {
         to_py2(py, u.len(), 5, flat)
     }
 
+    /// End of the latest solution, s on the plan's clock: the NMPC's own swing end (the
+    /// plan's ``T`` until the first update).
+    #[getter]
+    fn swing_end(&self) -> f64 {
+        self.inner.swing_end()
+    }
+
     /// The torque (n_actuated,) N·m the actuators really applied over the last step: the
     /// tracking MPC linearises about it and the state estimate predicts with it.
     fn set_applied(&mut self, tau: &Bound<'_, PyAny>) -> PyResult<()> {
